@@ -159,7 +159,10 @@ class Candidate:
     rect: GraspRect
     verdict: Verdict
     reference_depth_m: float
-    """Depth of the object's top surface under the rectangle, the reference of the depth test."""
+    """Depth of the object's top surface under the rectangle, the reference of the depth test
+    (metres; NaN when the centre is off the object)."""
+    object_width_px: float
+    """Length of the object part between the finger parts, along the closing axis."""
 
     @property
     def valid(self) -> bool:

@@ -1,0 +1,147 @@
+"""The detector's parameters: one home, the paper's values as defaults, TOML and CLI overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from skelgrasp.errors import InputError
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Parameters of the four steps. Lengths in metres unless the name says ``_px``."""
+
+    # Step 1a, boundary points (paper Parameters i).
+    radius_m: float = 0.02
+    """r_s: radius of the neighbourhood sphere."""
+    threshold: float = 0.35
+    """t_h: a point is a boundary point when its score exceeds this."""
+    min_neighbors: int = 5
+    """Fewer neighbours than this: too isolated to judge, not a boundary point."""
+    stride_px: int = 4
+    """Grid step of the organised cloud the boundary score is computed on (1 = every pixel)."""
+
+    # Step 1b, closed contour walk.
+    link_radius_m: float = 0.012
+    """The walk's next point must lie within this distance (3D) of the current one."""
+    min_loop_points: int = 12
+    """A loop closes only after at least this many points."""
+    min_loop_extent_m: float = 0.03
+    """... and only after the walk has gone at least this far (3D) from its start."""
+
+    # Step 1c, object region.
+    fill: Literal["flood", "polygon"] = "flood"
+    """Flood fill from the loop's mean pixel with the inversion rule (paper), or polygon fill."""
+    hole_depth_m: float = 0.03
+    """Pixels inside the loop deeper than the loop's deepest point by this are holes."""
+
+    # Step 3, rectangles.
+    skeleton_radius_px: float = 10.0
+    """Radius of the circle of local skeleton pixels fitted by orthogonal regression."""
+    rect_size: Literal["metric", "fixed"] = "metric"
+    """``metric``: rectangle from the gripper's size and the depth; ``fixed``: the paper's px."""
+    fixed_length_px: float = 80.0
+    fixed_width_px: float = 20.0
+
+    # Step 4, selection.
+    depth_threshold_m: float = 0.03
+    """th: every finger point must lie this much deeper than the object's top."""
+    mask_margin_m: float = 0.008
+    """Band around the mask that counts as object, not finger region (the contour runs inside
+    the object's rim by up to about 0.4 r_s)."""
+    min_finger_valid: float = 0.5
+    """Share of a finger region's pixels that must have depth; missing ones are then ignored."""
+    sample_step_px: float = 2.0
+    """Spacing of the depth samples across the rectangle's breadth."""
+
+    # Beyond the paper: several objects per frame.
+    max_objects: int = 5
+    """Closed contours tried, highest object first, before giving up on the frame."""
+
+    # Baselines.
+    centroid_angles: int = 12
+    """Orientations tried by the ``centroid`` strategy, evenly over a half turn."""
+    major_axis_step_px: float = 4.0
+    """Spacing of the ``major_axis`` strategy's rectangles along the axis."""
+
+    def __post_init__(self) -> None:
+        positive = (
+            "radius_m", "link_radius_m", "min_loop_extent_m", "skeleton_radius_px",
+            "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise InputError(f"config: {name} must be positive, got {getattr(self, name)}")
+        for name in ("stride_px", "min_neighbors", "min_loop_points", "max_objects",
+                     "centroid_angles"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
+                raise InputError(f"config: {name} must be an integer >= 1, got "
+                                 f"{getattr(self, name)!r}")
+        if not 0 < self.threshold < 1:
+            raise InputError(f"config: threshold must lie in (0, 1), got {self.threshold}")
+        if not 0 <= self.min_finger_valid <= 1:
+            raise InputError(f"config: min_finger_valid must lie in [0, 1], got "
+                             f"{self.min_finger_valid}")
+        if self.fill not in ("flood", "polygon"):
+            raise InputError(f"config: fill must be 'flood' or 'polygon', got {self.fill!r}")
+        if self.rect_size not in ("metric", "fixed"):
+            raise InputError(f"config: rect_size must be 'metric' or 'fixed', got "
+                             f"{self.rect_size!r}")
+        for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m"):
+            if getattr(self, name) < 0:
+                raise InputError(f"config: {name} must not be negative")
+
+    def replace(self, **changes: Any) -> DetectorConfig:
+        """A copy with some fields changed; unknown names are an :class:`InputError`."""
+        known = {f.name: f for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - set(known))
+        if unknown:
+            raise InputError(f"config: unknown parameter(s) {', '.join(unknown)}; known: "
+                             f"{', '.join(known)}")
+        typed = {name: _coerce(known[name], value) for name, value in changes.items()}
+        return dataclasses.replace(self, **typed)
+
+
+def _coerce(spec: dataclasses.Field, value: Any) -> Any:
+    """Ints where the field is an int, floats where it is a float; strings stay strings."""
+    default = spec.default
+    try:
+        if isinstance(default, bool):
+            raise TypeError
+        if isinstance(default, int):
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError
+            return int(value)
+        if isinstance(default, float):
+            return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"config: {spec.name} must be a number, got {value!r}") from None
+    return value
+
+
+def load_config(path: str | Path | None = None, base: DetectorConfig | None = None
+                ) -> DetectorConfig:
+    """Read a TOML file of parameters over ``base`` (default: the paper's values).
+
+    The file may hold the parameters at top level or under a ``[detector]`` table.
+    """
+    config = base or DetectorConfig()
+    if path is None:
+        return config
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"config file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"config file {path} cannot be read: {err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"config file {path} is not valid TOML: {err}") from None
+    table = data.get("detector", data)
+    if not isinstance(table, dict):
+        raise InputError(f"config file {path}: [detector] must be a table")
+    return config.replace(**table)

@@ -1,0 +1,1 @@
+"""The paper's four steps, one module each, as pure functions on arrays."""

@@ -1,0 +1,79 @@
+"""Step 1b: a closed contour through the boundary points (the paper's walk with backtracking)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np.ndarray:
+    """For each of the ``(n, 3)`` points, up to ``k`` others within ``link_radius_m``.
+
+    Returns ``(n, k)`` int indices sorted by distance (ties by index), ``-1`` padded, so
+    that the walk can look up its nearest remaining neighbour without a tree per step.
+    """
+    n = len(points)
+    if n < 2:
+        return np.full((n, k), -1, dtype=np.int64)
+    kk = min(k + 1, n)
+    dist, idx = cKDTree(points).query(points, k=kk, distance_upper_bound=link_radius_m)
+    idx = np.where(np.isfinite(dist) & (idx != np.arange(n)[:, None]), idx, -1)
+    # A stable sort on "is padding" moves the dropped self-entries behind the real ones.
+    order = np.argsort(idx < 0, axis=1, kind="stable")
+    idx = np.take_along_axis(idx, order, axis=1)[:, :k]
+    if idx.shape[1] < k:
+        idx = np.pad(idx, ((0, 0), (0, k - idx.shape[1])), constant_values=-1)
+    return idx.astype(np.int64)
+
+
+def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
+                   link_radius_m: float, min_points: int, min_extent_m: float
+                   ) -> tuple[np.ndarray | None, np.ndarray]:
+    """Walk the boundary points into a closed loop (paper, Section III-A-2, bullet list).
+
+    Start at the available point with the lowest z (nearest the camera). Repeatedly step to
+    the nearest available neighbour within ``link_radius_m`` (from ``neighbours``, see
+    :func:`link_neighbours`), removing each point visited; at a dead end drop the path's
+    last point and try again from the one before (backtracking). The loop closes when the
+    start is within ``link_radius_m`` of the path's head, the path holds at least
+    ``min_points`` points and has been at least ``min_extent_m`` away from the start: the
+    boundary band is several points thick, so without these a walk would "close" after a
+    few steps beside its start.
+
+    Every step removes a point or shortens the path, so the walk ends after at most
+    ``2 n`` steps. Returns the loop's point indices in walk order (or ``None`` when the
+    walk ran out of points) and the ``(n,)`` bool mask of the points it visited.
+    """
+    visited = np.zeros(len(points), dtype=bool)
+    candidates = np.flatnonzero(available)
+    if candidates.size == 0:
+        return None, visited
+    z = points[candidates, 2]
+    start = int(candidates[np.lexsort((candidates, z))[0]])
+    free = available.copy()
+    free[start] = False
+    visited[start] = True
+    origin = points[start]
+    far_enough = np.linalg.norm(points - origin, axis=1) >= min_extent_m
+    near_start = np.linalg.norm(points - origin, axis=1) <= link_radius_m
+    path = [start]
+    far_on_path = 0
+    while path:
+        head = path[-1]
+        if len(path) >= min_points and far_on_path > 0 and near_start[head]:
+            return np.asarray(path, dtype=np.int64), visited
+        step = -1
+        for j in neighbours[head]:
+            if j < 0:
+                break
+            if free[j]:
+                step = int(j)
+                break
+        if step < 0:
+            far_on_path -= int(far_enough[path.pop()])
+            continue
+        free[step] = False
+        visited[step] = True
+        path.append(step)
+        far_on_path += int(far_enough[step])
+    return None, visited

@@ -1,0 +1,30 @@
+"""From the chosen rectangle to a 6-DoF grasp pose in the camera frame (paper Sec. IV-B-i)."""
+
+from __future__ import annotations
+
+import math
+
+from skelgrasp.cloud import metres_to_pixels, pixel_to_point
+from skelgrasp.types import CameraIntrinsics, GraspPose, GraspRect
+
+
+def grasp_pose(rect: GraspRect, surface_depth_m: float, camera: CameraIntrinsics,
+               opening_m: float, object_width_px: float) -> GraspPose:
+    """The rectangle's grasp as a pose in the camera frame (frames in :mod:`skelgrasp.types`).
+
+    The registered cloud gives the 3D point under the rectangle's centre at
+    ``surface_depth_m``; the gripper approaches along the optical axis (the paper always
+    grasps vertically) and alpha is the rotation about that axis, so the orientation is a
+    rotation by ``rect.angle_rad`` about the camera's z: quaternion (0, 0, sin a/2, cos a/2),
+    with w > 0 because the angle lies in (-pi/2, pi/2].
+    """
+    x, y = rect.center_px
+    position = pixel_to_point(x, y, surface_depth_m, camera)
+    half = rect.angle_rad / 2
+    width_m = object_width_px / metres_to_pixels(1.0, surface_depth_m, camera)
+    return GraspPose(
+        position_m=(float(position[0]), float(position[1]), float(position[2])),
+        orientation_xyzw=(0.0, 0.0, math.sin(half), math.cos(half)),
+        opening_m=opening_m,
+        object_width_m=float(width_m),
+    )

@@ -1,0 +1,56 @@
+"""Step 3: a grasp rectangle at each skeleton point (paper Section III-C, eqs. 5-10)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def fold_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Fold angles (radians) into ``(-pi/2, pi/2]``: a two-finger grasp is symmetric."""
+    folded = np.mod(np.asarray(angle, dtype=float) + math.pi / 2, math.pi) - math.pi / 2
+    return np.where(folded <= -math.pi / 2 + 1e-12, folded + math.pi, folded)
+
+
+def line_angles(points_px: np.ndarray, centres_px: np.ndarray, radius_px: float
+                ) -> np.ndarray:
+    """Direction of the line fitted to the points near each centre (orthogonal regression).
+
+    For each centre q, the points within ``radius_px`` of q (the local skeleton) give the
+    scatter s_xx, s_yy, s_xy about their mean (paper eqs. 5-9); the total-least-squares line
+    has direction theta = 0.5 atan2(2 s_xy, s_xx - s_yy), measured from +x toward +y.
+    This is the stable form of the paper's eq. 10, whose slope b divides by s_xy and fails
+    for axis-aligned skeletons. An isotropic neighbourhood (a single point, a blob) gives
+    theta = 0. Returns ``(m,)`` angles in ``(-pi/2, pi/2]``.
+    """
+    points = np.asarray(points_px, dtype=float)
+    centres = np.asarray(centres_px, dtype=float)
+    angles = np.zeros(len(centres))
+    # Rows in blocks keep the pairwise table small for large skeletons.
+    for start in range(0, len(centres), 512):
+        block = centres[start:start + 512]
+        d2 = ((block[:, None, :] - points[None, :, :]) ** 2).sum(axis=-1)
+        near = (d2 <= radius_px * radius_px).astype(float)
+        n = near.sum(axis=1)
+        mx = near @ points[:, 0] / n
+        my = near @ points[:, 1] / n
+        sxx = near @ (points[:, 0] ** 2) - n * mx * mx
+        syy = near @ (points[:, 1] ** 2) - n * my * my
+        sxy = near @ (points[:, 0] * points[:, 1]) - n * mx * my
+        # Scatter below rounding noise is isotropic: no direction to fit.
+        tiny = np.abs(sxx - syy) + np.abs(sxy) < 1e-9 * np.maximum(sxx + syy, 1.0)
+        theta = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+        angles[start:start + 512] = np.where(tiny, 0.0, theta)
+    return fold_angle(angles)
+
+
+def rectangle_size_px(max_opening_m: float, finger_thickness_m: float, depth_m: np.ndarray,
+                      focal_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Length and breadth (pixels) of the gripper's rectangle seen at depth ``depth_m``.
+
+    The paper (Parameters v) projects the 10 cm x 2.5 cm WSG-50 rectangle from 0.8 m to
+    about 80 x 20 px; here the projection is exact for each depth: size f / z.
+    """
+    depth = np.asarray(depth_m, dtype=float)
+    return max_opening_m * focal_px / depth, finger_thickness_m * focal_px / depth

@@ -1,0 +1,150 @@
+"""Step 4: the final grasp selection (paper Section III-D)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import get_args
+
+import cv2
+import numpy as np
+
+from skelgrasp.cloud import valid_depth
+from skelgrasp.types import Verdict
+
+VERDICTS: tuple[Verdict, ...] = get_args(Verdict)
+"""The verdict names; :func:`judge_rectangles` returns indices into this tuple."""
+
+
+@dataclass(frozen=True)
+class Judgement:
+    """Verdicts of the final selection for ``n`` rectangles (arrays of length ``n``)."""
+
+    verdict: np.ndarray
+    """Index into :data:`VERDICTS`."""
+    reference_depth_m: np.ndarray
+    """Depth of the object's top under each rectangle (NaN where the centre is off)."""
+    object_width_px: np.ndarray
+    """Length of the object part along the closing axis."""
+
+
+def object_zone(mask: np.ndarray, margin_px: int) -> np.ndarray:
+    """The mask grown by ``margin_px``: what counts as object, not finger region, in step 4.
+
+    The contour follows the inner rows of the boundary band, so the filled mask runs a few
+    pixels inside the object's true rim; without this margin those rim pixels would be
+    judged as finger region at object height and fail every depth test.
+    """
+    if margin_px <= 0:
+        return mask.copy()
+    size = 2 * margin_px + 1
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    return cv2.dilate(mask.astype(np.uint8), kernel).astype(bool)
+
+
+def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px: np.ndarray,
+                     widths_px: np.ndarray, mask: np.ndarray, zone: np.ndarray,
+                     depth: np.ndarray, depth_threshold_m: float = 0.03,
+                     min_finger_valid: float = 0.5, sample_step_px: float = 2.0
+                     ) -> Judgement:
+    """Split each rectangle into object part and finger parts and test it (paper, Sec. III-D).
+
+    Along its length (the closing axis) each rectangle is sampled every pixel, across its
+    breadth every ``sample_step_px``. The *object part* is the contiguous run of positions
+    containing the centre where any sample falls in ``zone`` (the mask with its margin);
+    the two *finger parts* are everything beyond it on either side, other objects included.
+    A rectangle is valid when (paper's two conditions)
+
+    1. its centre is on the object and the object part lies between two non-empty finger
+       parts (else ``centre_off_object`` / ``object_too_wide``), and
+    2. every finger-part sample with depth is deeper than the reference by more than
+       ``depth_threshold_m`` (th), z(p) - z_ref > th (else ``finger_collision``).
+
+    The reference z_ref is the median depth of the mask's samples on the object part's
+    centre line: the
+    object's top where the fingers act. The paper's "z at the centroid" sinks on round
+    objects and is undefined when the centroid falls off a non-convex object.
+    Missing depth in a finger part is ignored if at least ``min_finger_valid`` of that
+    part's samples have depth (else ``finger_depth_missing``): sensors drop exactly the
+    pixels beside depth edges, where the fingers go. A rectangle reaching outside the
+    image is ``out_of_image``. Inputs in pixels, radians and metres; ``H x W`` arrays.
+    """
+    n = len(centres_px)
+    height, width = depth.shape
+    n_len = int(np.ceil(np.max(lengths_px, initial=1.0))) | 1
+    n_wid = max(2, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1)
+    t_len = np.linspace(-0.5, 0.5, n_len)
+    t_wid = np.linspace(-0.5, 0.5, n_wid)
+    c, s = np.cos(angles_rad), np.sin(angles_rad)
+    along = t_len[None, :, None] * lengths_px[:, None, None]
+    across = t_wid[None, None, :] * widths_px[:, None, None]
+    x = centres_px[:, 0, None, None] + along * c[:, None, None] - across * s[:, None, None]
+    y = centres_px[:, 1, None, None] + along * s[:, None, None] + across * c[:, None, None]
+    xi, yi = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
+    inside = (xi >= 0) & (xi < width) & (yi >= 0) & (yi < height)
+    xi, yi = np.clip(xi, 0, width - 1), np.clip(yi, 0, height - 1)
+    in_zone = zone[yi, xi] & inside
+    in_mask = mask[yi, xi] & inside
+    z = depth[yi, xi].astype(float)
+    has_z = valid_depth(z) & inside
+
+    # The object part: the run of positions around the centre that touch the zone.
+    on = in_zone.any(axis=2)
+    mid = n_len // 2
+    index = np.arange(n_len)
+    left_gap = np.where(~on[:, :mid], index[:mid], -1).max(axis=1)
+    right_gap = np.where(~on[:, mid + 1:], index[mid + 1:], n_len).min(axis=1)
+    centre_on = on[:, mid]
+    part = (index[None, :] > left_gap[:, None]) & (index[None, :] < right_gap[:, None])
+    too_wide = (left_gap < 0) | (right_gap >= n_len)
+
+    # The centre line across the breadth suffices for the reference and costs 1/n_wid.
+    line = n_wid // 2
+    top = np.where(part & in_mask[:, :, line] & has_z[:, :, line], z[:, :, line], np.nan)
+    reference = row_nanmedian(top)
+    seen = np.isfinite(reference)
+    # The zone's margin may hold the only depth when the mask itself has none there.
+    centre_on &= seen
+
+    left = np.broadcast_to((index[None, :] <= left_gap[:, None])[:, :, None], has_z.shape)
+    right = np.broadcast_to((index[None, :] >= right_gap[:, None])[:, :, None], has_z.shape)
+    with np.errstate(invalid="ignore"):
+        clear = z - reference[:, None, None] > depth_threshold_m
+    blocked = ((left | right) & has_z & ~clear).any(axis=(1, 2))
+
+    def share_seen(side: np.ndarray) -> np.ndarray:
+        total = side.sum(axis=(1, 2))
+        return (side & has_z).sum(axis=(1, 2)) >= min_finger_valid * np.maximum(total, 1)
+
+    missing = ~(share_seen(left) & share_seen(right))
+    outside = ~inside.all(axis=(1, 2))
+
+    verdict = np.zeros(n, dtype=np.int64)
+    # Later conditions override earlier ones: the most basic failure is the one reported.
+    for name, condition in (("finger_depth_missing", missing), ("finger_collision", blocked),
+                            ("object_too_wide", too_wide), ("centre_off_object", ~centre_on),
+                            ("out_of_image", outside)):
+        verdict = np.where(condition, VERDICTS.index(name), verdict)
+    width_px = (right_gap - left_gap - 1) * lengths_px / max(n_len - 1, 1)
+    return Judgement(verdict=verdict, reference_depth_m=reference,
+                     object_width_px=np.where(centre_on, width_px, 0.0))
+
+
+def row_nanmedian(values: np.ndarray) -> np.ndarray:
+    """Median of each row ignoring NaN (NaN for an all-NaN row); ``np.nanmedian`` loops in
+    Python over rows and costs milliseconds here."""
+    ordered = np.sort(values, axis=1)  # NaN sorts last
+    count = np.isfinite(values).sum(axis=1)
+    low = np.take_along_axis(ordered, np.maximum((count - 1) // 2, 0)[:, None], axis=1)[:, 0]
+    high = np.take_along_axis(ordered, np.maximum(count // 2, 0)[:, None], axis=1)[:, 0]
+    return np.where(count > 0, 0.5 * (low + high), np.nan)
+
+
+def rank_by_distance(centres_px: np.ndarray, angles_rad: np.ndarray,
+                     centroid_px: tuple[float, float]) -> np.ndarray:
+    """Order of the rectangles by distance of their centre to the centroid (paper, Sec. III-D).
+
+    Ties break by row, then column, then angle, so the same input always gives the same
+    order (the paper's stability claim).
+    """
+    d = np.hypot(centres_px[:, 0] - centroid_px[0], centres_px[:, 1] - centroid_px[1])
+    return np.lexsort((angles_rad, centres_px[:, 0], centres_px[:, 1], d))

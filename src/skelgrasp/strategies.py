@@ -1,0 +1,75 @@
+"""Where to put candidate rectangles on an object: the paper's method and its two baselines.
+
+A strategy maps an object's mask, skeleton and centroid to candidate centres and closing
+angles; every strategy's candidates then pass the same final selection (step 4).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from skelgrasp.config import DetectorConfig
+from skelgrasp.errors import InputError
+from skelgrasp.steps.rectangles import fold_angle, line_angles
+
+Proposals = tuple[np.ndarray, np.ndarray]
+"""``(centres_px (n, 2) float (x, y), closing_angles_rad (n,))``."""
+
+Strategy = Callable[[np.ndarray, np.ndarray, tuple[float, float], DetectorConfig], Proposals]
+"""``strategy(mask, skeleton, centroid_px, config) -> Proposals``."""
+
+
+def skeleton_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple[float, float],
+                      config: DetectorConfig) -> Proposals:
+    """The paper's method: a rectangle at every skeleton pixel, closing across the local
+    skeleton line (Section III-C), so that the fingers straddle the object's central axis."""
+    ys, xs = np.nonzero(skeleton)
+    centres = np.stack([xs, ys], axis=1).astype(float)
+    along = line_angles(centres, centres, config.skeleton_radius_px)
+    return centres, fold_angle(along + math.pi / 2)
+
+
+def centroid_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple[float, float],
+                      config: DetectorConfig) -> Proposals:
+    """Baseline 1 (Section IV-D-2): rectangles at the mask's centroid, at
+    ``config.centroid_angles`` orientations evenly over a half turn."""
+    angles = fold_angle(np.arange(config.centroid_angles) * math.pi / config.centroid_angles)
+    centres = np.repeat(np.asarray(centroid_px, dtype=float)[None, :], len(angles), axis=0)
+    return centres, angles
+
+
+def major_axis_strategy(mask: np.ndarray, skeleton: np.ndarray,
+                        centroid_px: tuple[float, float], config: DetectorConfig) -> Proposals:
+    """Baseline 2 (Section IV-D-2): PCA of the mask's pixels; rectangles every
+    ``config.major_axis_step_px`` along the major axis through the centroid, all closing
+    perpendicular to it."""
+    ys, xs = np.nonzero(mask)
+    pixels = np.stack([xs, ys], axis=1).astype(float)
+    major = line_angles(pixels, np.asarray([centroid_px]), math.inf)[0]
+    direction = np.array([math.cos(major), math.sin(major)])
+    reach = (pixels - np.asarray(centroid_px)) @ direction
+    steps = np.arange(math.ceil(reach.min() / config.major_axis_step_px),
+                      math.floor(reach.max() / config.major_axis_step_px) + 1)
+    offsets = steps * config.major_axis_step_px
+    centres = np.asarray(centroid_px)[None, :] + offsets[:, None] * direction[None, :]
+    angles = np.full(len(centres), float(fold_angle(major + math.pi / 2)))
+    return centres, angles
+
+
+STRATEGIES: dict[str, Strategy] = {
+    "skeleton": skeleton_strategy,
+    "centroid": centroid_strategy,
+    "major_axis": major_axis_strategy,
+}
+
+
+def get_strategy(name: str) -> Strategy:
+    """The strategy registered under ``name``; an unknown name is an :class:`InputError`."""
+    try:
+        return STRATEGIES[name]
+    except KeyError:
+        raise InputError(f"unknown strategy {name!r}; choose from "
+                         f"{', '.join(STRATEGIES)}") from None

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from skelgrasp.errors import InputError
+from skelgrasp.types import WSG50, GripperSpec
 
 
 @dataclass(frozen=True)
@@ -123,15 +124,15 @@ def _coerce(spec: dataclasses.Field, value: Any) -> Any:
     return value
 
 
-def load_config(path: str | Path | None = None, base: DetectorConfig | None = None
-                ) -> DetectorConfig:
-    """Read a TOML file of parameters over ``base`` (default: the paper's values).
+def load_settings(path: str | Path | None = None) -> tuple[DetectorConfig, GripperSpec]:
+    """Read detector parameters and the gripper from a TOML file over the paper's defaults.
 
-    The file may hold the parameters at top level or under a ``[detector]`` table.
+    Detector parameters go under ``[detector]`` (or at top level), the gripper's under
+    ``[gripper]`` (``max_opening_m``, ``finger_thickness_m``, ``finger_length_m``,
+    ``grip_force_n``). No file: the paper's values and the WSG-50.
     """
-    config = base or DetectorConfig()
     if path is None:
-        return config
+        return DetectorConfig(), WSG50
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -141,7 +142,27 @@ def load_config(path: str | Path | None = None, base: DetectorConfig | None = No
         raise InputError(f"config file {path} cannot be read: {err}") from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"config file {path} is not valid TOML: {err}") from None
+    gripper_table = data.pop("gripper", {})
     table = data.get("detector", data)
-    if not isinstance(table, dict):
-        raise InputError(f"config file {path}: [detector] must be a table")
-    return config.replace(**table)
+    if not isinstance(table, dict) or not isinstance(gripper_table, dict):
+        raise InputError(f"config file {path}: [detector] and [gripper] must be tables")
+    config = DetectorConfig().replace(**table)
+    try:
+        gripper = dataclasses.replace(WSG50, **{k: float(v) for k, v in gripper_table.items()})
+    except (TypeError, ValueError) as err:
+        raise InputError(f"config file {path}: bad [gripper] table: {err}") from None
+    return config, gripper
+
+
+def parse_overrides(pairs: list[str]) -> dict[str, str | float]:
+    """``["radius_m=0.03", "fill=polygon"]`` -> ``{"radius_m": 0.03, "fill": "polygon"}``."""
+    out: dict[str, str | float] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"--set expects NAME=VALUE, got {pair!r}")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            out[key.strip()] = value.strip()
+    return out

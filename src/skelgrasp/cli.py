@@ -1,0 +1,267 @@
+"""The ``skelgrasp`` command line: ``detect``, ``demo`` and ``sim``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import IO, Any
+
+from skelgrasp.config import DetectorConfig, load_settings, parse_overrides
+from skelgrasp.detector import GraspDetector
+from skelgrasp.errors import InputError
+from skelgrasp.io import Frame, read_depth, read_frame, read_intrinsics, read_rgb, write_rgb_png
+from skelgrasp.strategies import STRATEGIES
+from skelgrasp.types import Detection, GripperSpec
+
+EXIT_OK = 0
+EXIT_INPUT = 2
+
+
+@dataclass(frozen=True)
+class FrameSource:
+    """Where a frame comes from: a frame folder, or loose files."""
+
+    label: str
+    folder: Path | None = None
+    depth: Path | None = None
+    intrinsics: Path | None = None
+    rgb: Path | None = None
+
+    def read(self) -> Frame:
+        if self.folder is not None:
+            return read_frame(self.folder)
+        assert self.depth is not None and self.intrinsics is not None
+        camera = read_intrinsics(self.intrinsics)
+        rgb = read_rgb(self.rgb, camera) if self.rgb is not None else None
+        return Frame(depth_m=read_depth(self.depth, camera), intrinsics=camera, rgb=rgb,
+                     source=self.label)
+
+
+def detection_record(label: str, detection: Detection, timings_ms: dict[str, float]
+                     ) -> dict[str, Any]:
+    """The JSON object of one frame (the command line's output contract)."""
+    grasp = None
+    if detection.grasp is not None:
+        rect, pose = detection.grasp.rect, detection.grasp.pose
+        grasp = {
+            "center_px": [rect.center_px[0], rect.center_px[1]],
+            "angle_rad": rect.angle_rad,
+            "length_px": rect.length_px,
+            "width_px": rect.width_px,
+            "position_m": list(pose.position_m),
+            "orientation_xyzw": list(pose.orientation_xyzw),
+            "opening_m": pose.opening_m,
+            "object_width_m": pose.object_width_m,
+            "object_index": detection.grasp.object_index,
+        }
+    candidates = detection.candidates
+    return {
+        "frame": label,
+        "strategy": detection.strategy,
+        "grasp": grasp,
+        "reason": detection.reason,
+        "candidates": len(candidates),
+        "valid": sum(c.valid for c in candidates),
+        "objects": len(detection.objects),
+        "timings_ms": {k: round(v, 4) for k, v in timings_ms.items()},
+    }
+
+
+def median_timings(runs: list[dict[str, float]]) -> dict[str, float]:
+    """Per-step median over repeated runs of the same frame."""
+    return {key: statistics.median(run[key] for run in runs) for key in runs[0]}
+
+
+def _overlay_path(directory: Path, source: FrameSource, used: set[str]) -> Path:
+    stem = (source.folder.name if source.folder else Path(source.label).stem) or "frame"
+    name, k = stem, 1
+    while name in used:
+        k += 1
+        name = f"{stem}_{k}"
+    used.add(name)
+    return directory / f"{name}.png"
+
+
+class _LazyOutput:
+    """Opens ``--out`` only when the first result is ready, so that an input error on the
+    first frame leaves an existing file untouched; every line is flushed at once."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+        self.stream: IO[str] | None = None if path else sys.stdout
+
+    def write(self, record: dict[str, Any]) -> None:
+        if self.stream is None:
+            assert self.path is not None
+            self.stream = self.path.open("w")
+        self.stream.write(json.dumps(record) + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.stream is not None and self.stream is not sys.stdout:
+            self.stream.close()
+
+
+def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig,
+               gripper: GripperSpec, out: Path | None, overlay_dir: Path | None,
+               repeat: int) -> Iterator[dict[str, Any]]:
+    """Detect on each frame in turn and write its JSON line; yields each record.
+
+    An unusable frame raises :class:`InputError` after the earlier frames' lines were
+    written and flushed.
+    """
+    if overlay_dir is not None:
+        overlay_dir.mkdir(parents=True, exist_ok=True)
+    output = _LazyOutput(out)
+    used: set[str] = set()
+    detectors: dict[Any, GraspDetector] = {}
+    try:
+        for source in sources:
+            frame = source.read()
+            detector = detectors.get(frame.intrinsics)
+            if detector is None:
+                detector = GraspDetector(frame.intrinsics, gripper, config, strategy)
+                detectors[frame.intrinsics] = detector
+            runs = [detector.detect(frame.depth_m, frame.rgb) for _ in range(repeat)]
+            detection = runs[-1]
+            record = detection_record(source.label, detection,
+                                      median_timings([r.timings_ms for r in runs]))
+            output.write(record)
+            if overlay_dir is not None:
+                from skelgrasp.viz import overlay
+
+                write_rgb_png(_overlay_path(overlay_dir, source, used),
+                              overlay(detection, frame.depth_m, frame.rgb))
+            yield record
+    finally:
+        output.close()
+
+
+def _sources(args: argparse.Namespace) -> list[FrameSource]:
+    sources = [FrameSource(label=str(path), folder=Path(path)) for path in args.frames]
+    loose = (args.depth, args.intrinsics, args.rgb)
+    if any(loose):
+        if args.depth is None or args.intrinsics is None:
+            raise InputError("--depth and --intrinsics go together (no intrinsics given)"
+                             if args.intrinsics is None else "--intrinsics needs --depth")
+        sources.append(FrameSource(label=str(args.depth), depth=Path(args.depth),
+                                   intrinsics=Path(args.intrinsics),
+                                   rgb=Path(args.rgb) if args.rgb else None))
+    if not sources:
+        raise InputError("no frames given: name FRAME_DIR... or --depth FILE --intrinsics FILE")
+    return sources
+
+
+def _settings(args: argparse.Namespace) -> tuple[DetectorConfig, GripperSpec]:
+    config, gripper = load_settings(args.config)
+    if args.set:
+        config = config.replace(**parse_overrides(args.set))
+    return config, gripper
+
+
+def _add_detector_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--strategy", choices=sorted(STRATEGIES), default="skeleton",
+                        help="where candidate rectangles go (default: skeleton, the paper's)")
+    parser.add_argument("--config", metavar="FILE.toml",
+                        help="TOML file with [detector] parameters and a [gripper] table")
+    parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
+                        help="override one detector parameter, e.g. --set radius_m=0.03")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="skelgrasp",
+        description="Top-down two-finger grasps for novel objects from one RGB-D frame.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    detect = commands.add_parser("detect", help="detect grasps on saved frames")
+    detect.add_argument("frames", nargs="*", metavar="FRAME_DIR",
+                        help="folders with depth.png (or depth.npy), intrinsics.json, rgb.png")
+    detect.add_argument("--depth", metavar="FILE", help="a depth image outside a frame folder")
+    detect.add_argument("--intrinsics", metavar="FILE", help="its intrinsics JSON")
+    detect.add_argument("--rgb", metavar="FILE", help="its colour image (optional)")
+    _add_detector_options(detect)
+    detect.add_argument("--out", metavar="FILE.jsonl", help="write JSON lines here, not stdout")
+    detect.add_argument("--overlay", metavar="DIR", help="write a PNG of every step per frame")
+    detect.add_argument("--repeat", type=int, default=1, metavar="N",
+                        help="run N times per frame and report median timings")
+
+    demo = commands.add_parser("demo", help="detect on the embedded sample frames")
+    _add_detector_options(demo)
+    demo.add_argument("--out", metavar="DIR", default="demo_out",
+                      help="where the overlays and detections.jsonl go (default demo_out)")
+
+    sim = commands.add_parser("sim", help="the simulated pick-and-place benchmark (MuJoCo)")
+    try:
+        from skelgrasp.sim.cli import add_arguments
+    except ImportError as err:
+        sim.set_defaults(sim_missing=str(err))
+    else:
+        add_arguments(sim)
+    return parser
+
+
+def sample_frames() -> list[Path]:
+    """The sample frame folders shipped with the package."""
+    root = Path(str(resources.files("skelgrasp") / "data" / "samples"))
+    return sorted(p for p in root.iterdir() if (p / "intrinsics.json").is_file())
+
+
+def _detect(args: argparse.Namespace) -> int:
+    if args.repeat < 1:
+        raise InputError(f"--repeat must be at least 1, got {args.repeat}")
+    config, gripper = _settings(args)
+    out = Path(args.out) if args.out else None
+    for _ in run_detect(_sources(args), args.strategy, config, gripper, out,
+                        Path(args.overlay) if args.overlay else None, args.repeat):
+        pass
+    return EXIT_OK
+
+
+def _demo(args: argparse.Namespace) -> int:
+    config, gripper = _settings(args)
+    out = Path(args.out)
+    sources = [FrameSource(label=str(p), folder=p) for p in sample_frames()]
+    out.mkdir(parents=True, exist_ok=True)
+    for record in run_detect(sources, args.strategy, config, gripper,
+                             out / "detections.jsonl", out, repeat=1):
+        grasp = record["grasp"]
+        where = (f"grasp at px ({grasp['center_px'][0]:.0f}, {grasp['center_px'][1]:.0f}), "
+                 f"angle {grasp['angle_rad']:+.2f} rad, z {grasp['position_m'][2]:.3f} m"
+                 if grasp else record["reason"])
+        print(f"{Path(record['frame']).name:>10}: {where}  "
+              f"({record['timings_ms']['total']:.1f} ms)")
+    print(f"overlays and detections.jsonl written to {out}/")
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "detect":
+            return _detect(args)
+        if args.command == "demo":
+            return _demo(args)
+        if getattr(args, "sim_missing", None):
+            raise InputError(f"the simulator needs the sim extra (pip install "
+                             f"'skelgrasp[sim]'): {args.sim_missing}")
+        from skelgrasp.sim.cli import run
+
+        return run(args)
+    except InputError as err:
+        print(f"skelgrasp: error: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    except OSError as err:
+        print(f"skelgrasp: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "),
+              file=sys.stderr)
+        return EXIT_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

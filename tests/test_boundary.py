@@ -1,0 +1,73 @@
+"""Step 1a: boundary score (eqs. 1-4) on known geometry."""
+
+import math
+
+import numpy as np
+
+from skelgrasp.cloud import organised_cloud
+from skelgrasp.steps.boundary import boundary_points, boundary_score, window_cells
+from skelgrasp.types import CameraIntrinsics
+
+
+def flat_disc(radius_m: float = 0.05, z: float = 0.8):
+    """A flat disc of points facing the camera, nothing around it."""
+    camera = CameraIntrinsics(200, 200, 525.0, 525.0, 99.5, 99.5)
+    ys, xs = np.mgrid[0:200, 0:200]
+    depth = np.full((200, 200), z)
+    rx, ry = (xs - camera.cx) * z / camera.fx, (ys - camera.cy) * z / camera.fy
+    depth[np.hypot(rx, ry) > radius_m] = 0.0
+    return camera, depth, np.hypot(rx, ry)
+
+
+def test_rim_scores_near_two_over_pi_and_interior_near_zero():
+    camera, depth, r = flat_disc()
+    points, _ = organised_cloud(depth, camera, stride=1)
+    cells = window_cells(0.02, 0.8, camera.fx, 1)
+    score = boundary_score(points, cells, radius_m=0.02)
+    rim = (r < 0.05) & (r > 0.05 - 0.0016)
+    interior = r < 0.05 - 0.025
+    # A half-disc neighbourhood scores 2/pi; the rim of a curved disc a little less.
+    assert abs(np.median(score[rim]) - 2 / math.pi) < 0.12
+    assert score[interior].max() < 0.02
+    assert score[depth == 0].max() == 0.0
+
+
+def test_boundary_points_mark_the_rim_only():
+    camera, depth, r = flat_disc()
+    points, pixels = organised_cloud(depth, camera, stride=2)
+    score, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 2)
+    rr = r[::2, ::2]
+    assert boundary.any()
+    # Boundary points sit within ~0.4 r_s of the rim, never in the middle.
+    assert rr[boundary].min() > 0.05 - 0.012
+    assert not boundary[rr < 0.03].any()
+
+
+def test_isolated_points_are_not_boundary_points():
+    camera = CameraIntrinsics(100, 100, 525.0, 525.0, 49.5, 49.5)
+    depth = np.zeros((100, 100))
+    depth[50, 50] = 0.8
+    depth[50, 52] = 0.8
+    points, pixels = organised_cloud(depth, camera)
+    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
+    assert not boundary.any()
+
+
+def test_step_edge_marks_the_upper_rim_and_the_lower_side():
+    # A 5 cm step: the top's rim and the floor beside it are both one-sided.
+    camera = CameraIntrinsics(160, 120, 525.0, 525.0, 79.5, 59.5)
+    depth = np.full((120, 160), 0.8)
+    depth[:, :80] = 0.75
+    points, pixels = organised_cloud(depth, camera)
+    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
+    cols = np.nonzero(boundary[60])[0]
+    assert cols.size > 0
+    assert cols.min() >= 70 and cols.max() <= 92
+    assert boundary[60, 79] and boundary[60, 80]
+
+
+def test_points_near_the_image_border_are_not_judged():
+    camera, depth, _ = flat_disc(radius_m=1.0)  # a plane filling the image
+    points, pixels = organised_cloud(depth, camera)
+    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
+    assert not boundary.any()

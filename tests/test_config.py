@@ -1,0 +1,54 @@
+"""Configuration: the paper's defaults, TOML files and overrides, with clear errors."""
+
+import pytest
+
+from skelgrasp.config import DetectorConfig, load_settings, parse_overrides
+from skelgrasp.errors import InputError
+from skelgrasp.types import WSG50
+
+
+def test_paper_defaults():
+    config, gripper = load_settings(None)
+    assert (config.radius_m, config.threshold, config.depth_threshold_m) == (0.02, 0.35, 0.03)
+    assert (gripper.max_opening_m, gripper.finger_thickness_m) == (0.10, 0.025)
+    assert gripper == WSG50
+
+
+def test_toml_overrides_detector_and_gripper(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[detector]\nradius_m = 0.03\nfill = "polygon"\nstride_px = 2\n'
+                    '[gripper]\nmax_opening_m = 0.085\n')
+    config, gripper = load_settings(path)
+    assert config.radius_m == 0.03 and config.fill == "polygon" and config.stride_px == 2
+    assert gripper.max_opening_m == 0.085 and gripper.finger_thickness_m == 0.025
+
+
+def test_overrides_from_the_command_line():
+    config = DetectorConfig().replace(**parse_overrides(["threshold=0.4", "fill=polygon"]))
+    assert config.threshold == 0.4 and config.fill == "polygon"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("radius_m = 0.0\n", "radius_m must be positive"),
+    ("radius = 1\n", "unknown parameter"),
+    ("threshold = 'high'\n", "threshold must be a number"),
+    ("stride_px = 1.5\n", "stride_px must be a number"),
+    ("fill = 'magic'\n", "fill must be"),
+    ("radius_m = \n", "not valid TOML"),
+    ("[gripper]\nmax_opening_m = -1\n", "gripper"),
+])
+def test_bad_files(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message):
+        load_settings(path)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        load_settings(tmp_path / "none.toml")
+
+
+def test_bad_override():
+    with pytest.raises(InputError, match="NAME=VALUE"):
+        parse_overrides(["radius_m"])

@@ -1,0 +1,49 @@
+"""Step 3: orientation by orthogonal regression of the local skeleton, rectangle size."""
+
+import math
+
+import numpy as np
+import pytest
+
+from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
+
+
+def line(angle, n=41):
+    t = np.arange(n) - n // 2
+    return np.stack([50 + t * math.cos(angle), 50 + t * math.sin(angle)], axis=1)
+
+
+@pytest.mark.parametrize("angle", [0.0, math.pi / 2, math.pi / 4, -math.pi / 4, 0.3, -1.2])
+def test_direction_of_straight_skeletons_including_axis_aligned(angle):
+    points = line(angle)
+    got = line_angles(points, points[20:21], radius_px=10)[0]
+    assert abs(fold_angle(got - angle)) < 1e-9
+
+
+def test_pixelated_diagonal():
+    points = np.array([(i, i) for i in range(30)], dtype=float)
+    assert abs(line_angles(points, points[15:16], 8)[0] - math.pi / 4) < 1e-9
+
+
+def test_local_fit_uses_only_the_circle():
+    # An L: near the end of one arm the other arm is out of the circle.
+    arm1 = np.array([(x, 10) for x in range(10, 60)], dtype=float)
+    arm2 = np.array([(10, y) for y in range(11, 60)], dtype=float)
+    points = np.concatenate([arm1, arm2])
+    got = line_angles(points, np.array([[50.0, 10.0], [10.0, 50.0]]), radius_px=8)
+    assert abs(got[0]) < 1e-9 and abs(got[1] - math.pi / 2) < 1e-9
+
+
+def test_single_point_is_isotropic():
+    assert line_angles(np.array([[5.0, 5.0]]), np.array([[5.0, 5.0]]), 10)[0] == 0.0
+
+
+def test_fold_angle_range():
+    values = fold_angle(np.array([-math.pi / 2, math.pi / 2, math.pi, 3.0, -3.0]))
+    assert np.all(values > -math.pi / 2) and np.all(values <= math.pi / 2 + 1e-12)
+    assert abs(values[0] - math.pi / 2) < 1e-12 and abs(values[2]) < 1e-12
+
+
+def test_wsg50_at_0_8_m_is_close_to_the_papers_80_by_20_px():
+    length, width = rectangle_size_px(0.10, 0.025, np.array([0.8]), 525.0)
+    assert length[0] == pytest.approx(65.625) and width[0] == pytest.approx(16.40625)

@@ -1,0 +1,57 @@
+"""Step 1c: object region by flood fill with the inversion rule, or polygon fill."""
+
+import numpy as np
+
+from skelgrasp.steps.region import object_region
+
+
+def square_loop(x0, y0, x1, y1, step=4):
+    top = [(x, y0) for x in range(x0, x1, step)]
+    right = [(x1, y) for y in range(y0, y1, step)]
+    bottom = [(x, y1) for x in range(x1, x0, -step)]
+    left = [(x0, y) for y in range(y1, y0, -step)]
+    return np.array(top + right + bottom + left)
+
+
+def test_flood_fill_from_an_inside_seed():
+    depth = np.full((100, 120), 0.75)
+    mask = object_region(square_loop(20, 30, 60, 70), depth, 0.75)
+    assert mask[50, 40] and not mask[10, 10]
+    assert abs(int(mask.sum()) - 41 * 41) < 5
+
+
+def test_seed_outside_the_object_inverts_the_mask():
+    # A C-shaped loop whose mean pixel lies in its opening, outside the object.
+    c_shape = np.array([(10, 10), (90, 10), (90, 30), (30, 30), (30, 70), (90, 70), (90, 90),
+                        (10, 90)])
+    depth = np.full((100, 100), 0.75)
+    seed = np.round(c_shape.mean(axis=0)).astype(int)
+    mask = object_region(c_shape, depth, 0.75, fill="flood")
+    assert not mask[seed[1], seed[0]]
+    assert mask[50, 20] and mask[20, 60] and mask[80, 60]
+    assert not mask[50, 60] and not mask[5, 5]
+
+
+def test_polygon_fill_agrees_on_a_convex_loop():
+    depth = np.full((100, 120), 0.75)
+    loop = square_loop(20, 30, 60, 70)
+    flood = object_region(loop, depth, 0.75, fill="flood")
+    polygon = object_region(loop, depth, 0.75, fill="polygon")
+    assert (flood ^ polygon).sum() <= 2
+
+
+def test_hole_deeper_than_the_rim_is_removed():
+    depth = np.full((100, 100), 0.74)
+    ys, xs = np.mgrid[0:100, 0:100]
+    hole = np.hypot(xs - 50, ys - 50) < 15
+    depth[hole] = 0.80  # the table seen through a ring
+    mask = object_region(square_loop(20, 20, 80, 80), depth, 0.74, hole_depth_m=0.03)
+    assert not mask[hole].any()
+    assert mask[25, 50] and mask[50, 25]
+
+
+def test_missing_depth_inside_is_kept():
+    depth = np.full((100, 100), 0.74)
+    depth[45:55, 45:55] = 0.0
+    mask = object_region(square_loop(20, 20, 80, 80), depth, 0.74)
+    assert mask[50, 50]

@@ -1,0 +1,38 @@
+"""Step 2: centroid and morphological skeleton."""
+
+import numpy as np
+
+from skelgrasp.steps.skeleton import centroid, skeleton
+
+
+def test_centroid_of_a_rectangle():
+    mask = np.zeros((50, 80), dtype=bool)
+    mask[10:21, 30:61] = True
+    assert centroid(mask) == (45.0, 15.0)
+
+
+def test_skeleton_of_a_bar_is_its_centre_line():
+    mask = np.zeros((60, 120), dtype=bool)
+    mask[20:31, 10:110] = True  # 11 px thick, centre row 25
+    skel = skeleton(mask)
+    ys, xs = np.nonzero(skel)
+    middle = (xs > 20) & (xs < 100)
+    assert middle.sum() > 50
+    assert np.all(ys[middle] == 25)
+    assert not (skel & ~mask).any()
+
+
+def test_skeleton_stays_inside_and_handles_empty_and_border_masks():
+    assert not skeleton(np.zeros((10, 10), dtype=bool)).any()
+    full = np.ones((30, 30), dtype=bool)
+    skel = skeleton(full)
+    assert skel.any() and skel[15, 15]
+
+
+def test_skeleton_of_an_l_shape_follows_both_arms():
+    mask = np.zeros((100, 100), dtype=bool)
+    mask[10:90, 10:25] = True
+    mask[75:90, 10:90] = True
+    ys, xs = np.nonzero(skeleton(mask))
+    assert ((xs > 15) & (xs < 20) & (ys < 60)).sum() > 20  # along the vertical arm
+    assert ((ys > 80) & (ys < 85) & (xs > 40)).sum() > 20  # along the horizontal arm

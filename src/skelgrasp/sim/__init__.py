@@ -1,0 +1,11 @@
+"""Simulated pick-and-place benchmark (MuJoCo) reproducing the paper's experiment (Section IV).
+
+Needs the ``sim`` extra (``pip install skelgrasp[sim]``) and ``MUJOCO_GL=egl`` for offscreen
+rendering. Modules, one concept each: :mod:`~skelgrasp.sim.objects` (meshes to physics
+objects), :mod:`~skelgrasp.sim.world` (the cell), :mod:`~skelgrasp.sim.camera` (RGB-D and
+segmentation), :mod:`~skelgrasp.sim.gripper` (motions), :mod:`~skelgrasp.sim.scenes`
+(isolated and clutter layouts), :mod:`~skelgrasp.sim.planner` (the planner interface),
+:mod:`~skelgrasp.sim.episode` (attempt, round and judge), :mod:`~skelgrasp.sim.benchmark`
+(rounds in a process pool), :mod:`~skelgrasp.sim.report` (JSON, CSV, markdown, plots) and
+:mod:`~skelgrasp.sim.cli` (the ``skelgrasp sim`` subcommand).
+"""

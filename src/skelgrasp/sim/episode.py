@@ -1,0 +1,293 @@
+"""One pick-and-place attempt and one round, by the paper's motion sequence, with the judge.
+
+Attempt: view -> detect -> move above the grasp at a fixed height -> descend -> close ->
+lift vertically -> hold -> move to the tote -> open -> back to the view pose.
+
+The judge: an attempt succeeds when the object lifted between the fingers stays there through
+the lift and a 2 s hold and lands in the tote. Otherwise the attempt records one of
+:data:`FAILURES`. A round repeats attempts until the table is clear, the planner finds no
+grasp, or 3 attempts in a row fail.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from skelgrasp.sim.camera import Camera, Frame
+from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
+from skelgrasp.sim.planner import Planner
+from skelgrasp.sim.scenes import settle
+from skelgrasp.sim.world import World
+from skelgrasp.types import GraspPose
+
+SUCCESS = "success"
+FAILURES = ("no_grasp", "empty_close", "slip", "collision", "dropped_transfer")
+"""Failure reasons: no grasp found, closed on nothing, slipped during lift or hold, collided
+on the way down, dropped on the way to the tote (or missed it)."""
+
+
+@dataclass(frozen=True)
+class MotionParams:
+    """The fixed parts of the motion sequence (metres, seconds, m/s)."""
+
+    approach_height_m: float = 0.25
+    """Height above the table of the intermediate point above the grasp, and of the lift."""
+    grasp_depth_m: float = 0.035
+    """How far below the detected surface point the fingertips go."""
+    table_clearance_m: float = 0.004
+    """The fingertips never go lower than this above the table."""
+    free_speed: float = 0.8
+    descent_speed: float = 0.25
+    lift_speed: float = 0.25
+    transfer_speed: float = 0.5
+    hold_s: float = 2.0
+    max_consecutive_failures: int = 3
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """The record of one attempt (positions in the world frame, metres and radians)."""
+
+    index: int
+    outcome: str
+    """``"success"`` or one of :data:`FAILURES`."""
+    object: str
+    """Name of the object the grasp was on (``""`` when no grasp was found)."""
+    latency_ms: float
+    sim_time_s: float
+    wall_time_s: float
+    grasp_xyz_m: tuple[float, float, float] | None
+    grasp_yaw_rad: float | None
+    opening_m: float | None
+    """Opening the planner asked for."""
+    closed_opening_m: float | None
+    """Opening measured after closing."""
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class FrameRecord:
+    """The frame an attempt was planned on, with the planner's pose (for ``--save-frames``)."""
+
+    index: int
+    frame: Frame
+    pose: GraspPose | None
+
+
+@dataclass(frozen=True)
+class RoundOutcome:
+    """What a round did: its attempts, how many objects it had and cleared, and its end."""
+
+    attempts: tuple[Attempt, ...]
+    objects: tuple[str, ...]
+    cleared: tuple[str, ...]
+    end: str
+    """``"cleared"``, ``"no_grasp"``, ``"failures"``, ``"attempt_limit"`` or ``"invalid: ..."``."""
+
+
+def pose_to_world(pose: GraspPose, T_world_camera: np.ndarray) -> tuple[np.ndarray, float]:
+    """The grasp point (m) and the closing direction's yaw (rad, folded into (-pi/2, pi/2])."""
+    p = T_world_camera @ np.array([*pose.position_m, 1.0])
+    closing = T_world_camera[:3, :3] @ pose.rotation[:, 0]
+    yaw = math.atan2(closing[1], closing[0])
+    # A two-finger grasp is the same after a half turn: take the smaller rotation.
+    if yaw > math.pi / 2:
+        yaw -= math.pi
+    elif yaw <= -math.pi / 2:
+        yaw += math.pi
+    return p[:3], yaw
+
+
+def world_grasp_pose(
+    point_m: np.ndarray, yaw_rad: float, opening_m: float, T_world_camera: np.ndarray,
+    object_width_m: float = 0.0,
+) -> GraspPose:
+    """The camera-frame :class:`GraspPose` of a top-down grasp at a world point and yaw.
+
+    The inverse of :func:`pose_to_world` for a camera looking straight down; scripted
+    planners (and the tests) use it to grasp from ground truth.
+    """
+    T_camera_world = np.linalg.inv(T_world_camera)
+    p = T_camera_world @ np.array([*point_m, 1.0])
+    closing = T_camera_world[:3, :3] @ np.array([math.cos(yaw_rad), math.sin(yaw_rad), 0.0])
+    angle = math.atan2(closing[1], closing[0])  # rotation about the camera's z
+    quat = (0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2))
+    if quat[3] < 0:
+        quat = tuple(-q for q in quat)
+    return GraspPose(tuple(float(v) for v in p[:3]), quat, opening_m, object_width_m)
+
+
+def _project(world: World, point: np.ndarray) -> tuple[int, int] | None:
+    """Pixel ``(x, y)`` of a world point in the view camera, or None if outside the image."""
+    cam = np.linalg.inv(world.layout.T_world_camera) @ np.array([*point, 1.0])
+    if cam[2] <= 0:
+        return None
+    c = world.camera
+    x, y = round(c.fx * cam[0] / cam[2] + c.cx), round(c.fy * cam[1] / cam[2] + c.cy)
+    return (x, y) if 0 <= x < c.width and 0 <= y < c.height else None
+
+
+class Episode:
+    """Runs attempts in one world with one planner; ``frames`` collects frames if asked to."""
+
+    def __init__(
+        self,
+        world: World,
+        planner: Planner,
+        camera: Camera,
+        motion: MotionParams | None = None,
+        keep_frames: bool = False,
+        on_frame: Callable[[FrameRecord], None] | None = None,
+    ) -> None:
+        self.world = world
+        self.planner = planner
+        self.camera = camera
+        self.motion = motion or MotionParams()
+        self.driver = GripperDriver(world)
+        self.keep_frames = keep_frames
+        self.on_frame = on_frame
+        self.cleared: list[int] = []
+        self._obstacles = {world.model.body("table").id, world.model.body("tote").id,
+                           *world.object_bodies}
+
+    # ---------------------------------------------------------------------------- helpers
+    def remaining(self) -> list[int]:
+        """Objects still on the table; objects that fell off it are parked and forgotten."""
+        left = []
+        for i in range(len(self.world.objects)):
+            if i in self.cleared:
+                continue
+            if self.world.on_table(i):
+                left.append(i)
+            elif self.world.object_pose(i)[0][2] < -0.1:
+                self.world.park(i)
+        return left
+
+    def _held(self) -> set[int]:
+        """Objects touching both fingers."""
+        touching: dict[int, set[int]] = {}
+        for finger, other, _ in self.world.contacts_with(set(self.world.finger_bodies)):
+            if other in self.world.body_object:
+                touching.setdefault(self.world.body_object[other], set()).add(finger)
+        return {i for i, fingers in touching.items() if len(fingers) == 2}
+
+    def _target(self, frame: Frame, grasp_xyz: np.ndarray) -> int | None:
+        """The object under the grasp point (segmentation), else the nearest one on the table."""
+        pixel = _project(self.world, grasp_xyz)
+        if pixel is not None and frame.segmentation[pixel[1], pixel[0]] >= 0:
+            return int(frame.segmentation[pixel[1], pixel[0]])
+        left = self.remaining()
+        if not left:
+            return None
+        dist = [np.linalg.norm(self.world.object_pose(i)[0][:2] - grasp_xyz[:2]) for i in left]
+        return left[int(np.argmin(dist))]
+
+    def _go_home(self) -> None:
+        """Open, rise clear of the table, return to the view pose and let the scene settle."""
+        m, tcp = self.motion, self.world.tcp
+        self.driver.set_opening(self.world.gripper.max_opening_m, speed=0.4)
+        if tcp[2] < m.approach_height_m:
+            self.driver.move((tcp[0], tcp[1], m.approach_height_m), speed=m.lift_speed)
+        self.driver.move(self.world.layout.home_m, 0.0, speed=m.free_speed, settle_s=0.0)
+        settle(self.driver, self.remaining(), max_s=1.0)
+
+    # ---------------------------------------------------------------------------- attempt
+    def attempt(self, index: int, rng: np.random.Generator) -> Attempt:
+        """One attempt from the view pose back to the view pose."""
+        world, m = self.world, self.motion
+        wall0, sim0 = time.perf_counter(), world.data.time
+        frame = self.camera.capture(rng)
+        t0 = time.perf_counter()
+        pose = self.planner(frame.depth_m, frame.rgb, world.camera)
+        latency_ms = (time.perf_counter() - t0) * 1e3
+        if self.keep_frames and self.on_frame is not None:
+            self.on_frame(FrameRecord(index, frame, pose))
+
+        def record(outcome: str, name: str = "", detail: str = "", **grasp) -> Attempt:
+            return Attempt(index, outcome, name, latency_ms, world.data.time - sim0,
+                           time.perf_counter() - wall0, detail=detail, **grasp)
+
+        if pose is None:
+            return record("no_grasp", grasp_xyz_m=None, grasp_yaw_rad=None, opening_m=None,
+                          closed_opening_m=None)
+        point, yaw = pose_to_world(pose, world.layout.T_world_camera)
+        target = self._target(frame, point)
+        name = world.objects[target].name if target is not None else ""
+        tip_z = max(point[2] - m.grasp_depth_m, m.table_clearance_m)
+        opening = float(np.clip(pose.opening_m, 0.0, world.gripper.max_opening_m))
+        grasp = dict(grasp_xyz_m=tuple(float(v) for v in point), grasp_yaw_rad=float(yaw),
+                     opening_m=opening)
+
+        self.driver.set_opening(opening, speed=0.4)
+        self.driver.move((point[0], point[1], m.approach_height_m), yaw, speed=m.free_speed)
+        hit: MoveResult = self.driver.move((point[0], point[1], tip_z), yaw,
+                                           speed=m.descent_speed, watch=self._obstacles)
+        if hit.blocked:
+            what = world.model.body(hit.blocked_by).name
+            self._go_home()
+            return record("collision", name, f"pressed {what} with {hit.contact_force_n:.0f} N",
+                          closed_opening_m=None, **grasp)
+
+        closed = self.driver.close()
+        grasp["closed_opening_m"] = closed
+        held = self._held()
+        if not held:
+            self._go_home()
+            return record("empty_close", name, **grasp)
+        if target not in held:
+            # The fingers caught another object than the one under the grasp point.
+            target = min(held)
+            name = world.objects[target].name
+        lift_from = world.object_pose(target)[0][2]
+        self.driver.move((point[0], point[1], m.approach_height_m), yaw, speed=m.lift_speed)
+        self.driver.step(m.hold_s)
+        lifted = world.object_pose(target)[0][2] - lift_from
+        if target not in self._held() or lifted < 0.5 * (m.approach_height_m - tip_z):
+            self._go_home()
+            return record("slip", name, f"lifted {lifted:.3f} m", **grasp)
+
+        tx, ty = world.layout.tote_centre_m
+        self.driver.move((tx, ty, m.approach_height_m), 0.0, speed=m.transfer_speed)
+        carried = target in self._held()
+        self.driver.set_opening(world.gripper.max_opening_m, speed=0.4)
+        self.driver.step(0.6)
+        for i in range(len(world.objects)):  # anything that came along and landed counts
+            if i not in self.cleared and world.in_tote(i):
+                self.cleared.append(i)
+                world.park(i)
+        success = target in self.cleared
+        self._go_home()
+        if success:
+            return record(SUCCESS, name, **grasp)
+        detail = "fell on the way" if not carried else "landed outside the tote"
+        return record("dropped_transfer", name, detail, **grasp)
+
+    # ------------------------------------------------------------------------------ round
+    def run(self, rng: np.random.Generator, max_attempts: int) -> tuple[list[Attempt], str]:
+        """Attempts until the table is clear, no grasp, 3 failures in a row or the limit.
+
+        Returns the attempts and how the round ended; a physics blow-up ends it as
+        ``"invalid: ..."`` (the attempts before it are kept for the record).
+        """
+        attempts: list[Attempt] = []
+        failures = 0
+        while True:
+            if not self.remaining():
+                return attempts, "cleared"
+            if len(attempts) >= max_attempts:
+                return attempts, "attempt_limit"
+            try:
+                attempt = self.attempt(len(attempts), np.random.default_rng(rng.integers(2**63)))
+            except PhysicsBlowup as exc:
+                return attempts, f"invalid: {exc}"
+            attempts.append(attempt)
+            if attempt.outcome == "no_grasp":
+                return attempts, "no_grasp"
+            failures = 0 if attempt.outcome == SUCCESS else failures + 1
+            if failures >= self.motion.max_consecutive_failures:
+                return attempts, "failures"

@@ -1,0 +1,62 @@
+"""The grasp planner as the simulator sees it: a plain callable from an RGB-D frame to a pose.
+
+Any callable with the :data:`Planner` signature plugs into the benchmark: the three built-in
+strategies through :class:`DetectorPlanner`, or a peer detector. A planner used with several
+worker processes must be picklable (a module-level function or a class instance).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from skelgrasp.types import WSG50, CameraIntrinsics, Detection, GraspPose, GripperSpec
+
+Planner = Callable[[np.ndarray, np.ndarray | None, CameraIntrinsics], GraspPose | None]
+"""``planner(depth_m, rgb, intrinsics) -> GraspPose | None``: depth ``H x W`` float metres
+(0 or NaN = missing), rgb ``H x W x 3`` uint8 or None; the pose is in the camera frame."""
+
+STRATEGIES = ("skeleton", "centroid", "major_axis")
+
+
+class DetectorPlanner:
+    """A :data:`Planner` backed by :class:`skelgrasp.GraspDetector` with one strategy.
+
+    The detector is built on the first call (for the intrinsics it is given) and kept;
+    :attr:`last_detection` holds the last result, for overlays and failure analysis.
+    """
+
+    def __init__(self, strategy: str, gripper: GripperSpec = WSG50) -> None:
+        self.strategy = strategy
+        self.gripper = gripper
+        self._detector = None
+        self._camera: CameraIntrinsics | None = None
+        self.last_detection: Detection | None = None
+
+    def __call__(
+        self, depth: np.ndarray, rgb: np.ndarray | None, camera: CameraIntrinsics
+    ) -> GraspPose | None:
+        if self._detector is None or camera != self._camera:
+            from skelgrasp import DetectorConfig, GraspDetector
+
+            self._detector = GraspDetector(camera, gripper=self.gripper, config=DetectorConfig(),
+                                           strategy=self.strategy)
+            self._camera = camera
+        self.last_detection = self._detector.detect(depth, rgb)
+        grasp = self.last_detection.grasp
+        return None if grasp is None else grasp.pose
+
+    def __getstate__(self) -> dict:
+        # The detector is rebuilt in each worker; only the recipe travels.
+        return {"strategy": self.strategy, "gripper": self.gripper}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["strategy"], state["gripper"])
+
+
+def make_planner(strategy: str, gripper: GripperSpec = WSG50) -> Planner:
+    """The planner of a built-in strategy name (one of :data:`STRATEGIES`)."""
+    if strategy not in STRATEGIES:
+        raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
+    return DetectorPlanner(strategy, gripper)

@@ -1,0 +1,87 @@
+"""Scene generation: the paper's two scenarios, ``isolated`` and ``clutter``.
+
+``isolated`` places the objects apart, each out of the others' gripper reach; ``clutter``
+drops them one after another into a small area so that they pile up, then lets them settle.
+Everything is drawn from the given generator, so a seed fixes the scene.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skelgrasp.sim.gripper import GripperDriver
+from skelgrasp.sim.world import World
+
+SCENARIOS = ("isolated", "clutter")
+CLUTTER_HALF_M = 0.10
+"""Half side of the square the clutter pile is dropped into (m)."""
+
+
+def _random_quat(rng: np.random.Generator) -> np.ndarray:
+    """Uniform random orientation ``(w, x, y, z)`` (Shoemake)."""
+    u1, u2, u3 = rng.random(3)
+    a, b = np.sqrt(1 - u1), np.sqrt(u1)
+    q = np.array([b * np.cos(2 * np.pi * u3), a * np.sin(2 * np.pi * u2),
+                  a * np.cos(2 * np.pi * u2), b * np.sin(2 * np.pi * u3)])
+    return q if q[0] >= 0 else -q
+
+
+def settle(driver: GripperDriver, indices: list[int], max_s: float = 2.0) -> None:
+    """Step until the objects ``indices`` rest (every speed under 5 mm/s) or ``max_s`` passes."""
+    world = driver.world
+    elapsed = 0.0
+    while elapsed < max_s:
+        driver.step(0.1)
+        elapsed += 0.1
+        if all(world.object_speed(i) < 0.005 for i in indices):
+            return
+
+
+def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float) -> list[int]:
+    """Place every object of the world apart; returns the indices that found room.
+
+    Objects are bounded by spheres of half their largest extent; two spheres keep at least
+    ``gap_m`` (the gripper's reach: half the opening plus a finger) between them.
+    """
+    world = driver.world
+    hx, hy = world.layout.workspace_half_m
+    placed: list[tuple[np.ndarray, float]] = []
+    indices: list[int] = []
+    for i, obj in enumerate(world.objects):
+        radius = float(obj.extents_m.max()) / 2
+        for _ in range(200):
+            xy = rng.uniform([-hx + radius, -hy + radius], [hx - radius, hy - radius])
+            if all(np.linalg.norm(xy - p) >= radius + r + gap_m for p, r in placed):
+                break
+        else:
+            continue
+        placed.append((xy, radius))
+        indices.append(i)
+        quat = _random_quat(rng)
+        world.set_object_pose(i, np.array([*xy, radius + 0.005]), quat)
+    settle(driver, indices)
+    return indices
+
+
+def place_clutter(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
+    """Drop every object into a small square, one after another, into a pile."""
+    world = driver.world
+    indices = list(range(len(world.objects)))
+    for i in indices:
+        radius = float(world.objects[i].extents_m.max()) / 2
+        top = max([world.object_pose(j)[0][2] for j in indices[:i]] + [0.0])
+        xy = rng.uniform(-CLUTTER_HALF_M, CLUTTER_HALF_M, size=2)
+        world.set_object_pose(i, np.array([*xy, top + radius + 0.08]), _random_quat(rng))
+        driver.step(0.25)
+    settle(driver, indices, max_s=3.0)
+    return indices
+
+
+def place(driver: GripperDriver, scenario: str, rng: np.random.Generator) -> list[int]:
+    """Lay out the world's objects for ``scenario``; returns the indices of placed objects."""
+    if scenario == "isolated":
+        gripper = driver.world.gripper
+        return place_isolated(driver, rng, gripper.max_opening_m / 2 + gripper.finger_thickness_m)
+    if scenario == "clutter":
+        return place_clutter(driver, rng)
+    raise ValueError(f"unknown scenario {scenario!r}; choose from {', '.join(SCENARIOS)}")

@@ -1,0 +1,318 @@
+"""The simulated work cell in MuJoCo: table, tote, view camera, WSG-50-like gripper, objects.
+
+World frame: z up, origin on the table top at the centre of the workspace, lengths in metres.
+The camera hangs at the view pose, ``camera_height_m`` above the origin, looking straight down
+with image x along world +x and image y along world -y, so that
+
+    T_world_camera = [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, h], [0, 0, 0, 1]].
+
+The gripper is a body driven by position servos along world x, y, z and about z (yaw); its
+frame (the tool centre point) sits between the fingertips, +x is the closing direction. Each
+finger is a slide joint with its own force-limited servo. Physics settings are the ones that
+gave stable grasps on this machine (DESIGN.md section 3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from skelgrasp.sim.objects import ObjectModel
+from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
+
+
+@dataclass(frozen=True)
+class CellLayout:
+    """Where things are in the cell (metres, world frame)."""
+
+    camera_height_m: float = 0.8
+    table_half_m: tuple[float, float] = (0.6, 0.45)
+    workspace_half_m: tuple[float, float] = (0.30, 0.22)
+    """Objects are placed inside this rectangle: well inside the camera's view at table height."""
+    tote_centre_m: tuple[float, float] = (0.0, 0.75)
+    tote_inner_half_m: float = 0.15
+    tote_wall_height_m: float = 0.12
+    floor_z_m: float = -0.6
+    """The floor under the table catches what falls off."""
+    parking_m: tuple[float, float] = (3.0, 3.0)
+    """Placed objects are parked in a row on the floor, far from the cell, from here on."""
+
+    @property
+    def home_m(self) -> tuple[float, float, float]:
+        """The gripper's view pose: just above the camera, out of its sight."""
+        return (0.0, 0.0, self.camera_height_m + 0.1)
+
+    @property
+    def T_world_camera(self) -> np.ndarray:
+        """4 x 4 pose of the (OpenCV-convention) camera frame in the world frame."""
+        return np.array([[1.0, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, self.camera_height_m],
+                         [0, 0, 0, 1]])
+
+
+_GRIPPER_MASS_KG = 0.6
+_PAD_M = 0.012
+"""Finger pad thickness along the closing axis."""
+_SERVO_KP = 20000.0
+_YAW_KP = 400.0
+_FINGER_KP = 8000.0
+
+_BASE_XML = """
+<mujoco model="skelgrasp_cell">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
+  <visual>
+    <global offwidth="{w}" offheight="{h}"/>
+    <quality shadowsize="0"/>
+    <map znear="0.01" zfar="50"/>
+  </visual>
+  <default>
+    <geom condim="4" friction="1 0.005 0.0001" solref="0.004 1"/>
+  </default>
+  <worldbody>
+    <light pos="0 0 2.5" dir="0 0 -1" directional="true" castshadow="false"/>
+    <geom name="floor" type="plane" pos="0 0 {floor_z}" size="6 6 0.1" rgba="0.3 0.3 0.3 1"/>
+    <body name="table">
+      <geom name="table" type="box" pos="0 0 -0.02" size="{tx} {ty} 0.02" rgba="0.72 0.6 0.45 1"/>
+      <geom type="box" pos="0 0 {leg_z}" size="0.05 0.05 {leg_h}" rgba="0.4 0.3 0.2 1"/>
+    </body>
+    <body name="tote" pos="{tote_x} {tote_y} 0">
+      <geom name="tote_bottom" type="box" pos="0 0 -0.01" size="{ti} {ti} 0.01" rgba="0.2 0.35 0.6 1"/>
+      <geom type="box" pos="{tw} 0 {wz}" size="0.01 {ti} {wz}" rgba="0.2 0.35 0.6 1"/>
+      <geom type="box" pos="-{tw} 0 {wz}" size="0.01 {ti} {wz}" rgba="0.2 0.35 0.6 1"/>
+      <geom type="box" pos="0 {tw} {wz}" size="{ti} 0.01 {wz}" rgba="0.2 0.35 0.6 1"/>
+      <geom type="box" pos="0 -{tw} {wz}" size="{ti} 0.01 {wz}" rgba="0.2 0.35 0.6 1"/>
+    </body>
+    <camera name="view" pos="0 0 {cam_z}" xyaxes="1 0 0 0 1 0"/>
+    <body name="gripper" gravcomp="1">
+      <joint name="gx" type="slide" axis="1 0 0" damping="400" armature="1"/>
+      <joint name="gy" type="slide" axis="0 1 0" damping="400" armature="1"/>
+      <joint name="gz" type="slide" axis="0 0 1" damping="400" armature="1"/>
+      <joint name="gyaw" type="hinge" axis="0 0 1" damping="20" armature="0.1"/>
+      <geom name="palm" type="box" pos="0 0 {palm_z}" size="{palm_x} 0.035 0.025"
+            mass="{palm_mass}" rgba="0.25 0.25 0.28 1"/>
+      <body name="finger_a" gravcomp="1">
+        <joint name="finger_a" type="slide" axis="1 0 0" range="0 {half_open}" damping="60"
+               armature="0.05"/>
+        <geom name="finger_a" type="box" pos="{pad} 0 {fz}" size="{pad} {fy} {fz}" mass="0.05"
+              friction="1.2 0.01 0.0002" rgba="0.8 0.8 0.82 1"/>
+      </body>
+      <body name="finger_b" gravcomp="1">
+        <joint name="finger_b" type="slide" axis="-1 0 0" range="0 {half_open}" damping="60"
+               armature="0.05"/>
+        <geom name="finger_b" type="box" pos="-{pad} 0 {fz}" size="{pad} {fy} {fz}" mass="0.05"
+              friction="1.2 0.01 0.0002" rgba="0.8 0.8 0.82 1"/>
+      </body>
+    </body>
+  </worldbody>
+  <contact>
+    <exclude body1="finger_a" body2="finger_b"/>
+    <exclude body1="gripper" body2="finger_a"/>
+    <exclude body1="gripper" body2="finger_b"/>
+  </contact>
+  <actuator>
+    <position name="gx" joint="gx" kp="{kp}" forcerange="-300 300"/>
+    <position name="gy" joint="gy" kp="{kp}" forcerange="-300 300"/>
+    <position name="gz" joint="gz" kp="{kp}" forcerange="-300 300"/>
+    <position name="gyaw" joint="gyaw" kp="{yaw_kp}" forcerange="-30 30"/>
+    <position name="finger_a" joint="finger_a" kp="{finger_kp}" ctrlrange="-0.006 {half_open}"
+              forcerange="-{force} {force}"/>
+    <position name="finger_b" joint="finger_b" kp="{finger_kp}" ctrlrange="-0.006 {half_open}"
+              forcerange="-{force} {force}"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def _camera_xml_fields(spec: mujoco.MjSpec, camera: CameraIntrinsics) -> None:
+    """Give the view camera the pinhole intrinsics (pixels) of ``camera``."""
+    cam = spec.camera("view")
+    cam.resolution = [camera.width, camera.height]
+    cam.focal_pixel = [camera.fx, camera.fy]
+    # MuJoCo's principal point is an offset from the image centre, which in the pixel-centre
+    # convention of skelgrasp.types lies at ((W - 1) / 2, (H - 1) / 2). MuJoCo's image y runs
+    # up, ours down.
+    cam.principal_pixel = [camera.cx - (camera.width - 1) / 2, (camera.height - 1) / 2 - camera.cy]
+    cam.sensor_size = [camera.width, camera.height]  # any non-zero size enables the intrinsics
+
+
+def _add_object(spec: mujoco.MjSpec, index: int, obj: ObjectModel, pos: np.ndarray) -> None:
+    body = spec.worldbody.add_body(name=f"obj{index}", pos=pos.tolist())
+    body.add_freejoint(name=f"obj{index}")
+    volume = sum(_convex_volume(p.vertices) for p in obj.collision)
+    density = obj.mass_kg / max(volume, 1e-9)
+    for k, part in enumerate(obj.collision):
+        mesh = spec.add_mesh(name=f"obj{index}_c{k}")
+        mesh.uservert = part.vertices.astype(np.float32).ravel().tolist()
+        body.add_geom(name=f"obj{index}_c{k}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                      meshname=mesh.name, density=density, group=3,
+                      friction=[obj.friction, 0.005, 0.0001], rgba=[0, 0, 0, 0])
+    for k, part in enumerate(obj.visual):
+        mesh = spec.add_mesh(name=f"obj{index}_v{k}")
+        mesh.uservert = part.vertices.astype(np.float32).ravel().tolist()
+        mesh.userface = part.faces.astype(np.int32).ravel().tolist()
+        body.add_geom(name=f"obj{index}_v{k}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                      meshname=mesh.name, contype=0, conaffinity=0, density=0, group=1,
+                      rgba=list(obj.rgba))
+
+
+def _convex_volume(vertices: np.ndarray) -> float:
+    from scipy.spatial import ConvexHull
+
+    return float(ConvexHull(vertices).volume)
+
+
+@dataclass
+class World:
+    """A compiled cell: model, data and the ids the episode needs.
+
+    Object ``i`` is body ``obj{i}`` with a free joint; :attr:`object_bodies` lists their body
+    ids in order, so a segmentation id maps back to an object by position in that list.
+    """
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    objects: tuple[ObjectModel, ...]
+    layout: CellLayout
+    gripper: GripperSpec
+    camera: CameraIntrinsics
+
+    def __post_init__(self) -> None:
+        m = self.model
+        self.object_bodies = [m.body(f"obj{i}").id for i in range(len(self.objects))]
+        self._qpos_adr = [m.jnt_qposadr[m.body_jntadr[b]] for b in self.object_bodies]
+        self._dof_adr = [m.jnt_dofadr[m.body_jntadr[b]] for b in self.object_bodies]
+        self.arm_qpos = [m.jnt_qposadr[m.joint(n).id] for n in ("gx", "gy", "gz", "gyaw")]
+        self.finger_qpos = [m.jnt_qposadr[m.joint(n).id] for n in ("finger_a", "finger_b")]
+        self.finger_bodies = (m.body("finger_a").id, m.body("finger_b").id)
+        self.gripper_bodies = {m.body("gripper").id, *self.finger_bodies}
+        self.body_object = {b: i for i, b in enumerate(self.object_bodies)}
+
+    # --------------------------------------------------------------------- object state
+    def object_pose(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Position (m) and orientation quaternion ``(w, x, y, z)`` of object ``i``."""
+        adr = self._qpos_adr[i]
+        return self.data.qpos[adr:adr + 3].copy(), self.data.qpos[adr + 3:adr + 7].copy()
+
+    def set_object_pose(self, i: int, pos: np.ndarray, quat_wxyz: np.ndarray) -> None:
+        """Teleport object ``i`` at rest (velocities zeroed)."""
+        adr, dof = self._qpos_adr[i], self._dof_adr[i]
+        self.data.qpos[adr:adr + 3] = pos
+        self.data.qpos[adr + 3:adr + 7] = quat_wxyz
+        self.data.qvel[dof:dof + 6] = 0.0
+
+    def object_speed(self, i: int) -> float:
+        """Linear speed of object ``i`` (m/s)."""
+        dof = self._dof_adr[i]
+        return float(np.linalg.norm(self.data.qvel[dof:dof + 3]))
+
+    def park(self, i: int) -> None:
+        """Move object ``i`` out of the cell for good (after it was placed in the tote)."""
+        x, y = self.layout.parking_m
+        pos = np.array([x + 0.35 * i, y, self.layout.floor_z_m + 0.15])
+        self.set_object_pose(i, pos, np.array([1.0, 0, 0, 0]))
+
+    def on_table(self, i: int) -> bool:
+        """Whether object ``i`` rests on the table inside the camera's workspace."""
+        pos, _ = self.object_pose(i)
+        hx, hy = self.layout.table_half_m
+        return bool(abs(pos[0]) < hx and abs(pos[1]) < hy and -0.02 < pos[2] < 0.3)
+
+    def in_tote(self, i: int) -> bool:
+        """Whether object ``i`` lies inside the tote."""
+        pos, _ = self.object_pose(i)
+        tx, ty = self.layout.tote_centre_m
+        half = self.layout.tote_inner_half_m
+        return bool(abs(pos[0] - tx) < half and abs(pos[1] - ty) < half
+                    and pos[2] < self.layout.tote_wall_height_m)
+
+    # ------------------------------------------------------------------------- gripper
+    @property
+    def tcp(self) -> np.ndarray:
+        """Gripper tool centre point (x, y, z, yaw), metres and radians."""
+        return self.data.qpos[self.arm_qpos].copy()
+
+    @property
+    def opening_m(self) -> float:
+        """Distance between the finger pads (m)."""
+        return float(self.data.qpos[self.finger_qpos].sum())
+
+    def set_gripper(self, tcp: np.ndarray, opening_m: float) -> None:
+        """Teleport the gripper (and its servo targets) to ``tcp`` with the given opening."""
+        self.data.qpos[self.arm_qpos] = tcp
+        self.data.qvel[[self.model.jnt_dofadr[self.model.joint(n).id]
+                        for n in ("gx", "gy", "gz", "gyaw")]] = 0.0
+        self.data.qpos[self.finger_qpos] = opening_m / 2
+        self.data.ctrl[:4] = tcp
+        self.data.ctrl[4:6] = opening_m / 2
+
+    def contacts_with(self, bodies: set[int]) -> list[tuple[int, int, float]]:
+        """Active contacts touching ``bodies``: ``(body in bodies, other body, normal force N)``."""
+        m, d = self.model, self.data
+        found = []
+        force = np.zeros(6)
+        for k in range(d.ncon):
+            c = d.contact[k]
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            if b1 in bodies or b2 in bodies:
+                mujoco.mj_contactForce(m, d, k, force)
+                mine, other = (b1, b2) if b1 in bodies else (b2, b1)
+                found.append((int(mine), int(other), float(abs(force[0]))))
+        return found
+
+    def unstable(self) -> bool:
+        """Whether the physics has blown up: non-finite state or absurd velocities."""
+        d = self.data
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            return True
+        for dof in self._dof_adr:
+            if np.abs(d.qvel[dof:dof + 3]).max() > 20.0 or np.abs(d.qvel[dof + 3:dof + 6]).max() > 1e3:
+                return True
+        return bool(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0)
+
+
+def build_world(
+    objects: tuple[ObjectModel, ...] | list[ObjectModel],
+    gripper: GripperSpec = WSG50,
+    camera: CameraIntrinsics = KINECT_V1,
+    layout: CellLayout | None = None,
+) -> World:
+    """Compile a cell with ``objects`` (all parked until a scene places them).
+
+    The gripper's fingers are ``gripper.finger_thickness_m`` wide across the closing axis and
+    ``gripper.finger_length_m`` long, open up to ``gripper.max_opening_m`` and close with at
+    most ``gripper.grip_force_n`` per finger.
+    """
+    layout = layout or CellLayout()
+    half_open = gripper.max_opening_m / 2
+    leg_h = (-0.04 - layout.floor_z_m) / 2
+    xml = _BASE_XML.format(
+        w=camera.width, h=camera.height, floor_z=layout.floor_z_m,
+        tx=layout.table_half_m[0], ty=layout.table_half_m[1],
+        leg_z=-0.04 - leg_h, leg_h=leg_h,
+        tote_x=layout.tote_centre_m[0], tote_y=layout.tote_centre_m[1],
+        ti=layout.tote_inner_half_m, tw=layout.tote_inner_half_m + 0.01,
+        wz=layout.tote_wall_height_m / 2, cam_z=layout.camera_height_m,
+        palm_z=gripper.finger_length_m + 0.025, palm_x=half_open + 2 * _PAD_M + 0.01,
+        palm_mass=_GRIPPER_MASS_KG, half_open=half_open, pad=_PAD_M / 2,
+        fy=gripper.finger_thickness_m / 2, fz=gripper.finger_length_m / 2,
+        kp=_SERVO_KP, yaw_kp=_YAW_KP, finger_kp=_FINGER_KP, force=gripper.grip_force_n,
+    )
+    spec = mujoco.MjSpec.from_string(xml)
+    _camera_xml_fields(spec, camera)
+    for i, obj in enumerate(objects):
+        x, y = layout.parking_m
+        _add_object(spec, i, obj, np.array([x + 0.35 * i, y, layout.floor_z_m + 0.15]))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    world = World(model, data, tuple(objects), layout, gripper, camera)
+    world.set_gripper(np.array([*layout.home_m, 0.0]), gripper.max_opening_m)
+    mujoco.mj_forward(model, data)
+    return world
+
+
+def yaw_quat(yaw: float) -> np.ndarray:
+    """Quaternion ``(w, x, y, z)`` of a rotation by ``yaw`` radians about world z."""
+    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])

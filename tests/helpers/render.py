@@ -1,0 +1,536 @@
+"""Exact ray casting of tabletop test scenes: depth, RGB, labels and the ground truth.
+
+A pinhole camera (default :data:`skelgrasp.types.KINECT_V1`) at the origin looks straight
+down, along +z of the camera frame (x right, y down, z forward, metres; see
+``skelgrasp.types``), at a table: the plane ``z = table_z`` (0.80 m by default). Primitives
+stand on the table, each posed by the camera-frame ``(x, y)`` of its centre, a ``yaw`` (radians,
+from +x toward +y, the image-angle convention of ``skelgrasp.types``) and a ``base``, the
+height of its bottom above the table (metres; > 0 to stack it on something).
+
+Every primitive is a closed solid in its own frame ``(u, v, w)``: ``u`` along
+``(cos yaw, sin yaw, 0)``, ``v`` along ``(-sin yaw, cos yaw, 0)``, ``w`` up (towards the
+camera) from the base. Each pixel's ray through its centre is intersected with every solid
+and the table, analytically; the nearest hit wins. Depth is the hit's ``z``, not the ray
+length: the ray direction is scaled to ``z = 1``, so the ray parameter is the depth.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from skelgrasp.noise import KINECT_V1_NOISE, KinectNoise, kinect_noise
+from skelgrasp.types import KINECT_V1, CameraIntrinsics
+
+TABLE_Z_M = 0.80
+"""Depth of the table plane (metres): the paper's camera height."""
+
+TABLE_RGB = (150, 150, 150)
+PALETTE = (
+    (220, 60, 50), (40, 150, 220), (240, 190, 40), (60, 180, 90), (160, 80, 200),
+    (240, 130, 40), (30, 190, 190), (230, 90, 160), (120, 100, 60), (100, 120, 240),
+)
+"""Object colours, object ``i`` (label ``i + 1``) gets ``PALETTE[i % len(PALETTE)]``."""
+
+
+def fold_angle(angle_rad: float) -> float:
+    """``angle_rad`` folded into ``(-pi/2, pi/2]``: the angle of an undirected axis."""
+    folded = math.remainder(angle_rad, math.pi)
+    return math.pi / 2 if math.isclose(folded, -math.pi / 2) else folded
+
+
+def project(intrinsics: CameraIntrinsics, point_m: tuple[float, float, float]
+            ) -> tuple[float, float]:
+    """Pixel ``(x, y)`` of a camera-frame point (metres)."""
+    x, y, z = point_m
+    return (intrinsics.fx * x / z + intrinsics.cx, intrinsics.fy * y / z + intrinsics.cy)
+
+
+# --------------------------------------------------------------------------- ray algebra
+
+
+def _slab(o: float, d: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ray parameters where ``lo <= o + t d <= hi``, as (entry, exit) arrays."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (lo - o) / d
+        t1 = (hi - o) / d
+    parallel = d == 0
+    inside = lo <= o <= hi
+    near = np.where(parallel, -np.inf if inside else np.inf, np.minimum(t0, t1))
+    far = np.where(parallel, np.inf if inside else -np.inf, np.maximum(t0, t1))
+    return near, far
+
+
+def _disc(p: float, q: float, dp: np.ndarray, dq: np.ndarray, r: float
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """The ray parameters where ``(p + t dp)^2 + (q + t dq)^2 <= r^2``, as (entry, exit)."""
+    a = dp * dp + dq * dq
+    b = 2.0 * (p * dp + q * dq)
+    c = p * p + q * q - r * r
+    return _quadric(a, b, c)
+
+
+def _quadric(a: np.ndarray, b: np.ndarray, c: float | np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The interval where ``a t^2 + b t + c <= 0`` (``a >= 0``), as (entry, exit) arrays.
+
+    Uses the cancellation-free form of the roots, so near-vertical rays stay exact.
+    """
+    c = np.broadcast_to(c, np.shape(a))
+    disc = b * b - 4.0 * a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    q = -0.5 * (b + np.copysign(root, b))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0, t1 = q / a, c / q
+    near, far = np.fmin(t0, t1), np.fmax(t0, t1)
+    empty = (disc < 0) | ~np.isfinite(near) | ~np.isfinite(far)
+    near = np.where(empty, np.inf, near)
+    far = np.where(empty, -np.inf, far)
+    # A ray parallel to the axis (a = 0) is inside for all t or never; the linear term is
+    # negligible over the metre a ray spans here.
+    flat = a < 1e-18
+    near = np.where(flat, np.where(c <= 0, -np.inf, np.inf), near)
+    far = np.where(flat, np.where(c <= 0, np.inf, -np.inf), far)
+    return near, far
+
+
+def _first_hit(*intervals: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Entry depth into the intersection of the intervals, ``inf`` where it is empty."""
+    near = np.maximum.reduce([i[0] for i in intervals])
+    far = np.minimum.reduce([i[1] for i in intervals])
+    return np.where((near <= far) & (near > 0), near, np.inf)
+
+
+@dataclass(frozen=True)
+class _Rays:
+    """Rays of a block of pixels in a primitive's frame: origin ``o`` and directions ``d``."""
+
+    o: tuple[float, float, float]
+    du: np.ndarray
+    dv: np.ndarray
+    dw: np.ndarray
+
+
+# --------------------------------------------------------------------------- primitives
+
+
+@dataclass(frozen=True, kw_only=True)
+class Primitive(ABC):
+    """A solid on the table; subclasses add their sizes (metres)."""
+
+    x: float
+    y: float
+    yaw: float = 0.0
+    base: float = 0.0
+
+    @property
+    @abstractmethod
+    def height(self) -> float:
+        """Height of the solid itself, bottom to top (metres)."""
+
+    @property
+    @abstractmethod
+    def reach(self) -> float:
+        """Radius around ``(x, y)`` that holds the whole footprint (metres)."""
+
+    def top_z(self, table_z: float = TABLE_Z_M) -> float:
+        """Camera-frame z (depth) of the solid's highest point (metres)."""
+        return table_z - self.base - self.height
+
+    def local(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Table coordinates (camera x, y, metres) in the solid's ``(u, v)``."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        dx, dy = x - self.x, y - self.y
+        return dx * c + dy * s, -dx * s + dy * c
+
+    @abstractmethod
+    def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether table points (camera x, y, metres) lie under the solid."""
+
+    @abstractmethod
+    def hit(self, rays: _Rays) -> np.ndarray:
+        """Depth of each ray's first hit with the solid (metres), ``inf`` for a miss."""
+
+    def rays(self, dx: np.ndarray, dy: np.ndarray, table_z: float) -> _Rays:
+        """Camera rays ``t (dx, dy, 1)`` in the solid's frame."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        base_z = table_z - self.base
+        o = (-(self.x * c + self.y * s), -(-self.x * s + self.y * c), base_z)
+        return _Rays(o=o, du=dx * c + dy * s, dv=-dx * s + dy * c,
+                     dw=np.full_like(dx, -1.0))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Box(Primitive):
+    """A box ``lx`` along ``u``, ``ly`` along ``v``, ``h`` high (metres)."""
+
+    lx: float
+    ly: float
+    h: float
+
+    @property
+    def height(self) -> float:
+        return self.h
+
+    @property
+    def reach(self) -> float:
+        return math.hypot(self.lx, self.ly) / 2
+
+    @property
+    def short_axis_rad(self) -> float:
+        """Image angle of the box's shorter side: the closing direction across it."""
+        return fold_angle(self.yaw if self.lx <= self.ly else self.yaw + math.pi / 2)
+
+    def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        u, v = self.local(x, y)
+        return (np.abs(u) <= self.lx / 2) & (np.abs(v) <= self.ly / 2)
+
+    def hit(self, rays: _Rays) -> np.ndarray:
+        return _box_hit(rays, (-self.lx / 2, self.lx / 2), (-self.ly / 2, self.ly / 2), self.h)
+
+
+def _box_hit(rays: _Rays, u: tuple[float, float], v: tuple[float, float], h: float
+             ) -> np.ndarray:
+    return _first_hit(_slab(rays.o[0], rays.du, *u), _slab(rays.o[1], rays.dv, *v),
+                      _slab(rays.o[2], rays.dw, 0.0, h))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cylinder(Primitive):
+    """A cylinder of ``radius``; upright ``h`` high, or lying with its axis along ``u`` and
+    ``h`` long (then ``2 radius`` high)."""
+
+    radius: float
+    h: float
+    upright: bool = True
+
+    @property
+    def height(self) -> float:
+        return self.h if self.upright else 2 * self.radius
+
+    @property
+    def reach(self) -> float:
+        return self.radius if self.upright else math.hypot(self.h / 2, self.radius)
+
+    def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        u, v = self.local(x, y)
+        if self.upright:
+            return u * u + v * v <= self.radius**2
+        return (np.abs(u) <= self.h / 2) & (np.abs(v) <= self.radius)
+
+    def hit(self, rays: _Rays) -> np.ndarray:
+        (ou, ov, ow), r = rays.o, self.radius
+        if self.upright:
+            return _first_hit(_disc(ou, ov, rays.du, rays.dv, r),
+                              _slab(ow, rays.dw, 0.0, self.h))
+        return _first_hit(_slab(ou, rays.du, -self.h / 2, self.h / 2),
+                          _disc(ov, ow - r, rays.dv, rays.dw, r))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sphere(Primitive):
+    """A ball of ``radius`` resting with its lowest point at ``base``."""
+
+    radius: float
+
+    @property
+    def height(self) -> float:
+        return 2 * self.radius
+
+    @property
+    def reach(self) -> float:
+        return self.radius
+
+    def centre(self, table_z: float = TABLE_Z_M) -> tuple[float, float, float]:
+        """Camera-frame centre of the ball (metres)."""
+        return (self.x, self.y, table_z - self.base - self.radius)
+
+    def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        u, v = self.local(x, y)
+        return u * u + v * v <= self.radius**2
+
+    def hit(self, rays: _Rays) -> np.ndarray:
+        (ou, ov, ow), r = rays.o, self.radius
+        a = rays.du**2 + rays.dv**2 + rays.dw**2
+        b = 2.0 * (ou * rays.du + ov * rays.dv + (ow - r) * rays.dw)
+        return _first_hit(_quadric(a, b, ou * ou + ov * ov + (ow - r) ** 2 - r * r))
+
+
+@dataclass(frozen=True, kw_only=True)
+class LShape(Primitive):
+    """An L-shaped prism ``h`` high: two arms ``arm_width`` wide, ``lx`` along ``u`` and
+    ``ly`` along ``v``, joined at the corner ``(-lx/2, -ly/2)`` of their bounding box, whose
+    centre is ``(x, y)``. The centroid of its footprint lies off the solid when the arms are
+    thin."""
+
+    lx: float
+    ly: float
+    arm_width: float
+    h: float
+
+    @property
+    def height(self) -> float:
+        return self.h
+
+    @property
+    def reach(self) -> float:
+        return math.hypot(self.lx, self.ly) / 2
+
+    def _arms(self) -> tuple[tuple[tuple[float, float], tuple[float, float]], ...]:
+        u0, v0 = -self.lx / 2, -self.ly / 2
+        return (((u0, -u0), (v0, v0 + self.arm_width)),
+                ((u0, u0 + self.arm_width), (v0, -v0)))
+
+    def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        u, v = self.local(x, y)
+        inside = np.zeros(np.shape(u), dtype=bool)
+        for (u0, u1), (v0, v1) in self._arms():
+            inside |= (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
+        return inside
+
+    def hit(self, rays: _Rays) -> np.ndarray:
+        return np.minimum.reduce([_box_hit(rays, us, vs, self.h) for us, vs in self._arms()])
+
+
+@dataclass(frozen=True, kw_only=True)
+class Ring(Primitive):
+    """A hollow upright cylinder (a ring, a mug without handle) ``h`` high with radii
+    ``outer`` > ``inner``, open at both ends: the table shows through the hole, where the
+    centroid of its footprint lies."""
+
+    outer: float
+    inner: float
+    h: float
+
+    @property
+    def height(self) -> float:
+        return self.h
+
+    @property
+    def reach(self) -> float:
+        return self.outer
+
+    def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        u, v = self.local(x, y)
+        rr = u * u + v * v
+        return (rr <= self.outer**2) & (rr >= self.inner**2)
+
+    def hit(self, rays: _Rays) -> np.ndarray:
+        ou, ov, ow = rays.o
+        w0, w1 = _slab(ow, rays.dw, 0.0, self.h)
+        o0, o1 = _disc(ou, ov, rays.du, rays.dv, self.outer)
+        i0, i1 = _disc(ou, ov, rays.du, rays.dv, self.inner)
+        near, far = np.maximum(w0, o0), np.minimum(w1, o1)
+        # Entering the outer cylinder inside the hole, the ray meets the inner wall where it
+        # leaves the hole, if that is still within the solid's height.
+        in_hole = (i0 < near) & (near < i1)
+        near = np.where(in_hole, i1, near)
+        return np.where((near <= far) & (near > 0), near, np.inf)
+
+
+# --------------------------------------------------------------------------- rendering
+
+
+@dataclass(frozen=True, eq=False)
+class RenderedScene:
+    """A rendered frame and its ground truth.
+
+    ``depth``: ``H x W`` float64 metres (0 = missing once noise is added). ``rgb``:
+    ``H x W x 3`` uint8. ``labels``: ``H x W`` int, 0 = table, ``i`` = ``objects[i - 1]``.
+    """
+
+    depth: np.ndarray
+    rgb: np.ndarray
+    labels: np.ndarray
+    objects: tuple[Primitive, ...]
+    intrinsics: CameraIntrinsics
+    table_z: float
+
+    def mask(self, label: int) -> np.ndarray:
+        """``H x W`` bool: the visible pixels of object ``label`` (1-based)."""
+        return self.labels == label
+
+    def top_depth(self, label: int) -> float:
+        """Depth of the highest point of object ``label`` (metres)."""
+        return self.objects[label - 1].top_z(self.table_z)
+
+    def centre_px(self, label: int) -> tuple[float, float]:
+        """Pixel ``(x, y)`` of the top centre of object ``label`` (above ``(x, y)``)."""
+        obj = self.objects[label - 1]
+        return project(self.intrinsics, (obj.x, obj.y, obj.top_z(self.table_z)))
+
+
+def render(
+    objects: tuple[Primitive, ...] | list[Primitive],
+    intrinsics: CameraIntrinsics = KINECT_V1,
+    table_z: float = TABLE_Z_M,
+) -> RenderedScene:
+    """Ray-cast ``objects`` on the table; exact depth, labels, and a shaded RGB image."""
+    objects = tuple(objects)
+    h, w = intrinsics.shape
+    dx = ((np.arange(w) - intrinsics.cx) / intrinsics.fx)[None, :].repeat(h, axis=0)
+    dy = ((np.arange(h) - intrinsics.cy) / intrinsics.fy)[:, None].repeat(w, axis=1)
+    depth = np.full((h, w), float(table_z))
+    labels = np.zeros((h, w), dtype=np.int32)
+    for label, obj in enumerate(objects, start=1):
+        block = _image_block(obj, intrinsics, table_z)
+        if block is None:
+            continue
+        t = obj.hit(obj.rays(dx[block], dy[block], table_z))
+        nearer = t < depth[block]
+        depth[block] = np.where(nearer, t, depth[block])
+        labels[block] = np.where(nearer, label, labels[block])
+    return RenderedScene(depth=depth, rgb=_shade(depth, labels, dx, dy), labels=labels,
+                         objects=objects, intrinsics=intrinsics, table_z=float(table_z))
+
+
+def _image_block(obj: Primitive, intrinsics: CameraIntrinsics, table_z: float
+                 ) -> tuple[slice, slice] | None:
+    """The pixel rectangle that holds the solid's image, or ``None`` if it is out of view."""
+    r = obj.reach
+    pixels = np.array([project(intrinsics, (obj.x + sx * r, obj.y + sy * r, z))
+                       for sx in (-1, 1) for sy in (-1, 1)
+                       for z in (obj.top_z(table_z), table_z - obj.base)])
+    c0, r0 = np.floor(pixels.min(axis=0)).astype(int) - 1
+    c1, r1 = np.ceil(pixels.max(axis=0)).astype(int) + 2
+    c0, r0 = max(c0, 0), max(r0, 0)
+    c1, r1 = min(c1, intrinsics.width), min(r1, intrinsics.height)
+    if c0 >= c1 or r0 >= r1:
+        return None
+    return slice(r0, r1), slice(c0, c1)
+
+
+def _shade(depth: np.ndarray, labels: np.ndarray, dx: np.ndarray, dy: np.ndarray
+           ) -> np.ndarray:
+    """Flat colours times a Lambert term of the normal from the depth image, light at the
+    camera; depth edges come out dark, which is fine for looking at."""
+    points = np.stack([dx * depth, dy * depth, depth], axis=-1)
+    normal = np.cross(np.gradient(points, axis=1), np.gradient(points, axis=0))
+    length = np.linalg.norm(normal, axis=-1)
+    facing = np.abs(normal[..., 2]) / np.where(length > 0, length, 1.0)
+    colours = np.array((TABLE_RGB,) + tuple(PALETTE[(i - 1) % len(PALETTE)]
+                                            for i in range(1, labels.max() + 1)), dtype=float)
+    rgb = colours[labels] * (0.45 + 0.55 * facing)[..., None]
+    return np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+
+
+def add_noise(scene: RenderedScene, seed: int, model: KinectNoise = KINECT_V1_NOISE
+              ) -> RenderedScene:
+    """``scene`` with Kinect-like noise on its depth (see :mod:`skelgrasp.noise`); the labels
+    and objects stay the noise-free ground truth."""
+    noisy = kinect_noise(scene.depth, np.random.default_rng(seed), model=model)
+    return replace(scene, depth=noisy)
+
+
+# --------------------------------------------------------------------------- scenes
+# Every object below fits a 10 cm opening across some part and stands taller than 4 cm, so
+# that fingers reaching 3 cm below its top stay above the table.
+
+
+def box_scene(yaw: float = math.radians(30)) -> RenderedScene:
+    """One 12 x 6 x 6 cm box near the image centre, its long side at ``yaw``."""
+    return render([Box(x=0.01, y=-0.005, yaw=yaw, lx=0.12, ly=0.06, h=0.06)])
+
+
+def cylinder_scene() -> RenderedScene:
+    """One upright can, 7 cm across and 10 cm high."""
+    return render([Cylinder(x=0.01, y=0.015, radius=0.035, h=0.10)])
+
+
+def ball_scene() -> RenderedScene:
+    """One 6.6 cm ball on the table (the ball of the design notes' pitfalls)."""
+    return render([Sphere(x=-0.01, y=0.01, radius=0.033)])
+
+
+def l_shape_scene() -> RenderedScene:
+    """One L-shaped block, 12 x 12 cm, arms 4 cm wide, 5 cm high: its centroid is off it."""
+    return render([LShape(x=0.0, y=0.0, yaw=math.radians(20), lx=0.12, ly=0.12,
+                          arm_width=0.04, h=0.05)])
+
+
+def ring_scene() -> RenderedScene:
+    """One ring, 12 cm across with an 8 cm hole, 5 cm high: its centroid is in the hole."""
+    return render([Ring(x=0.005, y=-0.01, outer=0.06, inner=0.04, h=0.05)])
+
+
+_PILE_HALF_M = 0.125
+"""Half the side of the square the pile must stay in (metres)."""
+_GRID_STEP_M = 0.002
+"""Cell of the pile's height map, and the step of the slide: the gap of touching objects."""
+_MAX_TOP_M = 0.15
+"""Highest a stack may grow above the table (metres)."""
+
+
+def clutter_scene(seed: int = 0) -> RenderedScene:
+    """A dense pile of 6 to 10 boxes, cans (upright and lying) and balls in 25 x 25 cm.
+
+    Objects are dropped one by one on a height map of the pile: most slide in from a random
+    side until they touch the pile (within 2 mm), the others land on an object already there
+    and rest on the highest top under their footprint. Deterministic for a ``seed``.
+    """
+    rng = np.random.default_rng(seed)
+    count = int(rng.integers(6, 11))
+    # The map reaches past the square so that a footprint sticking out of it is seen.
+    axis = np.arange(-0.2, 0.2 + _GRID_STEP_M / 2, _GRID_STEP_M)
+    gx, gy = np.meshgrid(axis, axis)
+    outside = np.maximum(np.abs(gx), np.abs(gy)) > _PILE_HALF_M
+    heights = np.zeros_like(gx)
+    placed: list[Primitive] = []
+    for _ in range(200 * count):
+        if len(placed) == count:
+            break
+        obj = _random_object(rng)
+        if placed and rng.random() < 0.3:
+            under = placed[int(rng.integers(len(placed)))]
+            spot = rng.normal(0.0, 0.015, size=2) + (under.x, under.y)
+            obj = replace(obj, x=float(spot[0]), y=float(spot[1]))
+        else:
+            obj = _slide_in(obj, rng.uniform(0, 2 * math.pi), gx, gy, heights)
+        cells = obj.footprint(gx, gy)
+        if (cells & outside).any():
+            continue
+        obj = replace(obj, base=float(heights[cells].max()))
+        if obj.base + obj.height > _MAX_TOP_M:
+            continue
+        heights[cells] = obj.base + obj.height
+        placed.append(obj)
+    if len(placed) < count:
+        raise RuntimeError(f"clutter_scene({seed}) placed only {len(placed)} of {count}")
+    return render(placed)
+
+
+def _random_object(rng: np.random.Generator) -> Primitive:
+    kind = rng.choice(["box", "box", "can", "lying_can", "ball"])
+    yaw = float(rng.uniform(-math.pi / 2, math.pi / 2))
+    if kind == "box":
+        return Box(x=0.0, y=0.0, yaw=yaw, lx=float(rng.uniform(0.06, 0.12)),
+                   ly=float(rng.uniform(0.03, 0.07)), h=float(rng.uniform(0.045, 0.08)))
+    if kind == "can":
+        return Cylinder(x=0.0, y=0.0, radius=float(rng.uniform(0.02, 0.04)),
+                        h=float(rng.uniform(0.05, 0.12)))
+    if kind == "lying_can":
+        return Cylinder(x=0.0, y=0.0, yaw=yaw, radius=float(rng.uniform(0.025, 0.035)),
+                        h=float(rng.uniform(0.08, 0.14)), upright=False)
+    return Sphere(x=0.0, y=0.0, radius=float(rng.uniform(0.025, 0.04)))
+
+
+def _slide_in(obj: Primitive, direction: float, gx: np.ndarray, gy: np.ndarray,
+              heights: np.ndarray) -> Primitive:
+    """``obj`` moved towards the pile's centre along ``direction`` from outside the pile,
+    stopped one step before it would overlap the pile; at the centre if the table is empty."""
+    occupied = heights > 0
+    px, py = gx[occupied], gy[occupied]
+    if px.size == 0:
+        return obj
+    ux, uy = math.cos(direction), math.sin(direction)
+    start = float(np.hypot(px, py).max()) + obj.reach + _GRID_STEP_M
+    last = replace(obj, x=start * ux, y=start * uy)
+    for k in range(int(start / _GRID_STEP_M) - 1, -1, -1):
+        moved = replace(obj, x=k * _GRID_STEP_M * ux, y=k * _GRID_STEP_M * uy)
+        if moved.footprint(px, py).any():
+            break
+        last = moved
+    return last

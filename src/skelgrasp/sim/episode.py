@@ -23,7 +23,7 @@ from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
 from skelgrasp.sim.planner import Planner
 from skelgrasp.sim.scenes import settle
 from skelgrasp.sim.world import World
-from skelgrasp.types import GraspPose
+from skelgrasp.types import CameraIntrinsics, GraspPose
 
 SUCCESS = "success"
 FAILURES = ("no_grasp", "empty_close", "slip", "collision", "dropped_transfer")
@@ -122,14 +122,11 @@ def world_grasp_pose(
     return GraspPose(tuple(float(v) for v in p[:3]), quat, opening_m, object_width_m)
 
 
-def _project(world: World, point: np.ndarray) -> tuple[int, int] | None:
-    """Pixel ``(x, y)`` of a world point in the view camera, or None if outside the image."""
-    cam = np.linalg.inv(world.layout.T_world_camera) @ np.array([*point, 1.0])
-    if cam[2] <= 0:
-        return None
-    c = world.camera
-    x, y = round(c.fx * cam[0] / cam[2] + c.cx), round(c.fy * cam[1] / cam[2] + c.cy)
-    return (x, y) if 0 <= x < c.width and 0 <= y < c.height else None
+def project_px(point_m: np.ndarray, T_world_camera: np.ndarray,
+               camera: CameraIntrinsics) -> np.ndarray:
+    """Pixel ``(x, y)`` (float) of a world point in front of the camera."""
+    p = np.linalg.inv(T_world_camera) @ np.array([*point_m, 1.0])
+    return np.array([camera.fx * p[0] / p[2] + camera.cx, camera.fy * p[1] / p[2] + camera.cy])
 
 
 class Episode:
@@ -178,9 +175,11 @@ class Episode:
 
     def _target(self, frame: Frame, grasp_xyz: np.ndarray) -> int | None:
         """The object under the grasp point (segmentation), else the nearest one on the table."""
-        pixel = _project(self.world, grasp_xyz)
-        if pixel is not None and frame.segmentation[pixel[1], pixel[0]] >= 0:
-            return int(frame.segmentation[pixel[1], pixel[0]])
+        x, y = np.round(project_px(grasp_xyz, self.world.layout.T_world_camera,
+                                   self.world.camera)).astype(int)
+        c = self.world.camera
+        if 0 <= x < c.width and 0 <= y < c.height and frame.segmentation[y, x] >= 0:
+            return int(frame.segmentation[y, x])
         left = self.remaining()
         if not left:
             return None

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from skelgrasp.sim.gripper import GripperDriver
-from skelgrasp.sim.world import World
 
 SCENARIOS = ("isolated", "clutter")
 CLUTTER_HALF_M = 0.10

@@ -79,7 +79,8 @@ _BASE_XML = """
       <geom type="box" pos="0 0 {leg_z}" size="0.05 0.05 {leg_h}" rgba="0.4 0.3 0.2 1"/>
     </body>
     <body name="tote" pos="{tote_x} {tote_y} 0">
-      <geom name="tote_bottom" type="box" pos="0 0 -0.01" size="{ti} {ti} 0.01" rgba="0.2 0.35 0.6 1"/>
+      <geom name="tote_bottom" type="box" pos="0 0 -0.01" size="{ti} {ti} 0.01"
+            rgba="0.2 0.35 0.6 1"/>
       <geom type="box" pos="{tw} 0 {wz}" size="0.01 {ti} {wz}" rgba="0.2 0.35 0.6 1"/>
       <geom type="box" pos="-{tw} 0 {wz}" size="0.01 {ti} {wz}" rgba="0.2 0.35 0.6 1"/>
       <geom type="box" pos="0 {tw} {wz}" size="{ti} 0.01 {wz}" rgba="0.2 0.35 0.6 1"/>
@@ -268,7 +269,8 @@ class World:
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             return True
         for dof in self._dof_adr:
-            if np.abs(d.qvel[dof:dof + 3]).max() > 20.0 or np.abs(d.qvel[dof + 3:dof + 6]).max() > 1e3:
+            linear, angular = d.qvel[dof:dof + 3], d.qvel[dof + 3:dof + 6]
+            if np.abs(linear).max() > 20.0 or np.abs(angular).max() > 1e3:  # m/s, rad/s
                 return True
         return bool(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0)
 

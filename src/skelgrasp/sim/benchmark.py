@@ -1,0 +1,237 @@
+"""The benchmark: independent rounds over scenarios and strategies, run by a process pool.
+
+A round is a pure function of its :class:`RoundJob`: the job's seed fixes the objects drawn,
+the scene and the depth noise, and is the same for every strategy, so every strategy meets
+the same scenes and the numbers do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from skelgrasp.sim.episode import Attempt, Episode, FrameRecord, MotionParams
+from skelgrasp.sim.objects import ObjectModel, Skipped, list_objects, load_object_set
+from skelgrasp.sim.planner import Planner, make_planner
+from skelgrasp.sim.scenes import SCENARIOS
+from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
+
+
+@dataclass(frozen=True)
+class ScenarioPlan:
+    """``rounds`` rounds of ``objects`` objects each in ``scenario``."""
+
+    scenario: str
+    rounds: int
+    objects: int
+
+
+PAPER_PROTOCOL = (ScenarioPlan("isolated", 5, 6), ScenarioPlan("clutter", 20, 10))
+"""The paper's 5 rounds of isolated objects and 20 rounds in clutter (Section IV-D)."""
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """Everything that fixes a benchmark's numbers."""
+
+    plans: tuple[ScenarioPlan, ...] = PAPER_PROTOCOL
+    strategies: tuple[str, ...] = ("skeleton", "centroid", "major_axis")
+    object_set: str = "ycb15"
+    mesh_scale: float = 1.0
+    seed: int = 0
+    noise: bool = True
+    gripper: GripperSpec = WSG50
+    camera: CameraIntrinsics = KINECT_V1
+    motion: MotionParams = field(default_factory=MotionParams)
+    frames_dir: Path | None = None
+    """Where every attempt's frame and overlay go (``--save-frames``); None saves nothing."""
+
+
+@dataclass(frozen=True)
+class RoundJob:
+    """One round: which scenario, strategy and objects, and the seed of its randomness."""
+
+    scenario: str
+    strategy: str
+    index: int
+    seed: int
+    objects: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class RoundResult:
+    """A finished round; ``valid`` is False when the physics blew up (see ``end``)."""
+
+    job: RoundJob
+    objects: tuple[str, ...]
+    """The objects actually placed (a broken mesh or no room leaves some out)."""
+    cleared: tuple[str, ...]
+    attempts: tuple[Attempt, ...]
+    end: str
+    skipped: tuple[Skipped, ...]
+    wall_s: float
+
+    @property
+    def valid(self) -> bool:
+        return not self.end.startswith("invalid")
+
+
+def _round_seed(seed: int, scenario: str, index: int) -> int:
+    sequence = np.random.SeedSequence([seed, SCENARIOS.index(scenario), index])
+    return int(sequence.generate_state(1, np.uint64)[0] >> 1)
+
+
+def plan_jobs(config: BenchmarkConfig, names: list[str]) -> list[RoundJob]:
+    """The rounds of a benchmark, strategy by strategy over the same seeds and objects."""
+    if not names:
+        raise ValueError(f"object set {config.object_set!r} has no usable object")
+    jobs = []
+    for plan in config.plans:
+        for index in range(plan.rounds):
+            seed = _round_seed(config.seed, plan.scenario, index)
+            rng = np.random.default_rng(seed)
+            # Without replacement while the set lasts; a round bigger than the set repeats.
+            order = np.concatenate([rng.permutation(len(names))
+                                    for _ in range(-(-plan.objects // len(names)))])
+            objects = tuple(names[k] for k in order[:plan.objects])
+            jobs += [RoundJob(plan.scenario, s, index, seed, objects) for s in config.strategies]
+    return jobs
+
+
+# ------------------------------------------------------------------------------- workers
+
+_OBJECTS: dict[tuple[str, float, str], ObjectModel | Skipped] = {}
+_PLANNERS: dict[str, Planner] = {}
+
+
+def _objects(config: BenchmarkConfig, names: tuple[str, ...]) -> tuple[list[ObjectModel],
+                                                                      list[Skipped]]:
+    """The round's objects, loaded once per process (a skipped mesh stays skipped)."""
+    key = (config.object_set, config.mesh_scale)
+    missing = sorted({n for n in names if (*key, n) not in _OBJECTS})
+    if missing:
+        loaded = load_object_set(config.object_set, config.mesh_scale, names=missing)
+        for obj in loaded.objects:
+            _OBJECTS[(*key, obj.name)] = obj
+        for skip in loaded.skipped:
+            _OBJECTS[(*key, skip.name)] = skip
+    found = [_OBJECTS[(*key, n)] for n in names]
+    skipped = {s.name: s for s in found if isinstance(s, Skipped)}
+    return [o for o in found if isinstance(o, ObjectModel)], list(skipped.values())
+
+
+def run_round(
+    job: RoundJob, config: BenchmarkConfig, planner: Planner | None = None
+) -> RoundResult:
+    """Build the round's world, lay out the scene and run attempts until the round ends."""
+    from skelgrasp.sim import report
+    from skelgrasp.sim.camera import Camera
+    from skelgrasp.sim.gripper import GripperDriver, PhysicsBlowup
+    from skelgrasp.sim.scenes import place
+    from skelgrasp.sim.world import build_world
+
+    wall0 = time.perf_counter()
+    objects, skipped = _objects(config, job.objects)
+    if planner is None:
+        planner = _PLANNERS.setdefault(job.strategy, make_planner(job.strategy, config.gripper))
+    world = build_world(objects, config.gripper, config.camera)
+    camera = Camera(world, noise=config.noise)
+    rng = np.random.default_rng(job.seed)
+    on_frame: Callable[[FrameRecord], None] | None = None
+    if config.frames_dir is not None:
+        folder = config.frames_dir / job.scenario / job.strategy
+
+        def on_frame(record: FrameRecord) -> None:
+            report.save_frame(folder / f"r{job.index:03d}_a{record.index:02d}", record,
+                              world.layout, config.camera, config.gripper, planner)
+
+    try:
+        try:
+            placed = place(GripperDriver(world), job.scenario, rng)
+        except PhysicsBlowup as exc:
+            return RoundResult(job, (), (), (), f"invalid: while settling: {exc}",
+                               tuple(skipped), time.perf_counter() - wall0)
+        episode = Episode(world, planner, camera, config.motion, on_frame is not None, on_frame)
+        attempts, end = episode.run(rng, max_attempts=2 * len(placed) + 3)
+    finally:
+        camera.close()
+    names = tuple(world.objects[i].name for i in placed)
+    cleared = tuple(world.objects[i].name for i in episode.cleared)
+    return RoundResult(job, names, cleared, tuple(attempts), end, tuple(skipped),
+                       time.perf_counter() - wall0)
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def run_benchmark(
+    config: BenchmarkConfig,
+    workers: int | None = None,
+    planners: dict[str, Planner] | None = None,
+    progress: bool = True,
+) -> tuple[list[RoundResult], tuple[Skipped, ...]]:
+    """Run every round; returns the results in job order and the meshes left out.
+
+    ``planners`` maps strategy names to planners (a peer detector, say); names not in it
+    are built-in strategies. ``workers`` defaults to all cores; 1 runs in this process.
+    """
+    names, skipped = list_objects(config.object_set, config.mesh_scale,
+                                  config.gripper.max_opening_m)
+    planners = planners or {}
+    jobs = plan_jobs(config, names)
+    for strategy in config.strategies:
+        if strategy not in planners:
+            make_planner(strategy, config.gripper)  # fails early on an unknown name
+    workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
+    results: dict[RoundJob, RoundResult] = {}
+    bar = _progress(len(jobs), progress)
+    if workers == 1:
+        _init_worker()
+        for job in jobs:
+            results[job] = run_round(job, config, planners.get(job.strategy))
+            _advance(bar, results[job])
+    else:
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                                 initializer=_init_worker) as pool:
+            futures = {pool.submit(run_round, job, config, planners.get(job.strategy)): job
+                       for job in jobs}
+            for future in as_completed(futures):
+                results[futures[future]] = future.result()
+                _advance(bar, results[futures[future]])
+    if bar is not None:
+        bar.close()
+    return [results[job] for job in jobs], tuple(skipped)
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="round", desc="sim", dynamic_ncols=True)
+
+
+def _advance(bar, result: RoundResult) -> None:
+    if bar is None:
+        return
+    job = result.job
+    wins = sum(a.outcome == "success" for a in result.attempts)
+    bar.set_postfix_str(f"{job.scenario} {job.strategy} #{job.index}: "
+                        f"{wins}/{len(result.attempts)} ok, {result.end}", refresh=False)
+    bar.update()
+
+
+def iter_attempts(results: list[RoundResult]) -> Iterator[tuple[RoundResult, Attempt]]:
+    """Every attempt with the round it belongs to, in order."""
+    for result in results:
+        for attempt in result.attempts:
+            yield result, attempt
+

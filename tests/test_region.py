@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from skelgrasp.steps.region import object_region
+from skelgrasp.steps.region import largest_part, object_region
 
 
 def square_loop(x0, y0, x1, y1, step=4):
@@ -15,9 +15,19 @@ def square_loop(x0, y0, x1, y1, step=4):
 
 def test_flood_fill_from_an_inside_seed():
     depth = np.full((100, 120), 0.75)
-    mask = object_region(square_loop(20, 30, 60, 70), depth, 0.75)
+    mask = object_region(square_loop(20, 30, 60, 70), depth, 0.75, smooth_px=0)
     assert mask[50, 40] and not mask[10, 10]
     assert abs(int(mask.sum()) - 41 * 41) < 5
+
+
+def test_smoothing_removes_spurs():
+    depth = np.full((100, 120), 0.75)
+    loop = square_loop(20, 30, 60, 70)
+    # A one-pixel spike out of the square and a separate speck.
+    spiky = np.concatenate([loop[:3], [(30, 10)], loop[3:]])
+    mask = object_region(spiky, depth, 0.75, smooth_px=2)
+    assert not mask[15, 30] and mask[50, 40]
+    assert not object_region(spiky, depth, 0.75, smooth_px=2)[:25].any()
 
 
 def test_seed_outside_the_object_inverts_the_mask():
@@ -55,3 +65,11 @@ def test_missing_depth_inside_is_kept():
     depth[45:55, 45:55] = 0.0
     mask = object_region(square_loop(20, 20, 80, 80), depth, 0.74)
     assert mask[50, 50]
+
+
+def test_largest_part():
+    mask = np.zeros((50, 50), dtype=bool)
+    mask[5:10, 5:10] = True
+    mask[20:40, 20:40] = True
+    kept = largest_part(mask)
+    assert kept[30, 30] and not kept[7, 7]

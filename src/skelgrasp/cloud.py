@@ -62,7 +62,8 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics, source: str = "dept
     ok = valid_depth(array)
     if not ok.any():
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
-    median = float(np.median(array[ok]))
+    # Every 7th valid pixel gives the median's unit to spare at a fraction of the cost.
+    median = float(np.median(array[ok][::7]))
     if median > MAX_PLAUSIBLE_DEPTH_M:
         raise InputError(f"{source}: median depth {median:g} looks like millimetres; "
                          "depth arrays must be in metres")

@@ -25,9 +25,11 @@ class DetectorConfig:
     """Fewer neighbours than this: too isolated to judge, not a boundary point."""
     stride_px: int = 4
     """Grid step of the organised cloud the boundary score is computed on (1 = every pixel)."""
+    neighbour_search: Literal["grid", "kdtree"] = "grid"
+    """Radius search on the organised image grid (fast), or the paper's k-d tree."""
 
     # Step 1b, closed contour walk.
-    link_radius_m: float = 0.012
+    link_radius_m: float = 0.02
     """The walk's next point must lie within this distance (3D) of the current one."""
     min_loop_points: int = 12
     """A loop closes only after at least this many points."""
@@ -39,6 +41,8 @@ class DetectorConfig:
     """Flood fill from the loop's mean pixel with the inversion rule (paper), or polygon fill."""
     hole_depth_m: float = 0.03
     """Pixels inside the loop deeper than the loop's deepest point by this are holes."""
+    smooth_px: int = 2
+    """Radius of the opening that removes noise spurs from the mask (0: none)."""
 
     # Step 3, rectangles.
     skeleton_radius_px: float = 10.0
@@ -77,6 +81,9 @@ class DetectorConfig:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise InputError(f"config: {name} must be positive, got {getattr(self, name)}")
+        if not (isinstance(self.smooth_px, int) and self.smooth_px >= 0):
+            raise InputError(f"config: smooth_px must be an integer >= 0, got "
+                             f"{self.smooth_px!r}")
         for name in ("stride_px", "min_neighbors", "min_loop_points", "max_objects",
                      "centroid_angles"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
@@ -87,6 +94,9 @@ class DetectorConfig:
         if not 0 <= self.min_finger_valid <= 1:
             raise InputError(f"config: min_finger_valid must lie in [0, 1], got "
                              f"{self.min_finger_valid}")
+        if self.neighbour_search not in ("grid", "kdtree"):
+            raise InputError(f"config: neighbour_search must be 'grid' or 'kdtree', got "
+                             f"{self.neighbour_search!r}")
         if self.fill not in ("flood", "polygon"):
             raise InputError(f"config: fill must be 'flood' or 'polygon', got {self.fill!r}")
         if self.rect_size not in ("metric", "fixed"):

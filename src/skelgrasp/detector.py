@@ -80,6 +80,10 @@ class GraspDetector:
         self.strategy_name = strategy
         self.strategy = get_strategy(strategy)
         self.focal_px = 0.5 * (camera.fx + camera.fy)
+        corners_x = np.array([0.0, camera.width - 1.0]) - camera.cx
+        corners_y = np.array([0.0, camera.height - 1.0]) - camera.cy
+        self.max_tan = float(np.hypot(np.abs(corners_x).max() / camera.fx,
+                                      np.abs(corners_y).max() / camera.fy))
 
     def detect(self, depth: np.ndarray, rgb: np.ndarray | None = None) -> Detection:
         """Find the grasp in one frame. ``depth`` is ``H x W`` metres (0 or NaN = missing).
@@ -99,7 +103,8 @@ class GraspDetector:
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
                 points, pixels, self.camera.shape, self.focal_px, cfg.stride_px,
-                cfg.radius_m, cfg.threshold, cfg.min_neighbors)
+                self.max_tan, cfg.radius_m, cfg.threshold, cfg.min_neighbors,
+                cfg.neighbour_search)
         boundary_xyz = points[is_boundary]
         boundary_px = pixels[is_boundary]
         if len(boundary_xyz) == 0:
@@ -146,7 +151,8 @@ class GraspDetector:
         cfg = self.config
         loop_depth = float(loop_xyz[:, 2].max())
         with clock.step("region"):
-            mask = object_region(loop_px, depth, loop_depth, cfg.fill, cfg.hole_depth_m)
+            mask = object_region(loop_px, depth, loop_depth, cfg.fill, cfg.hole_depth_m,
+                                 cfg.smooth_px)
         if not mask.any():
             return None
         with clock.step("skeleton"):

@@ -3,21 +3,24 @@
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 
-def window_cells(radius_m: float, z_min: float, focal_px: float, stride: int) -> int:
+def window_cells(radius_m: float, z_min: float, focal_px: float, stride: int,
+                 max_tan: float) -> int:
     """Half-size, in grid cells, of the image window that holds every 3D neighbour.
 
-    A point within ``radius_m`` of a point seen at depth ``z >= z_min`` has depth at least
-    ``z_min - radius_m`` and so projects at most ``radius_m f / (z_min - radius_m)`` pixels
-    away: searching that window on the organised grid finds the same neighbourhoods as a
-    k-d tree radius search.
+    Two points within ``radius_m`` of each other, the nearer at depth ``z >= z_min`` and
+    seen at most ``max_tan`` (tangent of the angle) off the optical axis, project at most
+    ``radius_m f sqrt(1 + max_tan^2) / z_min`` pixels apart; searching that window on the
+    organised grid finds the same neighbourhoods as a k-d tree radius search.
     """
-    nearest = max(z_min - radius_m, 0.25 * z_min)
-    return max(1, math.ceil(radius_m * focal_px / (nearest * stride)))
+    reach = radius_m * focal_px * math.sqrt(1.0 + max_tan * max_tan) / z_min
+    return max(1, math.ceil(reach / stride))
 
 
 def judged(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
@@ -62,14 +65,18 @@ def boundary_score(points: np.ndarray, cells: int, radius_m: float = 0.02,
     p = points[rows, cols]
     resultant = np.zeros((rows.size, 3))
     count = np.zeros(rows.size)
-    # One offset at a time keeps memory at O(points) instead of O(points x window).
-    for oy, ox in zip(dy, dx, strict=True):
-        d = padded[rows + cells + oy, cols + cells + ox] - p
-        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+    # Blocks of points bound the (points x window x 3) table to a few MB.
+    block = max(1, 2**18 // dy.size)
+    for start in range(0, rows.size, block):
+        r = rows[start:start + block, None] + cells + dy[None, :]
+        c = cols[start:start + block, None] + cells + dx[None, :]
+        d = padded[r, c] - p[start:start + block, None, :]
+        dist = np.sqrt(np.einsum("ijk,ijk->ij", d, d))
         with np.errstate(invalid="ignore"):
             inside = dist <= radius_m
-        resultant[inside] += d[inside] / dist[inside, None]
-        count += inside
+        unit = np.where(inside[..., None], d / np.where(inside, dist, 1.0)[..., None], 0.0)
+        resultant[start:start + block] = unit.sum(axis=1)
+        count[start:start + block] = inside.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.linalg.norm(resultant, axis=1) / count
     score[rows, cols] = np.where(count >= min_neighbors, s, 0.0)
@@ -77,36 +84,94 @@ def boundary_score(points: np.ndarray, cells: int, radius_m: float = 0.02,
 
 
 def discontinuities(points: np.ndarray, cells: int, radius_m: float) -> np.ndarray:
-    """``h x w`` bool: points with missing depth or a depth step in their grid window.
+    """``h x w`` bool: points near a depth step or a patch of missing depth.
 
-    Elsewhere the neighbourhood is a full, symmetric patch of one smooth surface and the
-    score of eq. 4 is close to 0, so the boundary step scores only these points.
-    The depth range over the window must exceed a quarter of the sphere radius.
+    Elsewhere the neighbourhood is a full patch of one smooth surface, symmetric about the
+    point, and the score of eq. 4 stays far below any useful threshold, so the boundary step
+    scores only these points. A disc cut by a straight edge at half its radius from its
+    centre scores 0.21 (0.36 at 0.3 r), so a window of ``cells`` = half the sphere's radius
+    finds every point that can pass t_h = 0.35. A step is a depth range over the window of
+    more than a quarter of the sphere radius, measured on the 3 x 3 mean so that sensor noise alone
+    (a few mm at 1 m) does not count; missing depth counts when it fills more than a tenth
+    of the window, so that isolated dropouts do not.
     """
     z = points[..., 2].astype(np.float32)
-    filled = np.where(np.isfinite(z), z, np.float32(0.0))
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * cells + 1, 2 * cells + 1))
-    high = cv2.dilate(filled, kernel, borderType=cv2.BORDER_REPLICATE)
-    low = cv2.erode(filled, kernel, borderType=cv2.BORDER_REPLICATE)
-    return np.isfinite(z) & (high - low > 0.25 * radius_m)
+    valid = np.isfinite(z)
+    size = 2 * cells + 1
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    filled = np.where(valid, z, np.float32(0.0))
+    weight = cv2.blur(valid.astype(np.float32), (3, 3), borderType=cv2.BORDER_REPLICATE)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        smooth = cv2.blur(filled, (3, 3), borderType=cv2.BORDER_REPLICATE) / weight
+    # Missing cells must not widen the range: they are set to a neighbour's level.
+    high_in = np.where(weight > 0, smooth, np.float32(0.0))
+    low_in = np.where(weight > 0, smooth, np.float32(np.inf))
+    high = cv2.dilate(high_in, kernel, borderType=cv2.BORDER_REPLICATE)
+    low = cv2.erode(low_in, kernel, borderType=cv2.BORDER_REPLICATE)
+    area = float(kernel.sum())
+    missing = cv2.filter2D((~valid).astype(np.float32), -1, kernel.astype(np.float32),
+                           borderType=cv2.BORDER_REPLICATE) / area
+    return valid & ((high - low > 0.25 * radius_m) | (missing > 0.1))
+
+
+def boundary_score_kdtree(points: np.ndarray, radius_m: float = 0.02,
+                          min_neighbors: int = 5, chunk: int = 4096) -> np.ndarray:
+    """The same score as :func:`boundary_score`, with the paper's k-d tree radius search.
+
+    Straightforward and slow (every point, every neighbour); kept as the reference the
+    grid search is checked and benchmarked against. Returns ``h x w`` float64.
+    """
+    h, w, _ = points.shape
+    score = np.zeros(h * w)
+    flat = points.reshape(-1, 3)
+    index = np.flatnonzero(np.isfinite(flat[:, 2]))
+    cloud = flat[index]
+    tree = cKDTree(cloud)
+    for start in range(0, len(cloud), chunk):
+        query = cloud[start:start + chunk]
+        lists = tree.query_ball_point(query, radius_m)
+        lengths = np.fromiter((len(n) for n in lists), dtype=np.int64, count=len(lists))
+        neighbours = np.concatenate([np.asarray(n, dtype=np.int64) for n in lists])
+        owner = np.repeat(np.arange(len(query)), lengths)
+        d = cloud[neighbours] - query[owner]
+        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+        keep = dist > 0
+        unit = d[keep] / dist[keep, None]
+        owner = owner[keep]
+        resultant = np.stack([np.bincount(owner, unit[:, i], len(query)) for i in range(3)],
+                             axis=1)
+        count = np.bincount(owner, minlength=len(query))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = np.linalg.norm(resultant, axis=1) / count
+        score[index[start:start + chunk]] = np.where(count >= min_neighbors, s, 0.0)
+    return score.reshape(h, w)
 
 
 def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
-                    focal_px: float, stride: int, radius_m: float = 0.02,
-                    threshold: float = 0.35, min_neighbors: int = 5
+                    focal_px: float, stride: int, max_tan: float, radius_m: float = 0.02,
+                    threshold: float = 0.35, min_neighbors: int = 5,
+                    search: Literal["grid", "kdtree"] = "grid"
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Boundary points of an organised cloud: s(p) > t_h (paper eq. 4 and Parameters i).
 
     ``points``/``pixels`` come from :func:`skelgrasp.cloud.organised_cloud` with grid step
-    ``stride`` pixels, ``focal_px`` is the camera's focal length. Returns the score
-    (``h x w`` float) and the boundary mask (``h x w`` bool).
+    ``stride`` pixels; ``focal_px`` and ``max_tan`` (the tangent of the widest angle off
+    the optical axis in the image) describe the camera. ``search`` picks the neighbour
+    search: ``grid`` (the image window of :func:`window_cells`, scoring only the points
+    near a depth step) or ``kdtree`` (the paper's). Returns the score (``h x w`` float) and
+    the boundary mask (``h x w`` bool).
     """
     z = points[..., 2]
     if not np.isfinite(z).any():
         empty = np.zeros(z.shape)
         return empty, empty.astype(bool)
-    cells = window_cells(radius_m, float(np.nanmin(z)), focal_px, stride)
-    candidates = discontinuities(points, cells, radius_m)
-    candidates &= judged(points, pixels, image_shape, radius_m, focal_px)
-    score = boundary_score(points, cells, radius_m, min_neighbors, candidates)
+    inside = judged(points, pixels, image_shape, radius_m, focal_px)
+    if search == "kdtree":
+        score = boundary_score_kdtree(points, radius_m, min_neighbors)
+    else:
+        cells = window_cells(radius_m, float(np.nanmin(z)), focal_px, stride, max_tan)
+        near = max(1, math.ceil(cells / 2))
+        candidates = discontinuities(points, near, radius_m) & inside
+        score = boundary_score(points, cells, radius_m, min_neighbors, candidates)
+    score = np.where(inside, score, 0.0)
     return score, score > threshold

@@ -54,7 +54,7 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     the two *finger parts* are everything beyond it on either side, other objects included.
     A rectangle is valid when (paper's two conditions)
 
-    1. its centre is on the object and the object part lies between two non-empty finger
+    1. its centre pixel is on the mask and the object part lies between two non-empty finger
        parts (else ``centre_off_object`` / ``object_too_wide``), and
     2. every finger-part sample with depth is deeper than the reference by more than
        ``depth_threshold_m`` (th), z(p) - z_ref > th (else ``finger_collision``).
@@ -71,7 +71,7 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     n = len(centres_px)
     height, width = depth.shape
     n_len = int(np.ceil(np.max(lengths_px, initial=1.0))) | 1
-    n_wid = max(2, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1)
+    n_wid = max(3, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1) | 1
     t_len = np.linspace(-0.5, 0.5, n_len)
     t_wid = np.linspace(-0.5, 0.5, n_wid)
     c, s = np.cos(angles_rad), np.sin(angles_rad)
@@ -93,17 +93,15 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     index = np.arange(n_len)
     left_gap = np.where(~on[:, :mid], index[:mid], -1).max(axis=1)
     right_gap = np.where(~on[:, mid + 1:], index[mid + 1:], n_len).min(axis=1)
-    centre_on = on[:, mid]
+    centre_on = in_mask[:, mid, n_wid // 2]
     part = (index[None, :] > left_gap[:, None]) & (index[None, :] < right_gap[:, None])
     too_wide = (left_gap < 0) | (right_gap >= n_len)
 
     # The centre line across the breadth suffices for the reference and costs 1/n_wid.
-    line = n_wid // 2
+    line = n_wid // 2  # n_wid is odd
     top = np.where(part & in_mask[:, :, line] & has_z[:, :, line], z[:, :, line], np.nan)
     reference = row_nanmedian(top)
-    seen = np.isfinite(reference)
-    # The zone's margin may hold the only depth when the mask itself has none there.
-    centre_on &= seen
+    centre_on &= np.isfinite(reference)
 
     left = np.broadcast_to((index[None, :] <= left_gap[:, None])[:, :, None], has_z.shape)
     right = np.broadcast_to((index[None, :] >= right_gap[:, None])[:, :, None], has_z.shape)

@@ -65,7 +65,7 @@ _BASE_XML = """
   <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
   <visual>
     <global offwidth="{w}" offheight="{h}"/>
-    <quality shadowsize="0"/>
+    <quality shadowsize="0" offsamples="0"/>
     <map znear="0.01" zfar="50"/>
   </visual>
   <default>
@@ -133,9 +133,9 @@ def _camera_xml_fields(spec: mujoco.MjSpec, camera: CameraIntrinsics) -> None:
     cam.resolution = [camera.width, camera.height]
     cam.focal_pixel = [camera.fx, camera.fy]
     # MuJoCo's principal point is an offset from the image centre, which in the pixel-centre
-    # convention of skelgrasp.types lies at ((W - 1) / 2, (H - 1) / 2). MuJoCo's image y runs
-    # up, ours down.
-    cam.principal_pixel = [camera.cx - (camera.width - 1) / 2, (camera.height - 1) / 2 - camera.cy]
+    # convention of skelgrasp.types lies at ((W - 1) / 2, (H - 1) / 2); measured: it shifts the
+    # image the other way in both axes (tests/test_sim_camera.py checks it).
+    cam.principal_pixel = [(camera.width - 1) / 2 - camera.cx, (camera.height - 1) / 2 - camera.cy]
     cam.sensor_size = [camera.width, camera.height]  # any non-zero size enables the intrinsics
 
 

@@ -1,0 +1,151 @@
+"""Rounds, determinism and the ``skelgrasp sim`` command line with its outputs."""
+
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import trimesh  # noqa: E402
+
+from skelgrasp.sim.benchmark import (  # noqa: E402
+    BenchmarkConfig,
+    RoundJob,
+    ScenarioPlan,
+    plan_jobs,
+    run_benchmark,
+    run_round,
+)
+from skelgrasp.sim.episode import FAILURES  # noqa: E402
+from skelgrasp.sim.report import summarise  # noqa: E402
+
+EASY = ("061_foam_brick", "077_rubiks_cube", "013_apple")
+
+
+def _outcomes(result):
+    return [(a.outcome, a.object, a.grasp_xyz_m, a.closed_opening_m) for a in result.attempts]
+
+
+def test_a_round_of_three_objects_clears_the_table_with_skeleton():
+    result = run_round(RoundJob("isolated", "skeleton", 0, 0, EASY), BenchmarkConfig())
+    assert result.end == "cleared", _outcomes(result)
+    assert sorted(result.cleared) == sorted(EASY)
+    assert all(a.outcome == "success" for a in result.attempts)
+    assert all(a.latency_ms > 0 and a.sim_time_s > 2.0 for a in result.attempts)
+
+
+def test_same_seed_same_round():
+    job = RoundJob("clutter", "centroid", 0, 7, EASY)
+    first, second = run_round(job, BenchmarkConfig()), run_round(job, BenchmarkConfig())
+    assert _outcomes(first) == _outcomes(second)
+    assert first.cleared == second.cleared
+
+
+def test_every_strategy_meets_the_same_scenes():
+    config = BenchmarkConfig(plans=(ScenarioPlan("clutter", 3, 4),))
+    jobs = plan_jobs(config, ["a", "b", "c", "d", "e"])
+    assert len(jobs) == 9
+    for index in range(3):
+        same = [j for j in jobs if j.index == index]
+        assert {j.strategy for j in same} == set(config.strategies)
+        assert len({(j.seed, j.objects) for j in same}) == 1
+    assert len({j.seed for j in jobs}) == 3
+    assert plan_jobs(replace(config, seed=1), ["a", "b", "c", "d", "e"]) != jobs
+
+
+def test_numbers_do_not_depend_on_the_worker_count():
+    config = BenchmarkConfig(plans=(ScenarioPlan("isolated", 2, 2),), strategies=("skeleton",))
+    one, _ = run_benchmark(config, workers=1, progress=False)
+    two, _ = run_benchmark(config, workers=2, progress=False)
+    assert [_outcomes(r) for r in one] == [_outcomes(r) for r in two]
+
+
+def test_a_peer_planner_plugs_in_without_touching_the_loop():
+    calls = []
+
+    def never(depth, rgb, camera):
+        calls.append((depth.shape, rgb.shape, camera.width))
+        return None
+
+    config = BenchmarkConfig(plans=(ScenarioPlan("isolated", 1, 2),), strategies=("peer",))
+    results, _ = run_benchmark(config, workers=1, planners={"peer": never}, progress=False)
+    assert results[0].end == "no_grasp"
+    assert calls == [((480, 640), (480, 640, 3), 640)]
+    stats = summarise(results)["isolated"]["strategies"]["peer"]
+    assert stats["attempts"] == 1 and stats["failures"]["no_grasp"] == 1
+
+
+def _sim(*args, cwd):
+    env = dict(os.environ, MUJOCO_GL="egl")
+    return subprocess.run([sys.executable, "-m", "skelgrasp.sim", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_command_line_writes_every_output(tmp_path):
+    done = _sim("--scenario", "isolated", "--rounds", "1", "--objects", "2", "--strategy",
+                "skeleton,centroid", "--workers", "1", "--out", "out", "--save-frames",
+                cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "out"
+    document = json.loads((out / "results.json").read_text())
+    assert document["config"]["seed"] == 0
+    block = document["scenarios"]["isolated"]["strategies"]
+    assert set(block) == {"skeleton", "centroid"}
+    for stats in block.values():
+        for key in ("attempts", "successes", "success_rate", "objects", "cleared",
+                    "cleared_rate", "by_object", "failures", "latency_ms_median",
+                    "invalid_rounds"):
+            assert key in stats
+        assert set(stats["failures"]) == set(FAILURES)
+        assert stats["objects"] == 2
+        assert stats["success_rate"] == pytest.approx(stats["successes"] / stats["attempts"])
+    rows = (out / "attempts.csv").read_text().strip().splitlines()
+    assert len(rows) - 1 == sum(s["attempts"] for s in block.values())
+    assert "paper" in (out / "summary.md").read_text()
+    assert (out / "success_rate.png").stat().st_size > 0
+    assert (out / "per_object.png").stat().st_size > 0
+    frames = sorted((out / "frames" / "isolated" / "skeleton").iterdir())
+    assert any(f.name.endswith("_overlay.png") for f in frames)
+    assert any(f.name.endswith("_depth.png") for f in frames)
+
+
+def test_a_directory_with_a_broken_mesh_runs_and_reports_it(tmp_path):
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    box = trimesh.creation.box((40.0, 60.0, 50.0))  # millimetres
+    box.export(meshes / "box.stl")
+    (meshes / "broken.obj").write_text("v 0 0 0\nv nan 1 0\nv 0 1 1\nf 1 2 3\n")
+    done = _sim("--object-set", str(meshes), "--mesh-scale", "0.001", "--objects", "1",
+                "--workers", "1", "--no-noise", "--out", "out", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "skipped broken" in done.stdout
+    document = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert [s["name"] for s in document["config"]["skipped_meshes"]] == ["broken"]
+    assert document["scenarios"]["isolated"]["strategies"]["skeleton"]["objects"] == 1
+
+
+@pytest.mark.parametrize("args", [
+    ["--object-set", "no_such_set"],
+    ["--strategy", "skeleton,telepathy"],
+    ["--rounds", "0"],
+    ["--workers", "0"],
+    ["--mesh-scale", "-1"],
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args):
+    done = _sim(*args, "--out", "out", cwd=tmp_path)
+    assert done.returncode == 2
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "error" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_skelgrasp_command_runs_sim():
+    from skelgrasp.cli import build_parser
+
+    args = build_parser().parse_args(["sim", "--protocol", "paper", "--strategy", "centroid"])
+    assert args.protocol == "paper" and args.strategy == "centroid"
+    assert np.isfinite(args.seed)

@@ -1,0 +1,77 @@
+"""The simulated cell's physics and judge: scripted grasps on a box with known pose."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import trimesh  # noqa: E402
+
+from skelgrasp.sim.camera import Camera  # noqa: E402
+from skelgrasp.sim.episode import Episode, world_grasp_pose  # noqa: E402
+from skelgrasp.sim.objects import MeshPart, make_object  # noqa: E402
+from skelgrasp.sim.world import build_world, yaw_quat  # noqa: E402
+
+BOX_SIZE = (0.05, 0.12, 0.06)  # short side along world x
+BOX_XY = np.array([0.1, 0.05])
+
+
+def _box_world(mass_kg: float = 0.2):
+    box = trimesh.creation.box(BOX_SIZE)
+    obj = make_object("box", [MeshPart(np.asarray(box.vertices), np.asarray(box.faces))], mass_kg)
+    world = build_world([obj])
+    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quat(0.0))
+    return world
+
+
+def _attempt(world, offset_xyz=(0.0, 0.0, 0.0), yaw=0.0, opening=0.09):
+    """One attempt with a planner that always grasps the box's top centre plus an offset."""
+    top = np.array([*BOX_XY, BOX_SIZE[2]]) + np.asarray(offset_xyz)
+
+    def planner(depth, rgb, camera):
+        return world_grasp_pose(top, yaw, opening, world.layout.T_world_camera)
+
+    episode = Episode(world, planner, Camera(world, noise=False))
+    return episode.attempt(0, np.random.default_rng(0)), episode
+
+
+def test_grasp_across_short_side_at_centre_lifts_the_box():
+    world = _box_world()
+    attempt, episode = _attempt(world)
+    assert attempt.outcome == "success", attempt
+    assert attempt.object == "box"
+    assert attempt.closed_opening_m == pytest.approx(BOX_SIZE[0], abs=0.004)
+    assert episode.cleared == [0]
+    assert attempt.sim_time_s > 2.0  # the 2 s hold was simulated
+
+
+def test_grasp_in_the_air_closes_on_nothing():
+    attempt, _ = _attempt(_box_world(), offset_xyz=(0.25, 0.0, 0.0))
+    assert attempt.outcome == "empty_close"
+    assert attempt.closed_opening_m < 0.002
+
+
+def test_finger_landing_on_the_box_is_a_collision():
+    # Shifted by 4.5 cm along the closing axis, one finger comes down on the box's top.
+    world = _box_world()
+    attempt, _ = _attempt(world, offset_xyz=(0.045, 0.0, 0.0))
+    assert attempt.outcome == "collision"
+    assert "obj0" in attempt.detail
+    assert world.on_table(0)
+
+
+def test_object_heavier_than_the_grip_force_slips():
+    # 2 fingers x 40 N x friction 1 hold 8 kg at most.
+    attempt, _ = _attempt(_box_world(mass_kg=20.0))
+    assert attempt.outcome == "slip"
+
+
+def test_physics_stays_finite_and_the_box_rests():
+    world = _box_world()
+    episode = Episode(world, lambda *a: None, Camera(world, noise=False))
+    episode.driver.step(1.0)
+    assert not world.unstable()
+    assert world.object_speed(0) < 1e-3
+    attempt = episode.attempt(0, np.random.default_rng(0))
+    assert attempt.outcome == "no_grasp"

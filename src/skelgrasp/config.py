@@ -34,7 +34,9 @@ class DetectorConfig:
     min_loop_points: int = 12
     """A loop closes only after at least this many points."""
     min_loop_extent_m: float = 0.03
-    """... and only after the walk has gone at least this far (3D) from its start."""
+    """... and only after the walk has gone at least this far (3D) from its start ..."""
+    min_loop_width_m: float = 0.01
+    """... and only when the loop's mean width (area over extent) is at least this."""
 
     # Step 1c, object region.
     fill: Literal["flood", "polygon"] = "flood"
@@ -75,7 +77,8 @@ class DetectorConfig:
 
     def __post_init__(self) -> None:
         positive = (
-            "radius_m", "link_radius_m", "min_loop_extent_m", "skeleton_radius_px",
+            "radius_m", "link_radius_m", "min_loop_extent_m", "min_loop_width_m",
+            "skeleton_radius_px",
             "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
         )
         for name in positive:

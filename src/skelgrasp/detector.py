@@ -119,7 +119,7 @@ class GraspDetector:
             with clock.step("contour"):
                 loop, visited = closed_contour(
                     boundary_xyz, neighbours, available, cfg.link_radius_m,
-                    cfg.min_loop_points, cfg.min_loop_extent_m)
+                    cfg.min_loop_points, cfg.min_loop_extent_m, cfg.min_loop_width_m)
                 available &= ~visited
             if loop is None:
                 continue

@@ -27,8 +27,8 @@ def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np
 
 
 def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
-                   link_radius_m: float, min_points: int, min_extent_m: float
-                   ) -> tuple[np.ndarray | None, np.ndarray]:
+                   link_radius_m: float, min_points: int, min_extent_m: float,
+                   min_width_m: float = 0.0) -> tuple[np.ndarray | None, np.ndarray]:
     """Walk the boundary points into a closed loop (paper, Section III-A-2, bullet list).
 
     Start at the available point with the lowest z (nearest the camera). Repeatedly step to
@@ -36,9 +36,12 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     :func:`link_neighbours`), removing each point visited; at a dead end drop the path's
     last point and try again from the one before (backtracking). The loop closes when the
     start is within ``link_radius_m`` of the path's head, the path holds at least
-    ``min_points`` points and has been at least ``min_extent_m`` away from the start: the
-    boundary band is several points thick, so without these a walk would "close" after a
-    few steps beside its start.
+    ``min_points`` points, has been at least ``min_extent_m`` away from the start, and
+    encloses a real area: its mean width (polygon area in the camera's x-y plane over the
+    path's farthest distance from the start) is at least ``min_width_m``. The boundary
+    band is several points thick, so without these a walk would "close" after a few steps
+    beside its start, or after running out along one row of the band and back along the
+    next.
 
     Every step removes a point or shortens the path, so the walk ends after at most
     ``2 n`` steps. Returns the loop's point indices in walk order (or ``None`` when the
@@ -60,7 +63,8 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     far_on_path = 0
     while path:
         head = path[-1]
-        if len(path) >= min_points and far_on_path > 0 and near_start[head]:
+        if (len(path) >= min_points and far_on_path > 0 and near_start[head]
+                and mean_width(points[path], origin) >= min_width_m):
             return np.asarray(path, dtype=np.int64), visited
         step = -1
         for j in neighbours[head]:
@@ -77,3 +81,12 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
         path.append(step)
         far_on_path += int(far_enough[step])
     return None, visited
+
+
+def mean_width(path: np.ndarray, origin: np.ndarray) -> float:
+    """Area of the closed polygon ``path`` (``(n, 3)``, its x-y plane) over its farthest
+    distance from ``origin``: near 0 for a path that went out and came back."""
+    x, y = path[:, 0], path[:, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    extent = float(np.linalg.norm(path - origin, axis=1).max())
+    return area / extent if extent > 0 else 0.0

@@ -15,7 +15,8 @@ def square_loop(x0, y0, x1, y1, step=4):
 
 def test_flood_fill_from_an_inside_seed():
     depth = np.full((100, 120), 0.75)
-    mask = object_region(square_loop(20, 30, 60, 70), depth, 0.75, smooth_px=0)
+    mask = object_region(square_loop(20, 30, 60, 70), depth, 0.75, smooth_px=0,
+                         grow_step_m=0)
     assert mask[50, 40] and not mask[10, 10]
     assert abs(int(mask.sum()) - 41 * 41) < 5
 
@@ -25,9 +26,9 @@ def test_smoothing_removes_spurs():
     loop = square_loop(20, 30, 60, 70)
     # A one-pixel spike out of the square and a separate speck.
     spiky = np.concatenate([loop[:3], [(30, 10)], loop[3:]])
-    mask = object_region(spiky, depth, 0.75, smooth_px=2)
+    mask = object_region(spiky, depth, 0.75, smooth_px=2, grow_step_m=0)
     assert not mask[15, 30] and mask[50, 40]
-    assert not object_region(spiky, depth, 0.75, smooth_px=2)[:25].any()
+    assert not mask[:25].any()
 
 
 def test_seed_outside_the_object_inverts_the_mask():
@@ -36,7 +37,7 @@ def test_seed_outside_the_object_inverts_the_mask():
                         (10, 90)])
     depth = np.full((100, 100), 0.75)
     seed = np.round(c_shape.mean(axis=0)).astype(int)
-    mask = object_region(c_shape, depth, 0.75, fill="flood")
+    mask = object_region(c_shape, depth, 0.75, fill="flood", grow_step_m=0)
     assert not mask[seed[1], seed[0]]
     assert mask[50, 20] and mask[20, 60] and mask[80, 60]
     assert not mask[50, 60] and not mask[5, 5]
@@ -45,8 +46,8 @@ def test_seed_outside_the_object_inverts_the_mask():
 def test_polygon_fill_agrees_on_a_convex_loop():
     depth = np.full((100, 120), 0.75)
     loop = square_loop(20, 30, 60, 70)
-    flood = object_region(loop, depth, 0.75, fill="flood")
-    polygon = object_region(loop, depth, 0.75, fill="polygon")
+    flood = object_region(loop, depth, 0.75, fill="flood", grow_step_m=0)
+    polygon = object_region(loop, depth, 0.75, fill="polygon", grow_step_m=0)
     assert (flood ^ polygon).sum() <= 2
 
 
@@ -73,3 +74,19 @@ def test_largest_part():
     mask[20:40, 20:40] = True
     kept = largest_part(mask)
     assert kept[30, 30] and not kept[7, 7]
+
+
+def test_partial_loop_grows_over_its_smooth_surface_only():
+    # An L-shaped plateau at 0.75 m, a lower block at 0.77 m touching it, the table at 0.80.
+    depth = np.full((120, 160), 0.80)
+    depth[20:100, 20:45] = 0.75
+    depth[75:100, 20:120] = 0.75
+    depth[40:70, 45:90] = 0.77
+    loop = square_loop(24, 24, 40, 60)  # a walk that closed around part of one arm
+    mask = object_region(loop, depth, 0.75)
+    plateau = depth == 0.75
+    # All but the rim pixels of the step (the surface ends where the depth jumps).
+    assert (mask & plateau).sum() > 0.85 * plateau.sum()
+    assert mask[78:97, 50:115].all()  # the other arm, far from the loop
+    assert not (mask & (depth == 0.77)).any()
+    assert not (mask & (depth == 0.80)).any()

@@ -145,18 +145,20 @@ def test_ring_has_its_centroid_in_the_hole():
     assert centroid_label(scene, 1) == 0
     u, v, w = local(scene, ring, 1)
     radius = np.hypot(u, v)
-    assert ((radius >= 0.04 - 1e-9) & (radius <= 0.06 + 1e-9)).all()
+    assert ((radius >= ring.inner - 1e-9) & (radius <= ring.outer + 1e-9)).all()
     row, col = nearest_pixel(scene.centre_px(1))
     assert scene.depth[row, col] == 0.80  # the table through the hole
     # Through the hole the far inner wall shows.
-    assert ((w < 0.05 - 1e-9) & (radius < 0.04 + 1e-9)).any()
+    assert ((w < ring.h - 1e-9) & (radius < ring.inner + 1e-9)).any()
 
 
 def test_l_shape_has_its_centroid_off_the_object():
     scene = l_shape_scene()
-    assert isinstance(scene.objects[0], LShape)
+    shape = scene.objects[0]
+    assert isinstance(shape, LShape)
     assert centroid_label(scene, 1) == 0
-    area = (0.12 * 0.04 * 2 - 0.04**2) * K.fx * K.fy / 0.75**2
+    a = shape.arm_width
+    area = (shape.lx * a + shape.ly * a - a**2) * K.fx * K.fy / 0.75**2
     top = scene.mask(1) & (np.abs(scene.depth - 0.75) < 1e-12)
     assert top.sum() == pytest.approx(area, rel=0.03)
 

@@ -31,6 +31,8 @@ class DetectorConfig:
     # Step 1b, closed contour walk.
     link_radius_m: float = 0.02
     """The walk's next point must lie within this distance (3D) of the current one."""
+    min_start_links: int = 3
+    """The walk starts only at a point with this many boundary points within the link radius."""
     min_loop_points: int = 12
     """A loop closes only after at least this many points."""
     min_loop_extent_m: float = 0.03
@@ -43,6 +45,11 @@ class DetectorConfig:
     """Flood fill from the loop's mean pixel with the inversion rule (paper), or polygon fill."""
     hole_depth_m: float = 0.03
     """Pixels inside the loop deeper than the loop's deepest point by this are holes."""
+    grow_step_m: float = 0.006
+    """Largest depth step between neighbouring pixels of one surface, for growing the region
+    over its object's smooth surface (0: no growing, the paper's region)."""
+    grow_depth_m: float = 0.01
+    """How far below the contour's deepest point the region may grow."""
     smooth_px: int = 2
     """Radius of the opening that removes noise spurs from the mask (0: none)."""
 
@@ -87,7 +94,8 @@ class DetectorConfig:
         if not (isinstance(self.smooth_px, int) and self.smooth_px >= 0):
             raise InputError(f"config: smooth_px must be an integer >= 0, got "
                              f"{self.smooth_px!r}")
-        for name in ("stride_px", "min_neighbors", "min_loop_points", "max_objects",
+        for name in ("stride_px", "min_neighbors", "min_start_links", "min_loop_points",
+                     "max_objects",
                      "centroid_angles"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise InputError(f"config: {name} must be an integer >= 1, got "
@@ -105,7 +113,8 @@ class DetectorConfig:
         if self.rect_size not in ("metric", "fixed"):
             raise InputError(f"config: rect_size must be 'metric' or 'fixed', got "
                              f"{self.rect_size!r}")
-        for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m"):
+        for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m", "grow_step_m",
+                     "grow_depth_m"):
             if getattr(self, name) < 0:
                 raise InputError(f"config: {name} must not be negative")
 

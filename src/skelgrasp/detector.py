@@ -119,7 +119,8 @@ class GraspDetector:
             with clock.step("contour"):
                 loop, visited = closed_contour(
                     boundary_xyz, neighbours, available, cfg.link_radius_m,
-                    cfg.min_loop_points, cfg.min_loop_extent_m, cfg.min_loop_width_m)
+                    cfg.min_loop_points, cfg.min_loop_extent_m, cfg.min_loop_width_m,
+                    cfg.min_start_links)
                 available &= ~visited
             if loop is None:
                 continue
@@ -152,7 +153,7 @@ class GraspDetector:
         loop_depth = float(loop_xyz[:, 2].max())
         with clock.step("region"):
             mask = object_region(loop_px, depth, loop_depth, cfg.fill, cfg.hole_depth_m,
-                                 cfg.smooth_px)
+                                 cfg.smooth_px, cfg.grow_step_m, cfg.grow_depth_m)
         if not mask.any():
             return None
         with clock.step("skeleton"):

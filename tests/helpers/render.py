@@ -446,14 +446,16 @@ def ball_scene() -> RenderedScene:
 
 
 def l_shape_scene() -> RenderedScene:
-    """One L-shaped block, 12 x 12 cm, arms 4 cm wide, 5 cm high: its centroid is off it."""
-    return render([LShape(x=0.0, y=0.0, yaw=math.radians(20), lx=0.12, ly=0.12,
-                          arm_width=0.04, h=0.05)])
+    """One L-shaped block, 14 x 14 cm, arms 3 cm wide, 5 cm high: its centroid lies 1.6 cm
+    off it, beyond what sensor noise can move it."""
+    return render([LShape(x=0.0, y=0.0, yaw=math.radians(20), lx=0.14, ly=0.14,
+                          arm_width=0.03, h=0.05)])
 
 
 def ring_scene() -> RenderedScene:
-    """One ring, 12 cm across with an 8 cm hole, 5 cm high: its centroid is in the hole."""
-    return render([Ring(x=0.005, y=-0.01, outer=0.06, inner=0.04, h=0.05)])
+    """One ring, 13 cm across with a 7 cm hole, 5 cm high: its centroid is in the hole. The
+    3 cm wall keeps its two rims' boundary bands apart (each is ~0.3 r_s wide)."""
+    return render([Ring(x=0.005, y=-0.01, outer=0.065, inner=0.035, h=0.05)])
 
 
 _PILE_HALF_M = 0.125

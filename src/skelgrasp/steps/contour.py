@@ -28,10 +28,14 @@ def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np
 
 def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
                    link_radius_m: float, min_points: int, min_extent_m: float,
-                   min_width_m: float = 0.0) -> tuple[np.ndarray | None, np.ndarray]:
+                   min_width_m: float = 0.0, min_start_links: int = 1
+                   ) -> tuple[np.ndarray | None, np.ndarray]:
     """Walk the boundary points into a closed loop (paper, Section III-A-2, bullet list).
 
-    Start at the available point with the lowest z (nearest the camera). Repeatedly step to
+    Start at the available point with the lowest z (nearest the camera) among those with
+    at least ``min_start_links`` neighbours in ``neighbours``: sensor noise makes isolated
+    boundary points on smooth surfaces, and a walk from one of them closes, if at all,
+    around part of an object. Repeatedly step to
     the nearest available neighbour within ``link_radius_m`` (from ``neighbours``, see
     :func:`link_neighbours`), removing each point visited; at a dead end drop the path's
     last point and try again from the one before (backtracking). The loop closes when the
@@ -45,12 +49,14 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
 
     Every step removes a point or shortens the path, so the walk ends after at most
     ``2 n`` steps. Returns the loop's point indices in walk order (or ``None`` when the
-    walk ran out of points) and the ``(n,)`` bool mask of the points it visited.
+    walk ran out of points) and the ``(n,)`` bool mask of the points it visited (all the
+    available points when none can start a walk).
     """
     visited = np.zeros(len(points), dtype=bool)
-    candidates = np.flatnonzero(available)
+    linked = (neighbours >= 0).sum(axis=1) >= min_start_links
+    candidates = np.flatnonzero(available & linked)
     if candidates.size == 0:
-        return None, visited
+        return None, available.copy()
     z = points[candidates, 2]
     start = int(candidates[np.lexsort((candidates, z))[0]])
     free = available.copy()

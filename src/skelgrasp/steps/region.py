@@ -12,7 +12,8 @@ from skelgrasp.cloud import valid_depth
 
 def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
                   fill: Literal["flood", "polygon"] = "flood", hole_depth_m: float = 0.03,
-                  smooth_px: int = 2) -> np.ndarray:
+                  smooth_px: int = 2, grow_step_m: float = 0.006,
+                  grow_depth_m: float = 0.01) -> np.ndarray:
     """The ``H x W`` bool mask of the object enclosed by the loop (paper Section III-A-3).
 
     ``loop_px`` is the ``(n, 2)`` int ``(x, y)`` pixels of the contour in walk order.
@@ -26,6 +27,8 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
     a mug's opening) and are removed with the missing depth around them (:func:`holes`),
     so a seed in a hole still yields the object.
 
+    Then, unless ``grow_step_m`` is 0, the region grows over the smooth surface it lies on
+    (:func:`grow_to_surface`) down to ``grow_depth_m`` below the loop's deepest point.
     Last, an opening with a disc of radius ``smooth_px`` removes the one-pixel spurs that
     sensor noise leaves along the rim (each would grow a skeleton branch), and only the
     largest connected part is kept.
@@ -47,8 +50,10 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
         area = np.zeros((height, width), dtype=np.uint8)
         cv2.fillPoly(area, [polygon], color=1)
         mask = area.astype(bool) | line.astype(bool)
-    return largest_part(smooth(mask & ~holes(mask, depth, loop_depth_m + hole_depth_m),
-                               smooth_px))
+    mask &= ~holes(mask, depth, loop_depth_m + hole_depth_m)
+    if grow_step_m > 0 and mask.any():
+        mask = grow_to_surface(mask, depth, loop_depth_m + grow_depth_m, grow_step_m)
+    return largest_part(smooth(mask, smooth_px))
 
 
 def smooth(mask: np.ndarray, radius_px: int) -> np.ndarray:
@@ -85,3 +90,32 @@ def holes(mask: np.ndarray, depth: np.ndarray, floor_m: float) -> np.ndarray:
     through[np.unique(labels[deep])] = True
     through[0] = False
     return through[labels]
+
+
+def grow_to_surface(mask: np.ndarray, depth: np.ndarray, deepest_m: float,
+                    step_m: float = 0.006) -> np.ndarray:
+    """The smooth surface the contour's region lies on: ``mask`` grown to its object's rim.
+
+    The walk sometimes closes around part of an object (it can cut across a thin arm, and
+    it follows the boundary band's inner rows). The pixels of a smooth surface form one
+    connected set between depth steps: those with depth, no deeper than ``deepest_m``
+    (metres, the loop's deepest point plus a tolerance) and less than ``step_m`` from
+    each 4-neighbour on the 5 x 5 median of the depth (sensor noise alone must not break
+    the surface). Of these sets, the one that overlaps the mask most is the object.
+    """
+    ok = valid_depth(depth)
+    z = np.where(ok, depth, 0.0).astype(np.float32)
+    smooth_z = cv2.medianBlur(z, 5)
+    jump = np.zeros(depth.shape, dtype=bool)
+    jump[:, 1:] |= np.abs(np.diff(smooth_z, axis=1)) >= step_m
+    jump[:, :-1] |= np.abs(np.diff(smooth_z, axis=1)) >= step_m
+    jump[1:, :] |= np.abs(np.diff(smooth_z, axis=0)) >= step_m
+    jump[:-1, :] |= np.abs(np.diff(smooth_z, axis=0)) >= step_m
+    with np.errstate(invalid="ignore"):
+        surface = ok & (smooth_z > 0) & (smooth_z <= deepest_m) & ~jump
+    count, labels = cv2.connectedComponents(surface.astype(np.uint8), connectivity=4)
+    overlap = np.bincount(labels[mask & surface], minlength=count)
+    overlap[0] = 0
+    if overlap.max() == 0:
+        return mask
+    return mask | (labels == int(np.argmax(overlap)))

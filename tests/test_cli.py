@@ -1,0 +1,174 @@
+"""The command line: output contract, overlays, repeat, demo, and every error path (exit 2)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+from helpers.render import add_noise, box_scene, render
+
+from skelgrasp.cli import main, sample_frames
+from skelgrasp.io import write_frame, write_intrinsics
+
+GRASP_KEYS = {"center_px", "angle_rad", "length_px", "width_px", "position_m",
+              "orientation_xyzw", "opening_m"}
+
+
+@pytest.fixture
+def box_dir(tmp_path):
+    scene = add_noise(box_scene(), 1)
+    return write_frame(tmp_path / "box", scene.depth, scene.intrinsics, scene.rgb)
+
+
+@pytest.fixture
+def empty_dir(tmp_path):
+    scene = render([])
+    return write_frame(tmp_path / "empty", scene.depth, scene.intrinsics)
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_detect_writes_one_json_line_per_frame(box_dir, empty_dir, capsys):
+    code, out, err = run(["detect", box_dir, empty_dir], capsys)
+    assert code == 0, err
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert [r["frame"] for r in lines] == [str(box_dir), str(empty_dir)]
+    box, empty = lines
+    assert box["strategy"] == "skeleton"
+    assert GRASP_KEYS <= set(box["grasp"])
+    assert -math.pi / 2 < box["grasp"]["angle_rad"] <= math.pi / 2
+    assert box["valid"] >= 1 and box["candidates"] >= box["valid"]
+    assert box["timings_ms"]["total"] > 0 and "boundary" in box["timings_ms"]
+    assert empty["grasp"] is None and empty["reason"]
+
+
+def test_out_overlay_repeat_strategy_and_config(box_dir, tmp_path, capsys):
+    config = tmp_path / "c.toml"
+    config.write_text('[detector]\nfill = "polygon"\n[gripper]\nmax_opening_m = 0.09\n')
+    out_file = tmp_path / "out.jsonl"
+    code, out, err = run(["detect", box_dir, "--strategy", "major_axis", "--config", config,
+                          "--out", out_file, "--overlay", tmp_path / "ov", "--repeat", "3"],
+                         capsys)
+    assert code == 0, err
+    assert out == ""
+    record = json.loads(out_file.read_text())
+    assert record["strategy"] == "major_axis"
+    assert record["grasp"]["opening_m"] == 0.09
+    picture = cv2.imread(str(tmp_path / "ov" / "box.png"))
+    assert picture.shape == (960, 1280, 3)
+
+
+def test_loose_files(box_dir, capsys):
+    code, out, _ = run(["detect", "--depth", box_dir / "depth.png", "--intrinsics",
+                        box_dir / "intrinsics.json", "--rgb", box_dir / "rgb.png"], capsys)
+    assert code == 0
+    assert json.loads(out)["grasp"] is not None
+
+
+def test_open3d_intrinsics_and_npy_depth(tmp_path, capsys):
+    scene = box_scene()
+    folder = tmp_path / "o3d"
+    folder.mkdir()
+    np.save(folder / "depth.npy", scene.depth.astype(np.float32))
+    k = scene.intrinsics
+    (folder / "intrinsics.json").write_text(json.dumps({
+        "width": k.width, "height": k.height,
+        "intrinsic_matrix": [k.fx, 0, 0, 0, k.fy, 0, k.cx, k.cy, 1]}))
+    code, out, _ = run(["detect", folder], capsys)
+    assert code == 0 and json.loads(out)["grasp"] is not None
+
+
+def test_same_frame_same_output(box_dir, capsys):
+    first = json.loads(run(["detect", box_dir], capsys)[1])
+    second = json.loads(run(["detect", box_dir], capsys)[1])
+    assert first["grasp"] == second["grasp"]
+
+
+def bad_frames(tmp_path):
+    """One folder per documented input error, with a word its message must contain."""
+    scene = box_scene()
+    cases = {}
+
+    def folder(name, message):
+        path = tmp_path / name
+        path.mkdir(parents=True)
+        write_intrinsics(path / "intrinsics.json", scene.intrinsics)
+        cases[name] = (path, message)
+        return path
+
+    folder("missing", "depth")
+    cv2.imwrite(str(folder("eight_bit", "8-bit") / "depth.png"),
+                np.full((480, 640), 80, np.uint8))
+    cv2.imwrite(str(folder("colour", "channels") / "depth.png"),
+                np.full((480, 640, 3), 800, np.uint16))
+    np.save(folder("millimetres", "millimetres") / "depth.npy",
+            np.full((480, 640), 800.0, np.float32))
+    cv2.imwrite(str(folder("size", "480") / "depth.png"), np.full((240, 320), 800, np.uint16))
+    cv2.imwrite(str(folder("all_missing", "no valid depth") / "depth.png"),
+                np.zeros((480, 640), np.uint16))
+    path = folder("bad_intrinsics", "intrinsics")
+    cv2.imwrite(str(path / "depth.png"), np.full((480, 640), 800, np.uint16))
+    (path / "intrinsics.json").write_text('{"width": 640, "height": 480, "fx": "wide"}')
+    path = folder("no_intrinsics", "intrinsics")
+    cv2.imwrite(str(path / "depth.png"), np.full((480, 640), 800, np.uint16))
+    (path / "intrinsics.json").unlink()
+    path = folder("unreadable", "depth")
+    (path / "depth.png").write_bytes(b"not a png")
+    return cases
+
+
+@pytest.mark.parametrize("name", ["missing", "eight_bit", "colour", "millimetres", "size",
+                                  "all_missing", "bad_intrinsics", "no_intrinsics",
+                                  "unreadable"])
+def test_unusable_input_exits_2_with_one_line_and_keeps_earlier_output(
+        name, box_dir, tmp_path, capsys):
+    bad, word = bad_frames(tmp_path / "bad")[name]
+    out_file = tmp_path / "out.jsonl"
+    code, _, err = run(["detect", box_dir, bad, "--out", out_file], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and word in err and "Traceback" not in err
+    # The earlier frame's line was written and stays intact.
+    assert json.loads(out_file.read_text())["frame"] == str(box_dir)
+
+
+def test_first_frame_unusable_leaves_an_existing_out_file_untouched(tmp_path, capsys):
+    out_file = tmp_path / "out.jsonl"
+    out_file.write_text("earlier results\n")
+    code, _, _ = run(["detect", tmp_path / "nowhere", "--out", out_file], capsys)
+    assert code == 2 and out_file.read_text() == "earlier results\n"
+
+
+@pytest.mark.parametrize("argv, word", [
+    (["detect"], "no frames"),
+    (["detect", "--depth", "d.png"], "no intrinsics"),
+    (["detect", "x", "--repeat", "0"], "--repeat"),
+    (["detect", "x", "--config", "none.toml"], "not found"),
+    (["detect", "x", "--set", "radius_m=-1"], "radius_m"),
+])
+def test_bad_arguments_exit_2(argv, word, capsys):
+    code, _, err = run(argv, capsys)
+    assert code == 2 and word in err and "Traceback" not in err
+
+
+def test_demo_on_the_embedded_samples(tmp_path, capsys):
+    assert [p.name for p in sample_frames()] == ["clutter", "isolated", "nonconvex"]
+    code, out, err = run(["demo", "--out", tmp_path], capsys)
+    assert code == 0, err
+    records = [json.loads(line) for line in (tmp_path / "detections.jsonl").read_text()
+               .splitlines()]
+    assert len(records) == 3 and all(r["grasp"] is not None for r in records)
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "clutter.png", "isolated.png", "nonconvex.png"]
+
+
+def test_console_script_runs_as_a_process(box_dir):
+    result = subprocess.run([sys.executable, "-m", "skelgrasp.cli", "detect", str(box_dir)],
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 0 and json.loads(result.stdout)["grasp"] is not None

@@ -57,7 +57,7 @@ def test_finger_landing_on_the_box_is_a_collision():
     world = _box_world()
     attempt, _ = _attempt(world, offset_xyz=(0.045, 0.0, 0.0))
     assert attempt.outcome == "collision"
-    assert "obj0" in attempt.detail
+    assert "landed on itself" in attempt.detail
     assert world.on_table(0)
 
 

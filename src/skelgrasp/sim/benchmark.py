@@ -33,7 +33,7 @@ class ScenarioPlan:
     objects: int
 
 
-PAPER_PROTOCOL = (ScenarioPlan("isolated", 5, 6), ScenarioPlan("clutter", 20, 10))
+PAPER_PROTOCOL = (ScenarioPlan("isolated", 5, 8), ScenarioPlan("clutter", 20, 10))
 """The paper's 5 rounds of isolated objects and 20 rounds in clutter (Section IV-D)."""
 
 

@@ -20,7 +20,7 @@ from skelgrasp.sim.planner import STRATEGIES
 from skelgrasp.sim.report import config_record, write_report
 from skelgrasp.sim.scenes import SCENARIOS
 
-DEFAULT_OBJECTS = {"isolated": 6, "clutter": 10}
+DEFAULT_OBJECTS = {"isolated": 8, "clutter": 10}
 """Objects per round when ``--objects`` is not given: as many as fit apart, and a dense pile."""
 
 
@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="scenario when no --protocol is given (default isolated)")
     parser.add_argument("--rounds", type=int, default=1, help="rounds (default 1)")
     parser.add_argument("--objects", type=int, default=None,
-                        help="objects per round (default 6 isolated, 10 clutter)")
+                        help="objects per round (default 8 isolated, 10 clutter)")
     parser.add_argument("--strategy", default="skeleton",
                         help="comma-separated strategies: " + ",".join(STRATEGIES)
                         + " (default skeleton)")

@@ -22,7 +22,7 @@ from skelgrasp.sim.camera import Camera, Frame
 from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
 from skelgrasp.sim.planner import Planner
 from skelgrasp.sim.scenes import settle
-from skelgrasp.sim.world import World
+from skelgrasp.sim.world import FINGER_PAD_M, World
 from skelgrasp.types import CameraIntrinsics, GraspPose
 
 SUCCESS = "success"
@@ -37,8 +37,12 @@ class MotionParams:
 
     approach_height_m: float = 0.25
     """Height above the table of the intermediate point above the grasp, and of the lift."""
-    grasp_depth_m: float = 0.035
-    """How far below the detected surface point the fingertips go."""
+    grasp_depth_m: float = 0.027
+    """How far below the detected surface point the fingertips go. The detector only checks
+    that the finger regions lie ``depth_threshold_m`` (3 cm) below the object's top, so going
+    deeper than that, less a margin for the depth noise, lands fingers on neighbours."""
+    side_clearance_m: float = 0.008
+    """Room left between each pad and the object when pre-shaping the opening."""
     table_clearance_m: float = 0.004
     """The fingertips never go lower than this above the table."""
     free_speed: float = 0.8
@@ -195,6 +199,18 @@ class Episode:
         self.driver.move(self.world.layout.home_m, 0.0, speed=m.free_speed, settle_s=0.0)
         settle(self.driver, self.remaining(), max_s=1.0)
 
+    def _preshape(self, pose: GraspPose) -> float:
+        """The opening to descend with (m).
+
+        The detector checks the rectangle of the gripper's maximum opening, but the pads sit
+        outside the opening: fully open they would land beyond the checked region. So open
+        only so far that the pads stay inside it, unless the object needs more room.
+        """
+        most = self.world.gripper.max_opening_m
+        inside = most - 2 * FINGER_PAD_M
+        needed = pose.object_width_m + 2 * self.motion.side_clearance_m
+        return float(np.clip(max(inside, needed), 0.0, min(most, pose.opening_m)))
+
     # ---------------------------------------------------------------------------- attempt
     def attempt(self, index: int, rng: np.random.Generator) -> Attempt:
         """One attempt from the view pose back to the view pose."""
@@ -218,7 +234,7 @@ class Episode:
         target = self._target(frame, point)
         name = world.objects[target].name if target is not None else ""
         tip_z = max(point[2] - m.grasp_depth_m, m.table_clearance_m)
-        opening = float(np.clip(pose.opening_m, 0.0, world.gripper.max_opening_m))
+        opening = self._preshape(pose)
         grasp = dict(grasp_xyz_m=tuple(float(v) for v in point), grasp_yaw_rad=float(yaw),
                      opening_m=opening)
 
@@ -227,9 +243,11 @@ class Episode:
         hit: MoveResult = self.driver.move((point[0], point[1], tip_z), yaw,
                                            speed=m.descent_speed, watch=self._obstacles)
         if hit.blocked:
-            what = world.model.body(hit.blocked_by).name
+            other = world.body_object.get(hit.blocked_by)
+            what = (world.model.body(hit.blocked_by).name if other is None
+                    else "itself" if other == target else world.objects[other].name)
             self._go_home()
-            return record("collision", name, f"pressed {what} with {hit.contact_force_n:.0f} N",
+            return record("collision", name, f"landed on {what} ({hit.contact_force_n:.0f} N)",
                           closed_opening_m=None, **grasp)
 
         closed = self.driver.close()

@@ -97,11 +97,17 @@ class GripperDriver:
         return MoveResult()
 
     def _pressing(self, watch: set[int]) -> tuple[int, float] | None:
+        """The watched body pushing the gripper up hardest, if above the collision force.
+
+        Only the vertical part of the contact force counts: a finger that lands on top of
+        something is blocked, one that brushes a side on the way down is not.
+        """
         worst: tuple[int, float] | None = None
         for _, other, force in self.world.contacts_with(self.world.gripper_bodies):
-            if other in watch and force > self.collision_force_n:
-                if worst is None or force > worst[1]:
-                    worst = (other, force)
+            lift = abs(float(force[2]))
+            if other in watch and lift > self.collision_force_n:
+                if worst is None or lift > worst[1]:
+                    worst = (other, lift)
         return worst
 
     def set_opening(self, opening_m: float, speed: float = 0.2) -> None:

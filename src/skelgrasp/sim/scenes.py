@@ -46,9 +46,10 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
     hx, hy = world.layout.workspace_half_m
     placed: list[tuple[np.ndarray, float]] = []
     indices: list[int] = []
-    for i, obj in enumerate(world.objects):
-        radius = float(obj.extents_m.max()) / 2
-        for _ in range(200):
+    radii = [float(obj.extents_m.max()) / 2 for obj in world.objects]
+    for i in sorted(range(len(radii)), key=lambda k: -radii[k]):  # big ones first pack better
+        radius = radii[i]
+        for _ in range(500):
             xy = rng.uniform([-hx + radius, -hy + radius], [hx - radius, hy - radius])
             if all(np.linalg.norm(xy - p) >= radius + r + gap_m for p, r in placed):
                 break
@@ -56,8 +57,7 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
             continue
         placed.append((xy, radius))
         indices.append(i)
-        quat = _random_quat(rng)
-        world.set_object_pose(i, np.array([*xy, radius + 0.005]), quat)
+        world.set_object_pose(i, np.array([*xy, radius + 0.005]), _random_quat(rng))
     settle(driver, indices)
     return indices
 

@@ -30,8 +30,9 @@ class CellLayout:
 
     camera_height_m: float = 0.8
     table_half_m: tuple[float, float] = (0.6, 0.45)
-    workspace_half_m: tuple[float, float] = (0.30, 0.22)
-    """Objects are placed inside this rectangle: well inside the camera's view at table height."""
+    workspace_half_m: tuple[float, float] = (0.38, 0.27)
+    """Isolated objects are placed inside this rectangle, inside the camera's view of the table
+    (+-0.49 x +-0.37 m for a Kinect v1 at 0.8 m)."""
     tote_centre_m: tuple[float, float] = (0.0, 0.75)
     tote_inner_half_m: float = 0.15
     tote_wall_height_m: float = 0.12
@@ -53,8 +54,8 @@ class CellLayout:
 
 
 _GRIPPER_MASS_KG = 0.6
-_PAD_M = 0.012
-"""Finger pad thickness along the closing axis."""
+FINGER_PAD_M = 0.008
+"""Finger pad thickness along the closing axis (m): the pads sit outside the opening."""
 _SERVO_KP = 20000.0
 _YAW_KP = 400.0
 _FINGER_KP = 8000.0
@@ -62,7 +63,8 @@ _FINGER_KP = 8000.0
 _BASE_XML = """
 <mujoco model="skelgrasp_cell">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
+  <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"
+          noslip_iterations="3"/>
   <visual>
     <global offwidth="{w}" offheight="{h}"/>
     <quality shadowsize="0" offsamples="0"/>
@@ -249,18 +251,21 @@ class World:
         self.data.ctrl[:4] = tcp
         self.data.ctrl[4:6] = opening_m / 2
 
-    def contacts_with(self, bodies: set[int]) -> list[tuple[int, int, float]]:
-        """Active contacts touching ``bodies``: ``(body in bodies, other body, normal force N)``."""
+    def contacts_with(self, bodies: set[int]) -> list[tuple[int, int, np.ndarray]]:
+        """Active contacts touching ``bodies``: ``(body in bodies, other body, force)``, the
+        contact force as a world-frame vector in newtons (its sign is not resolved)."""
         m, d = self.model, self.data
         found = []
-        force = np.zeros(6)
+        local = np.zeros(6)
         for k in range(d.ncon):
             c = d.contact[k]
             b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
             if b1 in bodies or b2 in bodies:
-                mujoco.mj_contactForce(m, d, k, force)
+                mujoco.mj_contactForce(m, d, k, local)
+                # The contact frame's rows are its normal and tangents in world coordinates.
+                world = c.frame.reshape(3, 3).T @ local[:3]
                 mine, other = (b1, b2) if b1 in bodies else (b2, b1)
-                found.append((int(mine), int(other), float(abs(force[0]))))
+                found.append((int(mine), int(other), world))
         return found
 
     def unstable(self) -> bool:
@@ -297,8 +302,8 @@ def build_world(
         tote_x=layout.tote_centre_m[0], tote_y=layout.tote_centre_m[1],
         ti=layout.tote_inner_half_m, tw=layout.tote_inner_half_m + 0.01,
         wz=layout.tote_wall_height_m / 2, cam_z=layout.camera_height_m,
-        palm_z=gripper.finger_length_m + 0.025, palm_x=half_open + 2 * _PAD_M + 0.01,
-        palm_mass=_GRIPPER_MASS_KG, half_open=half_open, pad=_PAD_M / 2,
+        palm_z=gripper.finger_length_m + 0.025, palm_x=half_open + 2 * FINGER_PAD_M + 0.01,
+        palm_mass=_GRIPPER_MASS_KG, half_open=half_open, pad=FINGER_PAD_M / 2,
         fy=gripper.finger_thickness_m / 2, fz=gripper.finger_length_m / 2,
         kp=_SERVO_KP, yaw_kp=_YAW_KP, finger_kp=_FINGER_KP, force=gripper.grip_force_n,
     )

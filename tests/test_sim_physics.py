@@ -75,3 +75,17 @@ def test_physics_stays_finite_and_the_box_rests():
     assert world.object_speed(0) < 1e-3
     attempt = episode.attempt(0, np.random.default_rng(0))
     assert attempt.outcome == "no_grasp"
+
+
+def test_a_physics_blow_up_ends_the_round_as_invalid():
+    world = _box_world()
+
+    def sabotage(depth, rgb, camera):
+        world.data.qvel[:] = np.nan  # what a diverging solver leaves behind
+        return world_grasp_pose(np.array([*BOX_XY, BOX_SIZE[2]]), 0.0, 0.09,
+                                world.layout.T_world_camera)
+
+    episode = Episode(world, sabotage, Camera(world, noise=False))
+    attempts, end = episode.run(np.random.default_rng(0), max_attempts=3)
+    assert attempts == []
+    assert end.startswith("invalid: physics blew up")

@@ -277,7 +277,10 @@ class World:
             linear, angular = d.qvel[dof:dof + 3], d.qvel[dof + 3:dof + 6]
             if np.abs(linear).max() > 20.0 or np.abs(angular).max() > 1e3:  # m/s, rad/s
                 return True
-        return bool(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0)
+        # MuJoCo resets a diverged state itself and only leaves a warning behind.
+        bad = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+               mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)
+        return any(d.warning[w].number > 0 for w in bad)
 
 
 def build_world(

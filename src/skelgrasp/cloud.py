@@ -59,11 +59,12 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics, source: str = "dept
         raise InputError(f"{source}: depth is {array.shape[1]} x {array.shape[0]} but the "
                          f"intrinsics say {camera.width} x {camera.height}")
     array = array.astype(np.float32 if array.dtype != np.float64 else np.float64, copy=False)
-    ok = valid_depth(array)
-    if not ok.any():
+    # A sparse sample settles the unit and the presence of depth at a fraction of the cost.
+    sample = array[::4, ::4]
+    ok = valid_depth(sample)
+    if not ok.any() and not valid_depth(array).any():
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
-    # Every 7th valid pixel gives the median's unit to spare at a fraction of the cost.
-    median = float(np.median(array[ok][::7]))
+    median = float(np.median(sample[ok])) if ok.any() else 0.0
     if median > MAX_PLAUSIBLE_DEPTH_M:
         raise InputError(f"{source}: median depth {median:g} looks like millimetres; "
                          "depth arrays must be in metres")

@@ -50,6 +50,8 @@ class DetectorConfig:
     over its object's smooth surface (0: no growing, the paper's region)."""
     grow_depth_m: float = 0.01
     """How far below the contour's deepest point the region may grow."""
+    region_reach_px: int = 80
+    """The object region stays within this many pixels of the contour's bounding box."""
     smooth_px: int = 2
     """Radius of the opening that removes noise spurs from the mask (0: none)."""
 
@@ -91,9 +93,10 @@ class DetectorConfig:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise InputError(f"config: {name} must be positive, got {getattr(self, name)}")
-        if not (isinstance(self.smooth_px, int) and self.smooth_px >= 0):
-            raise InputError(f"config: smooth_px must be an integer >= 0, got "
-                             f"{self.smooth_px!r}")
+        for name in ("smooth_px", "region_reach_px"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 0):
+                raise InputError(f"config: {name} must be an integer >= 0, got "
+                                 f"{getattr(self, name)!r}")
         for name in ("stride_px", "min_neighbors", "min_start_links", "min_loop_points",
                      "max_objects",
                      "centroid_angles"):

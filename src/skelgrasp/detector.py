@@ -7,6 +7,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+import cv2
 import numpy as np
 
 from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud
@@ -142,9 +143,6 @@ class GraspDetector:
         return Detection(self.strategy_name, grasp, reason, tuple(objects), boundary_px,
                          clock.finish())
 
-    def _margin_px(self, mask: np.ndarray, depth: np.ndarray, fallback_m: float) -> int:
-        z = median_depth(depth, mask, fallback_m)
-        return math.ceil(metres_to_pixels(self.config.mask_margin_m, z, self.camera))
 
     def _object(self, depth: np.ndarray, loop_xyz: np.ndarray, loop_px: np.ndarray,
                 clock: _Clock) -> tuple[ObjectRegion, np.ndarray] | None:
@@ -153,17 +151,20 @@ class GraspDetector:
         loop_depth = float(loop_xyz[:, 2].max())
         with clock.step("region"):
             mask = object_region(loop_px, depth, loop_depth, cfg.fill, cfg.hole_depth_m,
-                                 cfg.smooth_px, cfg.grow_step_m, cfg.grow_depth_m)
+                                 cfg.smooth_px, cfg.grow_step_m, cfg.grow_depth_m,
+                                 cfg.region_reach_px)
         if not mask.any():
             return None
         with clock.step("skeleton"):
             centre = centroid(mask)
             skel = skeleton(mask)
+            object_depth = median_depth(depth, mask, loop_depth)
         with clock.step("rectangles"):
             centres, angles = self.strategy(mask, skel, centre, cfg)
-            lengths, widths = self._sizes(centres, depth, mask, loop_depth)
+            lengths, widths = self._sizes(centres, depth, object_depth)
         with clock.step("selection"):
-            zone = object_zone(mask, self._margin_px(mask, depth, loop_depth))
+            margin = metres_to_pixels(cfg.mask_margin_m, object_depth, self.camera)
+            zone = object_zone(mask, math.ceil(margin))
             judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, depth,
                                          cfg.depth_threshold_m, cfg.min_finger_valid,
                                          cfg.sample_step_px)
@@ -182,8 +183,8 @@ class GraspDetector:
                               candidates=candidates, best=best)
         return region, zone
 
-    def _sizes(self, centres: np.ndarray, depth: np.ndarray, mask: np.ndarray,
-               fallback_m: float) -> tuple[np.ndarray, np.ndarray]:
+    def _sizes(self, centres: np.ndarray, depth: np.ndarray, object_depth_m: float
+               ) -> tuple[np.ndarray, np.ndarray]:
         """Rectangle length and breadth (pixels) for each centre (step 3)."""
         cfg = self.config
         if cfg.rect_size == "fixed":
@@ -191,7 +192,7 @@ class GraspDetector:
             return np.full(n, cfg.fixed_length_px), np.full(n, cfg.fixed_width_px)
         z = depth_at(depth, centres)
         # Where the centre has no depth, the object's median depth stands in.
-        z = np.where(np.isfinite(z), z, median_depth(depth, mask, fallback_m))
+        z = np.where(np.isfinite(z), z, object_depth_m)
         return rectangle_size_px(self.gripper.max_opening_m, self.gripper.finger_thickness_m,
                                  z, self.focal_px)
 
@@ -214,6 +215,7 @@ def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:
 
 def median_depth(depth: np.ndarray, mask: np.ndarray, fallback_m: float) -> float:
     """Median valid depth inside the mask (metres), or ``fallback_m`` when it has none."""
-    values = depth[mask]
+    x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
+    values = depth[y:y + h, x:x + w][mask[y:y + h, x:x + w]]
     values = values[np.isfinite(values) & (values > 0)]
     return float(np.median(values)) if values.size else fallback_m

@@ -14,6 +14,7 @@ import numpy as np
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.steps.rectangles import fold_angle, line_angles
+from skelgrasp.steps.skeleton import pixels_of
 
 Proposals = tuple[np.ndarray, np.ndarray]
 """``(centres_px (n, 2) float (x, y), closing_angles_rad (n,))``."""
@@ -26,8 +27,7 @@ def skeleton_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple
                       config: DetectorConfig) -> Proposals:
     """The paper's method: a rectangle at every skeleton pixel, closing across the local
     skeleton line (Section III-C), so that the fingers straddle the object's central axis."""
-    ys, xs = np.nonzero(skeleton)
-    centres = np.stack([xs, ys], axis=1).astype(float)
+    centres = pixels_of(skeleton).astype(float)
     along = line_angles(centres, centres, config.skeleton_radius_px)
     return centres, fold_angle(along + math.pi / 2)
 
@@ -46,8 +46,7 @@ def major_axis_strategy(mask: np.ndarray, skeleton: np.ndarray,
     """Baseline 2 (Section IV-D-2): PCA of the mask's pixels; rectangles every
     ``config.major_axis_step_px`` along the major axis through the centroid, all closing
     perpendicular to it."""
-    ys, xs = np.nonzero(mask)
-    pixels = np.stack([xs, ys], axis=1).astype(float)
+    pixels = pixels_of(mask).astype(float)
     major = line_angles(pixels, np.asarray([centroid_px]), math.inf)[0]
     direction = np.array([math.cos(major), math.sin(major)])
     reach = (pixels - np.asarray(centroid_px)) @ direction

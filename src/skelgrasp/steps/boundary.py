@@ -60,23 +60,30 @@ def boundary_score(points: np.ndarray, cells: int, radius_m: float = 0.02,
     dy, dx = np.mgrid[-cells:cells + 1, -cells:cells + 1]
     keep = (dy * dy + dx * dx <= cells * cells) & ((dy != 0) | (dx != 0))
     dy, dx = dy[keep], dx[keep]
-    padded = np.full((h + 2 * cells, w + 2 * cells, 3), np.nan)
-    padded[cells:cells + h, cells:cells + w] = points
-    p = points[rows, cols]
+    # Missing points sit far away instead of at NaN: never inside a sphere, no NaN checks.
+    far = np.float32(1e3)
+    width = w + 2 * cells
+    padded = np.full((h + 2 * cells, width, 3), far, dtype=np.float32)
+    padded[cells:cells + h, cells:cells + w] = np.where(np.isfinite(points), points, far)
+    flat = padded.reshape(-1, 3)
+    offsets = dy * width + dx
+    base = (rows + cells) * width + cols + cells
+    p = flat[base]
     resultant = np.zeros((rows.size, 3))
     count = np.zeros(rows.size)
+    r2 = np.float32(radius_m * radius_m)
     # Blocks of points bound the (points x window x 3) table to a few MB.
-    block = max(1, 2**18 // dy.size)
+    block = max(1, 2**17 // dy.size)
     for start in range(0, rows.size, block):
-        r = rows[start:start + block, None] + cells + dy[None, :]
-        c = cols[start:start + block, None] + cells + dx[None, :]
-        d = padded[r, c] - p[start:start + block, None, :]
-        dist = np.sqrt(np.einsum("ijk,ijk->ij", d, d))
-        with np.errstate(invalid="ignore"):
-            inside = dist <= radius_m
-        unit = np.where(inside[..., None], d / np.where(inside, dist, 1.0)[..., None], 0.0)
-        resultant[start:start + block] = unit.sum(axis=1)
-        count[start:start + block] = inside.sum(axis=1)
+        stop = start + block
+        d = np.take(flat, base[start:stop, None] + offsets[None, :], axis=0)
+        d -= p[start:stop, None, :]
+        dist2 = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]
+        inside = (dist2 <= r2) & (dist2 > 0)
+        inverse = np.zeros(dist2.shape, dtype=np.float32)
+        np.divide(1.0, np.sqrt(dist2), out=inverse, where=inside)
+        resultant[start:stop] = np.matmul(inverse[:, None, :], d)[:, 0, :]
+        count[start:stop] = inside.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.linalg.norm(resultant, axis=1) / count
     score[rows, cols] = np.where(count >= min_neighbors, s, 0.0)

@@ -13,7 +13,7 @@ from skelgrasp.cloud import valid_depth
 def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
                   fill: Literal["flood", "polygon"] = "flood", hole_depth_m: float = 0.03,
                   smooth_px: int = 2, grow_step_m: float = 0.006,
-                  grow_depth_m: float = 0.01) -> np.ndarray:
+                  grow_depth_m: float = 0.01, reach_px: int = 80) -> np.ndarray:
     """The ``H x W`` bool mask of the object enclosed by the loop (paper Section III-A-3).
 
     ``loop_px`` is the ``(n, 2)`` int ``(x, y)`` pixels of the contour in walk order.
@@ -31,7 +31,10 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
     (:func:`grow_to_surface`) down to ``grow_depth_m`` below the loop's deepest point.
     Last, an opening with a disc of radius ``smooth_px`` removes the one-pixel spurs that
     sensor noise leaves along the rim (each would grow a skeleton branch), and only the
-    largest connected part is kept.
+    largest connected part is kept. The object is taken to lie within ``reach_px`` of the
+    loop's bounding box (a gripper's length and more): these refinements, and so the
+    region, stay inside that window, which also keeps their cost independent of the
+    image size.
     """
     height, width = depth.shape
     line = np.zeros((height, width), dtype=np.uint8)
@@ -50,10 +53,15 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
         area = np.zeros((height, width), dtype=np.uint8)
         cv2.fillPoly(area, [polygon], color=1)
         mask = area.astype(bool) | line.astype(bool)
-    mask &= ~holes(mask, depth, loop_depth_m + hole_depth_m)
-    if grow_step_m > 0 and mask.any():
-        mask = grow_to_surface(mask, depth, loop_depth_m + grow_depth_m, grow_step_m)
-    return largest_part(smooth(mask, smooth_px))
+    (x0, y0), (x1, y1) = loop_px.min(axis=0) - reach_px, loop_px.max(axis=0) + reach_px + 1
+    window = (slice(max(y0, 0), min(y1, height)), slice(max(x0, 0), min(x1, width)))
+    part, z = mask[window], depth[window]
+    part &= ~holes(part, z, loop_depth_m + hole_depth_m)
+    if grow_step_m > 0 and part.any():
+        part = grow_to_surface(part, z, loop_depth_m + grow_depth_m, grow_step_m)
+    region = np.zeros_like(mask)
+    region[window] = largest_part(smooth(part, smooth_px))
+    return region
 
 
 def smooth(mask: np.ndarray, radius_px: int) -> np.ndarray:
@@ -112,7 +120,7 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, deepest_m: float,
     jump[1:, :] |= np.abs(np.diff(smooth_z, axis=0)) >= step_m
     jump[:-1, :] |= np.abs(np.diff(smooth_z, axis=0)) >= step_m
     with np.errstate(invalid="ignore"):
-        surface = ok & (smooth_z > 0) & (smooth_z <= deepest_m) & ~jump
+        surface = ok & (smooth_z > 0) & (depth <= deepest_m) & ~jump
     count, labels = cv2.connectedComponents(surface.astype(np.uint8), connectivity=4)
     overlap = np.bincount(labels[mask & surface], minlength=count)
     overlap[0] = 0

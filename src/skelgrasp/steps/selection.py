@@ -72,47 +72,53 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     height, width = depth.shape
     n_len = int(np.ceil(np.max(lengths_px, initial=1.0))) | 1
     n_wid = max(3, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1) | 1
-    t_len = np.linspace(-0.5, 0.5, n_len)
-    t_wid = np.linspace(-0.5, 0.5, n_wid)
-    c, s = np.cos(angles_rad), np.sin(angles_rad)
-    along = t_len[None, :, None] * lengths_px[:, None, None]
-    across = t_wid[None, None, :] * widths_px[:, None, None]
-    x = centres_px[:, 0, None, None] + along * c[:, None, None] - across * s[:, None, None]
-    y = centres_px[:, 1, None, None] + along * s[:, None, None] + across * c[:, None, None]
-    xi, yi = np.rint(x).astype(np.int64), np.rint(y).astype(np.int64)
+    t_len = np.linspace(-0.5, 0.5, n_len, dtype=np.float32)
+    t_wid = np.linspace(-0.5, 0.5, n_wid, dtype=np.float32)
+    c = np.cos(angles_rad).astype(np.float32)[:, None, None]
+    s = np.sin(angles_rad).astype(np.float32)[:, None, None]
+    along = t_len[None, :, None] * lengths_px.astype(np.float32)[:, None, None]
+    across = t_wid[None, None, :] * widths_px.astype(np.float32)[:, None, None]
+    centres = centres_px.astype(np.float32)
+    xi = np.rint(centres[:, 0, None, None] + along * c - across * s).astype(np.int32)
+    yi = np.rint(centres[:, 1, None, None] + along * s + across * c).astype(np.int32)
     inside = (xi >= 0) & (xi < width) & (yi >= 0) & (yi < height)
-    xi, yi = np.clip(xi, 0, width - 1), np.clip(yi, 0, height - 1)
-    in_zone = zone[yi, xi] & inside
-    in_mask = mask[yi, xi] & inside
-    z = depth[yi, xi].astype(float)
-    has_z = valid_depth(z) & inside
+    flat = np.clip(yi, 0, height - 1) * width + np.clip(xi, 0, width - 1)
+    # One gather of a packed code image instead of one per input image.
+    code = (mask.astype(np.uint8) | (zone.astype(np.uint8) << 1)
+            | (valid_depth(depth).astype(np.uint8) << 2))
+    sample = np.take(code.ravel(), flat) * inside
+    z = np.take(depth.ravel(), flat)
+    in_mask = (sample & 1).astype(bool)
+    has_z = (sample & 4).astype(bool)
 
     # The object part: the run of positions around the centre that touch the zone.
-    on = in_zone.any(axis=2)
+    on = (sample & 2).any(axis=2)
     mid = n_len // 2
     index = np.arange(n_len)
     left_gap = np.where(~on[:, :mid], index[:mid], -1).max(axis=1)
     right_gap = np.where(~on[:, mid + 1:], index[mid + 1:], n_len).min(axis=1)
-    centre_on = in_mask[:, mid, n_wid // 2]
+    line = n_wid // 2  # n_wid is odd: the centre line across the breadth
+    centre_on = in_mask[:, mid, line]
     part = (index[None, :] > left_gap[:, None]) & (index[None, :] < right_gap[:, None])
     too_wide = (left_gap < 0) | (right_gap >= n_len)
 
-    # The centre line across the breadth suffices for the reference and costs 1/n_wid.
-    line = n_wid // 2  # n_wid is odd
+    # The centre line suffices for the reference and costs 1/n_wid of the samples.
     top = np.where(part & in_mask[:, :, line] & has_z[:, :, line], z[:, :, line], np.nan)
     reference = row_nanmedian(top)
     centre_on &= np.isfinite(reference)
 
-    left = np.broadcast_to((index[None, :] <= left_gap[:, None])[:, :, None], has_z.shape)
-    right = np.broadcast_to((index[None, :] >= right_gap[:, None])[:, :, None], has_z.shape)
+    fingers = ~part
     with np.errstate(invalid="ignore"):
-        clear = z - reference[:, None, None] > depth_threshold_m
-    blocked = ((left | right) & has_z & ~clear).any(axis=(1, 2))
+        close = has_z & ~(z - reference[:, None, None] > depth_threshold_m)
+    blocked = (fingers & close.any(axis=2)).any(axis=1)
+    seen = has_z.sum(axis=2)
 
     def share_seen(side: np.ndarray) -> np.ndarray:
-        total = side.sum(axis=(1, 2))
-        return (side & has_z).sum(axis=(1, 2)) >= min_finger_valid * np.maximum(total, 1)
+        return (seen * side).sum(axis=1) >= min_finger_valid * n_wid * np.maximum(
+            side.sum(axis=1), 1)
 
+    left = index[None, :] <= left_gap[:, None]
+    right = index[None, :] >= right_gap[:, None]
     missing = ~(share_seen(left) & share_seen(right))
     outside = ~inside.all(axis=(1, 2))
 

@@ -8,8 +8,9 @@ import numpy as np
 
 def centroid(mask: np.ndarray) -> tuple[float, float]:
     """Mean ``(x, y)`` pixel of the mask (paper Section III-B-1). The mask must not be empty."""
-    ys, xs = np.nonzero(mask)
-    return float(xs.mean()), float(ys.mean())
+    # Image moments are exact sums of pixel coordinates, and faster than np.nonzero.
+    moments = cv2.moments(mask.astype(np.uint8), binaryImage=True)
+    return moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
 
 
 def skeleton(mask: np.ndarray) -> np.ndarray:
@@ -20,10 +21,10 @@ def skeleton(mask: np.ndarray) -> np.ndarray:
     box, since the cost grows with the image only through the box.
     """
     out = np.zeros(mask.shape, dtype=bool)
-    ys, xs = np.nonzero(mask)
-    if ys.size == 0:
+    x0, y0, w, h = cv2.boundingRect(mask.astype(np.uint8))
+    if w == 0:
         return out
-    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    x1, y1 = x0 + w, y0 + h
     # One pixel of background around the box keeps the erosion from treating the crop's
     # edge as object.
     image = np.pad(mask[y0:y1, x0:x1].astype(np.uint8), 1)
@@ -36,3 +37,11 @@ def skeleton(mask: np.ndarray) -> np.ndarray:
         image = eroded
     out[y0:y1, x0:x1] = skel[1:-1, 1:-1].astype(bool)
     return out
+
+
+def pixels_of(image: np.ndarray) -> np.ndarray:
+    """``(n, 2)`` int ``(x, y)`` of the nonzero pixels of a sparse image, row by row."""
+    found = cv2.findNonZero(image.astype(np.uint8))
+    if found is None:
+        return np.zeros((0, 2), dtype=np.int64)
+    return found.reshape(-1, 2).astype(np.int64)

@@ -22,7 +22,7 @@ def flat_disc(radius_m: float = 0.05, z: float = 0.8):
 def test_rim_scores_near_two_over_pi_and_interior_near_zero():
     camera, depth, r = flat_disc()
     points, _ = organised_cloud(depth, camera, stride=1)
-    cells = window_cells(0.02, 0.8, camera.fx, 1, max_tan=0.3)
+    cells = int(window_cells(points, 0.02, camera.fx, 1).max())
     score = boundary_score(points, cells, radius_m=0.02)
     rim = (r < 0.05) & (r > 0.05 - 0.0016)
     interior = r < 0.05 - 0.025
@@ -35,7 +35,7 @@ def test_rim_scores_near_two_over_pi_and_interior_near_zero():
 def test_boundary_points_mark_the_rim_only():
     camera, depth, r = flat_disc()
     points, pixels = organised_cloud(depth, camera, stride=2)
-    score, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 2, 0.3)
+    score, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 2)
     rr = r[::2, ::2]
     assert boundary.any()
     # Boundary points sit within ~0.4 r_s of the rim, never in the middle.
@@ -49,7 +49,7 @@ def test_isolated_points_are_not_boundary_points():
     depth[50, 50] = 0.8
     depth[50, 52] = 0.8
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1, 0.3)
+    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
     assert not boundary.any()
 
 
@@ -59,7 +59,7 @@ def test_step_edge_marks_the_upper_rim_and_the_lower_side():
     depth = np.full((120, 160), 0.8)
     depth[:, :80] = 0.75
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1, 0.3)
+    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
     cols = np.nonzero(boundary[60])[0]
     assert cols.size > 0
     assert cols.min() >= 70 and cols.max() <= 92
@@ -69,5 +69,5 @@ def test_step_edge_marks_the_upper_rim_and_the_lower_side():
 def test_points_near_the_image_border_are_not_judged():
     camera, depth, _ = flat_disc(radius_m=1.0)  # a plane filling the image
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1, 0.3)
+    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
     assert not boundary.any()

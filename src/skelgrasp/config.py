@@ -72,7 +72,7 @@ class DetectorConfig:
     min_finger_valid: float = 0.5
     """Share of a finger region's pixels that must have depth; missing ones are then ignored."""
     sample_step_px: float = 2.0
-    """Spacing of the depth samples across the rectangle's breadth."""
+    """Spacing of the depth samples in the rectangle, along and across."""
 
     # Beyond the paper: several objects per frame.
     max_objects: int = 5

@@ -81,10 +81,6 @@ class GraspDetector:
         self.strategy_name = strategy
         self.strategy = get_strategy(strategy)
         self.focal_px = 0.5 * (camera.fx + camera.fy)
-        corners_x = np.array([0.0, camera.width - 1.0]) - camera.cx
-        corners_y = np.array([0.0, camera.height - 1.0]) - camera.cy
-        self.max_tan = float(np.hypot(np.abs(corners_x).max() / camera.fx,
-                                      np.abs(corners_y).max() / camera.fy))
 
     def detect(self, depth: np.ndarray, rgb: np.ndarray | None = None) -> Detection:
         """Find the grasp in one frame. ``depth`` is ``H x W`` metres (0 or NaN = missing).
@@ -104,7 +100,7 @@ class GraspDetector:
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
                 points, pixels, self.camera.shape, self.focal_px, cfg.stride_px,
-                self.max_tan, cfg.radius_m, cfg.threshold, cfg.min_neighbors,
+                cfg.radius_m, cfg.threshold, cfg.min_neighbors,
                 cfg.neighbour_search)
         boundary_xyz = points[is_boundary]
         boundary_px = pixels[is_boundary]

@@ -10,17 +10,24 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 
-def window_cells(radius_m: float, z_min: float, focal_px: float, stride: int,
-                 max_tan: float) -> int:
-    """Half-size, in grid cells, of the image window that holds every 3D neighbour.
+def window_cells(points: np.ndarray, radius_m: float, focal_px: float, stride: int
+                 ) -> np.ndarray:
+    """Per point, the half-size in grid cells of the image window that holds its neighbours.
 
-    Two points within ``radius_m`` of each other, the nearer at depth ``z >= z_min`` and
-    seen at most ``max_tan`` (tangent of the angle) off the optical axis, project at most
-    ``radius_m f sqrt(1 + max_tan^2) / z_min`` pixels apart; searching that window on the
-    organised grid finds the same neighbourhoods as a k-d tree radius search.
+    For p at depth z_p, seen at tan(theta_p) = |(x_p, y_p)| / z_p off the optical axis,
+    any n with |n - p| <= r projects within f r sqrt(1 + tan^2 theta_p) / (z_p - r) pixels
+    of p (|d(xy/z)| = |dxy - (xy_p/z_p) dz| / z_n, Cauchy-Schwarz, z_n >= z_p - r):
+    searching that window on the organised grid finds the same neighbourhoods as a k-d
+    tree radius search. ``h x w`` int, 0 where the point is missing.
     """
-    reach = radius_m * focal_px * math.sqrt(1.0 + max_tan * max_tan) / z_min
-    return max(1, math.ceil(reach / stride))
+    z = points[..., 2]
+    ok = np.isfinite(z)
+    safe_z = np.where(ok, z, 1.0)
+    tan2 = (np.where(ok, points[..., 0], 0.0) ** 2 + np.where(ok, points[..., 1], 0.0) ** 2
+            ) / safe_z**2
+    nearest = np.maximum(safe_z - radius_m, 0.25 * safe_z)
+    reach = radius_m * focal_px * np.sqrt(1.0 + tan2) / (nearest * stride)
+    return np.where(ok, np.maximum(np.ceil(reach), 1), 0).astype(np.int64)
 
 
 def judged(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
@@ -155,18 +162,17 @@ def boundary_score_kdtree(points: np.ndarray, radius_m: float = 0.02,
 
 
 def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
-                    focal_px: float, stride: int, max_tan: float, radius_m: float = 0.02,
+                    focal_px: float, stride: int, radius_m: float = 0.02,
                     threshold: float = 0.35, min_neighbors: int = 5,
                     search: Literal["grid", "kdtree"] = "grid"
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Boundary points of an organised cloud: s(p) > t_h (paper eq. 4 and Parameters i).
 
     ``points``/``pixels`` come from :func:`skelgrasp.cloud.organised_cloud` with grid step
-    ``stride`` pixels; ``focal_px`` and ``max_tan`` (the tangent of the widest angle off
-    the optical axis in the image) describe the camera. ``search`` picks the neighbour
-    search: ``grid`` (the image window of :func:`window_cells`, scoring only the points
-    near a depth step) or ``kdtree`` (the paper's). Returns the score (``h x w`` float) and
-    the boundary mask (``h x w`` bool).
+    ``stride`` pixels; ``focal_px`` is the camera's focal length. ``search`` picks the
+    neighbour search: ``grid`` (each point's image window of :func:`window_cells`, scoring
+    only the points near a depth step) or ``kdtree`` (the paper's). Returns the score
+    (``h x w`` float) and the boundary mask (``h x w`` bool).
     """
     z = points[..., 2]
     if not np.isfinite(z).any():
@@ -176,9 +182,13 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[i
     if search == "kdtree":
         score = boundary_score_kdtree(points, radius_m, min_neighbors)
     else:
-        cells = window_cells(radius_m, float(np.nanmin(z)), focal_px, stride, max_tan)
-        near = max(1, math.ceil(cells / 2))
+        cells = window_cells(points, radius_m, focal_px, stride)
+        near = max(1, math.ceil(int(cells.max()) / 2))
         candidates = discontinuities(points, near, radius_m) & inside
-        score = boundary_score(points, cells, radius_m, min_neighbors, candidates)
+        score = np.zeros(z.shape)
+        # Points in groups of equal window size: nearer points need larger windows.
+        for size in np.unique(cells[candidates]):
+            group = candidates & (cells == size)
+            score += boundary_score(points, int(size), radius_m, min_neighbors, group)
     score = np.where(inside, score, 0.0)
     return score, score > threshold

@@ -48,8 +48,8 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
                      ) -> Judgement:
     """Split each rectangle into object part and finger parts and test it (paper, Sec. III-D).
 
-    Along its length (the closing axis) each rectangle is sampled every pixel, across its
-    breadth every ``sample_step_px``. The *object part* is the contiguous run of positions
+    Each rectangle is sampled every ``sample_step_px`` along its length (the closing axis)
+    and across its breadth. The *object part* is the contiguous run of positions
     containing the centre where any sample falls in ``zone`` (the mask with its margin);
     the two *finger parts* are everything beyond it on either side, other objects included.
     A rectangle is valid when (paper's two conditions)
@@ -70,7 +70,7 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     """
     n = len(centres_px)
     height, width = depth.shape
-    n_len = int(np.ceil(np.max(lengths_px, initial=1.0))) | 1
+    n_len = max(3, int(np.ceil(np.max(lengths_px, initial=1.0) / sample_step_px)) + 1) | 1
     n_wid = max(3, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1) | 1
     t_len = np.linspace(-0.5, 0.5, n_len, dtype=np.float32)
     t_wid = np.linspace(-0.5, 0.5, n_wid, dtype=np.float32)

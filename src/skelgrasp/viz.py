@@ -21,13 +21,18 @@ CHOSEN = (0, 230, 255)
 
 
 def depth_image(depth: np.ndarray) -> np.ndarray:
-    """Depth as an ``H x W x 3`` uint8 picture: near is bright, missing is black."""
+    """Depth as an ``H x W x 3`` uint8 picture: near is bright, missing is black.
+
+    A 5 x 5 median takes the sensor's speckle out of the picture (not out of the data).
+    """
     ok = valid_depth(depth)
     out = np.zeros(depth.shape + (3,), dtype=np.uint8)
     if ok.any():
-        near, far = np.percentile(depth[ok], [1, 99])
-        scale = np.clip((far - np.where(ok, depth, far)) / max(far - near, 1e-6), 0, 1)
-        grey = (40 + 215 * scale).astype(np.uint8)
+        z = cv2.medianBlur(np.where(ok, depth, 0).astype(np.float32), 5)
+        near, far = np.percentile(depth[ok], [0.5, 99.5])
+        far += 0.01
+        scale = np.clip((far - np.where(ok, z, far)) / max(far - near, 1e-6), 0, 1)
+        grey = (30 + 225 * scale).astype(np.uint8)
         out[...] = np.where(ok[..., None], grey[..., None], 0)
     return out
 
@@ -63,7 +68,7 @@ def overlay(detection: Detection, depth: np.ndarray, rgb: np.ndarray | None = No
     photo = rgb.copy() if rgb is not None else base.copy()
     steps = base.copy()
     for x, y in detection.boundary_px:
-        steps[y, x] = (255, 230, 0)
+        cv2.circle(steps, (int(x), int(y)), 1, (255, 230, 0), -1)
     for region in detection.objects:
         cv2.polylines(steps, [region.loop_px.reshape(-1, 1, 2).astype(np.int32)], True,
                       (255, 0, 200), 1, cv2.LINE_AA)

@@ -24,7 +24,7 @@ class Judgement:
     reference_depth_m: np.ndarray
     """Depth of the object's top under each rectangle (NaN where the centre is off)."""
     object_width_px: np.ndarray
-    """Length of the object part along the closing axis."""
+    """Width of the object (its mask) within the object part, along the closing axis."""
 
 
 def object_zone(mask: np.ndarray, margin_px: int) -> np.ndarray:
@@ -128,7 +128,8 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
                             ("object_too_wide", too_wide), ("centre_off_object", ~centre_on),
                             ("out_of_image", outside)):
         verdict = np.where(condition, VERDICTS.index(name), verdict)
-    width_px = (right_gap - left_gap - 1) * lengths_px / max(n_len - 1, 1)
+    # The object's own width: its mask's positions in the part, without the zone's margin.
+    width_px = (part & in_mask.any(axis=2)).sum(axis=1) * lengths_px / max(n_len - 1, 1)
     return Judgement(verdict=verdict, reference_depth_m=reference,
                      object_width_px=np.where(centre_on, width_px, 0.0))
 

@@ -180,7 +180,7 @@ def test_pose_frame():
 
 @pytest.mark.parametrize("depth, message", [
     (np.zeros((480, 640, 3)), "2-D"),
-    (np.full((240, 320), 0.8), "intrinsics say 640 x 480"),
+    (np.full((240, 320), 0.8), "intrinsics are 640 x 480"),
     (np.full((480, 640), 800.0), "millimetres"),
     (np.zeros((480, 640)), "no valid depth"),
     (np.full((480, 640), np.nan), "no valid depth"),

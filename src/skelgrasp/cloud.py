@@ -42,22 +42,22 @@ def metres_to_pixels(length_m: float, z: float, camera: CameraIntrinsics) -> flo
     return length_m * 0.5 * (camera.fx + camera.fy) / z
 
 
-def check_depth(depth: np.ndarray, camera: CameraIntrinsics, source: str = "depth"
+def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str = "depth"
                 ) -> np.ndarray:
     """Return ``depth`` as float metres after checking what a detector can use.
 
     Raises :class:`~skelgrasp.errors.InputError` naming ``source`` and the problem: not a
-    2-D numeric array, a size that disagrees with the intrinsics, values that look like
-    millimetres, or no valid depth at all.
+    2-D numeric array, a size that disagrees with the intrinsics (unless ``camera`` is
+    None), values that look like millimetres, or no valid depth at all.
     """
     array = np.asarray(depth)
     if array.ndim != 2:
         raise InputError(f"{source}: depth must be a 2-D H x W array, got shape {array.shape}")
     if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
         raise InputError(f"{source}: depth must be numeric, got dtype {array.dtype}")
-    if array.shape != camera.shape:
-        raise InputError(f"{source}: depth is {array.shape[1]} x {array.shape[0]} but the "
-                         f"intrinsics say {camera.width} x {camera.height}")
+    if camera is not None and array.shape != camera.shape:
+        raise InputError(f"{source} is {array.shape[1]} x {array.shape[0]} pixels but the "
+                         f"intrinsics are {camera.width} x {camera.height}")
     array = array.astype(np.float32 if array.dtype != np.float64 else np.float64, copy=False)
     # A sparse sample settles the unit and the presence of depth at a fraction of the cost.
     sample = array[::4, ::4]
@@ -66,8 +66,8 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics, source: str = "dept
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
     median = float(np.median(sample[ok])) if ok.any() else 0.0
     if median > MAX_PLAUSIBLE_DEPTH_M:
-        raise InputError(f"{source}: median depth {median:g} looks like millimetres; "
-                         "depth arrays must be in metres")
+        raise InputError(f"{source} has a median of {median:g}; depth looks like "
+                         "millimetres, expected metres")
     return array
 
 

@@ -25,14 +25,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from skelgrasp.cloud import check_depth
 from skelgrasp.errors import InputError
 from skelgrasp.types import CameraIntrinsics
 
 PathLike = str | os.PathLike[str]
 
-_UNIT_CHECK_M = 20.0
-"""Depths are metres below this and millimetres above it: no tabletop scene is 20 m deep, and
-no Kinect-like sensor measures nearer than 20 mm."""
+_METRES_IN_PNG_MM = 20.0
+"""A depth PNG whose median is below this many millimetres holds metres: no Kinect-like
+sensor measures nearer than 2 cm."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,9 +150,10 @@ def read_depth(path: PathLike, intrinsics: CameraIntrinsics | None = None) -> np
         if image.dtype != np.uint16:
             raise InputError(f"depth {path} has pixel type {image.dtype}; depth PNG must be "
                              f"16-bit millimetres")
-        depth = image.astype(np.float32) / np.float32(1000.0)
-        median_mm = _valid_median(path, image.astype(np.float64))
-        if median_mm < _UNIT_CHECK_M:
+        depth = check_depth(image.astype(np.float32) / np.float32(1000.0), intrinsics,
+                            f"depth {path}")
+        median_mm = float(np.median(image[image > 0]))
+        if median_mm < _METRES_IN_PNG_MM:
             raise InputError(
                 f"depth {path} has a median of {median_mm:g} mm; it looks like metres stored "
                 f"in a PNG, expected millimetres"
@@ -168,16 +170,10 @@ def read_depth(path: PathLike, intrinsics: CameraIntrinsics | None = None) -> np
         if np.any(depth < 0):
             raise InputError(f"depth {path} has negative values; depth must be >= 0 metres "
                              f"(0 = missing)")
-        median_m = _valid_median(path, depth)
-        if median_m > _UNIT_CHECK_M:
-            raise InputError(
-                f"depth {path} has a median of {median_m:g}; depth looks like millimetres, "
-                f"expected metres"
-            )
+        depth = check_depth(depth, intrinsics, f"depth {path}")
     else:
         raise InputError(f"depth {path}: unsupported format '{suffix}'; use .png (16-bit "
                          f"millimetres) or .npy (float metres)")
-    _check_size(path, "depth", depth.shape, intrinsics)
     return depth
 
 
@@ -250,13 +246,6 @@ def _load_npy(path: PathLike) -> np.ndarray:
         return np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         raise InputError(f"depth {path} is not a readable .npy array: {exc}") from None
-
-
-def _valid_median(path: PathLike, depth: np.ndarray) -> float:
-    values = depth[depth > 0]
-    if values.size == 0:
-        raise InputError(f"depth {path} has no valid depth (every pixel is 0 or NaN)")
-    return float(np.median(values))
 
 
 def _check_size(

@@ -242,7 +242,11 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    # Without the sim extra its flags are unknown: say what is missing, not "unrecognized".
+    if unknown and not getattr(args, "sim_missing", None):
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         if args.command == "detect":
             return _detect(args)

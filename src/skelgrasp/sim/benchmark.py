@@ -73,6 +73,8 @@ class RoundResult:
     objects: tuple[str, ...]
     """The objects actually placed (a broken mesh or no room leaves some out)."""
     cleared: tuple[str, ...]
+    non_convex: tuple[str, ...]
+    """The placed objects that are non-convex (:attr:`ObjectModel.non_convex`)."""
     attempts: tuple[Attempt, ...]
     end: str
     skipped: tuple[Skipped, ...]
@@ -156,7 +158,7 @@ def run_round(
         try:
             placed = place(GripperDriver(world), job.scenario, rng)
         except PhysicsBlowup as exc:
-            return RoundResult(job, (), (), (), f"invalid: while settling: {exc}",
+            return RoundResult(job, (), (), (), (), f"invalid: while settling: {exc}",
                                tuple(skipped), time.perf_counter() - wall0)
         episode = Episode(world, planner, camera, config.motion, on_frame is not None, on_frame)
         attempts, end = episode.run(rng, max_attempts=2 * len(placed) + 3)
@@ -164,7 +166,9 @@ def run_round(
         camera.close()
     names = tuple(world.objects[i].name for i in placed)
     cleared = tuple(world.objects[i].name for i in episode.cleared)
-    return RoundResult(job, names, cleared, tuple(attempts), end, tuple(skipped),
+    non_convex = tuple(sorted({world.objects[i].name for i in placed
+                               if world.objects[i].non_convex}))
+    return RoundResult(job, names, cleared, non_convex, tuple(attempts), end, tuple(skipped),
                        time.perf_counter() - wall0)
 
 

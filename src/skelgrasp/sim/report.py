@@ -59,6 +59,14 @@ def summarise(results: list[RoundResult]) -> dict[str, Any]:
                     by_object[a.object]["successes"] += a.outcome == SUCCESS
             for entry in by_object.values():
                 entry["success_rate"] = _rate(entry["successes"], entry["attempts"])
+            non_convex = {n for r in valid for n in r.non_convex}
+            by_shape = {}
+            for shape, members in (("non_convex", non_convex),
+                                   ("convex", set(by_object) - non_convex)):
+                tried = sum(by_object[n]["attempts"] for n in members)
+                won = sum(by_object[n]["successes"] for n in members)
+                by_shape[shape] = {"attempts": tried, "successes": won,
+                                   "success_rate": _rate(won, tried)}
             objects = sum(len(r.objects) for r in valid)
             cleared = sum(len(r.cleared) for r in valid)
             latencies = [a.latency_ms for a in attempts]
@@ -71,6 +79,7 @@ def summarise(results: list[RoundResult]) -> dict[str, Any]:
                 "cleared": cleared,
                 "cleared_rate": _rate(cleared, objects),
                 "by_object": dict(sorted(by_object.items())),
+                "by_shape": by_shape,
                 "failures": {f: sum(a.outcome == f for a in attempts) for f in FAILURES},
                 "latency_ms_median": float(np.median(latencies)) if latencies else 0.0,
                 "invalid_rounds": len(rounds) - len(valid),
@@ -132,6 +141,13 @@ def summary_markdown(scenarios: dict[str, Any], config: dict[str, Any]) -> str:
                 f"{_pct(s['success_rate'])} ({s['successes']}/{s['attempts']}) | {s['attempts']} "
                 f"| {s['cleared']}/{s['objects']} ({_pct(s['cleared_rate'])}) | "
                 f"{s['latency_ms_median']:.0f} ms |")
+    lines += ["", "## Convex and non-convex objects (successes / attempts)", "",
+              "| scenario | strategy | convex | non-convex |", "|---|---|---|---|"]
+    for scenario, block in scenarios.items():
+        for name, s in block["strategies"].items():
+            cells = [f"{_pct(s['by_shape'][k]['success_rate'])} ({s['by_shape'][k]['successes']}"
+                     f"/{s['by_shape'][k]['attempts']})" for k in ("convex", "non_convex")]
+            lines.append(f"| {scenario} | {name} | {cells[0]} | {cells[1]} |")
     lines += ["", "## Failures", "", "| scenario | strategy | " + " | ".join(FAILURES)
               + " | invalid rounds |", "|---|---|" + "---|" * (len(FAILURES) + 1)]
     for scenario, block in scenarios.items():

@@ -160,7 +160,7 @@ def run_round(
         except PhysicsBlowup as exc:
             return RoundResult(job, (), (), (), (), f"invalid: while settling: {exc}",
                                tuple(skipped), time.perf_counter() - wall0)
-        episode = Episode(world, planner, camera, config.motion, on_frame is not None, on_frame)
+        episode = Episode(world, planner, camera, config.motion, on_frame)
         attempts, end = episode.run(rng, max_attempts=2 * len(placed) + 3)
     finally:
         camera.close()

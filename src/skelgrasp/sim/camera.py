@@ -119,7 +119,7 @@ class Camera:
                 lookup[g.segid + 1] = self._body_to_object[model.geom_bodyid[g.objid]]
         return lookup[np.clip(code, 0, n)]
 
-    def capture(self, rng: np.random.Generator | None = None, segmentation: bool = True) -> Frame:
+    def capture(self, rng: np.random.Generator | None = None) -> Frame:
         """Render a frame; ``rng`` drives the depth noise (required when noise is on)."""
         rgb, buffer = self._render(segment=False)
         clean = self._linear_depth(buffer)
@@ -130,6 +130,5 @@ class Camera:
             if rng is None:
                 raise ValueError("a noisy camera needs an rng")
             depth = np.asarray(kinect_noise(clean, rng), dtype=np.float32)
-        seg = (self._segmentation(self._render(segment=True)[0]) if segmentation
-               else np.full(clean.shape, -1, dtype=np.int32))
+        seg = self._segmentation(self._render(segment=True)[0])
         return Frame(depth, rgb, seg, clean)

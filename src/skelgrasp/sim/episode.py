@@ -83,17 +83,6 @@ class FrameRecord:
     pose: GraspPose | None
 
 
-@dataclass(frozen=True)
-class RoundOutcome:
-    """What a round did: its attempts, how many objects it had and cleared, and its end."""
-
-    attempts: tuple[Attempt, ...]
-    objects: tuple[str, ...]
-    cleared: tuple[str, ...]
-    end: str
-    """``"cleared"``, ``"no_grasp"``, ``"failures"``, ``"attempt_limit"`` or ``"invalid: ..."``."""
-
-
 def pose_to_world(pose: GraspPose, T_world_camera: np.ndarray) -> tuple[np.ndarray, float]:
     """The grasp point (m) and the closing direction's yaw (rad, folded into (-pi/2, pi/2])."""
     p = T_world_camera @ np.array([*pose.position_m, 1.0])
@@ -134,7 +123,7 @@ def project_px(point_m: np.ndarray, T_world_camera: np.ndarray,
 
 
 class Episode:
-    """Runs attempts in one world with one planner; ``frames`` collects frames if asked to."""
+    """Runs attempts in one world with one planner; ``on_frame`` sees every planned frame."""
 
     def __init__(
         self,
@@ -142,7 +131,6 @@ class Episode:
         planner: Planner,
         camera: Camera,
         motion: MotionParams | None = None,
-        keep_frames: bool = False,
         on_frame: Callable[[FrameRecord], None] | None = None,
     ) -> None:
         self.world = world
@@ -150,7 +138,6 @@ class Episode:
         self.camera = camera
         self.motion = motion or MotionParams()
         self.driver = GripperDriver(world)
-        self.keep_frames = keep_frames
         self.on_frame = on_frame
         self.cleared: list[int] = []
         self._obstacles = {world.model.body("table").id, world.model.body("tote").id,
@@ -220,7 +207,7 @@ class Episode:
         t0 = time.perf_counter()
         pose = self.planner(frame.depth_m, frame.rgb, world.camera)
         latency_ms = (time.perf_counter() - t0) * 1e3
-        if self.keep_frames and self.on_frame is not None:
+        if self.on_frame is not None:
             self.on_frame(FrameRecord(index, frame, pose))
 
         def record(outcome: str, name: str = "", detail: str = "", **grasp) -> Attempt:

@@ -221,7 +221,8 @@ def _hull(vertices: np.ndarray) -> MeshPart:
     return _compact(vertices, hull.simplices.astype(np.int64))
 
 
-def _hull_volume(vertices: np.ndarray) -> float:
+def hull_volume(vertices: np.ndarray) -> float:
+    """Volume of the convex hull of ``vertices`` (m^3)."""
     from scipy.spatial import ConvexHull
 
     return float(ConvexHull(vertices).volume)
@@ -234,7 +235,7 @@ def _is_convex(part: MeshPart) -> bool:
     mesh = trimesh.Trimesh(part.vertices, part.faces, process=True)
     if not mesh.is_watertight or mesh.volume <= 0:
         return False
-    return _hull_volume(mesh.vertices) <= CONVEX_TOLERANCE * mesh.volume
+    return hull_volume(mesh.vertices) <= CONVEX_TOLERANCE * mesh.volume
 
 
 def _decompose(part: MeshPart) -> list[np.ndarray]:
@@ -321,8 +322,8 @@ def make_object(
     centre = (points.max(axis=0) + points.min(axis=0)) / 2
     collision = _recentred(convex_parts(parts), centre)
     visual = _recentred(parts, centre)
-    volume = sum(_hull_volume(p.vertices) for p in collision)
-    non_convex = volume < NON_CONVEX_FILL * _hull_volume(points)
+    volume = sum(hull_volume(p.vertices) for p in collision)
+    non_convex = volume < NON_CONVEX_FILL * hull_volume(points)
     if mass_kg is None:
         mass_kg = float(np.clip(DEFAULT_DENSITY_KG_M3 * volume, *MASS_RANGE_KG))
     rgba = (*_PALETTE[index % len(_PALETTE)], 1.0)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from skelgrasp.sim.objects import ObjectModel
+from skelgrasp.sim.objects import ObjectModel, hull_volume
 from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
 
 
@@ -129,7 +129,7 @@ _BASE_XML = """
 """
 
 
-def _camera_xml_fields(spec: mujoco.MjSpec, camera: CameraIntrinsics) -> None:
+def _set_intrinsics(spec: mujoco.MjSpec, camera: CameraIntrinsics) -> None:
     """Give the view camera the pinhole intrinsics (pixels) of ``camera``."""
     cam = spec.camera("view")
     cam.resolution = [camera.width, camera.height]
@@ -144,7 +144,7 @@ def _camera_xml_fields(spec: mujoco.MjSpec, camera: CameraIntrinsics) -> None:
 def _add_object(spec: mujoco.MjSpec, index: int, obj: ObjectModel, pos: np.ndarray) -> None:
     body = spec.worldbody.add_body(name=f"obj{index}", pos=pos.tolist())
     body.add_freejoint(name=f"obj{index}")
-    volume = sum(_convex_volume(p.vertices) for p in obj.collision)
+    volume = sum(hull_volume(p.vertices) for p in obj.collision)
     density = obj.mass_kg / max(volume, 1e-9)
     for k, part in enumerate(obj.collision):
         mesh = spec.add_mesh(name=f"obj{index}_c{k}")
@@ -159,12 +159,6 @@ def _add_object(spec: mujoco.MjSpec, index: int, obj: ObjectModel, pos: np.ndarr
         body.add_geom(name=f"obj{index}_v{k}", type=mujoco.mjtGeom.mjGEOM_MESH,
                       meshname=mesh.name, contype=0, conaffinity=0, density=0, group=1,
                       rgba=list(obj.rgba))
-
-
-def _convex_volume(vertices: np.ndarray) -> float:
-    from scipy.spatial import ConvexHull
-
-    return float(ConvexHull(vertices).volume)
 
 
 @dataclass
@@ -311,7 +305,7 @@ def build_world(
         kp=_SERVO_KP, yaw_kp=_YAW_KP, finger_kp=_FINGER_KP, force=gripper.grip_force_n,
     )
     spec = mujoco.MjSpec.from_string(xml)
-    _camera_xml_fields(spec, camera)
+    _set_intrinsics(spec, camera)
     for i, obj in enumerate(objects):
         x, y = layout.parking_m
         _add_object(spec, i, obj, np.array([x + 0.35 * i, y, layout.floor_z_m + 0.15]))

@@ -146,24 +146,30 @@ class GraspDetector:
         cfg = self.config
         loop_depth = float(loop_xyz[:, 2].max())
         with clock.step("region"):
-            mask = object_region(loop_px, depth, loop_depth, cfg.fill, cfg.hole_depth_m,
-                                 cfg.smooth_px, cfg.grow_step_m, cfg.grow_depth_m,
-                                 cfg.region_reach_px)
-        if not mask.any():
+            full_mask = object_region(loop_px, depth, loop_depth, cfg.fill, cfg.hole_depth_m,
+                                      cfg.smooth_px, cfg.grow_step_m, cfg.grow_depth_m,
+                                      cfg.region_reach_px)
+            window = self._window(full_mask, depth)
+        if window is None:
             return None
+        # Steps 2 to 4 see only the window: same results, a fraction of the pixels.
+        mask, z = full_mask[window], depth[window]
+        offset = np.array([window[1].start, window[0].start], dtype=float)
         with clock.step("skeleton"):
             centre = centroid(mask)
             skel = skeleton(mask)
-            object_depth = median_depth(depth, mask, loop_depth)
+            object_depth = median_depth(z, mask, loop_depth)
         with clock.step("rectangles"):
             centres, angles = self.strategy(mask, skel, centre, cfg)
-            lengths, widths = self._sizes(centres, depth, object_depth)
+            lengths, widths = self._sizes(centres, z, object_depth)
         with clock.step("selection"):
             margin = metres_to_pixels(cfg.mask_margin_m, object_depth, self.camera)
             zone = object_zone(mask, math.ceil(margin))
-            judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, depth,
+            judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
                                          cfg.depth_threshold_m, cfg.min_finger_valid,
                                          cfg.sample_step_px)
+            centres = centres + offset
+            centre = (centre[0] + offset[0], centre[1] + offset[1])
             order = rank_by_distance(centres, angles, centre)
             candidates = tuple(
                 Candidate(
@@ -175,9 +181,37 @@ class GraspDetector:
                     object_width_px=float(judgement.object_width_px[i]))
                 for i in order)
             best = next((k for k, c in enumerate(candidates) if c.valid), None)
-        region = ObjectRegion(loop_px=loop_px, mask=mask, centroid_px=centre, skeleton=skel,
-                              candidates=candidates, best=best)
-        return region, zone
+        full_skeleton = np.zeros_like(full_mask)
+        full_skeleton[window] = skel
+        full_zone = np.zeros_like(full_mask)
+        full_zone[window] = zone
+        region = ObjectRegion(loop_px=loop_px, mask=full_mask, centroid_px=centre,
+                              skeleton=full_skeleton, candidates=candidates, best=best)
+        return region, full_zone
+
+    def _window(self, mask: np.ndarray, depth: np.ndarray) -> tuple[slice, slice] | None:
+        """The mask's bounding box grown by a rectangle's length, or None for an empty mask.
+
+        A rectangle centred on the object reaches less than its length beyond the box, so
+        inside the image the window holds every sample of step 4; where the window meets
+        the image border, so do the rectangles, and ``out_of_image`` stays exact.
+        """
+        x, y, w, h = cv2.boundingRect(mask.view(np.uint8))
+        if w == 0:
+            return None
+        if self.config.rect_size == "fixed":
+            reach = self.config.fixed_length_px
+        else:
+            box = depth[y:y + h, x:x + w][mask[y:y + h, x:x + w]]
+            box = box[np.isfinite(box) & (box > 0)]
+            nearest = float(box.min()) if box.size else float(np.nanmin(
+                np.where(depth > 0, depth, np.nan)))
+            reach = rectangle_size_px(self.gripper.max_opening_m, 0.0, nearest,
+                                      self.focal_px)[0]
+        pad = math.ceil(float(reach)) + 2
+        height, width = mask.shape
+        return (slice(max(y - pad, 0), min(y + h + pad, height)),
+                slice(max(x - pad, 0), min(x + w + pad, width)))
 
     def _sizes(self, centres: np.ndarray, depth: np.ndarray, object_depth_m: float
                ) -> tuple[np.ndarray, np.ndarray]:

@@ -104,7 +104,7 @@ def discontinuities(points: np.ndarray, cells: int, radius_m: float) -> np.ndarr
     point, and the score of eq. 4 stays far below any useful threshold, so the boundary step
     scores only these points. A disc cut by a straight edge at half its radius from its
     centre scores 0.21 (0.36 at 0.3 r), so a window of ``cells`` = half the sphere's radius
-    finds every point that can pass t_h = 0.35. A step is a depth range over the window of
+    (laterally) finds every point that can pass t_h = 0.35. A step is a depth range over the window of
     more than a quarter of the sphere radius, measured on the 3 x 3 mean so that sensor noise alone
     (a few mm at 1 m) does not count; missing depth counts when it fills more than a tenth
     of the window, so that isolated dropouts do not.
@@ -183,7 +183,8 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[i
         score = boundary_score_kdtree(points, radius_m, min_neighbors)
     else:
         cells = window_cells(points, radius_m, focal_px, stride)
-        near = max(1, math.ceil(int(cells.max()) / 2))
+        # Half the sphere's radius, laterally, from the nearest point's depth.
+        near = max(1, math.ceil(0.5 * radius_m * focal_px / (float(np.nanmin(z)) * stride)))
         candidates = discontinuities(points, near, radius_m) & inside
         score = np.zeros(z.shape)
         # Points in groups of equal window size: nearer points need larger windows.

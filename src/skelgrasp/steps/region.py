@@ -32,34 +32,39 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
     Last, an opening with a disc of radius ``smooth_px`` removes the one-pixel spurs that
     sensor noise leaves along the rim (each would grow a skeleton branch), and only the
     largest connected part is kept. The object is taken to lie within ``reach_px`` of the
-    loop's bounding box (a gripper's length and more): these refinements, and so the
-    region, stay inside that window, which also keeps their cost independent of the
-    image size.
+    loop's bounding box (a gripper's length and more): the region stays inside that
+    window, where all the work is done, so the cost does not grow with the image (the
+    half-image rule counts the image beyond the window).
     """
     height, width = depth.shape
-    line = np.zeros((height, width), dtype=np.uint8)
-    polygon = loop_px.reshape(-1, 1, 2).astype(np.int32)
-    cv2.polylines(line, [polygon], isClosed=True, color=1, thickness=1)
-    seed = np.round(loop_px.mean(axis=0)).astype(int)
-    seed_x = int(np.clip(seed[0], 0, width - 1))
-    seed_y = int(np.clip(seed[1], 0, height - 1))
+    (x0, y0), (x1, y1) = loop_px.min(axis=0) - reach_px, loop_px.max(axis=0) + reach_px + 1
+    window = (slice(max(y0, 0), min(y1, height)), slice(max(x0, 0), min(x1, width)))
+    origin = np.array([window[1].start, window[0].start])
+    local = (loop_px - origin).reshape(-1, 1, 2).astype(np.int32)
+    shape = (window[0].stop - window[0].start, window[1].stop - window[1].start)
+    line = np.zeros(shape, dtype=np.uint8)
+    cv2.polylines(line, [local], isClosed=True, color=1, thickness=1)
+    seed_x, seed_y = (int(v) for v in np.round(loop_px.mean(axis=0)).astype(int) - origin)
     if fill == "flood" and not line[seed_y, seed_x]:
-        flood = np.zeros((height + 2, width + 2), dtype=np.uint8)
+        flood = np.zeros((shape[0] + 2, shape[1] + 2), dtype=np.uint8)
         cv2.floodFill(line.copy(), flood, (seed_x, seed_y), 2, flags=4 | (1 << 8)
                       | cv2.FLOODFILL_MASK_ONLY)
         filled = flood[1:-1, 1:-1].astype(bool)
-        mask = ~filled if filled.sum() > height * width / 2 else filled | line.astype(bool)
+        # The window holds the whole loop with a margin: a fill that reaches the window's
+        # edge is the loop's outside, which also covers the whole image beyond the window.
+        outside = filled[0].any() or filled[-1].any() or filled[:, 0].any() or \
+            filled[:, -1].any()
+        area = int(filled.sum()) + (height * width - line.size if outside else 0)
+        part = ~filled if area > height * width / 2 else filled | line.astype(bool)
     else:
-        area = np.zeros((height, width), dtype=np.uint8)
-        cv2.fillPoly(area, [polygon], color=1)
-        mask = area.astype(bool) | line.astype(bool)
-    (x0, y0), (x1, y1) = loop_px.min(axis=0) - reach_px, loop_px.max(axis=0) + reach_px + 1
-    window = (slice(max(y0, 0), min(y1, height)), slice(max(x0, 0), min(x1, width)))
-    part, z = mask[window], depth[window]
+        inside = np.zeros(shape, dtype=np.uint8)
+        cv2.fillPoly(inside, [local], color=1)
+        part = inside.astype(bool) | line.astype(bool)
+    z = depth[window]
     part &= ~holes(part, z, loop_depth_m + hole_depth_m)
     if grow_step_m > 0 and part.any():
         part = grow_to_surface(part, z, loop_depth_m + grow_depth_m, grow_step_m)
-    region = np.zeros_like(mask)
+    region = np.zeros(depth.shape, dtype=bool)
     region[window] = largest_part(smooth(part, smooth_px))
     return region
 

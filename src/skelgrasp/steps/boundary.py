@@ -68,29 +68,32 @@ def boundary_score(points: np.ndarray, cells: int, radius_m: float = 0.02,
     keep = (dy * dy + dx * dx <= cells * cells) & ((dy != 0) | (dx != 0))
     dy, dx = dy[keep], dx[keep]
     # Missing points sit far away instead of at NaN: never inside a sphere, no NaN checks.
-    far = np.float32(1e3)
+    # One flat array per coordinate: gathers and arithmetic on contiguous planes are
+    # cheaper than on interleaved x, y, z.
     width = w + 2 * cells
-    padded = np.full((h + 2 * cells, width, 3), far, dtype=np.float32)
-    padded[cells:cells + h, cells:cells + w] = np.where(np.isfinite(points), points, far)
-    flat = padded.reshape(-1, 3)
+    planes = []
+    for axis in range(3):
+        plane = np.full((h + 2 * cells, width), 1e3, dtype=np.float32)
+        plane[cells:cells + h, cells:cells + w] = np.where(np.isfinite(points[..., axis]),
+                                                           points[..., axis], 1e3)
+        planes.append(plane.ravel())
     offsets = dy * width + dx
     base = (rows + cells) * width + cols + cells
-    p = flat[base]
     resultant = np.zeros((rows.size, 3))
     count = np.zeros(rows.size)
     r2 = np.float32(radius_m * radius_m)
-    # Blocks of points bound the (points x window x 3) table to a few MB.
+    # Blocks of points bound the (points x window) tables to a few MB.
     block = max(1, 2**17 // dy.size)
     for start in range(0, rows.size, block):
-        stop = start + block
-        d = np.take(flat, base[start:stop, None] + offsets[None, :], axis=0)
-        d -= p[start:stop, None, :]
-        dist2 = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]
+        index = base[start:start + block, None] + offsets[None, :]
+        d = [plane[index] - plane[base[start:start + block], None] for plane in planes]
+        dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         inside = (dist2 <= r2) & (dist2 > 0)
         inverse = np.zeros(dist2.shape, dtype=np.float32)
         np.divide(1.0, np.sqrt(dist2), out=inverse, where=inside)
-        resultant[start:stop] = np.matmul(inverse[:, None, :], d)[:, 0, :]
-        count[start:stop] = inside.sum(axis=1)
+        for axis in range(3):
+            resultant[start:start + block, axis] = (inverse * d[axis]).sum(axis=1)
+        count[start:start + block] = inside.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.linalg.norm(resultant, axis=1) / count
     score[rows, cols] = np.where(count >= min_neighbors, s, 0.0)
@@ -102,12 +105,12 @@ def discontinuities(points: np.ndarray, cells: int, radius_m: float) -> np.ndarr
 
     Elsewhere the neighbourhood is a full patch of one smooth surface, symmetric about the
     point, and the score of eq. 4 stays far below any useful threshold, so the boundary step
-    scores only these points. A disc cut by a straight edge at half its radius from its
-    centre scores 0.21 (0.36 at 0.3 r), so a window of ``cells`` = half the sphere's radius
-    (laterally) finds every point that can pass t_h = 0.35. A step is a depth range over the window of
-    more than a quarter of the sphere radius, measured on the 3 x 3 mean so that sensor noise alone
-    (a few mm at 1 m) does not count; missing depth counts when it fills more than a tenth
-    of the window, so that isolated dropouts do not.
+    scores only these points. A disc cut by a straight edge at 0.4 of its radius from its
+    centre scores 0.28 (0.36 at 0.3 r), so a window of ``cells`` = 0.4 of the sphere's
+    radius (laterally) finds every point that can pass t_h = 0.35. A step is a depth range
+    over the window of more than a quarter of the sphere radius, measured on the 3 x 3 mean
+    so that sensor noise alone (a few mm at 1 m) does not count; missing depth counts when
+    it fills more than a tenth of the window, so that isolated dropouts do not.
     """
     z = points[..., 2].astype(np.float32)
     valid = np.isfinite(z)
@@ -183,8 +186,8 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[i
         score = boundary_score_kdtree(points, radius_m, min_neighbors)
     else:
         cells = window_cells(points, radius_m, focal_px, stride)
-        # Half the sphere's radius, laterally, from the nearest point's depth.
-        near = max(1, math.ceil(0.5 * radius_m * focal_px / (float(np.nanmin(z)) * stride)))
+        # 0.4 of the sphere's radius, laterally, at the nearest point's depth.
+        near = max(1, math.ceil(0.4 * radius_m * focal_px / (float(np.nanmin(z)) * stride)))
         candidates = discontinuities(points, near, radius_m) & inside
         score = np.zeros(z.shape)
         # Points in groups of equal window size: nearer points need larger windows.

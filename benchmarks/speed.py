@@ -97,34 +97,36 @@ def run(frames: list[Path], runs: int, reference_runs: int) -> dict[str, object]
     loaded = [read_frame(p) for p in frames]
     work = len(loaded) * (len(STRATEGIES) + 1 + (1 if reference_runs else 0))
     bar = tqdm(total=work, desc="speed", unit="step")
+    fast: dict[str, Detection] = {}
     for path, frame in zip(frames, loaded, strict=True):
         entry: dict[str, object] = {"size": [frame.intrinsics.width, frame.intrinsics.height]}
-        fast_detection = None
         for name in STRATEGIES:
             detection, medians, p90 = timed(GraspDetector(frame.intrinsics, strategy=name),
                                             frame, runs)
             entry[name] = {"median_ms": medians, "p90_total_ms": p90,
                            "grasp": grasp_summary(detection), "reason": detection.reason}
-            fast_detection = detection if name == "skeleton" else fast_detection
+            if name == "skeleton":
+                fast[path.name] = detection
             bar.update()
         # The same steps with the paper's k-d tree on the same grid: identical by design.
         kdtree = GraspDetector(frame.intrinsics, config=DetectorConfig(neighbour_search="kdtree"))
         detection, medians, _ = timed(kdtree, frame, max(3, runs // 10), warmup=1)
-        entry["kdtree_same_grid"] = {"median_ms": medians, **compare(fast_detection, detection)}
+        entry["kdtree_same_grid"] = {"median_ms": medians, **compare(fast[path.name], detection)}
         bar.update()
-        entry["peak_rss_mb_fast"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        if reference_runs:
-            full = GraspDetector(frame.intrinsics, config=DetectorConfig(
-                stride_px=1, neighbour_search="kdtree"))
-            detection, medians, _ = timed(full, frame, reference_runs, warmup=0)
-            skeleton_total = entry["skeleton"]["median_ms"]["total"]
-            entry["reference_full_kdtree"] = {
-                "median_ms": medians, "grasp": grasp_summary(detection),
-                "speedup": medians["total"] / skeleton_total, **compare(fast_detection, detection)}
-            bar.update()
         results["frames"][path.name] = entry
+    # Before the reference runs, which need far more memory than the detector itself.
+    results["peak_rss_mb_fast"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    for path, frame in zip(frames, loaded, strict=True) if reference_runs else ():
+        entry = results["frames"][path.name]
+        full = GraspDetector(frame.intrinsics, config=DetectorConfig(
+            stride_px=1, neighbour_search="kdtree"))
+        detection, medians, _ = timed(full, frame, reference_runs, warmup=0)
+        entry["reference_full_kdtree"] = {
+            "median_ms": medians, "grasp": grasp_summary(detection),
+            "speedup": medians["total"] / entry["skeleton"]["median_ms"]["total"],
+            **compare(fast[path.name], detection)}
+        bar.update()
     bar.close()
-    results["peak_rss_mb_fast"] = max(e["peak_rss_mb_fast"] for e in results["frames"].values())
     return results
 
 

@@ -16,7 +16,9 @@ def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np
     if n < 2:
         return np.full((n, k), -1, dtype=np.int64)
     kk = min(k + 1, n)
-    dist, idx = cKDTree(points).query(points, k=kk, distance_upper_bound=link_radius_m)
+    # An unbalanced tree builds faster and answers as well for a few hundred points.
+    tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+    dist, idx = tree.query(points, k=kk, distance_upper_bound=link_radius_m)
     idx = np.where(np.isfinite(dist) & (idx != np.arange(n)[:, None]), idx, -1)
     # A stable sort on "is padding" moves the dropped self-entries behind the real ones.
     order = np.argsort(idx < 0, axis=1, kind="stable")

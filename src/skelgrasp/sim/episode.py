@@ -22,7 +22,7 @@ from skelgrasp.sim.camera import Camera, Frame
 from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
 from skelgrasp.sim.planner import Planner
 from skelgrasp.sim.scenes import settle
-from skelgrasp.sim.world import FINGER_PAD_M, World
+from skelgrasp.sim.world import World
 from skelgrasp.types import CameraIntrinsics, GraspPose
 
 SUCCESS = "success"
@@ -41,8 +41,6 @@ class MotionParams:
     """How far below the detected surface point the fingertips go. The detector only checks
     that the finger regions lie ``depth_threshold_m`` (3 cm) below the object's top, so going
     deeper than that, less a margin for the depth noise, lands fingers on neighbours."""
-    side_clearance_m: float = 0.008
-    """Room left between each pad and the object when pre-shaping the opening."""
     table_clearance_m: float = 0.004
     """The fingertips never go lower than this above the table."""
     free_speed: float = 0.8
@@ -186,18 +184,6 @@ class Episode:
         self.driver.move(self.world.layout.home_m, 0.0, speed=m.free_speed, settle_s=0.0)
         settle(self.driver, self.remaining(), max_s=1.0)
 
-    def _preshape(self, pose: GraspPose) -> float:
-        """The opening to descend with (m).
-
-        The detector checks the rectangle of the gripper's maximum opening, but the pads sit
-        outside the opening: fully open they would land beyond the checked region. So open
-        only so far that the pads stay inside it, unless the object needs more room.
-        """
-        most = self.world.gripper.max_opening_m
-        inside = most - 2 * FINGER_PAD_M
-        needed = pose.object_width_m + 2 * self.motion.side_clearance_m
-        return float(np.clip(max(inside, needed), 0.0, min(most, pose.opening_m)))
-
     # ---------------------------------------------------------------------------- attempt
     def attempt(self, index: int, rng: np.random.Generator) -> Attempt:
         """One attempt from the view pose back to the view pose."""
@@ -221,7 +207,9 @@ class Episode:
         target = self._target(frame, point)
         name = world.objects[target].name if target is not None else ""
         tip_z = max(point[2] - m.grasp_depth_m, m.table_clearance_m)
-        opening = self._preshape(pose)
+        # The planner's pre-shape, as the contract of GraspPose says; measured: opening any
+        # less lands the pads on round objects whenever the grasp is a few mm off-centre.
+        opening = float(np.clip(pose.opening_m, 0.0, world.gripper.max_opening_m))
         grasp = dict(grasp_xyz_m=tuple(float(v) for v in point), grasp_yaw_rad=float(yaw),
                      opening_m=opening)
 

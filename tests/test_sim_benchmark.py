@@ -101,6 +101,7 @@ def test_command_line_writes_every_output(tmp_path):
                     "invalid_rounds"):
             assert key in stats
         assert set(stats["failures"]) == set(FAILURES)
+        assert set(stats["by_shape"]) == {"convex", "non_convex"}
         assert stats["objects"] == 2
         assert stats["success_rate"] == pytest.approx(stats["successes"] / stats["attempts"])
     rows = (out / "attempts.csv").read_text().strip().splitlines()

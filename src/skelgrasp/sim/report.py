@@ -63,10 +63,11 @@ def summarise(results: list[RoundResult]) -> dict[str, Any]:
             by_shape = {}
             for shape, members in (("non_convex", non_convex),
                                    ("convex", set(by_object) - non_convex)):
-                tried = sum(by_object[n]["attempts"] for n in members)
-                won = sum(by_object[n]["successes"] for n in members)
-                by_shape[shape] = {"attempts": tried, "successes": won,
-                                   "success_rate": _rate(won, tried)}
+                count = {k: sum(by_object[n][k] for n in members)
+                         for k in ("placed", "cleared", "attempts", "successes")}
+                by_shape[shape] = {**count,
+                                   "success_rate": _rate(count["successes"], count["attempts"]),
+                                   "cleared_rate": _rate(count["cleared"], count["placed"])}
             objects = sum(len(r.objects) for r in valid)
             cleared = sum(len(r.cleared) for r in valid)
             latencies = [a.latency_ms for a in attempts]
@@ -141,13 +142,16 @@ def summary_markdown(scenarios: dict[str, Any], config: dict[str, Any]) -> str:
                 f"{_pct(s['success_rate'])} ({s['successes']}/{s['attempts']}) | {s['attempts']} "
                 f"| {s['cleared']}/{s['objects']} ({_pct(s['cleared_rate'])}) | "
                 f"{s['latency_ms_median']:.0f} ms |")
-    lines += ["", "## Convex and non-convex objects (successes / attempts)", "",
-              "| scenario | strategy | convex | non-convex |", "|---|---|---|---|"]
+    lines += ["", "## Convex and non-convex objects", "",
+              "| scenario | strategy | success, convex | success, non-convex | cleared, convex "
+              "| cleared, non-convex |", "|---|---|---|---|---|---|"]
     for scenario, block in scenarios.items():
         for name, s in block["strategies"].items():
-            cells = [f"{_pct(s['by_shape'][k]['success_rate'])} ({s['by_shape'][k]['successes']}"
-                     f"/{s['by_shape'][k]['attempts']})" for k in ("convex", "non_convex")]
-            lines.append(f"| {scenario} | {name} | {cells[0]} | {cells[1]} |")
+            shapes = [s["by_shape"][k] for k in ("convex", "non_convex")]
+            cells = [f"{_pct(b['success_rate'])} ({b['successes']}/{b['attempts']})"
+                     for b in shapes]
+            cells += [f"{_pct(b['cleared_rate'])} ({b['cleared']}/{b['placed']})" for b in shapes]
+            lines.append(f"| {scenario} | {name} | " + " | ".join(cells) + " |")
     lines += ["", "## Failures", "", "| scenario | strategy | " + " | ".join(FAILURES)
               + " | invalid rounds |", "|---|---|" + "---|" * (len(FAILURES) + 1)]
     for scenario, block in scenarios.items():

@@ -11,13 +11,15 @@ from collections.abc import Callable
 
 import numpy as np
 
+from skelgrasp.strategies import STRATEGIES as DETECTOR_STRATEGIES
 from skelgrasp.types import WSG50, CameraIntrinsics, Detection, GraspPose, GripperSpec
 
 Planner = Callable[[np.ndarray, np.ndarray | None, CameraIntrinsics], GraspPose | None]
 """``planner(depth_m, rgb, intrinsics) -> GraspPose | None``: depth ``H x W`` float metres
 (0 or NaN = missing), rgb ``H x W x 3`` uint8 or None; the pose is in the camera frame."""
 
-STRATEGIES = ("skeleton", "centroid", "major_axis")
+STRATEGIES = tuple(DETECTOR_STRATEGIES)
+"""The built-in strategies' names, as the detector registers them."""
 
 
 class DetectorPlanner:

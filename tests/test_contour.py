@@ -94,3 +94,11 @@ def test_unavailable_points_are_skipped():
 def test_no_points():
     loop, visited = walk(np.zeros((0, 3)))
     assert loop is None and visited.shape == (0,)
+
+
+def test_neighbours_sorted_by_distance_then_index():
+    # Exactly representable coordinates: the four nearest are at exactly the same distance.
+    grid = np.stack(np.meshgrid(np.arange(3) * 0.25, np.arange(3) * 0.25), -1).reshape(-1, 2)
+    points = np.concatenate([grid, np.zeros((9, 1))], axis=1)
+    neighbours = link_neighbours(points, 0.3, k=6)
+    assert list(neighbours[4]) == [1, 3, 5, 7, -1, -1]

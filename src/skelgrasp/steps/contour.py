@@ -20,8 +20,9 @@ def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np
     tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
     dist, idx = tree.query(points, k=kk, distance_upper_bound=link_radius_m)
     idx = np.where(np.isfinite(dist) & (idx != np.arange(n)[:, None]), idx, -1)
-    # A stable sort on "is padding" moves the dropped self-entries behind the real ones.
-    order = np.argsort(idx < 0, axis=1, kind="stable")
+    # Padding last, then by distance, ties by index: the tree's own order of equal
+    # distances depends on how it was built.
+    order = np.lexsort((idx, np.where(idx >= 0, dist, np.inf)), axis=1)
     idx = np.take_along_axis(idx, order, axis=1)[:, :k]
     if idx.shape[1] < k:
         idx = np.pad(idx, ((0, 0), (0, k - idx.shape[1])), constant_values=-1)

@@ -66,8 +66,10 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     free[start] = False
     visited[start] = True
     origin = points[start]
-    far_enough = np.linalg.norm(points - origin, axis=1) >= min_extent_m
-    near_start = np.linalg.norm(points - origin, axis=1) <= link_radius_m
+    offset = points - origin
+    reach = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2 + offset[:, 2] ** 2)
+    far_enough = reach >= min_extent_m
+    near_start = reach <= link_radius_m
     path = [start]
     far_on_path = 0
     while path:

@@ -27,17 +27,21 @@ def line_angles(points_px: np.ndarray, centres_px: np.ndarray, radius_px: float
     points = np.asarray(points_px, dtype=float)
     centres = np.asarray(centres_px, dtype=float)
     angles = np.zeros(len(centres))
-    # Rows in blocks keep the pairwise table small for large skeletons.
+    x, y = points[:, 0], points[:, 1]
+    # Per point 1, x, y, x^2, y^2, xy: one product with the neighbour table sums them all.
+    moments = np.stack([np.ones_like(x), x, y, x * x, y * y, x * y], axis=1)
+    # Rows in blocks keep the pairwise table small for large skeletons; x and y apart,
+    # since NumPy reduces a trailing axis of 2 slowly.
     for start in range(0, len(centres), 512):
         block = centres[start:start + 512]
-        d2 = ((block[:, None, :] - points[None, :, :]) ** 2).sum(axis=-1)
-        near = (d2 <= radius_px * radius_px).astype(float)
-        n = near.sum(axis=1)
-        mx = near @ points[:, 0] / n
-        my = near @ points[:, 1] / n
-        sxx = near @ (points[:, 0] ** 2) - n * mx * mx
-        syy = near @ (points[:, 1] ** 2) - n * my * my
-        sxy = near @ (points[:, 0] * points[:, 1]) - n * mx * my
+        dx = block[:, 0, None] - x[None, :]
+        dy = block[:, 1, None] - y[None, :]
+        near = (dx * dx + dy * dy <= radius_px * radius_px).astype(float)
+        n, sx, sy, sx2, sy2, sxy_raw = (near @ moments).T
+        mx, my = sx / n, sy / n
+        sxx = sx2 - n * mx * mx
+        syy = sy2 - n * my * my
+        sxy = sxy_raw - n * mx * my
         # Scatter below rounding noise is isotropic: no direction to fit.
         tiny = np.abs(sxx - syy) + np.abs(sxy) < 1e-9 * np.maximum(sxx + syy, 1.0)
         theta = 0.5 * np.arctan2(2 * sxy, sxx - syy)

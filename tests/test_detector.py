@@ -12,7 +12,6 @@ from helpers.render import (
     box_scene,
     clutter_scene,
     cylinder_scene,
-    fold_angle,
     l_shape_scene,
     render,
     ring_scene,
@@ -20,6 +19,7 @@ from helpers.render import (
 
 from skelgrasp import DetectorConfig, GraspDetector
 from skelgrasp.errors import InputError
+from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
 
 SCENES = {

@@ -14,12 +14,12 @@ from helpers.render import (
     box_scene,
     clutter_scene,
     cylinder_scene,
-    fold_angle,
     l_shape_scene,
     render,
     ring_scene,
 )
 
+from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.types import KINECT_V1, CameraIntrinsics
 
 K = KINECT_V1

@@ -23,6 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from skelgrasp.noise import KINECT_V1_NOISE, KinectNoise, kinect_noise
+from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.types import KINECT_V1, CameraIntrinsics
 
 TABLE_Z_M = 0.80
@@ -34,12 +35,6 @@ PALETTE = (
     (240, 130, 40), (30, 190, 190), (230, 90, 160), (120, 100, 60), (100, 120, 240),
 )
 """Object colours, object ``i`` (label ``i + 1``) gets ``PALETTE[i % len(PALETTE)]``."""
-
-
-def fold_angle(angle_rad: float) -> float:
-    """``angle_rad`` folded into ``(-pi/2, pi/2]``: the angle of an undirected axis."""
-    folded = math.remainder(angle_rad, math.pi)
-    return math.pi / 2 if math.isclose(folded, -math.pi / 2) else folded
 
 
 def project(intrinsics: CameraIntrinsics, point_m: tuple[float, float, float]
@@ -182,7 +177,7 @@ class Box(Primitive):
     @property
     def short_axis_rad(self) -> float:
         """Image angle of the box's shorter side: the closing direction across it."""
-        return fold_angle(self.yaw if self.lx <= self.ly else self.yaw + math.pi / 2)
+        return float(fold_angle(self.yaw if self.lx <= self.ly else self.yaw + math.pi / 2))
 
     def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         u, v = self.local(x, y)

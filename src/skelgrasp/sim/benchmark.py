@@ -50,6 +50,10 @@ class BenchmarkConfig:
     gripper: GripperSpec = WSG50
     camera: CameraIntrinsics = KINECT_V1
     motion: MotionParams = field(default_factory=MotionParams)
+    camera_tilt_deg: float = 0.0
+    """Tilt of the view camera about the table's x axis (:class:`CellLayout`)."""
+    camera_height_m: float = 0.8
+    """Height of the view camera above the table (:class:`CellLayout`)."""
     frames_dir: Path | None = None
     """Where every attempt's frame and overlay go (``--save-frames``); None saves nothing."""
 
@@ -137,13 +141,16 @@ def run_round(
     from skelgrasp.sim.camera import Camera
     from skelgrasp.sim.gripper import GripperDriver, PhysicsBlowup
     from skelgrasp.sim.scenes import place
-    from skelgrasp.sim.world import build_world
+    from skelgrasp.sim.world import CellLayout, build_world
 
     wall0 = time.perf_counter()
     objects, skipped = _objects(config, job.objects)
     if planner is None:
         planner = _PLANNERS.setdefault(job.strategy, make_planner(job.strategy, config.gripper))
-    world = build_world(objects, config.gripper, config.camera)
+    layout = CellLayout(camera_height_m=config.camera_height_m,
+                        camera_tilt_deg=config.camera_tilt_deg)
+    world = build_world(objects, config.gripper, config.camera, layout,
+                        pick_bin=job.scenario == "bin")
     camera = Camera(world, noise=config.noise)
     rng = np.random.default_rng(job.seed)
     on_frame: Callable[[FrameRecord], None] | None = None

@@ -1,9 +1,10 @@
 """The ``skelgrasp sim`` subcommand: run the simulated pick-and-place benchmark.
 
-``skelgrasp sim [--protocol paper | --scenario isolated|clutter --rounds N --objects K]
+``skelgrasp sim [--protocol paper | --scenario isolated|clutter|bin --rounds N --objects K]
 [--strategy skeleton,centroid,major_axis] [--object-set ycb15|ycb|pybullet|DIR] [--seed S]
-[--workers W] [--out DIR] [--save-frames]`` writes ``results.json``, ``attempts.csv``,
-``summary.md``, ``success_rate.png`` and ``per_object.png`` (and ``frames/``) into ``DIR``.
+[--camera-tilt DEG] [--camera-height M] [--workers W] [--out DIR] [--save-frames]`` writes
+``results.json``, ``attempts.csv``, ``summary.md``, ``success_rate.png`` and
+``per_object.png`` (and ``frames/``) into ``DIR``.
 """
 
 from __future__ import annotations
@@ -20,8 +21,11 @@ from skelgrasp.sim.planner import STRATEGIES
 from skelgrasp.sim.report import config_record, write_report
 from skelgrasp.sim.scenes import SCENARIOS
 
-DEFAULT_OBJECTS = {"isolated": 8, "clutter": 10}
-"""Objects per round when ``--objects`` is not given: as many as fit apart, and a dense pile."""
+DEFAULT_OBJECTS = {"isolated": 8, "clutter": 10, "bin": 10}
+"""Objects per round when ``--objects`` is not given: as many as fit apart, a dense pile, and
+a bin of them."""
+MAX_TILT_DEG = 60.0
+"""Largest ``--camera-tilt``: beyond it the camera looks past the table at the floor."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="scenario when no --protocol is given (default isolated)")
     parser.add_argument("--rounds", type=int, default=1, help="rounds (default 1)")
     parser.add_argument("--objects", type=int, default=None,
-                        help="objects per round (default 8 isolated, 10 clutter)")
+                        help="objects per round (default 8 isolated, 10 clutter, 10 bin)")
     parser.add_argument("--strategy", default="skeleton",
                         help="comma-separated strategies: " + ",".join(STRATEGIES)
                         + " (default skeleton)")
@@ -40,6 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="ycb15 (default), ycb, pybullet, or a directory of OBJ/STL files")
     parser.add_argument("--mesh-scale", type=float, default=1.0,
                         help="scale of a directory's meshes to metres (default 1)")
+    parser.add_argument("--camera-tilt", type=float, default=0.0, metavar="DEG",
+                        help="tilt the view camera by DEG about the table's x axis, still "
+                        "centred on the table centre (default 0: looking straight down)")
+    parser.add_argument("--camera-height", type=float, default=0.8, metavar="M",
+                        help="height of the view camera above the table (default 0.8)")
     parser.add_argument("--seed", type=int, default=0, help="seed of every scene (default 0)")
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes (default: all cores)")
@@ -61,6 +70,11 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     if not args.mesh_scale > 0:
         raise InputError(f"--mesh-scale must be positive, got {args.mesh_scale}")
+    if not abs(args.camera_tilt) <= MAX_TILT_DEG:
+        raise InputError(f"--camera-tilt must lie within +-{MAX_TILT_DEG:g} degrees, "
+                         f"got {args.camera_tilt}")
+    if not 0.3 <= args.camera_height <= 3.0:
+        raise InputError(f"--camera-height must lie within 0.3 - 3 m, got {args.camera_height}")
     if args.protocol == "paper":
         plans = PAPER_PROTOCOL
     else:
@@ -73,7 +87,8 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
     out = Path(args.out)
     return BenchmarkConfig(plans=plans, strategies=strategies, object_set=args.object_set,
                            mesh_scale=args.mesh_scale, seed=args.seed, noise=not args.no_noise,
-                           frames_dir=out / "frames" if args.save_frames else None)
+                           frames_dir=out / "frames" if args.save_frames else None,
+                           camera_tilt_deg=args.camera_tilt, camera_height_m=args.camera_height)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -81,6 +96,10 @@ def run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     os.environ.setdefault("MUJOCO_GL", "egl")
     workers = args.workers or os.cpu_count() or 1
+    plans = ", ".join(f"{p.scenario} {p.rounds} x {p.objects}" for p in config.plans)
+    print(f"sim: {plans}; strategies {', '.join(config.strategies)}; objects "
+          f"{config.object_set}; seed {config.seed}; camera tilt {config.camera_tilt_deg:g} deg, "
+          f"height {config.camera_height_m:g} m; {workers} workers", flush=True)
     start = time.perf_counter()
     try:
         results, skipped = run_benchmark(config, workers)

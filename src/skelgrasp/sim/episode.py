@@ -7,6 +7,13 @@ The judge: an attempt succeeds when the object lifted between the fingers stays 
 the lift and a 2 s hold and lands in the tote. Otherwise the attempt records one of
 :data:`FAILURES`. A round repeats attempts until the table is clear, the planner finds no
 grasp, or 3 attempts in a row fail.
+
+The arm is a top-down picker (x, y, z and yaw, like the paper's): the planner's camera-frame
+pose is mapped to the world by the camera's pose, and the gripper descends vertically onto the
+pose's point with its closing axis along the pose's closing axis projected onto the table
+plane. The pose's approach axis (its z, mapped to the world) is not assumed vertical: its angle
+from the world's down direction is recorded with every attempt (``approach_tilt_deg``), and a
+pose whose approach is tilted is executed as that top-down grasp (see docs/sim.md).
 """
 
 from __future__ import annotations
@@ -36,7 +43,8 @@ class MotionParams:
     """The fixed parts of the motion sequence (metres, seconds, m/s)."""
 
     approach_height_m: float = 0.25
-    """Height above the table of the intermediate point above the grasp, and of the lift."""
+    """Height above the table of the intermediate point above the grasp, and of the lift
+    (raised to 15 cm above the pick bin's walls in the ``bin`` scenario)."""
     grasp_depth_m: float = 0.027
     """How far below the detected surface point the fingertips go. The detector only checks
     that the finger regions lie ``depth_threshold_m`` (3 cm) below the object's top, so going
@@ -70,6 +78,9 @@ class Attempt:
     closed_opening_m: float | None
     """Opening measured after closing."""
     detail: str = ""
+    approach_tilt_deg: float | None = None
+    """Angle between the pose's approach axis, in the world, and the world's down direction
+    (the direction the gripper descends in); None when no grasp was found."""
 
 
 @dataclass(frozen=True)
@@ -94,22 +105,46 @@ def pose_to_world(pose: GraspPose, T_world_camera: np.ndarray) -> tuple[np.ndarr
     return p[:3], yaw
 
 
+def approach_tilt_deg(pose: GraspPose, T_world_camera: np.ndarray) -> float:
+    """Angle (degrees) between the pose's approach axis in the world and world -z."""
+    approach = T_world_camera[:3, :3] @ pose.rotation[:, 2]
+    cos = -approach[2] / max(float(np.linalg.norm(approach)), 1e-12)
+    return math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
+
+
+def _matrix_quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
+    """Unit quaternion ``(x, y, z, w)`` of a rotation matrix, ``w >= 0``."""
+    import mujoco
+
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R, dtype=float).ravel())
+    w, x, y, z = quat if quat[0] >= 0 else -quat
+    return (float(x), float(y), float(z), float(w))
+
+
 def world_grasp_pose(
     point_m: np.ndarray, yaw_rad: float, opening_m: float, T_world_camera: np.ndarray,
     object_width_m: float = 0.0,
 ) -> GraspPose:
     """The camera-frame :class:`GraspPose` of a top-down grasp at a world point and yaw.
 
-    The inverse of :func:`pose_to_world` for a camera looking straight down; scripted
+    The approach (the pose's z) is world -z and the closing axis (its x) is horizontal at
+    ``yaw_rad``, whatever the camera's pose: the inverse of :func:`pose_to_world`. Scripted
     planners (and the tests) use it to grasp from ground truth.
     """
     T_camera_world = np.linalg.inv(T_world_camera)
     p = T_camera_world @ np.array([*point_m, 1.0])
     closing = T_camera_world[:3, :3] @ np.array([math.cos(yaw_rad), math.sin(yaw_rad), 0.0])
-    angle = math.atan2(closing[1], closing[0])  # rotation about the camera's z
-    quat = (0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2))
-    if quat[3] < 0:
-        quat = tuple(-q for q in quat)
+    approach = T_camera_world[:3, :3] @ np.array([0.0, 0.0, -1.0])
+    if np.allclose(approach, (0.0, 0.0, 1.0), rtol=0.0, atol=1e-12):
+        # Straight-down camera: a rotation about the camera's z (the historical formula).
+        angle = math.atan2(closing[1], closing[0])
+        quat = (0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2))
+        if quat[3] < 0:
+            quat = tuple(-q for q in quat)
+    else:
+        quat = _matrix_quat_xyzw(np.column_stack([closing, np.cross(approach, closing),
+                                                  approach]))
     return GraspPose(tuple(float(v) for v in p[:3]), quat, opening_m, object_width_m)
 
 
@@ -140,6 +175,10 @@ class Episode:
         self.cleared: list[int] = []
         self._obstacles = {world.model.body("table").id, world.model.body("tote").id,
                            *world.object_bodies}
+        if world.pick_bin:
+            self._obstacles.add(world.model.body("pick_bin").id)
+        # Above the grasp, and the lift: the motion's height, or clear of the bin's walls.
+        self._approach_z = max(self.motion.approach_height_m, world.pick_area_top_m + 0.15)
 
     # ---------------------------------------------------------------------------- helpers
     def remaining(self) -> list[int]:
@@ -179,8 +218,8 @@ class Episode:
         """Open, rise clear of the table, return to the view pose and let the scene settle."""
         m, tcp = self.motion, self.world.tcp
         self.driver.set_opening(self.world.gripper.max_opening_m, speed=0.4)
-        if tcp[2] < m.approach_height_m:
-            self.driver.move((tcp[0], tcp[1], m.approach_height_m), speed=m.lift_speed)
+        if tcp[2] < self._approach_z:
+            self.driver.move((tcp[0], tcp[1], self._approach_z), speed=m.lift_speed)
         self.driver.move(self.world.layout.home_m, 0.0, speed=m.free_speed, settle_s=0.0)
         settle(self.driver, self.remaining(), max_s=1.0)
 
@@ -211,10 +250,12 @@ class Episode:
         # less lands the pads on round objects whenever the grasp is a few mm off-centre.
         opening = float(np.clip(pose.opening_m, 0.0, world.gripper.max_opening_m))
         grasp = dict(grasp_xyz_m=tuple(float(v) for v in point), grasp_yaw_rad=float(yaw),
-                     opening_m=opening)
+                     opening_m=opening,
+                     approach_tilt_deg=approach_tilt_deg(pose, world.layout.T_world_camera))
+        approach_z = self._approach_z
 
         self.driver.set_opening(opening, speed=0.4)
-        self.driver.move((point[0], point[1], m.approach_height_m), yaw, speed=m.free_speed)
+        self.driver.move((point[0], point[1], approach_z), yaw, speed=m.free_speed)
         hit: MoveResult = self.driver.move((point[0], point[1], tip_z), yaw,
                                            speed=m.descent_speed, watch=self._obstacles)
         if hit.blocked:
@@ -236,15 +277,15 @@ class Episode:
             target = min(held)
             name = world.objects[target].name
         lift_from = world.object_pose(target)[0][2]
-        self.driver.move((point[0], point[1], m.approach_height_m), yaw, speed=m.lift_speed)
+        self.driver.move((point[0], point[1], approach_z), yaw, speed=m.lift_speed)
         self.driver.step(m.hold_s)
         lifted = world.object_pose(target)[0][2] - lift_from
-        if target not in self._held() or lifted < 0.5 * (m.approach_height_m - tip_z):
+        if target not in self._held() or lifted < 0.5 * (approach_z - tip_z):
             self._go_home()
             return record("slip", name, f"lifted {lifted:.3f} m", **grasp)
 
         tx, ty = world.layout.tote_centre_m
-        self.driver.move((tx, ty, m.approach_height_m), 0.0, speed=m.transfer_speed)
+        self.driver.move((tx, ty, approach_z), 0.0, speed=m.transfer_speed)
         carried = target in self._held()
         self.driver.set_opening(world.gripper.max_opening_m, speed=0.4)
         self.driver.step(0.6)

@@ -105,7 +105,8 @@ def write_csv(path: Path, results: list[RoundResult]) -> None:
     """One row per attempt."""
     columns = ["scenario", "strategy", "round", "round_valid", "round_end", "attempt", "outcome",
                "object", "latency_ms", "sim_time_s", "wall_time_s", "grasp_x_m", "grasp_y_m",
-               "grasp_z_m", "grasp_yaw_rad", "opening_m", "closed_opening_m", "detail"]
+               "grasp_z_m", "grasp_yaw_rad", "opening_m", "closed_opening_m", "detail",
+               "approach_tilt_deg"]
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(columns)
@@ -118,6 +119,7 @@ def write_csv(path: Path, results: list[RoundResult]) -> None:
                 "" if a.grasp_yaw_rad is None else f"{a.grasp_yaw_rad:.4f}",
                 "" if a.opening_m is None else f"{a.opening_m:.4f}",
                 "" if a.closed_opening_m is None else f"{a.closed_opening_m:.4f}", a.detail,
+                "" if a.approach_tilt_deg is None else f"{a.approach_tilt_deg:.2f}",
             ])
 
 
@@ -129,8 +131,10 @@ def summary_markdown(scenarios: dict[str, Any], config: dict[str, Any]) -> str:
     """The paper's table beside ours, then failures and per-object success."""
     lines = ["# Simulated pick-and-place benchmark", "",
              f"Object set `{config['object_set']}`, seed {config['seed']}, depth noise "
-             f"{'on' if config['noise'] else 'off'}, {config['workers']} workers, "
-             f"{config['wall_time_s']:.0f} s.", "",
+             f"{'on' if config['noise'] else 'off'}, camera tilt "
+             f"{config.get('camera_tilt_deg', 0.0):g} deg at "
+             f"{config.get('camera_height_m', 0.8):g} m above the table, "
+             f"{config['workers']} workers, {config['wall_time_s']:.0f} s.", "",
              "## Grasp success rate (successful grasps / attempts)", "",
              "| scenario | strategy | paper | ours | attempts | cleared | latency (median) |",
              "|---|---|---|---|---|---|---|"]

@@ -1,7 +1,8 @@
-"""Scene generation: the paper's two scenarios, ``isolated`` and ``clutter``.
+"""Scene generation: the paper's two scenarios, ``isolated`` and ``clutter``, and ``bin``.
 
 ``isolated`` places the objects apart, each out of the others' gripper reach; ``clutter``
-drops them one after another into a small area so that they pile up, then lets them settle.
+drops them one after another into a small area so that they pile up, then lets them settle;
+``bin`` drops them the same way into the pick bin (its world needs ``pick_bin=True``).
 Everything is drawn from the given generator, so a seed fixes the scene.
 """
 
@@ -11,7 +12,8 @@ import numpy as np
 
 from skelgrasp.sim.gripper import GripperDriver
 
-SCENARIOS = ("isolated", "clutter")
+SCENARIOS = ("isolated", "clutter", "bin")
+"""The scenarios; a new one goes at the end (a round's seed depends on its position)."""
 CLUTTER_HALF_M = 0.10
 """Half side of the square the clutter pile is dropped into (m)."""
 
@@ -76,6 +78,35 @@ def place_clutter(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
     return indices
 
 
+def place_bin(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
+    """Drop every object into the pick bin, one after another, above its walls.
+
+    Each object falls from above the walls (and the pile) at a point drawn over the bin's
+    floor; objects that end up outside the bin after settling are parked and left out.
+    """
+    world = driver.world
+    if not world.pick_bin:
+        raise ValueError("the bin scenario needs a world built with pick_bin=True")
+    layout = world.layout
+    indices = list(range(len(world.objects)))
+    radii = [float(obj.extents_m.max()) / 2 for obj in world.objects]
+    for i in indices:
+        top = max([world.object_pose(j)[0][2] + radii[j] for j in indices[:i]]
+                  + [layout.pick_bin_wall_height_m])
+        half = max(layout.pick_bin_inner_half_m - radii[i], 0.01)
+        xy = rng.uniform(-half, half, size=2)
+        world.set_object_pose(i, np.array([*xy, top + radii[i] + 0.02]), _random_quat(rng))
+        driver.step(0.3)
+    settle(driver, indices, max_s=3.0)
+    placed = []
+    for i in indices:
+        if world.in_pick_bin(i):
+            placed.append(i)
+        else:
+            world.park(i)
+    return placed
+
+
 def place(driver: GripperDriver, scenario: str, rng: np.random.Generator) -> list[int]:
     """Lay out the world's objects for ``scenario``; returns the indices of placed objects."""
     if scenario == "isolated":
@@ -83,4 +114,6 @@ def place(driver: GripperDriver, scenario: str, rng: np.random.Generator) -> lis
         return place_isolated(driver, rng, gripper.max_opening_m / 2 + gripper.finger_thickness_m)
     if scenario == "clutter":
         return place_clutter(driver, rng)
+    if scenario == "bin":
+        return place_bin(driver, rng)
     raise ValueError(f"unknown scenario {scenario!r}; choose from {', '.join(SCENARIOS)}")

@@ -1,15 +1,26 @@
 """The simulated work cell in MuJoCo: table, tote, view camera, WSG-50-like gripper, objects.
 
 World frame: z up, origin on the table top at the centre of the workspace, lengths in metres.
-The camera hangs at the view pose, ``camera_height_m`` above the origin, looking straight down
-with image x along world +x and image y along world -y, so that
+The camera hangs ``camera_height_m`` above the table and looks at the origin (the table
+centre, where the objects are laid out), which therefore lies on its optical axis, at the
+principal point. By default it looks straight down with image x along world +x and image y
+along world -y, so that
 
     T_world_camera = [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, h], [0, 0, 0, 1]].
+
+``camera_tilt_deg`` = t tilts it about the table's x axis: the camera moves out to
+``y = h tan t`` (towards the tote, which stays out of view) and looks back at the origin, its
+optical axis at t from the vertical; image x stays along world +x:
+
+    R_world_camera = [[1, 0, 0], [0, -cos t, -sin t], [0, sin t, -cos t]].
 
 The gripper is a body driven by position servos along world x, y, z and about z (yaw); its
 frame (the tool centre point) sits between the fingertips, +x is the closing direction. Each
 finger is a slide joint with its own force-limited servo. Physics settings are the ones that
 gave stable grasps on this machine (DESIGN.md section 3).
+
+The ``bin`` scenario adds a pick bin (:func:`build_world` with ``pick_bin=True``): four walls
+standing on the table around the origin, in view of the camera, rendered and physical.
 """
 
 from __future__ import annotations
@@ -29,6 +40,8 @@ class CellLayout:
     """Where things are in the cell (metres, world frame)."""
 
     camera_height_m: float = 0.8
+    camera_tilt_deg: float = 0.0
+    """Tilt of the view camera about the table's x axis (degrees); see the module docstring."""
     table_half_m: tuple[float, float] = (0.6, 0.45)
     workspace_half_m: tuple[float, float] = (0.38, 0.27)
     """Isolated objects are placed inside this rectangle, inside the camera's view of the table
@@ -40,17 +53,38 @@ class CellLayout:
     """The floor under the table catches what falls off."""
     parking_m: tuple[float, float] = (3.0, 3.0)
     """Placed objects are parked in a row on the floor, far from the cell, from here on."""
+    pick_bin_inner_half_m: float = 0.17
+    """The ``bin`` scenario's pick bin: inner half side (m), centred on the origin."""
+    pick_bin_wall_height_m: float = 0.15
+    pick_bin_wall_m: float = 0.01
+    """Wall thickness of the pick bin (m)."""
+
+    @property
+    def camera_position_m(self) -> tuple[float, float, float]:
+        """Where the view camera is (world frame, m)."""
+        t = math.radians(self.camera_tilt_deg)
+        return (0.0, self.camera_height_m * math.tan(t) + 0.0, self.camera_height_m)
 
     @property
     def home_m(self) -> tuple[float, float, float]:
         """The gripper's view pose: just above the camera, out of its sight."""
-        return (0.0, 0.0, self.camera_height_m + 0.1)
+        x, y, z = self.camera_position_m
+        return (x, y, z + 0.1)
+
+    @property
+    def R_world_camera(self) -> np.ndarray:
+        """3 x 3 rotation of the (OpenCV-convention) camera frame in the world frame."""
+        t = math.radians(self.camera_tilt_deg)
+        c, s = math.cos(t), math.sin(t)
+        return np.array([[1.0, 0, 0], [0, -c, -s], [0, s, -c]]) + 0.0  # no negative zeros
 
     @property
     def T_world_camera(self) -> np.ndarray:
         """4 x 4 pose of the (OpenCV-convention) camera frame in the world frame."""
-        return np.array([[1.0, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, self.camera_height_m],
-                         [0, 0, 0, 1]])
+        T = np.eye(4)
+        T[:3, :3] = self.R_world_camera
+        T[:3, 3] = self.camera_position_m
+        return T
 
 
 _GRIPPER_MASS_KG = 0.6
@@ -88,7 +122,7 @@ _BASE_XML = """
       <geom type="box" pos="0 {tw} {wz}" size="{ti} 0.01 {wz}" rgba="0.2 0.35 0.6 1"/>
       <geom type="box" pos="0 -{tw} {wz}" size="{ti} 0.01 {wz}" rgba="0.2 0.35 0.6 1"/>
     </body>
-    <camera name="view" pos="0 0 {cam_z}" xyaxes="1 0 0 0 1 0"/>
+    <camera name="view" pos="{cam_pos}" xyaxes="{cam_xyaxes}"/>
     <body name="gripper" gravcomp="1">
       <joint name="gx" type="slide" axis="1 0 0" damping="400" armature="1"/>
       <joint name="gy" type="slide" axis="0 1 0" damping="400" armature="1"/>
@@ -175,6 +209,8 @@ class World:
     layout: CellLayout
     gripper: GripperSpec
     camera: CameraIntrinsics
+    pick_bin: bool = False
+    """Whether the cell has the ``bin`` scenario's pick bin (body ``pick_bin``)."""
 
     def __post_init__(self) -> None:
         m = self.model
@@ -224,6 +260,18 @@ class World:
         half = self.layout.tote_inner_half_m
         return bool(abs(pos[0] - tx) < half and abs(pos[1] - ty) < half
                     and pos[2] < self.layout.tote_wall_height_m)
+
+    def in_pick_bin(self, i: int) -> bool:
+        """Whether object ``i`` lies inside the pick bin's walls (below their top)."""
+        pos, _ = self.object_pose(i)
+        half = self.layout.pick_bin_inner_half_m
+        return bool(self.pick_bin and abs(pos[0]) < half and abs(pos[1]) < half
+                    and -0.02 < pos[2] < self.layout.pick_bin_wall_height_m)
+
+    @property
+    def pick_area_top_m(self) -> float:
+        """Height of the highest fixed obstacle around the pick area (the bin's walls)."""
+        return self.layout.pick_bin_wall_height_m if self.pick_bin else 0.0
 
     # ------------------------------------------------------------------------- gripper
     @property
@@ -277,19 +325,46 @@ class World:
         return any(d.warning[w].number > 0 for w in bad)
 
 
+def _floats(values) -> str:
+    """Numbers for the XML, each exactly as the double it is (and no negative zero)."""
+    return " ".join(repr(float(v) + 0.0) for v in values)
+
+
+def _add_pick_bin(spec: mujoco.MjSpec, layout: CellLayout) -> None:
+    """Four walls standing on the table around the origin: the ``bin`` scenario's pick area.
+
+    The table top is the bin's floor. Static (group 0): rendered, and the fingers collide
+    with them; the camera's segmentation gives them -1 like the table.
+    """
+    body = spec.worldbody.add_body(name="pick_bin")
+    inner, wall = layout.pick_bin_inner_half_m, layout.pick_bin_wall_m
+    hz = layout.pick_bin_wall_height_m / 2
+    centre, along = inner + wall / 2, inner + wall
+    walls = ((centre, 0, wall / 2, along), (-centre, 0, wall / 2, along),
+             (0, centre, along, wall / 2), (0, -centre, along, wall / 2))
+    for k, (x, y, sx, sy) in enumerate(walls):
+        body.add_geom(name=f"pick_bin_{k}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[x, y, hz],
+                      size=[sx, sy, hz], rgba=[0.55, 0.3, 0.2, 1], condim=4,
+                      friction=[1, 0.005, 0.0001], solref=[0.004, 1])
+
+
 def build_world(
     objects: tuple[ObjectModel, ...] | list[ObjectModel],
     gripper: GripperSpec = WSG50,
     camera: CameraIntrinsics = KINECT_V1,
     layout: CellLayout | None = None,
+    pick_bin: bool = False,
 ) -> World:
     """Compile a cell with ``objects`` (all parked until a scene places them).
+
+    ``pick_bin`` adds the ``bin`` scenario's pick bin around the origin.
 
     The gripper's fingers are ``gripper.finger_thickness_m`` wide across the closing axis and
     ``gripper.finger_length_m`` long, open up to ``gripper.max_opening_m`` and close with at
     most ``gripper.grip_force_n`` per finger.
     """
     layout = layout or CellLayout()
+    R = layout.R_world_camera
     half_open = gripper.max_opening_m / 2
     leg_h = (-0.04 - layout.floor_z_m) / 2
     xml = _BASE_XML.format(
@@ -298,7 +373,9 @@ def build_world(
         leg_z=-0.04 - leg_h, leg_h=leg_h,
         tote_x=layout.tote_centre_m[0], tote_y=layout.tote_centre_m[1],
         ti=layout.tote_inner_half_m, tw=layout.tote_inner_half_m + 0.01,
-        wz=layout.tote_wall_height_m / 2, cam_z=layout.camera_height_m,
+        wz=layout.tote_wall_height_m / 2, cam_pos=_floats(layout.camera_position_m),
+        # MuJoCo's camera looks along its -z with image y up: x and -y of the OpenCV frame.
+        cam_xyaxes=_floats([*R[:, 0], *-R[:, 1]]),
         palm_z=gripper.finger_length_m + 0.025, palm_x=half_open + 2 * FINGER_PAD_M + 0.01,
         palm_mass=_GRIPPER_MASS_KG, half_open=half_open, pad=FINGER_PAD_M / 2,
         fy=gripper.finger_thickness_m / 2, fz=gripper.finger_length_m / 2,
@@ -306,12 +383,14 @@ def build_world(
     )
     spec = mujoco.MjSpec.from_string(xml)
     _set_intrinsics(spec, camera)
+    if pick_bin:
+        _add_pick_bin(spec, layout)
     for i, obj in enumerate(objects):
         x, y = layout.parking_m
         _add_object(spec, i, obj, np.array([x + 0.35 * i, y, layout.floor_z_m + 0.15]))
     model = spec.compile()
     data = mujoco.MjData(model)
-    world = World(model, data, tuple(objects), layout, gripper, camera)
+    world = World(model, data, tuple(objects), layout, gripper, camera, pick_bin)
     world.set_gripper(np.array([*layout.home_m, 0.0]), gripper.max_opening_m)
     mujoco.mj_forward(model, data)
     return world

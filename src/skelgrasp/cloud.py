@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from skelgrasp.errors import InputError
@@ -46,13 +48,20 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
                 ) -> np.ndarray:
     """Return ``depth`` as float metres after checking what a detector can use.
 
+    ``depth`` is ``H x W``, or ``H x W x 1`` (Dex-Net's layout; the trailing axis is dropped).
     Raises :class:`~skelgrasp.errors.InputError` naming ``source`` and the problem: not a
     2-D numeric array, a size that disagrees with the intrinsics (unless ``camera`` is
-    None), values that look like millimetres, or no valid depth at all.
+    None), values that look like another unit than metres (a median beyond
+    :data:`MAX_PLAUSIBLE_DEPTH_M`; the message names the likely scale), or no valid depth at
+    all. Any depth a camera can measure passes, a virtual one's too; the stricter tabletop
+    test of frames read from files is :func:`check_tabletop_depth`.
     """
     array = np.asarray(depth)
+    if array.ndim == 3 and array.shape[2] == 1:
+        array = array[:, :, 0]
     if array.ndim != 2:
-        raise InputError(f"{source}: depth must be a 2-D H x W array, got shape {array.shape}")
+        raise InputError(f"{source}: depth must be a 2-D H x W array (or H x W x 1), got "
+                         f"shape {array.shape}")
     if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
         raise InputError(f"{source}: depth must be numeric, got dtype {array.dtype}")
     if camera is not None and array.shape != camera.shape:
@@ -66,10 +75,89 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
     median = float(np.median(sample[ok])) if ok.any() else 0.0
     if median > MAX_PLAUSIBLE_DEPTH_M:
-        raise InputError(f"{source} has a median of {median:g}; depth looks like "
-                         "millimetres, expected metres")
+        scale = likely_depth_scale(median)
+        unit = (f"{scale_name(scale)} (depth scale {scale:g}: {median / scale:.2f} m)"
+                if scale is not None else "another unit")
+        raise InputError(f"{source} has a median of {median:g}; depth looks like {unit}, "
+                         f"expected metres")
     return array
 
 
 MAX_PLAUSIBLE_DEPTH_M = 20.0
 """Depth beyond this (metres) is taken for a unit error: no RGB-D camera sees that far."""
+
+TABLETOP_DEPTH_RANGE_M = (0.1, 4.0)
+"""The median depth of a tabletop frame read from a file lies in this range (metres);
+outside it, the depth scale is wrong."""
+
+LIKELY_DEPTH_RANGE_M = (0.3, 2.0)
+"""Where a depth scale must bring the median to be suggested (metres)."""
+
+COMMON_DEPTH_SCALES = (1.0, 100.0, 1000.0, 4000.0, 5000.0, 10000.0)
+"""Units per metre that depth files use: metres, centimetres, millimetres (Kinect, most
+data sets), 1/4000 m (RealSense D400 at 0.25 mm), 1/5000 m (TUM RGB-D), 1/10000 m
+(RealSense SR300 recordings)."""
+
+_TYPICAL_TABLETOP_M = 0.8
+
+
+def scale_name(scale: float) -> str:
+    """A depth scale (units per metre) in words: ``"millimetres"``, ``"1/10000 m"``, ..."""
+    names = {1.0: "metres", 100.0: "centimetres", 1000.0: "millimetres"}
+    return names.get(float(scale), f"1/{scale:g} m")
+
+
+def likely_depth_scale(median_raw: float, scales: tuple[float, ...] = COMMON_DEPTH_SCALES
+                       ) -> float | None:
+    """The depth scale (units per metre) that most plausibly turns a raw median depth into a
+    tabletop distance: among ``scales``, those that bring it into
+    :data:`LIKELY_DEPTH_RANGE_M`, the one nearest 0.8 m (in ratio); ``None`` if none does."""
+    fits = [s for s in scales
+            if LIKELY_DEPTH_RANGE_M[0] <= median_raw / s <= LIKELY_DEPTH_RANGE_M[1]]
+    if not fits:
+        return None
+    return min(fits, key=lambda s: abs(np.log(median_raw / s / _TYPICAL_TABLETOP_M)))
+
+
+def median_depth(depth_m: np.ndarray) -> float:
+    """The median of the valid depth (metres), from every 4th pixel when that has any;
+    NaN when there is no valid depth."""
+    sample = depth_m[::4, ::4]
+    ok = valid_depth(sample)
+    if not ok.any():
+        sample = depth_m
+        ok = valid_depth(sample)
+    return float(np.median(sample[ok])) if ok.any() else float("nan")
+
+
+def check_tabletop_depth(depth_m: np.ndarray, source: str, scale: float | None = None,
+                         fix: str = "pass --depth-scale {scale:g}") -> None:
+    """Raise :class:`~skelgrasp.errors.InputError` when the median of ``depth_m`` (metres)
+    is implausible for a tabletop frame, outside :data:`TABLETOP_DEPTH_RANGE_M`.
+
+    The check of frames read from files, where a wrong depth scale is the usual cause;
+    :func:`check_depth` alone accepts any distance a camera could measure. ``scale`` is
+    the scale the depth was read with (units per metre; ``None`` for a file in metres), and
+    the message names the scale that would make the median plausible, followed by ``fix``
+    (formatted with ``scale``, the suggested one).
+    """
+    median = median_depth(depth_m)
+    low, high = TABLETOP_DEPTH_RANGE_M
+    if not math.isfinite(median) or low <= median <= high:
+        return
+    used = 1.0 if scale is None else float(scale)
+    raw = median * used
+    likely = likely_depth_scale(raw)
+    shown = f"{median:.2f}" if median >= 0.095 else f"{median:.2g}"
+    head = (f"{source}: median depth {shown} m is implausible for a tabletop "
+            f"(expected {low:g} to {high:g} m)")
+    if likely is None or likely == used:
+        raise InputError(f"{head}; no common depth scale "
+                         f"({', '.join(f'{s:g}' for s in COMMON_DEPTH_SCALES)}) brings it "
+                         f"into {LIKELY_DEPTH_RANGE_M[0]:g} to {LIKELY_DEPTH_RANGE_M[1]:g} m")
+    others = [s for s in COMMON_DEPTH_SCALES if s not in (likely, used)
+              and LIKELY_DEPTH_RANGE_M[0] <= raw / s <= LIKELY_DEPTH_RANGE_M[1]]
+    others.sort(key=lambda s: abs(math.log(raw / s / _TYPICAL_TABLETOP_M)))
+    also = f" ({others[0]:g} would give {raw / others[0]:.2f} m)" if others else ""
+    raise InputError(f"{head}; is the depth scale {likely:g} ({scale_name(likely)}), not "
+                     f"{used:g}? {fix.format(scale=likely)}{also}")

@@ -1,18 +1,20 @@
 import json
+from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
+from skelgrasp.cloud import check_depth
 from skelgrasp.errors import InputError
 from skelgrasp.io import (
     Frame,
-    read_cloud,
     read_depth,
+    read_depth_scale,
     read_frame,
+    read_frame_files,
     read_intrinsics,
     read_rgb,
-    write_cloud,
     write_frame,
 )
 from skelgrasp.types import KINECT_V1, CameraIntrinsics
@@ -124,9 +126,14 @@ def write_png(path, image) -> None:
         ("colour.png", lambda p: write_png(p, np.full((6, 8, 3), 100, np.uint8)),
          "has 3 channels"),
         ("metres.png", lambda p: write_png(p, np.full((6, 8), 1, np.uint16)),
-         "looks like metres stored in a PNG"),
+         r"median depth 0.001 m is implausible .* is the depth scale 1 \(metres\), not 1000\? "
+         r"pass --depth-scale 1"),
         ("mm.npy", lambda p: np.save(p, np.full((6, 8), 800.0)),
-         "depth looks like millimetres, expected metres"),
+         r"is the depth scale 1000 \(millimetres\), not 1\? a depth .npy holds metres"),
+        ("far.npy", lambda p: np.save(p, np.full((6, 8), 7.8)),
+         r"median depth 7.80 m is implausible for a tabletop"),
+        ("near.npy", lambda p: np.save(p, np.full((6, 8), 0.05)),
+         r"median depth 0.05 m is implausible .* no common depth scale"),
         ("int.npy", lambda p: np.save(p, np.full((6, 8), 800, np.uint16)), "must be float"),
         ("cube.npy", lambda p: np.save(p, np.ones((2, 6, 8))), "must be 2-D"),
         ("negative.npy", lambda p: np.save(p, np.full((6, 8), -0.8)), "negative"),
@@ -167,10 +174,11 @@ def test_rgb_is_returned_in_rgb_order(tmp_path):
     assert (rgb[..., 2] == 255).all() and (rgb[..., :2] == 0).all()
 
 
-def test_rgb_size_mismatch_and_16_bit(tmp_path):
-    write_png(tmp_path / "c.png", np.zeros((6, 8, 3), np.uint8))
-    with pytest.raises(InputError, match="8 x 6 pixels but the intrinsics are 640 x 480"):
+def test_rgb_of_another_aspect_ratio_and_16_bit(tmp_path):
+    write_png(tmp_path / "c.png", np.zeros((6, 10, 3), np.uint8))
+    with pytest.raises(InputError, match="10 x 6 pixels but the depth is 640 x 480") as info:
         read_rgb(tmp_path / "c.png", KINECT_V1)
+    assert str(tmp_path / "c.png") in str(info.value)
     write_png(tmp_path / "c16.png", np.zeros((6, 8, 3), np.uint16))
     with pytest.raises(InputError, match="8-bit"):
         read_rgb(tmp_path / "c16.png")
@@ -236,97 +244,94 @@ def test_write_frame_refuses_bad_arrays(tmp_path):
         write_frame(tmp_path, np.full((6, 8), 0.8), SMALL, np.zeros((6, 8, 3)))
 
 
-# --------------------------------------------------------------------------- point clouds
+# --------------------------------------------------------------------------- real frames, scales
+
+REAL = Path(__file__).parent / "data" / "real"
+SR300_DEPTH = REAL / "arc-bin" / "input-0.depth.png"
+SR300_K = REAL / "arc-bin" / "camera-0.intrinsics.txt"
 
 
-def cloud(shape) -> np.ndarray:
-    points = np.random.default_rng(1).normal(0.0, 0.3, shape)
-    points[..., 2] += 0.8
-    return points
+def test_sr300_png_with_its_depth_scale_is_a_tabletop_distance():
+    depth = read_depth(SR300_DEPTH, depth_scale=10000)
+    median = float(np.median(depth[depth > 0]))
+    assert depth.shape == (480, 640) and depth.dtype == np.float32
+    assert 0.3 < median < 1.5
 
 
-@pytest.mark.parametrize("suffix", [".ply", ".pcd"])
-@pytest.mark.parametrize("binary", [True, False])
-def test_unorganised_cloud_round_trip_is_exact_in_float32(tmp_path, suffix, binary):
-    points = cloud((50, 3))
-    path = tmp_path / f"c{suffix}"
-    write_cloud(path, points, binary=binary)
-    back = read_cloud(path)
-    assert back.shape == (50, 3) and back.dtype == np.float64
-    np.testing.assert_array_equal(back, points.astype(np.float32))
+def test_sr300_png_in_millimetres_names_the_likely_scale():
+    with pytest.raises(InputError, match=r"is the depth scale 10000 .* pass --depth-scale "
+                                         r"10000") as info:
+        read_depth(SR300_DEPTH)
+    assert str(SR300_DEPTH) in str(info.value) and "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("binary", [True, False])
-def test_organised_pcd_keeps_its_shape_and_nans(tmp_path, binary):
-    points = cloud((4, 5, 3))
-    points[1, 2] = np.nan
-    write_cloud(tmp_path / "o.pcd", points, binary=binary)
-    header = (tmp_path / "o.pcd").read_bytes().split(b"DATA")[0].decode()
-    assert "WIDTH 5" in header and "HEIGHT 4" in header
-    back = read_cloud(tmp_path / "o.pcd")
-    assert back.shape == (4, 5, 3)
-    np.testing.assert_array_equal(back, points.astype(np.float32))
+def test_matrix_text_intrinsics_take_their_size_from_the_depth():
+    camera = read_intrinsics(SR300_K, (480, 640))
+    assert (camera.width, camera.height) == (640, 480)
+    assert camera.fx == pytest.approx(619.871277) and camera.cy == pytest.approx(238.906021)
+    with pytest.raises(InputError, match="without the image size"):
+        read_intrinsics(SR300_K)
+    frame = read_frame_files(SR300_DEPTH, SR300_K, depth_scale=10000)
+    assert frame.intrinsics == camera and frame.source == str(SR300_DEPTH)
 
 
-def test_organised_ply_is_stored_in_row_order(tmp_path):
-    points = cloud((4, 5, 3))
-    write_cloud(tmp_path / "o.ply", points)
-    np.testing.assert_array_equal(read_cloud(tmp_path / "o.ply"),
-                                  points.reshape(-1, 3).astype(np.float32))
+@pytest.mark.parametrize(("content", "problem"), [
+    ("1 0 2\n0 1 3\n", "9 finite numbers"),
+    ("500 0 1\n0 500 2\n1 0 1\n", "row-major camera matrix"),
+])
+def test_bad_matrix_text_intrinsics(tmp_path, content, problem):
+    path = tmp_path / "k.txt"
+    path.write_text(content)
+    with pytest.raises(InputError, match=problem):
+        read_intrinsics(path, (6, 8))
 
 
-def test_reads_foreign_ply_with_extra_properties_and_faces(tmp_path):
-    text = (
-        "ply\nformat ascii 1.0\ncomment other tool\nelement vertex 2\n"
-        "property double x\nproperty double y\nproperty double z\nproperty uchar red\n"
-        "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
-        "0.1 0.2 0.3 255\n0.4 0.5 0.6 0\n3 0 1 1\n"
-    )
-    (tmp_path / "f.ply").write_text(text)
-    np.testing.assert_allclose(read_cloud(tmp_path / "f.ply"), [[0.1, 0.2, 0.3],
-                                                                [0.4, 0.5, 0.6]])
-    dtype = np.dtype([("x", ">f4"), ("y", ">f4"), ("z", ">f4"), ("n", ">i2")])
-    rows = np.array([(1, 2, 3, 7), (4, 5, 6, 8)], dtype=dtype)
-    header = (b"ply\nformat binary_big_endian 1.0\nelement vertex 2\nproperty float x\n"
-              b"property float y\nproperty float z\nproperty short n\nend_header\n")
-    (tmp_path / "b.ply").write_bytes(header + rows.tobytes())
-    np.testing.assert_array_equal(read_cloud(tmp_path / "b.ply"), [[1, 2, 3], [4, 5, 6]])
+def test_frame_folder_with_matrix_text_intrinsics(tmp_path):
+    write_frame(tmp_path, depth_8x6(), SMALL)
+    (tmp_path / "intrinsics.json").unlink()
+    np.savetxt(tmp_path / "intrinsics.txt", SMALL.matrix)
+    assert read_frame(tmp_path).intrinsics == SMALL
 
 
-def test_reads_foreign_pcd_with_rgb_field(tmp_path):
-    dtype = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgb", "<u4")])
-    rows = np.array([(1, 2, 3, 0xFF0000), (4, 5, 6, 0x00FF00)], dtype=dtype)
-    header = (b"# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\n"
-              b"COUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\n"
-              b"DATA binary\n")
-    (tmp_path / "c.pcd").write_bytes(header + rows.tobytes())
-    np.testing.assert_array_equal(read_cloud(tmp_path / "c.pcd"), [[1, 2, 3], [4, 5, 6]])
+def test_depth_scale_from_intrinsics_json_and_the_argument_wins(tmp_path):
+    write_png(tmp_path / "depth.png", np.full((6, 8), 7800, np.uint16))
+    write_json(tmp_path / "intrinsics.json", {"width": 8, "height": 6, "fx": 500, "fy": 500,
+                                              "cx": 3.5, "cy": 2.5, "depth_scale": 10000})
+    assert read_depth_scale(tmp_path / "intrinsics.json") == 10000
+    np.testing.assert_allclose(read_frame(tmp_path).depth_m, 0.78, rtol=1e-6)
+    np.testing.assert_allclose(read_frame(tmp_path, depth_scale=5000).depth_m, 1.56, rtol=1e-6)
+    with pytest.raises(InputError, match="not 1000"):
+        read_frame(tmp_path, depth_scale=1000)
+    write_json(tmp_path / "intrinsics.json", {"width": 8, "height": 6, "fx": 500, "fy": 500,
+                                              "cx": 3.5, "cy": 2.5, "depth_scale": -1})
+    with pytest.raises(InputError, match="depth_scale must be a positive number"):
+        read_frame(tmp_path)
 
 
-@pytest.mark.parametrize(
-    ("name", "content", "problem"),
-    [
-        ("a.ply", b"not a ply", "not a PLY"),
-        ("b.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n", "end_header"),
-        ("c.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
-                  b"property float y\nproperty float z\nend_header\n\x00\x00", "truncated"),
-        ("d.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
-                  b"property float y\nend_header\n1 2\n", "no z field"),
-        ("e.pcd", b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\n"
-                  b"DATA binary_compressed\n", "binary_compressed is not supported"),
-        ("f.pcd", b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\n"
-                  b"DATA ascii\n1 2 3\n", "expected 2 ASCII points"),
-        ("g.xyz", b"", "unsupported format"),
-    ],
-)
-def test_bad_clouds_name_file_and_problem(tmp_path, name, content, problem):
-    path = tmp_path / name
-    path.write_bytes(content)
-    with pytest.raises(InputError, match=problem) as info:
-        read_cloud(path)
-    assert str(path) in str(info.value)
+def test_dexnet_h_w_1_npy_is_accepted(tmp_path):
+    depth = depth_8x6()[:, :, None]
+    np.save(tmp_path / "d.npy", depth.astype(np.float32))
+    back = read_depth(tmp_path / "d.npy", SMALL)
+    assert back.shape == (6, 8)
+    np.testing.assert_allclose(back, np.nan_to_num(depth[:, :, 0]), rtol=1e-6)
+    assert check_depth(np.full((6, 8, 1), 0.8), SMALL).shape == (6, 8)
+    with pytest.raises(InputError, match="2-D"):
+        check_depth(np.full((6, 8, 2), 0.8), SMALL)
 
 
-def test_write_cloud_refuses_wrong_shape(tmp_path):
-    with pytest.raises(InputError, match=r"\(N, 3\)"):
-        write_cloud(tmp_path / "c.ply", np.zeros((5, 2)))
+def test_check_depth_names_the_likely_scale_and_keeps_virtual_depth():
+    with pytest.raises(InputError, match=r"1/10000 m \(depth scale 10000: 0.78 m\)"):
+        check_depth(np.full((6, 8), 7800.0), SMALL)
+    # A virtual camera may look from 6 m or from 5 cm: only the file readers refuse that.
+    assert check_depth(np.full((6, 8), 6.0), SMALL).shape == (6, 8)
+    assert check_depth(np.full((6, 8), 0.05), SMALL).shape == (6, 8)
+
+
+@pytest.mark.parametrize("factor", [2, 0.5])
+def test_rgb_of_another_resolution_is_scaled_to_the_depth(tmp_path, factor):
+    big = np.zeros((int(6 * factor), int(8 * factor), 3), np.uint8)
+    big[..., 2] = 200  # red in OpenCV's order
+    write_png(tmp_path / "c.png", big)
+    rgb = read_rgb(tmp_path / "c.png", SMALL)
+    assert rgb.shape == (6, 8, 3)
+    assert (rgb[..., 0] == 200).all() and (rgb[..., 1:] == 0).all()

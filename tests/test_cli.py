@@ -4,6 +4,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -172,3 +173,108 @@ def test_console_script_runs_as_a_process(box_dir):
     result = subprocess.run([sys.executable, "-m", "skelgrasp.cli", "detect", str(box_dir)],
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0 and json.loads(result.stdout)["grasp"] is not None
+
+
+# --------------------------------------------------------------------------- real inputs
+
+REAL = Path(__file__).parent / "data" / "real"
+SR300 = REAL / "arc-bin"
+KINECT_PCD = REAL / "pcl" / "milk_cartoon_all_small_clorox.pcd"
+
+
+def test_sr300_frame_with_its_depth_scale_and_matrix_intrinsics(capsys):
+    code, out, err = run(["detect", "--depth", SR300 / "input-0.depth.png", "--intrinsics",
+                          SR300 / "camera-0.intrinsics.txt", "--depth-scale", "10000"], capsys)
+    assert code == 0, err
+    record = json.loads(out)
+    assert record["frame"] == str(SR300 / "input-0.depth.png") and record["reason"]
+
+
+def test_sr300_frame_in_the_default_scale_exits_2_naming_10000(capsys):
+    code, out, err = run(["detect", "--depth", SR300 / "background-0.depth.png",
+                          "--intrinsics", SR300 / "camera-0.intrinsics.txt"], capsys)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "--depth-scale 10000" in err
+    assert "background-0.depth.png" in err
+
+
+def test_depth_scale_key_of_intrinsics_json_and_the_flag_wins(tmp_path, capsys):
+    scene = box_scene()
+    folder = write_frame(tmp_path / "f", scene.depth, scene.intrinsics)
+    depth_units = np.rint(scene.depth * 10000).astype(np.uint16)
+    cv2.imwrite(str(folder / "depth.png"), depth_units)
+    data = json.loads((folder / "intrinsics.json").read_text())
+    (folder / "intrinsics.json").write_text(json.dumps({**data, "depth_scale": 10000}))
+    code, out, err = run(["detect", folder], capsys)
+    assert code == 0 and json.loads(out)["grasp"] is not None, err
+    code, _, err = run(["detect", folder, "--depth-scale", "1000"], capsys)
+    assert code == 2 and "not 1000" in err
+
+
+@pytest.mark.parametrize("scale", ["0", "-5", "nan"])
+def test_bad_depth_scale_exits_2(box_dir, scale, capsys):
+    code, _, err = run(["detect", box_dir, "--depth-scale", scale], capsys)
+    assert code == 2 and "--depth-scale must be a positive number" in err
+
+
+def test_cloud_frames(tmp_path, capsys):
+    pytest.importorskip("pypcd4")
+    code, out, err = run(["detect", "--cloud", KINECT_PCD, KINECT_PCD], capsys)
+    assert code == 0, err
+    records = [json.loads(line) for line in out.splitlines()]
+    assert [r["frame"] for r in records] == [str(KINECT_PCD)] * 2
+    assert records[0] == {**records[1], "timings_ms": records[0]["timings_ms"]}
+
+
+def test_cloud_that_is_not_organised_exits_2(tmp_path, capsys):
+    pytest.importorskip("pypcd4")
+    from skelgrasp.io import write_cloud
+
+    write_cloud(tmp_path / "u.pcd", np.random.default_rng(0).normal(1, 0.1, (100, 3)))
+    code, _, err = run(["detect", "--cloud", tmp_path / "u.pcd"], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "not organised" in err
+
+
+def test_cloud_without_the_clouds_extra_says_what_to_install(tmp_path):
+    # A fresh interpreter in which the two libraries cannot be imported, as in a core install.
+    script = ("import sys; sys.modules['pypcd4'] = None; sys.modules['plyfile'] = None; "
+              "from skelgrasp.cli import main; sys.exit(main(sys.argv[1:]))")
+    result = subprocess.run([sys.executable, "-c", script, "detect", "--cloud",
+                             str(KINECT_PCD)], capture_output=True, text=True, check=False)
+    assert result.returncode == 2 and result.stdout == ""
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert "pip install 'skelgrasp[clouds]'" in result.stderr
+
+
+def test_colour_at_twice_the_resolution_is_scaled(box_dir, tmp_path, capsys):
+    rgb = cv2.imread(str(box_dir / "rgb.png"))
+    cv2.imwrite(str(tmp_path / "big.png"), cv2.resize(rgb, (1280, 960)))
+    cv2.imwrite(str(tmp_path / "wide.png"), cv2.resize(rgb, (1280, 720)))
+    code, out, err = run(["detect", "--depth", box_dir / "depth.png", "--intrinsics",
+                          box_dir / "intrinsics.json", "--rgb", tmp_path / "big.png"], capsys)
+    assert code == 0 and json.loads(out)["grasp"] is not None, err
+    code, _, err = run(["detect", "--depth", box_dir / "depth.png", "--intrinsics",
+                        box_dir / "intrinsics.json", "--rgb", tmp_path / "wide.png"], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "1280 x 720" in err and "640 x 480" in err
+
+
+def test_bad_frame_between_good_ones_is_reported_and_skipped(box_dir, empty_dir, tmp_path,
+                                                               capsys):
+    bad, _ = bad_frames(tmp_path / "bad")["eight_bit"]
+    missing, _ = bad_frames(tmp_path / "bad2")["missing"]
+    out_file = tmp_path / "out.jsonl"
+    code, _, err = run(["detect", box_dir, bad, empty_dir, missing, "--out", out_file], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 2 and str(bad) in lines[0] and str(missing) in lines[1]
+    records = [json.loads(line) for line in out_file.read_text().splitlines()]
+    assert [r["frame"] for r in records] == [str(box_dir), str(empty_dir)]
+
+
+def test_help_says_what_happens_to_a_bad_frame(capsys):
+    with pytest.raises(SystemExit):
+        main(["detect", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "is skipped" in text and "exit status is 2 at the end" in text
+    assert "--depth-scale" in text and "--cloud" in text

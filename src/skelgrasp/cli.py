@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -15,7 +16,14 @@ from typing import IO, Any
 from skelgrasp.config import DetectorConfig, load_settings, parse_overrides
 from skelgrasp.detector import GraspDetector
 from skelgrasp.errors import InputError
-from skelgrasp.io import Frame, read_depth, read_frame, read_intrinsics, read_rgb, write_rgb_png
+from skelgrasp.io import (
+    Frame,
+    frame_from_cloud,
+    read_frame,
+    read_frame_files,
+    require_cloud_support,
+    write_rgb_png,
+)
 from skelgrasp.strategies import STRATEGIES
 from skelgrasp.types import Detection, GripperSpec
 
@@ -25,22 +33,26 @@ EXIT_INPUT = 2
 
 @dataclass(frozen=True)
 class FrameSource:
-    """Where a frame comes from: a frame folder, or loose files."""
+    """Where a frame comes from: a frame folder, loose files, or an organised cloud.
+
+    ``depth_scale`` (units per metre of a depth PNG) overrides the intrinsics' own."""
 
     label: str
     folder: Path | None = None
     depth: Path | None = None
     intrinsics: Path | None = None
     rgb: Path | None = None
+    cloud: Path | None = None
+    depth_scale: float | None = None
 
     def read(self) -> Frame:
         if self.folder is not None:
-            return read_frame(self.folder)
+            return read_frame(self.folder, self.depth_scale)
+        if self.cloud is not None:
+            return frame_from_cloud(self.cloud)
         assert self.depth is not None and self.intrinsics is not None
-        camera = read_intrinsics(self.intrinsics)
-        rgb = read_rgb(self.rgb, camera) if self.rgb is not None else None
-        return Frame(depth_m=read_depth(self.depth, camera), intrinsics=camera, rgb=rgb,
-                     source=self.label)
+        return read_frame_files(self.depth, self.intrinsics, self.rgb, self.depth_scale,
+                                source=self.label)
 
 
 def detection_record(label: str, detection: Detection, timings_ms: dict[str, float]
@@ -110,11 +122,15 @@ class _LazyOutput:
 
 def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig,
                gripper: GripperSpec, out: Path | None, overlay_dir: Path | None,
-               repeat: int) -> Iterator[dict[str, Any]]:
+               repeat: int,
+               on_error: Callable[[FrameSource, InputError], None] | None = None
+               ) -> Iterator[dict[str, Any]]:
     """Detect on each frame in turn and write its JSON line; yields each record.
 
-    An unusable frame raises :class:`InputError` after the earlier frames' lines were
-    written and flushed.
+    Every line is flushed as soon as it is written. An unusable frame raises
+    :class:`InputError` after the earlier frames' lines were written, unless ``on_error``
+    is given: then it is called with the frame and the error, and the run goes on with the
+    next frame.
     """
     if overlay_dir is not None:
         overlay_dir.mkdir(parents=True, exist_ok=True)
@@ -123,12 +139,18 @@ def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig
     detectors: dict[Any, GraspDetector] = {}
     try:
         for source in sources:
-            frame = source.read()
-            detector = detectors.get(frame.intrinsics)
-            if detector is None:
-                detector = GraspDetector(frame.intrinsics, gripper, config, strategy)
-                detectors[frame.intrinsics] = detector
-            runs = [detector.detect(frame.depth_m, frame.rgb) for _ in range(repeat)]
+            try:
+                frame = source.read()
+                detector = detectors.get(frame.intrinsics)
+                if detector is None:
+                    detector = GraspDetector(frame.intrinsics, gripper, config, strategy)
+                    detectors[frame.intrinsics] = detector
+                runs = [detector.detect(frame.depth_m, frame.rgb) for _ in range(repeat)]
+            except InputError as err:
+                if on_error is None:
+                    raise
+                on_error(source, err)
+                continue
             detection = runs[-1]
             record = detection_record(source.label, detection,
                                       median_timings([r.timings_ms for r in runs]))
@@ -144,7 +166,9 @@ def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig
 
 
 def _sources(args: argparse.Namespace) -> list[FrameSource]:
-    sources = [FrameSource(label=str(path), folder=Path(path)) for path in args.frames]
+    scale = args.depth_scale
+    sources = [FrameSource(label=str(path), folder=Path(path), depth_scale=scale)
+               for path in args.frames]
     loose = (args.depth, args.intrinsics, args.rgb)
     if any(loose):
         if args.depth is None or args.intrinsics is None:
@@ -152,9 +176,12 @@ def _sources(args: argparse.Namespace) -> list[FrameSource]:
                              if args.intrinsics is None else "--intrinsics needs --depth")
         sources.append(FrameSource(label=str(args.depth), depth=Path(args.depth),
                                    intrinsics=Path(args.intrinsics),
-                                   rgb=Path(args.rgb) if args.rgb else None))
+                                   rgb=Path(args.rgb) if args.rgb else None,
+                                   depth_scale=scale))
+    sources += [FrameSource(label=str(path), cloud=Path(path)) for path in args.cloud]
     if not sources:
-        raise InputError("no frames given: name FRAME_DIR... or --depth FILE --intrinsics FILE")
+        raise InputError("no frames given: name FRAME_DIR..., --depth FILE --intrinsics FILE, "
+                         "or --cloud FILE...")
     return sources
 
 
@@ -180,12 +207,35 @@ def build_parser() -> argparse.ArgumentParser:
         description="Top-down two-finger grasps for novel objects from one RGB-D frame.")
     commands = parser.add_subparsers(dest="command", required=True)
 
-    detect = commands.add_parser("detect", help="detect grasps on saved frames")
+    detect = commands.add_parser(
+        "detect", help="detect grasps on saved frames",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Detect a grasp on every frame and print one JSON line per frame.",
+        epilog="Frames are taken in the order: FRAME_DIRs, --depth, --cloud files (name\n"
+               "FRAME_DIRs before --cloud, which takes every file after it).\n"
+               "An unusable frame (missing file, wrong unit or depth scale, size mismatch,\n"
+               "a cloud that is not organised, ...) gets one line on stderr and is skipped;\n"
+               "the other frames are still detected, their lines are written and flushed\n"
+               "one by one, and the exit status is 2 at the end. A frame with nothing\n"
+               "graspable is a result (\"grasp\": null), exit status 0.")
     detect.add_argument("frames", nargs="*", metavar="FRAME_DIR",
-                        help="folders with depth.png (or depth.npy), intrinsics.json, rgb.png")
+                        help="folders with depth.png (or depth.npy), intrinsics.json (or a "
+                             "3 x 3 intrinsics.txt), rgb.png")
     detect.add_argument("--depth", metavar="FILE", help="a depth image outside a frame folder")
-    detect.add_argument("--intrinsics", metavar="FILE", help="its intrinsics JSON")
-    detect.add_argument("--rgb", metavar="FILE", help="its colour image (optional)")
+    detect.add_argument("--intrinsics", metavar="FILE",
+                        help="its intrinsics: JSON, or a text file with the 3 x 3 camera "
+                             "matrix (the size is the depth's)")
+    detect.add_argument("--rgb", metavar="FILE",
+                        help="its colour image (optional; another resolution of the same "
+                             "aspect ratio is scaled to the depth)")
+    detect.add_argument("--depth-scale", type=float, metavar="S",
+                        help="units per metre of 16-bit depth PNGs: 1000 for millimetres "
+                             "(default), 5000 for TUM RGB-D, 10000 for RealSense SR300 "
+                             "recordings; wins over intrinsics.json's depth_scale")
+    detect.add_argument("--cloud", action="extend", nargs="+", default=[], metavar="FILE",
+                        help="organised point clouds as frames (PCD ascii, binary, "
+                             "binary_compressed; PLY), metres; repeatable; needs "
+                             "pip install 'skelgrasp[clouds]'")
     _add_detector_options(detect)
     detect.add_argument("--out", metavar="FILE.jsonl", help="write JSON lines here, not stdout")
     detect.add_argument("--overlay", metavar="DIR", help="write a PNG of every step per frame")
@@ -216,12 +266,25 @@ def sample_frames() -> list[Path]:
 def _detect(args: argparse.Namespace) -> int:
     if args.repeat < 1:
         raise InputError(f"--repeat must be at least 1, got {args.repeat}")
+    if args.depth_scale is not None and not (math.isfinite(args.depth_scale)
+                                             and args.depth_scale > 0):
+        raise InputError(f"--depth-scale must be a positive number of units per metre (1000 "
+                         f"for millimetres), got {args.depth_scale:g}")
+    if args.cloud:
+        require_cloud_support(args.cloud)
     config, gripper = _settings(args)
     out = Path(args.out) if args.out else None
+    failed: list[FrameSource] = []
+
+    def report(source: FrameSource, err: InputError) -> None:
+        failed.append(source)
+        print(f"skelgrasp: error: {err}", file=sys.stderr, flush=True)
+
     for _ in run_detect(_sources(args), args.strategy, config, gripper, out,
-                        Path(args.overlay) if args.overlay else None, args.repeat):
+                        Path(args.overlay) if args.overlay else None, args.repeat,
+                        on_error=report):
         pass
-    return EXIT_OK
+    return EXIT_INPUT if failed else EXIT_OK
 
 
 def _demo(args: argparse.Namespace) -> int:

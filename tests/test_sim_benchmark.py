@@ -114,6 +114,29 @@ def test_command_line_writes_every_output(tmp_path):
     assert any(f.name.endswith("_depth.png") for f in frames)
 
 
+def test_command_line_bin_with_a_tilted_camera_records_the_camera(tmp_path):
+    done = _sim("--scenario", "bin", "--objects", "2", "--strategy", "centroid", "--workers", "1",
+                "--camera-tilt", "30", "--camera-height", "0.9", "--out", "out", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "camera tilt 30 deg, height 0.9 m" in done.stdout.splitlines()[0]
+    document = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert document["config"]["camera_tilt_deg"] == 30.0
+    assert document["config"]["camera_height_m"] == 0.9
+    assert document["config"]["plans"] == [{"scenario": "bin", "rounds": 1, "objects": 2}]
+    assert document["scenarios"]["bin"]["strategies"]["centroid"]["objects"] == 2
+    assert "camera tilt 30 deg" in (tmp_path / "out" / "summary.md").read_text()
+    rows = (tmp_path / "out" / "attempts.csv").read_text().splitlines()
+    assert rows[0].endswith(",approach_tilt_deg")
+
+
+def test_default_objects_per_scenario():
+    from skelgrasp.sim.cli import DEFAULT_OBJECTS
+    from skelgrasp.sim.scenes import SCENARIOS
+
+    assert DEFAULT_OBJECTS == {"isolated": 8, "clutter": 10, "bin": 10}
+    assert SCENARIOS[:2] == ("isolated", "clutter")  # round seeds depend on the position
+
+
 def test_a_directory_with_a_broken_mesh_runs_and_reports_it(tmp_path):
     meshes = tmp_path / "meshes"
     meshes.mkdir()
@@ -135,6 +158,9 @@ def test_a_directory_with_a_broken_mesh_runs_and_reports_it(tmp_path):
     ["--rounds", "0"],
     ["--workers", "0"],
     ["--mesh-scale", "-1"],
+    ["--camera-tilt", "75"],
+    ["--camera-height", "0"],
+    ["--camera-height", "3", "--camera-tilt", "5"],  # the tote would be in view
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args):
     done = _sim(*args, "--out", "out", cwd=tmp_path)

@@ -21,6 +21,7 @@ from skelgrasp.sim.episode import Attempt, Episode, FrameRecord, MotionParams
 from skelgrasp.sim.objects import ObjectModel, Skipped, list_objects, load_object_set
 from skelgrasp.sim.planner import Planner, make_planner
 from skelgrasp.sim.scenes import SCENARIOS
+from skelgrasp.sim.world import CellLayout
 from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
 
 
@@ -94,6 +95,26 @@ def _round_seed(seed: int, scenario: str, index: int) -> int:
     return int(sequence.generate_state(1, np.uint64)[0] >> 1)
 
 
+def layout_of(config: BenchmarkConfig) -> CellLayout:
+    """The cell the benchmark's rounds run in (the camera's pose)."""
+    return CellLayout(camera_height_m=config.camera_height_m,
+                      camera_tilt_deg=config.camera_tilt_deg)
+
+
+def check_view(config: BenchmarkConfig) -> None:
+    """:class:`ValueError` unless the camera sees the table centre and not the tote."""
+    layout = layout_of(config)
+    T_camera_world = np.linalg.inv(layout.T_world_camera)
+    camera = config.camera
+    for corner in layout.tote_corners_m():
+        x, y, z = T_camera_world[:3, :3] @ corner + T_camera_world[:3, 3]
+        u, v = camera.fx * x / z + camera.cx, camera.fy * y / z + camera.cy
+        if z > 0 and 0 <= u < camera.width and 0 <= v < camera.height:
+            raise ValueError(f"the place tote would be in the camera's view at tilt "
+                             f"{config.camera_tilt_deg:g} deg and height "
+                             f"{config.camera_height_m:g} m")
+
+
 def plan_jobs(config: BenchmarkConfig, names: list[str]) -> list[RoundJob]:
     """The rounds of a benchmark, strategy by strategy over the same seeds and objects."""
     if not names:
@@ -141,15 +162,13 @@ def run_round(
     from skelgrasp.sim.camera import Camera
     from skelgrasp.sim.gripper import GripperDriver, PhysicsBlowup
     from skelgrasp.sim.scenes import place
-    from skelgrasp.sim.world import CellLayout, build_world
+    from skelgrasp.sim.world import build_world
 
     wall0 = time.perf_counter()
     objects, skipped = _objects(config, job.objects)
     if planner is None:
         planner = _PLANNERS.setdefault(job.strategy, make_planner(job.strategy, config.gripper))
-    layout = CellLayout(camera_height_m=config.camera_height_m,
-                        camera_tilt_deg=config.camera_tilt_deg)
-    world = build_world(objects, config.gripper, config.camera, layout,
+    world = build_world(objects, config.gripper, config.camera, layout_of(config),
                         pick_bin=job.scenario == "bin")
     camera = Camera(world, noise=config.noise)
     rng = np.random.default_rng(job.seed)
@@ -194,6 +213,7 @@ def run_benchmark(
     ``planners`` maps strategy names to planners (a peer detector, say); names not in it
     are built-in strategies. ``workers`` defaults to all cores; 1 runs in this process.
     """
+    check_view(config)
     names, skipped = list_objects(config.object_set, config.mesh_scale,
                                   config.gripper.max_opening_m)
     planners = planners or {}

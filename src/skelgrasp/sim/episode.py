@@ -284,7 +284,7 @@ class Episode:
             self._go_home()
             return record("slip", name, f"lifted {lifted:.3f} m", **grasp)
 
-        tx, ty = world.layout.tote_centre_m
+        tx, ty = world.layout.tote_m
         self.driver.move((tx, ty, approach_z), 0.0, speed=m.transfer_speed)
         carried = target in self._held()
         self.driver.set_opening(world.gripper.max_opening_m, speed=0.4)

@@ -47,6 +47,7 @@ class CellLayout:
     """Isolated objects are placed inside this rectangle, inside the camera's view of the table
     (+-0.49 x +-0.37 m for a Kinect v1 at 0.8 m)."""
     tote_centre_m: tuple[float, float] = (0.0, 0.75)
+    """Where the tote stands with a straight-down camera; see :attr:`tote_m`."""
     tote_inner_half_m: float = 0.15
     tote_wall_height_m: float = 0.12
     floor_z_m: float = -0.6
@@ -64,6 +65,24 @@ class CellLayout:
         """Where the view camera is (world frame, m)."""
         t = math.radians(self.camera_tilt_deg)
         return (0.0, self.camera_height_m * math.tan(t) + 0.0, self.camera_height_m)
+
+    @property
+    def tote_m(self) -> tuple[float, float]:
+        """Where the tote stands: :attr:`tote_centre_m`, or with a tilted camera on the
+        camera's side of the table and at least 5 cm beyond the camera, behind its view."""
+        x, y = self.tote_centre_m
+        if self.camera_tilt_deg == 0:
+            return (x, y)
+        camera_y = self.camera_position_m[1]
+        far = max(abs(y), abs(camera_y) + self.tote_inner_half_m + 0.06)
+        return (x, math.copysign(far, camera_y))
+
+    def tote_corners_m(self) -> np.ndarray:
+        """The 8 corners of the tote's outer box (world frame, m)."""
+        x, y = self.tote_m
+        r = self.tote_inner_half_m + 0.02
+        return np.array([[x + dx, y + dy, z] for dx in (-r, r) for dy in (-r, r)
+                         for z in (-0.02, self.tote_wall_height_m)])
 
     @property
     def home_m(self) -> tuple[float, float, float]:
@@ -256,7 +275,7 @@ class World:
     def in_tote(self, i: int) -> bool:
         """Whether object ``i`` lies inside the tote."""
         pos, _ = self.object_pose(i)
-        tx, ty = self.layout.tote_centre_m
+        tx, ty = self.layout.tote_m
         half = self.layout.tote_inner_half_m
         return bool(abs(pos[0] - tx) < half and abs(pos[1] - ty) < half
                     and pos[2] < self.layout.tote_wall_height_m)
@@ -371,7 +390,7 @@ def build_world(
         w=camera.width, h=camera.height, floor_z=layout.floor_z_m,
         tx=layout.table_half_m[0], ty=layout.table_half_m[1],
         leg_z=-0.04 - leg_h, leg_h=leg_h,
-        tote_x=layout.tote_centre_m[0], tote_y=layout.tote_centre_m[1],
+        tote_x=layout.tote_m[0], tote_y=layout.tote_m[1],
         ti=layout.tote_inner_half_m, tw=layout.tote_inner_half_m + 0.01,
         wz=layout.tote_wall_height_m / 2, cam_pos=_floats(layout.camera_position_m),
         # MuJoCo's camera looks along its -z with image y up: x and -y of the OpenCV frame.

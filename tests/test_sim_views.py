@@ -237,3 +237,14 @@ def test_same_seed_same_bin_round_with_a_tilted_camera():
     assert outcomes(first) == outcomes(second)
     assert first.objects == second.objects and len(first.objects) == 3
     assert first.cleared == second.cleared
+
+
+@pytest.mark.parametrize(("tilt", "height"), [(0.0, 0.4), (40.0, 0.5)])
+def test_isolated_objects_are_placed_in_view_of_a_low_or_tilted_camera(tilt, height):
+    layout = CellLayout(camera_tilt_deg=tilt, camera_height_m=height)
+    world = build_world([_box(f"cube{k}", (0.03,) * 3, k) for k in range(6)], layout=layout)
+    placed = place(GripperDriver(world), "isolated", np.random.default_rng(0))
+    assert placed
+    for i in placed:
+        x, y = project_px(world.object_pose(i)[0], layout.T_world_camera, world.camera)
+        assert 0 <= x < world.camera.width and 0 <= y < world.camera.height

@@ -38,11 +38,23 @@ def settle(driver: GripperDriver, indices: list[int], max_s: float = 2.0) -> Non
             return
 
 
+def _in_view(world, xy: np.ndarray, margin_px: float = 20.0) -> bool:
+    """Whether the table point ``xy`` projects ``margin_px`` inside the image (always true for
+    the workspace under the default camera; a low or tilted camera sees less of the table)."""
+    p = np.linalg.inv(world.layout.T_world_camera) @ np.array([xy[0], xy[1], 0.0, 1.0])
+    c = world.camera
+    if p[2] <= 0:
+        return False
+    u, v = c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy
+    return bool(margin_px <= u < c.width - margin_px and margin_px <= v < c.height - margin_px)
+
+
 def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float) -> list[int]:
     """Place every object of the world apart; returns the indices that found room.
 
     Objects are bounded by spheres of half their largest extent; two spheres keep at least
-    ``gap_m`` (the gripper's reach: half the opening plus a finger) between them.
+    ``gap_m`` (the gripper's reach: half the opening plus a finger) between them, and every
+    centre lies in the camera's view.
     """
     world = driver.world
     hx, hy = world.layout.workspace_half_m
@@ -53,7 +65,8 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
         radius = radii[i]
         for _ in range(500):
             xy = rng.uniform([-hx + radius, -hy + radius], [hx - radius, hy - radius])
-            if all(np.linalg.norm(xy - p) >= radius + r + gap_m for p, r in placed):
+            if (all(np.linalg.norm(xy - p) >= radius + r + gap_m for p, r in placed)
+                    and _in_view(world, xy)):
                 break
         else:
             continue

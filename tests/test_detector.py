@@ -140,7 +140,8 @@ def test_empty_table_is_a_normal_result():
     scene = render([])
     detection = detect(scene)
     assert detection.grasp is None
-    assert detection.reason in ("no boundary points", "no closed contour")
+    assert detection.reason in ("no boundary points", "no closed contour",
+                                "nothing in the workspace")
     assert detection.timings_ms["total"] > 0
 
 
@@ -160,7 +161,10 @@ def test_grid_and_kdtree_search_give_the_same_grasp():
 
 def test_options_fixed_rectangle_and_polygon_fill():
     scene = scene_for("l_shape", 1)
+    # In the view the paper's pixels are the view's; the camera view keeps them in the image.
     fixed = detect(scene, rect_size="fixed").grasp
+    assert (fixed.view_rect.length_px, fixed.view_rect.width_px) == (80.0, 20.0)
+    fixed = detect(scene, rect_size="fixed", view="camera").grasp
     assert (fixed.rect.length_px, fixed.rect.width_px) == (80.0, 20.0)
     polygon = detect(scene, fill="polygon").grasp
     assert polygon is not None and label_at(scene, polygon) == 1

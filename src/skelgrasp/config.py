@@ -16,6 +16,30 @@ from skelgrasp.types import WSG50, GripperSpec
 class DetectorConfig:
     """Parameters of the four steps. Lengths in metres unless the name says ``_px``."""
 
+    # The view the steps run on (beyond the paper: real cells).
+    view: Literal["support", "camera"] = "support"
+    """``support``: the steps run on a virtual top-down view of the support (any camera pose,
+    a workspace, shadows filled; :mod:`skelgrasp.view`). ``camera``: on the camera's own
+    image, as the paper does (a camera straight above a clean table)."""
+    view_resolution_m: float = 0.0015
+    """Size of a view cell on the support: a Kinect's pixel at the paper's 0.8 m, so every
+    ``_px`` parameter below means in the view what the paper meant in its image."""
+    view_max_size_m: float = 1.2
+    """The view covers at most this much of the support along each axis."""
+    support_tolerance_m: float = 0.01
+    """Points within this of the support plane are support (the fit's inlier distance)."""
+    support_iterations: int = 200
+    """RANSAC hypotheses for the support plane."""
+    min_object_height_m: float = 0.01
+    """Anything lower than this above the support is support, not an object."""
+    min_object_area_m2: float = 0.0003
+    """Regions smaller than this (on the support) are fragments, not objects to grasp."""
+    workspace_margin_m: float = 0.015
+    """The default workspace, the support's convex hull, shrinks by this (a wall's foot)."""
+    finger_clearance_m: float = 0.005
+    """In the view, the fingers stop this far above the support: an object lower than th
+    is judged to its height less this."""
+
     # Step 1a, boundary points (paper Parameters i).
     radius_m: float = 0.02
     """r_s: radius of the neighbourhood sphere."""
@@ -89,6 +113,8 @@ class DetectorConfig:
             "radius_m", "link_radius_m", "min_loop_extent_m", "min_loop_width_m",
             "skeleton_radius_px",
             "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
+            "view_resolution_m", "view_max_size_m", "support_tolerance_m",
+            "min_object_height_m", "min_object_area_m2",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -98,7 +124,7 @@ class DetectorConfig:
                 raise InputError(f"config: {name} must be an integer >= 0, got "
                                  f"{getattr(self, name)!r}")
         for name in ("stride_px", "min_neighbors", "min_start_links", "min_loop_points",
-                     "max_objects",
+                     "max_objects", "support_iterations",
                      "centroid_angles"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise InputError(f"config: {name} must be an integer >= 1, got "
@@ -111,13 +137,17 @@ class DetectorConfig:
         if self.neighbour_search not in ("grid", "kdtree"):
             raise InputError(f"config: neighbour_search must be 'grid' or 'kdtree', got "
                              f"{self.neighbour_search!r}")
+        if self.view not in ("support", "camera"):
+            raise InputError(f"config: view must be 'support' or 'camera', got {self.view!r}")
+        if self.view_max_size_m < 10 * self.view_resolution_m:
+            raise InputError("config: view_max_size_m must span at least 10 view cells")
         if self.fill not in ("flood", "polygon"):
             raise InputError(f"config: fill must be 'flood' or 'polygon', got {self.fill!r}")
         if self.rect_size not in ("metric", "fixed"):
             raise InputError(f"config: rect_size must be 'metric' or 'fixed', got "
                              f"{self.rect_size!r}")
         for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m", "grow_step_m",
-                     "grow_depth_m"):
+                     "grow_depth_m", "workspace_margin_m", "finger_clearance_m"):
             if getattr(self, name) < 0:
                 raise InputError(f"config: {name} must not be negative")
 

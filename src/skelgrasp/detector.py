@@ -9,6 +9,7 @@ from contextlib import contextmanager
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud
 from skelgrasp.config import DetectorConfig
@@ -16,8 +17,8 @@ from skelgrasp.errors import InputError
 from skelgrasp.steps.boundary import boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.pose import grasp_pose
-from skelgrasp.steps.rectangles import rectangle_size_px
-from skelgrasp.steps.region import object_region
+from skelgrasp.steps.rectangles import fold_angle, rectangle_size_px
+from skelgrasp.steps.region import largest_part, object_region, smooth
 from skelgrasp.steps.selection import (
     VERDICTS,
     judge_rectangles,
@@ -27,17 +28,23 @@ from skelgrasp.steps.selection import (
 from skelgrasp.steps.skeleton import centroid, skeleton
 from skelgrasp.strategies import get_strategy
 from skelgrasp.types import (
+    VIRTUAL_HEIGHT_M,
     WSG50,
     CameraIntrinsics,
     Candidate,
     Detection,
     Grasp,
+    GraspPose,
     GraspRect,
     GripperSpec,
     ObjectRegion,
+    SupportPlane,
+    TopDownView,
 )
+from skelgrasp.view import build_view
+from skelgrasp.workspace import Workspace
 
-STEPS = ("cloud", "boundary", "contour", "region", "skeleton", "rectangles", "selection")
+STEPS = ("view", "cloud", "boundary", "contour", "region", "skeleton", "rectangles", "selection")
 """The names of the timed steps in :attr:`Detection.timings_ms` (plus ``"total"``)."""
 
 
@@ -65,6 +72,12 @@ class GraspDetector:
     size, ``strategy`` where candidates go (``skeleton``, the paper's method, or the
     baselines ``centroid`` and ``major_axis``).
 
+    By default (``config.view = "support"``) the steps run on a virtual top-down view of the
+    support (:mod:`skelgrasp.view`): any camera pose, objects only where they rest on the
+    support inside the ``workspace`` (default: the support's own area), and the grasp mapped
+    back to the camera with the support's normal as its approach. ``support`` is a
+    calibrated support plane; without one it is fitted to every frame.
+
     Beyond the paper's one object per call: when the highest object has no valid grasp,
     its boundary points are removed and the walk starts again from the lowest remaining
     z, for up to ``config.max_objects`` objects; the first object with a valid grasp
@@ -72,7 +85,9 @@ class GraspDetector:
     """
 
     def __init__(self, camera: CameraIntrinsics, gripper: GripperSpec = WSG50,
-                 config: DetectorConfig | None = None, strategy: str = "skeleton") -> None:
+                 config: DetectorConfig | None = None, strategy: str = "skeleton", *,
+                 workspace: Workspace | None = None, support: SupportPlane | None = None
+                 ) -> None:
         if not isinstance(camera, CameraIntrinsics):
             raise InputError("camera must be a CameraIntrinsics (no intrinsics given)")
         self.camera = camera
@@ -80,7 +95,8 @@ class GraspDetector:
         self.config = config or DetectorConfig()
         self.strategy_name = strategy
         self.strategy = get_strategy(strategy)
-        self.focal_px = 0.5 * (camera.fx + camera.fy)
+        self.workspace = workspace
+        self.support = support
 
     def detect(self, depth: np.ndarray, rgb: np.ndarray | None = None) -> Detection:
         """Find the grasp in one frame. ``depth`` is ``H x W`` metres (0 or NaN = missing).
@@ -95,21 +111,58 @@ class GraspDetector:
         clock = _Clock()
         cfg = self.config
         depth = check_depth(depth, self.camera)
+        if cfg.view == "camera":
+            grasp, objects, boundary_px, reason = self._search(depth, self.camera, None, clock)
+            return Detection(self.strategy_name, grasp, reason, objects, boundary_px,
+                             clock.finish())
+        with clock.step("view"):
+            view = build_view(
+                depth, self.camera, resolution_m=cfg.view_resolution_m,
+                max_size_m=cfg.view_max_size_m,
+                margin_m=self.gripper.max_opening_m + cfg.radius_m,
+                support=self.support, support_tolerance_m=cfg.support_tolerance_m,
+                support_iterations=cfg.support_iterations,
+                min_object_height_m=cfg.min_object_height_m,
+                workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace)
+        if isinstance(view, str):
+            return Detection(self.strategy_name, None, view, (), np.zeros((0, 2), dtype=int),
+                             clock.finish())
+        grasp, objects, boundary_px, reason = self._search(view.depth_m, view.camera, view,
+                                                           clock)
+        if grasp is not None:
+            grasp = to_camera(grasp, view, self.camera, self.gripper)
+        return Detection(self.strategy_name, grasp, reason, objects, boundary_px,
+                         clock.finish(), view=view)
+
+    def _search(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
+                clock: _Clock) -> tuple[Grasp | None, tuple[ObjectRegion, ...], np.ndarray, str]:
+        """The paper's steps on one image (the camera's, or the view's with its objects)."""
+        cfg = self.config
+        focal_px = 0.5 * (camera.fx + camera.fy)
         with clock.step("cloud"):
-            points, pixels = organised_cloud(depth, self.camera, cfg.stride_px)
+            points, pixels = organised_cloud(depth, camera, cfg.stride_px)
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
-                points, pixels, self.camera.shape, self.focal_px, cfg.stride_px,
+                points, pixels, camera.shape, focal_px, cfg.stride_px,
                 cfg.radius_m, cfg.threshold, cfg.min_neighbors,
                 cfg.neighbour_search)
         boundary_xyz = points[is_boundary]
         boundary_px = pixels[is_boundary]
         if len(boundary_xyz) == 0:
-            return Detection(self.strategy_name, None, "no boundary points", (), boundary_px,
-                             clock.finish())
+            return None, (), boundary_px, "no boundary points"
         with clock.step("contour"):
             neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
         available = np.ones(len(boundary_xyz), dtype=bool)
+        if view is not None:
+            # Walks start and run only beside objects in the workspace: a wall's rim, an
+            # arm or the table's far edge never starts a walk. The boundary band lies
+            # within about r_s of an object's rim.
+            reach = 2 * math.ceil(cfg.radius_m / view.resolution_m) + 1
+            near_object = cv2.dilate(view.objects.astype(np.uint8), np.ones((reach, reach),
+                                                                             np.uint8))
+            available &= near_object[boundary_px[:, 1], boundary_px[:, 0]].astype(bool)
+            if not available.any():
+                return None, (), boundary_px, "nothing in the workspace"
         objects: list[ObjectRegion] = []
         grasp: Grasp | None = None
         while len(objects) < cfg.max_objects and available.any() and grasp is None:
@@ -121,7 +174,8 @@ class GraspDetector:
                 available &= ~visited
             if loop is None:
                 continue
-            found = self._object(depth, boundary_xyz[loop], boundary_px[loop], clock)
+            found = self._object(depth, camera, view, boundary_xyz[loop], boundary_px[loop],
+                                 clock)
             if found is None:
                 continue
             region, zone = found
@@ -129,27 +183,80 @@ class GraspDetector:
             available &= ~zone[boundary_px[:, 1], boundary_px[:, 0]]
             objects.append(region)
             if region.best is not None:
-                grasp = self._grasp(region, len(objects) - 1, depth)
+                grasp = self._grasp(region, len(objects) - 1, depth, camera)
+        if view is not None:
+            grasp = self._outlined(depth, view, objects, grasp, clock)
         if grasp is not None:
             reason = "grasp found"
         elif objects:
             reason = f"no valid grasp on {len(objects)} object(s)"
         else:
             reason = "no closed contour"
-        return Detection(self.strategy_name, grasp, reason, tuple(objects), boundary_px,
-                         clock.finish())
+        return grasp, tuple(objects), boundary_px, reason
 
-
-    def _object(self, depth: np.ndarray, loop_xyz: np.ndarray, loop_px: np.ndarray,
-                clock: _Clock) -> tuple[ObjectRegion, np.ndarray] | None:
-        """Steps 1c to 4 for one closed contour: the region and its zone, or None if empty."""
+    def _object(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
+                loop_xyz: np.ndarray, loop_px: np.ndarray, clock: _Clock
+                ) -> tuple[ObjectRegion, np.ndarray] | None:
+        """Steps 1c to 4 for one closed contour: the region and its zone, or None if empty
+        (or, in the view, a fragment too small to be an object)."""
         cfg = self.config
         loop_depth = float(loop_xyz[:, 2].max())
         with clock.step("region"):
-            full_mask = object_region(loop_px, depth, loop_depth, cfg.fill, cfg.hole_depth_m,
-                                      cfg.smooth_px, cfg.grow_step_m, cfg.grow_depth_m,
-                                      cfg.region_reach_px)
-            window = self._window(full_mask, depth)
+            full_mask = object_region(loop_px, depth, loop_depth, fill=cfg.fill,
+                                      hole_depth_m=cfg.hole_depth_m, smooth_px=cfg.smooth_px,
+                                      grow_step_m=cfg.grow_step_m,
+                                      grow_depth_m=cfg.grow_depth_m,
+                                      reach_px=cfg.region_reach_px)
+            if view is not None:
+                # Only what stands on the support in the workspace is object: the region
+                # cannot leak onto the table, a wall or a shadow. The cut leaves a ragged
+                # rim where a wall's side was seen (each spur would grow a skeleton branch).
+                full_mask = largest_part(smooth(full_mask & view.objects, cfg.smooth_px))
+        return self._judge(depth, camera, view, full_mask, loop_px, loop_depth, clock)
+
+    def _outlined(self, depth: np.ndarray, view: TopDownView, objects: list[ObjectRegion],
+                  grasp: Grasp | None, clock: _Clock) -> Grasp | None:
+        """Objects the walks did not close around, from their outlines in the view.
+
+        An object narrower than the boundary sphere (a pen, a flashlight, a whisk's handle)
+        is boundary all through, and the walk cannot loop around a solid band; a shadow or a
+        dropout can break the band beside any object. The view knows every object cell:
+        each connected part of them that no found region covers is an object too, its
+        outline its contour, tried highest first after the walks' objects (appended to
+        ``objects``). Returns the grasp, the walks' one if they found one.
+        """
+        cfg = self.config
+        covered = np.zeros(view.objects.shape, dtype=bool)
+        for region in objects:
+            covered |= region.mask
+        for mask in uncovered_parts(view, covered):
+            if grasp is not None or len(objects) >= cfg.max_objects:
+                break
+            outline = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL,
+                                       cv2.CHAIN_APPROX_NONE)[0]
+            loop_px = max(outline, key=len).reshape(-1, 2).astype(np.int64)
+            top = float(np.nanmax(view.height_m[mask]))
+            found = self._judge(depth, view.camera, view, mask, loop_px,
+                                VIRTUAL_HEIGHT_M - top, clock)
+            if found is None:
+                continue
+            objects.append(found[0])
+            if found[0].best is not None:
+                grasp = self._grasp(found[0], len(objects) - 1, depth, view.camera)
+        return grasp
+
+    def _judge(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
+               full_mask: np.ndarray, loop_px: np.ndarray, loop_depth: float, clock: _Clock
+               ) -> tuple[ObjectRegion, np.ndarray] | None:
+        """Steps 2 to 4 for one object's region: the :class:`ObjectRegion` and its zone, or
+        None for an empty region (or, in the view, a fragment too small to be an object)."""
+        cfg = self.config
+        focal_px = 0.5 * (camera.fx + camera.fy)
+        if view is not None:
+            area_m2 = float(full_mask.sum()) * view.resolution_m ** 2
+            if area_m2 < cfg.min_object_area_m2:
+                return None
+        window = self._window(full_mask, depth, focal_px)
         if window is None:
             return None
         # Steps 2 to 4 see only the window: same results, a fraction of the pixels.
@@ -161,13 +268,15 @@ class GraspDetector:
             object_depth = median_depth(z, mask, loop_depth)
         with clock.step("rectangles"):
             centres, angles = self.strategy(mask, skel, centre, cfg)
-            lengths, widths = self._sizes(centres, z, object_depth)
+            lengths, widths = self._sizes(centres, z, object_depth, focal_px)
         with clock.step("selection"):
-            margin = metres_to_pixels(cfg.mask_margin_m, object_depth, self.camera)
+            margin = metres_to_pixels(cfg.mask_margin_m, object_depth, camera)
             zone = object_zone(mask, math.ceil(margin))
             judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
-                                         cfg.depth_threshold_m, cfg.min_finger_valid,
-                                         cfg.sample_step_px)
+                                         depth_threshold_m=self._finger_depth(object_depth,
+                                                                              view),
+                                         min_finger_valid=cfg.min_finger_valid,
+                                         sample_step_px=cfg.sample_step_px)
             centres = centres + offset
             centre = (centre[0] + offset[0], centre[1] + offset[1])
             order = rank_by_distance(centres, angles, centre)
@@ -189,7 +298,21 @@ class GraspDetector:
                               skeleton=full_skeleton, candidates=candidates, best=best)
         return region, full_zone
 
-    def _window(self, mask: np.ndarray, depth: np.ndarray) -> tuple[slice, slice] | None:
+    def _finger_depth(self, object_depth_m: float, view: TopDownView | None) -> float:
+        """How far below the object's top the fingers must be free (th).
+
+        In the view the object's height above the support is known: a finger can go no
+        deeper than that (less ``finger_clearance_m``), so an object lower than th is
+        judged to its own height, not failed for the support under it.
+        """
+        th = self.config.depth_threshold_m
+        if view is None:
+            return th
+        height_m = VIRTUAL_HEIGHT_M - object_depth_m
+        return max(min(th, height_m - self.config.finger_clearance_m), 0.0)
+
+    def _window(self, mask: np.ndarray, depth: np.ndarray, focal_px: float
+                ) -> tuple[slice, slice] | None:
         """The mask's bounding box grown by a rectangle's length, or None for an empty mask.
 
         A rectangle centred on the object reaches less than its length beyond the box, so
@@ -206,15 +329,14 @@ class GraspDetector:
             box = box[np.isfinite(box) & (box > 0)]
             nearest = float(box.min()) if box.size else float(np.nanmin(
                 np.where(depth > 0, depth, np.nan)))
-            reach = rectangle_size_px(self.gripper.max_opening_m, 0.0, nearest,
-                                      self.focal_px)[0]
+            reach = rectangle_size_px(self.gripper.max_opening_m, 0.0, nearest, focal_px)[0]
         pad = math.ceil(float(reach)) + 2
         height, width = mask.shape
         return (slice(max(y - pad, 0), min(y + h + pad, height)),
                 slice(max(x - pad, 0), min(x + w + pad, width)))
 
-    def _sizes(self, centres: np.ndarray, depth: np.ndarray, object_depth_m: float
-               ) -> tuple[np.ndarray, np.ndarray]:
+    def _sizes(self, centres: np.ndarray, depth: np.ndarray, object_depth_m: float,
+               focal_px: float) -> tuple[np.ndarray, np.ndarray]:
         """Rectangle length and breadth (pixels) for each centre (step 3)."""
         cfg = self.config
         if cfg.rect_size == "fixed":
@@ -224,15 +346,72 @@ class GraspDetector:
         # Where the centre has no depth, the object's median depth stands in.
         z = np.where(np.isfinite(z), z, object_depth_m)
         return rectangle_size_px(self.gripper.max_opening_m, self.gripper.finger_thickness_m,
-                                 z, self.focal_px)
+                                 z, focal_px)
 
-    def _grasp(self, region: ObjectRegion, index: int, depth: np.ndarray) -> Grasp:
+    def _grasp(self, region: ObjectRegion, index: int, depth: np.ndarray,
+               camera: CameraIntrinsics) -> Grasp:
         chosen = region.candidates[region.best]
         z = float(depth_at(depth, np.asarray([chosen.rect.center_px]))[0])
         surface = z if math.isfinite(z) else chosen.reference_depth_m
-        pose = grasp_pose(chosen.rect, surface, self.camera, self.gripper.max_opening_m,
+        pose = grasp_pose(chosen.rect, surface, camera, self.gripper.max_opening_m,
                           chosen.object_width_px)
         return Grasp(rect=chosen.rect, pose=pose, object_index=index)
+
+
+def uncovered_parts(view: TopDownView, covered: np.ndarray) -> list[np.ndarray]:
+    """The view's connected parts of object cells (8-connected) that ``covered`` leaves
+    mostly (over half) uncovered, each as an ``H x W`` bool mask, highest first (ties: the
+    first in row order)."""
+    count, labels = cv2.connectedComponents(view.objects.view(np.uint8), connectivity=8)
+    if count <= 1:
+        return []
+    index = labels.ravel()
+    area = np.bincount(index, minlength=count)
+    hit = np.bincount(index, weights=covered.ravel(), minlength=count)
+    top = np.full(count, -np.inf)
+    np.maximum.at(top, index, np.nan_to_num(view.height_m.ravel(), nan=-np.inf))
+    parts = [k for k in range(1, count) if hit[k] <= 0.5 * area[k]]
+    parts.sort(key=lambda k: (-top[k], k))
+    return [labels == k for k in parts]
+
+
+def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics,
+              gripper: GripperSpec) -> Grasp:
+    """A grasp found in the view, in the camera's frame and image.
+
+    The pose's position and axes go through the view's frames (:mod:`skelgrasp.types`):
+    its approach becomes the support's downward normal. The camera rectangle is the jaws'
+    line at the grasp point projected into the image, its breadth the finger's thickness.
+    """
+    pose = grasp.pose
+    position = view.view_to_camera(np.asarray(pose.position_m))
+    # View axes in the support frame: x, -y, -z.
+    view_to_support = np.diag([1.0, -1.0, -1.0])
+    rotation = view.support_to_camera[:3, :3] @ view_to_support @ pose.rotation
+    quat = Rotation.from_matrix(rotation).as_quat(canonical=True)
+    camera_pose = GraspPose(position_m=tuple(float(v) for v in position),
+                            orientation_xyzw=tuple(float(v) for v in quat),
+                            opening_m=pose.opening_m, object_width_m=pose.object_width_m)
+    closing, across = rotation[:, 0], rotation[:, 1]
+    half_length = 0.5 * gripper.max_opening_m
+    half_width = 0.5 * gripper.finger_thickness_m
+    ends = project(np.stack([position - half_length * closing, position + half_length * closing,
+                             position - half_width * across, position + half_width * across,
+                             position]), camera)
+    axis = ends[1] - ends[0]
+    rect = GraspRect(center_px=(float(ends[4, 0]), float(ends[4, 1])),
+                     angle_rad=float(fold_angle(math.atan2(axis[1], axis[0]))),
+                     length_px=float(np.linalg.norm(axis)),
+                     width_px=float(np.linalg.norm(ends[3] - ends[2])))
+    return Grasp(rect=rect, pose=camera_pose, object_index=grasp.object_index,
+                 view_rect=grasp.rect)
+
+
+def project(points: np.ndarray, camera: CameraIntrinsics) -> np.ndarray:
+    """Pixels ``(n, 2)`` of ``(n, 3)`` camera-frame points (metres) in front of the camera."""
+    p = np.asarray(points, dtype=float)
+    return np.stack([camera.fx * p[:, 0] / p[:, 2] + camera.cx,
+                     camera.fy * p[:, 1] / p[:, 2] + camera.cy], axis=1)
 
 
 def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:

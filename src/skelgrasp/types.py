@@ -17,7 +17,21 @@ Frames and units (used everywhere in skelgrasp):
   grasp point on the object's surface under the rectangle's centre; +z is the approach
   direction (the camera's optical axis, i.e. pointing into the scene for a top-down view);
   +x is the closing direction, ``(cos angle, sin angle, 0)`` in the camera frame; +y = z x x.
-  Quaternions are ``(x, y, z, w)`` with ``w >= 0``.
+  Quaternions are ``(x, y, z, w)`` with ``w >= 0``. In the ``support`` view (the default) the
+  approach is the support's normal pointing into it (``-normal``), whatever the camera's tilt,
+  and +x is the closing direction in the support plane; in the ``camera`` view (the paper's)
+  the approach is the optical axis.
+* **Support frame.** The surface the objects rest on (table, bin floor), estimated per frame
+  or calibrated (:class:`SupportPlane`). Origin where the camera's optical axis meets the
+  plane (the foot of the camera's perpendicular when the axis is nearly parallel to it),
+  +z the plane's normal toward the camera ("up"), +x the camera's x axis projected onto the
+  plane, +y = z x x. Heights are along +z, metres above the support.
+* **View frame.** The virtual top-down image the detector's steps run on
+  (:class:`TopDownView`): a pinhole camera ``VIRTUAL_HEIGHT_M`` above the support looking
+  along ``-normal``, its x along the support's +x and its y along the support's -y (so that
+  a camera already looking straight down sees its own axes), with a fixed metric
+  resolution on the support plane. At that height it is orthographic to within
+  height / ``VIRTUAL_HEIGHT_M`` (0.3 % for a 30 cm object).
 """
 
 from __future__ import annotations
@@ -100,6 +114,119 @@ WSG50 = GripperSpec()
 
 
 @dataclass(frozen=True)
+class SupportPlane:
+    """The plane the objects rest on, in the camera frame: points ``p`` with ``n . p + d = 0``.
+
+    ``normal`` is unit length and points toward the camera ("up"), so ``height_m(p) = n . p +
+    d`` is the height above the support and ``offset_m = d`` is the camera's own height
+    above it (positive).
+    """
+
+    normal: tuple[float, float, float]
+    offset_m: float
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.normal, dtype=float)
+        if n.shape != (3,) or not np.isfinite(n).all() or not math.isfinite(self.offset_m):
+            raise ValueError(f"support plane must be 3 finite normal components and a finite "
+                             f"offset, got {self.normal}, {self.offset_m}")
+        if abs(float(np.linalg.norm(n)) - 1.0) > 1e-6:
+            raise ValueError(f"support normal must be unit length, got |n| = "
+                             f"{float(np.linalg.norm(n)):.6f}")
+        if self.offset_m <= 0:
+            raise ValueError("support plane must lie in front of the camera with its normal "
+                             f"toward it (offset_m > 0), got offset_m = {self.offset_m}")
+
+    @classmethod
+    def from_coefficients(cls, a: float, b: float, c: float, d: float) -> SupportPlane:
+        """The plane ``a x + b y + c z + d = 0`` (camera frame, metres), scaled and oriented."""
+        n = np.array([a, b, c], dtype=float)
+        norm = float(np.linalg.norm(n))
+        if not norm > 0 or not math.isfinite(norm):
+            raise ValueError(f"support plane coefficients {a, b, c, d} have no normal")
+        n, d = n / norm, float(d) / norm
+        if d < 0:
+            n, d = -n, -d
+        return cls(normal=(float(n[0]), float(n[1]), float(n[2])), offset_m=d)
+
+    def height_m(self, points: np.ndarray) -> np.ndarray:
+        """Height above the plane (metres) of ``(..., 3)`` camera-frame points."""
+        return np.asarray(points) @ np.asarray(self.normal) + self.offset_m
+
+    def frame(self) -> np.ndarray:
+        """``4 x 4`` pose of the support frame in the camera frame (see the module docstring)."""
+        n = np.asarray(self.normal)
+        axis = np.array([0.0, 0.0, 1.0])
+        along = float(axis @ n)
+        # The optical axis meets the plane at t axis with n . (t axis) + d = 0; for an axis
+        # (nearly) parallel to the plane, the foot of the perpendicular stands in.
+        if along < -0.05:
+            origin = axis * (-self.offset_m / along)
+        else:
+            origin = -self.offset_m * n
+        x = np.array([1.0, 0.0, 0.0]) - n[0] * n
+        if np.linalg.norm(x) < 1e-6:
+            x = np.array([0.0, 1.0, 0.0]) - n[1] * n
+        x /= np.linalg.norm(x)
+        pose = np.eye(4)
+        pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, np.cross(n, x), n, origin
+        return pose
+
+    @property
+    def tilt_rad(self) -> float:
+        """Angle between the camera's optical axis and the support's downward normal."""
+        return math.acos(max(-1.0, min(1.0, -float(self.normal[2]))))
+
+
+VIRTUAL_HEIGHT_M = 100.0
+"""Height of the virtual top-down camera above the support (metres): far enough that its view
+is orthographic to 0.3 % for a 30 cm object, near enough that float32 depth resolves 10 um."""
+
+
+@dataclass(frozen=True, eq=False)
+class TopDownView:
+    """The scene as a virtual camera straight above the support sees it (the view frame).
+
+    The paper's steps run on ``depth_m`` with ``camera``; ``height_m`` is the same data as
+    heights above the support (NaN where nothing was seen). ``objects`` marks the cells that
+    may belong to an object in the workspace (above the support, inside the workspace, not
+    an intruder from the image border); everything else seen (walls, rims, arms) still
+    blocks fingers. ``filled`` marks cells that no camera pixel saw (occlusion shadows and
+    dropouts inside the support area), filled with the lowest height around them.
+    ``support_to_camera`` is the ``4 x 4`` pose of the support frame in the camera frame.
+    """
+
+    depth_m: np.ndarray
+    height_m: np.ndarray
+    camera: CameraIntrinsics
+    resolution_m: float
+    support: SupportPlane
+    support_to_camera: np.ndarray
+    objects: np.ndarray
+    workspace: np.ndarray
+    filled: np.ndarray
+    origin_m: tuple[float, float]
+    """Support-frame ``(x, y)`` of the view's pixel ``(0, 0)``."""
+    support_estimated: bool
+    """Whether ``support`` was estimated from this frame (False: calibrated)."""
+
+    def view_to_camera(self, points_view: np.ndarray) -> np.ndarray:
+        """Camera-frame points of ``(..., 3)`` view-frame points (metres)."""
+        return support_points_to_camera(self.view_to_support(points_view),
+                                        self.support_to_camera)
+
+    def view_to_support(self, points_view: np.ndarray) -> np.ndarray:
+        """Support-frame points of ``(..., 3)`` view-frame points (metres)."""
+        p = np.asarray(points_view, dtype=float)
+        return np.stack([p[..., 0], -p[..., 1], VIRTUAL_HEIGHT_M - p[..., 2]], axis=-1)
+
+
+def support_points_to_camera(points: np.ndarray, support_to_camera: np.ndarray) -> np.ndarray:
+    """Camera-frame points of ``(..., 3)`` support-frame points (metres)."""
+    return np.asarray(points) @ support_to_camera[:3, :3].T + support_to_camera[:3, 3]
+
+
+@dataclass(frozen=True)
 class GraspRect:
     """A grasp as the paper's oriented rectangle in the image (pixels, radians).
 
@@ -174,9 +301,13 @@ class Grasp:
     """The chosen grasp, as a rectangle in the image and as a pose in the camera frame."""
 
     rect: GraspRect
+    """The grasp in the camera image (pixels): in the ``support`` view, the jaws' line at the
+    grasp point projected into the camera, the breadth the finger's thickness there."""
     pose: GraspPose
     object_index: int
     """Index into :attr:`Detection.objects` of the object this grasp is on."""
+    view_rect: GraspRect | None = None
+    """The same grasp in the view's pixels (:attr:`Detection.view`), None in the camera view."""
 
 
 @dataclass(frozen=True)
@@ -213,6 +344,11 @@ class Detection:
     """``(n, 2)`` int pixels ``(x, y)`` of the boundary points of step 1a."""
     timings_ms: dict[str, float] = field(default_factory=dict)
     """Wall time of each step in milliseconds, plus ``"total"``."""
+    view: TopDownView | None = None
+    """The virtual top-down view the steps ran on (``support`` view): then ``objects``,
+    their candidates and ``boundary_px`` are in the view's pixels, and only
+    :attr:`Grasp.rect` and :attr:`Grasp.pose` are in the camera's. None in the ``camera``
+    view, where everything is in the camera image."""
 
     @property
     def candidates(self) -> tuple[Candidate, ...]:

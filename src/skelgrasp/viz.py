@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 
 from skelgrasp.cloud import valid_depth
-from skelgrasp.types import Candidate, Detection, GraspRect
+from skelgrasp.types import Candidate, Detection, GraspRect, TopDownView
 
 # RGB colours of the verdicts: green accepted, warm colours rejected.
 VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
@@ -37,6 +37,39 @@ def depth_image(depth: np.ndarray) -> np.ndarray:
     return out
 
 
+def height_image(view: TopDownView) -> np.ndarray:
+    """The view's heights as an ``H x W x 3`` uint8 picture: the support dark grey, higher is
+    brighter (up to the tallest object), unseen black, filled shadows bluish, and what lies
+    outside the workspace (walls, rims, intruders) in brown."""
+    seen = np.isfinite(view.height_m)
+    out = np.zeros(view.height_m.shape + (3,), dtype=np.uint8)
+    if not seen.any():
+        return out
+    h = np.where(seen, view.height_m, 0.0)
+    top = float(np.percentile(h[view.objects], 99)) if view.objects.any() else 0.1
+    scale = np.clip(h / max(top, 0.02), 0, 1)
+    grey = (40 + 215 * scale).astype(np.uint8)
+    out[...] = grey[..., None]
+    outside = seen & ~view.workspace
+    out[outside] = (0.6 * out[outside] + (60, 25, 0)).astype(np.uint8)
+    shadow = view.filled & seen
+    out[shadow] = (0.6 * out[shadow] + (0, 20, 70)).astype(np.uint8)
+    out[~seen] = 0
+    return out
+
+
+def _fit(image: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """``image`` scaled to fit ``shape`` (rows, cols) whole, centred on black."""
+    scale = min(shape[0] / image.shape[0], shape[1] / image.shape[1])
+    size = (max(1, int(image.shape[1] * scale)), max(1, int(image.shape[0] * scale)))
+    small = cv2.resize(image, size, interpolation=cv2.INTER_AREA if scale < 1
+                       else cv2.INTER_NEAREST)
+    out = np.zeros(shape + (3,), dtype=np.uint8)
+    y0, x0 = (shape[0] - size[1]) // 2, (shape[1] - size[0]) // 2
+    out[y0:y0 + size[1], x0:x0 + size[0]] = small
+    return out
+
+
 def draw_rect(image: np.ndarray, rect: GraspRect, colour: tuple[int, int, int],
               thickness: int = 1) -> None:
     """Draw the grasp rectangle in place; the two finger ends thicker than the sides."""
@@ -63,16 +96,20 @@ def overlay(detection: Detection, depth: np.ndarray, rgb: np.ndarray | None = No
     2. the object masks (blue), skeletons (white) and centroids (red cross);
     3. every candidate rectangle coloured by its verdict (:data:`VERDICT_COLOURS`);
     4. the chosen grasp on the colour image (or the depth image), with the reason.
+
+    ``depth`` and ``rgb`` are the camera's. With a top-down view (:attr:`Detection.view`)
+    panels 1 to 3 show the view's heights (:func:`height_image`), scaled to the camera's
+    size, and panel 4 the camera's image with the grasp mapped back to it.
     """
-    base = depth_image(depth)
-    photo = rgb.copy() if rgb is not None else base.copy()
+    view = detection.view
+    photo = rgb.copy() if rgb is not None else depth_image(depth)
+    base = depth_image(depth) if view is None else height_image(view)
     steps = base.copy()
     for x, y in detection.boundary_px:
         cv2.circle(steps, (int(x), int(y)), 1, (255, 230, 0), -1)
     for region in detection.objects:
         cv2.polylines(steps, [region.loop_px.reshape(-1, 1, 2).astype(np.int32)], True,
                       (255, 0, 200), 1, cv2.LINE_AA)
-    _label(steps, f"1 boundary ({len(detection.boundary_px)}) + contour")
 
     shape = base.copy()
     for region in detection.objects:
@@ -80,19 +117,24 @@ def overlay(detection: Detection, depth: np.ndarray, rgb: np.ndarray | None = No
         shape[region.skeleton] = (255, 255, 255)
         cx, cy = (int(round(v)) for v in region.centroid_px)
         cv2.drawMarker(shape, (cx, cy), (255, 0, 0), cv2.MARKER_CROSS, 14, 2)
-    _label(shape, f"2 mask + skeleton ({len(detection.objects)} object(s))")
 
     rects = base.copy()
     candidates: list[Candidate] = list(detection.candidates)
     for candidate in sorted(candidates, key=lambda c: c.valid):
         draw_rect(rects, candidate.rect, VERDICT_COLOURS[candidate.verdict])
     valid = sum(c.valid for c in candidates)
-    _label(rects, f"3 candidates: {valid} valid / {len(candidates)}")
 
     if detection.grasp is not None:
         draw_rect(photo, detection.grasp.rect, CHOSEN, 2)
         cx, cy = (int(round(v)) for v in detection.grasp.rect.center_px)
         cv2.circle(photo, (cx, cy), 3, CHOSEN, -1)
+        if detection.grasp.view_rect is not None:
+            draw_rect(rects, detection.grasp.view_rect, CHOSEN, 2)
+    if view is not None:
+        steps, shape, rects = (_fit(panel, photo.shape[:2]) for panel in (steps, shape, rects))
+    _label(steps, f"1 boundary ({len(detection.boundary_px)}) + contour")
+    _label(shape, f"2 mask + skeleton ({len(detection.objects)} object(s))")
+    _label(rects, f"3 candidates: {valid} valid / {len(candidates)}")
     _label(photo, f"4 {detection.strategy}: {detection.reason}")
     top = np.concatenate([steps, shape], axis=1)
     bottom = np.concatenate([rects, photo], axis=1)

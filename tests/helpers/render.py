@@ -149,13 +149,17 @@ class Primitive(ABC):
     def hit(self, rays: _Rays) -> np.ndarray:
         """Depth of each ray's first hit with the solid (metres), ``inf`` for a miss."""
 
-    def rays(self, dx: np.ndarray, dy: np.ndarray, table_z: float) -> _Rays:
-        """Camera rays ``t (dx, dy, 1)`` in the solid's frame."""
+    def rays(self, dx: np.ndarray, dy: np.ndarray, table_z: float,
+             origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+             dz: np.ndarray | float = 1.0) -> _Rays:
+        """Rays ``origin + t (dx, dy, dz)`` (scene frame) in the solid's frame; the default is
+        the top-down camera's ray through a pixel, whose parameter t is its depth."""
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         base_z = table_z - self.base
-        o = (-(self.x * c + self.y * s), -(-self.x * s + self.y * c), base_z)
+        ox, oy = origin[0] - self.x, origin[1] - self.y
+        o = (ox * c + oy * s, -ox * s + oy * c, base_z - origin[2])
         return _Rays(o=o, du=dx * c + dy * s, dv=-dx * s + dy * c,
-                     dw=np.full_like(dx, -1.0))
+                     dw=-np.broadcast_to(np.asarray(dz, dtype=float), np.shape(dx)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -379,6 +383,44 @@ def render(
         depth[block] = np.where(nearer, t, depth[block])
         labels[block] = np.where(nearer, label, labels[block])
     return RenderedScene(depth=depth, rgb=_shade(depth, labels, dx, dy), labels=labels,
+                         objects=objects, intrinsics=intrinsics, table_z=float(table_z))
+
+
+def tilted_camera(tilt_rad: float, table_z: float = TABLE_Z_M
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Pose ``(R, c)`` in the scene frame of a camera tilted by ``tilt_rad`` about the scene's
+    x axis that looks at the table point under the top-down camera, ``(0, 0, table_z)``,
+    from the same distance: a scene point ``p`` is ``R^T (p - c)`` in its frame."""
+    ct, st = math.cos(tilt_rad), math.sin(tilt_rad)
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
+    centre = np.array([0.0, 0.0, table_z]) - table_z * rotation[:, 2]
+    return rotation, centre
+
+
+def render_posed(objects: tuple[Primitive, ...] | list[Primitive], rotation: np.ndarray,
+                 centre: np.ndarray, intrinsics: CameraIntrinsics = KINECT_V1,
+                 table_z: float = TABLE_Z_M) -> RenderedScene:
+    """Ray-cast ``objects`` for a camera at pose ``(rotation, centre)`` in the scene frame
+    (:func:`tilted_camera`); depth is along that camera's optical axis. ``labels`` and
+    ``rgb`` are of this camera; ``objects`` and ``table_z`` stay in the scene frame."""
+    objects = tuple(objects)
+    h, w = intrinsics.shape
+    ex = ((np.arange(w) - intrinsics.cx) / intrinsics.fx)[None, :].repeat(h, axis=0)
+    ey = ((np.arange(h) - intrinsics.cy) / intrinsics.fy)[:, None].repeat(w, axis=1)
+    # Scene-frame directions whose component along the optical axis is 1: t is the depth.
+    d = np.stack([ex, ey, np.ones_like(ex)], axis=-1) @ rotation.T
+    with np.errstate(divide="ignore"):
+        table_t = np.where(d[..., 2] > 1e-9, (table_z - centre[2]) / d[..., 2], np.inf)
+    depth = table_t.copy()
+    labels = np.zeros((h, w), dtype=np.int32)
+    origin = (float(centre[0]), float(centre[1]), float(centre[2]))
+    for label, obj in enumerate(objects, start=1):
+        t = obj.hit(obj.rays(d[..., 0], d[..., 1], table_z, origin, d[..., 2]))
+        nearer = t < depth
+        depth = np.where(nearer, t, depth)
+        labels = np.where(nearer, label, labels)
+    depth = np.where(np.isfinite(depth) & (depth < 5.0), depth, 0.0)
+    return RenderedScene(depth=depth, rgb=_shade(depth, labels, ex, ey), labels=labels,
                          objects=objects, intrinsics=intrinsics, table_z=float(table_z))
 
 

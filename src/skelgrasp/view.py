@@ -1,0 +1,312 @@
+"""The virtual top-down view: a camera frame re-seen from straight above its support.
+
+The paper's steps assume a camera looking straight down at a table. A real cell's camera is
+tilted, sees bin walls and robot parts, and loses depth beside every edge. This module
+turns a frame into what a camera far above the support, looking along its normal, would
+see (frames in :mod:`skelgrasp.types`): the heights above the support on a grid of fixed
+metric resolution, as Dex-Net and VGN do, so that
+
+* "highest object" means highest above the support, whatever is nearest the lens;
+* the support is flat in the view, so a region cannot leak down a tilted table;
+* the cost depends on the workspace's size in metres, not on the camera's pixels;
+* what is not an object in the workspace (walls, rims, an arm from the image border) is
+  known before the walk starts, and still blocks fingers.
+
+Cells no camera pixel saw are of two kinds. Gaps of a cell or two between samples are
+filled with the mean of their seen neighbours. Larger holes inside the support's area are
+occlusion shadows (the camera cannot see behind an object) and dropouts beside depth
+edges: each is filled with the *lowest* height on its rim, which is the support beside an
+object; a finger may go there. This is the inpainting Dex-Net applies to its depth images;
+it assumes nothing stands hidden in a shadow lower than its rim, which is what a single
+view can offer. Holes outside the support's area stay unknown (NaN).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from skelgrasp.support import fit_support
+from skelgrasp.types import (
+    VIRTUAL_HEIGHT_M,
+    CameraIntrinsics,
+    SupportPlane,
+    TopDownView,
+)
+from skelgrasp.workspace import Workspace
+
+SUPPORT_STRIDE_PX = 8
+"""Pixel step of the camera samples the support plane is fitted to."""
+
+DEPTH_JUMP_M = 0.02
+"""Neighbouring camera samples further apart in depth than this are not one surface: an arm
+in front of an object does not make the object part of the arm."""
+
+_LOW = -1e3
+"""Height of an unseen cell while the view is built (below anything real)."""
+
+
+def render_stride(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float) -> int:
+    """The camera pixel step whose footprint at the median depth is one view cell (>= 1):
+    coarser sampling leaves holes, finer costs time for nothing."""
+    sample = depth[::8, ::8]
+    ok = np.isfinite(sample) & (sample > 0)
+    if not ok.any():
+        return 1
+    footprint_m = float(np.median(sample[ok])) / (0.5 * (camera.fx + camera.fy))
+    return max(1, int(resolution_m / footprint_m))
+
+
+def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
+               max_size_m: float, margin_m: float, support: SupportPlane | None,
+               support_tolerance_m: float, support_iterations: int,
+               min_object_height_m: float, workspace_margin_m: float,
+               workspace: Workspace | None = None) -> TopDownView | str:
+    """The :class:`TopDownView` of a checked depth frame, or a reason why there is none.
+
+    Parameters
+    ----------
+    depth, camera
+        The frame (``H x W`` metres, 0 or NaN missing) and its intrinsics.
+    resolution_m
+        Size of a view cell on the support (metres).
+    max_size_m
+        The view covers at most this much of the support along each axis, centred on the
+        objects (bounds the cost on a wide table).
+    margin_m
+        How far around the objects the view reaches (a gripper's opening and more: the
+        fingers must be judged there).
+    support
+        A calibrated support plane, or None to fit one to this frame.
+    support_tolerance_m, support_iterations
+        The fit's inlier distance and hypotheses (:func:`skelgrasp.support.fit_support`).
+    min_object_height_m
+        Cells lower than this above the support are support, not object.
+    workspace_margin_m
+        The default workspace (the support's convex hull) shrinks by this, so the foot of
+        a wall is not an object.
+    workspace
+        The user's workspace, replacing the default one.
+
+    Returns a reason string (``"no support plane found"``, ``"nothing in the workspace"``)
+    when there is no view to run the steps on.
+    """
+    height, width = depth.shape
+    stride = render_stride(depth, camera, resolution_m)
+    z = depth[::stride, ::stride]
+    ok = np.isfinite(z) & (z > 0)
+    rows, cols = np.nonzero(ok)
+    zs = z[ok].astype(np.float32)
+    # Only the valid samples, flat and in float32: the cost is one pass over the frame.
+    points = np.stack([(cols * stride - np.float32(camera.cx)) * zs / np.float32(camera.fx),
+                       (rows * stride - np.float32(camera.cy)) * zs / np.float32(camera.fy),
+                       zs], axis=1).astype(np.float32)
+    estimated = support is None
+    if support is None:
+        coarse = max(1, (SUPPORT_STRIDE_PX // stride) ** 2)
+        fitted = fit_support(points[::coarse], tolerance_m=support_tolerance_m,
+                             iterations=support_iterations)
+        if fitted is None:
+            return "no support plane found"
+        support = fitted[0]
+    pose = support.frame()
+    local = (points - pose[:3, 3].astype(np.float32)) @ pose[:3, :3].astype(np.float32)
+    h = local[:, 2]
+    above = h > min_object_height_m
+
+    # The default workspace: the support's convex hull, shrunk by the margin.
+    hull = None
+    if workspace is None:
+        xy = local[_support_part(np.abs(h) <= support_tolerance_m, rows, cols, z.shape), :2]
+        if len(xy) < 3:
+            return "no support plane found"
+        hull = cv2.convexHull(np.ascontiguousarray(xy[:: max(1, len(xy) // 20000)])
+                              ).reshape(-1, 2).astype(np.float64)
+        in_space = _in_hull(local[:, :2], hull, workspace_margin_m, resolution_m)
+    else:
+        in_space = workspace.in_box(local)
+        image = workspace.image_mask((height, width))
+        if image is not None:
+            in_space &= image[rows * stride, cols * stride]
+    grid = np.zeros(z.shape, dtype=np.uint8)
+    grid[rows, cols] = above & in_space
+    # Depth noise far from the camera lifts lone samples above the support: an object is
+    # more than a speck in the image.
+    grid = cv2.morphologyEx(grid, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+    depth_grid = np.where(ok, z, np.nan)
+    candidates = grid[rows, cols] & ~_intruders(grid, depth_grid)[rows, cols]
+    if not candidates.any():
+        return "nothing in the workspace"
+    low, high = _extent(local[candidates, :2].astype(np.float64), max_size_m, margin_m)
+    view_w = int(math.ceil((high[0] - low[0]) / resolution_m)) + 1
+    view_h = int(math.ceil((high[1] - low[1]) / resolution_m)) + 1
+    focal = VIRTUAL_HEIGHT_M / resolution_m
+    view_camera = CameraIntrinsics(width=view_w, height=view_h, fx=focal, fy=focal,
+                                   cx=-low[0] / resolution_m, cy=high[1] / resolution_m)
+
+    distance = VIRTUAL_HEIGHT_M - h
+    u = np.rint(view_camera.cx + focal * local[:, 0] / distance).astype(np.int64)
+    v = np.rint(view_camera.cy - focal * local[:, 1] / distance).astype(np.int64)
+    inside = (u >= 0) & (u < view_w) & (v >= 0) & (v < view_h)
+    flat = v[inside] * view_w + u[inside]
+    heights = np.full(view_h * view_w, _LOW, dtype=np.float32)
+    np.maximum.at(heights, flat, h[inside])
+    objects = _cells(flat, candidates[inside], (view_h, view_w))
+    cells = _cells(flat, in_space[inside], (view_h, view_w))
+    heights = heights.reshape(view_h, view_w)
+    area = _hull_cells(hull, view_camera, resolution_m, (view_h, view_w))
+    heights, filled = _fill(heights, area)
+    seen = heights > _LOW / 2
+    objects &= seen & (heights > min_object_height_m)
+    # A gap that was filled inside an object is object too.
+    objects |= filled & seen & (heights > min_object_height_m) & _near(objects)
+    height_m = np.where(seen, heights, np.nan).astype(np.float32)
+    view_depth = np.where(seen, VIRTUAL_HEIGHT_M - heights, 0.0).astype(np.float32)
+    return TopDownView(
+        depth_m=view_depth, height_m=height_m, camera=view_camera, resolution_m=resolution_m,
+        support=support, support_to_camera=pose, objects=objects,
+        workspace=cells | (filled & _near(cells)), filled=filled,
+        origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
+
+
+def _extent(xy: np.ndarray, max_size_m: float, margin_m: float
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """The view's corners (support ``(x, y)`` metres): the objects' box with the margin, or,
+    when that exceeds ``max_size_m``, the ``max_size_m`` square holding most object samples
+    (first in row order on a tie), shrunk to the objects in it."""
+    low, high = xy.min(axis=0) - margin_m, xy.max(axis=0) + margin_m
+    if (high - low).max() <= max_size_m:
+        return low, high
+    cell = max_size_m / 20
+    ij = np.floor((xy - xy.min(axis=0)) / cell).astype(np.int64)
+    shape = ij.max(axis=0) + 1
+    counts = np.bincount(ij[:, 1] * shape[0] + ij[:, 0], minlength=int(shape.prod()))
+    counts = counts.reshape(shape[1], shape[0]).astype(np.float64)
+    side = int((max_size_m - 2 * margin_m) / cell)
+    padded = np.pad(counts, ((0, side), (0, side)))
+    sums = cv2.integral(padded)
+    window = (sums[side:, side:] - sums[:-side, side:] - sums[side:, :-side]
+              + sums[:-side, :-side])[:shape[1], :shape[0]]
+    row, col = np.unravel_index(int(np.argmax(window)), window.shape)
+    start = xy.min(axis=0) + np.array([col, row]) * cell
+    chosen = xy[np.all((xy >= start) & (xy < start + side * cell), axis=1)]
+    low, high = chosen.min(axis=0) - margin_m, chosen.max(axis=0) + margin_m
+    return low, np.minimum(high, low + max_size_m)
+
+
+def _support_part(on_support: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                  shape: tuple[int, int]) -> np.ndarray:
+    """The samples of the largest connected piece of support in the image: other surfaces
+    that happen to lie in the plane (a shelf beside the tote, the floor beyond a table) do
+    not widen the workspace."""
+    grid = np.zeros(shape, dtype=np.uint8)
+    grid[rows[on_support], cols[on_support]] = 1
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(grid, connectivity=8)
+    if count <= 2:
+        return on_support
+    keep = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return on_support & (labels[rows, cols] == keep)
+
+
+def _in_hull(xy: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float
+             ) -> np.ndarray:
+    """``(n,)`` bool: points ``(n, 2)`` (metres) inside the convex ``hull`` by ``margin_m``,
+    looked up in a raster of the shrunk hull with cells of ``cell_m``."""
+    low = hull.min(axis=0)
+    size = np.ceil((hull.max(axis=0) - low) / cell_m).astype(int) + 1
+    raster = np.zeros((size[1], size[0]), dtype=np.uint8)
+    polygon = np.rint((hull - low) / cell_m).astype(np.int32).reshape(-1, 1, 2)
+    cv2.fillConvexPoly(raster, polygon, 1)
+    radius = int(round(margin_m / cell_m))
+    if radius > 0:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        raster = cv2.erode(raster, kernel, borderValue=0)
+    ij = np.rint((xy - low) / cell_m).astype(np.int64)
+    inside = (ij[:, 0] >= 0) & (ij[:, 0] < size[0]) & (ij[:, 1] >= 0) & (ij[:, 1] < size[1])
+    out = np.zeros(len(xy), dtype=bool)
+    out[inside] = raster[ij[inside, 1], ij[inside, 0]].astype(bool)
+    return out
+
+
+def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Samples of ``mask`` whose surface (8-connected, not across a depth jump) touches the
+    image border: an arm, a cable or a person entering the view, or an object cut off by
+    the border, which cannot be judged whole."""
+    if not mask.any():
+        return mask
+    jump = np.zeros(mask.shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        dx = np.abs(np.diff(z, axis=1)) > DEPTH_JUMP_M
+        dy = np.abs(np.diff(z, axis=0)) > DEPTH_JUMP_M
+    jump[:, 1:] |= dx
+    jump[:, :-1] |= dx
+    jump[1:, :] |= dy
+    jump[:-1, :] |= dy
+    body = mask & ~jump
+    count, labels = cv2.connectedComponents(body.astype(np.uint8), connectivity=8)
+    border = np.zeros(count, dtype=bool)
+    for edge in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
+        border[edge] = True
+    border[0] = False
+    out = border[labels]
+    if not out.any():
+        return out
+    # The jump pixels along an intruder's rim belong to it as well.
+    grown = cv2.dilate(out.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    return out | (grown & mask & jump)
+
+
+def _cells(flat: np.ndarray, flags: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """``shape`` bool: the view cells that a flagged sample falls in."""
+    out = np.zeros(shape[0] * shape[1], dtype=bool)
+    out[flat[flags]] = True
+    return out.reshape(shape)
+
+
+def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, resolution_m: float,
+                shape: tuple[int, int]) -> np.ndarray:
+    """View cells over the support's convex hull, where holes are shadows to fill (every
+    cell when the user stated the workspace and no hull was taken)."""
+    if hull is None:
+        return np.ones(shape, dtype=bool)
+    u = camera.cx + hull[:, 0] / resolution_m
+    v = camera.cy - hull[:, 1] / resolution_m
+    polygon = np.rint(np.stack([u, v], axis=1)).astype(np.int32).reshape(-1, 1, 2)
+    mask = np.zeros(shape, dtype=np.uint8)
+    cv2.fillConvexPoly(mask, polygon, 1)
+    return mask.astype(bool)
+
+
+def _fill(heights: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fill sampling gaps with their seen neighbours' mean, then shadows and dropouts
+    inside ``area`` with their rim's lowest height (see the module docstring)."""
+    seen = heights > _LOW / 2
+    values = np.where(seen, heights, 0.0).astype(np.float32)
+    total = cv2.boxFilter(values, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
+                          borderType=cv2.BORDER_CONSTANT)
+    gap = ~seen & (count >= 3)
+    out = np.where(gap, total / np.maximum(count, 1), heights).astype(np.float32)
+    seen = seen | gap
+    hole = ~seen & area
+    filled = gap.copy()
+    if hole.any():
+        count, labels = cv2.connectedComponents(hole.astype(np.uint8), connectivity=4)
+        # Each rim cell takes the label of a hole it touches (the largest label around).
+        near = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8))
+        rim = seen & (near > 0)
+        lowest = np.full(count, np.inf, dtype=np.float32)
+        np.minimum.at(lowest, near[rim].astype(np.int64), out[rim])
+        lowest[0] = np.inf
+        value = lowest[labels]
+        fill = hole & np.isfinite(value)
+        out = np.where(fill, value, out).astype(np.float32)
+        filled |= fill
+    return out, filled
+
+
+def _near(mask: np.ndarray) -> np.ndarray:
+    """The mask grown by one cell."""
+    return cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)

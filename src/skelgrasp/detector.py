@@ -229,12 +229,18 @@ class GraspDetector:
         covered = np.zeros(view.objects.shape, dtype=bool)
         for region in objects:
             covered |= region.mask
-        for mask in uncovered_parts(view, covered):
+        min_cells = math.ceil(cfg.min_object_area_m2 / view.resolution_m ** 2)
+        for part in uncovered_parts(view, covered, min_cells):
             if grasp is not None or len(objects) >= cfg.max_objects:
                 break
-            outline = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL,
-                                       cv2.CHAIN_APPROX_NONE)[0]
-            loop_px = max(outline, key=len).reshape(-1, 2).astype(np.int64)
+            with clock.step("region"):
+                mask = largest_part(smooth(part, cfg.smooth_px))
+            if not mask.any():
+                continue
+            with clock.step("contour"):
+                outline = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL,
+                                           cv2.CHAIN_APPROX_NONE)[0]
+                loop_px = max(outline, key=len).reshape(-1, 2).astype(np.int64)
             top = float(np.nanmax(view.height_m[mask]))
             found = self._judge(depth, view.camera, view, mask, loop_px,
                                 VIRTUAL_HEIGHT_M - top, clock)
@@ -358,21 +364,30 @@ class GraspDetector:
         return Grasp(rect=chosen.rect, pose=pose, object_index=index)
 
 
-def uncovered_parts(view: TopDownView, covered: np.ndarray) -> list[np.ndarray]:
-    """The view's connected parts of object cells (8-connected) that ``covered`` leaves
-    mostly (over half) uncovered, each as an ``H x W`` bool mask, highest first (ties: the
-    first in row order)."""
-    count, labels = cv2.connectedComponents(view.objects.view(np.uint8), connectivity=8)
+def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int
+                    ) -> Iterator[np.ndarray]:
+    """The view's connected parts of object cells (8-connected) of at least ``min_cells``
+    that ``covered`` leaves mostly (over half) uncovered, each as an ``H x W`` bool mask,
+    highest first (ties: the first in row order); made one by one, as they are asked for."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(view.objects.view(np.uint8),
+                                                               connectivity=8)
     if count <= 1:
-        return []
-    index = labels.ravel()
-    area = np.bincount(index, minlength=count)
-    hit = np.bincount(index, weights=covered.ravel(), minlength=count)
-    top = np.full(count, -np.inf)
-    np.maximum.at(top, index, np.nan_to_num(view.height_m.ravel(), nan=-np.inf))
-    parts = [k for k in range(1, count) if hit[k] <= 0.5 * area[k]]
-    parts.sort(key=lambda k: (-top[k], k))
-    return [labels == k for k in parts]
+        return
+    masks: dict[int, np.ndarray] = {}
+    top: dict[int, float] = {}
+    for k in range(1, count):
+        if stats[k, cv2.CC_STAT_AREA] < min_cells:
+            continue
+        x, y, w, h = stats[k, :4]
+        box = (slice(y, y + h), slice(x, x + w))
+        part = labels[box] == k
+        if covered[box][part].sum() > 0.5 * part.sum():
+            continue
+        masks[k] = np.zeros(labels.shape, dtype=bool)
+        masks[k][box] = part
+        top[k] = float(np.nanmax(view.height_m[box][part]))
+    for k in sorted(masks, key=lambda k: (-top[k], k)):
+        yield masks[k]
 
 
 def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics,

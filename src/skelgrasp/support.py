@@ -15,21 +15,18 @@ from skelgrasp.types import SupportPlane
 SEED = 0
 """The hypotheses' seed: the same frame always gives the same plane."""
 
-BELOW_WEIGHT = 2.0
-"""Score penalty per point below a hypothesis, relative to one inlier (see :func:`fit_support`)."""
 
 
 def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
-                max_points: int = 3000) -> tuple[SupportPlane, np.ndarray] | None:
+                max_points: int = 1000) -> tuple[SupportPlane, np.ndarray] | None:
     """The support plane of ``(n, 3)`` camera-frame points (metres, finite), or None.
 
     Each of ``iterations`` hypotheses is the plane through 3 random points (oriented toward
-    the camera). A plane's score is its inliers (within ``tolerance_m``) less
-    :data:`BELOW_WEIGHT` times the points more than three tolerances below it: objects rest
-    *on* the support, so almost nothing is seen behind it, while a wall, the side of a box
-    or a tote's near rim has the floor behind it. The best hypothesis is refined by a total
-    least-squares fit to its inliers, twice. Scored on at most ``max_points`` points taken
-    evenly, so the cost does not grow with the image.
+    the camera); the one with the most inliers (within ``tolerance_m``) wins. (Points seen
+    *below* a plane do not count against it: beyond a table's edge the room's floor is.)
+    The best hypothesis is refined by a total least-squares fit to its inliers, twice.
+    Scored on at most ``max_points`` points taken evenly, so the cost does not grow with
+    the image.
 
     Returns the plane and the ``(n,)`` bool inlier mask of all ``points``, or None when the
     points hold no plane (fewer than 3 points, or a best plane with under 10 % of them).
@@ -52,16 +49,19 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     # Toward the camera: the camera (the origin) lies on the positive side.
     flip = np.where(offsets < 0, -1.0, 1.0)
     normals, offsets = normals * flip[:, None], offsets * flip
-    heights = sample @ normals.T + offsets
-    inliers = (np.abs(heights) <= tolerance_m).sum(axis=0)
-    below = (heights < -3 * tolerance_m).sum(axis=0)
-    best = int(np.argmax(inliers - BELOW_WEIGHT * below))
+    # Three broadcasts in float32 beat a small matrix product through BLAS here.
+    s32, n32 = sample.astype(np.float32), normals.astype(np.float32)
+    heights = (s32[:, 0, None] * n32[:, 0] + s32[:, 1, None] * n32[:, 1]
+               + s32[:, 2, None] * n32[:, 2] + offsets.astype(np.float32))
+    best = int(np.argmax(np.count_nonzero(np.abs(heights) <= tolerance_m, axis=0)))
     normal, offset = normals[best], offsets[best]
+    # The refinement needs far fewer points than the frame holds.
+    fit = points[:: max(1, len(points) // (8 * max_points))]
     for _ in range(2):
-        near = np.abs(points @ normal + offset) <= tolerance_m
+        near = np.abs(fit @ normal + offset) <= tolerance_m
         if near.sum() < 3:
             return None
-        normal, offset = _refine(points[near])
+        normal, offset = _refine(fit[near])
     plane = SupportPlane.from_coefficients(*normal, offset)
     near = np.abs(plane.height_m(points)) <= tolerance_m
     if near.sum() < 0.1 * len(points):

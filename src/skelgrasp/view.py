@@ -48,15 +48,29 @@ _LOW = -1e3
 """Height of an unseen cell while the view is built (below anything real)."""
 
 
-def render_stride(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float) -> int:
-    """The camera pixel step whose footprint at the median depth is one view cell (>= 1):
-    coarser sampling leaves holes, finer costs time for nothing."""
+SAMPLE_BUDGET = 80_000
+"""Camera samples the view is built from, at most (about): a 640 x 480 frame is read every
+second pixel, a 1280 x 720 one every fourth, so the cost does not grow with the sensor."""
+
+
+def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
+             ) -> tuple[int, int]:
+    """The camera pixel step and the render block (view cells per side of a render cell).
+
+    The step keeps the samples within :data:`SAMPLE_BUDGET`; the block is how many view
+    cells a sample's footprint at the median depth covers, so that every render cell gets a
+    sample on a surface facing the camera. The heights are rendered at ``block`` times the
+    view's cell and repeated onto the view's cells.
+    """
+    height, width = depth.shape
     sample = depth[::8, ::8]
     ok = np.isfinite(sample) & (sample > 0)
     if not ok.any():
-        return 1
-    footprint_m = float(np.median(sample[ok])) / (0.5 * (camera.fx + camera.fy))
-    return max(1, int(resolution_m / footprint_m))
+        return 1, 1
+    valid = float(ok.mean()) * height * width
+    stride = max(1, math.ceil(math.sqrt(valid / SAMPLE_BUDGET)))
+    footprint_m = stride * float(np.median(sample[ok])) / (0.5 * (camera.fx + camera.fy))
+    return stride, max(1, int(round(footprint_m / resolution_m)))
 
 
 def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
@@ -94,70 +108,87 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     when there is no view to run the steps on.
     """
     height, width = depth.shape
-    stride = render_stride(depth, camera, resolution_m)
-    z = depth[::stride, ::stride]
-    ok = np.isfinite(z) & (z > 0)
-    rows, cols = np.nonzero(ok)
-    zs = z[ok].astype(np.float32)
-    # Only the valid samples, flat and in float32: the cost is one pass over the frame.
-    points = np.stack([(cols * stride - np.float32(camera.cx)) * zs / np.float32(camera.fx),
-                       (rows * stride - np.float32(camera.cy)) * zs / np.float32(camera.fy),
-                       zs], axis=1).astype(np.float32)
+    stride, block = sampling(depth, camera, resolution_m)
+    z = depth[::stride, ::stride].astype(np.float32)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(z) & (z > 0)
+    z = np.where(ok, z, np.float32(np.nan))
+    # Everything on the sample grid, a point being depth times its pixel's ray (x, y, 1):
+    # a coordinate in any frame is then z times a combination of the ray, plus a constant.
+    ray_x = ((np.arange(0, width, stride) - camera.cx) / camera.fx).astype(np.float32)[None]
+    ray_y = ((np.arange(0, height, stride) - camera.cy) / camera.fy).astype(np.float32)[:, None]
     estimated = support is None
     if support is None:
-        coarse = max(1, (SUPPORT_STRIDE_PX // stride) ** 2)
-        fitted = fit_support(points[::coarse], tolerance_m=support_tolerance_m,
-                             iterations=support_iterations)
+        coarse = max(1, SUPPORT_STRIDE_PX // stride)
+        zc = z[::coarse, ::coarse]
+        okc = ok[::coarse, ::coarse]
+        rx = np.broadcast_to(ray_x[:, ::coarse], zc.shape)[okc]
+        ry = np.broadcast_to(ray_y[::coarse], zc.shape)[okc]
+        fitted = fit_support(np.stack([rx * zc[okc], ry * zc[okc], zc[okc]], axis=1),
+                             tolerance_m=support_tolerance_m, iterations=support_iterations)
         if fitted is None:
             return "no support plane found"
         support = fitted[0]
     pose = support.frame()
-    local = (points - pose[:3, 3].astype(np.float32)) @ pose[:3, :3].astype(np.float32)
-    h = local[:, 2]
-    above = h > min_object_height_m
+    rotation = pose[:3, :3].astype(np.float32)
+    shift = pose[:3, 3] @ pose[:3, :3]
+    lx, ly, h = (z * (rotation[0, k] * ray_x + rotation[1, k] * ray_y + rotation[2, k])
+                 - np.float32(shift[k]) for k in range(3))
+    with np.errstate(invalid="ignore"):
+        above = h > min_object_height_m
+        on_support = np.abs(h) <= support_tolerance_m
 
     # The default workspace: the support's convex hull, shrunk by the margin.
     hull = None
     if workspace is None:
-        xy = local[_support_part(np.abs(h) <= support_tolerance_m, rows, cols, z.shape), :2]
+        part = _support_part(on_support)
+        # A few thousand points outline the support as well as all of them.
+        step = max(1, int(math.sqrt(part.sum() / 3000)))
+        sub = part[::step, ::step]
+        xy = np.stack([lx[::step, ::step][sub], ly[::step, ::step][sub]], axis=1)
         if len(xy) < 3:
             return "no support plane found"
-        hull = cv2.convexHull(np.ascontiguousarray(xy[:: max(1, len(xy) // 20000)])
-                              ).reshape(-1, 2).astype(np.float64)
-        in_space = _in_hull(local[:, :2], hull, workspace_margin_m, resolution_m)
+        hull = cv2.convexHull(xy).reshape(-1, 2).astype(np.float64)
+        in_space = _in_hull(lx, ly, hull, workspace_margin_m,
+                            max(resolution_m, workspace_margin_m / 3))
     else:
-        in_space = workspace.in_box(local)
+        in_space = workspace.in_box(np.stack([lx, ly, h], axis=-1))
         image = workspace.image_mask((height, width))
         if image is not None:
-            in_space &= image[rows * stride, cols * stride]
-    grid = np.zeros(z.shape, dtype=np.uint8)
-    grid[rows, cols] = above & in_space
+            in_space &= image[::stride, ::stride]
+    grid = (above & in_space).astype(np.uint8)
     # Depth noise far from the camera lifts lone samples above the support: an object is
     # more than a speck in the image.
     grid = cv2.morphologyEx(grid, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
-    depth_grid = np.where(ok, z, np.nan)
-    candidates = grid[rows, cols] & ~_intruders(grid, depth_grid)[rows, cols]
+    candidates = grid & ~_intruders(grid, z)
     if not candidates.any():
         return "nothing in the workspace"
-    low, high = _extent(local[candidates, :2].astype(np.float64), max_size_m, margin_m)
-    view_w = int(math.ceil((high[0] - low[0]) / resolution_m)) + 1
-    view_h = int(math.ceil((high[1] - low[1]) / resolution_m)) + 1
+    low, high = _extent(np.stack([lx[candidates], ly[candidates]], axis=1).astype(np.float64),
+                        max_size_m, margin_m)
+    # Whole render cells: the view is a multiple of the block on each side.
+    coarse_w = int(math.ceil((high[0] - low[0]) / (resolution_m * block))) + 1
+    coarse_h = int(math.ceil((high[1] - low[1]) / (resolution_m * block))) + 1
+    view_w, view_h = coarse_w * block, coarse_h * block
     focal = VIRTUAL_HEIGHT_M / resolution_m
     view_camera = CameraIntrinsics(width=view_w, height=view_h, fx=focal, fy=focal,
                                    cx=-low[0] / resolution_m, cy=high[1] / resolution_m)
 
-    distance = VIRTUAL_HEIGHT_M - h
-    u = np.rint(view_camera.cx + focal * local[:, 0] / distance).astype(np.int64)
-    v = np.rint(view_camera.cy - focal * local[:, 1] / distance).astype(np.int64)
+    seen_h = h[ok]
+    distance = VIRTUAL_HEIGHT_M - seen_h
+    u = np.rint(view_camera.cx + focal * lx[ok] / distance).astype(np.int64)
+    v = np.rint(view_camera.cy - focal * ly[ok] / distance).astype(np.int64)
     inside = (u >= 0) & (u < view_w) & (v >= 0) & (v < view_h)
-    flat = v[inside] * view_w + u[inside]
-    heights = np.full(view_h * view_w, _LOW, dtype=np.float32)
-    np.maximum.at(heights, flat, h[inside])
-    objects = _cells(flat, candidates[inside], (view_h, view_w))
-    cells = _cells(flat, in_space[inside], (view_h, view_w))
-    heights = heights.reshape(view_h, view_w)
-    area = _hull_cells(hull, view_camera, resolution_m, (view_h, view_w))
+    coarse = (coarse_h, coarse_w)
+    flat = (v[inside] // block) * coarse_w + u[inside] // block
+    heights = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
+    np.maximum.at(heights, flat, seen_h[inside])
+    objects = _cells(flat, candidates[ok][inside], coarse)
+    cells = _cells(flat, in_space[ok][inside], coarse)
+    heights = heights.reshape(coarse)
+    area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
     heights, filled = _fill(heights, area)
+    heights, filled, objects, cells = (_repeat(a, block)
+                                       for a in (heights, filled, objects, cells))
     seen = heights > _LOW / 2
     objects &= seen & (heights > min_object_height_m)
     # A gap that was filled inside an object is object too.
@@ -196,38 +227,39 @@ def _extent(xy: np.ndarray, max_size_m: float, margin_m: float
     return low, np.minimum(high, low + max_size_m)
 
 
-def _support_part(on_support: np.ndarray, rows: np.ndarray, cols: np.ndarray,
-                  shape: tuple[int, int]) -> np.ndarray:
-    """The samples of the largest connected piece of support in the image: other surfaces
+def _support_part(on_support: np.ndarray) -> np.ndarray:
+    """The largest connected piece of the support samples in the image: other surfaces
     that happen to lie in the plane (a shelf beside the tote, the floor beyond a table) do
     not widen the workspace."""
-    grid = np.zeros(shape, dtype=np.uint8)
-    grid[rows[on_support], cols[on_support]] = 1
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(grid, connectivity=8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(on_support.view(np.uint8),
+                                                               connectivity=8)
     if count <= 2:
         return on_support
     keep = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return on_support & (labels[rows, cols] == keep)
+    return labels == keep
 
 
-def _in_hull(xy: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float
+def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float
              ) -> np.ndarray:
-    """``(n,)`` bool: points ``(n, 2)`` (metres) inside the convex ``hull`` by ``margin_m``,
-    looked up in a raster of the shrunk hull with cells of ``cell_m``."""
+    """Bool, the shape of ``x``: support points ``(x, y)`` (metres, NaN for none) inside the
+    convex ``hull`` by ``margin_m``, looked up in a raster of the shrunk hull with cells of
+    ``cell_m``."""
     low = hull.min(axis=0)
     size = np.ceil((hull.max(axis=0) - low) / cell_m).astype(int) + 1
-    raster = np.zeros((size[1], size[0]), dtype=np.uint8)
-    polygon = np.rint((hull - low) / cell_m).astype(np.int32).reshape(-1, 1, 2)
+    raster = np.zeros((size[1] + 2, size[0] + 2), dtype=np.uint8)
+    polygon = np.rint((hull - low) / cell_m + 1).astype(np.int32).reshape(-1, 1, 2)
     cv2.fillConvexPoly(raster, polygon, 1)
     radius = int(round(margin_m / cell_m))
     if radius > 0:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
         raster = cv2.erode(raster, kernel, borderValue=0)
-    ij = np.rint((xy - low) / cell_m).astype(np.int64)
-    inside = (ij[:, 0] >= 0) & (ij[:, 0] < size[0]) & (ij[:, 1] >= 0) & (ij[:, 1] < size[1])
-    out = np.zeros(len(xy), dtype=bool)
-    out[inside] = raster[ij[inside, 1], ij[inside, 0]].astype(bool)
-    return out
+    # The raster's one-cell frame is empty: points beyond it (or NaN) are clipped onto it.
+    scale = np.float32(1.0 / cell_m)
+    i = np.nan_to_num((x - np.float32(low[0])) * scale + 1.5, nan=0.0)
+    j = np.nan_to_num((y - np.float32(low[1])) * scale + 1.5, nan=0.0)
+    i = np.clip(i, 0, size[0] + 1).astype(np.intp)
+    j = np.clip(j, 0, size[1] + 1).astype(np.intp)
+    return raster[j, i].astype(bool)
 
 
 def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -265,14 +297,22 @@ def _cells(flat: np.ndarray, flags: np.ndarray, shape: tuple[int, int]) -> np.nd
     return out.reshape(shape)
 
 
-def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, resolution_m: float,
-                shape: tuple[int, int]) -> np.ndarray:
-    """View cells over the support's convex hull, where holes are shadows to fill (every
-    cell when the user stated the workspace and no hull was taken)."""
+def _repeat(array: np.ndarray, block: int) -> np.ndarray:
+    """Each render cell onto its ``block x block`` view cells."""
+    if block == 1:
+        return array
+    return np.repeat(np.repeat(array, block, axis=0), block, axis=1)
+
+
+def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float,
+                shape: tuple[int, int], block: int) -> np.ndarray:
+    """Render cells (of ``cell_m``, ``block`` view cells of ``camera``) over the support's
+    convex hull, where holes are shadows to fill (every cell when the user stated the
+    workspace and no hull was taken)."""
     if hull is None:
         return np.ones(shape, dtype=bool)
-    u = camera.cx + hull[:, 0] / resolution_m
-    v = camera.cy - hull[:, 1] / resolution_m
+    u = (camera.cx / block) + hull[:, 0] / cell_m
+    v = (camera.cy / block) - hull[:, 1] / cell_m
     polygon = np.rint(np.stack([u, v], axis=1)).astype(np.int32).reshape(-1, 1, 2)
     mask = np.zeros(shape, dtype=np.uint8)
     cv2.fillConvexPoly(mask, polygon, 1)

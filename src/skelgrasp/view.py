@@ -189,6 +189,15 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     heights, filled = _fill(heights, area)
     heights, filled, objects, cells = (_repeat(a, block)
                                        for a in (heights, filled, objects, cells))
+    if block > 1:
+        # A render cell is as high as its highest sample, so objects would grow by up to a
+        # block at their rims, and a staircase rim grows a skeleton spur at every stair:
+        # the objects' extent comes from the samples themselves at the view's cells, closed
+        # over the gaps between samples.
+        fine = _cells(v[inside] * view_w + u[inside], candidates[ok][inside], (view_h, view_w))
+        size = 2 * block + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+        objects &= cv2.morphologyEx(fine.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
     seen = heights > _LOW / 2
     objects &= seen & (heights > min_object_height_m)
     # A gap that was filled inside an object is object too.
@@ -328,7 +337,7 @@ def _fill(heights: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray
     count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
                           borderType=cv2.BORDER_CONSTANT)
     gap = ~seen & (count >= 3)
-    out = np.where(gap, total / np.maximum(count, 1), heights).astype(np.float32)
+    out = np.where(gap, cv2.dilate(heights, np.ones((3, 3), np.uint8)), heights)
     seen = seen | gap
     hole = ~seen & area
     filled = gap.copy()

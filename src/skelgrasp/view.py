@@ -13,7 +13,7 @@ metric resolution, as Dex-Net and VGN do, so that
   known before the walk starts, and still blocks fingers.
 
 Cells no camera pixel saw are of two kinds. Gaps of a cell or two between samples are
-filled with the mean of their seen neighbours. Larger holes inside the support's area are
+filled with their highest seen neighbour. Larger holes inside the support's area are
 occlusion shadows (the camera cannot see behind an object) and dropouts beside depth
 edges: each is filled with the *lowest* height on its rim, which is the support beside an
 object; a finger may go there. This is the inpainting Dex-Net applies to its depth images;
@@ -329,11 +329,9 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
 
 
 def _fill(heights: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fill sampling gaps with their seen neighbours' mean, then shadows and dropouts
+    """Fill sampling gaps with their highest seen neighbour, then shadows and dropouts
     inside ``area`` with their rim's lowest height (see the module docstring)."""
     seen = heights > _LOW / 2
-    values = np.where(seen, heights, 0.0).astype(np.float32)
-    total = cv2.boxFilter(values, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
     count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
                           borderType=cv2.BORDER_CONSTANT)
     gap = ~seen & (count >= 3)

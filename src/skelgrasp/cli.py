@@ -13,7 +13,13 @@ from importlib import resources
 from pathlib import Path
 from typing import IO, Any
 
-from skelgrasp.config import DetectorConfig, load_settings, parse_overrides
+from skelgrasp.config import (
+    DetectorConfig,
+    load_cell,
+    load_settings,
+    parse_overrides,
+    parse_plane,
+)
 from skelgrasp.detector import GraspDetector
 from skelgrasp.errors import InputError
 from skelgrasp.io import (
@@ -25,7 +31,8 @@ from skelgrasp.io import (
     write_rgb_png,
 )
 from skelgrasp.strategies import STRATEGIES
-from skelgrasp.types import Detection, GripperSpec
+from skelgrasp.types import Detection, GripperSpec, SupportPlane
+from skelgrasp.workspace import Workspace, parse_workspace
 
 EXIT_OK = 0
 EXIT_INPUT = 2
@@ -72,7 +79,10 @@ def detection_record(label: str, detection: Detection, timings_ms: dict[str, flo
             "object_width_m": pose.object_width_m,
             "object_index": detection.grasp.object_index,
         }
+        if detection.grasp.view_rect is not None:
+            grasp["view_center_px"] = list(detection.grasp.view_rect.center_px)
     candidates = detection.candidates
+    view = detection.view
     return {
         "frame": label,
         "strategy": detection.strategy,
@@ -81,6 +91,12 @@ def detection_record(label: str, detection: Detection, timings_ms: dict[str, flo
         "candidates": len(candidates),
         "valid": sum(c.valid for c in candidates),
         "objects": len(detection.objects),
+        "support": None if view is None else {
+            "normal": list(view.support.normal),
+            "offset_m": view.support.offset_m,
+            "tilt_deg": math.degrees(view.support.tilt_rad),
+            "estimated": view.support_estimated,
+        },
         "timings_ms": {k: round(v, 4) for k, v in timings_ms.items()},
     }
 
@@ -123,7 +139,8 @@ class _LazyOutput:
 def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig,
                gripper: GripperSpec, out: Path | None, overlay_dir: Path | None,
                repeat: int,
-               on_error: Callable[[FrameSource, InputError], None] | None = None
+               on_error: Callable[[FrameSource, InputError], None] | None = None, *,
+               workspace: Workspace | None = None, support: SupportPlane | None = None
                ) -> Iterator[dict[str, Any]]:
     """Detect on each frame in turn and write its JSON line; yields each record.
 
@@ -143,7 +160,8 @@ def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig
                 frame = source.read()
                 detector = detectors.get(frame.intrinsics)
                 if detector is None:
-                    detector = GraspDetector(frame.intrinsics, gripper, config, strategy)
+                    detector = GraspDetector(frame.intrinsics, gripper, config, strategy,
+                                             workspace=workspace, support=support)
                     detectors[frame.intrinsics] = detector
                 runs = [detector.detect(frame.depth_m, frame.rgb) for _ in range(repeat)]
             except InputError as err:
@@ -237,6 +255,15 @@ def build_parser() -> argparse.ArgumentParser:
                              "binary_compressed; PLY), metres; repeatable; needs "
                              "pip install 'skelgrasp[clouds]'")
     _add_detector_options(detect)
+    detect.add_argument("--workspace", metavar="SPEC",
+                        help="where objects may be: a mask image (non-zero inside), "
+                             "x,y,x,y,... a polygon in camera pixels, or "
+                             "box:X0,Y0,Z0,X1,Y1,Z1 metres in the support frame (default: "
+                             "the support's own area; overrides [workspace] in --config)")
+    detect.add_argument("--support-plane", metavar="A,B,C,D",
+                        help="calibrated support plane a x + b y + c z + d = 0 in the camera "
+                             "frame, metres (default: fitted to every frame; overrides "
+                             "[support] in --config)")
     detect.add_argument("--out", metavar="FILE.jsonl", help="write JSON lines here, not stdout")
     detect.add_argument("--overlay", metavar="DIR", help="write a PNG of every step per frame")
     detect.add_argument("--repeat", type=int, default=1, metavar="N",
@@ -273,6 +300,11 @@ def _detect(args: argparse.Namespace) -> int:
     if args.cloud:
         require_cloud_support(args.cloud)
     config, gripper = _settings(args)
+    workspace, support = load_cell(args.config)
+    if args.workspace is not None:
+        workspace = parse_workspace(args.workspace)
+    if args.support_plane is not None:
+        support = parse_plane(args.support_plane, "--support-plane")
     out = Path(args.out) if args.out else None
     failed: list[FrameSource] = []
 
@@ -282,7 +314,7 @@ def _detect(args: argparse.Namespace) -> int:
 
     for _ in run_detect(_sources(args), args.strategy, config, gripper, out,
                         Path(args.overlay) if args.overlay else None, args.repeat,
-                        on_error=report):
+                        on_error=report, workspace=workspace, support=support):
         pass
     return EXIT_INPUT if failed else EXIT_OK
 

@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any, Literal
 
 from skelgrasp.errors import InputError
-from skelgrasp.types import WSG50, GripperSpec
+from skelgrasp.types import WSG50, GripperSpec, SupportPlane
+from skelgrasp.workspace import Workspace, workspace_from_table
 
 
 @dataclass(frozen=True)
@@ -184,20 +185,17 @@ def load_settings(path: str | Path | None = None) -> tuple[DetectorConfig, Gripp
 
     Detector parameters go under ``[detector]`` (or at top level), the gripper's under
     ``[gripper]`` (``max_opening_m``, ``finger_thickness_m``, ``finger_length_m``,
-    ``grip_force_n``). No file: the paper's values and the WSG-50.
+    ``grip_force_n``). No file: the paper's values and the WSG-50. The cell's
+    ``[workspace]`` and ``[support]`` tables are :func:`load_cell`'s.
     """
     if path is None:
         return DetectorConfig(), WSG50
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"config file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"config file {path} cannot be read: {err}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"config file {path} is not valid TOML: {err}") from None
+    data = _read_toml(path)
     gripper_table = data.pop("gripper", {})
+    # The cell's tables are read by load_cell.
+    data.pop("workspace", None)
+    data.pop("support", None)
     table = data.get("detector", data)
     if not isinstance(table, dict) or not isinstance(gripper_table, dict):
         raise InputError(f"config file {path}: [detector] and [gripper] must be tables")
@@ -207,6 +205,59 @@ def load_settings(path: str | Path | None = None) -> tuple[DetectorConfig, Gripp
     except (TypeError, ValueError) as err:
         raise InputError(f"config file {path}: bad [gripper] table: {err}") from None
     return config, gripper
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"config file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"config file {path} cannot be read: {err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"config file {path} is not valid TOML: {err}") from None
+
+
+def load_cell(path: str | Path | None = None) -> tuple[Workspace | None, SupportPlane | None]:
+    """The cell's workspace and calibrated support plane from a TOML file, if it has them.
+
+    ``[workspace]`` takes ``polygon_px``, ``mask`` (a path, relative to the file) and
+    ``box_m`` (:mod:`skelgrasp.workspace`); ``[support]`` takes ``plane = [a, b, c, d]``,
+    the support as ``a x + b y + c z + d = 0`` in the camera frame (metres), from a
+    calibration. No file or no table: None (the detector then uses the support's own area
+    and fits the plane to every frame).
+    """
+    if path is None:
+        return None, None
+    path = Path(path)
+    data = _read_toml(path)
+    workspace = support = None
+    table = data.get("workspace")
+    if table is not None:
+        if not isinstance(table, dict):
+            raise InputError(f"config file {path}: [workspace] must be a table")
+        workspace = workspace_from_table(table, f"config file {path}", path.parent)
+    table = data.get("support")
+    if table is not None:
+        if not isinstance(table, dict) or set(table) != {"plane"}:
+            raise InputError(f"config file {path}: [support] takes one key, plane = "
+                             "[a, b, c, d]")
+        support = parse_plane(table["plane"], f"config file {path}: [support] plane")
+    return workspace, support
+
+
+def parse_plane(value: Any, source: str) -> SupportPlane:
+    """A :class:`SupportPlane` from 4 coefficients (a list, or a string ``"a,b,c,d"``)."""
+    if isinstance(value, str):
+        value = value.split(",")
+    try:
+        coefficients = [float(v) for v in value]
+        if len(coefficients) != 4:
+            raise ValueError("needs 4 numbers")
+        return SupportPlane.from_coefficients(*coefficients)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{source} must be 4 numbers a, b, c, d of a x + b y + c z + d = 0 "
+                         f"(camera frame, metres): {err}") from None
 
 
 def parse_overrides(pairs: list[str]) -> dict[str, str | float]:

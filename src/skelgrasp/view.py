@@ -40,9 +40,10 @@ from skelgrasp.workspace import Workspace
 SUPPORT_STRIDE_PX = 8
 """Pixel step of the camera samples the support plane is fitted to."""
 
-DEPTH_JUMP_M = 0.02
-"""Neighbouring camera samples further apart in depth than this are not one surface: an arm
-in front of an object does not make the object part of the arm."""
+DEPTH_JUMP = 0.05
+"""Neighbouring camera samples further apart in depth than this share of their depth are not
+one surface: an arm in front of an object does not make the object part of the arm. (A
+surface seen at a grazing 4 degrees still steps less between samples.)"""
 
 _LOW = -1e3
 """Height of an unseen cell while the view is built (below anything real)."""
@@ -156,11 +157,13 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         image = workspace.image_mask((height, width))
         if image is not None:
             in_space &= image[::stride, ::stride]
-    grid = (above & in_space).astype(np.uint8)
     # Depth noise far from the camera lifts lone samples above the support: an object is
     # more than a speck in the image.
-    grid = cv2.morphologyEx(grid, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
-    candidates = grid & ~_intruders(grid, z)
+    speck = np.ones((3, 3), np.uint8)
+    raised = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, speck).astype(bool)
+    # Intruders are judged on everything raised, in the workspace or not: the foot of a
+    # room's wall lies in the support's area, but the wall runs on to the image border.
+    candidates = raised & in_space & ~_intruders(raised, z)
     if not candidates.any():
         return "nothing in the workspace"
     low, high = _extent(np.stack([lx[candidates], ly[candidates]], axis=1).astype(np.float64),
@@ -273,14 +276,20 @@ def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, ce
 
 def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Samples of ``mask`` whose surface (8-connected, not across a depth jump) touches the
-    image border: an arm, a cable or a person entering the view, or an object cut off by
-    the border, which cannot be judged whole."""
+    edge of the view: an arm, a cable or a person entering it, or an object cut off by it,
+    which cannot be judged whole. The view's edge is the image border and the missing depth
+    that reaches it (sensors lose a band along their borders)."""
     if not mask.any():
         return mask
+    missing = np.pad(~np.isfinite(z), 1, constant_values=True).view(np.uint8)
+    count, labels = cv2.connectedComponents(missing, connectivity=4)
+    outside = (labels == labels[0, 0])[1:-1, 1:-1]
+    edge = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8),
+                      borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
     jump = np.zeros(mask.shape, dtype=bool)
     with np.errstate(invalid="ignore"):
-        dx = np.abs(np.diff(z, axis=1)) > DEPTH_JUMP_M
-        dy = np.abs(np.diff(z, axis=0)) > DEPTH_JUMP_M
+        dx = np.abs(np.diff(z, axis=1)) > DEPTH_JUMP * z[:, 1:]
+        dy = np.abs(np.diff(z, axis=0)) > DEPTH_JUMP * z[1:, :]
     jump[:, 1:] |= dx
     jump[:, :-1] |= dx
     jump[1:, :] |= dy
@@ -288,8 +297,7 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     body = mask & ~jump
     count, labels = cv2.connectedComponents(body.astype(np.uint8), connectivity=8)
     border = np.zeros(count, dtype=bool)
-    for edge in (labels[0], labels[-1], labels[:, 0], labels[:, -1]):
-        border[edge] = True
+    border[labels[edge]] = True
     border[0] = False
     out = border[labels]
     if not out.any():

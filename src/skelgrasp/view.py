@@ -12,6 +12,13 @@ metric resolution, as Dex-Net and VGN do, so that
 * what is not an object in the workspace (walls, rims, an arm from the image border) is
   known before the walk starts, and still blocks fingers.
 
+What counts as an object (:attr:`TopDownView.objects`): cells higher than
+``min_object_height_m`` above the support, inside the workspace, and not part of a surface
+that runs to the edge of the camera's view. The workspace is the user's, else the support's
+own area (the convex hull of its largest piece, shrunk by a margin), and, where a ring of
+raised cells encloses more floor than a gripper's opening squared (a tote standing on the
+table), only the floor inside the ring, shrunk by the same margin.
+
 Cells no camera pixel saw are of two kinds. Gaps of a cell or two between samples are
 filled with their highest seen neighbour. Larger holes inside the support's area are
 occlusion shadows (the camera cannot see behind an object) and dropouts beside depth
@@ -205,13 +212,47 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     objects &= seen & (heights > min_object_height_m)
     # A gap that was filled inside an object is object too.
     objects |= filled & seen & (heights > min_object_height_m) & _near(objects)
+    cells = cells | (filled & _near(cells))
+    inside = _container_inside(objects, int((margin_m / resolution_m) ** 2))
+    if inside is not None:
+        # Walls around a floor (a tote standing on the table): the pick area is inside them.
+        radius = max(1, int(round(workspace_margin_m / resolution_m)))
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        cells &= cv2.erode(inside.view(np.uint8), kernel).astype(bool)
+        objects &= cells
     height_m = np.where(seen, heights, np.nan).astype(np.float32)
     view_depth = np.where(seen, VIRTUAL_HEIGHT_M - heights, 0.0).astype(np.float32)
     return TopDownView(
         depth_m=view_depth, height_m=height_m, camera=view_camera, resolution_m=resolution_m,
-        support=support, support_to_camera=pose, objects=objects,
-        workspace=cells | (filled & _near(cells)), filled=filled,
+        support=support, support_to_camera=pose, objects=objects, workspace=cells,
+        filled=filled,
         origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
+
+
+def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
+    """The cells enclosed by a ring of object cells around at least ``min_cells`` of other
+    cells (a tote's walls around its floor), or None when no object encloses that much.
+
+    A ring that holds less (a roll of tape, a mug seen from above) is an object with a hole.
+    """
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(objects.view(np.uint8),
+                                                               connectivity=8)
+    inside = None
+    for k in range(1, count):
+        x, y, w, h = stats[k, :4]
+        if w * h - stats[k, cv2.CC_STAT_AREA] < min_cells:
+            continue
+        part = (labels[y:y + h, x:x + w] == k).astype(np.uint8)
+        outline = cv2.findContours(part, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0]
+        whole = np.zeros_like(part)
+        cv2.drawContours(whole, outline, -1, 1, thickness=cv2.FILLED)
+        enclosed = whole.astype(bool) & ~part.astype(bool)
+        if enclosed.sum() < min_cells:
+            continue
+        if inside is None:
+            inside = np.zeros(objects.shape, dtype=bool)
+        inside[y:y + h, x:x + w] |= enclosed
+    return inside
 
 
 def _extent(xy: np.ndarray, max_size_m: float, margin_m: float

@@ -1,0 +1,332 @@
+"""The virtual top-down view: any camera pose, a workspace, sensor artefacts.
+
+Ground truth comes from the exact renderer: the label under the grasp in the camera that took
+the frame, and step 4 judged again on the noise-free top-down render with the true mask.
+"""
+
+import json
+import math
+
+import cv2
+import numpy as np
+import pytest
+from helpers.render import (
+    Box,
+    Cylinder,
+    add_noise,
+    box_scene,
+    cylinder_scene,
+    l_shape_scene,
+    render,
+    render_posed,
+    tilted_camera,
+)
+
+from skelgrasp import DetectorConfig, GraspDetector
+from skelgrasp.cli import main
+from skelgrasp.errors import InputError
+from skelgrasp.io import write_frame
+from skelgrasp.steps.rectangles import fold_angle
+from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
+from skelgrasp.support import fit_support
+from skelgrasp.types import SupportPlane
+from skelgrasp.workspace import Workspace, parse_workspace
+
+SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
+
+
+def label_at(labels, rect):
+    x, y = rect.center_px
+    return int(labels[int(round(y)), int(round(x))])
+
+
+def seen_from_above(grasp, rotation, centre, scene):
+    """The grasp of a posed camera as the top-down camera of ``scene`` would draw it:
+    centre, closing angle and the gripper's size at the grasp point's depth."""
+    p = rotation @ np.asarray(grasp.pose.position_m) + centre
+    closing = rotation @ grasp.pose.rotation[:, 0]
+    c = scene.intrinsics
+    from skelgrasp.types import GraspRect
+
+    return GraspRect(center_px=(c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy),
+                     angle_rad=float(fold_angle(math.atan2(closing[1], closing[0]))),
+                     length_px=0.10 * c.fx / p[2], width_px=0.025 * c.fx / p[2])
+
+
+def assert_valid_on_truth(scene, rect, label, th=0.02):
+    """Step 4 on the noise-free top-down render with the object's true mask."""
+    mask = scene.labels == label
+    judgement = judge_rectangles(
+        np.array([rect.center_px]), np.array([rect.angle_rad]), np.array([rect.length_px]),
+        np.array([rect.width_px]), mask, object_zone(mask, 1), scene.depth, th)
+    assert VERDICTS[judgement.verdict[0]] == "valid"
+
+
+def detect(scene, **config):
+    return GraspDetector(scene.intrinsics, config=DetectorConfig(**config)).detect(scene.depth)
+
+
+# --------------------------------------------------------------------------- camera pose
+
+
+@pytest.mark.parametrize("tilt_deg", [15, 30, 45])
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_tilted_camera_grasps_as_from_above(name, tilt_deg):
+    scene = SCENES[name]()
+    rotation, centre = tilted_camera(math.radians(tilt_deg))
+    tilted = render_posed(scene.objects, rotation, centre)
+    detection = GraspDetector(tilted.intrinsics).detect(tilted.depth)
+    assert detection.grasp is not None, detection.reason
+    assert label_at(tilted.labels, detection.grasp.rect) == 1
+    # The support's normal, the table's up, within a fraction of a degree of the truth.
+    assert math.degrees(detection.view.support.tilt_rad) == pytest.approx(tilt_deg, abs=0.2)
+    # The approach is straight down onto the table (scene +z), whatever the camera's tilt.
+    approach = rotation @ detection.grasp.pose.rotation[:, 2]
+    assert np.allclose(approach, [0, 0, 1], atol=0.005)
+    assert_valid_on_truth(scene, seen_from_above(detection.grasp, rotation, centre, scene), 1)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_tilted_noisy_box_same_grasp_as_straight_down(seed):
+    # Same place on the table within 1.5 cm; the closing direction may differ (any within
+    # about 50 degrees of the short side fits this 12 x 6 cm box), so the tilted grasp is
+    # judged on the truth instead.
+    scene = box_scene()
+    above = GraspDetector(scene.intrinsics).detect(add_noise(scene, seed).depth).grasp
+    rotation, centre = tilted_camera(math.radians(30))
+    tilted = add_noise(render_posed(scene.objects, rotation, centre), seed)
+    grasp = GraspDetector(tilted.intrinsics).detect(tilted.depth).grasp
+    p_above = np.asarray(above.pose.position_m)
+    p_tilted = rotation @ np.asarray(grasp.pose.position_m) + centre
+    assert np.linalg.norm(p_tilted[:2] - p_above[:2]) < 0.015
+    assert_valid_on_truth(scene, seen_from_above(grasp, rotation, centre, scene), 1)
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_straight_down_the_view_gives_the_camera_images_grasp(name):
+    scene = add_noise(SCENES[name](), 1)
+    view = detect(scene).grasp
+    camera = detect(scene, view="camera").grasp
+    clean = SCENES[name]()
+    for grasp in (view, camera):
+        assert_valid_on_truth(clean, grasp.rect, 1)
+    if name == "l_shape":
+        return  # two arms, two equally good grasps: each side may take either
+    assert math.dist(view.rect.center_px, camera.rect.center_px) < 12
+    if name == "box":
+        assert abs(math.degrees(float(fold_angle(view.rect.angle_rad
+                                                 - camera.rect.angle_rad)))) < 10
+
+
+def test_calibrated_support_is_used_as_given():
+    scene = box_scene()
+    table = SupportPlane.from_coefficients(0.0, 0.0, -1.0, 0.8)
+    detection = GraspDetector(scene.intrinsics, support=table).detect(scene.depth)
+    assert detection.view.support == table and not detection.view.support_estimated
+    assert label_at(scene.labels, detection.grasp.rect) == 1
+    assert detect(scene).view.support_estimated
+
+
+# --------------------------------------------------------------------------- the support
+
+
+def test_plane_fit_is_robust_and_deterministic():
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(-0.4, 0.4, size=(4000, 2))
+    normal = np.array([0.0, -math.sin(0.5), -math.cos(0.5)])
+    # Points of the plane n . p + 0.7 = 0 with 3 mm noise, and 40 % of clutter above it.
+    base = np.stack([xy[:, 0], xy[:, 1], np.zeros(len(xy))], axis=1)
+    u = np.array([1.0, 0.0, 0.0])
+    v = np.cross(normal, u)
+    points = (-0.7 * normal + base[:, :1] * u + base[:, 1:2] * v
+              + rng.normal(0, 0.003, (len(xy), 1)) * normal)
+    clutter = rng.random(len(points)) < 0.4
+    points[clutter] += rng.uniform(0.02, 0.2, (clutter.sum(), 1)) * normal
+    plane, inliers = fit_support(points, tolerance_m=0.01, iterations=200)
+    assert math.degrees(math.acos(float(np.dot(plane.normal, normal)))) < 0.3
+    assert plane.offset_m == pytest.approx(0.7, abs=0.002)
+    assert inliers[~clutter].mean() > 0.99 and inliers[clutter].mean() < 0.05
+    again, _ = fit_support(points.copy(), tolerance_m=0.01, iterations=200)
+    assert again == plane
+    assert fit_support(points[:2], tolerance_m=0.01, iterations=200) is None
+
+
+def test_support_plane_orientation_frame_and_errors():
+    plane = SupportPlane.from_coefficients(0.0, 0.0, 2.0, -1.6)  # z = 0.8, flipped
+    assert plane.normal == (0.0, 0.0, -1.0) and plane.offset_m == pytest.approx(0.8)
+    pose = plane.frame()
+    assert np.allclose(pose[:3, :3].T @ pose[:3, :3], np.eye(3))
+    assert np.allclose(pose[:3, 2], plane.normal) and np.allclose(pose[:3, 3], [0, 0, 0.8])
+    assert np.allclose(pose[:3, 0], [1, 0, 0]) and np.allclose(pose[:3, 1], [0, -1, 0])
+    with pytest.raises(ValueError, match="unit length"):
+        SupportPlane(normal=(0.0, 0.0, -2.0), offset_m=0.8)
+    with pytest.raises(ValueError, match="no normal"):
+        SupportPlane.from_coefficients(0, 0, 0, 1)
+
+
+# --------------------------------------------------------------------------- workspace
+
+TWO_BOXES = [Box(x=-0.12, y=0.0, yaw=0.2, lx=0.10, ly=0.05, h=0.06),
+             Box(x=0.12, y=0.02, yaw=-0.4, lx=0.09, ly=0.045, h=0.05)]
+
+
+def test_workspace_polygon_mask_and_box_choose_the_object():
+    scene = render(TWO_BOXES)
+    right = Workspace(polygon_px=np.array([[330, 0], [639, 0], [639, 479], [330, 479]]))
+    mask = np.zeros(scene.intrinsics.shape, dtype=bool)
+    mask[:, :310] = True
+    # The support frame of a camera looking straight down: x along the camera's x, y
+    # along its -y, origin on the optical axis.
+    box = Workspace(box_m=(0.04, -0.2, 0.0, 0.3, 0.2, 0.3))
+    for workspace, label in ((right, 2), (Workspace(mask=mask), 1), (box, 2)):
+        grasp = GraspDetector(scene.intrinsics, workspace=workspace).detect(scene.depth).grasp
+        assert label_at(scene.labels, grasp.rect) == label
+
+
+def test_empty_workspace_is_a_null_grasp_with_a_reason():
+    scene = render(TWO_BOXES)
+    corner = Workspace(polygon_px=np.array([[0, 0], [120, 0], [120, 90], [0, 90]]))
+    detection = GraspDetector(scene.intrinsics, workspace=corner).detect(scene.depth)
+    assert detection.grasp is None and detection.reason == "nothing in the workspace"
+
+
+def test_workspace_errors_name_the_problem():
+    with pytest.raises(InputError, match="3 or more"):
+        Workspace(polygon_px=np.array([[0, 0], [1, 1]]))
+    with pytest.raises(InputError, match="is empty"):
+        Workspace(box_m=(0, 0, 0, -1, 1, 1))
+    with pytest.raises(InputError, match="even count"):
+        parse_workspace("1,2,3,4,5")
+    with pytest.raises(InputError, match="workspace mask not found"):
+        parse_workspace("nowhere.png")
+    scene = box_scene()
+    small = Workspace(mask=np.ones((10, 10), dtype=bool))
+    with pytest.raises(InputError, match="the mask is 10 x 10"):
+        GraspDetector(scene.intrinsics, workspace=small).detect(scene.depth)
+
+
+def test_an_arm_from_the_image_border_is_not_an_object():
+    # A bar 25 cm above the table, entering from the right border (a robot's arm).
+    arm = Box(x=0.40, y=0.05, lx=0.40, ly=0.07, h=0.06, base=0.25)
+    target = Box(x=-0.10, y=0.0, yaw=0.3, lx=0.09, ly=0.05, h=0.05)
+    scene = render([arm, target])
+    assert label_at(scene.labels, detect(scene).grasp.rect) == 2
+    alone = detect(render([arm]))
+    assert alone.grasp is None
+
+
+def tote(inner=0.16, wall_h=0.15):
+    """A tote's four walls, 1 cm thick, around the table's centre."""
+    t = 0.01
+    return [Box(x=0.0, y=s * (inner + t / 2), lx=2 * inner + 2 * t, ly=t, h=wall_h)
+            for s in (-1, 1)] + [Box(x=s * (inner + t / 2), y=0.0, lx=t, ly=2 * inner, h=wall_h)
+                                 for s in (-1, 1)]
+
+
+@pytest.mark.parametrize("tilt_deg", [0, 35])
+def test_tote_walls_are_not_objects(tilt_deg):
+    rotation, centre = tilted_camera(math.radians(tilt_deg))
+    inside = Cylinder(x=0.03, y=0.02, radius=0.025, h=0.05)
+    full = render_posed(tote() + [inside], rotation, centre)
+    detection = GraspDetector(full.intrinsics).detect(full.depth)
+    assert label_at(full.labels, detection.grasp.rect) == 5
+    empty = render_posed(tote(), rotation, centre)
+    assert GraspDetector(empty.intrinsics).detect(empty.depth).grasp is None
+
+
+# --------------------------------------------------------------------------- artefacts
+
+
+def test_contour_closes_across_a_dropout_beside_the_object():
+    scene = box_scene()
+    depth = scene.depth.copy()
+    # Structured-light sensors lose a band of depth beside a depth edge.
+    ys, xs = np.nonzero(scene.labels == 1)
+    depth[ys.min() - 2:ys.max() + 3, xs.max() + 1:xs.max() + 12] = 0.0
+    detection = GraspDetector(scene.intrinsics).detect(depth)
+    assert detection.view.filled.any()
+    assert label_at(scene.labels, detection.grasp.rect) == 1
+    assert_valid_on_truth(scene, detection.grasp.rect, 1)
+
+
+def test_fragments_and_holes_are_not_objects():
+    # A 1 cm die is smaller than anything the gripper can hold; a hole in the depth is not
+    # an object either.
+    scene = render([Box(x=0.0, y=0.0, lx=0.012, ly=0.012, h=0.02)])
+    assert detect(scene).grasp is None
+    holed = render([]).depth.copy()
+    holed[200:240, 300:340] = np.nan
+    detection = GraspDetector(render([]).intrinsics).detect(holed)
+    assert detection.grasp is None and detection.reason == "nothing in the workspace"
+
+
+def test_an_object_lower_than_th_is_graspable():
+    # 2 cm high: the paper's 3 cm th fails it on its own table; the view knows its height.
+    scene = render([Box(x=0.0, y=0.0, yaw=0.4, lx=0.10, ly=0.04, h=0.02)])
+    assert detect(scene, view="camera").grasp is None
+    grasp = detect(scene).grasp
+    assert label_at(scene.labels, grasp.rect) == 1
+    assert_valid_on_truth(scene, grasp.rect, 1, th=0.012)
+
+
+def test_config_rejects_bad_view_settings():
+    with pytest.raises(InputError, match="view must be"):
+        DetectorConfig(view="side")
+    with pytest.raises(InputError, match="view_max_size_m"):
+        DetectorConfig(view_max_size_m=0.01)
+    with pytest.raises(InputError, match="support_tolerance_m must be positive"):
+        DetectorConfig(support_tolerance_m=0)
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def test_command_line_workspace_and_calibrated_support(tmp_path, capsys):
+    scene = render(TWO_BOXES)
+    frame = write_frame(tmp_path / "two", scene.depth, scene.intrinsics)
+    cv2.imwrite(str(tmp_path / "left.png"), np.where(np.arange(640) < 310, 255, 0)
+                .astype(np.uint8)[None].repeat(480, axis=0))
+    config = tmp_path / "cell.toml"
+    config.write_text('[workspace]\nmask = "left.png"\n[support]\nplane = [0, 0, -1, 0.8]\n')
+    assert main(["detect", str(frame), "--config", str(config)]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert label_at(scene.labels, _rect(record)) == 1
+    assert record["support"]["estimated"] is False
+    assert record["support"]["tilt_deg"] == pytest.approx(0.0)
+    # The flag wins over the file.
+    assert main(["detect", str(frame), "--config", str(config), "--workspace",
+                 "330,0,639,0,639,479,330,479"]) == 0
+    assert label_at(scene.labels, _rect(json.loads(capsys.readouterr().out))) == 2
+
+
+def _rect(record):
+    from skelgrasp.types import GraspRect
+
+    g = record["grasp"]
+    return GraspRect(tuple(g["center_px"]), g["angle_rad"], g["length_px"], g["width_px"])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--workspace", "1,2,3"], "even count"),
+    (["--workspace", "box:1,2"], "box"),
+    (["--support-plane", "1,2"], "4 numbers"),
+    (["--support-plane", "0,0,0,1"], "no normal"),
+])
+def test_command_line_cell_errors_are_one_line(argv, message, tmp_path, capsys):
+    scene = box_scene()
+    frame = write_frame(tmp_path / "box", scene.depth, scene.intrinsics)
+    assert main(["detect", str(frame), *argv]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_cell_toml_errors(tmp_path, capsys):
+    scene = box_scene()
+    frame = write_frame(tmp_path / "box", scene.depth, scene.intrinsics)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[workspace]\nplygon_px = [[0, 0]]\n')
+    assert main(["detect", str(frame), "--config", str(bad)]) == 2
+    assert "unknown [workspace] key(s) plygon_px" in capsys.readouterr().err
+    bad.write_text('[support]\nplane = [0, 0, 1]\n')
+    assert main(["detect", str(frame), "--config", str(bad)]) == 2
+    assert "4 numbers" in capsys.readouterr().err

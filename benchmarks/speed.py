@@ -1,11 +1,41 @@
-"""Speed of the detector per pipeline step, against a full-resolution k-d tree reference.
+"""Speed of the detector per pipeline step, on rendered, real and 1280 x 720 frames.
 
-Runs every strategy single-threaded on 640 x 480 frames (the embedded samples by default),
-reports the median over repeated runs per step, the peak memory, and, in the same run,
-the paper's straightforward implementation: a k-d tree radius search on the full-resolution
-cloud, whose grasp the fast one is compared with. Writes ``benchmarks/results/speed.json``.
+Runs every strategy single-threaded (OpenMP, BLAS and OpenCV limited to one thread) and
+reports, per frame, the median over repeated runs of every step, the p90 of the total, and
+the peak memory. The target is a median total of at most 10 ms per frame on one core; a
+summary gives the median of the per-frame median totals over all frames, over the real
+frames and over the 1280 x 720 frames, and the largest per-frame median. Writes
+``benchmarks/results/speed.json`` and prints a Markdown table.
 
-    OMP_NUM_THREADS=1 python benchmarks/speed.py [FRAME_DIR ...] [--runs 30]
+The default frames, each identified by its name:
+
+* ``clutter``, ``isolated``, ``nonconvex``: the three rendered 640 x 480 samples shipped in
+  the package (``src/skelgrasp/data/samples``, Kinect-like noise).
+* ``arc-bin/...`` and ``pcl/...``: every real frame of ``tests/data/real`` (see its README).
+  ``arc-bin/input-K`` and ``arc-bin/background-K`` are RealSense SR300 depth PNGs (depth
+  scale 10000) with a 3 x 3 camera matrix; ``pcl/*.depth.png`` come with an
+  ``.intrinsics.json`` that holds their depth scale; ``pcl/milk_cartoon_all_small_clorox`` is
+  an organised PCD, read only where ``pypcd4`` is installed (``skelgrasp[clouds]``), and
+  otherwise left out (the JSON names it under ``skipped``).
+* ``hd-rendered-clutter``: 1280 x 720, the objects of the test renderer's clutter pile
+  ``clutter_scene(0)`` (``tests/helpers/render.py``) ray-cast for a RealSense D435-like camera
+  (fx = fy = 920, cx = 639.5, cy = 359.5) over the table at 0.8 m, with the renderer's
+  Kinect-like noise (``add_noise``, seed 0).
+* ``hd-arc-bin-input-1``: 1280 x 720, the real ``arc-bin/input-1`` cropped to 640 x 360 around
+  its centre and upsampled 2x with nearest neighbour; fx and fy doubled, cx and cy shifted by
+  the crop and then mapped as ``(c + 0.5) * 2 - 0.5``.
+
+Every frame also runs the same steps with the paper's k-d tree on the same grid
+(``kdtree_same_grid``, which must give the same grasp). The paper's straightforward
+implementation, a k-d tree radius search on the full-resolution cloud, takes about half a
+minute per 640 x 480 frame: it runs only on the embedded samples (and on frame folders of at
+most 640 x 480 named on the command line), never with ``--reference-runs 0``.
+
+    OMP_NUM_THREADS=1 python benchmarks/speed.py [FRAME ...] [--runs 30] [--reference-runs 1]
+                                                 [--out FILE.json] [--list]
+
+A FRAME is a frame folder (``depth.png`` + ``intrinsics.json``, as for ``skelgrasp detect``)
+or the name of a default frame; without any, all default frames run.
 """
 
 from __future__ import annotations
@@ -13,16 +43,21 @@ from __future__ import annotations
 import os
 
 # Single-threaded before NumPy and OpenCV load: the figures are per core.
-for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_name, "1")
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+              "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "BLIS_NUM_THREADS"):
+    os.environ[_name] = "1"
 
 import argparse  # noqa: E402
+import gc  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
@@ -32,13 +67,149 @@ from tqdm import tqdm  # noqa: E402
 from skelgrasp import DetectorConfig, GraspDetector  # noqa: E402
 from skelgrasp.cli import sample_frames  # noqa: E402
 from skelgrasp.detector import STEPS  # noqa: E402
-from skelgrasp.io import Frame, read_frame  # noqa: E402
+from skelgrasp.io import Frame, read_frame, read_frame_files  # noqa: E402
 from skelgrasp.steps.rectangles import fold_angle  # noqa: E402
 from skelgrasp.strategies import STRATEGIES  # noqa: E402
-from skelgrasp.types import Detection  # noqa: E402
+from skelgrasp.types import CameraIntrinsics, Detection  # noqa: E402
 
 cv2.setNumThreads(1)
+ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).parent / "results" / "speed.json"
+REAL = ROOT / "tests" / "data" / "real"
+TESTS = ROOT / "tests"
+TARGET_MS = 10.0
+"""The target: a median total of at most this per frame, on one core."""
+REFERENCE_MAX_PIXELS = 640 * 480
+"""Largest frame the full-resolution k-d tree reference runs on (about 30 s at this size)."""
+HD = CameraIntrinsics(width=1280, height=720, fx=920.0, fy=920.0, cx=639.5, cy=359.5)
+"""A RealSense D435-like depth camera at 1280 x 720."""
+GROUPS = {"sample": "embedded samples", "real": "real frames", "hd": "1280 x 720 frames",
+          "folder": "frame folders"}
+
+
+@dataclass(frozen=True)
+class BenchFrame:
+    """A frame to time: its name, its group (see :data:`GROUPS`), and what it is."""
+
+    name: str
+    group: str
+    about: str
+    load: Callable[[], Frame]
+
+
+# --------------------------------------------------------------------------- frames
+
+
+def _arc_bin(stem: str) -> Frame:
+    camera = stem.rsplit("-", 1)[1]
+    return read_frame_files(REAL / "arc-bin" / f"{stem}.depth.png",
+                            REAL / "arc-bin" / f"camera-{camera}.intrinsics.txt",
+                            depth_scale=10000, source=f"arc-bin/{stem}")
+
+
+def _pcl_png(stem: str) -> Frame:
+    return read_frame_files(REAL / "pcl" / f"{stem}.depth.png",
+                            REAL / "pcl" / f"{stem}.intrinsics.json", source=f"pcl/{stem}")
+
+
+def _pcd(path: Path) -> Frame:
+    from skelgrasp.io import frame_from_cloud
+
+    return frame_from_cloud(path)
+
+
+def _hd_rendered_clutter() -> Frame:
+    if str(TESTS) not in sys.path:
+        sys.path.insert(0, str(TESTS))
+    from helpers.render import add_noise, clutter_scene, render
+
+    scene = add_noise(render(clutter_scene(0).objects, HD, table_z=0.8), seed=0)
+    return Frame(depth_m=scene.depth.astype(np.float32), intrinsics=HD, rgb=None,
+                 source="hd-rendered-clutter")
+
+
+def _hd_arc_bin_input_1() -> Frame:
+    frame = _arc_bin("input-1")
+    c = frame.intrinsics
+    h, w = 360, 640
+    top, left = (c.height - h) // 2, (c.width - w) // 2
+    crop = frame.depth_m[top:top + h, left:left + w]
+    depth = np.repeat(np.repeat(crop, 2, axis=0), 2, axis=1)
+    intrinsics = CameraIntrinsics(width=2 * w, height=2 * h, fx=2 * c.fx, fy=2 * c.fy,
+                                  cx=(c.cx - left + 0.5) * 2 - 0.5,
+                                  cy=(c.cy - top + 0.5) * 2 - 0.5)
+    return Frame(depth_m=np.ascontiguousarray(depth), intrinsics=intrinsics, rgb=None,
+                 source="hd-arc-bin-input-1")
+
+
+def _has_pypcd4() -> bool:
+    try:
+        import pypcd4  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def default_frames() -> tuple[list[BenchFrame], dict[str, str]]:
+    """The default frame set, and the frames left out with why."""
+    frames = [BenchFrame(p.name, "sample", "rendered 640 x 480 sample (embedded)",
+                         lambda p=p: read_frame(p)) for p in sample_frames()]
+    skipped: dict[str, str] = {}
+    for png in sorted((REAL / "arc-bin").glob("*.depth.png")):
+        stem = png.name.removesuffix(".depth.png")
+        frames.append(BenchFrame(f"arc-bin/{stem}", "real", "RealSense SR300, tote",
+                                 lambda s=stem: _arc_bin(s)))
+    for png in sorted((REAL / "pcl").glob("*.depth.png")):
+        stem = png.name.removesuffix(".depth.png")
+        frames.append(BenchFrame(f"pcl/{stem}", "real", "PCL test data, depth PNG",
+                                 lambda s=stem: _pcl_png(s)))
+    for pcd in sorted((REAL / "pcl").glob("*.pcd")):
+        name = f"pcl/{pcd.stem}"
+        if not _has_pypcd4():
+            skipped[name] = "pypcd4 not installed (pip install 'skelgrasp[clouds]')"
+            continue
+        frames.append(BenchFrame(name, "real", "PCL test data, organised PCD",
+                                 lambda p=pcd: _pcd(p)))
+    if not REAL.is_dir():
+        skipped["real frames"] = f"{REAL} not found"
+    if (TESTS / "helpers" / "render.py").is_file():
+        frames.append(BenchFrame(
+            "hd-rendered-clutter", "hd",
+            "clutter_scene(0) re-rendered at 1280 x 720, fx = fy = 920, table at 0.8 m, noise",
+            _hd_rendered_clutter))
+    else:
+        skipped["hd-rendered-clutter"] = "tests/helpers/render.py not found"
+    if (REAL / "arc-bin" / "input-1.depth.png").is_file():
+        frames.append(BenchFrame(
+            "hd-arc-bin-input-1", "hd",
+            "arc-bin/input-1, centre 640 x 360 upsampled 2x (nearest) to 1280 x 720",
+            _hd_arc_bin_input_1))
+    else:
+        skipped["hd-arc-bin-input-1"] = "arc-bin/input-1 not found"
+    return frames, skipped
+
+
+def chosen_frames(args: list[str]) -> tuple[list[BenchFrame], dict[str, str]]:
+    """The default frames, or those named: frame folders or names of default frames."""
+    defaults, skipped = default_frames()
+    if not args:
+        return defaults, skipped
+    by_name = {f.name: f for f in defaults}
+    chosen = []
+    for arg in args:
+        path = Path(arg)
+        if path.is_dir():
+            chosen.append(BenchFrame(path.name, "folder", f"frame folder {path}",
+                                     lambda p=path: read_frame(p)))
+        elif arg in by_name:
+            chosen.append(by_name[arg])
+        else:
+            reason = skipped.get(arg, "neither a frame folder nor a default frame's name")
+            raise SystemExit(f"speed.py: {arg}: {reason} (see --list)")
+    return chosen, {}
+
+
+# --------------------------------------------------------------------------- timing
 
 
 def machine() -> dict[str, object]:
@@ -53,7 +224,34 @@ def machine() -> dict[str, object]:
         pass
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "opencv": cv2.__version__,
-            "threads": os.environ.get("OMP_NUM_THREADS"), "platform": platform.platform()}
+            "threads": os.environ.get("OMP_NUM_THREADS"), "opencv_threads": cv2.getNumThreads(),
+            "platform": platform.platform(), "load_avg_1min_start": _load()}
+
+
+def _load() -> float | None:
+    """The 1-minute load average: other processes on the cores inflate the figures."""
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
+
+
+def _reset_peak_rss() -> bool:
+    """Start the peak resident memory afresh (Linux), so that loading and rendering the
+    frames does not count; whether it could."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_rss_mb(reset: bool) -> float:
+    if reset:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3
@@ -65,7 +263,7 @@ def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3
     for _ in range(runs):
         detection = detector.detect(frame.depth_m)
         timings.append(detection.timings_ms)
-    medians = {k: statistics.median(t[k] for t in timings) for k in (*STEPS, "total")}
+    medians = {k: statistics.median(t.get(k, 0.0) for t in timings) for k in (*STEPS, "total")}
     totals = sorted(t["total"] for t in timings)
     return detection, medians, totals[min(len(totals) - 1, math.ceil(0.9 * len(totals)) - 1)]
 
@@ -92,83 +290,179 @@ def compare(fast: Detection, reference: Detection) -> dict[str, object]:
     }
 
 
-def run(frames: list[Path], runs: int, reference_runs: int) -> dict[str, object]:
-    results: dict[str, object] = {"machine": machine(), "runs": runs, "frames": {}}
-    loaded = [read_frame(p) for p in frames]
-    work = len(loaded) * (len(STRATEGIES) + 1 + (1 if reference_runs else 0))
+def wants_reference(frame: BenchFrame, loaded: Frame) -> bool:
+    """The full-resolution reference: the samples, and small frame folders named."""
+    c = loaded.intrinsics
+    return frame.group == "sample" or (
+        frame.group == "folder" and c.width * c.height <= REFERENCE_MAX_PIXELS)
+
+
+def run(frames: list[BenchFrame], runs: int, reference_runs: int,
+        skipped: dict[str, str] | None = None) -> dict[str, object]:
+    results: dict[str, object] = {"machine": machine(), "runs": runs, "target_ms": TARGET_MS,
+                                  "frames": {}, "skipped": dict(skipped or {})}
+    loaded = [f.load() for f in frames]
+    gc.collect()
+    reset = _reset_peak_rss()
+    referenced = [reference_runs > 0 and wants_reference(f, frame)
+                  for f, frame in zip(frames, loaded, strict=True)]
+    work = len(loaded) * (len(STRATEGIES) + 1) + sum(referenced)
     bar = tqdm(total=work, desc="speed", unit="step")
     fast: dict[str, Detection] = {}
-    for path, frame in zip(frames, loaded, strict=True):
-        entry: dict[str, object] = {"size": [frame.intrinsics.width, frame.intrinsics.height]}
+    for bench, frame in zip(frames, loaded, strict=True):
+        bar.set_postfix_str(bench.name)
+        entry: dict[str, object] = {
+            "group": bench.group, "about": bench.about,
+            "size": [frame.intrinsics.width, frame.intrinsics.height],
+            "valid_depth_fraction": float(np.mean(frame.depth_m > 0))}
         for name in STRATEGIES:
             detection, medians, p90 = timed(GraspDetector(frame.intrinsics, strategy=name),
                                             frame, runs)
             entry[name] = {"median_ms": medians, "p90_total_ms": p90,
                            "grasp": grasp_summary(detection), "reason": detection.reason}
             if name == "skeleton":
-                fast[path.name] = detection
+                fast[bench.name] = detection
             bar.update()
         # The same steps with the paper's k-d tree on the same grid: identical by design.
         kdtree = GraspDetector(frame.intrinsics, config=DetectorConfig(neighbour_search="kdtree"))
         detection, medians, _ = timed(kdtree, frame, max(3, runs // 10), warmup=1)
-        entry["kdtree_same_grid"] = {"median_ms": medians, **compare(fast[path.name], detection)}
+        entry["kdtree_same_grid"] = {"median_ms": medians, **compare(fast[bench.name], detection)}
         bar.update()
-        results["frames"][path.name] = entry
+        results["frames"][bench.name] = entry
     # Before the reference runs, which need far more memory than the detector itself.
-    results["peak_rss_mb_fast"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    for path, frame in zip(frames, loaded, strict=True) if reference_runs else ():
-        entry = results["frames"][path.name]
+    results["peak_rss_mb_fast"] = _peak_rss_mb(reset)
+    results["peak_rss_excludes_loading"] = reset
+    for bench, frame, ref in zip(frames, loaded, referenced, strict=True):
+        if not ref:
+            continue
+        bar.set_postfix_str(f"{bench.name} (reference)")
+        entry = results["frames"][bench.name]
         full = GraspDetector(frame.intrinsics, config=DetectorConfig(
             stride_px=1, neighbour_search="kdtree"))
         detection, medians, _ = timed(full, frame, reference_runs, warmup=0)
         entry["reference_full_kdtree"] = {
             "median_ms": medians, "grasp": grasp_summary(detection),
             "speedup": medians["total"] / entry["skeleton"]["median_ms"]["total"],
-            **compare(fast[path.name], detection)}
+            **compare(fast[bench.name], detection)}
         bar.update()
     bar.close()
+    results["machine"]["load_avg_1min_end"] = _load()
+    results["summary"] = summary(results)
     return results
+
+
+def summary(results: dict[str, object]) -> dict[str, object]:
+    """Medians of the per-frame median totals (skeleton strategy) over groups of frames."""
+    frames = results["frames"]
+    totals = {name: e["skeleton"]["median_ms"]["total"] for name, e in frames.items()}
+    groups = {
+        "all": list(totals),
+        "real": [n for n, e in frames.items() if e["group"] == "real"],
+        "hd_1280x720": [n for n, e in frames.items() if e["size"] == [1280, 720]],
+    }
+    worst = max(totals, key=totals.get) if totals else None
+    return {
+        "target_ms": TARGET_MS,
+        "median_of_median_totals_ms": {
+            g: statistics.median(totals[n] for n in names) if names else None
+            for g, names in groups.items()},
+        "frames": {g: len(names) for g, names in groups.items()},
+        "max_median_total_ms": totals[worst] if worst else None,
+        "max_median_total_frame": worst,
+        "frames_within_target": sum(t <= TARGET_MS for t in totals.values()),
+        "all_within_target": bool(totals) and all(t <= TARGET_MS for t in totals.values()),
+    }
+
+
+# --------------------------------------------------------------------------- report
 
 
 def table(results: dict[str, object]) -> str:
     """A Markdown table of the per-step medians of the skeleton strategy, and the rest."""
-    header = ["frame", *STEPS, "total", "p90", "centroid", "major_axis", "k-d tree (full res)",
-              "speed-up", "grasp vs reference"]
+    header = ["frame", "size", *STEPS, "total", "p90", "centroid", "major_axis",
+              "k-d tree same grid", "k-d tree (full res)", "speed-up", "grasp vs reference"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, entry in results["frames"].items():
         fast = entry["skeleton"]["median_ms"]
+        same = entry["kdtree_same_grid"]
         ref = entry.get("reference_full_kdtree")
-        delta = "n/a"
+        delta = "-"
         if ref and ref["both_found"]:
             delta = f"{ref['centre_px']:.1f} px, {ref['angle_deg']:.1f} deg"
         elif ref:
-            delta = "one found none"
-        row = [name, *(f"{fast[s]:.2f}" for s in STEPS), f"**{fast['total']:.2f}**",
+            delta = "same (none)" if ref["same"] else "one found none"
+        row = [name, "x".join(map(str, entry["size"])),
+               *(f"{fast.get(s, 0.0):.2f}" for s in STEPS), f"**{fast['total']:.2f}**",
                f"{entry['skeleton']['p90_total_ms']:.2f}",
                f"{entry['centroid']['median_ms']['total']:.2f}",
                f"{entry['major_axis']['median_ms']['total']:.2f}",
+               f"{same['median_ms']['total']:.1f} ({'same' if same['same'] else 'DIFFERS'})",
                f"{ref['median_ms']['total']:.0f}" if ref else "-",
                f"{ref['speedup']:.0f}x" if ref else "-", delta]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
 
+def summary_lines(results: dict[str, object]) -> list[str]:
+    s = results["summary"]
+
+    def fig(group: str) -> str:
+        value = s["median_of_median_totals_ms"][group]
+        n = s["frames"][group]
+        return f"{value:.2f} ms ({n} frames)" if value is not None else "n/a (0 frames)"
+
+    lines = [
+        f"median of the per-frame median totals: all {fig('all')}, real {fig('real')}, "
+        f"1280x720 {fig('hd_1280x720')}",
+        f"max per-frame median total: {s['max_median_total_ms']:.2f} ms "
+        f"({s['max_median_total_frame']}); target <= {TARGET_MS:.0f} ms per frame on one "
+        f"core: met on {s['frames_within_target']} of {s['frames']['all']} frames",
+    ]
+    for name, why in results.get("skipped", {}).items():
+        lines.append(f"left out: {name}: {why}")
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("frames", nargs="*", type=Path, help="frame folders (default: samples)")
+    parser.add_argument("frames", nargs="*", metavar="FRAME",
+                        help="frame folders or default frames' names (default: all default "
+                             "frames, see --list)")
     parser.add_argument("--runs", type=int, default=30, help="timed runs per frame (>= 20)")
     parser.add_argument("--reference-runs", type=int, default=1,
-                        help="runs of the full-resolution k-d tree reference (0: skip)")
+                        help="runs of the full-resolution k-d tree reference, on the embedded "
+                             "samples only (0: skip)")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--list", action="store_true", help="list the default frames and exit")
     args = parser.parse_args()
+    if args.runs < 1:
+        parser.error(f"--runs must be at least 1, got {args.runs}")
+    frames, skipped = chosen_frames(args.frames)
+    if args.list:
+        for f in frames:
+            print(f"{f.name}\t{f.group}\t{f.about}")
+        for name, why in skipped.items():
+            print(f"{name}\tleft out\t{why}")
+        return
     started = time.time()
-    results = run(args.frames or sample_frames(), args.runs, args.reference_runs)
+    results = run(frames, args.runs, args.reference_runs, skipped)
     results["wall_s"] = time.time() - started
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
     print(table(results))
-    print(f"\npeak RSS (fast detector): {results['peak_rss_mb_fast']:.0f} MB; "
-          f"machine: {results['machine']['cpu']}, {results['machine']['threads']} thread(s)")
+    print()
+    for line in summary_lines(results):
+        print(line)
+    rss = "excluding" if results["peak_rss_excludes_loading"] else "including"
+    print(f"peak RSS (fast detector, {rss} loading the frames): "
+          f"{results['peak_rss_mb_fast']:.0f} MB; machine: {results['machine']['cpu']}, "
+          f"{results['machine']['threads']} thread(s), {results['machine']['cores']} cores")
+    m = results["machine"]
+    if m["load_avg_1min_start"] is not None:
+        busy = max(m["load_avg_1min_start"], m["load_avg_1min_end"] or 0) > (m["cores"] or 1)
+        print(f"load average (1 min) at start and end: {m['load_avg_1min_start']:.2f}, "
+              f"{m['load_avg_1min_end']:.2f}" + (" (busier than the cores: the figures are "
+                                                 "inflated)" if busy else ""))
     print(f"written to {args.out}")
 
 

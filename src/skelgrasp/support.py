@@ -15,14 +15,22 @@ from skelgrasp.types import SupportPlane
 SEED = 0
 """The hypotheses' seed: the same frame always gives the same plane."""
 
+BATCH = 25
+"""Hypotheses scored at once."""
+
+CONFIDENCE = 0.999
+"""Stop when a better plane than the best so far is this unlikely to be missed."""
+
 
 
 def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
                 max_points: int = 1000) -> tuple[SupportPlane, np.ndarray] | None:
     """The support plane of ``(n, 3)`` camera-frame points (metres, finite), or None.
 
-    Each of ``iterations`` hypotheses is the plane through 3 random points (oriented toward
-    the camera); the one with the most inliers (within ``tolerance_m``) wins. (Points seen
+    Each of at most ``iterations`` hypotheses is the plane through 3 random points (oriented
+    toward the camera); the one with the most inliers (within ``tolerance_m``) wins, and the
+    search stops early when its inlier share makes a better one unlikely
+    (:data:`CONFIDENCE`). (Points seen
     *below* a plane do not count against it: beyond a table's edge the room's floor is.)
     The best hypothesis is refined by a total least-squares fit to its inliers, twice.
     Scored on at most ``max_points`` points taken evenly, so the cost does not grow with
@@ -36,25 +44,38 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
         return None
     step = max(1, len(points) // max_points)
     sample = points[::step]
+    s32 = sample.astype(np.float32)
     rng = np.random.default_rng(SEED)
     triples = rng.integers(0, len(sample), size=(iterations, 3))
-    a, b, c = sample[triples[:, 0]], sample[triples[:, 1]], sample[triples[:, 2]]
-    normals = np.cross(b - a, c - a)
-    norms = np.linalg.norm(normals, axis=1)
-    good = norms > 1e-9
-    if not good.any():
+    best_count, best_plane = 0, None
+    # Hypotheses in batches, stopping once the best one's inlier share w makes a better
+    # one unlikely: P(no all-inlier triple in k tries) = (1 - w^3)^k below CONFIDENCE.
+    for start in range(0, iterations, BATCH):
+        a, b, c = (sample[triples[start:start + BATCH, k]] for k in range(3))
+        normals = np.cross(b - a, c - a)
+        norms = np.linalg.norm(normals, axis=1)
+        good = norms > 1e-9
+        if good.any():
+            normals = normals[good] / norms[good, None]
+            offsets = -np.einsum("ij,ij->i", normals, a[good])
+            # Toward the camera: the camera (the origin) lies on the positive side.
+            flip = np.where(offsets < 0, -1.0, 1.0)
+            normals, offsets = normals * flip[:, None], offsets * flip
+            # Three broadcasts in float32 beat a small matrix product through BLAS here.
+            n32 = normals.astype(np.float32)
+            heights = (s32[:, 0, None] * n32[:, 0] + s32[:, 1, None] * n32[:, 1]
+                       + s32[:, 2, None] * n32[:, 2] + offsets.astype(np.float32))
+            counts = np.count_nonzero(np.abs(heights) <= tolerance_m, axis=0)
+            k = int(np.argmax(counts))
+            if counts[k] > best_count:
+                best_count, best_plane = int(counts[k]), (normals[k], offsets[k])
+        share = best_count / len(sample)
+        tried = start + BATCH
+        if share > 0 and (1 - share ** 3) ** tried < 1 - CONFIDENCE:
+            break
+    if best_plane is None:
         return None
-    normals = normals[good] / norms[good, None]
-    offsets = -np.einsum("ij,ij->i", normals, a[good])
-    # Toward the camera: the camera (the origin) lies on the positive side.
-    flip = np.where(offsets < 0, -1.0, 1.0)
-    normals, offsets = normals * flip[:, None], offsets * flip
-    # Three broadcasts in float32 beat a small matrix product through BLAS here.
-    s32, n32 = sample.astype(np.float32), normals.astype(np.float32)
-    heights = (s32[:, 0, None] * n32[:, 0] + s32[:, 1, None] * n32[:, 1]
-               + s32[:, 2, None] * n32[:, 2] + offsets.astype(np.float32))
-    best = int(np.argmax(np.count_nonzero(np.abs(heights) <= tolerance_m, axis=0)))
-    normal, offset = normals[best], offsets[best]
+    normal, offset = best_plane
     # The refinement needs far fewer points than the frame holds.
     fit = points[:: max(1, len(points) // (8 * max_points))]
     for _ in range(2):

@@ -306,13 +306,12 @@ def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, ce
     if radius > 0:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
         raster = cv2.erode(raster, kernel, borderValue=0)
-    # The raster's one-cell frame is empty: points beyond it (or NaN) are clipped onto it.
+    # One lookup per point in C; beyond the raster (and NaN) is outside.
     scale = np.float32(1.0 / cell_m)
-    i = np.nan_to_num((x - np.float32(low[0])) * scale + 1.5, nan=0.0)
-    j = np.nan_to_num((y - np.float32(low[1])) * scale + 1.5, nan=0.0)
-    i = np.clip(i, 0, size[0] + 1).astype(np.intp)
-    j = np.clip(j, 0, size[1] + 1).astype(np.intp)
-    return raster[j, i].astype(bool)
+    i = (x - np.float32(low[0])) * scale + np.float32(1.0)
+    j = (y - np.float32(low[1])) * scale + np.float32(1.0)
+    return cv2.remap(raster, i, j, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
+                     borderValue=0).astype(bool)
 
 
 def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:

@@ -141,28 +141,30 @@ class GraspDetector:
         focal_px = 0.5 * (camera.fx + camera.fy)
         with clock.step("cloud"):
             points, pixels = organised_cloud(depth, camera, cfg.stride_px)
+        near_object = None
+        if view is not None:
+            # Walks start and run only beside objects in the workspace: a wall's rim, an
+            # arm or the table's far edge never starts a walk, so boundary points there
+            # are not even scored. The boundary band lies within about r_s of an
+            # object's rim.
+            reach = 2 * math.ceil(cfg.radius_m / view.resolution_m) + 1
+            near_object = cv2.dilate(view.objects.view(np.uint8), np.ones((reach, reach),
+                                                                           np.uint8))
+            near_object = near_object[::cfg.stride_px, ::cfg.stride_px].astype(bool)
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
                 points, pixels, camera.shape, focal_px, cfg.stride_px,
-                cfg.radius_m, cfg.threshold, cfg.min_neighbors,
-                cfg.neighbour_search)
+                radius_m=cfg.radius_m, threshold=cfg.threshold,
+                min_neighbors=cfg.min_neighbors, search=cfg.neighbour_search,
+                within=near_object)
         boundary_xyz = points[is_boundary]
         boundary_px = pixels[is_boundary]
         if len(boundary_xyz) == 0:
-            return None, (), boundary_px, "no boundary points"
+            return None, (), boundary_px, ("no boundary points" if view is None
+                                           else "nothing in the workspace")
         with clock.step("contour"):
             neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
         available = np.ones(len(boundary_xyz), dtype=bool)
-        if view is not None:
-            # Walks start and run only beside objects in the workspace: a wall's rim, an
-            # arm or the table's far edge never starts a walk. The boundary band lies
-            # within about r_s of an object's rim.
-            reach = 2 * math.ceil(cfg.radius_m / view.resolution_m) + 1
-            near_object = cv2.dilate(view.objects.astype(np.uint8), np.ones((reach, reach),
-                                                                             np.uint8))
-            available &= near_object[boundary_px[:, 1], boundary_px[:, 0]].astype(bool)
-            if not available.any():
-                return None, (), boundary_px, "nothing in the workspace"
         objects: list[ObjectRegion] = []
         grasp: Grasp | None = None
         while len(objects) < cfg.max_objects and available.any() and grasp is None:

@@ -149,10 +149,9 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     # The default workspace: the support's convex hull, shrunk by the margin.
     hull = None
     if workspace is None:
-        part = _support_part(on_support)
         # A few thousand points outline the support as well as all of them.
-        step = max(1, int(math.sqrt(part.sum() / 3000)))
-        sub = part[::step, ::step]
+        step = max(1, int(math.sqrt(on_support.sum() / 3000)))
+        sub = _support_part(on_support[::step, ::step])
         xy = np.stack([lx[::step, ::step][sub], ly[::step, ::step][sub]], axis=1)
         if len(xy) < 3:
             return "no support plane found"

@@ -167,21 +167,26 @@ def boundary_score_kdtree(points: np.ndarray, radius_m: float = 0.02,
 def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
                     focal_px: float, stride: int, radius_m: float = 0.02,
                     threshold: float = 0.35, min_neighbors: int = 5,
-                    search: Literal["grid", "kdtree"] = "grid"
+                    search: Literal["grid", "kdtree"] = "grid", *,
+                    within: np.ndarray | None = None
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Boundary points of an organised cloud: s(p) > t_h (paper eq. 4 and Parameters i).
 
     ``points``/``pixels`` come from :func:`skelgrasp.cloud.organised_cloud` with grid step
     ``stride`` pixels; ``focal_px`` is the camera's focal length. ``search`` picks the
     neighbour search: ``grid`` (each point's image window of :func:`window_cells`, scoring
-    only the points near a depth step) or ``kdtree`` (the paper's). Returns the score
-    (``h x w`` float) and the boundary mask (``h x w`` bool).
+    only the points near a depth step) or ``kdtree`` (the paper's). ``within`` (``h x w``
+    bool) limits the boundary points to those it marks; the others are not scored (their
+    neighbours still count). Returns the score (``h x w`` float) and the boundary mask
+    (``h x w`` bool).
     """
     z = points[..., 2]
     if not np.isfinite(z).any():
         empty = np.zeros(z.shape)
         return empty, empty.astype(bool)
     inside = judged(points, pixels, image_shape, radius_m, focal_px)
+    if within is not None:
+        inside &= within
     if search == "kdtree":
         score = boundary_score_kdtree(points, radius_m, min_neighbors)
     else:

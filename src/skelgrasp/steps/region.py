@@ -75,17 +75,39 @@ def smooth(mask: np.ndarray, radius_px: int) -> np.ndarray:
         return mask
     size = 2 * radius_px + 1
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    return cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
+    # Only the mask's box (and the disc around it) can change: a sliver of a large image.
+    box = _box(mask, radius_px + 1)
+    if box is None:
+        return mask
+    out = np.zeros(mask.shape, dtype=bool)
+    out[box] = cv2.morphologyEx(mask[box].astype(np.uint8), cv2.MORPH_OPEN,
+                                kernel).astype(bool)
+    return out
+
+
+def _box(mask: np.ndarray, pad: int) -> tuple[slice, slice] | None:
+    """The mask's bounding box grown by ``pad`` pixels (clipped), None for an empty mask."""
+    x, y, w, h = cv2.boundingRect(mask.view(np.uint8) if mask.dtype == bool
+                                  else mask.astype(np.uint8))
+    if w == 0:
+        return None
+    return (slice(max(y - pad, 0), min(y + h + pad, mask.shape[0])),
+            slice(max(x - pad, 0), min(x + w + pad, mask.shape[1])))
 
 
 def largest_part(mask: np.ndarray) -> np.ndarray:
     """The largest 8-connected component of the mask (ties: the lowest label)."""
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8),
+    box = _box(mask, 0)
+    if box is None:
+        return mask
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask[box].astype(np.uint8),
                                                                connectivity=8)
     if count <= 2:
         return mask
     keep = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    return labels == keep
+    out = np.zeros(mask.shape, dtype=bool)
+    out[box] = labels == keep
+    return out
 
 
 def holes(mask: np.ndarray, depth: np.ndarray, floor_m: float) -> np.ndarray:

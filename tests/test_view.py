@@ -87,19 +87,40 @@ def test_tilted_camera_grasps_as_from_above(name, tilt_deg):
 
 
 @pytest.mark.parametrize("seed", [1, 2])
-def test_tilted_noisy_box_same_grasp_as_straight_down(seed):
-    # Same place on the table within 1.5 cm; the closing direction may differ (any within
-    # about 50 degrees of the short side fits this 12 x 6 cm box), so the tilted grasp is
-    # judged on the truth instead.
+def test_tilted_noisy_box_grasp_holds_as_from_above(seed):
+    # With noise, from 30 degrees. The box's shadow is no place for a finger (something
+    # could hide in it), so the grasp may move along the box from where the camera straight
+    # above puts it; both must hold on the truth, on the box.
     scene = box_scene()
     above = GraspDetector(scene.intrinsics).detect(add_noise(scene, seed).depth).grasp
     rotation, centre = tilted_camera(math.radians(30))
     tilted = add_noise(render_posed(scene.objects, rotation, centre), seed)
     grasp = GraspDetector(tilted.intrinsics).detect(tilted.depth).grasp
-    p_above = np.asarray(above.pose.position_m)
-    p_tilted = rotation @ np.asarray(grasp.pose.position_m) + centre
-    assert np.linalg.norm(p_tilted[:2] - p_above[:2]) < 0.015
+    assert label_at(tilted.labels, grasp.rect) == 1
+    assert_valid_on_truth(scene, above.rect, 1)
     assert_valid_on_truth(scene, seen_from_above(grasp, rotation, centre, scene), 1)
+
+
+def test_shadows_open_or_crowded():
+    # Seen from 45 degrees (the camera on the +y side), a 10 cm box casts its shadow toward
+    # -y. Onto open table, the shadow is table; between the box and a neighbour, it may hide
+    # anything up to the line of sight: a ramp from the box's top down.
+    rotation, centre = tilted_camera(math.radians(45))
+    tall = Box(x=0.0, y=0.02, lx=0.06, ly=0.05, h=0.10)
+    alone = render_posed([tall], rotation, centre)
+    view = GraspDetector(alone.intrinsics).detect(alone.depth).view
+    assert view.filled.sum() * view.resolution_m ** 2 > 0.002
+    assert float(view.height_m[view.filled & ~_near(view.objects)].max()) < 0.01
+    behind = Box(x=0.0, y=-0.10, lx=0.06, ly=0.05, h=0.04)
+    crowded = render_posed([tall, behind], rotation, centre)
+    view = GraspDetector(crowded.intrinsics).detect(crowded.depth).view
+    ramp = view.filled & (view.height_m > 0.02) & (view.height_m < 0.09)
+    assert ramp.sum() * view.resolution_m ** 2 > 0.001
+    assert float(view.height_m[view.filled].max()) <= 0.10 + 0.011
+
+
+def _near(mask, cells=3):
+    return cv2.dilate(mask.view(np.uint8), np.ones((2 * cells + 1,) * 2, np.uint8)).astype(bool)
 
 
 @pytest.mark.parametrize("name", sorted(SCENES))

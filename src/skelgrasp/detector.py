@@ -15,12 +15,14 @@ from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.steps.boundary import boundary_points
+from skelgrasp.steps.clearance import box_max
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, rectangle_size_px
 from skelgrasp.steps.region import largest_part, object_region, smooth
 from skelgrasp.steps.selection import (
     VERDICTS,
+    Judgement,
     judge_rectangles,
     object_zone,
     rank_by_distance,
@@ -280,11 +282,37 @@ class GraspDetector:
         with clock.step("selection"):
             margin = metres_to_pixels(cfg.mask_margin_m, object_depth, camera)
             zone = object_zone(mask, math.ceil(margin))
-            judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
-                                         depth_threshold_m=self._finger_depth(object_depth,
-                                                                              view),
-                                         min_finger_valid=cfg.min_finger_valid,
-                                         sample_step_px=cfg.sample_step_px)
+            th = self._finger_depth(object_depth, view)
+            px_per_m = metres_to_pixels(1.0, object_depth, camera)
+
+            def judge(angles: np.ndarray) -> tuple[Judgement, np.ndarray]:
+                judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
+                                             depth_threshold_m=th,
+                                             min_finger_valid=cfg.min_finger_valid,
+                                             sample_step_px=cfg.sample_step_px)
+                if view is None:
+                    return judgement, judgement.verdict
+                return judgement, self._clearance(view, centres + offset, angles, judgement,
+                                                  th, px_per_m)
+
+            judgement, verdicts = judge(angles)
+            if view is not None and not (verdicts == VERDICTS.index("valid")).any():
+                # Beyond the paper: when no rectangle across the skeleton fits (a wall or
+                # a shadow beside the object, a palm against a tote's wall), the same
+                # centres at the other orientations, every 30 degrees.
+                turns = [fold_angle(angles + k * math.pi / 6) for k in range(1, 6)]
+                more = [judge(a) for a in turns]
+                centres = np.concatenate([centres] * (1 + len(turns)))
+                angles = np.concatenate([angles, *turns])
+                lengths = np.concatenate([lengths] * (1 + len(turns)))
+                widths = np.concatenate([widths] * (1 + len(turns)))
+                verdicts = np.concatenate([verdicts, *(v for _, v in more)])
+                judgement = Judgement(
+                    verdict=verdicts,
+                    reference_depth_m=np.concatenate(
+                        [judgement.reference_depth_m, *(j.reference_depth_m for j, _ in more)]),
+                    object_width_px=np.concatenate(
+                        [judgement.object_width_px, *(j.object_width_px for j, _ in more)]))
             centres = centres + offset
             centre = (centre[0] + offset[0], centre[1] + offset[1])
             order = rank_by_distance(centres, angles, centre)
@@ -293,7 +321,7 @@ class GraspDetector:
                     rect=GraspRect(center_px=(float(centres[i, 0]), float(centres[i, 1])),
                                    angle_rad=float(angles[i]), length_px=float(lengths[i]),
                                    width_px=float(widths[i])),
-                    verdict=VERDICTS[int(judgement.verdict[i])],
+                    verdict=VERDICTS[int(verdicts[i])],
                     reference_depth_m=float(judgement.reference_depth_m[i]),
                     object_width_px=float(judgement.object_width_px[i]))
                 for i in order)
@@ -305,6 +333,37 @@ class GraspDetector:
         region = ObjectRegion(loop_px=loop_px, mask=full_mask, centroid_px=centre,
                               skeleton=full_skeleton, candidates=candidates, best=best)
         return region, full_zone
+
+    def _clearance(self, view: TopDownView, centres: np.ndarray, angles: np.ndarray,
+                   judgement: Judgement, th: float, px_per_m: float) -> np.ndarray:
+        """Step 4's verdicts with the gripper as it is (:mod:`skelgrasp.steps.clearance`).
+
+        A valid candidate becomes ``finger_collision`` when anything under a pad (outside
+        the opening) stands higher than the fingertips (th below the object's top), and
+        ``palm_collision`` when anything under the palm reaches its underside, a finger's
+        length above the fingertips, less ``finger_clearance_m``.
+        """
+        verdict = judgement.verdict.copy()
+        check = np.flatnonzero(verdict == VERDICTS.index("valid"))
+        if check.size == 0:
+            return verdict
+        g, cfg = self.gripper, self.config
+        top = VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check]
+        tips = top - th
+        half_open = 0.5 * g.max_opening_m * px_per_m
+        step = cfg.sample_step_px
+        pads = box_max(view.height_m, centres[check], angles[check],
+                       along_px=(half_open, half_open + g.pad_thickness_m * px_per_m),
+                       across_px=0.5 * g.finger_thickness_m * px_per_m, step_px=step,
+                       mirrored=True)
+        palm = box_max(view.height_m, centres[check], angles[check],
+                       along_px=(-0.5 * g.palm_length_m * px_per_m,
+                                 0.5 * g.palm_length_m * px_per_m),
+                       across_px=0.5 * g.palm_width_m * px_per_m, step_px=2 * step)
+        underside = tips + g.finger_length_m - cfg.finger_clearance_m
+        verdict[check[palm > underside]] = VERDICTS.index("palm_collision")
+        verdict[check[pads > tips]] = VERDICTS.index("finger_collision")
+        return verdict
 
     def _finger_depth(self, object_depth_m: float, view: TopDownView | None) -> float:
         """How far below the object's top the fingers must be free (th).

@@ -49,6 +49,7 @@ Verdict = Literal[
     "finger_collision",
     "finger_depth_missing",
     "out_of_image",
+    "palm_collision",
 ]
 """Why a candidate rectangle was accepted or rejected by the final selection (step 4)."""
 
@@ -94,23 +95,36 @@ class GripperSpec:
     """A parallel-jaw gripper seen as the paper's rectangle (Jiang et al. 2011).
 
     ``max_opening_m`` is the rectangle's length (closing direction), ``finger_thickness_m``
-    its breadth. ``finger_length_m`` bounds how deep the fingers reach below the grasp
-    point, ``grip_force_n`` is the closing force limit (used by the simulator).
+    its breadth (each finger's width across the closing axis). ``finger_length_m`` bounds how
+    deep the fingers reach below the grasp point, ``grip_force_n`` is the closing force
+    limit (used by the simulator). Beyond the paper's rectangle: ``pad_thickness_m``, each
+    pad's thickness along the closing axis, outside the opening; the palm, a box
+    ``palm_length_m`` along the closing axis and ``palm_width_m`` across, whose underside is
+    ``finger_length_m`` above the fingertips (the simulator builds its gripper from these).
     """
 
     max_opening_m: float = 0.10
     finger_thickness_m: float = 0.025
     finger_length_m: float = 0.06
     grip_force_n: float = 40.0
+    pad_thickness_m: float = 0.008
+    palm_length_m: float = 0.152
+    palm_width_m: float = 0.07
 
     def __post_init__(self) -> None:
-        for name in ("max_opening_m", "finger_thickness_m", "finger_length_m", "grip_force_n"):
+        for name in ("max_opening_m", "finger_thickness_m", "finger_length_m", "grip_force_n",
+                     "pad_thickness_m", "palm_length_m", "palm_width_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"gripper {name} must be positive, got {getattr(self, name)}")
+        if self.palm_length_m < self.max_opening_m + 2 * self.pad_thickness_m:
+            raise ValueError(f"gripper palm_length_m ({self.palm_length_m}) must hold the open "
+                             f"fingers: at least max_opening_m + 2 pad_thickness_m = "
+                             f"{self.max_opening_m + 2 * self.pad_thickness_m:g}")
 
 
 WSG50 = GripperSpec()
-"""SCHUNK WSG-50: 10 cm maximum opening, 2.5 cm thick fingers (paper, Parameters v)."""
+"""SCHUNK WSG-50: 10 cm maximum opening, 2.5 cm thick fingers (paper, Parameters v); pads
+and palm as the simulator's WSG-50-like gripper has them."""
 
 
 @dataclass(frozen=True)

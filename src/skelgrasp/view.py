@@ -31,6 +31,7 @@ view can offer. Holes outside the support's area stay unknown (NaN).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import cv2
 import numpy as np
@@ -195,7 +196,29 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     cells = _cells(flat, in_space[ok][inside], coarse)
     heights = heights.reshape(coarse)
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
-    heights, filled = _fill(heights, area)
+
+    def hidden(rows: np.ndarray, cols: np.ndarray, levels_m: np.ndarray) -> np.ndarray:
+        """Per render cell and height: whether the camera saw something in front of that
+        point (the point lies in an occlusion shadow), ``(n, levels)`` bool."""
+        fine_u = cols[:, None] * block + (block - 1) / 2
+        fine_v = rows[:, None] * block + (block - 1) / 2
+        height = VIRTUAL_HEIGHT_M - levels_m[None, :]
+        shape = (len(rows), len(levels_m))
+        local_pts = np.stack([np.broadcast_to((fine_u - view_camera.cx) * height / focal, shape),
+                              np.broadcast_to(-(fine_v - view_camera.cy) * height / focal, shape),
+                              np.broadcast_to(levels_m[None, :], shape)], axis=-1)
+        p = local_pts @ pose[:3, :3].T + pose[:3, 3]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            col = np.rint((camera.fx * p[..., 0] / p[..., 2] + camera.cx) / stride)
+            row = np.rint((camera.fy * p[..., 1] / p[..., 2] + camera.cy) / stride)
+        seen_px = (p[..., 2] > 0) & (col >= 0) & (col < z.shape[1]) & (row >= 0) & (
+            row < z.shape[0])
+        measured = np.full(p.shape[:-1], np.nan, dtype=np.float32)
+        measured[seen_px] = z[row[seen_px].astype(np.intp), col[seen_px].astype(np.intp)]
+        with np.errstate(invalid="ignore"):
+            return measured < p[..., 2] - support_tolerance_m
+
+    heights, filled = _fill(heights, area, hidden, step_m=min_object_height_m)
     heights, filled, objects, cells = (_repeat(a, block)
                                        for a in (heights, filled, objects, cells))
     if block > 1:
@@ -375,9 +398,19 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
     return mask.astype(bool)
 
 
-def _fill(heights: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fill sampling gaps with their highest seen neighbour, then shadows and dropouts
-    inside ``area`` with their rim's lowest height (see the module docstring)."""
+def _fill(heights: np.ndarray, area: np.ndarray,
+          hidden: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray], *,
+          step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
+
+    A hole whose rim is support and at most one object is a dropout, or the shadow one
+    object casts onto open support: it takes its rim's lowest height, the support. A hole
+    between several objects may hide anything up to the line of sight: each of its cells
+    is filled with the highest of its heights (every ``step_m`` up to the highest seen) at
+    which the camera's view is blocked (``hidden``), plus a step; behind a pile that is a
+    ramp from the occluder's top down to whatever the camera sees again. Returns the
+    heights and the cells filled either way.
+    """
     seen = heights > _LOW / 2
     count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
                           borderType=cv2.BORDER_CONSTANT)
@@ -386,19 +419,32 @@ def _fill(heights: np.ndarray, area: np.ndarray) -> tuple[np.ndarray, np.ndarray
     seen = seen | gap
     hole = ~seen & area
     filled = gap.copy()
-    if hole.any():
-        count, labels = cv2.connectedComponents(hole.astype(np.uint8), connectivity=4)
-        # Each rim cell takes the label of a hole it touches (the largest label around).
-        near = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8))
-        rim = seen & (near > 0)
-        lowest = np.full(count, np.inf, dtype=np.float32)
-        np.minimum.at(lowest, near[rim].astype(np.int64), out[rim])
-        lowest[0] = np.inf
-        value = lowest[labels]
-        fill = hole & np.isfinite(value)
-        out = np.where(fill, value, out).astype(np.float32)
-        filled |= fill
-    return out, filled
+    if not hole.any():
+        return out, filled
+    count, labels = cv2.connectedComponents(hole.astype(np.uint8), connectivity=4)
+    # Each rim cell takes the label of a hole it touches (the largest label around).
+    near = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int64)
+    rim = seen & (near > 0)
+    lowest = np.full(count, np.inf, dtype=np.float32)
+    np.minimum.at(lowest, near[rim], out[rim])
+    lowest[0] = np.inf
+    # How many distinct objects (raised parts of the surface) each hole's rim touches.
+    _, parts = cv2.connectedComponents((seen & (out > step_m)).view(np.uint8), connectivity=8)
+    pairs = np.unique(np.stack([near[rim], parts[rim]], axis=1), axis=0)
+    pairs = pairs[pairs[:, 1] > 0]
+    crowded = np.bincount(pairs[:, 0], minlength=count) > 1
+    value = lowest[labels]
+    rows, cols = np.nonzero(hole & crowded[labels])
+    if rows.size:
+        top = float(out[seen].max())
+        levels = np.arange(0.0, max(top, 0.0) + step_m, step_m)
+        blocked = hidden(rows, cols, levels)
+        highest = np.where(blocked, levels[None, :] + step_m, 0.0).max(axis=1)
+        shadow = blocked.any(axis=1)
+        value[rows[shadow], cols[shadow]] = np.minimum(highest[shadow], top)
+    fill = hole & np.isfinite(value)
+    out = np.where(fill, value, out).astype(np.float32)
+    return out, filled | fill
 
 
 def _near(mask: np.ndarray) -> np.ndarray:

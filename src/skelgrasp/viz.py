@@ -16,6 +16,7 @@ VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
     "finger_collision": (230, 40, 40),
     "finger_depth_missing": (200, 0, 200),
     "out_of_image": (90, 90, 90),
+    "palm_collision": (160, 30, 30),
 }
 CHOSEN = (0, 230, 255)
 

@@ -107,8 +107,6 @@ class CellLayout:
 
 
 _GRIPPER_MASS_KG = 0.6
-FINGER_PAD_M = 0.008
-"""Finger pad thickness along the closing axis (m): the pads sit outside the opening."""
 _SERVO_KP = 20000.0
 _YAW_KP = 400.0
 _FINGER_KP = 8000.0
@@ -147,7 +145,7 @@ _BASE_XML = """
       <joint name="gy" type="slide" axis="0 1 0" damping="400" armature="1"/>
       <joint name="gz" type="slide" axis="0 0 1" damping="400" armature="1"/>
       <joint name="gyaw" type="hinge" axis="0 0 1" damping="20" armature="0.1"/>
-      <geom name="palm" type="box" pos="0 0 {palm_z}" size="{palm_x} 0.035 0.025"
+      <geom name="palm" type="box" pos="0 0 {palm_z}" size="{palm_x} {palm_y} 0.025"
             mass="{palm_mass}" rgba="0.25 0.25 0.28 1"/>
       <body name="finger_a" gravcomp="1">
         <joint name="finger_a" type="slide" axis="1 0 0" range="0 {half_open}" damping="60"
@@ -395,8 +393,9 @@ def build_world(
         wz=layout.tote_wall_height_m / 2, cam_pos=_floats(layout.camera_position_m),
         # MuJoCo's camera looks along its -z with image y up: x and -y of the OpenCV frame.
         cam_xyaxes=_floats([*R[:, 0], *-R[:, 1]]),
-        palm_z=gripper.finger_length_m + 0.025, palm_x=half_open + 2 * FINGER_PAD_M + 0.01,
-        palm_mass=_GRIPPER_MASS_KG, half_open=half_open, pad=FINGER_PAD_M / 2,
+        palm_z=gripper.finger_length_m + 0.025, palm_x=gripper.palm_length_m / 2,
+        palm_y=gripper.palm_width_m / 2,
+        palm_mass=_GRIPPER_MASS_KG, half_open=half_open, pad=gripper.pad_thickness_m / 2,
         fy=gripper.finger_thickness_m / 2, fz=gripper.finger_length_m / 2,
         kp=_SERVO_KP, yaw_kp=_YAW_KP, finger_kp=_FINGER_KP, force=gripper.grip_force_n,
     )

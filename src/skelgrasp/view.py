@@ -237,8 +237,9 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     cells = cells | (filled & _near(cells))
     inside = _container_inside(objects, int((margin_m / resolution_m) ** 2))
     if inside is not None:
-        # Walls around a floor (a tote standing on the table): the pick area is inside them.
-        radius = max(1, int(round(workspace_margin_m / resolution_m)))
+        # Walls around a floor (a tote standing on the table): the pick area is inside them,
+        # a wall's thickness (up to a margin) and the margin in from their outer face.
+        radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
         cells &= cv2.erode(inside.view(np.uint8), kernel).astype(bool)
         objects &= cells
@@ -252,13 +253,16 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
 
 
 def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
-    """The cells enclosed by a ring of object cells around at least ``min_cells`` of other
-    cells (a tote's walls around its floor), or None when no object encloses that much.
+    """The area within a ring of object cells around at least ``min_cells`` of other cells
+    (a tote's walls around its floor), walls included, or None when no object encloses that
+    much.
 
     A ring that holds less (a roll of tape, a mug seen from above) is an object with a hole.
     """
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(objects.view(np.uint8),
-                                                               connectivity=8)
+    # A thin wall seen through noise has pinholes: close them before looking for a ring.
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
+    closed = cv2.morphologyEx(objects.view(np.uint8), cv2.MORPH_CLOSE, kernel)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8)
     inside = None
     for k in range(1, count):
         x, y, w, h = stats[k, :4]
@@ -273,7 +277,7 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
             continue
         if inside is None:
             inside = np.zeros(objects.shape, dtype=bool)
-        inside[y:y + h, x:x + w] |= enclosed
+        inside[y:y + h, x:x + w] |= whole.astype(bool)
     return inside
 
 

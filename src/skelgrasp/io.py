@@ -25,6 +25,7 @@ the file and the problem.
 
 from __future__ import annotations
 
+import importlib
 import io
 import json
 import math
@@ -472,22 +473,21 @@ def require_cloud_support(paths: list[PathLike] | None = None) -> None:
         _plyfile()
 
 
-def _pypcd4() -> Any:
+def _cloud_library(module: str, what: str) -> Any:
+    """The clouds extra's reader for ``what`` (PCD, PLY), or an InputError saying to install it."""
     try:
-        import pypcd4
+        return importlib.import_module(module)
     except ImportError as exc:
-        raise InputError(f"PCD clouds need the optional clouds extra ({exc}): "
+        raise InputError(f"{what} clouds need the optional clouds extra ({exc}): "
                          f"{CLOUDS_EXTRA_HINT}") from None
-    return pypcd4
+
+
+def _pypcd4() -> Any:
+    return _cloud_library("pypcd4", "PCD")
 
 
 def _plyfile() -> Any:
-    try:
-        import plyfile
-    except ImportError as exc:
-        raise InputError(f"PLY clouds need the optional clouds extra ({exc}): "
-                         f"{CLOUDS_EXTRA_HINT}") from None
-    return plyfile
+    return _cloud_library("plyfile", "PLY")
 
 
 def write_cloud(path: PathLike, points: np.ndarray, *, binary: bool = True,

@@ -52,3 +52,20 @@ def test_missing_file(tmp_path):
 def test_bad_override():
     with pytest.raises(InputError, match="NAME=VALUE"):
         parse_overrides(["radius_m"])
+
+
+def test_presets_paper_and_default(tmp_path):
+    from skelgrasp.config import preset_config
+
+    assert preset_config("paper") == DetectorConfig(view="camera")
+    assert preset_config("default") == DetectorConfig()
+    file = tmp_path / "p.toml"
+    file.write_text('[detector]\npreset = "paper"\nradius_m = 0.03\n')
+    config, _ = load_settings(file)
+    assert config == DetectorConfig(view="camera", radius_m=0.03)
+    # A preset named by the caller (the command line's --preset) wins over the file's.
+    config, _ = load_settings(file, preset="default")
+    assert config == DetectorConfig(radius_m=0.03)
+    file.write_text('[detector]\npreset = "fast"\n')
+    with pytest.raises(InputError, match="unknown preset 'fast'; choose from default, paper"):
+        load_settings(file)

@@ -351,3 +351,15 @@ def test_cell_toml_errors(tmp_path, capsys):
     bad.write_text('[support]\nplane = [0, 0, 1]\n')
     assert main(["detect", str(frame), "--config", str(bad)]) == 2
     assert "4 numbers" in capsys.readouterr().err
+
+
+def test_preset_paper_is_the_camera_image(tmp_path, capsys):
+    scene = add_noise(box_scene(), 1)
+    frame = write_frame(tmp_path / "box", scene.depth, scene.intrinsics)
+    assert main(["detect", str(frame), "--preset", "paper"]) == 0
+    paper = json.loads(capsys.readouterr().out)
+    assert main(["detect", str(frame), "--set", "view=camera"]) == 0
+    camera = json.loads(capsys.readouterr().out)
+    assert paper["support"] is None and paper["grasp"] == camera["grasp"]
+    assert main(["detect", str(frame)]) == 0
+    assert json.loads(capsys.readouterr().out)["support"]["estimated"] is True

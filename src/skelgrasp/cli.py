@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from skelgrasp.config import (
+    PRESETS,
     DetectorConfig,
     load_cell,
     load_settings,
@@ -204,7 +205,7 @@ def _sources(args: argparse.Namespace) -> list[FrameSource]:
 
 
 def _settings(args: argparse.Namespace) -> tuple[DetectorConfig, GripperSpec]:
-    config, gripper = load_settings(args.config)
+    config, gripper = load_settings(args.config, preset=args.preset)
     if args.set:
         config = config.replace(**parse_overrides(args.set))
     return config, gripper
@@ -213,6 +214,10 @@ def _settings(args: argparse.Namespace) -> tuple[DetectorConfig, GripperSpec]:
 def _add_detector_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", choices=sorted(STRATEGIES), default="skeleton",
                         help="where candidate rectangles go (default: skeleton, the paper's)")
+    parser.add_argument("--preset", choices=sorted(PRESETS), default=None,
+                        help="start from a preset: default (the support's top-down view, "
+                             "the gripper as it is) or paper (the paper as published: its "
+                             "steps on the camera's image); overrides the --config file's")
     parser.add_argument("--config", metavar="FILE.toml",
                         help="TOML file with [detector] parameters and a [gripper] table")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],

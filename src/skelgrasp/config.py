@@ -163,6 +163,23 @@ class DetectorConfig:
         return dataclasses.replace(self, **typed)
 
 
+PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "paper": {"view": "camera"},
+}
+"""Named starting points for :class:`DetectorConfig`. ``default``: this library's detector
+(the steps on the support's top-down view, the gripper as it is). ``paper``: the paper as
+published, the steps on the camera's own image with its rectangle and constant th; it
+reproduces the figures measured before the view existed."""
+
+
+def preset_config(name: str) -> DetectorConfig:
+    """The :class:`DetectorConfig` of a preset in :data:`PRESETS`."""
+    if name not in PRESETS:
+        raise InputError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
+    return DetectorConfig().replace(**PRESETS[name])
+
+
 def _coerce(spec: dataclasses.Field, value: Any) -> Any:
     """Ints where the field is an int, floats where it is a float; strings stay strings."""
     default = spec.default
@@ -180,16 +197,19 @@ def _coerce(spec: dataclasses.Field, value: Any) -> Any:
     return value
 
 
-def load_settings(path: str | Path | None = None) -> tuple[DetectorConfig, GripperSpec]:
+def load_settings(path: str | Path | None = None, *, preset: str | None = None
+                  ) -> tuple[DetectorConfig, GripperSpec]:
     """Read detector parameters and the gripper from a TOML file over the paper's defaults.
 
     Detector parameters go under ``[detector]`` (or at top level), the gripper's under
     ``[gripper]`` (``max_opening_m``, ``finger_thickness_m``, ``finger_length_m``,
-    ``grip_force_n``). No file: the paper's values and the WSG-50. The cell's
-    ``[workspace]`` and ``[support]`` tables are :func:`load_cell`'s.
+    ``grip_force_n``, ...); ``preset = "paper"`` under ``[detector]`` starts from that
+    preset (:data:`PRESETS`), and ``preset`` given here wins over the file's. No file: the
+    defaults and the WSG-50. The cell's ``[workspace]`` and ``[support]`` tables are
+    :func:`load_cell`'s.
     """
     if path is None:
-        return DetectorConfig(), WSG50
+        return preset_config(preset or "default"), WSG50
     path = Path(path)
     data = _read_toml(path)
     gripper_table = data.pop("gripper", {})
@@ -199,7 +219,9 @@ def load_settings(path: str | Path | None = None) -> tuple[DetectorConfig, Gripp
     table = data.get("detector", data)
     if not isinstance(table, dict) or not isinstance(gripper_table, dict):
         raise InputError(f"config file {path}: [detector] and [gripper] must be tables")
-    config = DetectorConfig().replace(**table)
+    table = dict(table)
+    named = str(table.pop("preset", "default"))
+    config = preset_config(preset or named).replace(**table)
     try:
         gripper = dataclasses.replace(WSG50, **{k: float(v) for k, v in gripper_table.items()})
     except (TypeError, ValueError) as err:

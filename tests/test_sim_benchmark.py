@@ -155,6 +155,7 @@ def test_a_directory_with_a_broken_mesh_runs_and_reports_it(tmp_path):
 @pytest.mark.parametrize("args", [
     ["--object-set", "no_such_set"],
     ["--strategy", "skeleton,telepathy"],
+    ["--strategy", "skeleton@fastest"],
     ["--rounds", "0"],
     ["--workers", "0"],
     ["--mesh-scale", "-1"],
@@ -176,3 +177,26 @@ def test_the_skelgrasp_command_runs_sim():
     args = build_parser().parse_args(["sim", "--protocol", "paper", "--strategy", "centroid"])
     assert args.protocol == "paper" and args.strategy == "centroid"
     assert np.isfinite(args.seed)
+
+
+def test_a_strategy_takes_a_preset_and_pickles_only_its_recipe():
+    import pickle
+
+    from skelgrasp.sim.planner import make_planner
+
+    paper = make_planner("skeleton@paper")
+    assert (paper.strategy, paper.preset) == ("skeleton", "paper")
+    copy = pickle.loads(pickle.dumps(paper))
+    assert (copy.strategy, copy.preset, copy.gripper) == ("skeleton", "paper", paper.gripper)
+    assert make_planner("centroid").preset == "default"
+    with pytest.raises(ValueError, match="unknown preset 'fast'"):
+        make_planner("skeleton@fast")
+
+
+def test_paper_and_default_run_side_by_side():
+    config = BenchmarkConfig(plans=(ScenarioPlan("isolated", 1, 2),),
+                             strategies=("skeleton", "skeleton@paper"))
+    rounds, _ = run_benchmark(config, workers=1, progress=False)
+    assert sorted(r.job.strategy for r in rounds) == ["skeleton", "skeleton@paper"]
+    # The same scene for both, so the two are compared on equal terms.
+    assert len({(r.job.seed, r.objects) for r in rounds}) == 1

@@ -14,6 +14,7 @@ import os
 import time
 from pathlib import Path
 
+from skelgrasp.config import PRESETS
 from skelgrasp.errors import InputError
 from skelgrasp.sim.benchmark import PAPER_PROTOCOL, BenchmarkConfig, ScenarioPlan, run_benchmark
 from skelgrasp.sim.objects import MeshError
@@ -39,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="objects per round (default 8 isolated, 10 clutter, 10 bin)")
     parser.add_argument("--strategy", default="skeleton",
                         help="comma-separated strategies: " + ",".join(STRATEGIES)
+                        + "; each may name a detector preset, e.g. skeleton@paper (the paper "
+                          "as published), skeleton (the default preset)"
                         + " (default skeleton)")
     parser.add_argument("--object-set", default="ycb15", metavar="SET",
                         help="ycb15 (default), ycb, pybullet, or a directory of OBJ/STL files")
@@ -62,10 +65,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
     """The benchmark the arguments describe; :class:`InputError` for bad values."""
     strategies = tuple(s.strip() for s in args.strategy.split(",") if s.strip())
-    unknown = [s for s in strategies if s not in STRATEGIES]
+    unknown = [s for s in strategies if s.partition("@")[0] not in STRATEGIES]
     if not strategies or unknown:
         raise InputError(f"unknown strategy {', '.join(unknown) or '(none)'}; "
                          f"choose from {', '.join(STRATEGIES)}")
+    presets = [s for s in strategies if (s.partition("@")[2] or "default") not in PRESETS]
+    if presets:
+        raise InputError(f"unknown preset in {', '.join(presets)}; a strategy takes "
+                         f"@{' or @'.join(PRESETS)}")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     if not args.mesh_scale > 0:

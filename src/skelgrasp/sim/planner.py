@@ -29,9 +29,11 @@ class DetectorPlanner:
     :attr:`last_detection` holds the last result, for overlays and failure analysis.
     """
 
-    def __init__(self, strategy: str, gripper: GripperSpec = WSG50) -> None:
+    def __init__(self, strategy: str, gripper: GripperSpec = WSG50,
+                 preset: str = "default") -> None:
         self.strategy = strategy
         self.gripper = gripper
+        self.preset = preset
         self._detector = None
         self._camera: CameraIntrinsics | None = None
         self.last_detection: Detection | None = None
@@ -40,9 +42,11 @@ class DetectorPlanner:
         self, depth: np.ndarray, rgb: np.ndarray | None, camera: CameraIntrinsics
     ) -> GraspPose | None:
         if self._detector is None or camera != self._camera:
-            from skelgrasp import DetectorConfig, GraspDetector
+            from skelgrasp import GraspDetector
+            from skelgrasp.config import preset_config
 
-            self._detector = GraspDetector(camera, gripper=self.gripper, config=DetectorConfig(),
+            self._detector = GraspDetector(camera, gripper=self.gripper,
+                                           config=preset_config(self.preset),
                                            strategy=self.strategy)
             self._camera = camera
         self.last_detection = self._detector.detect(depth, rgb)
@@ -51,14 +55,22 @@ class DetectorPlanner:
 
     def __getstate__(self) -> dict:
         # The detector is rebuilt in each worker; only the recipe travels.
-        return {"strategy": self.strategy, "gripper": self.gripper}
+        return {"strategy": self.strategy, "gripper": self.gripper, "preset": self.preset}
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(state["strategy"], state["gripper"])
+        self.__init__(state["strategy"], state["gripper"], state["preset"])
 
 
 def make_planner(strategy: str, gripper: GripperSpec = WSG50) -> Planner:
-    """The planner of a built-in strategy name (one of :data:`STRATEGIES`)."""
-    if strategy not in STRATEGIES:
-        raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(STRATEGIES)}")
-    return DetectorPlanner(strategy, gripper)
+    """The planner of a built-in strategy name (one of :data:`STRATEGIES`), optionally with a
+    detector preset after an ``@`` (``skeleton@paper``: :data:`skelgrasp.config.PRESETS`)."""
+    from skelgrasp.config import PRESETS
+
+    name, _, preset = strategy.partition("@")
+    if name not in STRATEGIES:
+        raise ValueError(f"unknown strategy {name!r}; choose from {', '.join(STRATEGIES)}")
+    preset = preset or "default"
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r} in {strategy!r}; choose from "
+                         f"{', '.join(PRESETS)}")
+    return DetectorPlanner(name, gripper, preset)

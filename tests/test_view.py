@@ -101,22 +101,18 @@ def test_tilted_noisy_box_grasp_holds_as_from_above(seed):
     assert_valid_on_truth(scene, seen_from_above(grasp, rotation, centre, scene), 1)
 
 
-def test_shadows_open_or_crowded():
+def test_shadow_is_filled_with_what_could_hide_in_it():
     # Seen from 45 degrees (the camera on the +y side), a 10 cm box casts its shadow toward
-    # -y. Onto open table, the shadow is table; between the box and a neighbour, it may hide
-    # anything up to the line of sight: a ramp from the box's top down.
+    # -y: it may hide anything up to the line of sight, a ramp from the box's top down.
     rotation, centre = tilted_camera(math.radians(45))
     tall = Box(x=0.0, y=0.02, lx=0.06, ly=0.05, h=0.10)
-    alone = render_posed([tall], rotation, centre)
-    view = GraspDetector(alone.intrinsics).detect(alone.depth).view
-    assert view.filled.sum() * view.resolution_m ** 2 > 0.002
-    assert float(view.height_m[view.filled & ~_near(view.objects)].max()) < 0.01
-    behind = Box(x=0.0, y=-0.10, lx=0.06, ly=0.05, h=0.04)
-    crowded = render_posed([tall, behind], rotation, centre)
-    view = GraspDetector(crowded.intrinsics).detect(crowded.depth).view
-    ramp = view.filled & (view.height_m > 0.02) & (view.height_m < 0.09)
-    assert ramp.sum() * view.resolution_m ** 2 > 0.001
-    assert float(view.height_m[view.filled].max()) <= 0.10 + 0.011
+    for objects in ([tall], [tall, Box(x=0.0, y=-0.10, lx=0.06, ly=0.05, h=0.04)]):
+        scene = render_posed(objects, rotation, centre)
+        view = GraspDetector(scene.intrinsics).detect(scene.depth).view
+        ramp = view.filled & (view.height_m > 0.02) & (view.height_m < 0.09)
+        assert ramp.sum() * view.resolution_m ** 2 > 0.001
+        assert float(view.height_m[view.filled].max()) <= 0.10 + 0.011
+        assert not (view.objects & ramp & ~_near(view.objects & ~view.filled)).any()
 
 
 def _near(mask, cells=3):

@@ -37,6 +37,12 @@ class DetectorConfig:
     """Regions smaller than this (on the support) are fragments, not objects to grasp."""
     workspace_margin_m: float = 0.015
     """The default workspace, the support's convex hull, shrinks by this (a wall's foot)."""
+    shadows: Literal["hidden", "support", "auto"] = "auto"
+    """What fills an occlusion shadow in the view: ``hidden``, the top of what could hide
+    there (a ramp down from the occluder: fingers never go where something unseen could
+    be); ``support``, the support around it (as Dex-Net inpaints); ``auto``, ``hidden``,
+    and ``support`` only for a frame that has objects but no grasp otherwise (its reason
+    then says "a finger in a shadow")."""
     finger_clearance_m: float = 0.005
     """In the view, the fingers stop this far above the support: an object lower than th
     is judged to its height less this."""
@@ -142,6 +148,9 @@ class DetectorConfig:
             raise InputError(f"config: view must be 'support' or 'camera', got {self.view!r}")
         if self.view_max_size_m < 10 * self.view_resolution_m:
             raise InputError("config: view_max_size_m must span at least 10 view cells")
+        if self.shadows not in ("hidden", "support", "auto"):
+            raise InputError(f"config: shadows must be 'hidden', 'support' or 'auto', got "
+                             f"{self.shadows!r}")
         if self.fill not in ("flood", "polygon"):
             raise InputError(f"config: fill must be 'flood' or 'polygon', got {self.fill!r}")
         if self.rect_size not in ("metric", "fixed"):

@@ -117,20 +117,28 @@ class GraspDetector:
             grasp, objects, boundary_px, reason = self._search(depth, self.camera, None, clock)
             return Detection(self.strategy_name, grasp, reason, objects, boundary_px,
                              clock.finish())
-        with clock.step("view"):
-            view = build_view(
-                depth, self.camera, resolution_m=cfg.view_resolution_m,
-                max_size_m=cfg.view_max_size_m,
-                margin_m=self.gripper.max_opening_m + cfg.radius_m,
-                support=self.support, support_tolerance_m=cfg.support_tolerance_m,
-                support_iterations=cfg.support_iterations,
-                min_object_height_m=cfg.min_object_height_m,
-                workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace)
-        if isinstance(view, str):
-            return Detection(self.strategy_name, None, view, (), np.zeros((0, 2), dtype=int),
-                             clock.finish())
-        grasp, objects, boundary_px, reason = self._search(view.depth_m, view.camera, view,
-                                                           clock)
+        # Shadows first as what could hide in them; where that leaves no grasp at all and
+        # the config allows it, as the support around them (the grasp's reason says so).
+        for hide in (True, False) if cfg.shadows == "auto" else (cfg.shadows == "hidden",):
+            with clock.step("view"):
+                view = build_view(
+                    depth, self.camera, resolution_m=cfg.view_resolution_m,
+                    max_size_m=cfg.view_max_size_m,
+                    margin_m=self.gripper.max_opening_m + cfg.radius_m,
+                    support=self.support, support_tolerance_m=cfg.support_tolerance_m,
+                    support_iterations=cfg.support_iterations,
+                    min_object_height_m=cfg.min_object_height_m,
+                    workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace,
+                    shadows_hide=hide)
+            if isinstance(view, str):
+                return Detection(self.strategy_name, None, view, (),
+                                 np.zeros((0, 2), dtype=int), clock.finish())
+            grasp, objects, boundary_px, reason = self._search(view.depth_m, view.camera,
+                                                               view, clock)
+            if grasp is not None or not objects:
+                break
+        if grasp is not None and not hide:
+            reason = "grasp found, a finger in a shadow"
         if grasp is not None:
             grasp = to_camera(grasp, view, self.camera, self.gripper)
         return Detection(self.strategy_name, grasp, reason, objects, boundary_px,
@@ -276,43 +284,11 @@ class GraspDetector:
             centre = centroid(mask)
             skel = skeleton(mask)
             object_depth = median_depth(z, mask, loop_depth)
-        with clock.step("rectangles"):
-            centres, angles = self.strategy(mask, skel, centre, cfg)
-            lengths, widths = self._sizes(centres, z, object_depth, focal_px)
+        zone = object_zone(mask, math.ceil(metres_to_pixels(cfg.mask_margin_m, object_depth,
+                                                            camera)))
+        centres, angles, lengths, widths, verdicts, judgement = self._candidates(
+            mask, zone, skel, centre, z, object_depth, focal_px, offset, view, camera, clock)
         with clock.step("selection"):
-            margin = metres_to_pixels(cfg.mask_margin_m, object_depth, camera)
-            zone = object_zone(mask, math.ceil(margin))
-            th = self._finger_depth(object_depth, view)
-            px_per_m = metres_to_pixels(1.0, object_depth, camera)
-
-            def judge(angles: np.ndarray) -> tuple[Judgement, np.ndarray]:
-                judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
-                                             depth_threshold_m=th,
-                                             min_finger_valid=cfg.min_finger_valid,
-                                             sample_step_px=cfg.sample_step_px)
-                if view is None:
-                    return judgement, judgement.verdict
-                return judgement, self._clearance(view, centres + offset, angles, judgement,
-                                                  th, px_per_m)
-
-            judgement, verdicts = judge(angles)
-            if view is not None and not (verdicts == VERDICTS.index("valid")).any():
-                # Beyond the paper: when no rectangle across the skeleton fits (a wall or
-                # a shadow beside the object, a palm against a tote's wall), the same
-                # centres at the other orientations, every 30 degrees.
-                turns = [fold_angle(angles + k * math.pi / 6) for k in range(1, 6)]
-                more = [judge(a) for a in turns]
-                centres = np.concatenate([centres] * (1 + len(turns)))
-                angles = np.concatenate([angles, *turns])
-                lengths = np.concatenate([lengths] * (1 + len(turns)))
-                widths = np.concatenate([widths] * (1 + len(turns)))
-                verdicts = np.concatenate([verdicts, *(v for _, v in more)])
-                judgement = Judgement(
-                    verdict=verdicts,
-                    reference_depth_m=np.concatenate(
-                        [judgement.reference_depth_m, *(j.reference_depth_m for j, _ in more)]),
-                    object_width_px=np.concatenate(
-                        [judgement.object_width_px, *(j.object_width_px for j, _ in more)]))
             centres = centres + offset
             centre = (centre[0] + offset[0], centre[1] + offset[1])
             order = rank_by_distance(centres, angles, centre)
@@ -333,6 +309,64 @@ class GraspDetector:
         region = ObjectRegion(loop_px=loop_px, mask=full_mask, centroid_px=centre,
                               skeleton=full_skeleton, candidates=candidates, best=best)
         return region, full_zone
+
+    def _candidates(self, mask: np.ndarray, zone: np.ndarray, skel: np.ndarray,
+                    centre: tuple[float, float],
+                    z: np.ndarray, object_depth: float, focal_px: float, offset: np.ndarray,
+                    view: TopDownView | None, camera: CameraIntrinsics, clock: _Clock
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                               Judgement]:
+        """Steps 3 and 4 for one object (window coordinates): the rectangles and verdicts.
+
+        The paper: the strategy's rectangles, judged once. In the view, beyond the paper,
+        until one fits: the rectangles on the skeleton's core (:func:`core`), then the same
+        centres at the other orientations every 30 degrees (a wall, a shadow or a palm
+        beside the object), then the pruned branches at every orientation.
+        """
+        cfg = self.config
+        th = self._finger_depth(object_depth, view)
+        px_per_m = metres_to_pixels(1.0, object_depth, camera)
+        # (skeleton, turns): turns 0 is the strategy's own orientation, 1 to 5 the others.
+        own, others, every = (0,), (1, 2, 3, 4, 5), (0, 1, 2, 3, 4, 5)
+        if view is None:
+            tries = [(skel, own)]
+        elif self.strategy_name == "skeleton":
+            kept = core(skel, mask)
+            tries = [(kept, own), (kept, others), (skel & ~kept, every)]
+        else:
+            tries = [(skel, own), (skel, others)]
+        parts = []
+        for skeleton_used, turns in tries:
+            if self.strategy_name == "skeleton" and not skeleton_used.any():
+                continue
+            with clock.step("rectangles"):
+                centres, angles = self.strategy(mask, skeleton_used, centre, cfg)
+                angles = np.concatenate([fold_angle(angles + k * math.pi / 6) for k in turns])
+                centres = np.concatenate([centres] * len(turns))
+                lengths, widths = self._sizes(centres, z, object_depth, focal_px)
+            with clock.step("selection"):
+                judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
+                                             depth_threshold_m=th,
+                                             min_finger_valid=cfg.min_finger_valid,
+                                             sample_step_px=cfg.sample_step_px)
+                verdicts = judgement.verdict
+                if view is not None:
+                    verdicts = self._clearance(view, centres + offset, angles, judgement, th,
+                                               px_per_m)
+            parts.append((centres, angles, lengths, widths, verdicts, judgement))
+            if (verdicts == VERDICTS.index("valid")).any():
+                break
+        if not parts:
+            empty = np.zeros(0)
+            return (np.zeros((0, 2)), empty, empty, empty, np.zeros(0, dtype=np.int64),
+                    Judgement(verdict=np.zeros(0, dtype=np.int64), reference_depth_m=empty,
+                              object_width_px=empty))
+        joined = [np.concatenate([p[k] for p in parts]) for k in range(5)]
+        judgement = Judgement(
+            verdict=joined[4],
+            reference_depth_m=np.concatenate([p[5].reference_depth_m for p in parts]),
+            object_width_px=np.concatenate([p[5].object_width_px for p in parts]))
+        return (*joined, judgement)
 
     def _clearance(self, view: TopDownView, centres: np.ndarray, angles: np.ndarray,
                    judgement: Judgement, th: float, px_per_m: float) -> np.ndarray:
@@ -423,6 +457,17 @@ class GraspDetector:
         pose = grasp_pose(chosen.rect, surface, camera, self.gripper.max_opening_m,
                           chosen.object_width_px)
         return Grasp(rect=chosen.rect, pose=pose, object_index=index)
+
+
+def core(skeleton: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The skeleton without its branches into corners and noise bumps: the pixels at least
+    half as far from the rim as its median pixel. A grasp centred where the object is thin
+    beside its rim holds nothing; the whole skeleton is kept if pruning would leave none."""
+    if not skeleton.any():
+        return skeleton
+    depth = cv2.distanceTransform(mask.view(np.uint8), cv2.DIST_L2, 3)
+    keep = skeleton & (depth >= 0.5 * float(np.median(depth[skeleton])))
+    return keep if keep.any() else skeleton
 
 
 def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int

@@ -19,13 +19,14 @@ own area (the convex hull of its largest piece, shrunk by a margin), and, where 
 raised cells encloses more floor than a gripper's opening squared (a tote standing on the
 table), only the floor inside the ring, shrunk by the same margin.
 
-Cells no camera pixel saw are of two kinds. Gaps of a cell or two between samples are
-filled with their highest seen neighbour. Larger holes inside the support's area are
-occlusion shadows (the camera cannot see behind an object) and dropouts beside depth
-edges: each is filled with the *lowest* height on its rim, which is the support beside an
-object; a finger may go there. This is the inpainting Dex-Net applies to its depth images;
-it assumes nothing stands hidden in a shadow lower than its rim, which is what a single
-view can offer. Holes outside the support's area stay unknown (NaN).
+Cells no camera pixel saw are of three kinds. Gaps of a cell or two between samples are
+filled with their highest seen neighbour. Occlusion shadows (the camera cannot see behind an
+object) may hide anything up to the line of sight: each shadow cell is filled with the top
+of the space the camera cannot see there, a ramp from the occluder's top down to the
+support, so a finger goes there only where nothing hidden could reach it. Dropouts (the
+camera sees down to the support, but no depth came back, as beside every edge of a
+structured-light sensor) are filled with the lowest height on their rim, the support beside
+an object. Holes outside the support's area stay unknown (NaN).
 """
 
 from __future__ import annotations
@@ -86,7 +87,8 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
                max_size_m: float, margin_m: float, support: SupportPlane | None,
                support_tolerance_m: float, support_iterations: int,
                min_object_height_m: float, workspace_margin_m: float,
-               workspace: Workspace | None = None) -> TopDownView | str:
+               workspace: Workspace | None = None, shadows_hide: bool = True
+               ) -> TopDownView | str:
     """The :class:`TopDownView` of a checked depth frame, or a reason why there is none.
 
     Parameters
@@ -112,6 +114,9 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         a wall is not an object.
     workspace
         The user's workspace, replacing the default one.
+    shadows_hide
+        Fill occlusion shadows with what could hide in them (True), or with the support
+        around them, like dropouts (False).
 
     Returns a reason string (``"no support plane found"``, ``"nothing in the workspace"``)
     when there is no view to run the steps on.
@@ -218,7 +223,8 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         with np.errstate(invalid="ignore"):
             return measured < p[..., 2] - support_tolerance_m
 
-    heights, filled = _fill(heights, area, hidden, step_m=min_object_height_m)
+    heights, filled = _fill(heights, area, hidden if shadows_hide else None,
+                            step_m=min_object_height_m)
     heights, filled, objects, cells = (_repeat(a, block)
                                        for a in (heights, filled, objects, cells))
     if block > 1:
@@ -403,17 +409,19 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
 
 
 def _fill(heights: np.ndarray, area: np.ndarray,
-          hidden: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray], *,
+          hidden: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None, *,
           step_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
-    A hole whose rim is support and at most one object is a dropout, or the shadow one
-    object casts onto open support: it takes its rim's lowest height, the support. A hole
-    between several objects may hide anything up to the line of sight: each of its cells
-    is filled with the highest of its heights (every ``step_m`` up to the highest seen) at
-    which the camera's view is blocked (``hidden``), plus a step; behind a pile that is a
-    ramp from the occluder's top down to whatever the camera sees again. Returns the
-    heights and the cells filled either way.
+    A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
+    filled with the highest of its heights (every ``step_m`` up to the highest seen) at
+    which the camera's view is blocked (``hidden``), plus a step. Behind an object that is
+    a ramp from its top down to the support. (Filling shadows with the support instead
+    lands fingers on hidden neighbours and on the far side of round objects: in the
+    simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the camera
+    sees down to the support is a dropout, and a hole ringed by one object alone is its
+    cavity: both take their rim's lowest height. Returns the heights and the cells filled
+    either way. Without ``hidden``, shadows are filled like dropouts.
     """
     seen = heights > _LOW / 2
     count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
@@ -432,14 +440,16 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     lowest = np.full(count, np.inf, dtype=np.float32)
     np.minimum.at(lowest, near[rim], out[rim])
     lowest[0] = np.inf
-    # How many distinct objects (raised parts of the surface) each hole's rim touches.
+    # A hole ringed by one object alone and no support is its cavity (a mug's inside, seen
+    # past its near rim): left to the finger as a hollow the object holds open.
     _, parts = cv2.connectedComponents((seen & (out > step_m)).view(np.uint8), connectivity=8)
     pairs = np.unique(np.stack([near[rim], parts[rim]], axis=1), axis=0)
-    pairs = pairs[pairs[:, 1] > 0]
-    crowded = np.bincount(pairs[:, 0], minlength=count) > 1
+    objects_around = np.bincount(pairs[pairs[:, 1] > 0, 0], minlength=count)
+    support_around = np.bincount(near[rim & (out <= step_m)], minlength=count)
+    cavity = (objects_around == 1) & (support_around == 0)
     value = lowest[labels]
-    rows, cols = np.nonzero(hole & crowded[labels])
-    if rows.size:
+    rows, cols = np.nonzero(hole & ~cavity[labels])
+    if hidden is not None and rows.size:
         top = float(out[seen].max())
         levels = np.arange(0.0, max(top, 0.0) + step_m, step_m)
         blocked = hidden(rows, cols, levels)

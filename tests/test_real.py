@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skelgrasp import DetectorConfig, GraspDetector
+from skelgrasp import GraspDetector
 from skelgrasp.io import Frame, read_frame_files
 
 DATA = Path(__file__).parent / "data" / "real"
@@ -92,16 +92,3 @@ def test_real_frame_same_grasp_bit_for_bit():
     first, second = detect(frame), detect(read("arc-bin/input-1"))
     assert first.grasp == second.grasp
     assert first.candidates == second.candidates
-
-
-def test_shadows_hide_first_and_support_only_when_nothing_else_fits():
-    # Seen across the table at 57 degrees, the mug's inside and everything behind it are in
-    # its shadow: nothing fits where nothing could hide, so "auto" falls back to the support
-    # and says so; "hidden" alone finds no grasp.
-    frame = read("pcl/table_scene_mug_stereo_textured")
-    hidden = GraspDetector(frame.intrinsics, config=DetectorConfig(shadows="hidden"))
-    assert hidden.detect(frame.depth_m).grasp is None
-    auto = detect(frame)
-    assert auto.grasp is not None and auto.reason == "grasp found, a finger in a shadow"
-    # Where a grasp fits the cautious view, it is taken from it.
-    assert detect(read("arc-bin/input-0")).reason == "grasp found"

@@ -359,3 +359,22 @@ def test_preset_paper_is_the_camera_image(tmp_path, capsys):
     assert paper["support"] is None and paper["grasp"] == camera["grasp"]
     assert main(["detect", str(frame)]) == 0
     assert json.loads(capsys.readouterr().out)["support"]["estimated"] is True
+
+
+def test_shadow_settings_hidden_support_and_auto():
+    # From 45 degrees a 10 cm box's shadow: a ramp where something could hide ("hidden"),
+    # table ("support"); "auto" is "hidden" wherever that leaves a grasp.
+    rotation, centre = tilted_camera(math.radians(45))
+    scene = render_posed([Box(x=0.0, y=0.02, lx=0.06, ly=0.05, h=0.10)], rotation, centre)
+
+    def run(mode):
+        config = DetectorConfig(shadows=mode)
+        return GraspDetector(scene.intrinsics, config=config).detect(scene.depth)
+
+    hidden, support, auto = run("hidden"), run("support"), run("auto")
+    shadow = hidden.view.filled & (hidden.view.height_m > 0.02) & ~_near(hidden.view.objects)
+    assert shadow.sum() * hidden.view.resolution_m ** 2 > 0.001
+    assert float(support.view.height_m[shadow].max()) < 0.01
+    assert auto.grasp == hidden.grasp and auto.reason == "grasp found"
+    with pytest.raises(InputError, match="shadows must be"):
+        DetectorConfig(shadows="maybe")

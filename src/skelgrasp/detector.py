@@ -46,6 +46,9 @@ from skelgrasp.types import (
 from skelgrasp.view import build_view
 from skelgrasp.workspace import Workspace
 
+MAX_TURNED_CENTRES = 64
+"""Centres (nearest the centroid) tried at the other orientations when none fits."""
+
 STEPS = ("view", "cloud", "boundary", "contour", "region", "skeleton", "rectangles", "selection")
 """The names of the timed steps in :attr:`Detection.timings_ms` (plus ``"total"``)."""
 
@@ -336,11 +339,21 @@ class GraspDetector:
         else:
             tries = [(skel, own), (skel, others)]
         parts = []
+        proposals: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for skeleton_used, turns in tries:
             if self.strategy_name == "skeleton" and not skeleton_used.any():
                 continue
             with clock.step("rectangles"):
-                centres, angles = self.strategy(mask, skeleton_used, centre, cfg)
+                if id(skeleton_used) not in proposals:
+                    proposals[id(skeleton_used)] = self.strategy(mask, skeleton_used, centre, cfg)
+                centres, angles = proposals[id(skeleton_used)]
+                if turns != own:
+                    # The other orientations at the centres nearest the centroid only: the
+                    # selection takes the nearest valid one anyway.
+                    near = np.argsort(np.hypot(centres[:, 0] - centre[0],
+                                               centres[:, 1] - centre[1]),
+                                      kind="stable")[:MAX_TURNED_CENTRES]
+                    centres, angles = centres[near], angles[near]
                 angles = np.concatenate([fold_angle(angles + k * math.pi / 6) for k in turns])
                 centres = np.concatenate([centres] * len(turns))
                 lengths, widths = self._sizes(centres, z, object_depth, focal_px)

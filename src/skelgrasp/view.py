@@ -207,11 +207,13 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         point (the point lies in an occlusion shadow), ``(n, levels)`` bool."""
         fine_u = cols[:, None] * block + (block - 1) / 2
         fine_v = rows[:, None] * block + (block - 1) / 2
-        height = VIRTUAL_HEIGHT_M - levels_m[None, :]
-        shape = (len(rows), len(levels_m))
+        levels_m = np.broadcast_to(np.asarray(levels_m, dtype=float).reshape(
+            len(rows) if np.ndim(levels_m) == 2 else 1, -1), (len(rows), np.shape(levels_m)[-1]))
+        height = VIRTUAL_HEIGHT_M - levels_m
+        shape = levels_m.shape
         local_pts = np.stack([np.broadcast_to((fine_u - view_camera.cx) * height / focal, shape),
                               np.broadcast_to(-(fine_v - view_camera.cy) * height / focal, shape),
-                              np.broadcast_to(levels_m[None, :], shape)], axis=-1)
+                              levels_m], axis=-1)
         p = local_pts @ pose[:3, :3].T + pose[:3, 3]
         with np.errstate(invalid="ignore", divide="ignore"):
             col = np.rint((camera.fx * p[..., 0] / p[..., 2] + camera.cx) / stride)
@@ -223,8 +225,11 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         with np.errstate(invalid="ignore"):
             return measured < p[..., 2] - support_tolerance_m
 
+    # Only shadows within a gripper's reach of an object can meet a finger or the palm.
+    reach = 2 * int(math.ceil(margin_m / (resolution_m * block))) + 1
+    near_objects = cv2.dilate(objects.view(np.uint8), np.ones((reach, reach), np.uint8))
     heights, filled = _fill(heights, area, hidden if shadows_hide else None,
-                            step_m=min_object_height_m)
+                            step_m=min_object_height_m, reach=near_objects.astype(bool))
     heights, filled, objects, cells = (_repeat(a, block)
                                        for a in (heights, filled, objects, cells))
     if block > 1:
@@ -241,7 +246,11 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     # A gap that was filled inside an object is object too.
     objects |= filled & seen & (heights > min_object_height_m) & _near(objects)
     cells = cells | (filled & _near(cells))
-    inside = _container_inside(objects, int((margin_m / resolution_m) ** 2))
+    # The ring is looked for in everything seen raised, not only objects: where an arm
+    # hides part of a wall, the arm closes the ring. (Not in the shadows filled around the
+    # walls, which would move the ring's outer face out.)
+    inside = _container_inside(objects | (seen & (heights > min_object_height_m) & ~filled),
+                               int((margin_m / resolution_m) ** 2))
     if inside is not None:
         # Walls around a floor (a tote standing on the table): the pick area is inside them,
         # a wall's thickness (up to a margin) and the margin in from their outer face.
@@ -410,7 +419,7 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
 
 def _fill(heights: np.ndarray, area: np.ndarray,
           hidden: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None, *,
-          step_m: float) -> tuple[np.ndarray, np.ndarray]:
+          step_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
     A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
@@ -421,7 +430,8 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the camera
     sees down to the support is a dropout, and a hole ringed by one object alone is its
     cavity: both take their rim's lowest height. Returns the heights and the cells filled
-    either way. Without ``hidden``, shadows are filled like dropouts.
+    either way. Without ``hidden``, shadows are filled like dropouts, and so are those
+    beyond ``reach`` (where no finger or palm can come).
     """
     seen = heights > _LOW / 2
     count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
@@ -442,20 +452,31 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     lowest[0] = np.inf
     # A hole ringed by one object alone and no support is its cavity (a mug's inside, seen
     # past its near rim): left to the finger as a hollow the object holds open.
-    _, parts = cv2.connectedComponents((seen & (out > step_m)).view(np.uint8), connectivity=8)
-    pairs = np.unique(np.stack([near[rim], parts[rim]], axis=1), axis=0)
-    objects_around = np.bincount(pairs[pairs[:, 1] > 0, 0], minlength=count)
+    n_parts, parts = cv2.connectedComponents((seen & (out > step_m)).view(np.uint8),
+                                             connectivity=8)
+    # Distinct (hole, object) pairs on the rims, as one integer each.
+    pairs = np.unique(near[rim].astype(np.int64) * n_parts + parts[rim])
+    pairs = pairs[pairs % n_parts > 0]
+    objects_around = np.bincount(pairs // n_parts, minlength=count)
     support_around = np.bincount(near[rim & (out <= step_m)], minlength=count)
     cavity = (objects_around == 1) & (support_around == 0)
     value = lowest[labels]
-    rows, cols = np.nonzero(hole & ~cavity[labels])
+    rows, cols = np.nonzero(hole & ~cavity[labels] & reach)
     if hidden is not None and rows.size:
-        top = float(out[seen].max())
-        levels = np.arange(0.0, max(top, 0.0) + step_m, step_m)
-        blocked = hidden(rows, cols, levels)
-        highest = np.where(blocked, levels[None, :] + step_m, 0.0).max(axis=1)
-        shadow = blocked.any(axis=1)
-        value[rows[shadow], cols[shadow]] = np.minimum(highest[shadow], top)
+        # The line of sight over a shadow cell rises with height: hidden below it, seen
+        # above. Bisect for it, from the support up to the hole's highest rim.
+        rim_top = np.zeros(count, dtype=np.float32)
+        np.maximum.at(rim_top, near[rim], out[rim])
+        shadow = hidden(rows, cols, np.zeros((rows.size, 1)))[:, 0]
+        rows, cols = rows[shadow], cols[shadow]
+        low = np.zeros(rows.size)
+        high = rim_top[labels[rows, cols]].astype(float) + step_m
+        while rows.size and float((high - low).max()) > step_m / 2:
+            mid = 0.5 * (low + high)
+            blocked = hidden(rows, cols, mid[:, None])[:, 0]
+            low = np.where(blocked, mid, low)
+            high = np.where(blocked, high, mid)
+        value[rows, cols] = high
     fill = hole & np.isfinite(value)
     out = np.where(fill, value, out).astype(np.float32)
     return out, filled | fill

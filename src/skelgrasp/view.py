@@ -463,20 +463,16 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     value = lowest[labels]
     rows, cols = np.nonzero(hole & ~cavity[labels] & reach)
     if hidden is not None and rows.size:
-        # The line of sight over a shadow cell rises with height: hidden below it, seen
-        # above. Bisect for it, from the support up to the hole's highest rim.
+        # Every height from the support up to the hole's highest rim, in steps: a cell may
+        # be hidden by a near object low down and by a taller one behind it higher up.
         rim_top = np.zeros(count, dtype=np.float32)
         np.maximum.at(rim_top, near[rim], out[rim])
-        shadow = hidden(rows, cols, np.zeros((rows.size, 1)))[:, 0]
-        rows, cols = rows[shadow], cols[shadow]
-        low = np.zeros(rows.size)
-        high = rim_top[labels[rows, cols]].astype(float) + step_m
-        while rows.size and float((high - low).max()) > step_m / 2:
-            mid = 0.5 * (low + high)
-            blocked = hidden(rows, cols, mid[:, None])[:, 0]
-            low = np.where(blocked, mid, low)
-            high = np.where(blocked, high, mid)
-        value[rows, cols] = high
+        top = rim_top[labels[rows, cols]].astype(float)
+        levels = np.arange(0.0, float(top.max()) + step_m, step_m)
+        blocked = hidden(rows, cols, levels) & (levels[None, :] <= top[:, None] + 1e-9)
+        shadow = blocked.any(axis=1)
+        highest = np.where(blocked, levels[None, :] + step_m, 0.0).max(axis=1)
+        value[rows[shadow], cols[shadow]] = highest[shadow]
     fill = hole & np.isfinite(value)
     out = np.where(fill, value, out).astype(np.float32)
     return out, filled | fill

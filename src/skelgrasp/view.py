@@ -465,22 +465,16 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     if hidden is not None and rows.size:
         # Every height from the support up to the hole's highest rim, in steps: a cell may
         # be hidden by a near object low down and by a taller one behind it higher up.
-        # One look per 2 x 2 cells: a shadow's ramp changes slowly.
         rim_top = np.zeros(count, dtype=np.float32)
         np.maximum.at(rim_top, near[rim], out[rim])
-        keys, member = np.unique((rows // 2) * (out.shape[1] // 2 + 1) + cols // 2,
-                                 return_inverse=True)
-        top = np.zeros(len(keys))
-        np.maximum.at(top, member, rim_top[labels[rows, cols]])
-        key_rows = 2.0 * (keys // (out.shape[1] // 2 + 1)) + 0.5
-        key_cols = 2.0 * (keys % (out.shape[1] // 2 + 1)) + 0.5
-        highest = np.zeros(len(keys))
+        top = rim_top[labels[rows, cols]].astype(float)
+        highest = np.zeros(rows.size)
         for level in np.arange(0.0, float(top.max()) + step_m, step_m):
             ask = np.flatnonzero(top + 1e-9 >= level)
-            blocked = hidden(key_rows[ask], key_cols[ask], np.array([level]))[:, 0]
+            blocked = hidden(rows[ask], cols[ask], np.array([level]))[:, 0]
             highest[ask[blocked]] = level + step_m
-        shadow = highest[member] > 0
-        value[rows[shadow], cols[shadow]] = highest[member][shadow]
+        shadow = highest > 0
+        value[rows[shadow], cols[shadow]] = highest[shadow]
     fill = hole & np.isfinite(value)
     out = np.where(fill, value, out).astype(np.float32)
     return out, filled | fill

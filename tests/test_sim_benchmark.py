@@ -8,8 +8,13 @@ from dataclasses import replace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+
+# The simulator is the sim extra: a core install skips these tests.
+pytest.importorskip("mujoco")
+pytest.importorskip("trimesh")
+
+import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 
 from skelgrasp.sim.benchmark import (  # noqa: E402

@@ -2,10 +2,13 @@
 
 import numpy as np
 import pytest
-import trimesh
 
-from skelgrasp.sim import objects
-from skelgrasp.sim.objects import (
+# The simulator is the sim extra: a core install skips these tests.
+trimesh = pytest.importorskip("trimesh")
+pytest.importorskip("mujoco")
+
+from skelgrasp.sim import objects  # noqa: E402
+from skelgrasp.sim.objects import (  # noqa: E402
     YCB15,
     MeshError,
     list_objects,

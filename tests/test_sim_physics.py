@@ -4,8 +4,13 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+
+# The simulator is the sim extra: a core install skips these tests.
+pytest.importorskip("mujoco")
+pytest.importorskip("trimesh")
+
+import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 
 from skelgrasp.sim.camera import Camera  # noqa: E402

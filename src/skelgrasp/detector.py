@@ -132,7 +132,7 @@ class GraspDetector:
                     support_iterations=cfg.support_iterations,
                     min_object_height_m=cfg.min_object_height_m,
                     workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace,
-                    shadows_hide=hide)
+                    shadows_hide=hide, reach_m=self._reach_m())
             if isinstance(view, str):
                 return Detection(self.strategy_name, None, view, (),
                                  np.zeros((0, 2), dtype=int), clock.finish())
@@ -380,6 +380,14 @@ class GraspDetector:
             reference_depth_m=np.concatenate([p[5].reference_depth_m for p in parts]),
             object_width_px=np.concatenate([p[5].object_width_px for p in parts]))
         return (*joined, judgement)
+
+    def _reach_m(self) -> float:
+        """How far from its centre (on the object) a rectangle's checks look: the palm's
+        half diagonal, or the pads' outer faces if they reach farther."""
+        g = self.gripper
+        return max(math.hypot(0.5 * g.palm_length_m, 0.5 * g.palm_width_m),
+                   math.hypot(0.5 * g.max_opening_m + g.pad_thickness_m,
+                              0.5 * g.finger_thickness_m))
 
     def _clearance(self, view: TopDownView, centres: np.ndarray, angles: np.ndarray,
                    judgement: Judgement, th: float, px_per_m: float) -> np.ndarray:

@@ -87,8 +87,8 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
                max_size_m: float, margin_m: float, support: SupportPlane | None,
                support_tolerance_m: float, support_iterations: int,
                min_object_height_m: float, workspace_margin_m: float,
-               workspace: Workspace | None = None, shadows_hide: bool = True
-               ) -> TopDownView | str:
+               workspace: Workspace | None = None, shadows_hide: bool = True,
+               reach_m: float | None = None) -> TopDownView | str:
     """The :class:`TopDownView` of a checked depth frame, or a reason why there is none.
 
     Parameters
@@ -117,11 +117,15 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     shadows_hide
         Fill occlusion shadows with what could hide in them (True), or with the support
         around them, like dropouts (False).
+    reach_m
+        How far from an object cell the gripper's checks look (its palm's half diagonal):
+        shadows farther away are filled like dropouts, at no cost. Default ``margin_m``.
 
     Returns a reason string (``"no support plane found"``, ``"nothing in the workspace"``)
     when there is no view to run the steps on.
     """
     height, width = depth.shape
+    reach_m = margin_m if reach_m is None else reach_m
     stride, block = sampling(depth, camera, resolution_m)
     z = depth[::stride, ::stride].astype(np.float32)
     with np.errstate(invalid="ignore"):
@@ -226,7 +230,7 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
             return measured < p[..., 2] - support_tolerance_m
 
     # Only shadows within a gripper's reach of an object can meet a finger or the palm.
-    reach = 2 * int(math.ceil(margin_m / (resolution_m * block))) + 1
+    reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
     near_objects = cv2.dilate(objects.view(np.uint8), np.ones((reach, reach), np.uint8))
     heights, filled = _fill(heights, area, hidden if shadows_hide else None,
                             step_m=min_object_height_m, reach=near_objects.astype(bool))

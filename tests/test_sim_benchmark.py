@@ -205,3 +205,15 @@ def test_paper_and_default_run_side_by_side():
     assert sorted(r.job.strategy for r in rounds) == ["skeleton", "skeleton@paper"]
     # The same scene for both, so the two are compared on equal terms.
     assert len({(r.job.seed, r.objects) for r in rounds}) == 1
+
+
+def test_no_import_cycle_and_mujoco_gl_set_before_mujoco():
+    # A fresh interpreter without MUJOCO_GL: importing the simulator's benchmark sets it
+    # before MuJoCo loads, and does not pull in the report (which imports the benchmark).
+    code = ("import os, sys; os.environ.pop('MUJOCO_GL', None); "
+            "import skelgrasp.sim.benchmark, mujoco; "
+            "print(os.environ['MUJOCO_GL'], 'skelgrasp.sim.report' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, check=True)
+    assert done.stdout.split() == ["egl", "False"]

@@ -6,6 +6,12 @@ objects), :mod:`~skelgrasp.sim.world` (the cell), :mod:`~skelgrasp.sim.camera` (
 segmentation), :mod:`~skelgrasp.sim.gripper` (motions), :mod:`~skelgrasp.sim.scenes`
 (isolated and clutter layouts), :mod:`~skelgrasp.sim.planner` (the planner interface),
 :mod:`~skelgrasp.sim.episode` (attempt, round and judge), :mod:`~skelgrasp.sim.benchmark`
-(rounds in a process pool), :mod:`~skelgrasp.sim.report` (JSON, CSV, markdown, plots) and
+(rounds in a process pool), :mod:`~skelgrasp.sim.report` (JSON, CSV, markdown, plots),
+:mod:`~skelgrasp.sim.frames` (saved frames of a run) and
 :mod:`~skelgrasp.sim.cli` (the ``skelgrasp sim`` subcommand).
 """
+
+import os
+
+# Before any module of the package imports MuJoCo: its GL backend is chosen at import.
+os.environ.setdefault("MUJOCO_GL", "egl")

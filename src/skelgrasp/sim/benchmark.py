@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from skelgrasp.errors import InputError
 from skelgrasp.sim.episode import Attempt, Episode, FrameRecord, MotionParams
+from skelgrasp.sim.frames import save_frame
 from skelgrasp.sim.objects import ObjectModel, Skipped, list_objects, load_object_set
 from skelgrasp.sim.planner import Planner, make_planner
 from skelgrasp.sim.scenes import SCENARIOS
@@ -110,7 +112,7 @@ def check_view(config: BenchmarkConfig) -> None:
         x, y, z = T_camera_world[:3, :3] @ corner + T_camera_world[:3, 3]
         u, v = camera.fx * x / z + camera.cx, camera.fy * y / z + camera.cy
         if z > 0 and 0 <= u < camera.width and 0 <= v < camera.height:
-            raise ValueError(f"the place tote would be in the camera's view at tilt "
+            raise InputError(f"the place tote would be in the camera's view at tilt "
                              f"{config.camera_tilt_deg:g} deg and height "
                              f"{config.camera_height_m:g} m")
 
@@ -118,7 +120,7 @@ def check_view(config: BenchmarkConfig) -> None:
 def plan_jobs(config: BenchmarkConfig, names: list[str]) -> list[RoundJob]:
     """The rounds of a benchmark, strategy by strategy over the same seeds and objects."""
     if not names:
-        raise ValueError(f"object set {config.object_set!r} has no usable object")
+        raise InputError(f"object set {config.object_set!r} has no usable object")
     jobs = []
     for plan in config.plans:
         for index in range(plan.rounds):
@@ -158,7 +160,6 @@ def run_round(
     job: RoundJob, config: BenchmarkConfig, planner: Planner | None = None
 ) -> RoundResult:
     """Build the round's world, lay out the scene and run attempts until the round ends."""
-    from skelgrasp.sim import report
     from skelgrasp.sim.camera import Camera
     from skelgrasp.sim.gripper import GripperDriver, PhysicsBlowup
     from skelgrasp.sim.scenes import place
@@ -177,8 +178,8 @@ def run_round(
         folder = config.frames_dir / job.scenario / job.strategy
 
         def on_frame(record: FrameRecord) -> None:
-            report.save_frame(folder / f"r{job.index:03d}_a{record.index:02d}", record,
-                              world.layout, config.camera, config.gripper, planner)
+            save_frame(folder / f"r{job.index:03d}_a{record.index:02d}", record,
+                       world.layout, config.camera, config.gripper, planner)
 
     try:
         try:
@@ -196,10 +197,6 @@ def run_round(
                                if world.objects[i].non_convex}))
     return RoundResult(job, names, cleared, non_convex, tuple(attempts), end, tuple(skipped),
                        time.perf_counter() - wall0)
-
-
-def _init_worker() -> None:
-    os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def run_benchmark(
@@ -225,13 +222,12 @@ def run_benchmark(
     results: dict[RoundJob, RoundResult] = {}
     bar = _progress(len(jobs), progress)
     if workers == 1:
-        _init_worker()
         for job in jobs:
             results[job] = run_round(job, config, planners.get(job.strategy))
             _advance(bar, results[job])
     else:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
-                                 initializer=_init_worker) as pool:
+        # Spawned workers import the package afresh, which sets MUJOCO_GL before MuJoCo.
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
             futures = {pool.submit(run_round, job, config, planners.get(job.strategy)): job
                        for job in jobs}
             for future in as_completed(futures):

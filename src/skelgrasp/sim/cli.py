@@ -101,7 +101,6 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark the arguments describe; returns the exit code."""
     config = config_from_args(args)
-    os.environ.setdefault("MUJOCO_GL", "egl")
     workers = args.workers or os.cpu_count() or 1
     plans = ", ".join(f"{p.scenario} {p.rounds} x {p.objects}" for p in config.plans)
     print(f"sim: {plans}; strategies {', '.join(config.strategies)}; objects "
@@ -110,7 +109,9 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         results, skipped = run_benchmark(config, workers)
-    except (MeshError, ValueError) as exc:
+    except MeshError as exc:
+        # An unreadable object set is bad input; any other error of the run is a bug and
+        # keeps its traceback.
         raise InputError(str(exc)) from exc
     out = Path(args.out)
     record = config_record(config, workers, skipped, time.perf_counter() - start)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -18,12 +17,9 @@ from typing import Any
 import numpy as np
 
 from skelgrasp.sim.benchmark import BenchmarkConfig, RoundResult, iter_attempts
-from skelgrasp.sim.episode import FAILURES, SUCCESS, FrameRecord, pose_to_world, project_px
+from skelgrasp.sim.episode import FAILURES, SUCCESS
 from skelgrasp.sim.objects import Skipped
-from skelgrasp.sim.planner import Planner
 from skelgrasp.sim.scenes import SCENARIOS
-from skelgrasp.sim.world import CellLayout
-from skelgrasp.types import CameraIntrinsics, GripperSpec
 
 PAPER = {"isolated": {"skeleton": 0.8816}, "clutter": {"skeleton": 0.7703}}
 """The paper's grasp accuracy (Section IV-D-1); it gives no figures for the baselines."""
@@ -234,45 +230,3 @@ def write_report(out: Path, config: dict[str, Any], results: list[RoundResult]) 
     (out / "summary.md").write_text(summary_markdown(scenarios, config))
     plot(scenarios, out)
     return document
-
-
-def _grasp_drawing(record: FrameRecord, layout: CellLayout, camera: CameraIntrinsics,
-                   finger_thickness_m: float) -> np.ndarray:
-    """The frame's RGB with the planned fingers drawn (red) where they will close."""
-    import cv2
-
-    picture = record.frame.rgb.copy()
-    if record.pose is None:
-        return picture
-    point, yaw = pose_to_world(record.pose, layout.T_world_camera)
-    closing = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-    across = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-    for side in (-1, 1):
-        centre = point + side * closing * (record.pose.opening_m / 2 + 0.006)
-        corners = [centre + a * closing * 0.006 + b * across * finger_thickness_m / 2
-                   for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        pixels = [project_px(c, layout.T_world_camera, camera) for c in corners]
-        cv2.polylines(picture, [np.round(pixels).astype(np.int32)], True, (255, 0, 0), 2)
-    return picture
-
-
-def save_frame(stem: Path, record: FrameRecord, layout: CellLayout, camera: CameraIntrinsics,
-               gripper: GripperSpec, planner: Planner) -> None:
-    """``stem_rgb.png``, ``stem_depth.png`` (16-bit millimetres), ``stem_grasp.png`` (the
-    planned fingers) and, for a planner that keeps its ``last_detection`` (the built-in
-    strategies), the detector's overlay of every step, ``stem_overlay.png``."""
-    import cv2
-
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    frame = record.frame
-    cv2.imwrite(f"{stem}_rgb.png", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))
-    depth_mm = np.nan_to_num(frame.depth_m * 1000.0).clip(0, 65535).astype(np.uint16)
-    cv2.imwrite(f"{stem}_depth.png", depth_mm)
-    drawing = _grasp_drawing(record, layout, camera, gripper.finger_thickness_m)
-    cv2.imwrite(f"{stem}_grasp.png", cv2.cvtColor(drawing, cv2.COLOR_RGB2BGR))
-    detection = getattr(planner, "last_detection", None)
-    if detection is not None:
-        from skelgrasp.viz import overlay
-
-        picture = overlay(detection, frame.depth_m, frame.rgb)
-        cv2.imwrite(f"{stem}_overlay.png", cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from skelgrasp.steps.skeleton import centroid, skeleton
+from skelgrasp.steps.skeleton import centroid, core, skeleton
 
 
 def test_centroid_of_a_rectangle():
@@ -36,3 +36,19 @@ def test_skeleton_of_an_l_shape_follows_both_arms():
     ys, xs = np.nonzero(skeleton(mask))
     assert ((xs > 15) & (xs < 20) & (ys < 60)).sum() > 20  # along the vertical arm
     assert ((ys > 80) & (ys < 85) & (xs > 40)).sum() > 20  # along the horizontal arm
+
+
+def test_core_drops_the_branches_into_corners():
+    # A 60 x 20 bar: Lantuejoul's skeleton runs along its middle (10 px from the rim) and
+    # out into every corner; the core keeps what lies at least 5 px (half the median) inside.
+    mask = np.zeros((40, 80), dtype=bool)
+    mask[10:30, 10:70] = True
+    skel = skeleton(mask)
+    kept = core(skel, mask)
+    ys, xs = np.nonzero(kept)
+    inside = np.minimum.reduce([ys - 10, 29 - ys, xs - 10, 69 - xs])
+    assert inside.min() >= 4 and kept.sum() < skel.sum()
+    ys, xs = np.nonzero(skel & ~kept)
+    assert np.minimum.reduce([ys - 10, 29 - ys, xs - 10, 69 - xs]).max() <= 4
+    assert kept[19:21, 30:50].any(axis=0).all()
+    assert not core(np.zeros_like(mask), mask).any()

@@ -27,7 +27,7 @@ from skelgrasp.steps.selection import (
     object_zone,
     rank_by_distance,
 )
-from skelgrasp.steps.skeleton import centroid, skeleton
+from skelgrasp.steps.skeleton import centroid, core, skeleton
 from skelgrasp.strategies import get_strategy
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -478,17 +478,6 @@ class GraspDetector:
         pose = grasp_pose(chosen.rect, surface, camera, self.gripper.max_opening_m,
                           chosen.object_width_px)
         return Grasp(rect=chosen.rect, pose=pose, object_index=index)
-
-
-def core(skeleton: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """The skeleton without its branches into corners and noise bumps: the pixels at least
-    half as far from the rim as its median pixel. A grasp centred where the object is thin
-    beside its rim holds nothing; the whole skeleton is kept if pruning would leave none."""
-    if not skeleton.any():
-        return skeleton
-    depth = cv2.distanceTransform(mask.view(np.uint8), cv2.DIST_L2, 3)
-    keep = skeleton & (depth >= 0.5 * float(np.median(depth[skeleton])))
-    return keep if keep.any() else skeleton
 
 
 def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int

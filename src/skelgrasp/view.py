@@ -17,7 +17,8 @@ What counts as an object (:attr:`TopDownView.objects`): cells higher than
 that runs to the edge of the camera's view. The workspace is the user's, else the support's
 own area (the convex hull of its largest piece, shrunk by a margin), and, where a ring of
 raised cells encloses more floor than a gripper's opening squared (a tote standing on the
-table), only the floor inside the ring, shrunk by the same margin.
+table), only the floor inside the ring, a wall's thickness and the margin in from its outer
+face.
 
 Cells no camera pixel saw are of three kinds. Gaps of a cell or two between samples are
 filled with their highest seen neighbour. Occlusion shadows (the camera cannot see behind an
@@ -87,8 +88,8 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
                max_size_m: float, margin_m: float, support: SupportPlane | None,
                support_tolerance_m: float, support_iterations: int,
                min_object_height_m: float, workspace_margin_m: float,
-               workspace: Workspace | None = None, shadows_hide: bool = True,
-               reach_m: float | None = None) -> TopDownView | str:
+               reach_m: float, workspace: Workspace | None = None,
+               shadows_hide: bool = True) -> TopDownView | str:
     """The :class:`TopDownView` of a checked depth frame, or a reason why there is none.
 
     Parameters
@@ -119,13 +120,12 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         around them, like dropouts (False).
     reach_m
         How far from an object cell the gripper's checks look (its palm's half diagonal):
-        shadows farther away are filled like dropouts, at no cost. Default ``margin_m``.
+        shadows farther away are filled like dropouts, at no cost.
 
     Returns a reason string (``"no support plane found"``, ``"nothing in the workspace"``)
     when there is no view to run the steps on.
     """
     height, width = depth.shape
-    reach_m = margin_m if reach_m is None else reach_m
     stride, block = sampling(depth, camera, resolution_m)
     z = depth[::stride, ::stride].astype(np.float32)
     with np.errstate(invalid="ignore"):
@@ -206,28 +206,23 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     heights = heights.reshape(coarse)
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
-    def hidden(rows: np.ndarray, cols: np.ndarray, levels_m: np.ndarray) -> np.ndarray:
-        """Per render cell and height: whether the camera saw something in front of that
-        point (the point lies in an occlusion shadow), ``(n, levels)`` bool."""
-        fine_u = cols[:, None] * block + (block - 1) / 2
-        fine_v = rows[:, None] * block + (block - 1) / 2
-        levels_m = np.broadcast_to(np.asarray(levels_m, dtype=float).reshape(
-            len(rows) if np.ndim(levels_m) == 2 else 1, -1), (len(rows), np.shape(levels_m)[-1]))
-        height = VIRTUAL_HEIGHT_M - levels_m
-        shape = levels_m.shape
-        local_pts = np.stack([np.broadcast_to((fine_u - view_camera.cx) * height / focal, shape),
-                              np.broadcast_to(-(fine_v - view_camera.cy) * height / focal, shape),
-                              levels_m], axis=-1)
+    def hidden(rows: np.ndarray, cols: np.ndarray, level_m: float) -> np.ndarray:
+        """Per render cell, at ``level_m`` above the support: whether the camera saw
+        something in front of that point (it lies in an occlusion shadow), ``(n,)`` bool."""
+        height = VIRTUAL_HEIGHT_M - level_m
+        local_pts = np.stack([(cols * block + (block - 1) / 2 - view_camera.cx) * height / focal,
+                              -(rows * block + (block - 1) / 2 - view_camera.cy) * height / focal,
+                              np.full(len(rows), level_m)], axis=-1)
         p = local_pts @ pose[:3, :3].T + pose[:3, 3]
         with np.errstate(invalid="ignore", divide="ignore"):
-            col = np.rint((camera.fx * p[..., 0] / p[..., 2] + camera.cx) / stride)
-            row = np.rint((camera.fy * p[..., 1] / p[..., 2] + camera.cy) / stride)
-        seen_px = (p[..., 2] > 0) & (col >= 0) & (col < z.shape[1]) & (row >= 0) & (
+            col = np.rint((camera.fx * p[:, 0] / p[:, 2] + camera.cx) / stride)
+            row = np.rint((camera.fy * p[:, 1] / p[:, 2] + camera.cy) / stride)
+        seen_px = (p[:, 2] > 0) & (col >= 0) & (col < z.shape[1]) & (row >= 0) & (
             row < z.shape[0])
-        measured = np.full(p.shape[:-1], np.nan, dtype=np.float32)
+        measured = np.full(len(rows), np.nan, dtype=np.float32)
         measured[seen_px] = z[row[seen_px].astype(np.intp), col[seen_px].astype(np.intp)]
         with np.errstate(invalid="ignore"):
-            return measured < p[..., 2] - support_tolerance_m
+            return measured < p[:, 2] - support_tolerance_m
 
     # Only shadows within a gripper's reach of an object can meet a finger or the palm.
     reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
@@ -253,14 +248,14 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     # The ring is looked for in everything seen raised, not only objects: where an arm
     # hides part of a wall, the arm closes the ring. (Not in the shadows filled around the
     # walls, which would move the ring's outer face out.)
-    inside = _container_inside(objects | (seen & (heights > min_object_height_m) & ~filled),
-                               int((margin_m / resolution_m) ** 2))
-    if inside is not None:
+    pick_area = _container_inside(objects | (seen & (heights > min_object_height_m) & ~filled),
+                                  int((margin_m / resolution_m) ** 2))
+    if pick_area is not None:
         # Walls around a floor (a tote standing on the table): the pick area is inside them,
         # a wall's thickness (up to a margin) and the margin in from their outer face.
         radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-        cells &= cv2.erode(inside.view(np.uint8), kernel).astype(bool)
+        cells &= cv2.erode(pick_area.view(np.uint8), kernel).astype(bool)
         objects &= cells
     height_m = np.where(seen, heights, np.nan).astype(np.float32)
     view_depth = np.where(seen, VIRTUAL_HEIGHT_M - heights, 0.0).astype(np.float32)
@@ -422,7 +417,7 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
 
 
 def _fill(heights: np.ndarray, area: np.ndarray,
-          hidden: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None, *,
+          hidden: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None, *,
           step_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
@@ -475,7 +470,7 @@ def _fill(heights: np.ndarray, area: np.ndarray,
         highest = np.zeros(rows.size)
         for level in np.arange(0.0, float(top.max()) + step_m, step_m):
             ask = np.flatnonzero(top + 1e-9 >= level)
-            blocked = hidden(rows[ask], cols[ask], np.array([level]))[:, 0]
+            blocked = hidden(rows[ask], cols[ask], float(level))
             highest[ask[blocked]] = level + step_m
         shadow = highest > 0
         value[rows[shadow], cols[shadow]] = highest[shadow]

@@ -39,6 +39,18 @@ def skeleton(mask: np.ndarray) -> np.ndarray:
     return out
 
 
+def core(skel: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The skeleton ``skel`` of ``mask`` without its branches into corners and noise bumps:
+    the pixels at least half as far from the rim as its median pixel. A grasp centred where
+    the object is thin beside its rim holds nothing; all of ``skel`` is kept if pruning would
+    leave none."""
+    if not skel.any():
+        return skel
+    depth = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 3)
+    keep = skel & (depth >= 0.5 * float(np.median(depth[skel])))
+    return keep if keep.any() else skel
+
+
 def pixels_of(image: np.ndarray) -> np.ndarray:
     """``(n, 2)`` int ``(x, y)`` of the nonzero pixels of a sparse image, row by row."""
     found = cv2.findNonZero(image.astype(np.uint8))

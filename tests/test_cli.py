@@ -61,7 +61,10 @@ def test_out_overlay_repeat_strategy_and_config(box_dir, tmp_path, capsys):
     assert out == ""
     record = json.loads(out_file.read_text())
     assert record["strategy"] == "major_axis"
-    assert record["grasp"]["opening_m"] == 0.09
+    # The jaws pre-shape to the object plus 3 cm a side, within the configured stroke.
+    grasp = record["grasp"]
+    assert grasp["opening_m"] == pytest.approx(min(0.09, grasp["object_width_m"] + 0.06),
+                                               rel=1e-3)
     picture = cv2.imread(str(tmp_path / "ov" / "box.png"))
     assert picture.shape == (960, 1280, 3)
 

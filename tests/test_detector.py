@@ -161,9 +161,11 @@ def test_grid_and_kdtree_search_give_the_same_grasp():
 
 def test_options_fixed_rectangle_and_polygon_fill():
     scene = scene_for("l_shape", 1)
-    # In the view the paper's pixels are the view's; the camera view keeps them in the image.
+    # In the view the paper's pixels are the view's (the jaws then pre-shape within them);
+    # the camera view keeps them in the image.
     fixed = detect(scene, rect_size="fixed").grasp
-    assert (fixed.view_rect.length_px, fixed.view_rect.width_px) == (80.0, 20.0)
+    assert fixed.view_rect.width_px == 20.0
+    assert fixed.view_rect.length_px * 0.0015 == pytest.approx(fixed.pose.opening_m, rel=1e-3)
     fixed = detect(scene, rect_size="fixed", view="camera").grasp
     assert (fixed.rect.length_px, fixed.rect.width_px) == (80.0, 20.0)
     polygon = detect(scene, fill="polygon").grasp
@@ -179,7 +181,8 @@ def test_pose_frame():
     a = grasp.rect.angle_rad
     assert np.allclose(rotation[:, 0], [math.cos(a), math.sin(a), 0])
     assert grasp.pose.orientation_xyzw[3] > 0
-    assert grasp.pose.opening_m == 0.10
+    # Pre-shaped: the object's width plus 3 cm a side, within the stroke.
+    assert grasp.pose.opening_m == pytest.approx(min(0.1, grasp.pose.object_width_m + 0.06))
 
 
 @pytest.mark.parametrize("depth, message", [

@@ -32,7 +32,7 @@ from skelgrasp.io import (
     write_rgb_png,
 )
 from skelgrasp.strategies import STRATEGIES
-from skelgrasp.types import Detection, GripperSpec, SupportPlane
+from skelgrasp.types import Detection, Grasp, GripperSpec, SupportPlane
 from skelgrasp.workspace import Workspace, parse_workspace
 
 EXIT_OK = 0
@@ -66,28 +66,14 @@ class FrameSource:
 def detection_record(label: str, detection: Detection, timings_ms: dict[str, float]
                      ) -> dict[str, Any]:
     """The JSON object of one frame (the command line's output contract)."""
-    grasp = None
-    if detection.grasp is not None:
-        rect, pose = detection.grasp.rect, detection.grasp.pose
-        grasp = {
-            "center_px": [rect.center_px[0], rect.center_px[1]],
-            "angle_rad": rect.angle_rad,
-            "length_px": rect.length_px,
-            "width_px": rect.width_px,
-            "position_m": list(pose.position_m),
-            "orientation_xyzw": list(pose.orientation_xyzw),
-            "opening_m": pose.opening_m,
-            "object_width_m": pose.object_width_m,
-            "object_index": detection.grasp.object_index,
-        }
-        if detection.grasp.view_rect is not None:
-            grasp["view_center_px"] = list(detection.grasp.view_rect.center_px)
+    grasps = [grasp_record(grasp) for grasp in detection.grasps]
     candidates = detection.candidates
     view = detection.view
     return {
         "frame": label,
         "strategy": detection.strategy,
-        "grasp": grasp,
+        "grasp": grasps[0] if grasps else None,
+        "grasps": grasps,
         "reason": detection.reason,
         "candidates": len(candidates),
         "valid": sum(c.valid for c in candidates),
@@ -100,6 +86,27 @@ def detection_record(label: str, detection: Detection, timings_ms: dict[str, flo
         },
         "timings_ms": {k: round(v, 4) for k, v in timings_ms.items()},
     }
+
+
+def grasp_record(grasp: Grasp) -> dict[str, Any]:
+    """The JSON object of one grasp (camera pixels and frame)."""
+    rect, pose = grasp.rect, grasp.pose
+    record = {
+        "center_px": [rect.center_px[0], rect.center_px[1]],
+        "angle_rad": rect.angle_rad,
+        "length_px": rect.length_px,
+        "width_px": rect.width_px,
+        "position_m": list(pose.position_m),
+        "orientation_xyzw": list(pose.orientation_xyzw),
+        "opening_m": pose.opening_m,
+        "object_width_m": pose.object_width_m,
+        "finger_depth_m": pose.finger_depth_m,
+        "object_index": grasp.object_index,
+        "score": grasp.score,
+    }
+    if grasp.view_rect is not None:
+        record["view_center_px"] = list(grasp.view_rect.center_px)
+    return record
 
 
 def median_timings(runs: list[dict[str, float]]) -> dict[str, float]:
@@ -208,6 +215,8 @@ def _settings(args: argparse.Namespace) -> tuple[DetectorConfig, GripperSpec]:
     config, gripper = load_settings(args.config, preset=args.preset)
     if args.set:
         config = config.replace(**parse_overrides(args.set))
+    if args.top_k is not None:
+        config = config.replace(top_k=args.top_k)
     return config, gripper
 
 
@@ -222,6 +231,9 @@ def _add_detector_options(parser: argparse.ArgumentParser) -> None:
                         help="TOML file with [detector] parameters and a [gripper] table")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override one detector parameter, e.g. --set radius_m=0.03")
+    parser.add_argument("--top-k", type=int, metavar="K", default=None,
+                        help="return the K best grasps, best first, in a \"grasps\" list "
+                             "(\"grasp\" stays the best); every object is then evaluated")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -44,8 +44,27 @@ class DetectorConfig:
     and ``support`` only for a frame that has objects but no grasp otherwise (its reason
     then says "a finger in a shadow")."""
     finger_clearance_m: float = 0.005
-    """In the view, the fingers stop this far above the support: an object lower than th
-    is judged to its height less this."""
+    """In the view, the fingers stop this far above the support and above anything under
+    them, and the palm this far above anything under it: an object lower than th is judged
+    to its height less this."""
+    preshape_clearance_m: float = 0.03
+    """In the view, the jaws open to the object's width plus this a side (never beyond the
+    stroke; :mod:`skelgrasp.steps.fingers`). Measured in the simulator: 1.5 cm lands pads on
+    objects when the grasp is off by the depth noise and calibration."""
+    grip_depth_m: float = 0.03
+    """In the view, how deep below the object's top the fingertips aim (at least th, at
+    most the finger length less ``finger_clearance_m``): less where the object is lower or
+    something under the fingers or the palm is higher. Measured in the simulator: reaching
+    the full finger length slips on tapered objects (cans), whose widest part is on top."""
+    friction_coefficient: float = 0.5
+    """mu between pad and object: a contact whose normal lies more than atan(mu), 26.6
+    degrees, off the closing axis slips (rubber on plastic, metal or cardboard is 0.5 to 1;
+    the lower end, so that a grasp judged to hold does)."""
+    contact_rise_m: float = 0.005
+    """A contact's slope is measured over this rise above the fingertips."""
+    top_k: int = 1
+    """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
+    evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""
 
     # Step 1a, boundary points (paper Parameters i).
     radius_m: float = 0.02
@@ -121,7 +140,8 @@ class DetectorConfig:
             "skeleton_radius_px",
             "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
             "view_resolution_m", "view_max_size_m", "support_tolerance_m",
-            "min_object_height_m", "min_object_area_m2",
+            "min_object_height_m", "min_object_area_m2", "friction_coefficient",
+            "contact_rise_m",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -131,7 +151,7 @@ class DetectorConfig:
                 raise InputError(f"config: {name} must be an integer >= 0, got "
                                  f"{getattr(self, name)!r}")
         for name in ("stride_px", "min_neighbors", "min_start_links", "min_loop_points",
-                     "max_objects", "support_iterations",
+                     "max_objects", "support_iterations", "top_k",
                      "centroid_angles"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise InputError(f"config: {name} must be an integer >= 1, got "
@@ -156,8 +176,13 @@ class DetectorConfig:
         if self.rect_size not in ("metric", "fixed"):
             raise InputError(f"config: rect_size must be 'metric' or 'fixed', got "
                              f"{self.rect_size!r}")
+        if not self.grip_depth_m >= self.depth_threshold_m:
+            raise InputError(f"config: grip_depth_m ({self.grip_depth_m}) must be at least "
+                             f"depth_threshold_m ({self.depth_threshold_m}), the least depth "
+                             f"a grasp needs")
         for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m", "grow_step_m",
-                     "grow_depth_m", "workspace_margin_m", "finger_clearance_m"):
+                     "grow_depth_m", "workspace_margin_m", "finger_clearance_m",
+                     "preshape_clearance_m"):
             if getattr(self, name) < 0:
                 raise InputError(f"config: {name} must not be negative")
 

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import TypeVar
 
 import cv2
 import numpy as np
@@ -15,8 +17,8 @@ from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.steps.boundary import boundary_points
-from skelgrasp.steps.clearance import box_max
 from skelgrasp.steps.contour import closed_contour, link_neighbours
+from skelgrasp.steps.fingers import FingerFit, centre_score, fit_fingers, grasp_scores
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, rectangle_size_px
 from skelgrasp.steps.region import largest_part, object_region, smooth
@@ -48,6 +50,10 @@ from skelgrasp.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
 """Centres (nearest the centroid) tried at the other orientations when none fits."""
+
+DISTINCT_M = 0.01
+DISTINCT_RAD = math.radians(15)
+"""Two grasps of ``top_k`` on one object differ by more than this in position or angle."""
 
 STEPS = ("view", "cloud", "boundary", "contour", "region", "skeleton", "rectangles", "selection")
 """The names of the timed steps in :attr:`Detection.timings_ms` (plus ``"total"``)."""
@@ -117,9 +123,9 @@ class GraspDetector:
         cfg = self.config
         depth = check_depth(depth, self.camera)
         if cfg.view == "camera":
-            grasp, objects, boundary_px, reason = self._search(depth, self.camera, None, clock)
-            return Detection(self.strategy_name, grasp, reason, objects, boundary_px,
-                             clock.finish())
+            grasps, objects, boundary_px, reason = self._search(depth, self.camera, None, clock)
+            return Detection(self.strategy_name, grasps[0] if grasps else None, reason, objects,
+                             boundary_px, clock.finish(), grasps=tuple(grasps))
         # Shadows first as what could hide in them; where that leaves no grasp at all and
         # the config allows it, as the support around them (the grasp's reason says so).
         for hide in (True, False) if cfg.shadows == "auto" else (cfg.shadows == "hidden",):
@@ -136,20 +142,20 @@ class GraspDetector:
             if isinstance(view, str):
                 return Detection(self.strategy_name, None, view, (),
                                  np.zeros((0, 2), dtype=int), clock.finish())
-            grasp, objects, boundary_px, reason = self._search(view.depth_m, view.camera,
-                                                               view, clock)
-            if grasp is not None or not objects:
+            grasps, objects, boundary_px, reason = self._search(view.depth_m, view.camera,
+                                                                view, clock)
+            if grasps or not objects:
                 break
-        if grasp is not None and not hide:
+        if grasps and not hide:
             reason = "grasp found, a finger in a shadow"
-        if grasp is not None:
-            grasp = to_camera(grasp, view, self.camera, self.gripper)
-        return Detection(self.strategy_name, grasp, reason, objects, boundary_px,
-                         clock.finish(), view=view)
+        grasps = [to_camera(g, view, self.camera) for g in grasps]
+        return Detection(self.strategy_name, grasps[0] if grasps else None, reason, objects,
+                         boundary_px, clock.finish(), grasps=tuple(grasps), view=view)
 
     def _search(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
-                clock: _Clock) -> tuple[Grasp | None, tuple[ObjectRegion, ...], np.ndarray, str]:
-        """The paper's steps on one image (the camera's, or the view's with its objects)."""
+                clock: _Clock) -> tuple[list[Grasp], tuple[ObjectRegion, ...], np.ndarray, str]:
+        """The paper's steps on one image (the camera's, or the view's with its objects):
+        the ``top_k`` best grasps, the objects, the boundary points and the reason."""
         cfg = self.config
         focal_px = 0.5 * (camera.fx + camera.fy)
         with clock.step("cloud"):
@@ -173,14 +179,14 @@ class GraspDetector:
         boundary_xyz = points[is_boundary]
         boundary_px = pixels[is_boundary]
         if len(boundary_xyz) == 0:
-            return None, (), boundary_px, ("no boundary points" if view is None
-                                           else "nothing in the workspace")
+            return [], (), boundary_px, ("no boundary points" if view is None
+                                         else "nothing in the workspace")
         with clock.step("contour"):
             neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
         available = np.ones(len(boundary_xyz), dtype=bool)
         objects: list[ObjectRegion] = []
-        grasp: Grasp | None = None
-        while len(objects) < cfg.max_objects and available.any() and grasp is None:
+        grasps: list[Grasp] = []
+        while len(objects) < cfg.max_objects and available.any() and self._wanted(len(grasps)):
             with clock.step("contour"):
                 loop, visited = closed_contour(
                     boundary_xyz, neighbours, available, cfg.link_radius_m,
@@ -197,17 +203,21 @@ class GraspDetector:
             # The object's other band rows would start the next walk on the same object.
             available &= ~zone[boundary_px[:, 1], boundary_px[:, 0]]
             objects.append(region)
-            if region.best is not None:
-                grasp = self._grasp(region, len(objects) - 1, depth, camera)
+            grasps += self._grasps(region, len(objects) - 1, depth, camera)
         if view is not None:
-            grasp = self._outlined(depth, view, objects, grasp, clock)
-        if grasp is not None:
+            grasps += self._outlined(depth, view, objects, len(grasps), clock)
+        if grasps:
             reason = "grasp found"
         elif objects:
             reason = f"no valid grasp on {len(objects)} object(s)"
         else:
             reason = "no closed contour"
-        return grasp, tuple(objects), boundary_px, reason
+        return grasps[:cfg.top_k], tuple(objects), boundary_px, reason
+
+    def _wanted(self, found: int) -> bool:
+        """Whether to look at more objects, ``found`` grasps found so far: the best grasp is
+        on the first object that has one, so only ``top_k`` above 1 needs the others."""
+        return found == 0 or self.config.top_k > 1
 
     def _object(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
                 loop_xyz: np.ndarray, loop_px: np.ndarray, clock: _Clock
@@ -230,7 +240,7 @@ class GraspDetector:
         return self._judge(depth, camera, view, full_mask, loop_px, loop_depth, clock)
 
     def _outlined(self, depth: np.ndarray, view: TopDownView, objects: list[ObjectRegion],
-                  grasp: Grasp | None, clock: _Clock) -> Grasp | None:
+                  found: int, clock: _Clock) -> list[Grasp]:
         """Objects the walks did not close around, from their outlines in the view.
 
         An object narrower than the boundary sphere (a pen, a flashlight, a whisk's handle)
@@ -238,15 +248,16 @@ class GraspDetector:
         dropout can break the band beside any object. The view knows every object cell:
         each connected part of them that no found region covers is an object too, its
         outline its contour, tried highest first after the walks' objects (appended to
-        ``objects``). Returns the grasp, the walks' one if they found one.
+        ``objects``). ``found``: how many grasps the walks found. Returns the outlines' grasps.
         """
         cfg = self.config
         covered = np.zeros(view.objects.shape, dtype=bool)
         for region in objects:
             covered |= region.mask
         min_cells = math.ceil(cfg.min_object_area_m2 / view.resolution_m ** 2)
+        grasps: list[Grasp] = []
         for part in uncovered_parts(view, covered, min_cells):
-            if grasp is not None or len(objects) >= cfg.max_objects:
+            if not self._wanted(found + len(grasps)) or len(objects) >= cfg.max_objects:
                 break
             with clock.step("region"):
                 mask = largest_part(smooth(part, cfg.smooth_px))
@@ -257,14 +268,13 @@ class GraspDetector:
                                            cv2.CHAIN_APPROX_NONE)[0]
                 loop_px = max(outline, key=len).reshape(-1, 2).astype(np.int64)
             top = float(np.nanmax(view.height_m[mask]))
-            found = self._judge(depth, view.camera, view, mask, loop_px,
-                                VIRTUAL_HEIGHT_M - top, clock)
-            if found is None:
+            judged = self._judge(depth, view.camera, view, mask, loop_px,
+                                 VIRTUAL_HEIGHT_M - top, clock)
+            if judged is None:
                 continue
-            objects.append(found[0])
-            if found[0].best is not None:
-                grasp = self._grasp(found[0], len(objects) - 1, depth, view.camera)
-        return grasp
+            objects.append(judged[0])
+            grasps += self._grasps(judged[0], len(objects) - 1, depth, view.camera)
+        return grasps
 
     def _judge(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
                full_mask: np.ndarray, loop_px: np.ndarray, loop_depth: float, clock: _Clock
@@ -289,20 +299,41 @@ class GraspDetector:
             object_depth = median_depth(z, mask, loop_depth)
         zone = object_zone(mask, math.ceil(metres_to_pixels(cfg.mask_margin_m, object_depth,
                                                             camera)))
-        centres, angles, lengths, widths, verdicts, judgement = self._candidates(
-            mask, zone, skel, centre, z, object_depth, focal_px, offset, view, camera, clock)
+        proposed, judgement, fit = self._candidates(mask, zone, skel, centre, z, object_depth,
+                                                    focal_px, offset, view, camera, clock)
         with clock.step("selection"):
-            centres = centres + offset
+            centres = proposed.centres + offset
             centre = (centre[0] + offset[0], centre[1] + offset[1])
-            order = rank_by_distance(centres, angles, centre)
+            px_per_m = metres_to_pixels(1.0, object_depth, camera)
+            lengths, widths = proposed.lengths, judgement.object_width_px
+            if fit is not None:
+                fitted = np.isfinite(fit.opening_m)
+                centres = np.where(fitted[:, None], fit.centre_px + offset, centres)
+                lengths = np.where(fitted, fit.opening_m * px_per_m, lengths)
+                widths = np.where(fitted, fit.object_width_m * px_per_m, widths)
+            distance_m = np.hypot(centres[:, 0] - centre[0], centres[:, 1] - centre[1]) / px_per_m
+            max_opening = self.gripper.max_opening_m
+            if fit is None:
+                scores = centre_score(distance_m, max_opening_m=max_opening)
+            else:
+                scores = grasp_scores(fit, distance_m, max_opening_m=max_opening,
+                                      friction_coefficient=self.config.friction_coefficient)
+            # Candidates the jaws were not fitted to have no score of their own.
+            scores = np.where(np.isfinite(scores), scores, 0.0)
+            order = rank(centres, proposed.angles, centre, proposed.verdict, scores)
             candidates = tuple(
                 Candidate(
                     rect=GraspRect(center_px=(float(centres[i, 0]), float(centres[i, 1])),
-                                   angle_rad=float(angles[i]), length_px=float(lengths[i]),
-                                   width_px=float(widths[i])),
-                    verdict=VERDICTS[int(verdicts[i])],
+                                   angle_rad=float(proposed.angles[i]),
+                                   length_px=float(lengths[i]),
+                                   width_px=float(proposed.widths[i])),
+                    verdict=VERDICTS[int(proposed.verdict[i])],
                     reference_depth_m=float(judgement.reference_depth_m[i]),
-                    object_width_px=float(judgement.object_width_px[i]))
+                    object_width_px=float(widths[i]),
+                    score=float(scores[i]),
+                    opening_m=_finite(fit.opening_m[i]) if fit is not None else None,
+                    finger_depth_m=(_finite(VIRTUAL_HEIGHT_M - judgement.reference_depth_m[i]
+                                            - fit.tips_m[i]) if fit is not None else None))
                 for i in order)
             best = next((k for k, c in enumerate(candidates) if c.valid), None)
         full_skeleton = np.zeros_like(full_mask)
@@ -317,9 +348,10 @@ class GraspDetector:
                     centre: tuple[float, float],
                     z: np.ndarray, object_depth: float, focal_px: float, offset: np.ndarray,
                     view: TopDownView | None, camera: CameraIntrinsics, clock: _Clock
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                               Judgement]:
-        """Steps 3 and 4 for one object (window coordinates): the rectangles and verdicts.
+                    ) -> tuple[_Proposed, Judgement, FingerFit | None]:
+        """Steps 3 and 4 for one object (window coordinates): the rectangles, step 4's
+        judgement and, in the view, the jaws fitted to them (:mod:`skelgrasp.steps.fingers`;
+        their centres in window coordinates too).
 
         The paper: the strategy's rectangles, judged once. In the view, beyond the paper,
         until one fits: the rectangles on the skeleton's core (:func:`core`), then the same
@@ -338,7 +370,7 @@ class GraspDetector:
             tries = [(kept, own), (kept, others), (skel & ~kept, every)]
         else:
             tries = [(skel, own), (skel, others)]
-        parts = []
+        parts: list[tuple[_Proposed, Judgement, FingerFit | None]] = []
         proposals: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for skeleton_used, turns in tries:
             if self.strategy_name == "skeleton" and not skeleton_used.any():
@@ -362,24 +394,22 @@ class GraspDetector:
                                              depth_threshold_m=th,
                                              min_finger_valid=cfg.min_finger_valid,
                                              sample_step_px=cfg.sample_step_px)
-                verdicts = judgement.verdict
+                verdict, fit = judgement.verdict, None
                 if view is not None:
-                    verdicts = self._clearance(view, centres + offset, angles, judgement, th,
-                                               px_per_m)
-            parts.append((centres, angles, lengths, widths, verdicts, judgement))
-            if (verdicts == VERDICTS.index("valid")).any():
+                    verdict, fit = self._fit(view, centres + offset, angles, judgement,
+                                             px_per_m)
+                    fit = dataclasses.replace(fit, centre_px=fit.centre_px - offset)
+            parts.append((_Proposed(centres, angles, lengths, widths, verdict), judgement, fit))
+            if (verdict == VERDICTS.index("valid")).any():
                 break
         if not parts:
-            empty = np.zeros(0)
-            return (np.zeros((0, 2)), empty, empty, empty, np.zeros(0, dtype=np.int64),
-                    Judgement(verdict=np.zeros(0, dtype=np.int64), reference_depth_m=empty,
-                              object_width_px=empty))
-        joined = [np.concatenate([p[k] for p in parts]) for k in range(5)]
-        judgement = Judgement(
-            verdict=joined[4],
-            reference_depth_m=np.concatenate([p[5].reference_depth_m for p in parts]),
-            object_width_px=np.concatenate([p[5].object_width_px for p in parts]))
-        return (*joined, judgement)
+            empty, none = np.zeros(0), np.zeros(0, dtype=np.int64)
+            return (_Proposed(np.zeros((0, 2)), empty, empty, empty, none),
+                    Judgement(verdict=none, reference_depth_m=empty, object_width_px=empty,
+                              part_from_px=empty, part_to_px=empty), None)
+        fits = [p[2] for p in parts]
+        return (_join([p[0] for p in parts]), _join([p[1] for p in parts]),
+                None if fits[0] is None else _join(fits))
 
     def _reach_m(self) -> float:
         """How far from its centre (on the object) a rectangle's checks look: the palm's
@@ -389,36 +419,27 @@ class GraspDetector:
                    math.hypot(0.5 * g.max_opening_m + g.pad_thickness_m,
                               0.5 * g.finger_thickness_m))
 
-    def _clearance(self, view: TopDownView, centres: np.ndarray, angles: np.ndarray,
-                   judgement: Judgement, th: float, px_per_m: float) -> np.ndarray:
-        """Step 4's verdicts with the gripper as it is (:mod:`skelgrasp.steps.clearance`).
-
-        A valid candidate becomes ``finger_collision`` when anything under a pad (outside
-        the opening) stands higher than the fingertips (th below the object's top), and
-        ``palm_collision`` when anything under the palm reaches its underside, a finger's
-        length above the fingertips, less ``finger_clearance_m``.
-        """
-        verdict = judgement.verdict.copy()
-        check = np.flatnonzero(verdict == VERDICTS.index("valid"))
-        if check.size == 0:
-            return verdict
-        g, cfg = self.gripper, self.config
-        top = VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check]
-        tips = top - th
-        half_open = 0.5 * g.max_opening_m * px_per_m
-        step = cfg.sample_step_px
-        pads = box_max(view.height_m, centres[check], angles[check],
-                       along_px=(half_open, half_open + g.pad_thickness_m * px_per_m),
-                       across_px=0.5 * g.finger_thickness_m * px_per_m, step_px=step,
-                       mirrored=True)
-        palm = box_max(view.height_m, centres[check], angles[check],
-                       along_px=(-0.5 * g.palm_length_m * px_per_m,
-                                 0.5 * g.palm_length_m * px_per_m),
-                       across_px=0.5 * g.palm_width_m * px_per_m, step_px=2 * step)
-        underside = tips + g.finger_length_m - cfg.finger_clearance_m
-        verdict[check[palm > underside]] = VERDICTS.index("palm_collision")
-        verdict[check[pads > tips]] = VERDICTS.index("finger_collision")
-        return verdict
+    def _fit(self, view: TopDownView, centres: np.ndarray, angles: np.ndarray,
+             judgement: Judgement, px_per_m: float) -> tuple[np.ndarray, FingerFit]:
+        """The jaws as they are (:func:`~skelgrasp.steps.fingers.fit_fingers`) on every
+        candidate whose geometry passed step 4 (its finger verdicts were for the paper's
+        full stroke and constant th, which the fit replaces): the verdicts, and the fit
+        (NaN for the others)."""
+        cfg, verdict = self.config, judgement.verdict.copy()
+        geometric = np.isin(verdict, [VERDICTS.index(name) for name in (
+            "valid", "finger_collision", "finger_depth_missing")])
+        check = np.flatnonzero(geometric)
+        fit = fit_fingers(
+            view.height_m, centres[check], angles[check], judgement.part_from_px[check],
+            judgement.part_to_px[check], VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check],
+            px_per_m=px_per_m, gripper=self.gripper,
+            preshape_clearance_m=cfg.preshape_clearance_m,
+            finger_clearance_m=cfg.finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
+            depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
+            friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
+            min_object_height_m=cfg.min_object_height_m, step_px=cfg.sample_step_px)
+        verdict[check] = fit.verdict
+        return verdict, _scatter(fit, check, len(verdict))
 
     def _finger_depth(self, object_depth_m: float, view: TopDownView | None) -> float:
         """How far below the object's top the fingers must be free (th).
@@ -470,14 +491,91 @@ class GraspDetector:
         return rectangle_size_px(self.gripper.max_opening_m, self.gripper.finger_thickness_m,
                                  z, focal_px)
 
-    def _grasp(self, region: ObjectRegion, index: int, depth: np.ndarray,
+    def _grasps(self, region: ObjectRegion, index: int, depth: np.ndarray,
+                camera: CameraIntrinsics) -> list[Grasp]:
+        """The object's ``top_k`` best valid candidates as grasps (object ``index``), each
+        one :data:`DISTINCT_M` or :data:`DISTINCT_RAD` from every better one (the others are
+        the same grasp to a gripper)."""
+        chosen: list[Candidate] = []
+        for candidate in region.candidates:
+            if len(chosen) == self.config.top_k:
+                break
+            if candidate.valid and all(_distinct(candidate, c, camera) for c in chosen):
+                chosen.append(candidate)
+        return [self._grasp(c, index, depth, camera) for c in chosen]
+
+    def _grasp(self, chosen: Candidate, index: int, depth: np.ndarray,
                camera: CameraIntrinsics) -> Grasp:
-        chosen = region.candidates[region.best]
-        z = float(depth_at(depth, np.asarray([chosen.rect.center_px]))[0])
-        surface = z if math.isfinite(z) else chosen.reference_depth_m
-        pose = grasp_pose(chosen.rect, surface, camera, self.gripper.max_opening_m,
-                          chosen.object_width_px)
-        return Grasp(rect=chosen.rect, pose=pose, object_index=index)
+        if chosen.finger_depth_m is None:
+            z = float(depth_at(depth, np.asarray([chosen.rect.center_px]))[0])
+            surface = z if math.isfinite(z) else chosen.reference_depth_m
+            pose = grasp_pose(chosen.rect, surface, camera, self.gripper.max_opening_m,
+                              chosen.object_width_px)
+        else:
+            # The fitted jaws: the point is the object's top between them (what the pixel
+            # under the centre shows may be a gap), the depth below it.
+            pose = dataclasses.replace(
+                grasp_pose(chosen.rect, chosen.reference_depth_m, camera, chosen.opening_m,
+                           chosen.object_width_px),
+                finger_depth_m=chosen.finger_depth_m)
+        return Grasp(rect=chosen.rect, pose=pose, object_index=index, score=chosen.score)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Proposed:
+    """Step 3's rectangles for one object (window pixels), with their verdicts."""
+
+    centres: np.ndarray
+    angles: np.ndarray
+    lengths: np.ndarray
+    widths: np.ndarray
+    verdict: np.ndarray
+
+
+_Arrays = TypeVar("_Arrays", _Proposed, Judgement, FingerFit)
+
+
+def _join(parts: list[_Arrays]) -> _Arrays:
+    """One record of arrays from several, field by field, in order."""
+    return type(parts[0])(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                             for f in dataclasses.fields(parts[0])})
+
+
+def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:
+    """The fit of candidates ``index`` spread over all ``n`` (NaN, or 0 for verdicts, else)."""
+    spread = {}
+    for f in dataclasses.fields(fit):
+        values = getattr(fit, f.name)
+        full = np.full((n, *values.shape[1:]), 0 if values.dtype.kind == "i" else np.nan,
+                       dtype=values.dtype)
+        full[index] = values
+        spread[f.name] = full
+    return FingerFit(**spread)
+
+
+def _distinct(a: Candidate, b: Candidate, camera: CameraIntrinsics) -> bool:
+    """Whether two candidates of one object are different grasps (:data:`DISTINCT_M`,
+    :data:`DISTINCT_RAD`)."""
+    apart_px = math.dist(a.rect.center_px, b.rect.center_px)
+    turn = abs(a.rect.angle_rad - b.rect.angle_rad) % math.pi
+    return (apart_px > metres_to_pixels(DISTINCT_M, a.reference_depth_m, camera)
+            or min(turn, math.pi - turn) > DISTINCT_RAD)
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def rank(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[float, float],
+         verdict: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    """The selection's order of one object's candidates: the valid ones by score, highest
+    first, then the others; ties (and the others) in the paper's order
+    (:func:`~skelgrasp.steps.selection.rank_by_distance`)."""
+    paper = rank_by_distance(centres_px, angles_rad, centroid_px)
+    position = np.empty(len(paper), dtype=np.int64)
+    position[paper] = np.arange(len(paper))
+    valid = verdict == VERDICTS.index("valid")
+    return np.lexsort((position, np.where(valid, -scores, np.inf)))
 
 
 def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int
@@ -506,8 +604,7 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int
         yield masks[k]
 
 
-def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics,
-              gripper: GripperSpec) -> Grasp:
+def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics) -> Grasp:
     """A grasp found in the view, in the camera's frame and image.
 
     The pose's position and axes go through the view's frames (:mod:`skelgrasp.types`):
@@ -522,10 +619,11 @@ def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics,
     quat = Rotation.from_matrix(rotation).as_quat(canonical=True)
     camera_pose = GraspPose(position_m=tuple(float(v) for v in position),
                             orientation_xyzw=tuple(float(v) for v in quat),
-                            opening_m=pose.opening_m, object_width_m=pose.object_width_m)
+                            opening_m=pose.opening_m, object_width_m=pose.object_width_m,
+                            finger_depth_m=pose.finger_depth_m)
     closing, across = rotation[:, 0], rotation[:, 1]
-    half_length = 0.5 * gripper.max_opening_m
-    half_width = 0.5 * gripper.finger_thickness_m
+    half_length = 0.5 * pose.opening_m
+    half_width = 0.5 * grasp.rect.width_px * view.resolution_m  # the finger's thickness
     ends = project(np.stack([position - half_length * closing, position + half_length * closing,
                              position - half_width * across, position + half_width * across,
                              position]), camera)
@@ -535,7 +633,7 @@ def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics,
                      length_px=float(np.linalg.norm(axis)),
                      width_px=float(np.linalg.norm(ends[3] - ends[2])))
     return Grasp(rect=rect, pose=camera_pose, object_index=grasp.object_index,
-                 view_rect=grasp.rect)
+                 view_rect=grasp.rect, score=grasp.score)
 
 
 def project(points: np.ndarray, camera: CameraIntrinsics) -> np.ndarray:

@@ -50,6 +50,7 @@ Verdict = Literal[
     "finger_depth_missing",
     "out_of_image",
     "palm_collision",
+    "contact_slope",
 ]
 """Why a candidate rectangle was accepted or rejected by the final selection (step 4)."""
 
@@ -279,6 +280,9 @@ class GraspPose:
     orientation_xyzw: tuple[float, float, float, float]
     opening_m: float
     object_width_m: float
+    finger_depth_m: float | None = None
+    """How far below ``position_m``, along the approach, the fingertips go; None: the
+    paper's grasp, which states no depth (its check was th below the object's top)."""
 
     @property
     def rotation(self) -> np.ndarray:
@@ -304,6 +308,14 @@ class Candidate:
     (metres; NaN when the centre is off the object)."""
     object_width_px: float
     """Length of the object part between the finger parts, along the closing axis."""
+    score: float = 0.0
+    """The selection's score, higher first within one object (:mod:`skelgrasp.steps.fingers`;
+    the ``paper`` preset: nearness to the centroid)."""
+    opening_m: float | None = None
+    """The pre-shaped opening (None: the paper's full stroke)."""
+    finger_depth_m: float | None = None
+    """How far below the object's top (``reference_depth_m``) the fingertips go (None: the
+    paper's, which states none)."""
 
     @property
     def valid(self) -> bool:
@@ -322,6 +334,8 @@ class Grasp:
     """Index into :attr:`Detection.objects` of the object this grasp is on."""
     view_rect: GraspRect | None = None
     """The same grasp in the view's pixels (:attr:`Detection.view`), None in the camera view."""
+    score: float = 0.0
+    """Its candidate's score (:attr:`Candidate.score`)."""
 
 
 @dataclass(frozen=True)
@@ -358,6 +372,9 @@ class Detection:
     """``(n, 2)`` int pixels ``(x, y)`` of the boundary points of step 1a."""
     timings_ms: dict[str, float] = field(default_factory=dict)
     """Wall time of each step in milliseconds, plus ``"total"``."""
+    grasps: tuple[Grasp, ...] = ()
+    """The ``config.top_k`` best grasps, best first (``grasps[0] is grasp``): highest object
+    first, then by score within an object."""
     view: TopDownView | None = None
     """The virtual top-down view the steps ran on (``support`` view): then ``objects``,
     their candidates and ``boundary_px`` are in the view's pixels, and only

@@ -17,6 +17,7 @@ VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
     "finger_depth_missing": (200, 0, 200),
     "out_of_image": (90, 90, 90),
     "palm_collision": (160, 30, 30),
+    "contact_slope": (255, 110, 180),
 }
 CHOSEN = (0, 230, 255)
 

@@ -46,9 +46,11 @@ class MotionParams:
     """Height above the table of the intermediate point above the grasp, and of the lift
     (raised to 15 cm above the pick bin's walls in the ``bin`` scenario)."""
     grasp_depth_m: float = 0.027
-    """How far below the detected surface point the fingertips go. The detector only checks
-    that the finger regions lie ``depth_threshold_m`` (3 cm) below the object's top, so going
-    deeper than that, less a margin for the depth noise, lands fingers on neighbours."""
+    """How far below the detected surface point the fingertips go when the grasp states no
+    depth (``GraspPose.finger_depth_m`` None: the paper's, and the baselines in the camera
+    view). Their check is that the finger regions lie ``depth_threshold_m`` (3 cm) below the
+    object's top, so going deeper than that, less a margin for the depth noise, lands
+    fingers on neighbours."""
     table_clearance_m: float = 0.004
     """The fingertips never go lower than this above the table."""
     free_speed: float = 0.8
@@ -245,7 +247,8 @@ class Episode:
         point, yaw = pose_to_world(pose, world.layout.T_world_camera)
         target = self._target(frame, point)
         name = world.objects[target].name if target is not None else ""
-        tip_z = max(point[2] - m.grasp_depth_m, m.table_clearance_m)
+        depth = m.grasp_depth_m if pose.finger_depth_m is None else pose.finger_depth_m
+        tip_z = max(point[2] - depth, m.table_clearance_m)
         # The planner's pre-shape, as the contract of GraspPose says; measured: opening any
         # less lands the pads on round objects whenever the grasp is a few mm off-centre.
         opening = float(np.clip(pose.opening_m, 0.0, world.gripper.max_opening_m))

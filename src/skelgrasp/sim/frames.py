@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from skelgrasp.io import write_depth_png, write_rgb_png
+from skelgrasp.io import write_depth_png, write_intrinsics, write_rgb_png
 from skelgrasp.sim.episode import FrameRecord, pose_to_world, project_px
 from skelgrasp.sim.planner import Planner
 from skelgrasp.sim.world import CellLayout
@@ -37,13 +37,15 @@ def grasp_drawing(record: FrameRecord, layout: CellLayout, camera: CameraIntrins
 
 def save_frame(stem: Path, record: FrameRecord, layout: CellLayout, camera: CameraIntrinsics,
                gripper: GripperSpec, planner: Planner) -> None:
-    """``stem_rgb.png``, ``stem_depth.png`` (16-bit millimetres), ``stem_grasp.png`` (the
+    """``stem_rgb.png``, ``stem_depth.png`` (16-bit millimetres), ``stem_intrinsics.json``
+    (so that ``skelgrasp detect --depth --intrinsics`` runs on it), ``stem_grasp.png`` (the
     planned pads) and, for a planner that keeps its ``last_detection`` (the built-in
     strategies), the detector's overlay of every step, ``stem_overlay.png``."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     frame = record.frame
     write_rgb_png(f"{stem}_rgb.png", frame.rgb)
     write_depth_png(f"{stem}_depth.png", frame.depth_m)
+    write_intrinsics(f"{stem}_intrinsics.json", camera)
     write_rgb_png(f"{stem}_grasp.png", grasp_drawing(record, layout, camera, gripper))
     detection = getattr(planner, "last_detection", None)
     if detection is not None:

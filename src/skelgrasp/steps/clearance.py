@@ -13,27 +13,28 @@ import numpy as np
 
 
 def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,
-            along_px: tuple[float, float], across_px: float, step_px: float,
-            mirrored: bool = False) -> np.ndarray:
+            along_px: tuple[float | np.ndarray, float | np.ndarray], across_px: float,
+            step_px: float, mirrored: bool = False) -> np.ndarray:
     """Highest height (metres) inside an oriented box around each candidate, NaN ignored.
 
-    The box spans ``along_px`` (from, to) along each candidate's closing axis and
-    ``+-across_px`` across it, sampled every ``step_px``; ``mirrored`` adds its mirror image
-    through the centre (the two pads). Outside the image counts as nothing there (-inf);
-    a box with no height seen is -inf.
+    The box spans ``along_px`` (from, to; one value for all candidates or one each) along
+    each candidate's closing axis and ``+-across_px`` across it, sampled at most ``step_px``
+    apart, both ends included; ``mirrored`` adds its mirror image through the centre (the
+    two pads). Outside the image counts as nothing there (-inf); a box with no height seen
+    is -inf.
     """
     n = len(centres_px)
     if n == 0:
         return np.zeros(0)
-    lo, hi = along_px
-    along = np.arange(lo, hi + 1e-9, step_px)
-    if along.size == 0 or along[-1] < hi - 1e-9:
-        along = np.append(along, hi)
+    lo = np.broadcast_to(np.asarray(along_px[0], dtype=float), (n,))
+    hi = np.broadcast_to(np.asarray(along_px[1], dtype=float), (n,))
+    count = max(2, int(np.ceil(np.max(hi - lo) / step_px)) + 1)
+    along = lo[:, None] + np.linspace(0.0, 1.0, count)[None, :] * (hi - lo)[:, None]
     if mirrored:
-        along = np.concatenate([along, -along])
+        along = np.concatenate([along, -along], axis=1)
     across = np.linspace(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
     c, s = np.cos(angles_rad)[:, None, None], np.sin(angles_rad)[:, None, None]
-    a, b = along[None, :, None], across[None, None, :]
+    a, b = along[:, :, None], across[None, None, :]
     x = np.rint(centres_px[:, 0, None, None] + a * c - b * s).astype(np.intp)
     y = np.rint(centres_px[:, 1, None, None] + a * s + b * c).astype(np.intp)
     height, width = heights_m.shape

@@ -25,6 +25,11 @@ class Judgement:
     """Depth of the object's top under each rectangle (NaN where the centre is off)."""
     object_width_px: np.ndarray
     """Width of the object (its mask) within the object part, along the closing axis."""
+    part_from_px: np.ndarray
+    """Where the object (its mask) begins in the object part, along the closing axis from the
+    centre (negative: before it); NaN where the centre is off the object."""
+    part_to_px: np.ndarray
+    """Where it ends, likewise; the object's middle along the axis is halfway between."""
 
 
 def object_zone(mask: np.ndarray, margin_px: int) -> np.ndarray:
@@ -129,9 +134,18 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
                             ("out_of_image", outside)):
         verdict = np.where(condition, VERDICTS.index(name), verdict)
     # The object's own width: its mask's positions in the part, without the zone's margin.
-    width_px = (part & in_mask.any(axis=2)).sum(axis=1) * lengths_px / max(n_len - 1, 1)
+    step = lengths_px / max(n_len - 1, 1)
+    on_object = part & in_mask.any(axis=2)
+    width_px = on_object.sum(axis=1) * step
+    # Its extent: each sample stands for half a step either side of it.
+    position = (index[None, :] - mid) * step[:, None]
+    with np.errstate(invalid="ignore"):
+        first = np.where(on_object, position, np.inf).min(axis=1) - 0.5 * step
+        last = np.where(on_object, position, -np.inf).max(axis=1) + 0.5 * step
     return Judgement(verdict=verdict, reference_depth_m=reference,
-                     object_width_px=np.where(centre_on, width_px, 0.0))
+                     object_width_px=np.where(centre_on, width_px, 0.0),
+                     part_from_px=np.where(centre_on, first, np.nan),
+                     part_to_px=np.where(centre_on, last, np.nan))
 
 
 def row_nanmedian(values: np.ndarray) -> np.ndarray:

@@ -1,0 +1,206 @@
+"""Beyond the paper: the jaws as they are, pre-shaped, as deep as they may go, on contacts
+that hold.
+
+The paper's rectangle opens to the full stroke and asks for a constant depth th below the
+object's top. A parallel gripper pre-shapes to the object, comes down as deep as the object
+and its surroundings allow, and holds only where its pads press on surfaces steep enough
+for friction. On the support's top-down view every height is known, so for each candidate
+that passed step 4's geometry (centre on the object, object part between two finger parts)
+this step
+
+1. **pre-shapes**: centres the jaws on the object's extent along the closing axis and opens
+   them to that extent plus ``preshape_clearance_m`` a side, never beyond the stroke (an
+   object leaving less than ``finger_clearance_m`` a side is too wide);
+2. **reaches down**: the fingertips aim ``grip_depth_m`` below the object's top and go no
+   lower than ``finger_clearance_m`` above the support, above the highest thing under each
+   finger's footprint (the pad at the pre-shaped opening and the path it sweeps in to the
+   object, beyond the object's own rim, ``mask_margin_m``), nor so low that the palm,
+   ``finger_length_m`` above the tips, comes within the same margin of anything under it
+   (the palm clears the object's top, so the depth is at most the finger's length less the
+   margin). The grasp needs th below the top, or the object's height less the margin for an
+   object lower than th: thin objects are graspable, and every grasp states its depth;
+3. **checks the contacts**: coming in from each pad, the contact is where the surface along
+   the closing axis first rises to the fingertips. The surface's slope there, from where it
+   crosses the tips' height to where it crosses ``contact_rise_m`` above (interpolated
+   between cells), gives the angle between its normal and the closing force. Beyond
+   atan(``friction_coefficient``) the object slips out (the top of a ball, a wedge's face):
+   ``contact_slope``. Only the slope along the closing axis is seen from above.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from skelgrasp.steps.clearance import box_max
+from skelgrasp.steps.selection import VERDICTS
+from skelgrasp.types import GripperSpec
+
+SCORE_WEIGHTS = {"contact": 0.4, "depth": 0.3, "centre": 0.3}
+"""The grasp score (0 to 1) within one object: how far each contact's normal is inside the
+friction cone (1 on a vertical wall, 0 at the cone's edge), how deep the fingers go as a
+share of what the object's height and the finger length allow (free surroundings, more
+surface held), and how near the centroid the grasp is (1 on it, 0 half a stroke away)."""
+
+
+@dataclass(frozen=True)
+class FingerFit:
+    """The jaws fitted to ``n`` candidates (arrays of length ``n``; NaN where not fitted)."""
+
+    verdict: np.ndarray
+    """Index into :data:`~skelgrasp.steps.selection.VERDICTS`."""
+    centre_px: np.ndarray
+    """``(n, 2)`` the jaws' centre: the middle of the object's extent along the closing axis."""
+    opening_m: np.ndarray
+    """The pre-shaped opening between the pads."""
+    object_width_m: np.ndarray
+    """The object's extent along the closing axis."""
+    tips_m: np.ndarray
+    """Height of the fingertips above the support."""
+    depth_share: np.ndarray
+    """How deep the fingers go below the top, as a share of the most the object's height and
+    the finger length allow (0 to 1)."""
+    contact_angle_rad: np.ndarray
+    """The worse contact's angle between its surface normal and the closing axis."""
+
+
+def fit_fingers(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray,
+                part_from_px: np.ndarray, part_to_px: np.ndarray, top_m: np.ndarray, *,
+                px_per_m: float, gripper: GripperSpec, preshape_clearance_m: float,
+                finger_clearance_m: float, mask_margin_m: float, depth_threshold_m: float,
+                grip_depth_m: float, friction_coefficient: float, contact_rise_m: float,
+                min_object_height_m: float, step_px: float) -> FingerFit:
+    """Pre-shape, finger depth and contacts for each candidate (module docstring).
+
+    Parameters
+    ----------
+    heights_m
+        ``H x W`` heights above the support (the view's), NaN where unknown.
+    centres_px, angles_rad
+        ``(n, 2)`` candidate centres and closing-axis angles in the view.
+    part_from_px, part_to_px
+        The object's extent along the closing axis from each centre (step 4's object part).
+    top_m
+        Height of the object's top under each candidate.
+    px_per_m
+        View pixels per metre.
+    gripper
+        The fingers', pads' and palm's sizes.
+    preshape_clearance_m, finger_clearance_m, mask_margin_m, depth_threshold_m, grip_depth_m
+        The :class:`~skelgrasp.config.DetectorConfig` fields of those names.
+    friction_coefficient, contact_rise_m, min_object_height_m
+        Likewise: the friction cone, the rise over which a contact's slope is measured, and
+        the height below which a cell is support (its noise is not an obstacle).
+    step_px
+        Sample spacing of the footprints.
+    """
+    n = len(centres_px)
+    c, s = np.cos(angles_rad), np.sin(angles_rad)
+    middle = 0.5 * (part_from_px + part_to_px)
+    half_px = 0.5 * (part_to_px - part_from_px)
+    centres = np.stack([centres_px[:, 0] + middle * c, centres_px[:, 1] + middle * s], axis=1)
+    width_m = 2 * half_px / px_per_m
+    opening_m = np.minimum(gripper.max_opening_m, width_m + 2 * preshape_clearance_m)
+    too_wide = ~(width_m <= gripper.max_opening_m - 2 * finger_clearance_m)
+
+    fingers = box_max(heights_m, centres, angles_rad,
+                      along_px=(half_px + mask_margin_m * px_per_m,
+                                (0.5 * opening_m + gripper.pad_thickness_m) * px_per_m),
+                      across_px=0.5 * gripper.finger_thickness_m * px_per_m, step_px=step_px,
+                      mirrored=True)
+    half_palm = 0.5 * gripper.palm_length_m * px_per_m
+    palm = box_max(heights_m, centres, angles_rad, along_px=(-half_palm, half_palm),
+                   across_px=0.5 * gripper.palm_width_m * px_per_m, step_px=2 * step_px)
+    # What is lower than an object is the support, already kept clear of by the margin.
+    fingers = np.where(fingers >= min_object_height_m, fingers, 0.0)
+    under_fingers = fingers + finger_clearance_m
+    under_palm = palm + finger_clearance_m - gripper.finger_length_m
+    tips = np.maximum(finger_clearance_m, np.maximum(under_fingers, under_palm))
+    # No deeper than aimed for: deeper, the pads close on less of a tapered object.
+    tips = np.maximum(tips, top_m - grip_depth_m)
+    depth = top_m - tips
+    # th, or the object's height less the margin for an object lower than th.
+    needed = np.maximum(np.minimum(depth_threshold_m, top_m - finger_clearance_m), 0.0)
+    short = ~(depth >= needed - 1e-9)
+    most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m,
+                      grip_depth_m)
+    share = np.clip(depth / np.maximum(most, 1e-9), 0.0, 1.0)
+
+    angle = contact_angles(heights_m, centres, angles_rad, 0.5 * opening_m * px_per_m, tips,
+                           np.minimum(contact_rise_m, 0.5 * depth), px_per_m=px_per_m)
+    slips = ~(angle <= math.atan(friction_coefficient))
+
+    verdict = np.full(n, VERDICTS.index("valid"), dtype=np.int64)
+    verdict[slips] = VERDICTS.index("contact_slope")
+    verdict[short & (under_fingers >= under_palm)] = VERDICTS.index("finger_collision")
+    verdict[short & (under_fingers < under_palm)] = VERDICTS.index("palm_collision")
+    verdict[too_wide] = VERDICTS.index("object_too_wide")
+    return FingerFit(verdict=verdict, centre_px=centres, opening_m=opening_m,
+                     object_width_m=width_m, tips_m=tips, depth_share=share,
+                     contact_angle_rad=angle)
+
+
+def contact_angles(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray,
+                   half_open_px: np.ndarray, tips_m: np.ndarray, rise_m: np.ndarray, *,
+                   px_per_m: float) -> np.ndarray:
+    """The worse of each candidate's two contacts: the angle between the surface's normal and
+    the closing axis (radians; 0 on a vertical wall, pi/2 on a flat top).
+
+    Along the closing axis through the centre, one sample per view cell from each pad
+    inward: the surface crosses ``tips_m`` at the contact and ``tips_m + rise_m`` a little
+    further in; the normal's angle is atan(run / rise). Where the profile never reaches
+    the rise (no surface there) the angle is pi/2.
+    """
+    n = len(centres_px)
+    if n == 0:
+        return np.zeros(0)
+    safe_half = np.nan_to_num(half_open_px, nan=0.0)
+    count = max(2, int(np.ceil(2 * np.max(safe_half))) + 1)
+    t = np.linspace(-1.0, 1.0, count)[None, :] * safe_half[:, None]
+    c, s = np.cos(angles_rad)[:, None], np.sin(angles_rad)[:, None]
+    x = np.rint(centres_px[:, 0, None] + t * c).astype(np.intp)
+    y = np.rint(centres_px[:, 1, None] + t * s).astype(np.intp)
+    height, width = heights_m.shape
+    inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+    profile = heights_m[np.clip(y, 0, height - 1), np.clip(x, 0, width - 1)]
+    profile = np.where(inside & np.isfinite(profile), profile, -np.inf)
+    cell = 2 * safe_half / (count - 1)  # pixels between samples
+    worst = np.zeros(n)
+    for side in (profile, profile[:, ::-1]):
+        low = crossing(side, tips_m)
+        high = crossing(side, tips_m + rise_m)
+        run_m = (high - low) * cell / px_per_m
+        with np.errstate(invalid="ignore", divide="ignore"):
+            angle = np.arctan2(run_m, rise_m)
+        worst = np.maximum(worst, np.where(np.isfinite(angle), angle, 0.5 * math.pi))
+    return worst
+
+
+def crossing(profile: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """Where each row first reaches its ``level``, in samples, interpolated linearly from the
+    sample before; NaN where it never does."""
+    above = profile >= level[:, None]
+    first = np.argmax(above, axis=1)
+    rows = np.arange(len(profile))
+    at = profile[rows, first]
+    before = profile[rows, np.maximum(first - 1, 0)]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fraction = np.where((first > 0) & np.isfinite(before) & (at > before),
+                            (at - level) / (at - before), 0.0)
+    return np.where(above.any(axis=1), first - np.clip(fraction, 0.0, 1.0), np.nan)
+
+
+def grasp_scores(fit: FingerFit, distance_m: np.ndarray, *, friction_coefficient: float,
+                 max_opening_m: float) -> np.ndarray:
+    """The score of each candidate (:data:`SCORE_WEIGHTS`); ``distance_m`` from the jaws'
+    centre to the object's centroid."""
+    contact = np.clip(1 - fit.contact_angle_rad / math.atan(friction_coefficient), 0.0, 1.0)
+    return (SCORE_WEIGHTS["contact"] * contact + SCORE_WEIGHTS["depth"] * fit.depth_share
+            + SCORE_WEIGHTS["centre"] * centre_score(distance_m, max_opening_m=max_opening_m))
+
+
+def centre_score(distance_m: np.ndarray, *, max_opening_m: float) -> np.ndarray:
+    """1 on the centroid, falling linearly to 0 half a stroke away (the paper's preference)."""
+    return np.clip(1 - np.asarray(distance_m) / (0.5 * max_opening_m), 0.0, 1.0)

@@ -1,0 +1,177 @@
+"""The jaws as they are: pre-shape, finger depth from the object, contacts in the friction
+cone, and the ranked top-k. Each rule on an exact small case that fails without it, judged
+on the noise-free render (ground truth), not by the detector's own checks."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+from helpers.render import Box, Ring, Sphere, add_noise, render
+
+from skelgrasp import DetectorConfig, GraspDetector
+from skelgrasp.steps.fingers import contact_angles, crossing, fit_fingers
+from skelgrasp.steps.selection import VERDICTS
+from skelgrasp.types import VIRTUAL_HEIGHT_M, GripperSpec
+
+WSG50 = GripperSpec()
+
+
+def detect(scene, gripper=WSG50, **config):
+    detector = GraspDetector(scene.intrinsics, gripper, config=DetectorConfig(**config))
+    return detector.detect(scene.depth)
+
+
+def highest_under_pads(scene, grasp, gripper):
+    """Ground truth: the highest point (above the table) of the render under each pad's
+    footprint at the grasp's pre-shaped opening, seen straight down."""
+    heights = scene.table_z - scene.depth
+    x, y, z = grasp.pose.position_m
+    closing = grasp.pose.rotation[:, 0]
+    across = grasp.pose.rotation[:, 1]
+    fx = scene.intrinsics.fx
+    worst = -np.inf
+    for side in (-1, 1):
+        corners = []
+        for along, sideways in ((0.5 * grasp.pose.opening_m, -1),
+                                (0.5 * grasp.pose.opening_m + gripper.pad_thickness_m, -1),
+                                (0.5 * grasp.pose.opening_m + gripper.pad_thickness_m, 1),
+                                (0.5 * grasp.pose.opening_m, 1)):
+            p = (np.array([x, y, z]) + side * along * closing
+                 + sideways * 0.5 * gripper.finger_thickness_m * across)
+            corners.append([fx * p[0] / p[2] + scene.intrinsics.cx,
+                            scene.intrinsics.fy * p[1] / p[2] + scene.intrinsics.cy])
+        footprint = np.zeros(heights.shape, np.uint8)
+        cv2.fillConvexPoly(footprint, np.rint(np.array(corners)).astype(np.int32), 1)
+        worst = max(worst, float(heights[footprint.astype(bool)].max()))
+    return worst
+
+
+def tips_height(scene, grasp):
+    """The fingertips' height above the table: the grasp point less its finger depth."""
+    return scene.table_z - grasp.pose.position_m[2] - grasp.pose.finger_depth_m
+
+
+def test_tube_wall_with_fingers_inside_the_hole_only_when_preshaped():
+    # An open tube 9 cm across (with the object margin, more than the 10 cm stroke) with a
+    # 4.4 cm hole: the only grasp is across its 2.3 cm wall, one finger in the hole. Opened
+    # to the full stroke, that finger would land on the far wall. (At a 1.5 cm clearance,
+    # where the wall's grasp is found before the tangential chords of the default 3 cm.)
+    tube = Ring(x=0.0, y=0.0, yaw=0.0, outer=0.045, inner=0.022, h=0.06)
+    scene = render([tube])
+    gripper = GripperSpec()
+    detection = detect(scene, preshape_clearance_m=0.015)
+    grasp = detection.grasp
+    assert grasp is not None
+    assert grasp.pose.opening_m == pytest.approx(0.023 + 0.03, abs=0.004)
+    # Ground truth: nothing under either pad stands as high as the fingertips.
+    assert highest_under_pads(scene, grasp, gripper) < tips_height(scene, grasp)
+    # The grasp straddles the wall: its centre on the tube, its axis radial.
+    x, y = grasp.rect.center_px
+    assert scene.labels[int(round(y)), int(round(x))] == 1
+    assert is_radial(grasp.rect, scene.centre_px(1))
+    # The same grasp with the jaws at the full stroke puts the inner finger on the far wall.
+    chosen = detection.objects[grasp.object_index].candidates[
+        detection.objects[grasp.object_index].best]
+
+    def verdict(clearance_m):
+        half = 0.5 * chosen.object_width_px
+        fit = fit_fingers(
+            detection.view.height_m, np.array([chosen.rect.center_px]),
+            np.array([chosen.rect.angle_rad]), np.array([-half]), np.array([half]),
+            np.array([VIRTUAL_HEIGHT_M - chosen.reference_depth_m]),
+            px_per_m=1 / 0.0015, gripper=gripper, preshape_clearance_m=clearance_m,
+            finger_clearance_m=0.005, mask_margin_m=0.008, depth_threshold_m=0.03,
+            grip_depth_m=0.03, friction_coefficient=0.5, contact_rise_m=0.005,
+            min_object_height_m=0.01, step_px=2.0)
+        return VERDICTS[fit.verdict[0]]
+
+    assert verdict(0.015) == "valid"
+    assert verdict(0.05) == "finger_collision"
+
+
+def is_radial(rect, centre_px):
+    """Whether the closing axis points (within 20 degrees) at ``centre_px``."""
+    x, y = rect.center_px
+    turn = abs(rect.angle_rad - math.atan2(y - centre_px[1], x - centre_px[0])) % math.pi
+    return min(turn, math.pi - turn) < math.radians(20)
+
+
+def test_a_2cm_slab_is_grasped_to_its_own_height():
+    slab = Box(x=0.0, y=0.0, yaw=0.3, lx=0.12, ly=0.05, h=0.02)
+    scene = add_noise(render([slab]), seed=4)
+    grasp = detect(scene).grasp
+    assert grasp is not None
+    # The fingertips go to the slab's height less the 5 mm clearance, above the table.
+    assert tips_height(scene, grasp) == pytest.approx(0.005, abs=0.004)
+    assert grasp.pose.finger_depth_m == pytest.approx(0.015, abs=0.004)
+    # The paper's constant th (3 cm below the top) finds the table under the fingers.
+    assert detect(scene, view="camera").grasp is None
+
+
+def test_a_ball_held_only_by_its_cap_slips():
+    # Fingers 2 cm long reach 1.5 cm below the top of an 8 cm ball: the contacts lie 39
+    # degrees above its equator, beyond the friction cone (26.6 degrees for mu = 0.5).
+    ball = render([Sphere(x=0.0, y=0.0, yaw=0.0, radius=0.04)])
+    short = GripperSpec(finger_length_m=0.02)
+    detection = detect(ball, short, depth_threshold_m=0.01)
+    assert detection.grasp is None
+    assert "contact_slope" in {c.verdict for c in detection.candidates}
+    # With the friction of a sticky pad (mu = 1, 45 degrees) the same grasp holds ...
+    assert detect(ball, short, depth_threshold_m=0.01, friction_coefficient=1.0).grasp
+    # ... and fingers reaching 3 cm below its top (the default; the top is the median under
+    # the jaws' line, so a little lower) touch it less than 15 degrees above its equator,
+    # inside the cone.
+    grasp = detect(ball).grasp
+    assert grasp is not None
+    assert 0.04 < tips_height(ball, grasp) < 0.05
+
+
+def test_contact_angle_of_a_step_and_a_slope_exactly():
+    heights = np.zeros((20, 60))
+    heights[:, 20:40] = 0.05  # a 5 cm wall face at x = 20 and x = 40
+    centres = np.array([[30.0, 10.0]])
+    tips, rise = np.array([0.01]), np.array([0.005])
+    wall = contact_angles(heights, centres, np.zeros(1), np.array([15.0]), tips, rise,
+                          px_per_m=1000.0)[0]
+    assert wall < math.radians(2)
+    # A 45 degree ramp from x = 15 to 30, 1 mm per pixel at 1000 px/m, mirrored.
+    ramp = np.clip(np.minimum(np.arange(60) - 15, 45 - np.arange(60)), 0, None) * 0.001
+    heights[:] = ramp[None, :]
+    assert contact_angles(heights, centres, np.zeros(1), np.array([15.0]), tips, rise,
+                          px_per_m=1000.0)[0] == pytest.approx(math.pi / 4, abs=1e-6)
+
+
+def test_crossing_interpolates_and_reports_never():
+    profile = np.array([[0.0, 0.0, 0.02, 0.04], [0.0, 0.0, 0.0, 0.0]])
+    found = crossing(profile, np.array([0.01, 0.01]))
+    assert found[0] == pytest.approx(1.5)
+    assert np.isnan(found[1])
+
+
+def test_top_k_ranks_distinct_grasps_highest_object_first():
+    tall = Box(x=-0.08, y=0.0, yaw=0.0, lx=0.10, ly=0.05, h=0.08)
+    low = Box(x=0.09, y=0.02, yaw=0.5, lx=0.10, ly=0.04, h=0.04)
+    scene = render([tall, low])
+    detection = detect(scene, top_k=40)
+    grasps = detection.grasps
+    assert detection.grasp is grasps[0]
+    assert 2 <= len(grasps) <= 40
+    labels = [scene.labels[int(round(g.rect.center_px[1])), int(round(g.rect.center_px[0]))]
+              for g in grasps]
+    # Every grasp is on an object, the tall one's first, then the low one's.
+    assert labels[0] == 1 and set(labels) == {1, 2}
+    assert labels == sorted(labels)
+    # Within an object by score, and no two the same grasp.
+    for a, b, la, lb in zip(grasps, grasps[1:], labels, labels[1:], strict=False):
+        if la == lb:
+            assert a.score >= b.score
+    for i, a in enumerate(grasps):
+        for b in grasps[i + 1:]:
+            apart = math.dist(a.pose.position_m[:2], b.pose.position_m[:2])
+            turn = abs(a.rect.angle_rad - b.rect.angle_rad) % math.pi
+            assert apart > 0.009 or min(turn, math.pi - turn) > math.radians(14)
+    # top_k = 1 is the same best grasp, found without looking at the other object.
+    single = detect(scene)
+    assert single.grasps == (single.grasp,) and single.grasp == grasps[0]
+    assert len(single.objects) == 1 and len(detection.objects) == 2

@@ -50,6 +50,23 @@ def test_detect_writes_one_json_line_per_frame(box_dir, empty_dir, capsys):
     assert empty["grasp"] is None and empty["reason"]
 
 
+def test_top_k_lists_ranked_grasps_with_scores(box_dir, empty_dir, capsys):
+    code, out, err = run(["detect", box_dir, empty_dir, "--top-k", "3"], capsys)
+    assert code == 0, err
+    box, empty = [json.loads(line) for line in out.splitlines()]
+    grasps = box["grasps"]
+    assert len(grasps) == 3 and grasps[0] == box["grasp"]
+    assert all(GRASP_KEYS | {"score", "finger_depth_m"} <= set(g) for g in grasps)
+    assert [g["score"] for g in grasps] == sorted((g["score"] for g in grasps), reverse=True)
+    assert empty["grasps"] == [] and empty["grasp"] is None
+    # Without --top-k: one grasp, listed too.
+    code, out, _ = run(["detect", box_dir], capsys)
+    record = json.loads(out)
+    assert record["grasps"] == [record["grasp"]] == [grasps[0]]
+    code, _, err = run(["detect", box_dir, "--top-k", "0"], capsys)
+    assert code == 2 and "top_k must be an integer >= 1" in err and len(err.splitlines()) == 1
+
+
 def test_out_overlay_repeat_strategy_and_config(box_dir, tmp_path, capsys):
     config = tmp_path / "c.toml"
     config.write_text('[detector]\nfill = "polygon"\n[gripper]\nmax_opening_m = 0.09\n')

@@ -36,6 +36,11 @@ def test_overrides_from_the_command_line():
     ("fill = 'magic'\n", "fill must be"),
     ("radius_m = \n", "not valid TOML"),
     ("[gripper]\nmax_opening_m = -1\n", "gripper"),
+    ("grip_depth_m = 0.02\n", r"grip_depth_m \(0.02\) must be at least depth_threshold_m"),
+    ("friction_coefficient = 0\n", "friction_coefficient must be positive"),
+    ("preshape_clearance_m = -0.01\n", "preshape_clearance_m must not be negative"),
+    ("split_step_m = -1\n", "split_step_m must not be negative"),
+    ("top_k = 0\n", "top_k must be an integer >= 1"),
 ])
 def test_bad_files(tmp_path, text, message):
     path = tmp_path / "bad.toml"

@@ -23,8 +23,8 @@ def detect(scene, gripper=WSG50, **config):
 
 
 def highest_under_pads(scene, grasp, gripper):
-    """Ground truth: the highest point (above the table) of the render under each pad's
-    footprint at the grasp's pre-shaped opening, seen straight down."""
+    """Ground truth: the highest point (above the table) of the noise-free render under each
+    pad's footprint at the grasp's pre-shaped opening, seen straight down."""
     heights = scene.table_z - scene.depth
     x, y, z = grasp.pose.position_m
     closing = grasp.pose.rotation[:, 0]
@@ -175,3 +175,28 @@ def test_top_k_ranks_distinct_grasps_highest_object_first():
     single = detect(scene)
     assert single.grasps == (single.grasp,) and single.grasp == grasps[0]
     assert len(single.objects) == 1 and len(detection.objects) == 2
+
+
+def labels_between_pads(scene, grasp):
+    """Ground truth: the labels on the jaws' line between the pre-shaped pads."""
+    x, y = grasp.rect.center_px
+    a, half = grasp.rect.angle_rad, 0.5 * grasp.rect.length_px
+    return {int(scene.labels[int(round(y + t * math.sin(a))), int(round(x + t * math.cos(a)))])
+            for t in np.linspace(-half, half, 60)}
+
+
+@pytest.mark.parametrize("seed", [None, 1, 2])
+def test_touching_boxes_one_grasped_not_the_pile(seed):
+    # Two boxes side by side, 7 and 6 cm high: their tops are within the walk's 2 cm link
+    # radius, so one contour wraps both; cut at the 1 cm step, the grasp holds the top one.
+    tall = Box(x=0.0, y=0.0, yaw=0.3, lx=0.07, ly=0.035, h=0.07)
+    low = Box(x=-0.035 * math.sin(0.3), y=0.035 * math.cos(0.3), yaw=0.3, lx=0.07, ly=0.035,
+              h=0.06)
+    clean = render([tall, low])
+    scene = clean if seed is None else add_noise(clean, seed)
+    grasp = detect(scene).grasp
+    assert grasp is not None
+    assert labels_between_pads(scene, grasp) <= {0, 1}
+    assert highest_under_pads(clean, grasp, WSG50) < tips_height(clean, grasp)
+    # Without the cut, the pile is one object and the jaws close on both.
+    assert 2 in labels_between_pads(scene, detect(scene, split_step_m=0.0).grasp)

@@ -62,6 +62,10 @@ class DetectorConfig:
     the lower end, so that a grasp judged to hold does)."""
     contact_rise_m: float = 0.005
     """A contact's slope is measured over this rise above the fingertips."""
+    split_step_m: float = 0.005
+    """In the view, a region is cut at steps of more than this between its cells, and the
+    part on top is the object: a contour that wraps touching objects (their tops within the
+    link radius of each other) grasps one of them (0: no cut)."""
     top_k: int = 1
     """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
     evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""
@@ -182,7 +186,7 @@ class DetectorConfig:
                              f"a grasp needs")
         for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m", "grow_step_m",
                      "grow_depth_m", "workspace_margin_m", "finger_clearance_m",
-                     "preshape_clearance_m"):
+                     "preshape_clearance_m", "split_step_m"):
             if getattr(self, name) < 0:
                 raise InputError(f"config: {name} must not be negative")
 

@@ -20,8 +20,8 @@ from skelgrasp.steps.boundary import boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.fingers import FingerFit, centre_score, fit_fingers, grasp_scores
 from skelgrasp.steps.pose import grasp_pose
-from skelgrasp.steps.rectangles import fold_angle, rectangle_size_px
-from skelgrasp.steps.region import largest_part, object_region, smooth
+from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
+from skelgrasp.steps.region import largest_part, object_region, smooth, split_at_steps
 from skelgrasp.steps.selection import (
     VERDICTS,
     Judgement,
@@ -29,7 +29,7 @@ from skelgrasp.steps.selection import (
     object_zone,
     rank_by_distance,
 )
-from skelgrasp.steps.skeleton import centroid, core, skeleton
+from skelgrasp.steps.skeleton import centroid, core, pixels_of, skeleton
 from skelgrasp.strategies import get_strategy
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -237,6 +237,8 @@ class GraspDetector:
                 # cannot leak onto the table, a wall or a shadow. The cut leaves a ragged
                 # rim where a wall's side was seen (each spur would grow a skeleton branch).
                 full_mask = largest_part(smooth(full_mask & view.objects, cfg.smooth_px))
+                # A contour around touching objects: the one on top.
+                full_mask = split_at_steps(full_mask, view.height_m, step_m=cfg.split_step_m)
         return self._judge(depth, camera, view, full_mask, loop_px, loop_depth, clock)
 
     def _outlined(self, depth: np.ndarray, view: TopDownView, objects: list[ObjectRegion],
@@ -355,39 +357,49 @@ class GraspDetector:
 
         The paper: the strategy's rectangles, judged once. In the view, beyond the paper,
         until one fits: the rectangles on the skeleton's core (:func:`core`), then the same
-        centres at the other orientations every 30 degrees (a wall, a shadow or a palm
-        beside the object), then the pruned branches at every orientation.
+        centres at six orientations from the object's major axis every 30 degrees (a wall,
+        a shadow, a palm or a touching neighbour beside the object; starting from the axis,
+        a box's faces are among them), then the pruned branches at their own orientation
+        and those six.
         """
         cfg = self.config
         th = self._finger_depth(object_depth, view)
         px_per_m = metres_to_pixels(1.0, object_depth, camera)
-        # (skeleton, turns): turns 0 is the strategy's own orientation, 1 to 5 the others.
-        own, others, every = (0,), (1, 2, 3, 4, 5), (0, 1, 2, 3, 4, 5)
+        # (skeleton, orientations): the strategy's own, and/or the six from the major axis.
+        own, axes, both = (True, False), (False, True), (True, True)
         if view is None:
             tries = [(skel, own)]
         elif self.strategy_name == "skeleton":
             kept = core(skel, mask)
-            tries = [(kept, own), (kept, others), (skel & ~kept, every)]
+            tries = [(kept, own), (kept, axes), (skel & ~kept, both)]
         else:
-            tries = [(skel, own), (skel, others)]
+            tries = [(skel, own), (skel, axes)]
+        major = None
         parts: list[tuple[_Proposed, Judgement, FingerFit | None]] = []
         proposals: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        for skeleton_used, turns in tries:
+        for skeleton_used, (use_own, use_axes) in tries:
             if self.strategy_name == "skeleton" and not skeleton_used.any():
                 continue
             with clock.step("rectangles"):
                 if id(skeleton_used) not in proposals:
                     proposals[id(skeleton_used)] = self.strategy(mask, skeleton_used, centre, cfg)
                 centres, angles = proposals[id(skeleton_used)]
-                if turns != own:
+                turned = []
+                if use_axes:
                     # The other orientations at the centres nearest the centroid only: the
-                    # selection takes the nearest valid one anyway.
+                    # ranking prefers those anyway.
                     near = np.argsort(np.hypot(centres[:, 0] - centre[0],
                                                centres[:, 1] - centre[1]),
                                       kind="stable")[:MAX_TURNED_CENTRES]
-                    centres, angles = centres[near], angles[near]
-                angles = np.concatenate([fold_angle(angles + k * math.pi / 6) for k in turns])
-                centres = np.concatenate([centres] * len(turns))
+                    if major is None:
+                        major = float(line_angles(pixels_of(mask).astype(float),
+                                                  np.asarray([centre]), math.inf)[0])
+                    turned = [(centres[near],
+                               np.full(len(near), fold_angle(major + k * math.pi / 6)))
+                              for k in range(6)]
+                chosen = ([(centres, angles)] if use_own else []) + turned
+                centres = np.concatenate([c for c, _ in chosen])
+                angles = np.concatenate([a for _, a in chosen])
                 lengths, widths = self._sizes(centres, z, object_depth, focal_px)
             with clock.step("selection"):
                 judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,

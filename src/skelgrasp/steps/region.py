@@ -154,3 +154,30 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, deepest_m: float,
     if overlap.max() == 0:
         return mask
     return mask | (labels == int(np.argmax(overlap)))
+
+
+def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float) -> np.ndarray:
+    """The part of a region on its highest surface, cut from what lies a step below it.
+
+    A contour can wrap touching objects whose tops differ by less than the walk's link
+    radius (a pile): the region then covers them all. A cell whose 8-neighbour in the
+    region stands more than ``step_m`` higher lies at the foot of a step; those cells cut
+    the region, and the 4-connected part holding its highest cell is the object (0: no
+    cut). Noise rarely closes a cut line, and a round object's rim, which also falls
+    steeply, loses at most its outermost cells.
+    """
+    box = _box(mask, 1)
+    if step_m <= 0 or box is None:
+        return mask
+    inside = mask[box]
+    h = np.where(inside, np.nan_to_num(heights_m[box], nan=-np.inf), -np.inf).astype(np.float32)
+    higher = cv2.dilate(h, np.ones((3, 3), np.uint8))
+    with np.errstate(invalid="ignore"):  # -inf - -inf outside the region
+        foot = inside & (higher - h > step_m)
+    count, labels = cv2.connectedComponents((inside & ~foot).view(np.uint8), connectivity=4)
+    if count <= 2:
+        return mask
+    top = np.unravel_index(np.argmax(np.where(inside & ~foot, h, -np.inf)), h.shape)
+    out = np.zeros(mask.shape, dtype=bool)
+    out[box] = labels == labels[top]
+    return out

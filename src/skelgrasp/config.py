@@ -303,3 +303,58 @@ def parse_overrides(pairs: list[str]) -> dict[str, str | float]:
         except ValueError:
             out[key.strip()] = value.strip()
     return out
+
+
+def apply_overrides(config: DetectorConfig, gripper: GripperSpec,
+                    overrides: dict[str, Any]) -> tuple[DetectorConfig, GripperSpec]:
+    """``config`` and ``gripper`` with ``{"detector.NAME": value, "gripper.NAME": value}``
+    applied (a bare ``NAME`` is a detector parameter, as in ``--set radius_m=0.03``).
+
+    Unknown tables and names and values that do not fit are an :class:`InputError`.
+    """
+    detector: dict[str, Any] = {}
+    grip: dict[str, Any] = {}
+    for key, value in overrides.items():
+        table, _, name = key.rpartition(".")
+        if table in ("", "detector"):
+            detector[name] = value
+        elif table == "gripper":
+            grip[name] = value
+        else:
+            raise InputError(f"unknown parameter {key!r}: name detector.NAME or gripper.NAME")
+    known = [f.name for f in dataclasses.fields(GripperSpec)]
+    unknown = sorted(set(grip) - set(known))
+    if unknown:
+        raise InputError(f"gripper: unknown parameter(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(known)}")
+    values = {}
+    for name, value in grip.items():
+        try:
+            values[name] = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"gripper: {name} must be a number, got {value!r}") from None
+    try:
+        gripper = dataclasses.replace(gripper, **values)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    return config.replace(**detector), gripper
+
+
+def settings_toml(config: DetectorConfig, gripper: GripperSpec, preset: str = "default") -> str:
+    """A TOML file that :func:`load_settings` reads back as ``(config, gripper)``: the preset
+    and the detector parameters that differ from it, and the whole gripper."""
+    base = preset_config(preset)
+    lines = ["[detector]", f"preset = {_toml_value(preset)}"]
+    lines += [f"{f.name} = {_toml_value(getattr(config, f.name))}"
+              for f in dataclasses.fields(config)
+              if getattr(config, f.name) != getattr(base, f.name)]
+    lines += ["", "[gripper]"]
+    lines += [f"{f.name} = {_toml_value(getattr(gripper, f.name))}"
+              for f in dataclasses.fields(gripper)]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(value)

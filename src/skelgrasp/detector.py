@@ -43,7 +43,7 @@ from skelgrasp.types import (
     SupportPlane,
     TopDownView,
 )
-from skelgrasp.view import build_view
+from skelgrasp.view import build_view, with_objects
 from skelgrasp.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
@@ -103,12 +103,16 @@ class GraspDetector:
         self.workspace = workspace
         self.support = support
 
-    def detect(self, depth: np.ndarray, rgb: np.ndarray | None = None) -> Detection:
+    def detect(self, depth: np.ndarray, rgb: np.ndarray | None = None, *,
+               object_mask: np.ndarray | None = None) -> Detection:
         """Find the grasp in one frame. ``depth`` is ``H x W`` metres (0 or NaN = missing).
 
         ``rgb`` is accepted for interface symmetry with RGB-D pipelines; the method uses
         depth only. Unusable depth raises :class:`~skelgrasp.errors.InputError`; a frame
         with nothing graspable returns a :class:`Detection` whose ``grasp`` is ``None``.
+        ``object_mask`` (``H x W`` bool, camera pixels), where the objects are known (a
+        simulator's segmentation), replaces the view's estimated object cells
+        (:func:`skelgrasp.view.with_objects`); the camera's own view has no such cells.
         """
         if rgb is not None and np.asarray(rgb).shape[:2] != self.camera.shape:
             raise InputError(f"rgb is {np.asarray(rgb).shape[:2]} but depth is "
@@ -136,6 +140,9 @@ class GraspDetector:
             if isinstance(view, str):
                 return Detection(self.strategy_name, None, view, (),
                                  np.zeros((0, 2), dtype=int), clock.finish())
+            if object_mask is not None:
+                view = with_objects(view, object_mask, depth, self.camera,
+                                    tolerance_m=cfg.support_tolerance_m)
             grasp, objects, boundary_px, reason = self._search(view.depth_m, view.camera,
                                                                view, clock)
             if grasp is not None or not objects:

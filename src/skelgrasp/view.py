@@ -32,18 +32,21 @@ an object. Holes outside the support's area stay unknown (NaN).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 
 import cv2
 import numpy as np
 
+from skelgrasp.errors import InputError
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
     CameraIntrinsics,
     SupportPlane,
     TopDownView,
+    support_points_to_camera,
 )
 from skelgrasp.workspace import Workspace
 
@@ -264,6 +267,37 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         support=support, support_to_camera=pose, objects=objects, workspace=cells,
         filled=filled,
         origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
+
+
+def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,
+                 camera: CameraIntrinsics, *, tolerance_m: float) -> TopDownView:
+    """``view`` with its object cells taken from a known per-pixel object mask (``H x W``
+    bool, camera pixels) instead of estimated: a cell is object when the camera pixel it
+    projects to has depth within ``tolerance_m`` of the cell's top (the camera saw that very
+    point, not something in front of it) and the mask is set there.
+
+    Each cell asks the camera for its pixel, so no cell is left out between samples.
+    """
+    mask = np.asarray(object_mask, dtype=bool)
+    if mask.shape != depth.shape:
+        raise InputError(f"object_mask is {mask.shape} but depth is {depth.shape}")
+    rows, cols = np.nonzero(np.isfinite(view.height_m))
+    top = view.height_m[rows, cols].astype(float)
+    distance = VIRTUAL_HEIGHT_M - top
+    focal = view.camera.fx
+    local = np.stack([(cols - view.camera.cx) * distance / focal,
+                      -(rows - view.camera.cy) * distance / focal, top], axis=-1)
+    p = support_points_to_camera(local, view.support_to_camera)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.rint(camera.fx * p[:, 0] / p[:, 2] + camera.cx)
+        v = np.rint(camera.fy * p[:, 1] / p[:, 2] + camera.cy)
+    inside = (p[:, 2] > 0) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
+    u, v = u[inside].astype(np.intp), v[inside].astype(np.intp)
+    with np.errstate(invalid="ignore"):
+        seen = np.abs(depth[v, u] - p[inside, 2]) <= tolerance_m
+    objects = np.zeros(view.objects.shape, dtype=bool)
+    objects[rows[inside], cols[inside]] = seen & mask[v, u]
+    return dataclasses.replace(view, objects=objects)
 
 
 def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from skelgrasp.config import DetectorConfig, preset_config
 from skelgrasp.errors import InputError
 from skelgrasp.sim.episode import Attempt, Episode, FrameRecord, MotionParams
 from skelgrasp.sim.frames import save_frame
@@ -59,6 +60,9 @@ class BenchmarkConfig:
     """Height of the view camera above the table (:class:`CellLayout`)."""
     frames_dir: Path | None = None
     """Where every attempt's frame and overlay go (``--save-frames``); None saves nothing."""
+    detectors: dict[str, DetectorConfig] = field(default_factory=dict)
+    """The detector configuration of each strategy (``--config``, ``--set``); a strategy not
+    in it runs its preset's (:func:`strategy_config`)."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +99,13 @@ class RoundResult:
 def _round_seed(seed: int, scenario: str, index: int) -> int:
     sequence = np.random.SeedSequence([seed, SCENARIOS.index(scenario), index])
     return int(sequence.generate_state(1, np.uint64)[0] >> 1)
+
+
+def strategy_config(config: BenchmarkConfig, strategy: str) -> DetectorConfig:
+    """The detector configuration ``strategy`` runs with in this benchmark."""
+    if strategy in config.detectors:
+        return config.detectors[strategy]
+    return preset_config(strategy.partition("@")[2] or "default")
 
 
 def layout_of(config: BenchmarkConfig) -> CellLayout:
@@ -137,7 +148,9 @@ def plan_jobs(config: BenchmarkConfig, names: list[str]) -> list[RoundJob]:
 # ------------------------------------------------------------------------------- workers
 
 _OBJECTS: dict[tuple[str, float, str], ObjectModel | Skipped] = {}
-_PLANNERS: dict[str, Planner] = {}
+_PLANNERS: dict[tuple[str, GripperSpec, DetectorConfig], Planner] = {}
+"""The process's planners by strategy, gripper and configuration (a sweep's rounds in one
+worker run many configurations)."""
 
 
 def _objects(config: BenchmarkConfig, names: tuple[str, ...]) -> tuple[list[ObjectModel],
@@ -168,7 +181,11 @@ def run_round(
     wall0 = time.perf_counter()
     objects, skipped = _objects(config, job.objects)
     if planner is None:
-        planner = _PLANNERS.setdefault(job.strategy, make_planner(job.strategy, config.gripper))
+        settings = strategy_config(config, job.strategy)
+        key = (job.strategy, config.gripper, settings)
+        if key not in _PLANNERS:
+            _PLANNERS[key] = make_planner(job.strategy, config.gripper, settings)
+        planner = _PLANNERS[key]
     world = build_world(objects, config.gripper, config.camera, layout_of(config),
                         pick_bin=job.scenario == "bin")
     camera = Camera(world, noise=config.noise)

@@ -1,7 +1,8 @@
 """The ``skelgrasp sim`` subcommand: run the simulated pick-and-place benchmark.
 
 ``skelgrasp sim [--protocol paper | --scenario isolated|clutter|bin --rounds N --objects K]
-[--strategy skeleton,centroid,major_axis] [--object-set ycb15|ycb|pybullet|DIR] [--seed S]
+[--strategy skeleton,skeleton@paper,centroid,major_axis,oracle] [--config FILE.toml]
+[--set KEY=VALUE ...] [--object-set ycb15|ycb|pybullet|DIR] [--seed S]
 [--camera-tilt DEG] [--camera-height M] [--workers W] [--out DIR] [--save-frames]`` writes
 ``results.json``, ``attempts.csv``, ``summary.md``, ``success_rate.png`` and
 ``per_object.png`` (and ``frames/``) into ``DIR``.
@@ -14,13 +15,20 @@ import os
 import time
 from pathlib import Path
 
-from skelgrasp.config import PRESETS
+from skelgrasp.config import (
+    PRESETS,
+    DetectorConfig,
+    apply_overrides,
+    load_settings,
+    parse_overrides,
+)
 from skelgrasp.errors import InputError
 from skelgrasp.sim.benchmark import PAPER_PROTOCOL, BenchmarkConfig, ScenarioPlan, run_benchmark
 from skelgrasp.sim.objects import MeshError
 from skelgrasp.sim.planner import STRATEGIES
 from skelgrasp.sim.report import config_record, write_report
 from skelgrasp.sim.scenes import SCENARIOS
+from skelgrasp.types import WSG50, GripperSpec
 
 DEFAULT_OBJECTS = {"isolated": 8, "clutter": 10, "bin": 10}
 """Objects per round when ``--objects`` is not given: as many as fit apart, a dense pile, and
@@ -41,8 +49,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", default="skeleton",
                         help="comma-separated strategies: " + ",".join(STRATEGIES)
                         + "; each may name a detector preset, e.g. skeleton@paper (the paper "
-                          "as published), skeleton (the default preset)"
+                          "as published), skeleton (the default preset or --config's); "
+                          "oracle is skeleton on the true segmentation and noise-free depth"
                         + " (default skeleton)")
+    parser.add_argument("--config", metavar="FILE.toml",
+                        help="TOML file with [detector] parameters and a [gripper] table, as "
+                             "skelgrasp detect reads it; a strategy's @preset wins over its "
+                             "preset")
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", default=[],
+                        help="override one parameter, e.g. --set detector.depth_threshold_m="
+                             "0.04 or --set gripper.max_opening_m=0.09 (repeatable)")
     parser.add_argument("--object-set", default="ycb15", metavar="SET",
                         help="ycb15 (default), ycb, pybullet, or a directory of OBJ/STL files")
     parser.add_argument("--mesh-scale", type=float, default=1.0,
@@ -92,10 +108,26 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
             raise InputError(f"--objects must be at least 1, got {objects}")
         plans = (ScenarioPlan(args.scenario, args.rounds, objects),)
     out = Path(args.out)
+    detectors, gripper = strategy_settings(strategies, args.config, args.set)
     return BenchmarkConfig(plans=plans, strategies=strategies, object_set=args.object_set,
+                           detectors=detectors, gripper=gripper,
                            mesh_scale=args.mesh_scale, seed=args.seed, noise=not args.no_noise,
                            frames_dir=out / "frames" if args.save_frames else None,
                            camera_tilt_deg=args.camera_tilt, camera_height_m=args.camera_height)
+
+
+def strategy_settings(strategies: tuple[str, ...], config_file: str | None,
+                      overrides: list[str]) -> tuple[dict[str, DetectorConfig], GripperSpec]:
+    """Each strategy's detector configuration and the gripper: the file (or the defaults),
+    from the strategy's own preset where it names one, with the overrides on top."""
+    changes = parse_overrides(overrides)
+    detectors = {}
+    gripper = WSG50
+    for strategy in strategies:
+        preset = strategy.partition("@")[2] or None
+        config, gripper = load_settings(config_file, preset=preset)
+        detectors[strategy], gripper = apply_overrides(config, gripper, changes)
+    return detectors, gripper
 
 
 def run(args: argparse.Namespace) -> int:
@@ -105,7 +137,9 @@ def run(args: argparse.Namespace) -> int:
     plans = ", ".join(f"{p.scenario} {p.rounds} x {p.objects}" for p in config.plans)
     print(f"sim: {plans}; strategies {', '.join(config.strategies)}; objects "
           f"{config.object_set}; seed {config.seed}; camera tilt {config.camera_tilt_deg:g} deg, "
-          f"height {config.camera_height_m:g} m; {workers} workers", flush=True)
+          f"height {config.camera_height_m:g} m; {workers} workers"
+          + (f"; config {args.config}" if args.config else "")
+          + "".join(f"; --set {pair}" for pair in args.set), flush=True)
     start = time.perf_counter()
     try:
         results, skipped = run_benchmark(config, workers)

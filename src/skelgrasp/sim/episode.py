@@ -27,7 +27,7 @@ import numpy as np
 
 from skelgrasp.sim.camera import Camera, Frame
 from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
-from skelgrasp.sim.planner import Planner
+from skelgrasp.sim.planner import Planner, TruthPlanner
 from skelgrasp.sim.scenes import settle
 from skelgrasp.sim.world import World
 from skelgrasp.types import CameraIntrinsics, GraspPose
@@ -230,7 +230,10 @@ class Episode:
         wall0, sim0 = time.perf_counter(), world.data.time
         frame = self.camera.capture(rng)
         t0 = time.perf_counter()
-        pose = self.planner(frame.depth_m, frame.rgb, world.camera)
+        if isinstance(self.planner, TruthPlanner):
+            pose = self.planner.from_truth(frame, world.camera)
+        else:
+            pose = self.planner(frame.depth_m, frame.rgb, world.camera)
         latency_ms = (time.perf_counter() - t0) * 1e3
         if self.on_frame is not None:
             self.on_frame(FrameRecord(index, frame, pose))

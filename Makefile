@@ -17,7 +17,7 @@ $(VENV)/.core: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.full: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e ".[sim,dev]"
+	$(BIN)/pip install --quiet -e ".[sim,dev,ray]"
 	touch $(VENV)/.core $@
 
 demo: $(VENV)/.core

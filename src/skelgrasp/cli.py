@@ -1,4 +1,4 @@
-"""The ``skelgrasp`` command line: ``detect``, ``demo`` and ``sim``."""
+"""The ``skelgrasp`` command line: ``detect``, ``demo``, ``sim`` and ``sweep``."""
 
 from __future__ import annotations
 
@@ -286,6 +286,16 @@ def build_parser() -> argparse.ArgumentParser:
         sim.set_defaults(sim_missing=str(err))
     else:
         add_arguments(sim)
+
+    sweep = commands.add_parser("sweep", help="a benchmark sweep over detector and gripper "
+                                "parameters, scenarios and seeds (MuJoCo; local or Ray)")
+    try:
+        from skelgrasp.sim.sweep_cli import add_arguments as add_sweep_arguments
+    except ImportError as err:
+        sweep.add_argument("sweep_file", nargs="?")
+        sweep.set_defaults(sim_missing=str(err))
+    else:
+        add_sweep_arguments(sweep)
     return parser
 
 
@@ -355,6 +365,10 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "sim_missing", None):
             raise InputError(f"the simulator needs the sim extra (pip install "
                              f"'skelgrasp[sim]'): {args.sim_missing}")
+        if args.command == "sweep":
+            from skelgrasp.sim.sweep_cli import run as run_sweep
+
+            return run_sweep(args)
         from skelgrasp.sim.cli import run
 
         return run(args)

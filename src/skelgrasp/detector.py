@@ -43,7 +43,7 @@ from skelgrasp.types import (
     SupportPlane,
     TopDownView,
 )
-from skelgrasp.view import build_view, with_objects
+from skelgrasp.view import build_view
 from skelgrasp.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
@@ -136,13 +136,10 @@ class GraspDetector:
                     support_iterations=cfg.support_iterations,
                     min_object_height_m=cfg.min_object_height_m,
                     workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace,
-                    shadows_hide=hide, reach_m=self._reach_m())
+                    shadows_hide=hide, reach_m=self._reach_m(), object_mask=object_mask)
             if isinstance(view, str):
                 return Detection(self.strategy_name, None, view, (),
                                  np.zeros((0, 2), dtype=int), clock.finish())
-            if object_mask is not None:
-                view = with_objects(view, object_mask, depth, self.camera,
-                                    tolerance_m=cfg.support_tolerance_m)
             grasp, objects, boundary_px, reason = self._search(view.depth_m, view.camera,
                                                                view, clock)
             if grasp is not None or not objects:

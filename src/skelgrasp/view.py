@@ -92,7 +92,8 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
                support_tolerance_m: float, support_iterations: int,
                min_object_height_m: float, workspace_margin_m: float,
                reach_m: float, workspace: Workspace | None = None,
-               shadows_hide: bool = True) -> TopDownView | str:
+               shadows_hide: bool = True, object_mask: np.ndarray | None = None
+               ) -> TopDownView | str:
     """The :class:`TopDownView` of a checked depth frame, or a reason why there is none.
 
     Parameters
@@ -124,11 +125,17 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     reach_m
         How far from an object cell the gripper's checks look (its palm's half diagonal):
         shadows farther away are filled like dropouts, at no cost.
+    object_mask
+        Where the objects are, when that is known (``H x W`` bool, camera pixels: a
+        simulator's segmentation): it replaces the estimated objects
+        (:func:`with_objects`), and the view covers them.
 
     Returns a reason string (``"no support plane found"``, ``"nothing in the workspace"``)
     when there is no view to run the steps on.
     """
     height, width = depth.shape
+    if object_mask is not None and np.shape(object_mask) != depth.shape:
+        raise InputError(f"object_mask is {np.shape(object_mask)} but depth is {depth.shape}")
     stride, block = sampling(depth, camera, resolution_m)
     z = depth[::stride, ::stride].astype(np.float32)
     with np.errstate(invalid="ignore"):
@@ -182,7 +189,10 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     raised = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, speck).astype(bool)
     # Intruders are judged on everything raised, in the workspace or not: the foot of a
     # room's wall lies in the support's area, but the wall runs on to the image border.
-    candidates = raised & in_space & ~_intruders(raised, z)
+    if object_mask is None:
+        candidates = raised & in_space & ~_intruders(raised, z)
+    else:
+        candidates = np.asarray(object_mask, dtype=bool)[::stride, ::stride] & ok
     if not candidates.any():
         return "nothing in the workspace"
     low, high = _extent(np.stack([lx[candidates], ly[candidates]], axis=1).astype(np.float64),
@@ -262,11 +272,14 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         objects &= cells
     height_m = np.where(seen, heights, np.nan).astype(np.float32)
     view_depth = np.where(seen, VIRTUAL_HEIGHT_M - heights, 0.0).astype(np.float32)
-    return TopDownView(
+    view = TopDownView(
         depth_m=view_depth, height_m=height_m, camera=view_camera, resolution_m=resolution_m,
         support=support, support_to_camera=pose, objects=objects, workspace=cells,
         filled=filled,
         origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
+    if object_mask is None:
+        return view
+    return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
 
 
 def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,
@@ -279,8 +292,6 @@ def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,
     Each cell asks the camera for its pixel, so no cell is left out between samples.
     """
     mask = np.asarray(object_mask, dtype=bool)
-    if mask.shape != depth.shape:
-        raise InputError(f"object_mask is {mask.shape} but depth is {depth.shape}")
     rows, cols = np.nonzero(np.isfinite(view.height_m))
     top = view.height_m[rows, cols].astype(float)
     distance = VIRTUAL_HEIGHT_M - top

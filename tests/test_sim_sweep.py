@@ -308,6 +308,11 @@ def test_sim_takes_a_config_overrides_and_a_preset_per_strategy(tmp_path):
     # The file's 1 m2 smallest object reaches the view's detectors: nothing to grasp.
     assert block["skeleton"]["failures"]["no_grasp"] == block["skeleton"]["attempts"] == 1
     assert block["oracle"]["failures"]["no_grasp"] == 1
+    # The report sets skeleton beside the oracle of its preset (here none for the paper's).
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    gaps = summary.split("## Perception and physics")[1].split("##")[0]
+    assert "| isolated | skeleton | 0.0 % | 0.0 % | +0.0 points | 100.0 points |" in gaps
+    assert "skeleton@paper" not in gaps
 
 
 @pytest.mark.parametrize("args, words", [

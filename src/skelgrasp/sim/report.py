@@ -158,6 +158,26 @@ def summary_markdown(scenarios: dict[str, Any], config: dict[str, Any]) -> str:
         for name, s in block["strategies"].items():
             counts = " | ".join(str(s["failures"][f]) for f in FAILURES)
             lines.append(f"| {scenario} | {name} | {counts} | {s['invalid_rounds']} |")
+    # skeleton beside the oracle of its preset: the same selection, perfect perception.
+    gaps = [(scenario, name, stats, block["strategies"][oracle])
+            for scenario, block in scenarios.items()
+            for name, stats in block["strategies"].items()
+            if name.partition("@")[0] == "skeleton"
+            and (oracle := "oracle" + name[len("skeleton"):]) in block["strategies"]]
+    if gaps:
+        lines += ["", "## Perception and physics (against the oracle)", "",
+                  "The oracle is `skeleton` (of the same preset) on the true segmentation "
+                  "and noise-free depth: its misses are selection and physics; `skeleton`'s "
+                  "distance to it is what is left to gain in perception.", "",
+                  "| scenario | strategy | success | oracle | left to perception | "
+                  "left to selection and physics | oracle's failures |",
+                  "|---|---|---|---|---|---|---|"]
+        for scenario, name, s, oracle in gaps:
+            failures = ", ".join(f"{n} {f}" for f, n in oracle["failures"].items() if n) or "-"
+            lines.append(f"| {scenario} | {name} | {_pct(s['success_rate'])} | "
+                         f"{_pct(oracle['success_rate'])} | "
+                         f"{100 * (oracle['success_rate'] - s['success_rate']):+.1f} points | "
+                         f"{100 * (1 - oracle['success_rate']):.1f} points | {failures} |")
     for scenario, block in scenarios.items():
         names = list(block["strategies"])
         objects = sorted({o for s in block["strategies"].values() for o in s["by_object"]})

@@ -114,6 +114,25 @@ def test_ray_gives_the_numbers_of_the_local_pool(local_run):
 
 @pytest.mark.sim
 @pytest.mark.slow
+@pytest.mark.ray
+def test_sim_on_ray_gives_the_numbers_of_the_local_pool(tmp_path):
+    pytest.importorskip("ray", reason="the ray extra is not installed")
+    runs = {}
+    for name, extra in (("local", ["--workers", "1"]),
+                        ("ray", ["--executor", "ray", "--workers", "2"])):
+        done = _sim("--scenario", "clutter", "--objects", "2", "--rounds", "2", "--seed", "3",
+                    "--out", name, *extra, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        rows = (tmp_path / name / "attempts.csv").read_text().splitlines()
+        header = rows[0].split(",")
+        timed = {header.index(c) for c in ("latency_ms", "wall_time_s")}
+        runs[name] = [[v for k, v in enumerate(r.split(",")) if k not in timed] for r in rows]
+    assert "(Ray)" in done.stdout.splitlines()[0]
+    assert runs["ray"] == runs["local"] and len(runs["local"]) > 2
+
+
+@pytest.mark.sim
+@pytest.mark.slow
 def test_a_killed_sweep_resumes_to_the_same_numbers(local_run):
     folder, _ = local_run
     env = dict(os.environ, MUJOCO_GL="egl")

@@ -221,11 +221,14 @@ def run_benchmark(
     workers: int | None = None,
     planners: dict[str, Planner] | None = None,
     progress: bool = True,
+    executor=None,
 ) -> tuple[list[RoundResult], tuple[Skipped, ...]]:
     """Run every round; returns the results in job order and the meshes left out.
 
     ``planners`` maps strategy names to planners (a peer detector, say); names not in it
     are built-in strategies. ``workers`` defaults to all cores; 1 runs in this process.
+    ``executor`` (a :class:`~skelgrasp.sim.executors.RayExecutor`, say) runs the rounds
+    instead, built-in strategies only; a round that raises there ends the run.
     """
     check_view(config)
     names, skipped = list_objects(config.object_set, config.mesh_scale,
@@ -238,7 +241,16 @@ def run_benchmark(
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     results: dict[RoundJob, RoundResult] = {}
     bar = _progress(len(jobs), progress)
-    if workers == 1:
+    if executor is not None:
+        if planners:
+            raise ValueError("an executor runs built-in strategies only")
+        for k, outcome in executor.run([(job, config) for job in jobs]):
+            if isinstance(outcome, str):
+                raise RuntimeError(f"{jobs[k].scenario} round {jobs[k].index} of "
+                                   f"{jobs[k].strategy}: {outcome}")
+            results[jobs[k]] = outcome
+            _advance(bar, outcome)
+    elif workers == 1:
         for job in jobs:
             results[job] = run_round(job, config, planners.get(job.strategy))
             _advance(bar, results[job])

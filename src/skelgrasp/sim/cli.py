@@ -3,7 +3,8 @@
 ``skelgrasp sim [--protocol paper | --scenario isolated|clutter|bin --rounds N --objects K]
 [--strategy skeleton,skeleton@paper,centroid,major_axis,oracle] [--config FILE.toml]
 [--set KEY=VALUE ...] [--object-set ycb15|ycb|pybullet|DIR] [--seed S]
-[--camera-tilt DEG] [--camera-height M] [--workers W] [--out DIR] [--save-frames]`` writes
+[--camera-tilt DEG] [--camera-height M] [--workers W] [--executor local|ray [--address ADDR]]
+[--out DIR] [--save-frames]`` writes
 ``results.json``, ``attempts.csv``, ``summary.md``, ``success_rate.png`` and
 ``per_object.png`` (and ``frames/``) into ``DIR``.
 """
@@ -70,7 +71,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="height of the view camera above the table (default 0.8)")
     parser.add_argument("--seed", type=int, default=0, help="seed of every scene (default 0)")
     parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes (default: all cores)")
+                        help="worker processes, or CPUs of a local Ray (default: all cores)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local: a process pool on this machine (default); ray: rounds as "
+                             "Ray tasks (pip install 'skelgrasp[ray]')")
+    parser.add_argument("--address", metavar="ADDR",
+                        help="with --executor ray: a running Ray cluster (auto, HOST:6379, "
+                             "ray://HOST:10001); default: a local Ray with --workers CPUs")
     parser.add_argument("--out", default="sim_out", metavar="DIR",
                         help="output directory (default sim_out)")
     parser.add_argument("--save-frames", action="store_true",
@@ -134,19 +141,28 @@ def run(args: argparse.Namespace) -> int:
     """Run the benchmark the arguments describe; returns the exit code."""
     config = config_from_args(args)
     workers = args.workers or os.cpu_count() or 1
+    executor = None
+    if args.executor == "ray" or args.address is not None:
+        from skelgrasp.sim.executors import make_executor
+
+        executor = make_executor(args.executor, args.workers, args.address)
     plans = ", ".join(f"{p.scenario} {p.rounds} x {p.objects}" for p in config.plans)
     print(f"sim: {plans}; strategies {', '.join(config.strategies)}; objects "
           f"{config.object_set}; seed {config.seed}; camera tilt {config.camera_tilt_deg:g} deg, "
           f"height {config.camera_height_m:g} m; {workers} workers"
+          + (f" (Ray{' at ' + args.address if args.address else ''})" if executor else "")
           + (f"; config {args.config}" if args.config else "")
           + "".join(f"; --set {pair}" for pair in args.set), flush=True)
     start = time.perf_counter()
     try:
-        results, skipped = run_benchmark(config, workers)
+        results, skipped = run_benchmark(config, workers, executor=executor)
     except MeshError as exc:
         # An unreadable object set is bad input; any other error of the run is a bug and
         # keeps its traceback.
         raise InputError(str(exc)) from exc
+    finally:
+        if executor is not None:
+            executor.close()
     out = Path(args.out)
     record = config_record(config, workers, skipped, time.perf_counter() - start)
     document = write_report(out, record, results)

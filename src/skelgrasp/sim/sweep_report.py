@@ -101,13 +101,14 @@ def _pct(value: float) -> str:
 
 
 def markdown(sweep: Sweep, rows: list[dict[str, Any]], failed: list[FailedRound],
-             best: Point, wall_s: float) -> str:
+             best: Point, wall_s: float, rounds_s: float) -> str:
     lines = [f"# Sweep `{sweep.path.name}`", "",
              f"{sweep.search} search, {len(sweep.points)} configurations of `{sweep.strategy}` "
              f"x {', '.join(sweep.scenarios)} x seeds {', '.join(map(str, sweep.seeds))}, "
              f"{sweep.rounds} round(s) of {sweep.objects} objects per seed and scenario; "
              f"object set `{sweep.base.object_set}`, depth noise "
-             f"{'on' if sweep.base.noise else 'off'}; {wall_s:.0f} s.", "",
+             f"{'on' if sweep.base.noise else 'off'}; {rounds_s:.0f} s of rounds (this run "
+             f"{wall_s:.0f} s).", "",
              "| " + " | ".join(sweep.parameters) + " | scenario | success (95 % CI) | cleared | "
              + " | ".join(FAILURES) + " | latency | invalid | failed |",
              "|" + "---|" * (len(sweep.parameters) + 6 + len(FAILURES))]
@@ -160,6 +161,8 @@ def plot(out: Path, sweep: Sweep, rows: list[dict[str, Any]]) -> list[Path]:
                         linestyle="-" if numeric and sweep.search == "grid" else "none")
         if not numeric:
             ax.set_xticks(np.arange(len(values)), [str(v) for v in values])
+        elif sweep.search == "grid":
+            ax.set_xticks(values, [_value(v) for v in values])
         ax.set_xlabel(key)
         ax.set_ylabel("grasp success rate (%)")
         ax.set_ylim(0, 100)
@@ -181,7 +184,8 @@ def write_sweep_report(out: Path, sweep: Sweep, results: dict[int, list[RoundRes
             for row in point_rows(sweep, point, results.get(point.index, []), failed)]
     best = best_point(sweep, rows)
     write_csv(out / "sweep.csv", sweep, rows)
-    (out / "sweep.md").write_text(markdown(sweep, rows, failed, best, wall_s))
+    rounds_s = sum(r.wall_s for mine in results.values() for r in mine)
+    (out / "sweep.md").write_text(markdown(sweep, rows, failed, best, wall_s, rounds_s))
     header = (f"# The best configuration of sweep {sweep.path.name}: {best.label()}\n"
               f"# (skelgrasp sim --config best.toml, skelgrasp detect --config best.toml)\n")
     (out / "best.toml").write_text(header + settings_toml(best.detector, best.gripper,
@@ -193,7 +197,7 @@ def write_sweep_report(out: Path, sweep: Sweep, results: dict[int, list[RoundRes
                   "objects": sweep.objects, "seeds": list(sweep.seeds),
                   "strategy": sweep.strategy, "object_set": sweep.base.object_set,
                   "noise": sweep.base.noise, "parameters": list(sweep.parameters),
-                  "wall_time_s": round(wall_s, 1)},
+                  "wall_time_s": round(wall_s, 1), "rounds_wall_time_s": round(rounds_s, 1)},
         "rows": rows,
         "best": {"point": best.index, "values": dict(best.values)},
         "failed_rounds": [{"point": f.point, "scenario": f.job.scenario, "seed": f.job.seed,

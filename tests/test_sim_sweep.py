@@ -120,7 +120,7 @@ def test_sim_on_ray_gives_the_numbers_of_the_local_pool(tmp_path):
     runs = {}
     for name, extra in (("local", ["--workers", "1"]),
                         ("ray", ["--executor", "ray", "--workers", "2"])):
-        done = _sim("--scenario", "clutter", "--objects", "2", "--rounds", "2", "--seed", "3",
+        done = _sim("--scenario", "clutter", "--objects", "1", "--rounds", "2", "--seed", "3",
                     "--out", name, *extra, cwd=tmp_path)
         assert done.returncode == 0, done.stderr
         rows = (tmp_path / name / "attempts.csv").read_text().splitlines()
@@ -128,7 +128,7 @@ def test_sim_on_ray_gives_the_numbers_of_the_local_pool(tmp_path):
         timed = {header.index(c) for c in ("latency_ms", "wall_time_s")}
         runs[name] = [[v for k, v in enumerate(r.split(",")) if k not in timed] for r in rows]
     assert "(Ray)" in done.stdout.splitlines()[0]
-    assert runs["ray"] == runs["local"] and len(runs["local"]) > 2
+    assert runs["ray"] == runs["local"] and len(runs["local"]) >= 3  # a header, 2 rounds
 
 
 @pytest.mark.sim

@@ -84,6 +84,10 @@ class RayExecutor:
                 except ConnectionError as err:
                     raise InputError(f"no Ray cluster at {self.address}: {err}") from None
             else:
+                # Ray's memory monitor kills the tasks of a local Ray when the machine runs
+                # low on memory, whoever uses it (on a shared machine: someone else's job);
+                # the system's own limits stay. A cluster keeps its own setting.
+                os.environ.setdefault("RAY_memory_monitor_refresh_ms", "0")
                 ray.init(num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False,
                          log_to_driver=False, object_store_memory=200 * 1024 ** 2)
         # No retries inside Ray: a failed round is recorded and retried by the sweep.

@@ -335,8 +335,11 @@ def run_sweep(sweep: Sweep, tasks: list[SweepTask], store: RoundStore, executor,
     left = {p.index: 0 for p in sweep.points}
     for task in todo:
         left[task.point] += 1
+    # Rounds per second always (tqdm turns a slow rate into seconds per round otherwise).
     bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), unit="round", desc="sweep",
-               dynamic_ncols=True, disable=not progress, smoothing=0.05)
+               dynamic_ncols=True, disable=not progress, smoothing=0.05,
+               bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, "
+                          "{rate_noinv_fmt}]")
     try:
         while todo:
             for k, outcome in executor.run([(t.job, t.config) for t in todo]):
@@ -350,7 +353,10 @@ def run_sweep(sweep: Sweep, tasks: list[SweepTask], store: RoundStore, executor,
                     point = sweep.points[task.point]
                     mine = [store.state(t.key).result for t in tasks if t.point == point.index]
                     line = on_point(point, [r for r in mine if r is not None])
-                    bar.write(line) if progress else print(line, flush=True)
+                    if progress:
+                        bar.write(line)
+                    else:
+                        print(line, flush=True)
             todo = [t for t in todo if not store.state(t.key).done]
     finally:
         bar.close()

@@ -19,7 +19,7 @@ from skelgrasp.sim.executors import EXECUTORS, make_executor
 from skelgrasp.sim.objects import MeshError
 from skelgrasp.sim.store import RoundStore
 from skelgrasp.sim.sweep import collect, load_sweep, plan_tasks, run_sweep
-from skelgrasp.sim.sweep_report import point_line, write_sweep_report
+from skelgrasp.sim.sweep_report import point_line, shorten, write_sweep_report
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -74,8 +74,8 @@ def run(args: argparse.Namespace) -> int:
     results, failed = collect(tasks, store)
     document = write_sweep_report(out, sweep, results, failed, time.perf_counter() - start)
     for f in failed:
-        print(f"failed twice: configuration {f.point + 1}, {f.job.scenario} seed {f.job.seed} "
-              f"round {f.job.index}: {f.reason}")
+        print(f"failed twice: configuration {f.point + 1}, {f.job.scenario} round seed "
+              f"{f.job.seed}, round {f.job.index}: {shorten(f.reason)}")
     best = sweep.points[document["best"]["point"]]
     print(f"best: {best.label()}; results written to {out}/ "
           f"({len(tasks) - have} rounds run in {time.perf_counter() - start:.0f} s)")

@@ -96,6 +96,11 @@ def write_csv(path: Path, sweep: Sweep, rows: list[dict[str, Any]]) -> None:
                              f"{r['cleared_rate']:.4f}"])
 
 
+def shorten(reason: str, limit: int = 300) -> str:
+    """A failure's reason on one line of at most ``limit`` characters."""
+    return reason if len(reason) <= limit else reason[:limit - 3] + "..."
+
+
 def _pct(value: float) -> str:
     return f"{100 * value:.1f} %"
 
@@ -123,8 +128,9 @@ def markdown(sweep: Sweep, rows: list[dict[str, Any]], failed: list[FailedRound]
     lines += ["", f"Best: {best.label()} (`best.toml`)."]
     if failed:
         lines += ["", "## Rounds that failed on both tries", ""]
-        lines += [f"- configuration {f.point + 1}, {f.job.scenario} seed {f.job.seed} round "
-                  f"{f.job.index}: {f.reason}" for f in failed]
+        lines += [f"- configuration {f.point + 1}, {f.job.scenario} round seed {f.job.seed}, "
+                  f"round {f.job.index}: {shorten(f.reason)}" for f in failed]
+        lines += ["", "(The whole reasons are in `sweep.json`.)"]
     return "\n".join(lines) + "\n"
 
 

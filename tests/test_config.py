@@ -36,7 +36,7 @@ def test_overrides_from_the_command_line():
     ("fill = 'magic'\n", "fill must be"),
     ("radius_m = \n", "not valid TOML"),
     ("[gripper]\nmax_opening_m = -1\n", "gripper"),
-    ("grip_depth_m = 0.02\n", r"grip_depth_m \(0.02\) must be at least depth_threshold_m"),
+    ("grip_depth_m = -0.02\n", "grip_depth_m must not be negative"),
     ("friction_coefficient = 0\n", "friction_coefficient must be positive"),
     ("preshape_clearance_m = -0.01\n", "preshape_clearance_m must not be negative"),
     ("split_step_m = -1\n", "split_step_m must not be negative"),

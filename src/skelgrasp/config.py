@@ -52,8 +52,9 @@ class DetectorConfig:
     stroke; :mod:`skelgrasp.steps.fingers`). Measured in the simulator: 1.5 cm lands pads on
     objects when the grasp is off by the depth noise and calibration."""
     grip_depth_m: float = 0.03
-    """In the view, how deep below the object's top the fingertips aim (at least th, at
-    most the finger length less ``finger_clearance_m``): less where the object is lower or
+    """In the view, how deep below the object's top the fingertips aim (th where th is
+    larger; at most the finger length less ``finger_clearance_m``): less where the object
+    is lower or
     something under the fingers or the palm is higher. Measured in the simulator: reaching
     the full finger length slips on tapered objects (cans), whose widest part is on top."""
     friction_coefficient: float = 0.5
@@ -180,11 +181,8 @@ class DetectorConfig:
         if self.rect_size not in ("metric", "fixed"):
             raise InputError(f"config: rect_size must be 'metric' or 'fixed', got "
                              f"{self.rect_size!r}")
-        if not self.grip_depth_m >= self.depth_threshold_m:
-            raise InputError(f"config: grip_depth_m ({self.grip_depth_m}) must be at least "
-                             f"depth_threshold_m ({self.depth_threshold_m}), the least depth "
-                             f"a grasp needs")
-        for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m", "grow_step_m",
+        for name in ("depth_threshold_m", "grip_depth_m", "mask_margin_m", "hole_depth_m",
+                     "grow_step_m",
                      "grow_depth_m", "workspace_margin_m", "finger_clearance_m",
                      "preshape_clearance_m", "split_step_m"):
             if getattr(self, name) < 0:
@@ -332,3 +330,58 @@ def parse_overrides(pairs: list[str]) -> dict[str, str | float]:
         except ValueError:
             out[key.strip()] = value.strip()
     return out
+
+
+def apply_overrides(config: DetectorConfig, gripper: GripperSpec,
+                    overrides: dict[str, Any]) -> tuple[DetectorConfig, GripperSpec]:
+    """``config`` and ``gripper`` with ``{"detector.NAME": value, "gripper.NAME": value}``
+    applied (a bare ``NAME`` is a detector parameter, as in ``--set radius_m=0.03``).
+
+    Unknown tables and names and values that do not fit are an :class:`InputError`.
+    """
+    detector: dict[str, Any] = {}
+    grip: dict[str, Any] = {}
+    for key, value in overrides.items():
+        table, _, name = key.rpartition(".")
+        if table in ("", "detector"):
+            detector[name] = value
+        elif table == "gripper":
+            grip[name] = value
+        else:
+            raise InputError(f"unknown parameter {key!r}: name detector.NAME or gripper.NAME")
+    known = [f.name for f in dataclasses.fields(GripperSpec)]
+    unknown = sorted(set(grip) - set(known))
+    if unknown:
+        raise InputError(f"gripper: unknown parameter(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(known)}")
+    values = {}
+    for name, value in grip.items():
+        try:
+            values[name] = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"gripper: {name} must be a number, got {value!r}") from None
+    try:
+        gripper = dataclasses.replace(gripper, **values)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    return config.replace(**detector), gripper
+
+
+def settings_toml(config: DetectorConfig, gripper: GripperSpec, preset: str = "default") -> str:
+    """A TOML file that :func:`load_settings` reads back as ``(config, gripper)``: the preset
+    and the detector parameters that differ from it, and the whole gripper."""
+    base = preset_config(preset)
+    lines = ["[detector]", f"preset = {_toml_value(preset)}"]
+    lines += [f"{f.name} = {_toml_value(getattr(config, f.name))}"
+              for f in dataclasses.fields(config)
+              if getattr(config, f.name) != getattr(base, f.name)]
+    lines += ["", "[gripper]"]
+    lines += [f"{f.name} = {_toml_value(getattr(gripper, f.name))}"
+              for f in dataclasses.fields(gripper)]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(value)

@@ -109,12 +109,16 @@ class GraspDetector:
         self.workspace = workspace
         self.support = support
 
-    def detect(self, depth: np.ndarray, rgb: np.ndarray | None = None) -> Detection:
+    def detect(self, depth: np.ndarray, rgb: np.ndarray | None = None, *,
+               object_mask: np.ndarray | None = None) -> Detection:
         """Find the grasp in one frame. ``depth`` is ``H x W`` metres (0 or NaN = missing).
 
         ``rgb`` is accepted for interface symmetry with RGB-D pipelines; the method uses
         depth only. Unusable depth raises :class:`~skelgrasp.errors.InputError`; a frame
         with nothing graspable returns a :class:`Detection` whose ``grasp`` is ``None``.
+        ``object_mask`` (``H x W`` bool, camera pixels), where the objects are known (a
+        simulator's segmentation), replaces the view's estimated object cells
+        (:func:`skelgrasp.view.with_objects`); the camera's own view has no such cells.
         """
         if rgb is not None and np.asarray(rgb).shape[:2] != self.camera.shape:
             raise InputError(f"rgb is {np.asarray(rgb).shape[:2]} but depth is "
@@ -138,7 +142,7 @@ class GraspDetector:
                     support_iterations=cfg.support_iterations,
                     min_object_height_m=cfg.min_object_height_m,
                     workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace,
-                    shadows_hide=hide, reach_m=self._reach_m())
+                    shadows_hide=hide, reach_m=self._reach_m(), object_mask=object_mask)
             if isinstance(view, str):
                 return Detection(self.strategy_name, None, view, (),
                                  np.zeros((0, 2), dtype=int), clock.finish())

@@ -11,9 +11,9 @@ this step
 1. **pre-shapes**: centres the jaws on the object's extent along the closing axis and opens
    them to that extent plus ``preshape_clearance_m`` a side, never beyond the stroke (an
    object leaving less than ``finger_clearance_m`` a side is too wide);
-2. **reaches down**: the fingertips aim ``grip_depth_m`` below the object's top and go no
-   lower than ``finger_clearance_m`` above the support, above the highest thing under each
-   finger's footprint (the pad at the pre-shaped opening and the path it sweeps in to the
+2. **reaches down**: the fingertips aim ``grip_depth_m`` (or th, if larger) below the
+   object's top and go no lower than ``finger_clearance_m`` above the support, above the
+   highest thing under each finger's footprint (the pad at the pre-shaped opening and the path it sweeps in to the
    object, beyond the object's own rim, ``mask_margin_m``), nor so low that the palm,
    ``finger_length_m`` above the tips, comes within the same margin of anything under it
    (the palm clears the object's top, so the depth is at most the finger's length less the
@@ -119,13 +119,13 @@ def fit_fingers(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.nd
     under_palm = palm + finger_clearance_m - gripper.finger_length_m
     tips = np.maximum(finger_clearance_m, np.maximum(under_fingers, under_palm))
     # No deeper than aimed for: deeper, the pads close on less of a tapered object.
-    tips = np.maximum(tips, top_m - grip_depth_m)
+    aim = max(grip_depth_m, depth_threshold_m)
+    tips = np.maximum(tips, top_m - aim)
     depth = top_m - tips
     # th, or the object's height less the margin for an object lower than th.
     needed = np.maximum(np.minimum(depth_threshold_m, top_m - finger_clearance_m), 0.0)
     short = ~(depth >= needed - 1e-9)
-    most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m,
-                      grip_depth_m)
+    most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m, aim)
     share = np.clip(depth / np.maximum(most, 1e-9), 0.0, 1.0)
 
     angle = contact_angles(heights_m, centres, angles_rad, 0.5 * opening_m * px_per_m, tips,

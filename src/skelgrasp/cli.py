@@ -1,4 +1,4 @@
-"""The ``skelgrasp`` command line: ``detect``, ``demo`` and ``sim``."""
+"""The ``skelgrasp`` command line: ``detect``, ``demo``, ``ros`` and ``sim``."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 import math
 import statistics
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -31,6 +31,7 @@ from skelgrasp.io import (
     require_cloud_support,
     write_rgb_png,
 )
+from skelgrasp.robot_frame import CameraPose, read_camera_pose
 from skelgrasp.strategies import STRATEGIES
 from skelgrasp.types import Detection, GripperSpec, SupportPlane
 from skelgrasp.workspace import Workspace, parse_workspace
@@ -63,9 +64,10 @@ class FrameSource:
                                 source=self.label)
 
 
-def detection_record(label: str, detection: Detection, timings_ms: dict[str, float]
-                     ) -> dict[str, Any]:
-    """The JSON object of one frame (the command line's output contract)."""
+def detection_record(label: str, detection: Detection, timings_ms: dict[str, float], *,
+                     camera_pose: CameraPose | None = None) -> dict[str, Any]:
+    """The JSON object of one frame (the command line's output contract); with a camera
+    pose the grasp has its pose in the robot's base frame too."""
     grasp = None
     if detection.grasp is not None:
         rect, pose = detection.grasp.rect, detection.grasp.pose
@@ -82,6 +84,8 @@ def detection_record(label: str, detection: Detection, timings_ms: dict[str, flo
         }
         if detection.grasp.view_rect is not None:
             grasp["view_center_px"] = list(detection.grasp.view_rect.center_px)
+        if camera_pose is not None:
+            grasp.update(camera_pose.base_fields(pose))
     candidates = detection.candidates
     view = detection.view
     return {
@@ -137,18 +141,22 @@ class _LazyOutput:
             self.stream.close()
 
 
-def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig,
+def run_detect(sources: Iterable[Any], strategy: str, config: DetectorConfig,
                gripper: GripperSpec, out: Path | None, overlay_dir: Path | None,
                repeat: int,
-               on_error: Callable[[FrameSource, InputError], None] | None = None, *,
-               workspace: Workspace | None = None, support: SupportPlane | None = None
+               on_error: Callable[[Any, InputError], None] | None = None, *,
+               workspace: Workspace | None = None, support: SupportPlane | None = None,
+               camera_pose: CameraPose | None = None,
+               on_result: Callable[[Any, Frame, Detection, dict[str, Any]], None] | None = None
                ) -> Iterator[dict[str, Any]]:
     """Detect on each frame in turn and write its JSON line; yields each record.
 
-    Every line is flushed as soon as it is written. An unusable frame raises
-    :class:`InputError` after the earlier frames' lines were written, unless ``on_error``
-    is given: then it is called with the frame and the error, and the run goes on with the
-    next frame.
+    ``sources`` are :class:`FrameSource` or anything with a ``label`` and a ``read()``
+    that returns a :class:`Frame` (a bag's messages). Every line is flushed as soon as it
+    is written. An unusable frame raises :class:`InputError` after the earlier frames'
+    lines were written, unless ``on_error`` is given: then it is called with the frame and
+    the error, and the run goes on with the next frame. ``on_result`` sees each frame's
+    source, frame, detection and record after its line was written.
     """
     if overlay_dir is not None:
         overlay_dir.mkdir(parents=True, exist_ok=True)
@@ -172,8 +180,11 @@ def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig
                 continue
             detection = runs[-1]
             record = detection_record(source.label, detection,
-                                      median_timings([r.timings_ms for r in runs]))
+                                      median_timings([r.timings_ms for r in runs]),
+                                      camera_pose=camera_pose)
             output.write(record)
+            if on_result is not None:
+                on_result(source, frame, detection, record)
             if overlay_dir is not None:
                 from skelgrasp.viz import overlay
 
@@ -198,9 +209,9 @@ def _sources(args: argparse.Namespace) -> list[FrameSource]:
                                    rgb=Path(args.rgb) if args.rgb else None,
                                    depth_scale=scale))
     sources += [FrameSource(label=str(path), cloud=Path(path)) for path in args.cloud]
-    if not sources:
+    if not sources and not args.bag:
         raise InputError("no frames given: name FRAME_DIR..., --depth FILE --intrinsics FILE, "
-                         "or --cloud FILE...")
+                         "--cloud FILE... or --bag PATH")
     return sources
 
 
@@ -222,6 +233,15 @@ def _add_detector_options(parser: argparse.ArgumentParser) -> None:
                         help="TOML file with [detector] parameters and a [gripper] table")
     parser.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                         help="override one detector parameter, e.g. --set radius_m=0.03")
+
+
+def _add_camera_pose_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--camera-pose", metavar="FILE",
+                        help="T_base_camera, the camera's pose in the robot's base frame "
+                             "(JSON with matrix, or position_m and orientation_xyzw, and "
+                             "frame_id; or text: 16 numbers of a 4 x 4 matrix, or x y z qx qy "
+                             "qz qw): every grasp gets position_base_m and "
+                             "orientation_base_xyzw")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -269,6 +289,23 @@ def build_parser() -> argparse.ArgumentParser:
                         help="calibrated support plane a x + b y + c z + d = 0 in the camera "
                              "frame, metres (default: fitted to every frame; overrides "
                              "[support] in --config)")
+    detect.add_argument("--bag", metavar="PATH",
+                        help="frames from a recording: a ROS 1 .bag, a ROS 2 .mcap or a ROS 2 "
+                             "bag folder (sqlite3 or MCAP), one line per depth message, after "
+                             "any other frames; needs pip install 'skelgrasp[ros]'")
+    detect.add_argument("--depth-topic", metavar="TOPIC",
+                        help="the bag's depth image topic (default: the one sensor_msgs/Image "
+                             "topic in 16UC1 or 32FC1)")
+    detect.add_argument("--info-topic", metavar="TOPIC",
+                        help="its CameraInfo topic (default: the one CameraInfo topic, or the "
+                             "camera_info beside the depth topic)")
+    detect.add_argument("--rgb-topic", metavar="TOPIC",
+                        help="its colour topic (default: the one colour Image topic, if any)")
+    detect.add_argument("--out-bag", metavar="FILE.mcap",
+                        help="with --bag: write its frames and the results (grasps, best "
+                             "grasp, finger markers, overlays) to a ROS 2 .mcap (or a ROS 1 "
+                             ".bag), to open in Foxglove or replay into ROS")
+    _add_camera_pose_option(detect)
     detect.add_argument("--out", metavar="FILE.jsonl", help="write JSON lines here, not stdout")
     detect.add_argument("--overlay", metavar="DIR", help="write a PNG of every step per frame")
     detect.add_argument("--repeat", type=int, default=1, metavar="N",
@@ -278,6 +315,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_detector_options(demo)
     demo.add_argument("--out", metavar="DIR", default="demo_out",
                       help="where the overlays and detections.jsonl go (default demo_out)")
+
+    ros = commands.add_parser(
+        "ros", help="a ROS 1 node: grasps for every depth image",
+        description="The skelgrasp ROS 1 node: subscribes depth/image_raw, depth/camera_info "
+                    "and rgb/image_raw; publishes ~grasps, ~grasp, ~markers and ~overlay; "
+                    "serves ~detect. ROS remappings (name:=new) and private parameters "
+                    "(_radius_m:=0.03) follow the options.")
+    _add_detector_options(ros)
+    _add_camera_pose_option(ros)
 
     sim = commands.add_parser("sim", help="the simulated pick-and-place benchmark (MuJoCo)")
     try:
@@ -311,17 +357,73 @@ def _detect(args: argparse.Namespace) -> int:
     if args.support_plane is not None:
         support = parse_plane(args.support_plane, "--support-plane")
     out = Path(args.out) if args.out else None
-    failed: list[FrameSource] = []
+    camera_pose = read_camera_pose(args.camera_pose) if args.camera_pose else None
+    sources: Iterable[Any] = _sources(args)
+    result_bag, on_result = None, None
+    if args.bag is not None:
+        sources, result_bag, on_result = _bag_sources(args, sources, gripper, config,
+                                                      camera_pose)
+    else:
+        given = [flag for flag, value in (("--depth-topic", args.depth_topic),
+                                          ("--info-topic", args.info_topic),
+                                          ("--rgb-topic", args.rgb_topic),
+                                          ("--out-bag", args.out_bag)) if value]
+        if given:
+            raise InputError(f"{', '.join(given)} need(s) --bag PATH")
+    failed: list[Any] = []
 
-    def report(source: FrameSource, err: InputError) -> None:
+    def report(source: Any, err: InputError) -> None:
         failed.append(source)
         print(f"skelgrasp: error: {err}", file=sys.stderr, flush=True)
 
-    for _ in run_detect(_sources(args), args.strategy, config, gripper, out,
-                        Path(args.overlay) if args.overlay else None, args.repeat,
-                        on_error=report, workspace=workspace, support=support):
-        pass
+    try:
+        for _ in run_detect(sources, args.strategy, config, gripper, out,
+                            Path(args.overlay) if args.overlay else None, args.repeat,
+                            on_error=report, workspace=workspace, support=support,
+                            camera_pose=camera_pose, on_result=on_result):
+            pass
+    except BaseException:
+        if result_bag is not None:
+            result_bag.abort()
+        raise
+    if result_bag is not None:
+        result_bag.close()
     return EXIT_INPUT if failed else EXIT_OK
+
+
+def _bag_sources(args: argparse.Namespace, sources: Iterable[Any], gripper: GripperSpec,
+                 config: DetectorConfig, camera_pose: CameraPose | None) -> tuple[Any, Any, Any]:
+    """The frames of ``--bag`` after ``sources``, and the ``--out-bag`` writer with the
+    hook that fills it (None, None without ``--out-bag``)."""
+    import itertools
+
+    from skelgrasp.bags import BagFrame, ResultBag, bag_frames
+
+    topics: list[Any] = []
+    frames = bag_frames(args.bag, depth_topic=args.depth_topic, info_topic=args.info_topic,
+                        rgb_topic=args.rgb_topic, topics_out=topics)
+    if args.out_bag is None:
+        return itertools.chain(sources, frames), None, None
+    result_bag = ResultBag(args.out_bag)
+
+    def on_result(source: Any, frame: Frame, detection: Detection,
+                  record: dict[str, Any]) -> None:
+        if isinstance(source, BagFrame):
+            result_bag.add(source, topics[0], detection, record, frame.depth_m, frame.rgb,
+                           gripper, config.depth_threshold_m, camera_pose)
+
+    return itertools.chain(sources, frames), result_bag, on_result
+
+
+def _ros(args: argparse.Namespace, ros_args: list[str]) -> int:
+    from skelgrasp.ros.node import NodeSettings, run_node
+
+    config, gripper = _settings(args)
+    workspace, support = load_cell(args.config)
+    camera_pose = read_camera_pose(args.camera_pose) if args.camera_pose else None
+    return run_node(NodeSettings(config=config, gripper=gripper, strategy=args.strategy,
+                                 workspace=workspace, support=support,
+                                 camera_pose=camera_pose), ros_args)
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -344,12 +446,17 @@ def _demo(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
+    # ROS takes its remappings and parameters (name:=value) from the command line.
+    ros_args = [a for a in unknown if ":=" in a] if args.command == "ros" else []
+    unknown = [a for a in unknown if a not in ros_args]
     # Without the sim extra its flags are unknown: say what is missing, not "unrecognized".
     if unknown and not getattr(args, "sim_missing", None):
         parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         if args.command == "detect":
             return _detect(args)
+        if args.command == "ros":
+            return _ros(args, ros_args)
         if args.command == "demo":
             return _demo(args)
         if getattr(args, "sim_missing", None):

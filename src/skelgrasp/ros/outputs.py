@@ -1,0 +1,229 @@
+"""The ROS messages of a frame and of its result, for rospy and for rosbags alike.
+
+The node publishes them and ``--out-bag`` writes them: the depth ``Image`` and its
+``CameraInfo`` (for bags of frames), the ``skelgrasp_msgs/GraspArray``, the best grasp as a
+``geometry_msgs/PoseStamped``, the fingers as a ``visualization_msgs/MarkerArray`` and the
+overlay as an ``rgb8`` ``Image``. A :class:`Backend` makes the message objects: rospy's
+classes (:class:`Ros1Backend`) or a rosbags typestore's (:class:`RosbagsBackend`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Protocol
+
+import numpy as np
+
+from skelgrasp.robot_frame import CameraPose
+from skelgrasp.types import CameraIntrinsics, Detection, GripperSpec
+
+MARKER_CUBE = 1
+MARKER_ADD = 0
+MARKER_DELETEALL = 3
+FINGER_COLOUR = (0.1, 0.8, 0.2, 0.8)
+
+
+class Backend(Protocol):
+    """Makes message objects; type names are ROS 1 style (``geometry_msgs/Pose``)."""
+
+    def new(self, typename: str, **fields: Any) -> Any: ...
+
+    def header(self, stamp_ns: int, frame_id: str) -> Any: ...
+
+    def data(self, array: np.ndarray) -> Any:
+        """A ``uint8[]`` field's value."""
+        ...
+
+    info_k: str
+    """The ``CameraInfo`` camera-matrix field's name (``K`` in ROS 1, ``k`` in ROS 2)."""
+
+
+class Ros1Backend:
+    """rospy's (genpy's) message classes, ``skelgrasp_msgs`` generated at run time."""
+
+    info_k = "K"
+
+    def __init__(self) -> None:
+        from skelgrasp.ros.definitions import ros1_classes
+
+        self.classes: dict[str, type] = dict(ros1_classes())
+
+    def cls(self, typename: str) -> type:
+        if typename not in self.classes:
+            package, name = typename.split("/")
+            self.classes[typename] = getattr(importlib.import_module(f"{package}.msg"), name)
+        return self.classes[typename]
+
+    def new(self, typename: str, **fields: Any) -> Any:
+        return self.cls(typename)(**fields)
+
+    def header(self, stamp_ns: int, frame_id: str) -> Any:
+        import genpy
+
+        return self.new("std_msgs/Header", frame_id=frame_id,
+                        stamp=genpy.Time(stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000))
+
+    def data(self, array: np.ndarray) -> Any:
+        return np.ascontiguousarray(array).tobytes()
+
+
+_NUMPY_TYPES = {"bool": np.bool_, "byte": np.uint8, "char": np.uint8, "int8": np.int8,
+                "uint8": np.uint8, "int16": np.int16, "uint16": np.uint16, "int32": np.int32,
+                "uint32": np.uint32, "int64": np.int64, "uint64": np.uint64,
+                "float32": np.float32, "float64": np.float64}
+
+
+class RosbagsBackend:
+    """A rosbags typestore's message classes (ROS 1 or ROS 2), every field not given set to
+    its zero value, ``skelgrasp_msgs`` registered."""
+
+    def __init__(self, typestore: Any) -> None:
+        from skelgrasp.ros.definitions import register_rosbags
+
+        self.typestore = typestore
+        if "skelgrasp_msgs/msg/GraspArray" not in typestore.types:
+            register_rosbags(typestore)
+        self.info_k = "K" if "K" in self.field_names("sensor_msgs/CameraInfo") else "k"
+
+    @staticmethod
+    def full_name(typename: str) -> str:
+        package, name = typename.split("/")
+        return f"{package}/msg/{name}"
+
+    def field_names(self, typename: str) -> list[str]:
+        return [name for name, _ in self.typestore.fielddefs[self.full_name(typename)][1]]
+
+    def new(self, typename: str, **fields: Any) -> Any:
+        return self._new(self.full_name(typename), fields)
+
+    def _new(self, full: str, fields: dict[str, Any]) -> Any:
+        values = {name: fields[name] if name in fields else self._zero(desc)
+                  for name, desc in self.typestore.fielddefs[full][1]}
+        return self.typestore.types[full](**values)
+
+    def _zero(self, desc: Any) -> Any:
+        from rosbags.typesys.base import Nodetype
+
+        kind, detail = desc
+        if kind == Nodetype.BASE:
+            name = detail[0]
+            return "" if name == "string" else (False if name == "bool" else
+                                                 0.0 if name.startswith("float") else 0)
+        if kind == Nodetype.NAME:
+            return self._new(detail, {})
+        inner, count = detail
+        count = count if kind == Nodetype.ARRAY else 0
+        if inner[0] == Nodetype.BASE and inner[1][0] in _NUMPY_TYPES:
+            return np.zeros(count, dtype=_NUMPY_TYPES[inner[1][0]])
+        return [self._zero(inner) for _ in range(count)]
+
+    def header(self, stamp_ns: int, frame_id: str) -> Any:
+        stamp = self._new("builtin_interfaces/msg/Time",
+                          {"sec": stamp_ns // 1_000_000_000,
+                           "nanosec": stamp_ns % 1_000_000_000})
+        return self.new("std_msgs/Header", stamp=stamp, frame_id=frame_id)
+
+    def data(self, array: np.ndarray) -> Any:
+        return np.frombuffer(np.ascontiguousarray(array).tobytes(), dtype=np.uint8)
+
+
+# --------------------------------------------------------------------------- frames
+
+
+def depth_image(b: Backend, header: Any, depth_m: np.ndarray) -> Any:
+    """A ``16UC1`` millimetre depth ``Image`` (0 = missing) of ``depth_m`` (metres)."""
+    depth = np.where(np.isfinite(depth_m), depth_m, 0.0)
+    mm = np.rint(depth * 1000.0).astype("<u2")
+    return b.new("sensor_msgs/Image", header=header, height=mm.shape[0], width=mm.shape[1],
+                 encoding="16UC1", is_bigendian=0, step=2 * mm.shape[1], data=b.data(mm))
+
+
+def rgb_image(b: Backend, header: Any, rgb: np.ndarray) -> Any:
+    """An ``rgb8`` ``Image`` of an ``H x W x 3`` uint8 RGB array."""
+    height, width = rgb.shape[:2]
+    return b.new("sensor_msgs/Image", header=header, height=height, width=width,
+                 encoding="rgb8", is_bigendian=0, step=3 * width, data=b.data(rgb))
+
+
+def camera_info(b: Backend, header: Any, camera: CameraIntrinsics) -> Any:
+    """A ``CameraInfo`` of pinhole intrinsics (no distortion)."""
+    k = [camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0]
+    p = [camera.fx, 0.0, camera.cx, 0.0, 0.0, camera.fy, camera.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    names = ("K", "R", "P", "D") if b.info_k == "K" else ("k", "r", "p", "d")
+    return b.new("sensor_msgs/CameraInfo", header=header, height=camera.height,
+                 width=camera.width, distortion_model="plumb_bob",
+                 **dict(zip(names, (np.array(k), np.array(r), np.array(p), np.zeros(5)),
+                            strict=True)))
+
+
+# --------------------------------------------------------------------------- results
+
+
+def pose(b: Backend, position: Any, orientation_xyzw: Any) -> Any:
+    """A ``geometry_msgs/Pose``."""
+    x, y, z = (float(v) for v in position)
+    qx, qy, qz, qw = (float(v) for v in orientation_xyzw)
+    return b.new("geometry_msgs/Pose", position=b.new("geometry_msgs/Point", x=x, y=y, z=z),
+                 orientation=b.new("geometry_msgs/Quaternion", x=qx, y=qy, z=qz, w=qw))
+
+
+def grasp_array(b: Backend, header: Any, detection: Detection, record_json: str,
+                camera_pose: CameraPose | None = None) -> Any:
+    """The ``skelgrasp_msgs/GraspArray`` of one detection (its ``record`` the JSON line)."""
+    grasps = []
+    if detection.grasp is not None:
+        g = detection.grasp
+        candidates = detection.objects[g.object_index].candidates
+        score = sum(c.valid for c in candidates) / len(candidates) if candidates else 0.0
+        base = (pose(b, *camera_pose.grasp_in_base(g.pose)) if camera_pose is not None
+                else b.new("geometry_msgs/Pose"))
+        grasps.append(b.new(
+            "skelgrasp_msgs/Grasp", pose=pose(b, g.pose.position_m, g.pose.orientation_xyzw),
+            pose_base=base, opening_m=float(g.pose.opening_m),
+            object_width_m=float(g.pose.object_width_m), score=float(score),
+            center_x_px=float(g.rect.center_px[0]), center_y_px=float(g.rect.center_px[1]),
+            angle_rad=float(g.rect.angle_rad), length_px=float(g.rect.length_px),
+            width_px=float(g.rect.width_px), object_index=int(g.object_index)))
+    return b.new("skelgrasp_msgs/GraspArray", header=header,
+                 base_frame_id=camera_pose.frame_id if camera_pose is not None else "",
+                 grasps=grasps, reason=detection.reason, record=record_json)
+
+
+def best_pose(b: Backend, header: Any, detection: Detection,
+              camera_pose: CameraPose | None = None) -> Any | None:
+    """The chosen grasp as a ``PoseStamped``: in the base frame with a camera pose (the
+    header's stamp kept), else in the camera's; None without a grasp."""
+    if detection.grasp is None:
+        return None
+    g = detection.grasp.pose
+    if camera_pose is None:
+        return b.new("geometry_msgs/PoseStamped", header=header,
+                     pose=pose(b, g.position_m, g.orientation_xyzw))
+    stamp_header = b.new("std_msgs/Header", stamp=header.stamp, frame_id=camera_pose.frame_id)
+    return b.new("geometry_msgs/PoseStamped", header=stamp_header,
+                 pose=pose(b, *camera_pose.grasp_in_base(g)))
+
+
+def finger_markers(b: Backend, header: Any, detection: Detection, gripper: GripperSpec,
+                   finger_depth_m: float) -> Any:
+    """The fingers as two cubes in the camera frame (pads outside the opening, tips
+    ``finger_depth_m`` below the grasp point), after a DELETEALL that clears the last
+    frame's; only the DELETEALL without a grasp."""
+    markers = [b.new("visualization_msgs/Marker", header=header, ns="fingers", id=0,
+                     action=MARKER_DELETEALL)]
+    if detection.grasp is not None:
+        g = detection.grasp.pose
+        rotation = g.rotation
+        colour = b.new("std_msgs/ColorRGBA", **dict(zip("rgba", FINGER_COLOUR, strict=True)))
+        scale = b.new("geometry_msgs/Vector3", x=gripper.pad_thickness_m,
+                      y=gripper.finger_thickness_m, z=gripper.finger_length_m)
+        along = 0.5 * g.opening_m + 0.5 * gripper.pad_thickness_m
+        for k, side in enumerate((-1.0, 1.0), start=1):
+            offset = np.array([side * along, 0.0, finger_depth_m - 0.5 * gripper.finger_length_m])
+            centre = np.asarray(g.position_m) + rotation @ offset
+            markers.append(b.new("visualization_msgs/Marker", header=header, ns="fingers",
+                                 id=k, type=MARKER_CUBE, action=MARKER_ADD,
+                                 pose=pose(b, centre, g.orientation_xyzw), scale=scale,
+                                 color=colour))
+    return b.new("visualization_msgs/MarkerArray", markers=markers)

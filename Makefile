@@ -5,7 +5,13 @@ BIN := $(VENV)/bin
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test lint bench clean
+# Debian's ROS 1 for the node and its tests; a venv sees it through a .pth file, after its own
+# site-packages (so the venv's numpy wins), when its Python is the system's minor version.
+ROS_DEBS := python3-rospy python3-rosmaster rosout python3-sensor-msgs python3-std-srvs \
+	python3-geometry-msgs python3-visualization-msgs python3-rosbag python3-genpy
+ROS_DIST := /usr/lib/python3/dist-packages
+
+.PHONY: demo test lint bench clean ros-deps ros-demo
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -17,15 +23,32 @@ $(VENV)/.core: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.full: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e ".[sim,dev]"
+	$(BIN)/pip install --quiet -e ".[sim,dev,ros]"
 	touch $(VENV)/.core $@
+
+# As root (CI), installs what is missing, quietly; elsewhere the ROS tests skip with the reason.
+ros-deps: | $(BIN)/python
+	@missing=$$(for p in $(ROS_DEBS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ] && [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+		echo "installing Debian's ROS 1:" $$missing; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			--no-install-recommends $$missing >/dev/null; \
+	fi
+	@if [ -d $(ROS_DIST)/rospy ] && [ "$$($(BIN)/python -c 'import sys; print(sys.version_info[:2])')" \
+		= "$$(/usr/bin/python3 -c 'import sys; print(sys.version_info[:2])')" ]; then \
+		echo $(ROS_DIST) > "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/_debian_ros.pth"; \
+	fi
 
 demo: $(VENV)/.core
 	$(BIN)/skelgrasp demo --out demo_out
 
-test: $(VENV)/.full
+test: $(VENV)/.full ros-deps
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest -q
+
+# A master on a free loopback port, the sample frames as a bag played into the node, its grasps.
+ros-demo: $(VENV)/.full ros-deps
+	$(BIN)/python -m skelgrasp.ros.demo
 
 bench: $(VENV)/.full
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/speed.py

@@ -100,9 +100,9 @@ class GraspNode:
         self.pub_overlay = rospy.Publisher("~overlay", Image, queue_size=2)
         q = settings.queue_size
         self.sub_depth = rospy.Subscriber("depth/image_raw", Image, self._on_depth,
-                                          queue_size=q, buff_size=2**24)
+                                          queue_size=q, buff_size=2**24, tcp_nodelay=True)
         self.sub_info = rospy.Subscriber("depth/camera_info", CameraInfo, self._on_info,
-                                         queue_size=q)
+                                         queue_size=q, tcp_nodelay=True)
         self.sub_rgb = rospy.Subscriber("rgb/image_raw", Image, self._on_rgb, queue_size=q,
                                         buff_size=2**24)
         self.service = rospy.Service("~detect", Trigger, self._on_detect)

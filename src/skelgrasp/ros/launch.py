@@ -1,0 +1,103 @@
+"""Start a ROS 1 master on loopback and the ``skelgrasp`` node beside it, and stop them.
+
+Used by ``make ros-demo``, the ROS tests and the latency benchmark: a real ``rosmaster`` on
+127.0.0.1 at a free port, the node as its own process.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+STARTUP_TIMEOUT_S = 20.0
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def ros_env(master_uri: str) -> dict[str, str]:
+    """The environment of a process that talks to ``master_uri`` over loopback only."""
+    env = dict(os.environ)
+    env.update(ROS_MASTER_URI=master_uri, ROS_IP="127.0.0.1", ROS_HOSTNAME="127.0.0.1",
+               PYTHONUNBUFFERED="1")
+    env.pop("ROS_NAMESPACE", None)
+    return env
+
+
+def _wait(check: object, what: str, process: subprocess.Popen, log: Path | None) -> None:
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            tail = log.read_text()[-2000:] if log is not None and log.exists() else ""
+            raise RuntimeError(f"{what} exited with status {process.returncode}: {tail}")
+        if check():  # type: ignore[operator]
+            return
+        time.sleep(0.05)
+    raise RuntimeError(f"{what} did not come up within {STARTUP_TIMEOUT_S:g} s")
+
+
+def stop(process: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    """SIGINT (a clean rospy shutdown), then SIGKILL if it lingers."""
+    if process.poll() is None:
+        process.send_signal(2)
+        try:
+            process.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+@contextlib.contextmanager
+def master(log: Path | None = None) -> Iterator[str]:
+    """A ``rosmaster --core`` on 127.0.0.1 at a free port; yields its URI."""
+    import rosgraph
+
+    port = free_port()
+    uri = f"http://127.0.0.1:{port}/"
+    out = log.open("w") if log is not None else subprocess.DEVNULL
+    process = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], env=ros_env(uri),
+                               stdout=out, stderr=subprocess.STDOUT)
+    try:
+        _wait(lambda: rosgraph.is_master_online(uri), "rosmaster", process, log)
+        yield uri
+    finally:
+        stop(process)
+        if log is not None:
+            out.close()  # type: ignore[union-attr]
+
+
+@contextlib.contextmanager
+def node(master_uri: str, args: list[str] = (), log: Path | None = None,  # type: ignore[assignment]
+         name: str = "/skelgrasp") -> Iterator[subprocess.Popen]:
+    """``skelgrasp ros ARGS`` against ``master_uri``, once its ``~detect`` service is up."""
+    import rosgraph
+
+    out = log.open("w") if log is not None else subprocess.DEVNULL
+    process = subprocess.Popen([sys.executable, "-m", "skelgrasp.cli", "ros", *args],
+                               env=ros_env(master_uri), stdout=out, stderr=subprocess.STDOUT)
+
+    def up() -> bool:
+        try:
+            rosgraph.Master("/skelgrasp_launch", master_uri=master_uri).lookupService(
+                f"{name}/detect")
+        except Exception:  # noqa: BLE001 - not registered yet
+            return False
+        return True
+
+    try:
+        _wait(up, "the skelgrasp node", process, log)
+        yield process
+    finally:
+        stop(process)
+        if log is not None:
+            out.close()  # type: ignore[union-attr]

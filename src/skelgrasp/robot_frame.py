@@ -103,7 +103,7 @@ def read_camera_pose(path: str | Path) -> CameraPose:
         raise InputError(f"{source} not found") from None
     except (OSError, UnicodeDecodeError) as err:
         raise InputError(f"{source} cannot be read: {err}") from None
-    if text.lstrip().startswith("{"):
+    if path.suffix.lower() == ".json" or text.lstrip()[:1] in ("{", "["):
         return _from_json(text, source)
     try:
         values = [float(word) for word in text.split()]

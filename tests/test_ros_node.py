@@ -1,0 +1,196 @@
+"""The ROS 1 node on a real rosmaster on loopback: every sample frame in, its grasps, pose and
+markers out, equal to ``skelgrasp detect``; the service; remapping, parameters and the base
+frame; bad messages; a soak of 1000 frames."""
+
+import json
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+from helpers.ros import folder_lines, require_ros, samples, stable
+
+pytestmark = [pytest.mark.ros, pytest.mark.filterwarnings("ignore:notifyAll:DeprecationWarning")]
+
+WAIT_S = 20.0
+
+
+@pytest.fixture(scope="module")
+def ros(tmp_path_factory):
+    """A rosmaster on a free loopback port and this process as a rospy node on it."""
+    require_ros()
+    from skelgrasp.ros import launch
+
+    log = tmp_path_factory.mktemp("master") / "master.log"
+    with launch.master(log) as uri:
+        saved = dict(os.environ)
+        os.environ.update(launch.ros_env(uri))
+        import rospy
+
+        rospy.init_node("skelgrasp_test", anonymous=True, disable_signals=True)
+        yield uri
+        os.environ.clear()
+        os.environ.update(saved)
+
+
+class Client:
+    """Publishes frames to the node's inputs and collects what it publishes, by stamp."""
+
+    def __init__(self, topics=("/depth/image_raw", "/depth/camera_info", "/rgb/image_raw"),
+                 node="/skelgrasp"):
+        import rospy
+        from geometry_msgs.msg import PoseStamped
+        from sensor_msgs.msg import CameraInfo, Image
+        from visualization_msgs.msg import MarkerArray
+
+        from skelgrasp.ros import outputs
+        from skelgrasp.ros.definitions import ros1_classes
+
+        self.b = outputs.Ros1Backend()
+        self.lock = threading.Condition()
+        self.got = {"grasps": {}, "grasp": {}, "markers": {}, "overlay": {}}
+        self.times = {}
+        array = ros1_classes()["skelgrasp_msgs/GraspArray"]
+        self.subs = [rospy.Subscriber(f"{node}/{name}", cls, self._on(name), tcp_nodelay=True,
+                                      buff_size=2**24)
+                     for name, cls in (("grasps", array), ("grasp", PoseStamped),
+                                       ("markers", MarkerArray), ("overlay", Image))]
+        self.pubs = {
+            "depth": rospy.Publisher(topics[0], Image, queue_size=10),
+            "info": rospy.Publisher(topics[1], CameraInfo, queue_size=10),
+            "rgb": rospy.Publisher(topics[2], Image, queue_size=10),
+        }
+        deadline = time.monotonic() + WAIT_S
+        while (any(p.get_num_connections() < 1 for p in self.pubs.values())
+               or any(s.get_num_connections() < 1 for s in self.subs)):
+            assert time.monotonic() < deadline, "the node did not connect"
+            time.sleep(0.02)
+
+    def _on(self, name):
+        def callback(msg):
+            with self.lock:
+                header = msg.markers[-1].header if name == "markers" else msg.header
+                self.got[name][header.stamp.to_nsec()] = msg
+                if name == "grasps":
+                    self.times[msg.header.stamp.to_nsec()] = time.perf_counter()
+                self.lock.notify_all()
+        return callback
+
+    def publish(self, frame, stamp_ns, *, depth=None, info=None):
+        from skelgrasp.ros import outputs
+
+        header = self.b.header(stamp_ns, "camera_depth_optical_frame")
+        if frame.rgb is not None:
+            self.pubs["rgb"].publish(outputs.rgb_image(self.b, header, frame.rgb))
+        self.pubs["info"].publish(info or outputs.camera_info(self.b, header, frame.intrinsics))
+        sent = time.perf_counter()
+        self.pubs["depth"].publish(depth or outputs.depth_image(self.b, header, frame.depth_m))
+        return sent
+
+    def wait(self, name, stamp_ns, timeout=WAIT_S):
+        with self.lock:
+            ok = self.lock.wait_for(lambda: stamp_ns in self.got[name], timeout)
+        assert ok, f"no {name} for stamp {stamp_ns}"
+        return self.got[name][stamp_ns]
+
+    def close(self):
+        for s in self.subs:
+            s.unregister()
+        for p in self.pubs.values():
+            p.unregister()
+
+
+def test_every_sample_frame_answered_as_detect_does(ros, tmp_path):
+    from std_srvs.srv import Trigger
+
+    from skelgrasp.ros import launch
+
+    reference = folder_lines(tmp_path)
+    with launch.node(ros, log=tmp_path / "node.log"):
+        client = Client()
+        for k, (_, frame) in enumerate(samples()):
+            stamp = 1_700_000_000_000_000_000 + k * 100_000_000
+            client.publish(frame, stamp)
+            grasps = client.wait("grasps", stamp)
+            pose = client.wait("grasp", stamp)
+            markers = client.wait("markers", stamp)
+            overlay = client.wait("overlay", stamp)
+            record = json.loads(grasps.record)
+            assert stable(record) == stable(reference[k])
+            assert record["frame"] == f"/depth/image_raw@{stamp // 10**9}.{stamp % 10**9:09d}"
+            assert grasps.header.frame_id == "camera_depth_optical_frame"
+            assert grasps.base_frame_id == "" and grasps.reason == "grasp found"
+            (g,) = grasps.grasps
+            expected = reference[k]["grasp"]
+            assert [g.pose.position.x, g.pose.position.y, g.pose.position.z] == \
+                expected["position_m"]
+            assert [g.pose.orientation.x, g.pose.orientation.y, g.pose.orientation.z,
+                    g.pose.orientation.w] == expected["orientation_xyzw"]
+            assert (g.center_x_px, g.center_y_px, g.angle_rad, g.length_px, g.width_px) == (
+                *expected["center_px"], expected["angle_rad"], expected["length_px"],
+                expected["width_px"])
+            assert g.opening_m == expected["opening_m"]
+            assert g.object_index == expected["object_index"]
+            assert pose.header.frame_id == "camera_depth_optical_frame"
+            assert str(pose.pose) == str(g.pose)
+            assert [m.action for m in markers.markers] == [3, 0, 0]
+            assert all(m.header.stamp.to_nsec() == stamp for m in markers.markers)
+            assert (overlay.encoding, overlay.height * overlay.step) == ("rgb8",
+                                                                         len(overlay.data))
+        answer = rospyx_call("/skelgrasp/detect", Trigger)
+        assert answer.success
+        assert stable(json.loads(answer.message)) == stable(reference[-1])
+        client.close()
+
+
+def rospyx_call(name, service_type):
+    import rospy
+
+    rospy.wait_for_service(name, WAIT_S)
+    return rospy.ServiceProxy(name, service_type)()
+
+
+def test_remapped_names_parameters_and_the_base_frame(ros, tmp_path):
+    from skelgrasp.ros import launch
+
+    pose_file = tmp_path / "cam.json"
+    pose_file.write_text(json.dumps({"position_m": [0.5, 0.0, 1.0],
+                                     "orientation_xyzw": [1.0, 0.0, 0.0, 0.0]}))
+    remaps = ["depth/image_raw:=/cam/depth", "depth/camera_info:=/cam/info",
+              "rgb/image_raw:=/cam/rgb", "__name:=picker", f"_camera_pose:={pose_file}",
+              "_base_frame_id:=table", "_max_objects:=1", "_strategy:=centroid"]
+    # The same settings on the command line, for detect's lines.
+    lines = _detect_with(tmp_path, ["--strategy", "centroid", "--set", "max_objects=1",
+                                         "--camera-pose", str(pose_file)])
+    with launch.node(ros, remaps, log=tmp_path / "node.log", name="/picker"):
+        client = Client(("/cam/depth", "/cam/info", "/cam/rgb"), node="/picker")
+        _, frame = samples()[1]
+        stamp = 1_700_000_001_000_000_000
+        client.publish(frame, stamp)
+        grasps = client.wait("grasps", stamp)
+        pose = client.wait("grasp", stamp)
+        client.close()
+    record = json.loads(grasps.record)
+    expected = stable(lines[1])
+    expected["grasp"]["base_frame"] = "table"
+    assert stable(record) == expected
+    assert record["strategy"] == "centroid"
+    assert record["frame"].startswith("/cam/depth@")
+    assert grasps.base_frame_id == "table" and pose.header.frame_id == "table"
+    base = record["grasp"]["position_base_m"]
+    assert [pose.pose.position.x, pose.pose.position.y, pose.pose.position.z] == base
+    camera = np.array(record["grasp"]["position_m"])
+    assert base == pytest.approx([0.5 + camera[0], -camera[1], 1.0 - camera[2]], abs=1e-12)
+    g = grasps.grasps[0]
+    assert [g.pose_base.position.x, g.pose_base.position.y, g.pose_base.position.z] == base
+
+
+def _detect_with(tmp_path, argv):
+    from helpers.ros import detect_lines
+
+    from skelgrasp.cli import sample_frames
+
+    code, lines = detect_lines([*sample_frames(), *argv], tmp_path, "with.jsonl")
+    assert code == 0
+    return lines

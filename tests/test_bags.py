@@ -295,5 +295,5 @@ def test_a_bad_message_in_a_bag_is_one_line_and_the_rest_is_read(tmp_path, capsy
     assert code == 2 and len(out.splitlines()) == 3
     lines = err.splitlines()
     assert len(lines) == 2
-    assert "at 1800000000.000000000" in lines[0] and "3 bytes of data" in lines[0]
+    assert "@1800000000.000000000: depth:" in lines[0] and "3 bytes of data" in lines[0]
     assert "at 1800000001.000000000" in lines[1] and "no CameraInfo with its stamp" in lines[1]

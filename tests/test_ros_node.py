@@ -194,3 +194,111 @@ def _detect_with(tmp_path, argv):
     code, lines = detect_lines([*sample_frames(), *argv], tmp_path, "with.jsonl")
     assert code == 0
     return lines
+
+
+def _bad_messages(client, frame, stamp_ns):
+    """The bad messages of one kind per call, cycling: (depth, info, what the log line says)."""
+    from skelgrasp.ros import outputs
+
+    b = client.b
+    header = b.header(stamp_ns, "camera_depth_optical_frame")
+    info = outputs.camera_info(b, header, frame.intrinsics)
+    depth = outputs.depth_image(b, header, frame.depth_m)
+    small = outputs.depth_image(b, header, frame.depth_m[::2, ::2])
+    nan = outputs.depth_image(b, header, frame.depth_m)
+    nan.encoding, nan.step = "32FC1", 4 * nan.width
+    nan.data = np.full(frame.depth_m.shape, np.nan, dtype="<f4").tobytes()
+    colour = outputs.rgb_image(b, header, frame.rgb)
+    short = outputs.depth_image(b, header, frame.depth_m)
+    short.data = short.data[:-1000]
+    blind = outputs.camera_info(b, header, frame.intrinsics)
+    blind.K = [0.0] * 9
+    return [
+        (colour, info, "encoding 'rgb8' is not a depth encoding"),
+        (small, info, "is 320 x 240 pixels but its CameraInfo says 640 x 480"),
+        (nan, info, "no valid depth"),
+        (short, info, "bytes of data"),
+        (depth, blind, "focal lengths must be positive"),
+    ]
+
+
+def _warnings(log):
+    return [line for line in log.read_text().splitlines() if "[WARN]" in line]
+
+
+def _wait_warnings(log, count):
+    """Until the node has logged ``count`` warnings (it drops what comes faster than it
+    reads: its queues hold the latest messages, as a camera's consumer should)."""
+    deadline = time.monotonic() + WAIT_S
+    while len(_warnings(log)) < count:
+        assert time.monotonic() < deadline, _warnings(log)
+        time.sleep(0.01)
+
+
+def test_bad_messages_are_one_line_each_and_the_node_serves_on(ros, tmp_path):
+    from skelgrasp.ros import launch
+
+    reference = folder_lines(tmp_path)
+    log = tmp_path / "node.log"
+    (_, frame), = samples()[:1]
+    with launch.node(ros, log=log):
+        client = Client()
+        bad = _bad_messages(client, frame, 1_700_000_100_000_000_000)
+        for k, (depth, info, _) in enumerate(bad):
+            stamp = 1_700_000_100_000_000_000 + k
+            depth.header.stamp = info.header.stamp = client.b.header(stamp, "c").stamp
+            client.pubs["info"].publish(info)
+            client.pubs["depth"].publish(depth)
+            _wait_warnings(log, k + 1)
+        stamp = 1_700_000_200_000_000_000
+        client.publish(frame, stamp)
+        grasps = client.wait("grasps", stamp)
+        assert stable(json.loads(grasps.record)) == stable(reference[0])
+        client.close()
+    warnings = _warnings(log)
+    assert len(warnings) == len(bad), warnings
+    for line, (_, _, problem), k in zip(warnings, bad, range(len(bad)), strict=True):
+        assert problem in line and f"1700000100.00000000{k}" in line
+    assert "Traceback" not in log.read_text()
+
+
+def _rss_kib(pid):
+    with open(f"/proc/{pid}/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("VmRSS:"))
+
+
+@pytest.mark.slow
+def test_soak_1000_frames_with_10_percent_bad(ros, tmp_path):
+    from skelgrasp.ros import launch
+
+    reference = folder_lines(tmp_path)
+    frames = [f for _, f in samples()]
+    log = tmp_path / "node.log"
+    good, bad_count, rss = [], 0, {}
+    with launch.node(ros, log=log) as process:
+        client = Client()
+        for k in range(1000):
+            stamp = 1_700_001_000_000_000_000 + k * 1_000_000
+            frame = frames[k % len(frames)]
+            if k % 10 == 9:
+                depth, info, _ = _bad_messages(client, frame, stamp)[bad_count % 5]
+                bad_count += 1
+                client.pubs["info"].publish(info)
+                client.pubs["depth"].publish(depth)
+                _wait_warnings(log, bad_count)
+                continue
+            client.publish(frame, stamp)
+            grasps = client.wait("grasps", stamp)
+            assert stable(json.loads(grasps.record)) == stable(reference[k % len(frames)])
+            good.append(stamp)
+            if len(good) in (100, 900):
+                rss[len(good)] = _rss_kib(process.pid)
+            with client.lock:  # what is checked need not be kept
+                for table in client.got.values():
+                    table.clear()
+        client.close()
+        assert process.poll() is None
+    assert len(good) == 900 and bad_count == 100
+    assert len(_warnings(log)) == 100
+    # Memory flat: what 800 more frames add is noise, not a frame's worth each.
+    assert rss[900] - rss[100] < 20_000, rss

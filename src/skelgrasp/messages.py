@@ -71,7 +71,10 @@ def describe(msg: Any, source: str) -> str:
 
 def intrinsics_from_info(info: Any, source: str = "camera_info") -> CameraIntrinsics:
     """The pinhole intrinsics of a ``CameraInfo`` (its ``K`` and image size)."""
-    where = describe(info, source)
+    return _intrinsics(info, describe(info, source))
+
+
+def _intrinsics(info: Any, where: str) -> CameraIntrinsics:
     k = getattr(info, "k", None)
     if k is None:
         k = getattr(info, "K", None)
@@ -119,7 +122,10 @@ def decode_depth(image: Any, camera: CameraIntrinsics | None = None,
     """Depth in metres (``H x W`` float32, 0 = missing) of a depth ``Image``.
 
     With ``camera`` the image's size must be the camera's."""
-    where = describe(image, source)
+    return _depth(image, camera, describe(image, source))
+
+
+def _depth(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarray:
     encoding = str(getattr(image, "encoding", ""))
     if encoding not in DEPTH_ENCODINGS:
         raise InputError(f"{where}: encoding {encoding!r} is not a depth encoding; expected "
@@ -143,7 +149,10 @@ def decode_rgb(image: Any, camera: CameraIntrinsics | None = None,
                source: str = "rgb") -> np.ndarray:
     """An ``H x W x 3`` uint8 RGB image of a colour ``Image``; with ``camera`` one of the
     camera's aspect ratio is scaled to its size (:func:`skelgrasp.io.fit_rgb`)."""
-    where = describe(image, source)
+    return _rgb(image, camera, describe(image, source))
+
+
+def _rgb(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarray:
     encoding = str(getattr(image, "encoding", ""))
     if encoding not in COLOUR_ENCODINGS:
         raise InputError(f"{where}: encoding {encoding!r} is not a colour encoding; expected "
@@ -158,8 +167,8 @@ def decode_rgb(image: Any, camera: CameraIntrinsics | None = None,
 def frame_from_messages(depth: Any, info: Any, rgb: Any | None = None, *,
                         source: str) -> Frame:
     """A :class:`~skelgrasp.io.Frame` from a depth ``Image``, its ``CameraInfo`` and an
-    optional colour ``Image``; ``source`` names it in messages and results."""
-    camera = intrinsics_from_info(info, f"{source} camera_info")
-    depth_m = decode_depth(depth, camera, f"{source} depth")
-    colour = decode_rgb(rgb, camera, f"{source} rgb") if rgb is not None else None
+    optional colour ``Image``; ``source`` names it (and its stamp) in messages and results."""
+    camera = _intrinsics(info, f"{source}: camera_info")
+    depth_m = _depth(depth, camera, f"{source}: depth")
+    colour = _rgb(rgb, camera, f"{source}: rgb") if rgb is not None else None
     return Frame(depth_m=depth_m, intrinsics=camera, rgb=colour, source=source)

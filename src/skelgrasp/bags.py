@@ -155,11 +155,11 @@ def choose_topics(reader: Any, path: str | Path, depth: str | None = None,
 
 def _first_encoding(reader: Any, topic: str) -> str | None:
     connections = [c for c in reader.connections if c.topic == topic]
-    for connection, _, raw in reader.messages(connections=connections):
-        try:
+    try:
+        for connection, _, raw in reader.messages(connections=connections):
             return str(reader.deserialize(raw, connection.msgtype).encoding)
-        except Exception:  # noqa: BLE001 - an undecodable first message: not found by type
-            return None
+    except Exception:  # noqa: BLE001 - an unreadable first message: not found by type
+        return None
     return None
 
 
@@ -210,8 +210,16 @@ def _frames(reader: Any, path: str | Path, topics: Topics) -> Iterator[BagFrame]
             yield BagFrame(label=label, log_time_ns=log_time, depth=msg, info=info, rgb=rgb,
                            problem=problem)
 
+    messages = reader.messages(connections=connections)
     try:
-        for connection, log_time, raw in reader.messages(connections=connections):
+        while True:
+            try:
+                connection, log_time, raw = next(messages)
+            except StopIteration:
+                break
+            except Exception as err:  # noqa: BLE001 - a damaged bag ends where it breaks
+                raise InputError(f"bag {path} is damaged after the frames read so far: "
+                                 f"{_brief(err)}") from None
             try:
                 msg = reader.deserialize(raw, connection.msgtype)
                 stamp = stamp_ns(msg)

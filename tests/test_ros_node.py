@@ -302,3 +302,28 @@ def test_soak_1000_frames_with_10_percent_bad(ros, tmp_path):
     assert len(_warnings(log)) == 100
     # Memory flat: what 800 more frames add is noise, not a frame's worth each.
     assert rss[900] - rss[100] < 20_000, rss
+
+
+def test_node_error_paths_are_exit_2_and_one_line(ros, tmp_path):
+    import subprocess
+    import sys
+
+    from skelgrasp.ros import launch
+
+    def run(args, uri):
+        done = subprocess.run([sys.executable, "-m", "skelgrasp.cli", "ros", *args],
+                              env=launch.ros_env(uri), capture_output=True, text=True,
+                              timeout=60)
+        errors = [line for line in done.stderr.splitlines() if "error" in line]
+        return done.returncode, errors, done.stderr
+
+    nowhere = f"http://127.0.0.1:{launch.free_port()}/"
+    code, errors, err = run([], nowhere)
+    assert code == 2 and errors == [f"skelgrasp: error: no ROS master answers at {nowhere} "
+                                    f"(start one with roscore, or set ROS_MASTER_URI)"], err
+    code, errors, err = run(["_radius_m:=-0.01"], ros)
+    assert code == 2 and errors == ["skelgrasp: error: config: radius_m must be positive, "
+                                    "got -0.01"], err
+    code, errors, err = run(["--camera-pose", str(tmp_path / "none.json")], ros)
+    assert code == 2 and len(errors) == 1 and "none.json not found" in errors[0], err
+    assert "Traceback" not in err

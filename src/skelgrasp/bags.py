@@ -283,7 +283,8 @@ class ResultBag:
         self.writer.open()
         self.connections: dict[str, Any] = {}
 
-    def _write(self, topic: str, typename: str, log_time_ns: int, msg: Any) -> None:
+    def write(self, topic: str, typename: str, log_time_ns: int, msg: Any) -> None:
+        """One message (``typename`` ROS 1 style) on ``topic`` at ``log_time_ns``."""
         full = self.backend.full_name(typename)
         if topic not in self.connections:
             self.connections[topic] = self.writer.add_connection(topic, full,
@@ -308,7 +309,7 @@ class ResultBag:
                 continue
             value = getattr(msg, source)
             fields[name] = self._convert(value, detail) if kind == Nodetype.NAME else value
-        return self.backend._new(full, fields)
+        return self.backend.build(full, fields)
 
     def add(self, frame: BagFrame, topics: Topics, detection: Detection,
             record: dict[str, Any], depth_m: Any, rgb: Any | None, gripper: GripperSpec,
@@ -318,12 +319,12 @@ class ResultBag:
         from skelgrasp.viz import overlay
 
         b, t = self.backend, frame.log_time_ns
-        self._write(topics.depth, "sensor_msgs/Image", t, self.convert(frame.depth,
+        self.write(topics.depth, "sensor_msgs/Image", t, self.convert(frame.depth,
                                                                        "sensor_msgs/Image"))
-        self._write(topics.info, "sensor_msgs/CameraInfo", t,
+        self.write(topics.info, "sensor_msgs/CameraInfo", t,
                     self.convert(frame.info, "sensor_msgs/CameraInfo"))
         if frame.rgb is not None and topics.rgb:
-            self._write(topics.rgb, "sensor_msgs/Image", t, self.convert(frame.rgb,
+            self.write(topics.rgb, "sensor_msgs/Image", t, self.convert(frame.rgb,
                                                                          "sensor_msgs/Image"))
         header = self.convert(frame.depth.header, "std_msgs/Header")
         results = {
@@ -335,7 +336,7 @@ class ResultBag:
         }
         for key, msg in results.items():
             if msg is not None:
-                self._write(RESULT_TOPICS[key], RESULT_TYPES[key], t, msg)
+                self.write(RESULT_TOPICS[key], RESULT_TYPES[key], t, msg)
 
     def close(self) -> None:
         """Finish the bag and move it to its name."""
@@ -376,12 +377,12 @@ def write_frames_bag(path: str | Path, frames: list[Frame], *,
             stamp = start_ns + k * period_ns
             header = bag.backend.header(stamp, frame_id)
             b = bag.backend
-            bag._write(depth_topic, "sensor_msgs/Image", stamp,
+            bag.write(depth_topic, "sensor_msgs/Image", stamp,
                        outputs.depth_image(b, header, frame.depth_m))
-            bag._write(info_topic, "sensor_msgs/CameraInfo", stamp,
+            bag.write(info_topic, "sensor_msgs/CameraInfo", stamp,
                        outputs.camera_info(b, header, frame.intrinsics))
             if frame.rgb is not None:
-                bag._write(rgb_topic, "sensor_msgs/Image", stamp,
+                bag.write(rgb_topic, "sensor_msgs/Image", stamp,
                            outputs.rgb_image(b, header, frame.rgb))
             stamps.append(stamp)
     except BaseException:

@@ -271,5 +271,7 @@ def run_node(base: NodeSettings, ros_args: list[str]) -> int:
     node = GraspNode(settings)
     rospy.loginfo("skelgrasp: waiting for %s with %s", node.sub_depth.resolved_name,
                   node.sub_info.resolved_name)
+    rospy.on_shutdown(lambda: rospy.loginfo("skelgrasp: %d frames answered, %d bad messages",
+                                            node.frames, node.bad))
     rospy.spin()
     return 0

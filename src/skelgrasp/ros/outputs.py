@@ -94,9 +94,11 @@ class RosbagsBackend:
         return [name for name, _ in self.typestore.fielddefs[self.full_name(typename)][1]]
 
     def new(self, typename: str, **fields: Any) -> Any:
-        return self._new(self.full_name(typename), fields)
+        return self.build(self.full_name(typename), fields)
 
-    def _new(self, full: str, fields: dict[str, Any]) -> Any:
+    def build(self, full: str, fields: dict[str, Any]) -> Any:
+        """A message of the typestore's type ``full`` (``pkg/msg/Name``), zeros where
+        ``fields`` has no value."""
         values = {name: fields[name] if name in fields else self._zero(desc)
                   for name, desc in self.typestore.fielddefs[full][1]}
         return self.typestore.types[full](**values)
@@ -110,7 +112,7 @@ class RosbagsBackend:
             return "" if name == "string" else (False if name == "bool" else
                                                  0.0 if name.startswith("float") else 0)
         if kind == Nodetype.NAME:
-            return self._new(detail, {})
+            return self.build(detail, {})
         inner, count = detail
         count = count if kind == Nodetype.ARRAY else 0
         if inner[0] == Nodetype.BASE and inner[1][0] in _NUMPY_TYPES:
@@ -118,7 +120,7 @@ class RosbagsBackend:
         return [self._zero(inner) for _ in range(count)]
 
     def header(self, stamp_ns: int, frame_id: str) -> Any:
-        stamp = self._new("builtin_interfaces/msg/Time",
+        stamp = self.build("builtin_interfaces/msg/Time",
                           {"sec": stamp_ns // 1_000_000_000,
                            "nanosec": stamp_ns % 1_000_000_000})
         return self.new("std_msgs/Header", stamp=stamp, frame_id=frame_id)

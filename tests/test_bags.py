@@ -89,6 +89,13 @@ def test_ros1_bag_by_debian_rosbag_reads_as_the_frame_folders(tmp_path):
     _check_same_as_folders(lines, bag, tmp_path)
 
 
+def test_overlays_of_bag_frames(tmp_path):
+    bag = _debian_bag(tmp_path / "cell.bag")
+    code, lines = detect_lines(["--bag", bag, "--overlay", tmp_path / "ov"], tmp_path)
+    assert code == 0 and len(lines) == 3
+    assert len(list((tmp_path / "ov").glob("cell.bag@*.png"))) == 3
+
+
 def test_32fc1_metres_and_info_after_image_give_the_same_grasps(tmp_path):
     bag = _debian_bag(tmp_path / "metres.bag", encoding="32FC1", swap_order=True)
     code, lines = detect_lines(["--bag", bag], tmp_path)

@@ -112,7 +112,8 @@ def median_timings(runs: list[dict[str, float]]) -> dict[str, float]:
 
 
 def _overlay_path(directory: Path, source: FrameSource, used: set[str]) -> Path:
-    stem = (source.folder.name if source.folder else Path(source.label).stem) or "frame"
+    folder = getattr(source, "folder", None)  # a bag's messages have none
+    stem = (folder.name if folder else Path(source.label).stem) or "frame"
     name, k = stem, 1
     while name in used:
         k += 1

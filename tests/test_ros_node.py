@@ -327,3 +327,21 @@ def test_node_error_paths_are_exit_2_and_one_line(ros, tmp_path):
     code, errors, err = run(["--camera-pose", str(tmp_path / "none.json")], ros)
     assert code == 2 and len(errors) == 1 and "none.json not found" in errors[0], err
     assert "Traceback" not in err
+
+
+def test_ros_demo_plays_the_samples_through_the_node(tmp_path):
+    import subprocess
+    import sys
+
+    require_ros()
+    reference = folder_lines(tmp_path)
+    done = subprocess.run([sys.executable, "-m", "skelgrasp.ros.demo"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith("rosmaster at http://127.0.0.1:")
+    for name, record in zip(("clutter", "isolated", "nonconvex"), reference, strict=True):
+        (line,) = [x for x in lines if x.strip().startswith(f"{name}:")]
+        x, y, z = record["grasp"]["position_m"]
+        assert f"grasp at ({x:+.3f}, {y:+.3f}, {z:+.3f}) m" in line
+    assert lines[-1].startswith("done in")

@@ -49,6 +49,8 @@ ROS_HINT = ("the ROS node needs Debian's ROS 1 (apt-get install python3-rospy py
             "/usr/lib/python3/dist-packages")
 MATCH_WINDOW = 32
 """Messages kept per topic while waiting for their partner with the same stamp."""
+MAX_CAMERAS = 8
+"""Detectors kept, one per camera intrinsics seen, the least recently used dropped first."""
 
 
 def import_rospy() -> Any:
@@ -87,7 +89,7 @@ class GraspNode:
         self.settings = settings
         self.backend = outputs.Ros1Backend()
         self.lock = threading.Lock()
-        self.detectors: dict[CameraIntrinsics, GraspDetector] = {}
+        self.detectors: OrderedDict[CameraIntrinsics, GraspDetector] = OrderedDict()
         self.infos: OrderedDict[int, Any] = OrderedDict()
         self.rgbs: OrderedDict[int, Any] = OrderedDict()
         self.pending: OrderedDict[int, Any] = OrderedDict()
@@ -195,6 +197,9 @@ class GraspNode:
             detector = GraspDetector(frame.intrinsics, s.gripper, s.config, s.strategy,
                                      workspace=s.workspace, support=s.support)
             self.detectors[frame.intrinsics] = detector
+            if len(self.detectors) > MAX_CAMERAS:
+                self.detectors.popitem(last=False)
+        self.detectors.move_to_end(frame.intrinsics)
         detection = detector.detect(frame.depth_m, frame.rgb)
         record = detection_record(frame.source, detection, detection.timings_ms,
                                   camera_pose=s.camera_pose)

@@ -31,8 +31,9 @@ ros-deps: | $(BIN)/python
 	@missing=$$(for p in $(ROS_DEBS); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ] && [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 		echo "installing Debian's ROS 1:" $$missing; \
-		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-			--no-install-recommends $$missing >/dev/null; \
+		{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			--no-install-recommends $$missing >/dev/null; } \
+		|| echo "could not install Debian's ROS 1: the ROS tests will skip"; \
 	fi
 	@if [ -d $(ROS_DIST)/rospy ] && [ "$$($(BIN)/python -c 'import sys; print(sys.version_info[:2])')" \
 		= "$$(/usr/bin/python3 -c 'import sys; print(sys.version_info[:2])')" ]; then \

@@ -159,10 +159,14 @@ def test_remapped_names_parameters_and_the_base_frame(ros, tmp_path):
                                      "orientation_xyzw": [1.0, 0.0, 0.0, 0.0]}))
     remaps = ["depth/image_raw:=/cam/depth", "depth/camera_info:=/cam/info",
               "rgb/image_raw:=/cam/rgb", "__name:=picker", f"_camera_pose:={pose_file}",
-              "_base_frame_id:=table", "_max_objects:=1", "_strategy:=centroid"]
+              "_base_frame_id:=table", "_max_objects:=1", "_strategy:=centroid",
+              "_gripper/max_opening_m:=0.09"]
     # The same settings on the command line, for detect's lines.
+    config = tmp_path / "gripper.toml"
+    config.write_text("[gripper]\nmax_opening_m = 0.09\n")
     lines = _detect_with(tmp_path, ["--strategy", "centroid", "--set", "max_objects=1",
-                                         "--camera-pose", str(pose_file)])
+                                    "--camera-pose", str(pose_file), "--config", str(config)])
+    assert lines[1]["grasp"]["opening_m"] == 0.09
     with launch.node(ros, remaps, log=tmp_path / "node.log", name="/picker"):
         client = Client(("/cam/depth", "/cam/info", "/cam/rgb"), node="/picker")
         _, frame = samples()[1]

@@ -14,9 +14,10 @@ Names (all remappable, ``name:=/other``; private ones under the node's name, ``s
 
 Parameters: ``~config`` (a TOML file as for ``--config``), ``~preset``, ``~strategy``,
 ``~camera_pose`` (a file as for ``--camera-pose``), ``~base_frame_id`` (overrides the
-file's), ``~queue_size`` (per subscription, default 2), and every
-:class:`~skelgrasp.config.DetectorConfig` field by its name (``~radius_m``, ...), which
-wins over the command line's and the file's. A bad message (wrong encoding, a size that
+file's), ``~queue_size`` (per subscription, default 2), every
+:class:`~skelgrasp.config.DetectorConfig` field by its name (``~radius_m``, ...) and every
+:class:`~skelgrasp.types.GripperSpec` field under ``~gripper/`` (``~gripper/max_opening_m``),
+which win over the command line's and the file's. A bad message (wrong encoding, a size that
 disagrees with its ``CameraInfo``, no valid depth, ...) gets one warning line and the node
 goes on.
 """
@@ -242,6 +243,14 @@ def settings_from_params(rospy: Any, base: NodeSettings) -> NodeSettings:
              if rospy.has_param(f"~{name}")}
     if given:
         settings.config = settings.config.replace(**given)
+    gripper = {f.name: rospy.get_param(f"~gripper/{f.name}")
+               for f in dataclasses.fields(GripperSpec) if rospy.has_param(f"~gripper/{f.name}")}
+    if gripper:
+        try:
+            settings.gripper = dataclasses.replace(
+                settings.gripper, **{k: float(v) for k, v in gripper.items()})
+        except (TypeError, ValueError) as err:
+            raise InputError(f"~gripper parameters: {err}") from None
     if rospy.has_param("~camera_pose"):
         settings.camera_pose = read_camera_pose(str(rospy.get_param("~camera_pose")))
     if rospy.has_param("~base_frame_id"):

@@ -13,8 +13,9 @@ this step
    object leaving less than ``finger_clearance_m`` a side is too wide);
 2. **reaches down**: the fingertips aim ``grip_depth_m`` (or th, if larger) below the
    object's top and go no lower than ``finger_clearance_m`` above the support, above the
-   highest thing under each finger's footprint (the pad at the pre-shaped opening and the path it sweeps in to the
-   object, beyond the object's own rim, ``mask_margin_m``), nor so low that the palm,
+   highest thing under each finger's footprint (the pad at the pre-shaped opening and the
+   path it sweeps in to the object, beyond the object's own rim, ``mask_margin_m``), nor
+   so low that the palm,
    ``finger_length_m`` above the tips, comes within the same margin of anything under it
    (the palm clears the object's top, so the depth is at most the finger's length less the
    margin). The grasp needs th below the top, or the object's height less the margin for an

@@ -1,4 +1,4 @@
-"""The ``skelgrasp`` command line: ``detect``, ``demo`` and ``sim``."""
+"""The ``skelgrasp`` command line: ``detect``, ``live``, ``demo`` and ``sim``."""
 
 from __future__ import annotations
 
@@ -7,11 +7,12 @@ import json
 import math
 import statistics
 import sys
-from collections.abc import Callable, Iterator
+import time
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from skelgrasp.config import (
     PRESETS,
@@ -33,15 +34,21 @@ from skelgrasp.io import (
 )
 from skelgrasp.strategies import STRATEGIES
 from skelgrasp.types import Detection, GripperSpec, SupportPlane
+
+if TYPE_CHECKING:
+    from skelgrasp.liveview import LiveView
 from skelgrasp.workspace import Workspace, parse_workspace
 
 EXIT_OK = 0
 EXIT_INPUT = 2
+EXIT_INTERRUPTED = 130
+"""Ctrl-C: the files written so far are closed and complete, the run is cut short."""
 
 
 @dataclass(frozen=True)
 class FrameSource:
-    """Where a frame comes from: a frame folder, loose files, or an organised cloud.
+    """Where a frame comes from: a frame folder, loose files, an organised cloud, or a
+    frame already read (from a camera).
 
     ``depth_scale`` (units per metre of a depth PNG) overrides the intrinsics' own."""
 
@@ -52,8 +59,11 @@ class FrameSource:
     rgb: Path | None = None
     cloud: Path | None = None
     depth_scale: float | None = None
+    frame: Frame | None = None
 
     def read(self) -> Frame:
+        if self.frame is not None:
+            return self.frame
         if self.folder is not None:
             return read_frame(self.folder, self.depth_scale)
         if self.cloud is not None:
@@ -137,18 +147,20 @@ class _LazyOutput:
             self.stream.close()
 
 
-def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig,
+def run_detect(sources: Iterable[FrameSource], strategy: str, config: DetectorConfig,
                gripper: GripperSpec, out: Path | None, overlay_dir: Path | None,
                repeat: int,
                on_error: Callable[[FrameSource, InputError], None] | None = None, *,
-               workspace: Workspace | None = None, support: SupportPlane | None = None
+               workspace: Workspace | None = None, support: SupportPlane | None = None,
+               on_result: Callable[[Frame, Detection, dict[str, Any]], None] | None = None
                ) -> Iterator[dict[str, Any]]:
     """Detect on each frame in turn and write its JSON line; yields each record.
 
     Every line is flushed as soon as it is written. An unusable frame raises
     :class:`InputError` after the earlier frames' lines were written, unless ``on_error``
     is given: then it is called with the frame and the error, and the run goes on with the
-    next frame.
+    next frame. ``on_result``, if given, is called with each frame, its detection and its
+    record once the line is written (the live view publishes there).
     """
     if overlay_dir is not None:
         overlay_dir.mkdir(parents=True, exist_ok=True)
@@ -179,6 +191,8 @@ def run_detect(sources: list[FrameSource], strategy: str, config: DetectorConfig
 
                 write_rgb_png(_overlay_path(overlay_dir, source, used),
                               overlay(detection, frame.depth_m, frame.rgb))
+            if on_result is not None:
+                on_result(frame, detection, record)
             yield record
     finally:
         output.close()
@@ -273,6 +287,33 @@ def build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--overlay", metavar="DIR", help="write a PNG of every step per frame")
     detect.add_argument("--repeat", type=int, default=1, metavar="N",
                         help="run N times per frame and report median timings")
+    _add_view_options(detect)
+
+    live = commands.add_parser(
+        "live", help="detect grasps on a camera's frames as they come",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Detect a grasp on every frame of a camera (or of its recording) and "
+                    "print one JSON line per frame, as detect does.",
+        epilog="A rate line goes to stderr every second. Ctrl-C ends the run: the lines\n"
+               "and the recording written so far are closed and complete, exit status\n"
+               "130. A playback ends after its last frame (exit status 0). No camera or\n"
+               "an unreadable recording: one line on stderr, exit status 2.")
+    live.add_argument("--realsense", action="store_true", required=True,
+                      help="an Intel RealSense camera (needs pip install "
+                           "'skelgrasp[realsense]'): depth scale and intrinsics from the "
+                           "device or the recording, colour aligned to the depth")
+    live.add_argument("--serial", metavar="S", help="the camera's serial number (default: "
+                                                    "the first connected)")
+    recording = live.add_mutually_exclusive_group()
+    recording.add_argument("--record", metavar="FILE.db3",
+                           help="record the camera's streams to this file while running")
+    recording.add_argument("--playback", metavar="FILE.db3",
+                           help="play a recording back instead of a camera, every frame")
+    live.add_argument("--max-frames", type=int, metavar="N", help="stop after N frames")
+    _add_detector_options(live)
+    live.add_argument("--out", metavar="FILE.jsonl", help="write JSON lines here, not stdout")
+    live.add_argument("--overlay", metavar="DIR", help="write a PNG of every step per frame")
+    _add_view_options(live)
 
     demo = commands.add_parser("demo", help="detect on the embedded sample frames")
     _add_detector_options(demo)
@@ -317,10 +358,123 @@ def _detect(args: argparse.Namespace) -> int:
         failed.append(source)
         print(f"skelgrasp: error: {err}", file=sys.stderr, flush=True)
 
-    for _ in run_detect(_sources(args), args.strategy, config, gripper, out,
-                        Path(args.overlay) if args.overlay else None, args.repeat,
-                        on_error=report, workspace=workspace, support=support):
+    view = _open_view(args, config, gripper)
+    try:
+        for _ in run_detect(_sources(args), args.strategy, config, gripper, out,
+                            Path(args.overlay) if args.overlay else None, args.repeat,
+                            on_error=report, workspace=workspace, support=support,
+                            on_result=_publisher(view)):
+            pass
+        if view is not None:
+            _hold(view)
+    finally:
+        if view is not None:
+            view.close()
+    return EXIT_INPUT if failed else EXIT_OK
+
+
+def _add_view_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--view", action="store_true",
+                        help="serve a live view for Foxglove on ws://127.0.0.1:PORT: the "
+                             "depth, the overlay, the grasp's fingers in 3D, the timings "
+                             "(needs pip install 'skelgrasp[view]')")
+    parser.add_argument("--view-port", type=int, default=8765, metavar="PORT",
+                        help="the live view's port (default 8765, Foxglove's; 0: any free)")
+
+
+def _open_view(args: argparse.Namespace, config: DetectorConfig, gripper: GripperSpec
+               ) -> LiveView | None:
+    if not args.view:
+        return None
+    if not 0 <= args.view_port <= 65535:
+        raise InputError(f"--view-port must be a port number (0 to 65535), got "
+                         f"{args.view_port}")
+    from skelgrasp.liveview import LiveView
+
+    view = LiveView(port=args.view_port, gripper=gripper, config=config)
+    print(f"skelgrasp: live view on {view.url} (in Foxglove: Open connection, Foxglove "
+          f"WebSocket)", file=sys.stderr, flush=True)
+    return view
+
+
+def _publisher(view: LiveView | None, stamps: dict[Frame, int] | None = None
+               ) -> Callable[[Frame, Detection, dict[str, Any]], None] | None:
+    """The ``on_result`` of :func:`run_detect` that publishes to ``view``; a frame's time
+    stamp is its camera's (``stamps``) or the time it was detected."""
+    if view is None:
+        return None
+
+    def publish(frame: Frame, detection: Detection, record: dict[str, Any]) -> None:
+        stamp_ns = stamps.pop(frame, None) if stamps is not None else None
+        view.publish(frame, detection, stamp_ns=time.time_ns() if stamp_ns is None
+                     else stamp_ns, timings=record["timings_ms"])
+
+    return publish
+
+
+def _hold(view: LiveView) -> None:
+    """Keep the last frame on view until Ctrl-C (the run itself is complete)."""
+    print(f"skelgrasp: every frame done; {view.url} shows the last one until Ctrl-C",
+          file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
         pass
+
+
+def _live(args: argparse.Namespace) -> int:
+    from skelgrasp.rate import RateLine
+    from skelgrasp.realsense import RealSense
+
+    if args.max_frames is not None and args.max_frames < 1:
+        raise InputError(f"--max-frames must be at least 1, got {args.max_frames}")
+    config, gripper = _settings(args)
+    workspace, support = load_cell(args.config)
+    camera = RealSense(serial=args.serial, record=args.record, playback=args.playback)
+    rate = RateLine("skelgrasp: live")
+    stamps: dict[Frame, int] = {}
+    failed: list[FrameSource] = []
+
+    def sources() -> Iterator[FrameSource]:
+        for count, shot in enumerate(camera.frames()):
+            if args.max_frames is not None and count >= args.max_frames:
+                return
+            stamps[shot.frame] = shot.stamp_ns
+            yield FrameSource(label=shot.frame.source, frame=shot.frame)
+
+    def report(source: FrameSource, err: InputError) -> None:
+        failed.append(source)
+        print(f"skelgrasp: error: {err}", file=sys.stderr, flush=True)
+
+    view = None
+    records = None
+    try:
+        view = _open_view(args, config, gripper)
+        publish = _publisher(view, stamps)
+
+        def done(frame: Frame, detection: Detection, record: dict[str, Any]) -> None:
+            rate.tick(detection.timings_ms["total"])
+            if publish is not None:
+                publish(frame, detection, record)
+
+        records = run_detect(sources(), args.strategy, config, gripper,
+                             Path(args.out) if args.out else None,
+                             Path(args.overlay) if args.overlay else None, 1,
+                             on_error=report, workspace=workspace, support=support,
+                             on_result=done)
+        for _ in records:
+            pass
+    except KeyboardInterrupt:
+        rate.finish("interrupted")
+        return EXIT_INTERRUPTED
+    finally:
+        if records is not None:
+            records.close()  # closes --out, whatever stopped the run
+        camera.close()
+        if view is not None:
+            view.close()
+    rate.finish()
     return EXIT_INPUT if failed else EXIT_OK
 
 
@@ -350,6 +504,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "detect":
             return _detect(args)
+        if args.command == "live":
+            return _live(args)
         if args.command == "demo":
             return _demo(args)
         if getattr(args, "sim_missing", None):
@@ -361,6 +517,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"skelgrasp: error: {err}", file=sys.stderr)
         return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("skelgrasp: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except OSError as err:
         print(f"skelgrasp: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "),
               file=sys.stderr)

@@ -17,13 +17,22 @@ $(VENV)/.core: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.full: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e ".[sim,dev]"
+	$(BIN)/pip install --quiet -e ".[sim,dev,view,realsense]"
 	touch $(VENV)/.core $@
+
+# pyrealsense2 loads libusb-1.0 (Debian's libusb-1.0-0), installed here when missing and root.
+$(VENV)/.realsense-debs: | $(BIN)/python
+	@if ! ldconfig -p | grep -q 'libusb-1\.0\.so\.0'; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	      apt-get install -y -qq --no-install-recommends libusb-1.0-0 >/dev/null; \
+	  else echo "libusb-1.0-0 is missing (not root): the RealSense tests will skip"; exit 0; fi; \
+	fi; touch $@
 
 demo: $(VENV)/.core
 	$(BIN)/skelgrasp demo --out demo_out
 
-test: $(VENV)/.full
+test: $(VENV)/.full $(VENV)/.realsense-debs
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest -q
 

@@ -1,0 +1,245 @@
+"""The live view: a real Foxglove WebSocket server, read by a WebSocket client that decodes
+every message (protobuf from the advertised schemas) and checks it against the detector."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("foxglove", reason="the view extra (foxglove-sdk) is not installed")
+pytest.importorskip("websockets", reason="the dev extra (websockets) is not installed")
+pytest.importorskip("google.protobuf", reason="the dev extra (protobuf) is not installed")
+
+from helpers.foxglove_client import FoxgloveClient  # noqa: E402
+from helpers.render import box_scene, render  # noqa: E402
+
+from skelgrasp.cli import detection_record, sample_frames  # noqa: E402
+from skelgrasp.config import DetectorConfig  # noqa: E402
+from skelgrasp.detector import GraspDetector  # noqa: E402
+from skelgrasp.errors import InputError  # noqa: E402
+from skelgrasp.io import Frame, read_frame, write_frame  # noqa: E402
+from skelgrasp.liveview import SUBPROTOCOL, TOPICS, LiveView  # noqa: E402
+from skelgrasp.types import WSG50, GripperSpec  # noqa: E402
+from skelgrasp.viz import overlay  # noqa: E402
+
+ALL = list(TOPICS.values())
+
+
+@pytest.fixture(scope="module")
+def box():
+    scene = box_scene()
+    frame = Frame(depth_m=scene.depth.astype(np.float32), intrinsics=scene.intrinsics,
+                  rgb=scene.rgb, source="box")
+    detection = GraspDetector(frame.intrinsics).detect(frame.depth_m, frame.rgb)
+    assert detection.grasp is not None
+    return frame, detection
+
+
+def quat_to_matrix(q):
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def xyz(v):
+    return np.array([v.x, v.y, v.z])
+
+
+def xyzw(q):
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+def check_scene(update, grasp, gripper, tip_depth_m, frame_id="camera"):
+    """The scene update holds one entity: two finger boxes placed as the grasp says."""
+    assert [d.type for d in update.deletions] == [1]  # ALL: the last frame's grasp goes
+    (entity,) = update.entities
+    assert entity.id == "grasp" and entity.frame_id == frame_id
+    position = np.array(grasp["position_m"])
+    rotation = quat_to_matrix(grasp["orientation_xyzw"])
+    closing, approach = rotation[:, 0], rotation[:, 2]
+    centres = sorted((xyz(c.pose.position) for c in entity.cubes),
+                     key=lambda c: float(c @ closing))
+    assert len(centres) == 2
+    # Inner faces opening_m apart, along the closing axis, on either side of the grasp point.
+    inner_gap = float((centres[1] - centres[0]) @ closing) - gripper.pad_thickness_m
+    assert inner_gap == pytest.approx(grasp["opening_m"], abs=1e-9)
+    np.testing.assert_allclose((centres[0] + centres[1]) / 2,
+                               position + approach * (tip_depth_m - gripper.finger_length_m / 2),
+                               atol=1e-9)
+    for cube in entity.cubes:
+        np.testing.assert_allclose(xyzw(cube.pose.orientation), grasp["orientation_xyzw"],
+                                   atol=1e-12)
+        np.testing.assert_allclose(xyz(cube.size), [gripper.pad_thickness_m,
+                                                    gripper.finger_thickness_m,
+                                                    gripper.finger_length_m], atol=1e-12)
+    # The fingertips lie tip_depth_m beyond the grasp point along the approach.
+    for centre in centres:
+        tip = centre + approach * gripper.finger_length_m / 2
+        assert float((tip - position) @ approach) == pytest.approx(tip_depth_m, abs=1e-9)
+
+
+def test_every_topic_decodes_to_what_the_detector_found(box):
+    frame, detection = box
+    record = detection_record("box", detection, detection.timings_ms)
+    grasp = record["grasp"]
+    stamp_ns = 1_700_000_000_123_456_789
+    with LiveView(port=0) as view, FoxgloveClient(view.url) as client:
+        assert client.subprotocol == SUBPROTOCOL
+        client.subscribe(ALL)
+        time.sleep(0.2)  # the subscription reaches the server before the frame
+        view.publish(frame, detection, stamp_ns=stamp_ns, timings=record["timings_ms"])
+        got = client.receive_topics(set(ALL))
+    assert {r.log_time_ns for r in got.values()} == {stamp_ns}
+
+    pose = got[TOPICS["grasp"]].message
+    assert pose.frame_id == "camera"
+    assert (pose.timestamp.seconds, pose.timestamp.nanos) == (1_700_000_000, 123_456_789)
+    assert list(xyz(pose.pose.position)) == grasp["position_m"]
+    assert list(xyzw(pose.pose.orientation)) == grasp["orientation_xyzw"]
+
+    check_scene(got[TOPICS["scene"]].message, grasp, WSG50,
+                DetectorConfig().depth_threshold_m)
+
+    depth = got[TOPICS["depth"]].message
+    assert (depth.width, depth.height, depth.encoding) == (640, 480, "32FC1")
+    np.testing.assert_array_equal(
+        np.frombuffer(depth.data, np.float32).reshape(480, 640), frame.depth_m)
+
+    picture = got[TOPICS["overlay"]].message
+    assert (picture.width, picture.height, picture.encoding) == (1280, 960, "rgb8")
+    np.testing.assert_array_equal(np.frombuffer(picture.data, np.uint8).reshape(960, 1280, 3),
+                                  overlay(detection, frame.depth_m, frame.rgb))
+
+    info = got[TOPICS["camera_info"]].message
+    assert list(info.K) == list(frame.intrinsics.matrix.ravel())
+    assert (info.width, info.height) == (640, 480)
+
+    timings = got[TOPICS["timings"]].message
+    assert timings["timings_ms"] == record["timings_ms"]
+    assert timings["reason"] == detection.reason and timings["grasp"] is True
+
+
+def test_a_late_subscriber_gets_the_latest_frame(box):
+    frame, detection = box
+    gripper = GripperSpec(max_opening_m=0.09, pad_thickness_m=0.01)
+    config = DetectorConfig(depth_threshold_m=0.025)
+    found = GraspDetector(frame.intrinsics, gripper, config).detect(frame.depth_m)
+    grasp = detection_record("box", found, {})["grasp"]
+    with LiveView(port=0, gripper=gripper, config=config, frame_id="rgbd_optical") as view:
+        view.publish(frame, detection, stamp_ns=1, timings={})
+        view.publish(frame, found, stamp_ns=2, timings={"total": 1.0})  # the latest
+        with FoxgloveClient(view.url) as client:
+            client.subscribe([TOPICS["scene"], TOPICS["timings"]])
+            got = client.receive_topics({TOPICS["scene"], TOPICS["timings"]})
+    assert got[TOPICS["scene"]].log_time_ns == 2
+    assert got[TOPICS["timings"]].message["timings_ms"] == {"total": 1.0}
+    check_scene(got[TOPICS["scene"]].message, grasp, gripper, 0.025, "rgbd_optical")
+
+
+def test_no_grasp_clears_the_scene_and_sends_no_pose(box):
+    frame, detection = box
+    scene = render([])
+    empty = Frame(depth_m=scene.depth.astype(np.float32), intrinsics=scene.intrinsics,
+                  rgb=None, source="empty")
+    nothing = GraspDetector(empty.intrinsics).detect(empty.depth_m)
+    assert nothing.grasp is None
+    with LiveView(port=0) as view, FoxgloveClient(view.url) as client:
+        client.subscribe(ALL)
+        time.sleep(0.2)
+        view.publish(frame, detection, stamp_ns=10, timings={})
+        view.publish(empty, nothing, stamp_ns=20, timings={})
+        view.publish(frame, detection, stamp_ns=30, timings={})
+        messages = client.receive(3 * len(ALL) - 1)  # no pose for the empty frame
+    by_time = {}
+    for m in messages:
+        by_time.setdefault(m.log_time_ns, {})[m.topic] = m.message
+    assert set(by_time[20]) == set(ALL) - {TOPICS["grasp"]}
+    cleared = by_time[20][TOPICS["scene"]]
+    assert [d.type for d in cleared.deletions] == [1] and len(cleared.entities) == 0
+    assert by_time[20][TOPICS["timings"]]["grasp"] is False
+    assert TOPICS["grasp"] in by_time[10]
+
+
+def test_a_port_in_use_is_one_line():
+    with LiveView(port=0) as first:
+        with pytest.raises(InputError, match=f"cannot serve the live view on 127.0.0.1:"
+                                             f"{first.port}: .*in use") as err:
+            LiveView(port=first.port)
+    assert "\n" not in str(err.value)
+
+
+def test_close_is_idempotent_and_publish_without_clients_is_cheap(box):
+    frame, detection = box
+    view = LiveView(port=0)
+    view.publish(frame, detection, stamp_ns=1, timings={})  # nobody listens: nothing built
+    view.close()
+    view.close()
+
+
+def test_detect_view_serves_until_ctrl_c(tmp_path):
+    folder = write_frame(tmp_path / "box", box_scene().depth, box_scene().intrinsics)
+    frames = [str(p) for p in sample_frames()] + [str(folder)]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "skelgrasp.cli", "detect", *frames,
+                             "--view", "--view-port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        url = None
+        deadline = time.monotonic() + 60
+        while url is None and time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            if "live view on" in line:
+                url = line.split("live view on ")[1].split()[0]
+        assert url is not None, "no live view announced"
+        lines = [json.loads(proc.stdout.readline()) for _ in frames]
+        assert proc.stderr.readline().startswith("skelgrasp: every frame done")
+        with FoxgloveClient(url) as client:
+            client.subscribe([TOPICS["grasp"], TOPICS["timings"]])
+            got = client.receive_topics({TOPICS["grasp"], TOPICS["timings"]})
+        # The view holds the last frame: the rendered box.
+        assert got[TOPICS["timings"]].message["source"] == str(folder)
+        pose = got[TOPICS["grasp"]].message.pose
+        assert list(xyz(pose.position)) == lines[-1]["grasp"]["position_m"]
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=20)
+        rest = proc.stderr.read()
+    finally:
+        proc.kill()
+    assert code == 0, rest
+    assert "Traceback" not in rest
+    # The frames' lines are those of detect without the view.
+    plain = subprocess.run([sys.executable, "-m", "skelgrasp.cli", "detect", *frames],
+                           capture_output=True, text=True, check=True)
+    expected = [json.loads(line) for line in plain.stdout.splitlines()]
+    for got_line, want in zip(lines, expected, strict=True):
+        got_line.pop("timings_ms"), want.pop("timings_ms")
+        assert got_line == want
+
+
+def test_view_port_out_of_range_exits_2(capsys):
+    from skelgrasp.cli import main
+
+    code = main(["detect", str(sample_frames()[0]), "--view", "--view-port", "70000"])
+    assert code == 2
+    assert "--view-port must be a port number" in capsys.readouterr().err
+
+
+def test_a_frame_read_from_files_shows_as_it_was_read():
+    frame = read_frame(sample_frames()[0])
+    detection = GraspDetector(frame.intrinsics).detect(frame.depth_m, frame.rgb)
+    with LiveView(port=0) as view, FoxgloveClient(view.url) as client:
+        client.subscribe([TOPICS["depth"], TOPICS["grasp"]])
+        time.sleep(0.2)
+        view.publish(frame, detection, stamp_ns=5, timings=detection.timings_ms)
+        got = client.receive_topics({TOPICS["depth"], TOPICS["grasp"]})
+    depth = np.frombuffer(got[TOPICS["depth"]].message.data, np.float32).reshape(480, 640)
+    np.testing.assert_array_equal(depth, frame.depth_m)
+    q = xyzw(got[TOPICS["grasp"]].message.pose.orientation)
+    assert math.isclose(float(np.linalg.norm(q)), 1.0, abs_tol=1e-9)

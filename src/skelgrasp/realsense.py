@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import re
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -54,7 +55,10 @@ def _rs() -> Any:
 
 
 def _message(exc: BaseException) -> str:
+    """The SDK's error on one line, without the request it restates: its last reason."""
     text = " ".join(str(exc).split()) or type(exc).__name__
+    text = text.rsplit("Reason: ", 1)[-1]
+    text = re.sub(r"^Failed to open \S+ file '[^']*': ", "", text)
     return text if len(text) <= 240 else text[:237] + "..."
 
 

@@ -225,7 +225,8 @@ PCD_HEAD = b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
         ("b.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n",
          "not a PLY file"),
         ("c.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
-                  b"property float y\nproperty float z\nend_header\n\x00\x00", "not a PLY file"),
+                  b"property float y\nproperty float z\nend_header\n\x00\x00",
+         "truncated: its header claims 3 rows of vertex, more than its 2 bytes"),
         ("d.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
                   b"property float y\nend_header\n1 2\n", "no z field"),
         ("e.ply", b"ply\nformat ascii 1.0\nelement face 0\n"

@@ -73,7 +73,8 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
     ok = valid_depth(sample)
     if not ok.any() and not valid_depth(array).any():
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
-    median = float(np.median(sample[ok])) if ok.any() else 0.0
+    with np.errstate(over="ignore"):  # two middle values near the float's top: inf, refused
+        median = float(np.median(sample[ok])) if ok.any() else 0.0
     if median > MAX_PLAUSIBLE_DEPTH_M:
         scale = likely_depth_scale(median)
         unit = (f"{scale_name(scale)} (depth scale {scale:g}: {median / scale:.2f} m)"
@@ -127,7 +128,8 @@ def median_depth(depth_m: np.ndarray) -> float:
     if not ok.any():
         sample = depth_m
         ok = valid_depth(sample)
-    return float(np.median(sample[ok])) if ok.any() else float("nan")
+    with np.errstate(over="ignore"):  # as in check_depth
+        return float(np.median(sample[ok])) if ok.any() else float("nan")
 
 
 def check_tabletop_depth(depth_m: np.ndarray, source: str, scale: float | None = None,

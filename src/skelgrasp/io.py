@@ -180,11 +180,20 @@ def _intrinsics(path: PathLike, width: float, height: float, fx: float, fy: floa
     return CameraIntrinsics(width=int(width), height=int(height), fx=fx, fy=fy, cx=cx, cy=cy)
 
 
+DEPTH_SCALE_RANGE = (1e-6, 1e12)
+"""Units per metre a depth scale may have: beyond, float32 depth overflows or vanishes."""
+
+
 def _depth_scale(value: float, what: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise InputError(f"{what} must be a positive number of units per metre (1000 for "
                          f"millimetres), got {value:g}")
+    low, high = DEPTH_SCALE_RANGE
+    if not low <= value <= high:
+        raise InputError(f"{what} of {value:g} units per metre is out of range ({low:g} to "
+                         f"{high:g}; 1000 for millimetres)")
     return float(value)
+
 def write_intrinsics(path: PathLike, intrinsics: CameraIntrinsics) -> None:
     """Write ``intrinsics`` as plain JSON (``width, height, fx, fy, cx, cy``, pixels)."""
     data = {
@@ -202,9 +211,13 @@ def _number(path: PathLike, key: str, value: object) -> float:
     # bool is an int in Python, but `true` is no focal length.
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError(f"intrinsics {path}: {key} must be a number, got {_describe(value)}")
-    if not math.isfinite(value):
-        raise InputError(f"intrinsics {path}: {key} must be finite, got {value}")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # a JSON integer beyond any float
+        number = math.inf
+    if not math.isfinite(number):
+        raise InputError(f"intrinsics {path}: {key} must be finite, got {_describe(value)}")
+    return number
 
 
 def _describe(value: object) -> str:
@@ -255,7 +268,9 @@ def read_depth(path: PathLike, intrinsics: CameraIntrinsics | None = None,
         if not np.issubdtype(array.dtype, np.floating):
             raise InputError(f"depth {path} has dtype {array.dtype}; depth .npy must be float "
                              f"metres (store other units as a 16-bit PNG with a depth scale)")
-        depth = np.where(np.isfinite(array), array, 0).astype(np.float32)
+        with np.errstate(over="ignore"):  # beyond float32's range is as missing as inf
+            single = array.astype(np.float32)
+        depth = np.where(np.isfinite(single), single, np.float32(0))
         if np.any(depth < 0):
             raise InputError(f"depth {path} has negative values; depth must be >= 0 metres "
                              f"(0 = missing)")
@@ -353,11 +368,30 @@ def _write_png(path: PathLike, image: np.ndarray) -> None:
 
 
 def _load_npy(path: PathLike) -> np.ndarray:
-    _read_bytes(path, "depth")  # for the same missing-file message as the other readers
+    data = _read_bytes(path, "depth")
+    stream = io.BytesIO(data)
     try:
-        return np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
-        raise InputError(f"depth {path} is not a readable .npy array: {exc}") from None
+        version = np.lib.format.read_magic(stream)
+        # Version 3 differs from 2 only in the header's text encoding (utf-8).
+        read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                       else np.lib.format.read_array_header_2_0)
+        shape, _, dtype = read_header(stream)
+        # The header is checked before numpy allocates what it claims: a corrupted shape
+        # would ask for terabytes.
+        needed = math.prod(shape) * dtype.itemsize
+        if dtype.hasobject:
+            raise InputError(f"depth {path} holds Python objects; depth .npy must be float "
+                             f"metres")
+        if needed > len(data) - stream.tell():
+            raise InputError(f"depth {path} is truncated: its header says {shape} of "
+                             f"{dtype} ({needed} bytes), it holds "
+                             f"{len(data) - stream.tell()}")
+        return np.load(io.BytesIO(data), allow_pickle=False)
+    except InputError:
+        raise
+    except Exception as exc:  # numpy's header parser raises anything, tokenize errors too
+        raise InputError(f"depth {path} is not a readable .npy array: "
+                         f"{_brief(exc)}") from None
 
 
 def _check_size(
@@ -652,7 +686,10 @@ def _read_pcd(path: PathLike) -> tuple[np.ndarray, tuple[int, int] | None, str]:
     pypcd4 = _pypcd4()
     data = _read_bytes(path, "cloud")
     try:
-        cloud = pypcd4.PointCloud.from_fileobj(io.BytesIO(data))
+        with warnings.catch_warnings():
+            # An ascii body without a point: the count check below names the problem.
+            warnings.filterwarnings("ignore", message="loadtxt: input contained no data")
+            cloud = pypcd4.PointCloud.from_fileobj(io.BytesIO(data))
     except Exception as exc:  # the library raises anything from pydantic to struct errors
         raise InputError(f"cloud {path} is not a PCD file pypcd4 can read: "
                          f"{_brief(exc)}") from None
@@ -675,6 +712,7 @@ _PLY_HEIGHT = re.compile(r"\b(?:num_rows|height)\b\s*[=:]?\s*(\d+)", re.IGNORECA
 def _read_ply(path: PathLike) -> tuple[np.ndarray, tuple[int, int] | None, str]:
     plyfile = _plyfile()
     data = _read_bytes(path, "cloud")
+    _check_ply_counts(path, data)
     try:
         with warnings.catch_warnings():
             # plyfile warns on every empty list, e.g. the empty cells of PCL's range_grid.
@@ -702,6 +740,33 @@ def _read_ply(path: PathLike) -> tuple[np.ndarray, tuple[int, int] | None, str]:
         return table, None, (f"its header gives a {width} x {height} grid, but it has "
                              f"{len(table)} vertices, not {width * height}")
     return table, grid, ""
+
+
+_PLY_END_HEADER = re.compile(rb"^end_header[ \t]*\r?(?:\n|\Z)", re.MULTILINE)
+
+
+def _check_ply_counts(path: PathLike, data: bytes) -> None:
+    """Refuse a header that claims more rows than the data can hold, before plyfile
+    allocates them: every property of every row takes at least one byte (a digit and a
+    separator in ascii)."""
+    end = _PLY_END_HEADER.search(data)
+    if end is None:
+        return  # plyfile names what is wrong with the header
+    header = data[:end.start()].decode("latin-1").splitlines()
+    elements: list[tuple[str, int, int]] = []
+    for line in header:
+        words = line.split()
+        if len(words) == 3 and words[0] == "element" and words[2].isdigit():
+            elements.append((words[1], int(words[2]), 0))
+        elif words[:1] == ["property"] and elements:
+            name, count, properties = elements[-1]
+            elements[-1] = (name, count, properties + 1)
+    body = len(data) - end.end()
+    needed = sum(count * max(properties, 1) for _, count, properties in elements)
+    if needed > body:
+        claims = ", ".join(f"{count} rows of {name}" for name, count, _ in elements)
+        raise InputError(f"cloud {path} is truncated: its header claims {claims}, more than "
+                         f"its {body} bytes of data can hold")
 
 
 def _ply_grid(ply: Any, elements: dict[str, Any]) -> tuple[int, int] | None:
@@ -740,7 +805,8 @@ def _xyz(path: PathLike, table: np.ndarray) -> np.ndarray:
     missing = [axis for axis in "xyz" if axis not in names]
     if missing:
         raise InputError(f"cloud {path} has no {', '.join(missing)} field")
-    return np.stack([table[axis] for axis in "xyz"], axis=-1).astype(np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN is a missing point all the same
+        return np.stack([table[axis] for axis in "xyz"], axis=-1).astype(np.float64)
 
 
 def _cloud_rgb(table: np.ndarray, shape: tuple[int, int]) -> np.ndarray | None:

@@ -23,7 +23,7 @@ $(VENV)/.core: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.full: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros]"
+	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros,view,realsense]"
 	touch $(VENV)/.core $@
 
 # As root (CI), installs what is missing, quietly; elsewhere the ROS tests skip with the reason.
@@ -40,10 +40,19 @@ ros-deps: | $(BIN)/python
 		echo $(ROS_DIST) > "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/_debian_ros.pth"; \
 	fi
 
+# pyrealsense2 loads libusb-1.0 (Debian's libusb-1.0-0), installed here when missing and root.
+$(VENV)/.realsense-debs: | $(BIN)/python
+	@if ! ldconfig -p | grep -q 'libusb-1\.0\.so\.0'; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	      apt-get install -y -qq --no-install-recommends libusb-1.0-0 >/dev/null; \
+	  else echo "libusb-1.0-0 is missing (not root): the RealSense tests will skip"; exit 0; fi; \
+	fi; touch $@
+
 demo: $(VENV)/.core
 	$(BIN)/skelgrasp demo --out demo_out
 
-test: $(VENV)/.full ros-deps
+test: $(VENV)/.full ros-deps $(VENV)/.realsense-debs
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest -q
 

@@ -188,15 +188,16 @@ def labels_between_pads(scene, grasp):
 @pytest.mark.parametrize("seed", [None, 1, 2])
 def test_touching_boxes_one_grasped_not_the_pile(seed):
     # Two boxes side by side, 7 and 6 cm high: their tops are within the walk's 2 cm link
-    # radius, so one contour wraps both; cut at the 1 cm step, the grasp holds the top one.
+    # radius, so one contour wraps both; cut at the 1 cm step (split_step_m, opt-in), the
+    # grasp holds the top one.
     tall = Box(x=0.0, y=0.0, yaw=0.3, lx=0.07, ly=0.035, h=0.07)
     low = Box(x=-0.035 * math.sin(0.3), y=0.035 * math.cos(0.3), yaw=0.3, lx=0.07, ly=0.035,
               h=0.06)
     clean = render([tall, low])
     scene = clean if seed is None else add_noise(clean, seed)
-    grasp = detect(scene).grasp
+    grasp = detect(scene, split_step_m=0.005).grasp
     assert grasp is not None
     assert labels_between_pads(scene, grasp) <= {0, 1}
     assert highest_under_pads(clean, grasp, WSG50) < tips_height(clean, grasp)
-    # Without the cut, the pile is one object and the jaws close on both.
-    assert 2 in labels_between_pads(scene, detect(scene, split_step_m=0.0).grasp)
+    # Without the cut (the default), the pile is one object and the jaws close on both.
+    assert 2 in labels_between_pads(scene, detect(scene).grasp)

@@ -63,10 +63,14 @@ class DetectorConfig:
     the lower end, so that a grasp judged to hold does)."""
     contact_rise_m: float = 0.005
     """A contact's slope is measured over this rise above the fingertips."""
-    split_step_m: float = 0.005
+    split_step_m: float = 0.0
     """In the view, a region is cut at steps of more than this between its cells, and the
     part on top is the object: a contour that wraps touching objects (their tops within the
-    link radius of each other) grasps one of them (0: no cut)."""
+    link radius of each other) grasps one of them (0, the default: no cut; 0.005 separates
+    boxes 1 cm apart in height). Off by default: in the simulator the cut also split single
+    objects of several heights (a hammer's head, a drill's body) and grasps on the top part
+    alone, far from the whole object's centre of mass, fell (isolated: 91.9 % with a 5 mm
+    cut, 100 % without, same scenes)."""
     top_k: int = 1
     """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
     evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""

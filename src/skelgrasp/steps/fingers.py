@@ -39,11 +39,13 @@ from skelgrasp.steps.clearance import box_max
 from skelgrasp.steps.selection import VERDICTS
 from skelgrasp.types import GripperSpec
 
-SCORE_WEIGHTS = {"contact": 0.4, "depth": 0.3, "centre": 0.3}
-"""The grasp score (0 to 1) within one object: how far each contact's normal is inside the
-friction cone (1 on a vertical wall, 0 at the cone's edge), how deep the fingers go as a
-share of what the object's height and the finger length allow (free surroundings, more
-surface held), and how near the centroid the grasp is (1 on it, 0 half a stroke away)."""
+SCORE_WEIGHTS = {"contact": 0.25, "depth": 0.25, "centre": 0.5}
+"""The grasp score (0 to 1) within one object: how far the worse contact's normal is inside
+the friction cone (1 on a vertical wall, 0 at the cone's edge), how deep the fingers go as a
+share of what they aim for (free surroundings, more surface held), and how near the
+centroid the grasp is (1 on it, 0 a quarter stroke away). Nearness weighs most: in the
+simulator, grasps a few centimetres off the centroid of a long, heavy object (a hammer, a
+drill) turned in the fingers and fell, whatever their contacts."""
 
 
 @dataclass(frozen=True)
@@ -203,5 +205,6 @@ def grasp_scores(fit: FingerFit, distance_m: np.ndarray, *, friction_coefficient
 
 
 def centre_score(distance_m: np.ndarray, *, max_opening_m: float) -> np.ndarray:
-    """1 on the centroid, falling linearly to 0 half a stroke away (the paper's preference)."""
-    return np.clip(1 - np.asarray(distance_m) / (0.5 * max_opening_m), 0.0, 1.0)
+    """1 on the centroid, falling linearly to 0 a quarter stroke away (the paper's
+    preference: in its order, nearer is always first)."""
+    return np.clip(1 - np.asarray(distance_m) / (0.25 * max_opening_m), 0.0, 1.0)

@@ -184,16 +184,15 @@ class Episode:
 
     # ---------------------------------------------------------------------------- helpers
     def remaining(self) -> list[int]:
-        """Objects still on the table; objects that fell off it are parked and forgotten."""
-        left = []
+        """Objects still on the table (a query: it changes nothing)."""
+        return [i for i in range(len(self.world.objects))
+                if i not in self.cleared and self.world.on_table(i)]
+
+    def park_fallen(self) -> None:
+        """Park the objects that fell off the table, so that they cost no physics."""
         for i in range(len(self.world.objects)):
-            if i in self.cleared:
-                continue
-            if self.world.on_table(i):
-                left.append(i)
-            elif self.world.object_pose(i)[0][2] < -0.1:
+            if i not in self.cleared and self.world.object_pose(i)[0][2] < -0.1:
                 self.world.park(i)
-        return left
 
     def _held(self) -> set[int]:
         """Objects touching both fingers."""
@@ -316,6 +315,7 @@ class Episode:
         attempts: list[Attempt] = []
         failures = 0
         while True:
+            self.park_fallen()
             if not self.remaining():
                 return attempts, "cleared"
             if len(attempts) >= max_attempts:

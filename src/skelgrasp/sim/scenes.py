@@ -78,7 +78,12 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
 
 
 def place_clutter(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
-    """Drop every object into a small square, one after another, into a pile."""
+    """Drop every object into a small square, one after another, into a pile.
+
+    Objects that roll off the table while the pile settles (in ycb15 the orange and the
+    baseball, two of ten in most rounds) are parked and left out, as the bin leaves out what
+    lands outside it: the robot never saw them, so they are not objects it failed to clear.
+    """
     world = driver.world
     indices = list(range(len(world.objects)))
     for i in indices:
@@ -88,7 +93,13 @@ def place_clutter(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
         world.set_object_pose(i, np.array([*xy, top + radius + 0.08]), _random_quat(rng))
         driver.step(0.25)
     settle(driver, indices, max_s=3.0)
-    return indices
+    placed = []
+    for i in indices:
+        if world.on_table(i):
+            placed.append(i)
+        else:
+            world.park(i)
+    return placed
 
 
 def place_bin(driver: GripperDriver, rng: np.random.Generator) -> list[int]:

@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from skelgrasp.sim.planner import Planner, make_planner
 from skelgrasp.sim.scenes import SCENARIOS
 from skelgrasp.sim.world import CellLayout
 from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
+
+if TYPE_CHECKING:  # the executors run this module's rounds
+    from skelgrasp.sim.executors import Executor
 
 
 @dataclass(frozen=True)
@@ -221,7 +225,7 @@ def run_benchmark(
     workers: int | None = None,
     planners: dict[str, Planner] | None = None,
     progress: bool = True,
-    executor=None,
+    executor: Executor | None = None,
 ) -> tuple[list[RoundResult], tuple[Skipped, ...]]:
     """Run every round; returns the results in job order and the meshes left out.
 

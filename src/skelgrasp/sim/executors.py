@@ -12,7 +12,7 @@ import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
-from typing import Literal
+from typing import Literal, Protocol
 
 from skelgrasp.errors import InputError
 from skelgrasp.sim.benchmark import BenchmarkConfig, RoundJob, RoundResult, run_round
@@ -21,6 +21,15 @@ EXECUTORS = ("local", "ray")
 ExecutorName = Literal["local", "ray"]
 Outcome = RoundResult | str
 Task = tuple[RoundJob, BenchmarkConfig]
+
+
+class Executor(Protocol):
+    """Runs rounds: :meth:`run` yields ``(index, outcome)`` as they finish, :meth:`close`
+    releases what the executor holds."""
+
+    def run(self, tasks: Sequence[Task]) -> Iterator[tuple[int, Outcome]]: ...
+
+    def close(self) -> None: ...
 
 
 def _reason(exc: BaseException) -> str:
@@ -116,7 +125,7 @@ class RayExecutor:
 
 
 def make_executor(name: str, workers: int | None = None, address: str | None = None
-                  ) -> LocalExecutor | RayExecutor:
+                  ) -> Executor:
     """The executor called ``name`` (one of :data:`EXECUTORS`)."""
     if name == "local":
         if address is not None:

@@ -54,6 +54,7 @@ from skelgrasp.sim.benchmark import (
     check_view,
     plan_jobs,
 )
+from skelgrasp.sim.executors import Executor
 from skelgrasp.sim.objects import list_objects
 from skelgrasp.sim.planner import STRATEGIES
 from skelgrasp.sim.scenes import SCENARIOS
@@ -321,7 +322,7 @@ def collect(tasks: list[SweepTask], store: RoundStore
     return results, failed
 
 
-def run_sweep(sweep: Sweep, tasks: list[SweepTask], store: RoundStore, executor,
+def run_sweep(sweep: Sweep, tasks: list[SweepTask], store: RoundStore, executor: Executor,
               progress: bool = True,
               on_point: Callable[[Point, list[RoundResult]], str] | None = None) -> None:
     """Run every task the store does not have yet, recording each try as it finishes.

@@ -249,6 +249,8 @@ def test_random_search_is_seeded_and_within_its_ranges(tmp_path):
      '[random]\nsamples = 2\n"detector.radius_m" = [0.03]\n', "[low, high]"),
     ('[sweep]\nscenarios = ["isolated"]\nrounds = 1\nobjects = 1\nseeds = [1]\n'
      '[grid]\n"detector.radius_m" = [0.02]\n[random]\nsamples = 1\n', "one of [grid]"),
+    ('[sweep]\nscenarios = ["isolated"]\nrounds = 1\nobjects = 1\nseeds = [-1]\n'
+     '[grid]\n"detector.radius_m" = [0.02]\n', "integers >= 0"),
     ("[sweep\n", "not valid TOML"),
 ])
 def test_a_bad_sweep_file_is_one_line_and_exit_2(tmp_path, capsys, text, words):

@@ -160,8 +160,9 @@ def load_sweep(path: str | Path) -> Sweep:
         raise InputError(f"{source}: [sweep] scenarios must name some of "
                          f"{', '.join(SCENARIOS)}, got {list(scenarios)}")
     seeds = tuple(spec["seeds"])
-    if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds):
-        raise InputError(f"{source}: [sweep] seeds must be a list of integers, got "
+    if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
+                            for s in seeds):
+        raise InputError(f"{source}: [sweep] seeds must be a list of integers >= 0, got "
                          f"{list(seeds)}")
     for key in ("rounds", "objects"):
         if spec[key] < 1:
@@ -250,8 +251,8 @@ def _random(table: dict[str, Any], source: str) -> list[dict[str, Any]]:
             if isinstance(low, int) and isinstance(high, int):
                 draws.append(lambda rng, lo=low, hi=high: int(rng.integers(lo, hi + 1)))
             else:
-                # Rounded, so that the value in the table and best.toml is the value run.
-                draws.append(lambda rng, lo=low, hi=high: round(float(rng.uniform(lo, hi)), 6))
+                # To 6 digits, so that the value in the table and best.toml is the value run.
+                draws.append(lambda rng, lo=low, hi=high: float(f"{rng.uniform(lo, hi):.6g}"))
         elif isinstance(spec, list) and spec and all(isinstance(v, str) for v in spec):
             draws.append(lambda rng, options=tuple(spec): options[int(rng.integers(len(options)))])
         else:

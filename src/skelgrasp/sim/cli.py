@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from skelgrasp.config import (
@@ -146,6 +147,9 @@ def run(args: argparse.Namespace) -> int:
         from skelgrasp.sim.executors import make_executor
 
         executor = make_executor(args.executor, args.workers, args.address)
+        if config.frames_dir is not None:
+            # Ray's workers do not run in this directory.
+            config = replace(config, frames_dir=config.frames_dir.resolve())
     plans = ", ".join(f"{p.scenario} {p.rounds} x {p.objects}" for p in config.plans)
     print(f"sim: {plans}; strategies {', '.join(config.strategies)}; objects "
           f"{config.object_set}; seed {config.seed}; camera tilt {config.camera_tilt_deg:g} deg, "

@@ -7,8 +7,12 @@ segmentation), :mod:`~skelgrasp.sim.gripper` (motions), :mod:`~skelgrasp.sim.sce
 (isolated and clutter layouts), :mod:`~skelgrasp.sim.planner` (the planner interface),
 :mod:`~skelgrasp.sim.episode` (attempt, round and judge), :mod:`~skelgrasp.sim.benchmark`
 (rounds in a process pool), :mod:`~skelgrasp.sim.report` (JSON, CSV, markdown, plots),
-:mod:`~skelgrasp.sim.frames` (saved frames of a run) and
-:mod:`~skelgrasp.sim.cli` (the ``skelgrasp sim`` subcommand).
+:mod:`~skelgrasp.sim.frames` (saved frames of a run),
+:mod:`~skelgrasp.sim.cli` (the ``skelgrasp sim`` subcommand); and for sweeps,
+:mod:`~skelgrasp.sim.executors` (rounds on a local pool or Ray), :mod:`~skelgrasp.sim.store`
+(rounds on disk as they finish), :mod:`~skelgrasp.sim.sweep` (the sweep file and its
+rounds), :mod:`~skelgrasp.sim.sweep_report` (CSV, markdown, best.toml, plots) and
+:mod:`~skelgrasp.sim.sweep_cli` (the ``skelgrasp sweep`` subcommand).
 """
 
 import os

@@ -17,9 +17,7 @@ $(VENV)/.core: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.full: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e ".[sim,dev]"
-	# Ray has no wheel for every platform: without it, its tests skip and say why.
-	$(BIN)/pip install --quiet -e ".[ray]" || echo "ray could not be installed: the Ray tests will be skipped"
+	$(BIN)/pip install --quiet -e ".[sim,dev,ray]"
 	touch $(VENV)/.core $@
 
 demo: $(VENV)/.core

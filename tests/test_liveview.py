@@ -153,9 +153,10 @@ def test_no_grasp_clears_the_scene_and_sends_no_pose(box):
     with LiveView(port=0) as view, FoxgloveClient(view.url) as client:
         client.subscribe(ALL)
         time.sleep(0.2)
-        view.publish(frame, detection, stamp_ns=10, timings={})
-        view.publish(empty, nothing, stamp_ns=20, timings={})
-        view.publish(frame, detection, stamp_ns=30, timings={})
+        for shown, found, stamp_ns in [(frame, detection, 10), (empty, nothing, 20),
+                                       (frame, detection, 30)]:
+            view.publish(shown, found, stamp_ns=stamp_ns, timings={})
+            assert view.flush()  # every frame's overlay, for the count below
         messages = client.receive(3 * len(ALL) - 1)  # no pose for the empty frame
     by_time = {}
     for m in messages:
@@ -243,3 +244,23 @@ def test_a_frame_read_from_files_shows_as_it_was_read():
     np.testing.assert_array_equal(depth, frame.depth_m)
     q = xyzw(got[TOPICS["grasp"]].message.pose.orientation)
     assert math.isclose(float(np.linalg.norm(q)), 1.0, abs_tol=1e-9)
+
+
+def test_the_overlay_waits_for_no_one_and_shows_the_latest_frame(box):
+    """publish() returns before the overlay is drawn; frames that come while it is drawn
+    get none, the last one always does, and every other topic gets every frame."""
+    frame, detection = box
+    with LiveView(port=0) as view, FoxgloveClient(view.url) as client:
+        client.subscribe([TOPICS["overlay"], TOPICS["timings"]])
+        time.sleep(0.2)
+        for stamp_ns in range(1, 21):
+            view.publish(frame, detection, stamp_ns=stamp_ns, timings={})
+        assert view.flush()
+        messages = []
+        while not any(m.topic == TOPICS["overlay"] and m.log_time_ns == 20
+                      for m in messages):
+            messages += client.receive(1)
+    overlays = [m.log_time_ns for m in messages if m.topic == TOPICS["overlay"]]
+    timings = [m.log_time_ns for m in messages if m.topic == TOPICS["timings"]]
+    assert timings[:20] == list(range(1, 21))
+    assert overlays == sorted(set(overlays)) and overlays[-1] == 20

@@ -23,7 +23,9 @@ axis, ``finger_thickness_m`` across it and ``finger_length_m`` tall, their inner
 ``opening_m`` apart and their tips ``depth_threshold_m`` below the grasp point (where the
 detector checked them free), each box oriented as the grasp. A message is only built for a
 topic someone subscribes to, and a client that subscribes gets the latest frame's message
-at once, so a view opened after the last frame still shows it.
+at once, so a view opened after the last frame still shows it. The overlay is drawn on a
+thread of the view's own (:data:`BACKGROUND`), so :meth:`LiveView.publish` returns before
+it is sent; :meth:`LiveView.flush` waits for it.
 
 A ROS node, the ``detect`` and ``live`` commands use the same class::
 
@@ -76,6 +78,11 @@ TIMINGS_SCHEMA = {
         "timings_ms": {"type": "object", "additionalProperties": {"type": "number"}},
     },
 }
+
+BACKGROUND = ("overlay",)
+"""Topics drawn on a thread of the view's own, for the latest frame: the overlay costs about
+as much as a detection, and the detector need not wait for it (while it outpaces the
+drawing, frames in between get no overlay; every other topic gets every frame)."""
 
 FINGER_RGBA = (0.0, 0.9, 1.0, 0.8)
 """The fingers' colour in the 3D scene: the chosen grasp's colour of the overlay."""
@@ -147,6 +154,10 @@ class LiveView:
         self.frame_id = frame_id
         self._latest: _Latest | None = None
         self._lock = threading.Lock()
+        self._pending: _Latest | None = None  # the next frame for the background topics
+        self._drawing = False
+        self._wake = threading.Condition()
+        self._closed = False
         self._context = fox.Context()
         ctx = self._context
         self._channels: dict[str, Any] = {
@@ -170,7 +181,9 @@ class LiveView:
             raise InputError(f"cannot serve the live view on {host}:{port}: "
                              f"{str(exc).removeprefix('FoxgloveError: ')}") from None
         self.host = host
-        self._closed = False
+        self._worker = threading.Thread(target=self._draw, name="skelgrasp-liveview",
+                                        daemon=True)
+        self._worker.start()
 
     @property
     def port(self) -> int:
@@ -205,8 +218,38 @@ class LiveView:
         with self._lock:
             self._latest = latest
             for name, channel in self._channels.items():
-                if channel.has_sinks():
+                if name not in BACKGROUND and channel.has_sinks():
                     self._send(name, latest)
+        if any(self._channels[name].has_sinks() for name in BACKGROUND):
+            self._queue(latest)
+
+    def flush(self, timeout_s: float = 10.0) -> bool:
+        """Wait until the background topics have the latest frame; False on a timeout."""
+        with self._wake:
+            return self._wake.wait_for(lambda: self._pending is None and not self._drawing,
+                                       timeout_s)
+
+    def _queue(self, latest: _Latest) -> None:
+        with self._wake:
+            self._pending = latest
+            self._wake.notify_all()
+
+    def _draw(self) -> None:
+        """The background thread: the latest queued frame on every background topic."""
+        while True:
+            with self._wake:
+                self._wake.wait_for(lambda: self._pending is not None or self._closed)
+                if self._closed:
+                    return
+                latest, self._pending, self._drawing = self._pending, None, True
+            try:
+                for name in BACKGROUND:
+                    if self._channels[name].has_sinks():
+                        self._send(name, latest)
+            finally:
+                with self._wake:
+                    self._drawing = False
+                    self._wake.notify_all()
 
     def _resend(self, channel_id: int) -> None:
         """A new subscriber's first message: the latest frame's, if any."""
@@ -214,7 +257,11 @@ class LiveView:
         # never wait on a publish that waits on the server; the latest frame is one
         # reference, read once.
         name, latest = self._by_id.get(channel_id), self._latest
-        if name is not None and latest is not None and not self._closed:
+        if name is None or latest is None or self._closed:
+            return
+        if name in BACKGROUND:
+            self._queue(latest)
+        else:
             self._send(name, latest)
 
     def _send(self, name: str, latest: _Latest) -> None:
@@ -223,11 +270,13 @@ class LiveView:
             self._channels[name].log(message, log_time=latest.stamp_ns)
 
     def close(self) -> None:
-        """Stop the server (idempotent)."""
-        with self._lock:
+        """Stop the drawing thread and the server (idempotent)."""
+        with self._wake:
             if self._closed:
                 return
             self._closed = True
+            self._wake.notify_all()
+        self._worker.join()
         self._server.stop()
         for channel in self._channels.values():
             channel.close()

@@ -264,3 +264,25 @@ def test_the_overlay_waits_for_no_one_and_shows_the_latest_frame(box):
     timings = [m.log_time_ns for m in messages if m.topic == TOPICS["timings"]]
     assert timings[:20] == list(range(1, 21))
     assert overlays == sorted(set(overlays)) and overlays[-1] == 20
+
+
+def test_the_overlay_rate_is_limited(box):
+    frame, detection = box
+    with LiveView(port=0, overlay_hz=4.0) as view, FoxgloveClient(view.url) as client:
+        client.subscribe([TOPICS["overlay"], TOPICS["timings"]])
+        time.sleep(0.2)
+        start = time.monotonic()
+        for stamp_ns in range(1, 13):
+            view.publish(frame, detection, stamp_ns=stamp_ns, timings={})
+            time.sleep(0.1)
+        assert view.flush()
+        elapsed = time.monotonic() - start
+        messages = []
+        while not any(m.topic == TOPICS["overlay"] and m.log_time_ns == 12
+                      for m in messages):
+            messages += client.receive(1)
+    overlays = [m.log_time_ns for m in messages if m.topic == TOPICS["overlay"]]
+    assert overlays[0] == 1 and overlays[-1] == 12
+    assert len(overlays) <= 1 + math.ceil(elapsed * 4.0)
+    with pytest.raises(InputError, match="overlay rate must be positive"):
+        LiveView(port=0, overlay_hz=0)

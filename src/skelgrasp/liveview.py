@@ -24,8 +24,9 @@ axis, ``finger_thickness_m`` across it and ``finger_length_m`` tall, their inner
 detector checked them free), each box oriented as the grasp. A message is only built for a
 topic someone subscribes to, and a client that subscribes gets the latest frame's message
 at once, so a view opened after the last frame still shows it. The overlay is drawn on a
-thread of the view's own (:data:`BACKGROUND`), so :meth:`LiveView.publish` returns before
-it is sent; :meth:`LiveView.flush` waits for it.
+thread of the view's own for the newest frame, at most 5 a second by default
+(:data:`BACKGROUND`), so :meth:`LiveView.publish` returns before it is sent;
+:meth:`LiveView.flush` waits for it.
 
 A ROS node, the ``detect`` and ``live`` commands use the same class::
 
@@ -42,6 +43,7 @@ import importlib
 import json
 import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
@@ -80,9 +82,13 @@ TIMINGS_SCHEMA = {
 }
 
 BACKGROUND = ("overlay",)
-"""Topics drawn on a thread of the view's own, for the latest frame: the overlay costs about
-as much as a detection, and the detector need not wait for it (while it outpaces the
-drawing, frames in between get no overlay; every other topic gets every frame)."""
+"""Topics drawn on a thread of the view's own, for the latest frame, at most ``overlay_hz``
+times a second: the overlay costs about half a detection to draw and as much again to send,
+and the detector need not wait for it (frames in between get no overlay; every other topic
+gets every frame)."""
+
+OVERLAY_HZ = 5.0
+"""How many overlays a second the view sends at most, by default."""
 
 FINGER_RGBA = (0.0, 0.9, 1.0, 0.8)
 """The fingers' colour in the 3D scene: the chosen grasp's colour of the overlay."""
@@ -138,6 +144,9 @@ class LiveView:
     frame_id
         The camera frame's name in the published messages (a ROS node passes its images'
         ``header.frame_id``; :meth:`publish` can override it per frame).
+    overlay_hz
+        At most this many overlays a second (:data:`BACKGROUND`); None: one per frame,
+        as fast as they are drawn.
 
     Raises :class:`~skelgrasp.errors.InputError` when ``foxglove-sdk`` is missing or the
     address cannot be bound (port in use).
@@ -145,7 +154,9 @@ class LiveView:
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8765, *,
                  gripper: GripperSpec = WSG50, config: DetectorConfig | None = None,
-                 frame_id: str = "camera") -> None:
+                 frame_id: str = "camera", overlay_hz: float | None = OVERLAY_HZ) -> None:
+        if overlay_hz is not None and not overlay_hz > 0:
+            raise InputError(f"the live view's overlay rate must be positive, got {overlay_hz}")
         fox = _foxglove()
         channels = importlib.import_module("foxglove.channels")
         self._m = importlib.import_module("foxglove.messages")
@@ -156,6 +167,8 @@ class LiveView:
         self._lock = threading.Lock()
         self._pending: _Latest | None = None  # the next frame for the background topics
         self._drawing = False
+        self._overlay_period_s = 0.0 if overlay_hz is None else 1.0 / overlay_hz
+        self._drawn_at = -math.inf
         self._wake = threading.Condition()
         self._closed = False
         self._context = fox.Context()
@@ -239,9 +252,14 @@ class LiveView:
         while True:
             with self._wake:
                 self._wake.wait_for(lambda: self._pending is not None or self._closed)
+                # The rate limit: wait out the period, then draw the newest frame by then.
+                rest = self._drawn_at + self._overlay_period_s - time.monotonic()
+                if rest > 0:
+                    self._wake.wait_for(lambda: self._closed, rest)
                 if self._closed:
                     return
                 latest, self._pending, self._drawing = self._pending, None, True
+                self._drawn_at = time.monotonic()
             try:
                 for name in BACKGROUND:
                     if self._channels[name].has_sinks():

@@ -75,6 +75,20 @@ def test_playback_gives_back_every_frame_bit_for_bit(folders, recording):
         np.testing.assert_array_equal(shot.frame.rgb[seen], want.rgb[seen])
 
 
+def test_a_longer_playback_drops_no_frame_and_pairs_each_with_its_colour(folders, tmp_path):
+    frames = [read_frame(f) for f in folders]
+    path = tmp_path / "long.db3"
+    write_recording(path, (frames[i % len(frames)] for i in range(40)))
+    with RealSense(playback=path) as camera:
+        shots = list(camera.frames())
+    assert [s.number for s in shots] == list(range(40))
+    for shot in shots:
+        want = frames[shot.number % len(frames)]
+        np.testing.assert_array_equal(shot.frame.depth_m, want.depth_m)
+        seen = want.depth_m > 0
+        np.testing.assert_array_equal(shot.frame.rgb[seen], want.rgb[seen])
+
+
 def test_live_playback_prints_the_grasps_detect_prints(folders, recording, capsys):
     code, out, live_err = run(["live", "--realsense", "--playback", recording], capsys)
     assert code == 0, live_err

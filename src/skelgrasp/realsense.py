@@ -166,7 +166,13 @@ class RealSense:
         what = (f"RealSense recording {self.playback}" if self.playback is not None
                 else f"RealSense camera {self.serial}")
         try:
-            if self.playback is None and not config.can_resolve(rs.pipeline_wrapper(pipeline)):
+            if self.playback is not None:
+                # Every recorded frame reaches the detector, however slow it is: not in
+                # real time from the first frame on (the pipeline starts the device it
+                # resolved here; one switched after the start has dropped frames by then).
+                resolved = config.resolve(rs.pipeline_wrapper(pipeline))
+                resolved.get_device().as_playback().set_real_time(False)
+            elif not config.can_resolve(rs.pipeline_wrapper(pipeline)):
                 # A camera without colour (e.g. a depth-only module) still gives depth.
                 config.disable_stream(rs.stream.color)
             profile = pipeline.start(config)
@@ -174,9 +180,6 @@ class RealSense:
             raise InputError(f"cannot open {what}: {_message(exc)}") from None
         self.pipeline = pipeline
         device = profile.get_device()
-        if self.playback is not None:
-            # Every recorded frame reaches the detector, however slow it is.
-            device.as_playback().set_real_time(False)
         try:
             sensor = device.first_depth_sensor()
         except RuntimeError:

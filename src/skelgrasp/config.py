@@ -44,8 +44,36 @@ class DetectorConfig:
     and ``support`` only for a frame that has objects but no grasp otherwise (its reason
     then says "a finger in a shadow")."""
     finger_clearance_m: float = 0.005
-    """In the view, the fingers stop this far above the support: an object lower than th
-    is judged to its height less this."""
+    """In the view, the fingers stop this far above the support and above anything under
+    them, and the palm this far above anything under it: an object lower than th is judged
+    to its height less this."""
+    preshape_clearance_m: float = 0.03
+    """In the view, the jaws open to the object's width plus this a side (never beyond the
+    stroke; :mod:`skelgrasp.steps.fingers`). Measured in the simulator: 1.5 cm lands pads on
+    objects when the grasp is off by the depth noise and calibration."""
+    grip_depth_m: float = 0.03
+    """In the view, how deep below the object's top the fingertips aim (th where th is
+    larger; at most the finger length less ``finger_clearance_m``): less where the object
+    is lower or
+    something under the fingers or the palm is higher. Measured in the simulator: reaching
+    the full finger length slips on tapered objects (cans), whose widest part is on top."""
+    friction_coefficient: float = 0.5
+    """mu between pad and object: a contact whose normal lies more than atan(mu), 26.6
+    degrees, off the closing axis slips (rubber on plastic, metal or cardboard is 0.5 to 1;
+    the lower end, so that a grasp judged to hold does)."""
+    contact_rise_m: float = 0.005
+    """A contact's slope is measured over this rise above the fingertips."""
+    split_step_m: float = 0.0
+    """In the view, a region is cut at steps of more than this between its cells, and the
+    part on top is the object: a contour that wraps touching objects (their tops within the
+    link radius of each other) grasps one of them (0, the default: no cut; 0.005 separates
+    boxes 1 cm apart in height). Off by default: in the simulator the cut also split single
+    objects of several heights (a hammer's head, a drill's body) and grasps on the top part
+    alone, far from the whole object's centre of mass, fell (isolated: 91.9 % with a 5 mm
+    cut, 100 % without, same scenes)."""
+    top_k: int = 1
+    """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
+    evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""
 
     # Step 1a, boundary points (paper Parameters i).
     radius_m: float = 0.02
@@ -121,7 +149,8 @@ class DetectorConfig:
             "skeleton_radius_px",
             "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
             "view_resolution_m", "view_max_size_m", "support_tolerance_m",
-            "min_object_height_m", "min_object_area_m2",
+            "min_object_height_m", "min_object_area_m2", "friction_coefficient",
+            "contact_rise_m",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -131,7 +160,7 @@ class DetectorConfig:
                 raise InputError(f"config: {name} must be an integer >= 0, got "
                                  f"{getattr(self, name)!r}")
         for name in ("stride_px", "min_neighbors", "min_start_links", "min_loop_points",
-                     "max_objects", "support_iterations",
+                     "max_objects", "support_iterations", "top_k",
                      "centroid_angles"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise InputError(f"config: {name} must be an integer >= 1, got "
@@ -156,8 +185,10 @@ class DetectorConfig:
         if self.rect_size not in ("metric", "fixed"):
             raise InputError(f"config: rect_size must be 'metric' or 'fixed', got "
                              f"{self.rect_size!r}")
-        for name in ("depth_threshold_m", "mask_margin_m", "hole_depth_m", "grow_step_m",
-                     "grow_depth_m", "workspace_margin_m", "finger_clearance_m"):
+        for name in ("depth_threshold_m", "grip_depth_m", "mask_margin_m", "hole_depth_m",
+                     "grow_step_m",
+                     "grow_depth_m", "workspace_margin_m", "finger_clearance_m",
+                     "preshape_clearance_m", "split_step_m"):
             if getattr(self, name) < 0:
                 raise InputError(f"config: {name} must not be negative")
 
@@ -303,3 +334,58 @@ def parse_overrides(pairs: list[str]) -> dict[str, str | float]:
         except ValueError:
             out[key.strip()] = value.strip()
     return out
+
+
+def apply_overrides(config: DetectorConfig, gripper: GripperSpec,
+                    overrides: dict[str, Any]) -> tuple[DetectorConfig, GripperSpec]:
+    """``config`` and ``gripper`` with ``{"detector.NAME": value, "gripper.NAME": value}``
+    applied (a bare ``NAME`` is a detector parameter, as in ``--set radius_m=0.03``).
+
+    Unknown tables and names and values that do not fit are an :class:`InputError`.
+    """
+    detector: dict[str, Any] = {}
+    grip: dict[str, Any] = {}
+    for key, value in overrides.items():
+        table, _, name = key.rpartition(".")
+        if table in ("", "detector"):
+            detector[name] = value
+        elif table == "gripper":
+            grip[name] = value
+        else:
+            raise InputError(f"unknown parameter {key!r}: name detector.NAME or gripper.NAME")
+    known = [f.name for f in dataclasses.fields(GripperSpec)]
+    unknown = sorted(set(grip) - set(known))
+    if unknown:
+        raise InputError(f"gripper: unknown parameter(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(known)}")
+    values = {}
+    for name, value in grip.items():
+        try:
+            values[name] = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"gripper: {name} must be a number, got {value!r}") from None
+    try:
+        gripper = dataclasses.replace(gripper, **values)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    return config.replace(**detector), gripper
+
+
+def settings_toml(config: DetectorConfig, gripper: GripperSpec, preset: str = "default") -> str:
+    """A TOML file that :func:`load_settings` reads back as ``(config, gripper)``: the preset
+    and the detector parameters that differ from it, and the whole gripper."""
+    base = preset_config(preset)
+    lines = ["[detector]", f"preset = {_toml_value(preset)}"]
+    lines += [f"{f.name} = {_toml_value(getattr(config, f.name))}"
+              for f in dataclasses.fields(config)
+              if getattr(config, f.name) != getattr(base, f.name)]
+    lines += ["", "[gripper]"]
+    lines += [f"{f.name} = {_toml_value(getattr(gripper, f.name))}"
+              for f in dataclasses.fields(gripper)]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(value)

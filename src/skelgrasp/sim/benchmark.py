@@ -14,9 +14,11 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from skelgrasp.config import DetectorConfig, preset_config
 from skelgrasp.errors import InputError
 from skelgrasp.sim.episode import Attempt, Episode, FrameRecord, MotionParams
 from skelgrasp.sim.frames import save_frame
@@ -25,6 +27,9 @@ from skelgrasp.sim.planner import Planner, make_planner
 from skelgrasp.sim.scenes import SCENARIOS
 from skelgrasp.sim.world import CellLayout
 from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
+
+if TYPE_CHECKING:  # the executors run this module's rounds
+    from skelgrasp.sim.executors import Executor
 
 
 @dataclass(frozen=True)
@@ -59,6 +64,9 @@ class BenchmarkConfig:
     """Height of the view camera above the table (:class:`CellLayout`)."""
     frames_dir: Path | None = None
     """Where every attempt's frame and overlay go (``--save-frames``); None saves nothing."""
+    detectors: dict[str, DetectorConfig] = field(default_factory=dict)
+    """The detector configuration of each strategy (``--config``, ``--set``); a strategy not
+    in it runs its preset's (:func:`strategy_config`)."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,13 @@ class RoundResult:
 def _round_seed(seed: int, scenario: str, index: int) -> int:
     sequence = np.random.SeedSequence([seed, SCENARIOS.index(scenario), index])
     return int(sequence.generate_state(1, np.uint64)[0] >> 1)
+
+
+def strategy_config(config: BenchmarkConfig, strategy: str) -> DetectorConfig:
+    """The detector configuration ``strategy`` runs with in this benchmark."""
+    if strategy in config.detectors:
+        return config.detectors[strategy]
+    return preset_config(strategy.partition("@")[2] or "default")
 
 
 def layout_of(config: BenchmarkConfig) -> CellLayout:
@@ -137,7 +152,9 @@ def plan_jobs(config: BenchmarkConfig, names: list[str]) -> list[RoundJob]:
 # ------------------------------------------------------------------------------- workers
 
 _OBJECTS: dict[tuple[str, float, str], ObjectModel | Skipped] = {}
-_PLANNERS: dict[str, Planner] = {}
+_PLANNERS: dict[tuple[str, GripperSpec, DetectorConfig], Planner] = {}
+"""The process's planners by strategy, gripper and configuration (a sweep's rounds in one
+worker run many configurations)."""
 
 
 def _objects(config: BenchmarkConfig, names: tuple[str, ...]) -> tuple[list[ObjectModel],
@@ -168,7 +185,11 @@ def run_round(
     wall0 = time.perf_counter()
     objects, skipped = _objects(config, job.objects)
     if planner is None:
-        planner = _PLANNERS.setdefault(job.strategy, make_planner(job.strategy, config.gripper))
+        settings = strategy_config(config, job.strategy)
+        key = (job.strategy, config.gripper, settings)
+        if key not in _PLANNERS:
+            _PLANNERS[key] = make_planner(job.strategy, config.gripper, settings)
+        planner = _PLANNERS[key]
     world = build_world(objects, config.gripper, config.camera, layout_of(config),
                         pick_bin=job.scenario == "bin")
     camera = Camera(world, noise=config.noise)
@@ -204,11 +225,14 @@ def run_benchmark(
     workers: int | None = None,
     planners: dict[str, Planner] | None = None,
     progress: bool = True,
+    executor: Executor | None = None,
 ) -> tuple[list[RoundResult], tuple[Skipped, ...]]:
     """Run every round; returns the results in job order and the meshes left out.
 
     ``planners`` maps strategy names to planners (a peer detector, say); names not in it
     are built-in strategies. ``workers`` defaults to all cores; 1 runs in this process.
+    ``executor`` (a :class:`~skelgrasp.sim.executors.RayExecutor`, say) runs the rounds
+    instead, built-in strategies only; a round that raises there ends the run.
     """
     check_view(config)
     names, skipped = list_objects(config.object_set, config.mesh_scale,
@@ -221,7 +245,16 @@ def run_benchmark(
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     results: dict[RoundJob, RoundResult] = {}
     bar = _progress(len(jobs), progress)
-    if workers == 1:
+    if executor is not None:
+        if planners:
+            raise ValueError("an executor runs built-in strategies only")
+        for k, outcome in executor.run([(job, config) for job in jobs]):
+            if isinstance(outcome, str):
+                raise RuntimeError(f"{jobs[k].scenario} round {jobs[k].index} of "
+                                   f"{jobs[k].strategy}: {outcome}")
+            results[jobs[k]] = outcome
+            _advance(bar, outcome)
+    elif workers == 1:
         for job in jobs:
             results[job] = run_round(job, config, planners.get(job.strategy))
             _advance(bar, results[job])

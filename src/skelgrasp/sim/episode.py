@@ -27,7 +27,7 @@ import numpy as np
 
 from skelgrasp.sim.camera import Camera, Frame
 from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
-from skelgrasp.sim.planner import Planner
+from skelgrasp.sim.planner import Planner, TruthPlanner
 from skelgrasp.sim.scenes import settle
 from skelgrasp.sim.world import World
 from skelgrasp.types import CameraIntrinsics, GraspPose
@@ -46,9 +46,11 @@ class MotionParams:
     """Height above the table of the intermediate point above the grasp, and of the lift
     (raised to 15 cm above the pick bin's walls in the ``bin`` scenario)."""
     grasp_depth_m: float = 0.027
-    """How far below the detected surface point the fingertips go. The detector only checks
-    that the finger regions lie ``depth_threshold_m`` (3 cm) below the object's top, so going
-    deeper than that, less a margin for the depth noise, lands fingers on neighbours."""
+    """How far below the detected surface point the fingertips go when the grasp states no
+    depth (``GraspPose.finger_depth_m`` None: the paper's, and the baselines in the camera
+    view). Their check is that the finger regions lie ``depth_threshold_m`` (3 cm) below the
+    object's top, so going deeper than that, less a margin for the depth noise, lands
+    fingers on neighbours."""
     table_clearance_m: float = 0.004
     """The fingertips never go lower than this above the table."""
     free_speed: float = 0.8
@@ -182,16 +184,15 @@ class Episode:
 
     # ---------------------------------------------------------------------------- helpers
     def remaining(self) -> list[int]:
-        """Objects still on the table; objects that fell off it are parked and forgotten."""
-        left = []
+        """Objects still on the table (a query: it changes nothing)."""
+        return [i for i in range(len(self.world.objects))
+                if i not in self.cleared and self.world.on_table(i)]
+
+    def park_fallen(self) -> None:
+        """Park the objects that fell off the table, so that they cost no physics."""
         for i in range(len(self.world.objects)):
-            if i in self.cleared:
-                continue
-            if self.world.on_table(i):
-                left.append(i)
-            elif self.world.object_pose(i)[0][2] < -0.1:
+            if i not in self.cleared and self.world.object_pose(i)[0][2] < -0.1:
                 self.world.park(i)
-        return left
 
     def _held(self) -> set[int]:
         """Objects touching both fingers."""
@@ -230,7 +231,10 @@ class Episode:
         wall0, sim0 = time.perf_counter(), world.data.time
         frame = self.camera.capture(rng)
         t0 = time.perf_counter()
-        pose = self.planner(frame.depth_m, frame.rgb, world.camera)
+        if isinstance(self.planner, TruthPlanner):
+            pose = self.planner.from_truth(frame, world.camera)
+        else:
+            pose = self.planner(frame.depth_m, frame.rgb, world.camera)
         latency_ms = (time.perf_counter() - t0) * 1e3
         if self.on_frame is not None:
             self.on_frame(FrameRecord(index, frame, pose))
@@ -245,7 +249,8 @@ class Episode:
         point, yaw = pose_to_world(pose, world.layout.T_world_camera)
         target = self._target(frame, point)
         name = world.objects[target].name if target is not None else ""
-        tip_z = max(point[2] - m.grasp_depth_m, m.table_clearance_m)
+        depth = m.grasp_depth_m if pose.finger_depth_m is None else pose.finger_depth_m
+        tip_z = max(point[2] - depth, m.table_clearance_m)
         # The planner's pre-shape, as the contract of GraspPose says; measured: opening any
         # less lands the pads on round objects whenever the grasp is a few mm off-centre.
         opening = float(np.clip(pose.opening_m, 0.0, world.gripper.max_opening_m))
@@ -310,6 +315,7 @@ class Episode:
         attempts: list[Attempt] = []
         failures = 0
         while True:
+            self.park_fallen()
             if not self.remaining():
                 return attempts, "cleared"
             if len(attempts) >= max_attempts:

@@ -11,10 +11,11 @@ import time
 
 import numpy as np
 import pytest
+from helpers.optional import require
 
-pytest.importorskip("foxglove", reason="the view extra (foxglove-sdk) is not installed")
-pytest.importorskip("websockets", reason="the dev extra (websockets) is not installed")
-pytest.importorskip("google.protobuf", reason="the dev extra (protobuf) is not installed")
+require("foxglove", "needs the view extra (pip install 'skelgrasp[view]')")
+require("websockets", "needs the dev extra's websockets")
+require("google.protobuf", "needs the dev extra's protobuf")
 
 from helpers.foxglove_client import FoxgloveClient  # noqa: E402
 from helpers.render import box_scene, render  # noqa: E402

@@ -16,8 +16,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from helpers.optional import require
 
-pytest.importorskip("hypothesis", reason="the dev extra (hypothesis) is not installed")
+require("hypothesis", "needs the dev extra's hypothesis")
 
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402

@@ -13,9 +13,10 @@ import time
 
 import numpy as np
 import pytest
+from helpers.optional import require
 
-pytest.importorskip("pyrealsense2", reason="the realsense extra (pyrealsense2, with Debian's "
-                                           "libusb-1.0-0) is not installed")
+require("pyrealsense2", "needs the realsense extra (pip install 'skelgrasp[realsense]') and "
+                        "Debian's libusb-1.0-0 (make test installs it as root)")
 
 from helpers.render import box_scene  # noqa: E402
 

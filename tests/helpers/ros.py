@@ -2,29 +2,15 @@
 
 from __future__ import annotations
 
-import importlib
 import json
-import os
 from pathlib import Path
 
-import pytest
-
+from helpers.optional import require
 from skelgrasp.cli import main, sample_frames
 from skelgrasp.io import read_frame
 
 VOLATILE = ("frame", "timings_ms")
 """The fields of a JSON line that name where a frame came from or how long it took."""
-
-
-def require(module: str, why: str):
-    """Import ``module``; where it is missing, skip with ``why``, except in CI (``CI`` set),
-    where every ROS test must run: there it fails."""
-    try:
-        return importlib.import_module(module)
-    except ImportError as err:
-        if os.environ.get("CI"):
-            pytest.fail(f"{why}: {err} (CI must run this test)")
-        pytest.skip(f"{why}: {err}")
 
 
 def require_ros():

@@ -57,8 +57,11 @@ def xyzw(q):
     return np.array([q.x, q.y, q.z, q.w])
 
 
-def check_scene(update, grasp, gripper, tip_depth_m, frame_id="camera"):
-    """The scene update holds one entity: two finger boxes placed as the grasp says."""
+def check_scene(update, grasp, gripper, default_depth_m, frame_id="camera"):
+    """The scene update holds one entity: two finger boxes placed as the grasp says, their
+    tips at its finger depth (``default_depth_m`` for a grasp that states none)."""
+    tip_depth_m = grasp.get("finger_depth_m") or default_depth_m
+    assert tip_depth_m > 0
     assert [d.type for d in update.deletions] == [1]  # ALL: the last frame's grasp goes
     (entity,) = update.entities
     assert entity.id == "grasp" and entity.frame_id == frame_id
@@ -287,3 +290,20 @@ def test_the_overlay_rate_is_limited(box):
     assert len(overlays) <= 1 + math.ceil(elapsed * 4.0)
     with pytest.raises(InputError, match="overlay rate must be positive"):
         LiveView(port=0, overlay_hz=0)
+
+
+def test_a_grasp_without_a_finger_depth_has_its_tips_at_th():
+    """The paper's grasp states no finger depth: the tips are drawn th below its point."""
+    from skelgrasp.config import preset_config
+
+    frame = read_frame(sample_frames()[1])
+    config = preset_config("paper")
+    found = GraspDetector(frame.intrinsics, config=config).detect(frame.depth_m)
+    grasp = detection_record("paper", found, {})["grasp"]
+    assert grasp["finger_depth_m"] is None
+    with LiveView(port=0, config=config) as view, FoxgloveClient(view.url) as client:
+        client.subscribe([TOPICS["scene"]])
+        time.sleep(0.2)
+        view.publish(frame, found, stamp_ns=1, timings={})
+        scene = client.receive_topics({TOPICS["scene"]})[TOPICS["scene"]].message
+    check_scene(scene, grasp, WSG50, config.depth_threshold_m)

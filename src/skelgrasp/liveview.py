@@ -20,12 +20,14 @@ Everything is in the camera frame (``frame_id``, ``"camera"`` by default; x righ
 z forward, metres, see :mod:`skelgrasp.types`). The scene replaces its entities each frame:
 one entity ``grasp`` holding the two fingers as boxes, ``pad_thickness_m`` along the closing
 axis, ``finger_thickness_m`` across it and ``finger_length_m`` tall, their inner faces
-``opening_m`` apart and their tips ``depth_threshold_m`` below the grasp point (where the
-detector checked them free), each box oriented as the grasp. A message is only built for a
-topic someone subscribes to, and a client that subscribes gets the latest frame's message
-at once, so a view opened after the last frame still shows it. The overlay is drawn on a
-thread of the view's own for the newest frame, at most 5 a second by default
-(:data:`BACKGROUND`), so :meth:`LiveView.publish` returns before it is sent;
+``opening_m`` apart and their tips the grasp's ``finger_depth_m`` below the grasp point
+(``depth_threshold_m`` for a grasp that states none), each box oriented as the grasp
+(:func:`skelgrasp.steps.pose.finger_boxes`, as the ROS node's markers).
+
+A message is only built for a topic someone subscribes to, and a client that subscribes gets
+the latest frame's message at once, so a view opened after the last frame still shows it.
+The overlay is drawn on a thread of the view's own for the newest frame, at most 5 a second
+by default (:data:`BACKGROUND`), so :meth:`LiveView.publish` returns before it is sent;
 :meth:`LiveView.flush` waits for it.
 
 A ROS node, the ``detect`` and ``live`` commands use the same class::
@@ -54,7 +56,8 @@ import numpy as np
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.io import Frame
-from skelgrasp.types import WSG50, Detection, GraspPose, GripperSpec
+from skelgrasp.steps.pose import finger_boxes
+from skelgrasp.types import WSG50, Detection, GripperSpec
 
 VIEW_EXTRA_HINT = "pip install 'skelgrasp[view]'"
 
@@ -111,23 +114,6 @@ class _Latest:
     stamp_ns: int
     timings: dict[str, float]
     frame_id: str
-
-
-def finger_boxes(pose: GraspPose, gripper: GripperSpec, tip_depth_m: float
-                 ) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
-    """The two fingers of a grasp as boxes in the camera frame: ``(centre_m, size_m)`` each.
-
-    The size is along the gripper's x (closing), y and z (approach); the boxes share the
-    pose's orientation. Their inner faces are ``opening_m`` apart and their tips
-    ``tip_depth_m`` below the grasp point along the approach.
-    """
-    rotation = pose.rotation
-    along = 0.5 * pose.opening_m + 0.5 * gripper.pad_thickness_m
-    centre_z = tip_depth_m - 0.5 * gripper.finger_length_m
-    size = (gripper.pad_thickness_m, gripper.finger_thickness_m, gripper.finger_length_m)
-    position = np.asarray(pose.position_m, dtype=float)
-    return [(position + rotation @ np.array([side * along, 0.0, centre_z]), size)
-            for side in (-1.0, 1.0)]
 
 
 class LiveView:

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from skelgrasp.robot_frame import CameraPose
+from skelgrasp.steps.pose import finger_boxes
 from skelgrasp.types import CameraIntrinsics, Detection, GripperSpec
 
 MARKER_CUBE = 1
@@ -210,21 +211,18 @@ def best_pose(b: Backend, header: Any, detection: Detection,
 
 def finger_markers(b: Backend, header: Any, detection: Detection, gripper: GripperSpec,
                    finger_depth_m: float) -> Any:
-    """The fingers as two cubes in the camera frame (pads outside the opening, tips
-    ``finger_depth_m`` below the grasp point), after a DELETEALL that clears the last
+    """The fingers as two cubes in the camera frame (:func:`~skelgrasp.steps.pose.finger_boxes`:
+    pads outside the opening, tips the grasp's finger depth below the grasp point, or
+    ``finger_depth_m`` for a grasp that states none), after a DELETEALL that clears the last
     frame's; only the DELETEALL without a grasp."""
     markers = [b.new("visualization_msgs/Marker", header=header, ns="fingers", id=0,
                      action=MARKER_DELETEALL)]
     if detection.grasp is not None:
         g = detection.grasp.pose
-        rotation = g.rotation
         colour = b.new("std_msgs/ColorRGBA", **dict(zip("rgba", FINGER_COLOUR, strict=True)))
         scale = b.new("geometry_msgs/Vector3", x=gripper.pad_thickness_m,
                       y=gripper.finger_thickness_m, z=gripper.finger_length_m)
-        along = 0.5 * g.opening_m + 0.5 * gripper.pad_thickness_m
-        for k, side in enumerate((-1.0, 1.0), start=1):
-            offset = np.array([side * along, 0.0, finger_depth_m - 0.5 * gripper.finger_length_m])
-            centre = np.asarray(g.position_m) + rotation @ offset
+        for k, (centre, _) in enumerate(finger_boxes(g, gripper, finger_depth_m), start=1):
             markers.append(b.new("visualization_msgs/Marker", header=header, ns="fingers",
                                  id=k, type=MARKER_CUBE, action=MARKER_ADD,
                                  pose=pose(b, centre, g.orientation_xyzw), scale=scale,

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from skelgrasp.cloud import metres_to_pixels, pixel_to_point
-from skelgrasp.types import CameraIntrinsics, GraspPose, GraspRect
+from skelgrasp.types import CameraIntrinsics, GraspPose, GraspRect, GripperSpec
 
 
 def grasp_pose(rect: GraspRect, surface_depth_m: float, camera: CameraIntrinsics,
@@ -28,3 +30,22 @@ def grasp_pose(rect: GraspRect, surface_depth_m: float, camera: CameraIntrinsics
         opening_m=opening_m,
         object_width_m=float(width_m),
     )
+
+
+def finger_boxes(pose: GraspPose, gripper: GripperSpec, default_depth_m: float
+                 ) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
+    """The two fingers of a grasp as boxes in the camera frame, ``(centre_m, size_m)`` each,
+    the one on the closing axis' negative side first.
+
+    The size is along the gripper's x (closing: the pad's thickness), y (the finger's
+    thickness) and z (approach: its length); the boxes share the pose's orientation. Their
+    inner faces are ``opening_m`` apart and their tips ``finger_depth_m`` below the grasp
+    point along the approach (``default_depth_m`` for a pose that states no depth).
+    """
+    depth_m = default_depth_m if pose.finger_depth_m is None else pose.finger_depth_m
+    along = 0.5 * pose.opening_m + 0.5 * gripper.pad_thickness_m
+    size = (gripper.pad_thickness_m, gripper.finger_thickness_m, gripper.finger_length_m)
+    position, rotation = np.asarray(pose.position_m, dtype=float), pose.rotation
+    return [(position + rotation @ np.array([side * along, 0.0,
+                                             depth_m - 0.5 * gripper.finger_length_m]), size)
+            for side in (-1.0, 1.0)]

@@ -379,6 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(_radius_m:=0.03) follow the options.")
     _add_detector_options(ros)
     _add_camera_pose_option(ros)
+    _add_view_options(ros)
 
     sim = commands.add_parser("sim", help="the simulated pick-and-place benchmark (MuJoCo)")
     try:
@@ -473,16 +474,24 @@ def _add_view_options(parser: argparse.ArgumentParser) -> None:
                         help="the live view's port (default 8765, Foxglove's; 0: any free)")
 
 
-def _open_view(args: argparse.Namespace, config: DetectorConfig, gripper: GripperSpec
-               ) -> LiveView | None:
+def _view_port(args: argparse.Namespace) -> int | None:
+    """The live view's port, or None without ``--view``."""
     if not args.view:
         return None
     if not 0 <= args.view_port <= 65535:
         raise InputError(f"--view-port must be a port number (0 to 65535), got "
                          f"{args.view_port}")
+    return int(args.view_port)
+
+
+def _open_view(args: argparse.Namespace, config: DetectorConfig, gripper: GripperSpec
+               ) -> LiveView | None:
+    port = _view_port(args)
+    if port is None:
+        return None
     from skelgrasp.liveview import LiveView
 
-    view = LiveView(port=args.view_port, gripper=gripper, config=config)
+    view = LiveView(port=port, gripper=gripper, config=config)
     print(f"skelgrasp: live view on {view.url} (in Foxglove: Open connection, Foxglove "
           f"WebSocket)", file=sys.stderr, flush=True)
     return view
@@ -616,7 +625,8 @@ def _ros(args: argparse.Namespace, ros_args: list[str]) -> int:
     camera_pose = read_camera_pose(args.camera_pose) if args.camera_pose else None
     return run_node(NodeSettings(config=config, gripper=gripper, strategy=args.strategy,
                                  workspace=workspace, support=support,
-                                 camera_pose=camera_pose), ros_args)
+                                 camera_pose=camera_pose, view_port=_view_port(args)),
+                    ros_args)
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -19,7 +19,8 @@ file's), ``~queue_size`` (per subscription, default 2), every
 :class:`~skelgrasp.types.GripperSpec` field under ``~gripper/`` (``~gripper/max_opening_m``),
 which win over the command line's and the file's. A bad message (wrong encoding, a size that
 disagrees with its ``CameraInfo``, no valid depth, ...) gets one warning line and the node
-goes on.
+goes on. With ``--view`` the node also serves the live view for Foxglove
+(:mod:`skelgrasp.liveview`), every frame in its depth image's frame and stamp.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import sys
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from skelgrasp.cli import detection_record
 from skelgrasp.config import DetectorConfig
@@ -43,6 +44,9 @@ from skelgrasp.robot_frame import CameraPose
 from skelgrasp.ros import outputs
 from skelgrasp.types import CameraIntrinsics, GripperSpec, SupportPlane
 from skelgrasp.workspace import Workspace
+
+if TYPE_CHECKING:
+    from skelgrasp.liveview import LiveView
 
 ROS_HINT = ("the ROS node needs Debian's ROS 1 (apt-get install python3-rospy python3-rosmaster "
             "rosout python3-sensor-msgs python3-std-srvs python3-geometry-msgs "
@@ -74,12 +78,14 @@ class NodeSettings:
     support: SupportPlane | None = None
     camera_pose: CameraPose | None = None
     queue_size: int = 2
+    view_port: int | None = None
+    """Serve the live view (:mod:`skelgrasp.liveview`) on this loopback port; None: none."""
 
 
 class GraspNode:
     """The node's subscriptions, publications and service (rospy must be initialised)."""
 
-    def __init__(self, settings: NodeSettings) -> None:
+    def __init__(self, settings: NodeSettings, view: LiveView | None = None) -> None:
         rospy = import_rospy()
         from geometry_msgs.msg import PoseStamped
         from sensor_msgs.msg import CameraInfo, Image
@@ -88,6 +94,7 @@ class GraspNode:
 
         self.rospy = rospy
         self.settings = settings
+        self.view = view
         self.backend = outputs.Ros1Backend()
         self.lock = threading.Lock()
         self.detectors: OrderedDict[CameraIntrinsics, GraspDetector] = OrderedDict()
@@ -222,6 +229,9 @@ class GraspNode:
 
             self.pub_overlay.publish(outputs.rgb_image(
                 b, header, overlay(detection, frame.depth_m, frame.rgb)))
+        if self.view is not None:
+            self.view.publish(frame, detection, stamp_ns=header.stamp.to_nsec(),
+                              timings=record["timings_ms"], frame_id=header.frame_id or None)
 
 
 def settings_from_params(rospy: Any, base: NodeSettings) -> NodeSettings:
@@ -282,10 +292,22 @@ def run_node(base: NodeSettings, ros_args: list[str]) -> int:
     rospy.init_node("skelgrasp", argv=[sys.argv[0], *ros_args], disable_signals=False)
     settings = settings_from_params(rospy, base)
     get_strategy(settings.strategy)
-    node = GraspNode(settings)
-    rospy.loginfo("skelgrasp: waiting for %s with %s", node.sub_depth.resolved_name,
-                  node.sub_info.resolved_name)
-    rospy.on_shutdown(lambda: rospy.loginfo("skelgrasp: %d frames answered, %d bad messages",
-                                            node.frames, node.bad))
-    rospy.spin()
+    view = None
+    if settings.view_port is not None:
+        from skelgrasp.liveview import LiveView
+
+        view = LiveView(port=settings.view_port, gripper=settings.gripper,
+                        config=settings.config)
+    try:
+        node = GraspNode(settings, view)
+        rospy.loginfo("skelgrasp: waiting for %s with %s", node.sub_depth.resolved_name,
+                      node.sub_info.resolved_name)
+        if view is not None:
+            rospy.loginfo("skelgrasp: live view on %s", view.url)
+        rospy.on_shutdown(lambda: rospy.loginfo("skelgrasp: %d frames answered, %d bad "
+                                                "messages", node.frames, node.bad))
+        rospy.spin()
+    finally:
+        if view is not None:
+            view.close()
     return 0

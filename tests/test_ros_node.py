@@ -1,9 +1,10 @@
 """The ROS 1 node on a real rosmaster on loopback: every sample frame in, its grasps, pose and
 markers out, equal to ``skelgrasp detect``; the service; remapping, parameters and the base
-frame; bad messages; a soak of 1000 frames."""
+frame; bad messages; a soak of 1000 frames; the live view (``--view``)."""
 
 import json
 import os
+import socket
 import threading
 import time
 
@@ -350,3 +351,48 @@ def test_ros_demo_plays_the_samples_through_the_node(tmp_path):
         x, y, z = record["grasp"]["position_m"]
         assert f"grasp at ({x:+.3f}, {y:+.3f}, {z:+.3f}) m" in line
     assert lines[-1].startswith("done in")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_the_node_serves_the_live_view(ros, tmp_path):
+    """``skelgrasp ros --view``: each frame in its depth image's frame and stamp, with the
+    grasp the node publishes on ``~grasps``."""
+    from helpers.optional import require
+
+    require("foxglove", "needs the view extra (pip install 'skelgrasp[view]')")
+    require("websockets", "needs the dev extra's websockets")
+    from helpers.foxglove_client import FoxgloveClient
+
+    from skelgrasp.liveview import TOPICS
+    from skelgrasp.ros import launch
+
+    port = free_port()
+    # A name of its own: the parameters other tests left under /skelgrasp do not apply.
+    with launch.node(ros, ["--view", "--view-port", str(port), "__name:=viewer"],
+                     log=tmp_path / "node.log", name="/viewer"):
+        with FoxgloveClient(f"ws://127.0.0.1:{port}") as view:
+            view.subscribe([TOPICS["grasp"], TOPICS["scene"], TOPICS["timings"]])
+            client = Client(node="/viewer")
+            for k, (_, frame) in enumerate(samples()):
+                stamp = 1_700_000_000_000_000_000 + k * 100_000_000
+                client.publish(frame, stamp)
+                record = json.loads(client.wait("grasps", stamp).record)
+                got = {}
+                while set(got) != {TOPICS["grasp"], TOPICS["scene"], TOPICS["timings"]}:
+                    for message in view.receive(1):
+                        if message.log_time_ns == stamp:
+                            got[message.topic] = message.message
+                pose = got[TOPICS["grasp"]]
+                assert pose.frame_id == "camera_depth_optical_frame"
+                assert pose.timestamp.seconds * 10**9 + pose.timestamp.nanos == stamp
+                position = pose.pose.position
+                assert [position.x, position.y, position.z] == record["grasp"]["position_m"]
+                (entity,) = got[TOPICS["scene"]].entities
+                assert entity.frame_id == "camera_depth_optical_frame"
+                assert got[TOPICS["timings"]]["timings_ms"] == record["timings_ms"]
+            client.close()

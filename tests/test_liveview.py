@@ -11,10 +11,11 @@ import time
 
 import numpy as np
 import pytest
+from helpers.optional import require
 
-pytest.importorskip("foxglove", reason="the view extra (foxglove-sdk) is not installed")
-pytest.importorskip("websockets", reason="the dev extra (websockets) is not installed")
-pytest.importorskip("google.protobuf", reason="the dev extra (protobuf) is not installed")
+require("foxglove", "needs the view extra (pip install 'skelgrasp[view]')")
+require("websockets", "needs the dev extra's websockets")
+require("google.protobuf", "needs the dev extra's protobuf")
 
 from helpers.foxglove_client import FoxgloveClient  # noqa: E402
 from helpers.render import box_scene, render  # noqa: E402
@@ -56,8 +57,11 @@ def xyzw(q):
     return np.array([q.x, q.y, q.z, q.w])
 
 
-def check_scene(update, grasp, gripper, tip_depth_m, frame_id="camera"):
-    """The scene update holds one entity: two finger boxes placed as the grasp says."""
+def check_scene(update, grasp, gripper, default_depth_m, frame_id="camera"):
+    """The scene update holds one entity: two finger boxes placed as the grasp says, their
+    tips at its finger depth (``default_depth_m`` for a grasp that states none)."""
+    tip_depth_m = grasp.get("finger_depth_m") or default_depth_m
+    assert tip_depth_m > 0
     assert [d.type for d in update.deletions] == [1]  # ALL: the last frame's grasp goes
     (entity,) = update.entities
     assert entity.id == "grasp" and entity.frame_id == frame_id
@@ -153,9 +157,10 @@ def test_no_grasp_clears_the_scene_and_sends_no_pose(box):
     with LiveView(port=0) as view, FoxgloveClient(view.url) as client:
         client.subscribe(ALL)
         time.sleep(0.2)
-        view.publish(frame, detection, stamp_ns=10, timings={})
-        view.publish(empty, nothing, stamp_ns=20, timings={})
-        view.publish(frame, detection, stamp_ns=30, timings={})
+        for shown, found, stamp_ns in [(frame, detection, 10), (empty, nothing, 20),
+                                       (frame, detection, 30)]:
+            view.publish(shown, found, stamp_ns=stamp_ns, timings={})
+            assert view.flush()  # every frame's overlay, for the count below
         messages = client.receive(3 * len(ALL) - 1)  # no pose for the empty frame
     by_time = {}
     for m in messages:
@@ -243,3 +248,62 @@ def test_a_frame_read_from_files_shows_as_it_was_read():
     np.testing.assert_array_equal(depth, frame.depth_m)
     q = xyzw(got[TOPICS["grasp"]].message.pose.orientation)
     assert math.isclose(float(np.linalg.norm(q)), 1.0, abs_tol=1e-9)
+
+
+def test_the_overlay_waits_for_no_one_and_shows_the_latest_frame(box):
+    """publish() returns before the overlay is drawn; frames that come while it is drawn
+    get none, the last one always does, and every other topic gets every frame."""
+    frame, detection = box
+    with LiveView(port=0) as view, FoxgloveClient(view.url) as client:
+        client.subscribe([TOPICS["overlay"], TOPICS["timings"]])
+        time.sleep(0.2)
+        for stamp_ns in range(1, 21):
+            view.publish(frame, detection, stamp_ns=stamp_ns, timings={})
+        assert view.flush()
+        messages = []
+        while not any(m.topic == TOPICS["overlay"] and m.log_time_ns == 20
+                      for m in messages):
+            messages += client.receive(1)
+    overlays = [m.log_time_ns for m in messages if m.topic == TOPICS["overlay"]]
+    timings = [m.log_time_ns for m in messages if m.topic == TOPICS["timings"]]
+    assert timings[:20] == list(range(1, 21))
+    assert overlays == sorted(set(overlays)) and overlays[-1] == 20
+
+
+def test_the_overlay_rate_is_limited(box):
+    frame, detection = box
+    with LiveView(port=0, overlay_hz=4.0) as view, FoxgloveClient(view.url) as client:
+        client.subscribe([TOPICS["overlay"], TOPICS["timings"]])
+        time.sleep(0.2)
+        start = time.monotonic()
+        for stamp_ns in range(1, 13):
+            view.publish(frame, detection, stamp_ns=stamp_ns, timings={})
+            time.sleep(0.1)
+        assert view.flush()
+        elapsed = time.monotonic() - start
+        messages = []
+        while not any(m.topic == TOPICS["overlay"] and m.log_time_ns == 12
+                      for m in messages):
+            messages += client.receive(1)
+    overlays = [m.log_time_ns for m in messages if m.topic == TOPICS["overlay"]]
+    assert overlays[0] == 1 and overlays[-1] == 12
+    assert len(overlays) <= 1 + math.ceil(elapsed * 4.0)
+    with pytest.raises(InputError, match="overlay rate must be positive"):
+        LiveView(port=0, overlay_hz=0)
+
+
+def test_a_grasp_without_a_finger_depth_has_its_tips_at_th():
+    """The paper's grasp states no finger depth: the tips are drawn th below its point."""
+    from skelgrasp.config import preset_config
+
+    frame = read_frame(sample_frames()[1])
+    config = preset_config("paper")
+    found = GraspDetector(frame.intrinsics, config=config).detect(frame.depth_m)
+    grasp = detection_record("paper", found, {})["grasp"]
+    assert grasp["finger_depth_m"] is None
+    with LiveView(port=0, config=config) as view, FoxgloveClient(view.url) as client:
+        client.subscribe([TOPICS["scene"]])
+        time.sleep(0.2)
+        view.publish(frame, found, stamp_ns=1, timings={})
+        scene = client.receive_topics({TOPICS["scene"]})[TOPICS["scene"]].message
+    check_scene(scene, grasp, WSG50, config.depth_threshold_m)

@@ -13,9 +13,10 @@ import time
 
 import numpy as np
 import pytest
+from helpers.optional import require
 
-pytest.importorskip("pyrealsense2", reason="the realsense extra (pyrealsense2, with Debian's "
-                                           "libusb-1.0-0) is not installed")
+require("pyrealsense2", "needs the realsense extra (pip install 'skelgrasp[realsense]') and "
+                        "Debian's libusb-1.0-0 (make test installs it as root)")
 
 from helpers.render import box_scene  # noqa: E402
 
@@ -71,6 +72,20 @@ def test_playback_gives_back_every_frame_bit_for_bit(folders, recording):
         assert shot.frame.depth_m.dtype == np.float32
         np.testing.assert_array_equal(shot.frame.depth_m, want.depth_m)
         # Colour aligned to depth is the colour itself (one camera), wherever there is depth.
+        seen = want.depth_m > 0
+        np.testing.assert_array_equal(shot.frame.rgb[seen], want.rgb[seen])
+
+
+def test_a_longer_playback_drops_no_frame_and_pairs_each_with_its_colour(folders, tmp_path):
+    frames = [read_frame(f) for f in folders]
+    path = tmp_path / "long.db3"
+    write_recording(path, (frames[i % len(frames)] for i in range(40)))
+    with RealSense(playback=path) as camera:
+        shots = list(camera.frames())
+    assert [s.number for s in shots] == list(range(40))
+    for shot in shots:
+        want = frames[shot.number % len(frames)]
+        np.testing.assert_array_equal(shot.frame.depth_m, want.depth_m)
         seen = want.depth_m > 0
         np.testing.assert_array_equal(shot.frame.rgb[seen], want.rgb[seen])
 

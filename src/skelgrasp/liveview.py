@@ -20,10 +20,15 @@ Everything is in the camera frame (``frame_id``, ``"camera"`` by default; x righ
 z forward, metres, see :mod:`skelgrasp.types`). The scene replaces its entities each frame:
 one entity ``grasp`` holding the two fingers as boxes, ``pad_thickness_m`` along the closing
 axis, ``finger_thickness_m`` across it and ``finger_length_m`` tall, their inner faces
-``opening_m`` apart and their tips ``depth_threshold_m`` below the grasp point (where the
-detector checked them free), each box oriented as the grasp. A message is only built for a
-topic someone subscribes to, and a client that subscribes gets the latest frame's message
-at once, so a view opened after the last frame still shows it.
+``opening_m`` apart and their tips the grasp's ``finger_depth_m`` below the grasp point
+(``depth_threshold_m`` for a grasp that states none), each box oriented as the grasp
+(:func:`skelgrasp.steps.pose.finger_boxes`, as the ROS node's markers).
+
+A message is only built for a topic someone subscribes to, and a client that subscribes gets
+the latest frame's message at once, so a view opened after the last frame still shows it.
+The overlay is drawn on a thread of the view's own for the newest frame, at most 5 a second
+by default (:data:`BACKGROUND`), so :meth:`LiveView.publish` returns before it is sent;
+:meth:`LiveView.flush` waits for it.
 
 A ROS node, the ``detect`` and ``live`` commands use the same class::
 
@@ -40,6 +45,7 @@ import importlib
 import json
 import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import TracebackType
@@ -50,7 +56,8 @@ import numpy as np
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.io import Frame
-from skelgrasp.types import WSG50, Detection, GraspPose, GripperSpec
+from skelgrasp.steps.pose import finger_boxes
+from skelgrasp.types import WSG50, Detection, GripperSpec
 
 VIEW_EXTRA_HINT = "pip install 'skelgrasp[view]'"
 
@@ -77,6 +84,15 @@ TIMINGS_SCHEMA = {
     },
 }
 
+BACKGROUND = ("overlay",)
+"""Topics drawn on a thread of the view's own, for the latest frame, at most ``overlay_hz``
+times a second: the overlay costs about half a detection to draw and as much again to send,
+and the detector need not wait for it (frames in between get no overlay; every other topic
+gets every frame)."""
+
+OVERLAY_HZ = 5.0
+"""How many overlays a second the view sends at most, by default."""
+
 FINGER_RGBA = (0.0, 0.9, 1.0, 0.8)
 """The fingers' colour in the 3D scene: the chosen grasp's colour of the overlay."""
 
@@ -100,23 +116,6 @@ class _Latest:
     frame_id: str
 
 
-def finger_boxes(pose: GraspPose, gripper: GripperSpec, tip_depth_m: float
-                 ) -> list[tuple[np.ndarray, tuple[float, float, float]]]:
-    """The two fingers of a grasp as boxes in the camera frame: ``(centre_m, size_m)`` each.
-
-    The size is along the gripper's x (closing), y and z (approach); the boxes share the
-    pose's orientation. Their inner faces are ``opening_m`` apart and their tips
-    ``tip_depth_m`` below the grasp point along the approach.
-    """
-    rotation = pose.rotation
-    along = 0.5 * pose.opening_m + 0.5 * gripper.pad_thickness_m
-    centre_z = tip_depth_m - 0.5 * gripper.finger_length_m
-    size = (gripper.pad_thickness_m, gripper.finger_thickness_m, gripper.finger_length_m)
-    position = np.asarray(pose.position_m, dtype=float)
-    return [(position + rotation @ np.array([side * along, 0.0, centre_z]), size)
-            for side in (-1.0, 1.0)]
-
-
 class LiveView:
     """A Foxglove WebSocket server publishing each detection (see the module docstring).
 
@@ -131,6 +130,9 @@ class LiveView:
     frame_id
         The camera frame's name in the published messages (a ROS node passes its images'
         ``header.frame_id``; :meth:`publish` can override it per frame).
+    overlay_hz
+        At most this many overlays a second (:data:`BACKGROUND`); None: one per frame,
+        as fast as they are drawn.
 
     Raises :class:`~skelgrasp.errors.InputError` when ``foxglove-sdk`` is missing or the
     address cannot be bound (port in use).
@@ -138,7 +140,9 @@ class LiveView:
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8765, *,
                  gripper: GripperSpec = WSG50, config: DetectorConfig | None = None,
-                 frame_id: str = "camera") -> None:
+                 frame_id: str = "camera", overlay_hz: float | None = OVERLAY_HZ) -> None:
+        if overlay_hz is not None and not overlay_hz > 0:
+            raise InputError(f"the live view's overlay rate must be positive, got {overlay_hz}")
         fox = _foxglove()
         channels = importlib.import_module("foxglove.channels")
         self._m = importlib.import_module("foxglove.messages")
@@ -147,6 +151,12 @@ class LiveView:
         self.frame_id = frame_id
         self._latest: _Latest | None = None
         self._lock = threading.Lock()
+        self._pending: _Latest | None = None  # the next frame for the background topics
+        self._drawing = False
+        self._overlay_period_s = 0.0 if overlay_hz is None else 1.0 / overlay_hz
+        self._drawn_at = -math.inf
+        self._wake = threading.Condition()
+        self._closed = False
         self._context = fox.Context()
         ctx = self._context
         self._channels: dict[str, Any] = {
@@ -170,7 +180,9 @@ class LiveView:
             raise InputError(f"cannot serve the live view on {host}:{port}: "
                              f"{str(exc).removeprefix('FoxgloveError: ')}") from None
         self.host = host
-        self._closed = False
+        self._worker = threading.Thread(target=self._draw, name="skelgrasp-liveview",
+                                        daemon=True)
+        self._worker.start()
 
     @property
     def port(self) -> int:
@@ -205,8 +217,43 @@ class LiveView:
         with self._lock:
             self._latest = latest
             for name, channel in self._channels.items():
-                if channel.has_sinks():
+                if name not in BACKGROUND and channel.has_sinks():
                     self._send(name, latest)
+        if any(self._channels[name].has_sinks() for name in BACKGROUND):
+            self._queue(latest)
+
+    def flush(self, timeout_s: float = 10.0) -> bool:
+        """Wait until the background topics have the latest frame; False on a timeout."""
+        with self._wake:
+            return self._wake.wait_for(lambda: self._pending is None and not self._drawing,
+                                       timeout_s)
+
+    def _queue(self, latest: _Latest) -> None:
+        with self._wake:
+            self._pending = latest
+            self._wake.notify_all()
+
+    def _draw(self) -> None:
+        """The background thread: the latest queued frame on every background topic."""
+        while True:
+            with self._wake:
+                self._wake.wait_for(lambda: self._pending is not None or self._closed)
+                # The rate limit: wait out the period, then draw the newest frame by then.
+                rest = self._drawn_at + self._overlay_period_s - time.monotonic()
+                if rest > 0:
+                    self._wake.wait_for(lambda: self._closed, rest)
+                if self._closed:
+                    return
+                latest, self._pending, self._drawing = self._pending, None, True
+                self._drawn_at = time.monotonic()
+            try:
+                for name in BACKGROUND:
+                    if self._channels[name].has_sinks():
+                        self._send(name, latest)
+            finally:
+                with self._wake:
+                    self._drawing = False
+                    self._wake.notify_all()
 
     def _resend(self, channel_id: int) -> None:
         """A new subscriber's first message: the latest frame's, if any."""
@@ -214,7 +261,11 @@ class LiveView:
         # never wait on a publish that waits on the server; the latest frame is one
         # reference, read once.
         name, latest = self._by_id.get(channel_id), self._latest
-        if name is not None and latest is not None and not self._closed:
+        if name is None or latest is None or self._closed:
+            return
+        if name in BACKGROUND:
+            self._queue(latest)
+        else:
             self._send(name, latest)
 
     def _send(self, name: str, latest: _Latest) -> None:
@@ -223,11 +274,13 @@ class LiveView:
             self._channels[name].log(message, log_time=latest.stamp_ns)
 
     def close(self) -> None:
-        """Stop the server (idempotent)."""
-        with self._lock:
+        """Stop the drawing thread and the server (idempotent)."""
+        with self._wake:
             if self._closed:
                 return
             self._closed = True
+            self._wake.notify_all()
+        self._worker.join()
         self._server.stop()
         for channel in self._channels.values():
             channel.close()

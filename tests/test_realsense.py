@@ -111,6 +111,24 @@ def test_live_playback_prints_the_grasps_detect_prints(folders, recording, capsy
         f"skelgrasp: live: done: {len(folders)} frames in ")
 
 
+def test_live_with_a_camera_pose_equals_detect_with_it(folders, recording, tmp_path, capsys):
+    pose = tmp_path / "cam.txt"
+    pose.write_text("0.5 0.0 1.0 1.0 0.0 0.0 0.0\n")  # 1 m above the base, looking down
+    code, out, err = run(["live", "--realsense", "--playback", recording,
+                          "--camera-pose", pose], capsys)
+    assert code == 0, err
+    live = [without_timings(line) for line in out.splitlines()]
+    code, out, err = run(["detect", *folders, "--camera-pose", pose], capsys)
+    assert code == 0, err
+    detect = [without_timings(line) for line in out.splitlines()]
+    for record in (*live, *detect):
+        record.pop("frame")
+    assert live == detect
+    grasp = live[-1]["grasp"]
+    # Flipped about x and lifted 1 m: the box's top, 0.74 m from the camera, is 0.26 m up.
+    assert grasp["position_base_m"][2] == pytest.approx(1.0 - grasp["position_m"][2])
+
+
 def test_live_max_frames_out_file_and_overlays(recording, tmp_path, capsys):
     out_file = tmp_path / "live.jsonl"
     code, out, err = run(["live", "--realsense", "--playback", recording, "--max-frames", 2,

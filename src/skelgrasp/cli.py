@@ -364,6 +364,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_detector_options(live)
     live.add_argument("--out", metavar="FILE.jsonl", help="write JSON lines here, not stdout")
     live.add_argument("--overlay", metavar="DIR", help="write a PNG of every step per frame")
+    _add_camera_pose_option(live)
     _add_view_options(live)
 
     demo = commands.add_parser("demo", help="detect on the embedded sample frames")
@@ -545,6 +546,7 @@ def _live(args: argparse.Namespace) -> int:
         raise InputError(f"--max-frames must be at least 1, got {args.max_frames}")
     config, gripper = _settings(args)
     workspace, support = load_cell(args.config)
+    camera_pose = read_camera_pose(args.camera_pose) if args.camera_pose else None
     camera = RealSense(serial=args.serial, record=args.record, playback=args.playback)
     rate = RateLine("skelgrasp: live")
     stamps: dict[Frame, int] = {}
@@ -577,7 +579,7 @@ def _live(args: argparse.Namespace) -> int:
                              Path(args.out) if args.out else None,
                              Path(args.overlay) if args.overlay else None, 1,
                              on_error=report, workspace=workspace, support=support,
-                             on_result=done)
+                             camera_pose=camera_pose, on_result=done)
         for _ in records:
             pass
     except KeyboardInterrupt:

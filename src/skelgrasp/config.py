@@ -134,8 +134,11 @@ class DetectorConfig:
     """Spacing of the depth samples in the rectangle, along and across."""
 
     # Beyond the paper: several objects per frame.
-    max_objects: int = 5
-    """Closed contours tried, highest object first, before giving up on the frame."""
+    max_objects: int = 10
+    """Closed contours tried, highest object first, before giving up on the frame. In a bin
+    of 10 objects the top five can all be against the walls, out of the palm's reach:
+    with 10 the simulator's bin scenario reached 85.8 % against 84.8 % with 5, and the
+    paper protocol's figures were the same (the ``paper`` preset keeps 5)."""
 
     # Baselines.
     centroid_angles: int = 12
@@ -205,7 +208,7 @@ class DetectorConfig:
 
 PRESETS: dict[str, dict[str, Any]] = {
     "default": {},
-    "paper": {"view": "camera"},
+    "paper": {"view": "camera", "max_objects": 5},
 }
 """Named starting points for :class:`DetectorConfig`. ``default``: this library's detector
 (the steps on the support's top-down view, the gripper as it is). ``paper``: the paper as

@@ -62,6 +62,7 @@ from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from machine_info import cpu_name  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from skelgrasp import DetectorConfig, GraspDetector  # noqa: E402
@@ -214,15 +215,7 @@ def chosen_frames(args: list[str]) -> tuple[list[BenchFrame], dict[str, str]]:
 
 def machine() -> dict[str, object]:
     """What the figures were measured on."""
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "opencv": cv2.__version__,
             "threads": os.environ.get("OMP_NUM_THREADS"), "opencv_threads": cv2.getNumThreads(),
             "platform": platform.platform(), "load_avg_1min_start": _load()}

@@ -32,6 +32,8 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from machine_info import cpu_name  # noqa: E402
+
 from skelgrasp.sim.benchmark import (  # noqa: E402
     PAPER_PROTOCOL,
     BenchmarkConfig,
@@ -59,15 +61,7 @@ def _numbers(result):
 def _machine() -> dict:
     import ray
 
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
             "ray": ray.__version__, "platform": platform.platform(),
             "load_avg_1min_start": os.getloadavg()[0]}
 

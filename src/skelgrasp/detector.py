@@ -305,12 +305,12 @@ class GraspDetector:
             object_depth = median_depth(z, mask, loop_depth)
         zone = object_zone(mask, math.ceil(metres_to_pixels(cfg.mask_margin_m, object_depth,
                                                             camera)))
+        px_per_m = metres_to_pixels(1.0, object_depth, camera)
         proposed, judgement, fit = self._candidates(mask, zone, skel, centre, z, object_depth,
-                                                    focal_px, offset, view, camera, clock)
+                                                    focal_px, px_per_m, offset, view, clock)
         with clock.step("selection"):
             centres = proposed.centres + offset
             centre = (centre[0] + offset[0], centre[1] + offset[1])
-            px_per_m = metres_to_pixels(1.0, object_depth, camera)
             lengths, widths = proposed.lengths, judgement.object_width_px
             if fit is not None:
                 fitted = np.isfinite(fit.opening_m)
@@ -352,8 +352,8 @@ class GraspDetector:
 
     def _candidates(self, mask: np.ndarray, zone: np.ndarray, skel: np.ndarray,
                     centre: tuple[float, float],
-                    z: np.ndarray, object_depth: float, focal_px: float, offset: np.ndarray,
-                    view: TopDownView | None, camera: CameraIntrinsics, clock: _Clock
+                    z: np.ndarray, object_depth: float, focal_px: float, px_per_m: float,
+                    offset: np.ndarray, view: TopDownView | None, clock: _Clock
                     ) -> tuple[_Proposed, Judgement, FingerFit | None]:
         """Steps 3 and 4 for one object (window coordinates): the rectangles, step 4's
         judgement and, in the view, the jaws fitted to them (:mod:`skelgrasp.steps.fingers`;
@@ -368,7 +368,6 @@ class GraspDetector:
         """
         cfg = self.config
         th = self._finger_depth(object_depth, view)
-        px_per_m = metres_to_pixels(1.0, object_depth, camera)
         # (skeleton, orientations): the strategy's own, and/or the six from the major axis.
         own, axes, both = (True, False), (False, True), (True, True)
         if view is None:
@@ -558,7 +557,8 @@ def _join(parts: list[_Arrays]) -> _Arrays:
 
 
 def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:
-    """The fit of candidates ``index`` spread over all ``n`` (NaN, or 0 for verdicts, else)."""
+    """The fit of candidates ``index`` spread over all ``n``: NaN for the others (0 for the
+    integer verdicts, which are not read there)."""
     spread = {}
     for f in dataclasses.fields(fit):
         values = getattr(fit, f.name)

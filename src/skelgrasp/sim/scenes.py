@@ -8,6 +8,8 @@ Everything is drawn from the given generator, so a seed fixes the scene.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from skelgrasp.sim.gripper import GripperDriver
@@ -93,13 +95,7 @@ def place_clutter(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
         world.set_object_pose(i, np.array([*xy, top + radius + 0.08]), _random_quat(rng))
         driver.step(0.25)
     settle(driver, indices, max_s=3.0)
-    placed = []
-    for i in indices:
-        if world.on_table(i):
-            placed.append(i)
-        else:
-            world.park(i)
-    return placed
+    return _kept(world, indices, world.on_table)
 
 
 def place_bin(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
@@ -122,9 +118,14 @@ def place_bin(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
         world.set_object_pose(i, np.array([*xy, top + radii[i] + 0.02]), _random_quat(rng))
         driver.step(0.3)
     settle(driver, indices, max_s=3.0)
+    return _kept(world, indices, world.in_pick_bin)
+
+
+def _kept(world, indices: list[int], inside: Callable[[int], bool]) -> list[int]:
+    """The objects ``inside`` says are in place; the others are parked and left out."""
     placed = []
     for i in indices:
-        if world.in_pick_bin(i):
+        if inside(i):
             placed.append(i)
         else:
             world.park(i)

@@ -1,10 +1,5 @@
-"""Beyond the paper's rectangle: the pads outside the opening and the palm above the fingers.
-
-The paper checks the rectangle between the open jaws. A real parallel gripper also has its
-pads' thickness beyond the opening, and a palm, wider than the fingers, that comes down to a
-finger's length above the fingertips: in a bin, the palm meets the wall long before a
-finger does. In the top-down view every height is known, so both are checked for each
-candidate that passed step 4.
+"""The highest thing under an oriented box of the top-down view: what a pad, a finger's
+path or the palm would meet (:mod:`skelgrasp.steps.fingers` checks the gripper with it).
 """
 
 from __future__ import annotations

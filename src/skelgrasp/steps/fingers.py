@@ -43,9 +43,8 @@ SCORE_WEIGHTS = {"contact": 0.25, "depth": 0.25, "centre": 0.5}
 """The grasp score (0 to 1) within one object: how far the worse contact's normal is inside
 the friction cone (1 on a vertical wall, 0 at the cone's edge), how deep the fingers go as a
 share of what they aim for (free surroundings, more surface held), and how near the
-centroid the grasp is (1 on it, 0 a quarter stroke away). Nearness weighs most: in the
-simulator, grasps a few centimetres off the centroid of a long, heavy object (a hammer, a
-drill) turned in the fingers and fell, whatever their contacts."""
+centroid the grasp is (1 on it, 0 a quarter stroke away). Nearness weighs most, to stay
+near the paper's order, which the simulator favours (README, "Grasps that hold")."""
 
 
 @dataclass(frozen=True)

@@ -254,7 +254,7 @@ def load_settings(path: str | Path | None = None, *, preset: str | None = None
     if path is None:
         return preset_config(preset or "default"), WSG50
     path = Path(path)
-    data = _read_toml(path)
+    data = read_toml(path)
     gripper_table = data.pop("gripper", {})
     # The cell's tables are read by load_cell.
     data.pop("workspace", None)
@@ -272,15 +272,17 @@ def load_settings(path: str | Path | None = None, *, preset: str | None = None
     return config, gripper
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+def read_toml(path: Path, what: str = "config file") -> dict[str, Any]:
+    """A TOML file's tables; a missing, unreadable or malformed file is an
+    :class:`InputError` naming it as ``what`` (a config file, a sweep file)."""
     try:
         return tomllib.loads(path.read_text())
     except FileNotFoundError:
-        raise InputError(f"config file not found: {path}") from None
+        raise InputError(f"{what} {path} not found") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"config file {path} cannot be read: {err}") from None
+        raise InputError(f"{what} {path} cannot be read: {err}") from None
     except tomllib.TOMLDecodeError as err:
-        raise InputError(f"config file {path} is not valid TOML: {err}") from None
+        raise InputError(f"{what} {path} is not valid TOML: {err}") from None
 
 
 def load_cell(path: str | Path | None = None) -> tuple[Workspace | None, SupportPlane | None]:
@@ -295,7 +297,7 @@ def load_cell(path: str | Path | None = None) -> tuple[Workspace | None, Support
     if path is None:
         return None, None
     path = Path(path)
-    data = _read_toml(path)
+    data = read_toml(path)
     workspace = support = None
     table = data.get("workspace")
     if table is not None:

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -44,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from skelgrasp.config import PRESETS, DetectorConfig, apply_overrides, load_settings
+from skelgrasp.config import PRESETS, DetectorConfig, apply_overrides, load_settings, read_toml
 from skelgrasp.errors import InputError
 from skelgrasp.sim.benchmark import (
     BenchmarkConfig,
@@ -132,14 +131,7 @@ def load_sweep(path: str | Path) -> Sweep:
     any round runs. Bad input is an :class:`InputError` naming the file."""
     path = Path(path)
     source = f"sweep file {path}"
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{source} not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"{source} cannot be read: {err}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{source} is not valid TOML: {err}") from None
+    data = read_toml(path, "sweep file")
     unknown = sorted(set(data) - {"sweep", "grid", "random"})
     if unknown:
         raise InputError(f"{source}: unknown table(s) {', '.join(unknown)}; a sweep file has "
@@ -216,7 +208,7 @@ def load_sweep(path: str | Path) -> Sweep:
 
 
 def _file_preset(path: Path) -> str:
-    data = tomllib.loads(path.read_text())
+    data = read_toml(path)
     table = data.get("detector", data)
     return str(table.get("preset", "default")) if isinstance(table, dict) else "default"
 

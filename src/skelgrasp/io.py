@@ -25,7 +25,6 @@ the file and the problem.
 
 from __future__ import annotations
 
-import importlib
 import io
 import json
 import math
@@ -40,7 +39,7 @@ import cv2
 import numpy as np
 
 from skelgrasp.cloud import check_depth, check_tabletop_depth, valid_depth
-from skelgrasp.errors import InputError
+from skelgrasp.errors import InputError, optional_module
 from skelgrasp.types import CameraIntrinsics
 
 PathLike = str | os.PathLike[str]
@@ -509,11 +508,8 @@ def require_cloud_support(paths: list[PathLike] | None = None) -> None:
 
 def _cloud_library(module: str, what: str) -> Any:
     """The clouds extra's reader for ``what`` (PCD, PLY), or an InputError saying to install it."""
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        raise InputError(f"{what} clouds need the optional clouds extra ({exc}): "
-                         f"{CLOUDS_EXTRA_HINT}") from None
+    return optional_module(module, needs=f"{what} clouds need the optional clouds extra",
+                           hint=CLOUDS_EXTRA_HINT)
 
 
 def _pypcd4() -> Any:

@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from skelgrasp.config import DetectorConfig
-from skelgrasp.errors import InputError
+from skelgrasp.errors import InputError, optional_module
 from skelgrasp.io import Frame
 from skelgrasp.steps.pose import finger_boxes
 from skelgrasp.types import WSG50, Detection, GripperSpec
@@ -98,11 +98,8 @@ FINGER_RGBA = (0.0, 0.9, 1.0, 0.8)
 
 
 def _foxglove() -> Any:
-    try:
-        return importlib.import_module("foxglove")
-    except ImportError as exc:
-        raise InputError(f"the live view needs the optional view extra ({exc}): "
-                         f"{VIEW_EXTRA_HINT}") from None
+    return optional_module("foxglove", needs="the live view needs the optional view extra",
+                           hint=VIEW_EXTRA_HINT)
 
 
 @dataclass(frozen=True, eq=False)

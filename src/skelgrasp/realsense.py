@@ -18,7 +18,6 @@ Every problem (no camera, no camera of that serial, an unreadable recording) rai
 
 from __future__ import annotations
 
-import importlib
 import math
 import re
 import time
@@ -30,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from skelgrasp.errors import InputError
+from skelgrasp.errors import InputError, optional_module
 from skelgrasp.io import Frame, PathLike
 from skelgrasp.types import CameraIntrinsics
 
@@ -47,11 +46,9 @@ RECORDING_DEPTH_UNIT_M = 0.001
 
 
 def _rs() -> Any:
-    try:
-        return importlib.import_module("pyrealsense2")
-    except ImportError as exc:
-        raise InputError(f"RealSense input needs the optional realsense extra ({exc}): "
-                         f"{REALSENSE_EXTRA_HINT}") from None
+    return optional_module("pyrealsense2",
+                           needs="RealSense input needs the optional realsense extra",
+                           hint=REALSENSE_EXTRA_HINT)
 
 
 def _message(exc: BaseException) -> str:

@@ -297,7 +297,7 @@ def test_soak_1000_frames_with_10_percent_bad(ros, tmp_path):
             grasps = client.wait("grasps", stamp)
             assert stable(json.loads(grasps.record)) == stable(reference[k % len(frames)])
             good.append(stamp)
-            if len(good) in (100, 900):
+            if len(good) % 100 == 0:
                 rss[len(good)] = _rss_kib(process.pid)
             with client.lock:  # what is checked need not be kept
                 for table in client.got.values():
@@ -306,8 +306,13 @@ def test_soak_1000_frames_with_10_percent_bad(ros, tmp_path):
         assert process.poll() is None
     assert len(good) == 900 and bad_count == 100
     assert len(_warnings(log)) == 100
-    # Memory flat: what 800 more frames add is noise, not a frame's worth each.
-    assert rss[900] - rss[100] < 20_000, rss
+    # Memory flat. The allocator moves RSS by +-10 MB from one sample to the next (measured
+    # here), so the lowest of the late samples is compared with the lowest of the early ones;
+    # a leak of even 5 % of a depth frame per frame (60 KB x 600 frames) would show.
+    frame_kib = frames[0].depth_m.nbytes // 1024
+    early = min(rss[n] for n in (100, 200, 300))
+    late = min(rss[n] for n in (700, 800, 900))
+    assert late - early < 0.05 * frame_kib * 600, rss
 
 
 def test_node_error_paths_are_exit_2_and_one_line(ros, tmp_path):

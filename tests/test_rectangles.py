@@ -47,3 +47,30 @@ def test_fold_angle_range():
 def test_wsg50_at_0_8_m_is_close_to_the_papers_80_by_20_px():
     length, width = rectangle_size_px(0.10, 0.025, np.array([0.8]), 525.0)
     assert length[0] == pytest.approx(65.625) and width[0] == pytest.approx(16.40625)
+
+
+def test_large_skeletons_take_the_disc_rows_and_agree_bit_for_bit(monkeypatch):
+    from skelgrasp.steps import rectangles
+
+    rng = np.random.default_rng(7)
+    ring = np.unique(np.rint(np.stack([200 + 150 * np.cos(t := rng.uniform(0, 6.3, 900)),
+                                       200 + 150 * np.sin(t)], axis=1)), axis=0)
+    blob = rng.integers(0, 60, (300, 2)).astype(float)  # duplicates included
+    shifted = ring[::2] + rng.integers(-3, 4, (len(ring[::2]), 2))  # centres off the points
+    for points, centres, radius in ((ring, ring, 10.0), (blob, blob[:250], 5.0),
+                                    (ring, shifted, 7.5)):
+        assert len(points) * len(centres) > rectangles.PAIR_TABLE_MAX
+        fast = line_angles(points, centres, radius)
+        monkeypatch.setattr(rectangles, "PAIR_TABLE_MAX", 10**12)
+        assert np.array_equal(line_angles(points, centres, radius), fast)
+        monkeypatch.undo()
+
+
+def test_large_ring_gives_its_tangents():
+    # A 1-pixel ring of radius 120 (over 700 pixels): each point's line is the tangent.
+    t = np.linspace(0, 2 * math.pi, 4000, endpoint=False)
+    ring = np.unique(np.rint(np.stack([200 + 120 * np.cos(t), 200 + 120 * np.sin(t)],
+                                      axis=1)), axis=0)
+    got = line_angles(ring, ring, 10.0)
+    tangent = np.arctan2(ring[:, 1] - 200, ring[:, 0] - 200) + math.pi / 2
+    assert np.abs(fold_angle(got - tangent)).max() < math.radians(4)

@@ -327,20 +327,12 @@ class GraspDetector:
             # Candidates the jaws were not fitted to have no score of their own.
             scores = np.where(np.isfinite(scores), scores, 0.0)
             order = rank(centres, proposed.angles, centre, proposed.verdict, scores)
-            candidates = tuple(
-                Candidate(
-                    rect=GraspRect(center_px=(float(centres[i, 0]), float(centres[i, 1])),
-                                   angle_rad=float(proposed.angles[i]),
-                                   length_px=float(lengths[i]),
-                                   width_px=float(proposed.widths[i])),
-                    verdict=VERDICTS[int(proposed.verdict[i])],
-                    reference_depth_m=float(judgement.reference_depth_m[i]),
-                    object_width_px=float(widths[i]),
-                    score=float(scores[i]),
-                    opening_m=_finite(fit.opening_m[i]) if fit is not None else None,
-                    finger_depth_m=(_finite(VIRTUAL_HEIGHT_M - judgement.reference_depth_m[i]
-                                            - fit.tips_m[i]) if fit is not None else None))
-                for i in order)
+            candidates = _candidate_list(
+                order, centres, proposed.angles, lengths, proposed.widths, proposed.verdict,
+                judgement.reference_depth_m, widths, scores,
+                None if fit is None else fit.opening_m,
+                None if fit is None else VIRTUAL_HEIGHT_M - judgement.reference_depth_m
+                - fit.tips_m)
             best = next((k for k, c in enumerate(candidates) if c.valid), None)
         full_skeleton = np.zeros_like(full_mask)
         full_skeleton[window] = skel
@@ -578,8 +570,32 @@ def _distinct(a: Candidate, b: Candidate, camera: CameraIntrinsics) -> bool:
             or min(turn, math.pi - turn) > DISTINCT_RAD)
 
 
-def _finite(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
+def _candidate_list(order: np.ndarray, centres: np.ndarray, angles: np.ndarray,
+                    lengths: np.ndarray, breadths: np.ndarray, verdict: np.ndarray,
+                    reference_depth_m: np.ndarray, object_widths: np.ndarray,
+                    scores: np.ndarray, opening_m: np.ndarray | None,
+                    finger_depth_m: np.ndarray | None) -> tuple[Candidate, ...]:
+    """The :class:`Candidate` records of one object, in ``order``; the arrays go to Python
+    floats in one call each (a frame can have thousands of candidates). ``opening_m`` and
+    ``finger_depth_m`` are None where the jaws were not fitted, NaN for a candidate without."""
+    def floats(values: np.ndarray) -> list[float]:
+        return np.asarray(values, dtype=float)[order].tolist()
+
+    def optional(values: np.ndarray | None) -> list[float | None]:
+        if values is None:
+            return [None] * len(order)
+        return [v if math.isfinite(v) else None for v in floats(values)]
+
+    return tuple(
+        Candidate(rect=GraspRect(center_px=(x, y), angle_rad=a, length_px=length,
+                                 width_px=breadth),
+                  verdict=VERDICTS[k], reference_depth_m=z, object_width_px=w, score=sc,
+                  opening_m=o, finger_depth_m=d)
+        for x, y, a, length, breadth, k, z, w, sc, o, d in zip(
+            floats(centres[:, 0]), floats(centres[:, 1]), floats(angles), floats(lengths),
+            floats(breadths), np.asarray(verdict)[order].tolist(), floats(reference_depth_m),
+            floats(object_widths), floats(scores), optional(opening_m),
+            optional(finger_depth_m), strict=True))
 
 
 def rank(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[float, float],

@@ -219,28 +219,46 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
     heights = heights.reshape(coarse)
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
-    def hidden(rows: np.ndarray, cols: np.ndarray, level_m: float) -> np.ndarray:
-        """Per render cell, at ``level_m`` above the support: whether the camera saw
-        something in front of that point (it lies in an occlusion shadow), ``(n,)`` bool."""
-        height = VIRTUAL_HEIGHT_M - level_m
-        local_pts = np.stack([(cols * block + (block - 1) / 2 - view_camera.cx) * height / focal,
-                              -(rows * block + (block - 1) / 2 - view_camera.cy) * height / focal,
-                              np.full(len(rows), level_m)], axis=-1)
-        p = local_pts @ pose[:3, :3].T + pose[:3, 3]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            col = np.rint((camera.fx * p[:, 0] / p[:, 2] + camera.cx) / stride)
-            row = np.rint((camera.fy * p[:, 1] / p[:, 2] + camera.cy) / stride)
-        seen_px = (p[:, 2] > 0) & (col >= 0) & (col < z.shape[1]) & (row >= 0) & (
-            row < z.shape[0])
-        measured = np.full(len(rows), np.nan, dtype=np.float32)
-        measured[seen_px] = z[row[seen_px].astype(np.intp), col[seen_px].astype(np.intp)]
-        with np.errstate(invalid="ignore"):
-            return measured < p[:, 2] - support_tolerance_m
+    def shadow_top(rows: np.ndarray, cols: np.ndarray, top_m: np.ndarray) -> np.ndarray:
+        """Per render cell, the top of the space hidden from the camera there: the highest
+        of its levels (every ``min_object_height_m`` from the support up to ``top_m``) at
+        which the camera saw something in front of the point, plus a step; 0 where none."""
+        step_m = min_object_height_m
+        order = np.argsort(-top_m, kind="stable")  # the cells asked at a level: a prefix
+        reached = top_m[order] + 1e-9
+        # A cell's point at level L in the camera frame is linear in L: (V - L) q + L r_z + t.
+        across = (cols[order] * block + (block - 1) / 2 - view_camera.cx) / focal
+        down = -(rows[order] * block + (block - 1) / 2 - view_camera.cy) / focal
+        rotation, shift = pose[:3, :3], pose[:3, 3]
+        # One contiguous row per camera axis: NumPy is slow on the columns of (n, 3).
+        q = [across * rotation[k, 0] + down * rotation[k, 1] for k in range(3)]
+        neg_reached = -reached  # ascending, for the prefix's length
+        z_flat, (z_rows, z_cols) = z.ravel(), z.shape
+        highest = np.zeros(rows.size)
+        for level in np.arange(0.0, float(reached[0]) + step_m, step_m):
+            asked = int(np.searchsorted(neg_reached, -level, side="right"))
+            if asked == 0:
+                break
+            x, y, depth_m = ((VIRTUAL_HEIGHT_M - level) * q[k][:asked]
+                             + (level * rotation[k, 2] + shift[k]) for k in range(3))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                col = np.rint((camera.fx * x / depth_m + camera.cx) / stride)
+                row = np.rint((camera.fy * y / depth_m + camera.cy) / stride)
+            seen_px = ((depth_m > 0) & (col >= 0) & (col < z_cols) & (row >= 0)
+                       & (row < z_rows))
+            at = np.where(seen_px, row * z_cols + col, 0).astype(np.intp)
+            measured = np.where(seen_px, z_flat[at], np.float32(np.nan))
+            with np.errstate(invalid="ignore"):
+                blocked = measured < depth_m - support_tolerance_m
+            highest[:asked][blocked] = level + step_m
+        out = np.empty_like(highest)
+        out[order] = highest
+        return out
 
     # Only shadows within a gripper's reach of an object can meet a finger or the palm.
     reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
     near_objects = cv2.dilate(objects.view(np.uint8), np.ones((reach, reach), np.uint8))
-    heights, filled = _fill(heights, area, hidden if shadows_hide else None,
+    heights, filled = _fill(heights, area, shadow_top if shadows_hide else None,
                             step_m=min_object_height_m, reach=near_objects.astype(bool))
     heights, filled, objects, cells = (_repeat(a, block)
                                        for a in (heights, filled, objects, cells))
@@ -462,19 +480,19 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
 
 
 def _fill(heights: np.ndarray, area: np.ndarray,
-          hidden: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None, *,
+          shadow_top: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None, *,
           step_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
     A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
     filled with the highest of its heights (every ``step_m`` up to the highest seen) at
-    which the camera's view is blocked (``hidden``), plus a step. Behind an object that is
+    which the camera's view is blocked (``shadow_top``), plus a step. Behind an object that is
     a ramp from its top down to the support. (Filling shadows with the support instead
     lands fingers on hidden neighbours and on the far side of round objects: in the
     simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the camera
     sees down to the support is a dropout, and a hole ringed by one object alone is its
     cavity: both take their rim's lowest height. Returns the heights and the cells filled
-    either way. Without ``hidden``, shadows are filled like dropouts, and so are those
+    either way. Without ``shadow_top``, shadows are filled like dropouts, and so are those
     beyond ``reach`` (where no finger or palm can come).
     """
     seen = heights > _LOW / 2
@@ -506,17 +524,12 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     cavity = (objects_around == 1) & (support_around == 0)
     value = lowest[labels]
     rows, cols = np.nonzero(hole & ~cavity[labels] & reach)
-    if hidden is not None and rows.size:
+    if shadow_top is not None and rows.size:
         # Every height from the support up to the hole's highest rim, in steps: a cell may
         # be hidden by a near object low down and by a taller one behind it higher up.
         rim_top = np.zeros(count, dtype=np.float32)
         np.maximum.at(rim_top, near[rim], out[rim])
-        top = rim_top[labels[rows, cols]].astype(float)
-        highest = np.zeros(rows.size)
-        for level in np.arange(0.0, float(top.max()) + step_m, step_m):
-            ask = np.flatnonzero(top + 1e-9 >= level)
-            blocked = hidden(rows[ask], cols[ask], float(level))
-            highest[ask[blocked]] = level + step_m
+        highest = shadow_top(rows, cols, rim_top[labels[rows, cols]].astype(float))
         shadow = highest > 0
         value[rows[shadow], cols[shadow]] = highest[shadow]
     fill = hole & np.isfinite(value)

@@ -6,6 +6,10 @@ import math
 
 import numpy as np
 
+PAIR_TABLE_MAX = 60_000
+"""Point-centre pairs up to which :func:`line_angles` sums over the table of all pairs
+(measured here: quicker than the disc's rows below about 250 skeleton pixels)."""
+
 
 def fold_angle(angle: np.ndarray | float) -> np.ndarray:
     """Fold angles (radians) into ``(-pi/2, pi/2]``: a two-finger grasp is symmetric."""
@@ -26,10 +30,32 @@ def line_angles(points_px: np.ndarray, centres_px: np.ndarray, radius_px: float
     """
     points = np.asarray(points_px, dtype=float)
     centres = np.asarray(centres_px, dtype=float)
-    angles = np.zeros(len(centres))
     x, y = points[:, 0], points[:, 1]
-    # Per point 1, x, y, x^2, y^2, xy: one product with the neighbour table sums them all.
+    # Per point 1, x, y, x^2, y^2, xy: summed over each centre's neighbours.
     moments = np.stack([np.ones_like(x), x, y, x * x, y * y, x * y], axis=1)
+    # The table of pairs is quicker for small skeletons; both give the same bits.
+    on_grid = (math.isfinite(radius_px) and len(points) * len(centres) > PAIR_TABLE_MAX
+               and np.array_equal(points, np.rint(points))
+               and np.array_equal(centres, np.rint(centres)))
+    sums = (_disc_sums(points, moments, centres, radius_px) if on_grid
+            else _pair_sums(points, moments, centres, radius_px))
+    n, sx, sy, sx2, sy2, sxy_raw = sums.T
+    mx, my = sx / n, sy / n
+    sxx = sx2 - n * mx * mx
+    syy = sy2 - n * my * my
+    sxy = sxy_raw - n * mx * my
+    # Scatter below rounding noise is isotropic: no direction to fit.
+    tiny = np.abs(sxx - syy) + np.abs(sxy) < 1e-9 * np.maximum(sxx + syy, 1.0)
+    theta = 0.5 * np.arctan2(2 * sxy, sxx - syy)
+    return fold_angle(np.where(tiny, 0.0, theta))
+
+
+def _pair_sums(points: np.ndarray, moments: np.ndarray, centres: np.ndarray,
+               radius_px: float) -> np.ndarray:
+    """``(m, 6)`` sums of ``moments`` over the points within ``radius_px`` of each centre,
+    from the table of all pairs."""
+    x, y = points[:, 0], points[:, 1]
+    sums = np.zeros((len(centres), moments.shape[1]))
     # Rows in blocks keep the pairwise table small for large skeletons; x and y apart,
     # since NumPy reduces a trailing axis of 2 slowly.
     for start in range(0, len(centres), 512):
@@ -37,16 +63,42 @@ def line_angles(points_px: np.ndarray, centres_px: np.ndarray, radius_px: float
         dx = block[:, 0, None] - x[None, :]
         dy = block[:, 1, None] - y[None, :]
         near = (dx * dx + dy * dy <= radius_px * radius_px).astype(float)
-        n, sx, sy, sx2, sy2, sxy_raw = (near @ moments).T
-        mx, my = sx / n, sy / n
-        sxx = sx2 - n * mx * mx
-        syy = sy2 - n * my * my
-        sxy = sxy_raw - n * mx * my
-        # Scatter below rounding noise is isotropic: no direction to fit.
-        tiny = np.abs(sxx - syy) + np.abs(sxy) < 1e-9 * np.maximum(sxx + syy, 1.0)
-        theta = 0.5 * np.arctan2(2 * sxy, sxx - syy)
-        angles[start:start + 512] = np.where(tiny, 0.0, theta)
-    return fold_angle(angles)
+        sums[start:start + 512] = near @ moments
+    return sums
+
+
+def _disc_sums(points: np.ndarray, moments: np.ndarray, centres: np.ndarray,
+               radius_px: float) -> np.ndarray:
+    """What :func:`_pair_sums` gives, for points and centres on whole pixels: the points
+    sorted by row and column, each row of a centre's disc is one run of them, summed from
+    prefix sums, so the cost grows with the disc's rows, not with the pairs. The moments
+    are whole numbers, so every order of summing gives the same bits."""
+    reach = int(math.floor(radius_px))
+    both = np.concatenate([points, centres]).astype(np.int64)
+    low = both.min(axis=0) - reach - 1
+    span = int(both[:, 0].max() - low[0]) + reach + 2  # a row's key range, no overlap
+    px = points.astype(np.int64) - low
+    key = px[:, 1] * span + px[:, 0]
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    prefix = np.concatenate([np.zeros((1, moments.shape[1])),
+                             np.cumsum(moments[order], axis=0)])
+    cx, cy = (centres.astype(np.int64) - low).T
+    sums = np.zeros((len(centres), moments.shape[1]))
+    limit = radius_px * radius_px
+    for dy in range(-reach, reach + 1):
+        # The widest half-span w with w^2 + dy^2 <= r^2, as the pair test counts it.
+        w = int(math.floor(math.sqrt(max(limit - dy * dy, 0.0))))
+        while (w + 1) ** 2 + dy * dy <= limit:
+            w += 1
+        while w >= 0 and w * w + dy * dy > limit:
+            w -= 1
+        if w < 0:
+            continue
+        row = (cy + dy) * span + cx
+        sums += (prefix[np.searchsorted(key, row + w, side="right")]
+                 - prefix[np.searchsorted(key, row - w, side="left")])
+    return sums
 
 
 def rectangle_size_px(max_opening_m: float, finger_thickness_m: float, depth_m: np.ndarray,

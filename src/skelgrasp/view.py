@@ -87,14 +87,16 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
     return stride, max(1, int(round(footprint_m / resolution_m)))
 
 
-def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
-               max_size_m: float, margin_m: float, support: SupportPlane | None,
-               support_tolerance_m: float, support_iterations: int,
-               min_object_height_m: float, workspace_margin_m: float,
-               reach_m: float, workspace: Workspace | None = None,
-               shadows_hide: bool = True, object_mask: np.ndarray | None = None
-               ) -> TopDownView | str:
-    """The :class:`TopDownView` of a checked depth frame, or a reason why there is none.
+def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
+                 max_size_m: float, margin_m: float, support: SupportPlane | None,
+                 support_tolerance_m: float, support_iterations: int,
+                 min_object_height_m: float, workspace_margin_m: float,
+                 reach_m: float, workspace: Workspace | None = None,
+                 object_mask: np.ndarray | None = None
+                 ) -> Callable[[bool], TopDownView] | str:
+    """What the :class:`TopDownView` of a checked depth frame needs before its shadows are
+    filled: a function of ``shadows_hide`` giving the view (each fill costs a fraction of
+    the whole, so a second way of filling them is cheap), or a reason why there is none.
 
     Parameters
     ----------
@@ -119,9 +121,6 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         a wall is not an object.
     workspace
         The user's workspace, replacing the default one.
-    shadows_hide
-        Fill occlusion shadows with what could hide in them (True), or with the support
-        around them, like dropouts (False).
     reach_m
         How far from an object cell the gripper's checks look (its palm's half diagonal):
         shadows farther away are filled like dropouts, at no cost.
@@ -131,7 +130,9 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         (:func:`with_objects`), and the view covers them.
 
     Returns a reason string (``"no support plane found"``, ``"nothing in the workspace"``)
-    when there is no view to run the steps on.
+    when there is no view to run the steps on. The function's ``shadows_hide``: fill
+    occlusion shadows with what could hide in them (True), or with the support around
+    them, like dropouts (False).
     """
     height, width = depth.shape
     if object_mask is not None and np.shape(object_mask) != depth.shape:
@@ -257,11 +258,8 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
 
     # Only shadows within a gripper's reach of an object can meet a finger or the palm.
     reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
-    near_objects = cv2.dilate(objects.view(np.uint8), np.ones((reach, reach), np.uint8))
-    heights, filled = _fill(heights, area, shadow_top if shadows_hide else None,
-                            step_m=min_object_height_m, reach=near_objects.astype(bool))
-    heights, filled, objects, cells = (_repeat(a, block)
-                                       for a in (heights, filled, objects, cells))
+    near_objects = cv2.dilate(objects.view(np.uint8), np.ones((reach, reach),
+                                                               np.uint8)).astype(bool)
     if block > 1:
         # A render cell is as high as its highest sample, so objects would grow by up to a
         # block at their rims, and a staircase rim grows a skeleton spur at every stair:
@@ -270,34 +268,48 @@ def build_view(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: flo
         fine = _cells(v[inside] * view_w + u[inside], candidates[ok][inside], (view_h, view_w))
         size = 2 * block + 1
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-        objects &= cv2.morphologyEx(fine.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
-    seen = heights > _LOW / 2
-    objects &= seen & (heights > min_object_height_m)
-    # A gap that was filled inside an object is object too.
-    objects |= filled & seen & (heights > min_object_height_m) & _near(objects)
-    cells = cells | (filled & _near(cells))
-    # The ring is looked for in everything seen raised, not only objects: where an arm
-    # hides part of a wall, the arm closes the ring. (Not in the shadows filled around the
-    # walls, which would move the ring's outer face out.)
-    pick_area = _container_inside(objects | (seen & (heights > min_object_height_m) & ~filled),
-                                  int((margin_m / resolution_m) ** 2))
-    if pick_area is not None:
-        # Walls around a floor (a tote standing on the table): the pick area is inside them,
-        # a wall's thickness (up to a margin) and the margin in from their outer face.
-        radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-        cells &= cv2.erode(pick_area.view(np.uint8), kernel).astype(bool)
-        objects &= cells
-    height_m = np.where(seen, heights, np.nan).astype(np.float32)
-    view_depth = np.where(seen, VIRTUAL_HEIGHT_M - heights, 0.0).astype(np.float32)
-    view = TopDownView(
-        depth_m=view_depth, height_m=height_m, camera=view_camera, resolution_m=resolution_m,
-        support=support, support_to_camera=pose, objects=objects, workspace=cells,
-        filled=filled,
-        origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
-    if object_mask is None:
-        return view
-    return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
+        fine_objects = cv2.morphologyEx(fine.view(np.uint8), cv2.MORPH_CLOSE, kernel)
+        view_objects = _repeat(objects, block) & fine_objects.astype(bool)
+    else:
+        view_objects = objects
+    view_cells = _repeat(cells, block)
+
+    def finish(shadows_hide: bool) -> TopDownView:
+        filled_heights, filled_coarse = _fill(
+            heights, area, shadow_top if shadows_hide else None, step_m=min_object_height_m,
+            reach=near_objects)
+        top, filled = _repeat(filled_heights, block), _repeat(filled_coarse, block)
+        seen = top > _LOW / 2
+        raised = seen & (top > min_object_height_m)
+        found = view_objects & raised
+        # A gap that was filled inside an object is object too.
+        found |= filled & raised & _near(found)
+        space = view_cells | (filled & _near(view_cells))
+        # The ring is looked for in everything seen raised, not only objects: where an arm
+        # hides part of a wall, the arm closes the ring. (Not in the shadows filled around
+        # the walls, which would move the ring's outer face out.)
+        pick_area = _container_inside(found | (raised & ~filled),
+                                      int((margin_m / resolution_m) ** 2))
+        if pick_area is not None:
+            # Walls around a floor (a tote standing on the table): the pick area is inside
+            # them, a wall's thickness (up to a margin) and the margin in from their outer
+            # face.
+            radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
+            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
+                                               (2 * radius + 1, 2 * radius + 1))
+            space &= cv2.erode(pick_area.view(np.uint8), kernel).astype(bool)
+            found &= space
+        view = TopDownView(
+            depth_m=np.where(seen, VIRTUAL_HEIGHT_M - top, 0.0).astype(np.float32),
+            height_m=np.where(seen, top, np.nan).astype(np.float32), camera=view_camera,
+            resolution_m=resolution_m, support=support, support_to_camera=pose,
+            objects=found, workspace=space, filled=filled,
+            origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
+        if object_mask is None:
+            return view
+        return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
+
+    return finish
 
 
 def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,

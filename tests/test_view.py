@@ -361,6 +361,31 @@ def test_preset_paper_is_the_camera_image(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["support"]["estimated"] is True
 
 
+def test_a_handle_seen_at_a_tilt_is_grasped_in_its_middle_through_its_own_shadow():
+    # A 24 cm handle, 3.4 cm thick, lying across the camera's tilt: the camera cannot see its
+    # far flank, and beside it lies the handle's own shadow. The pad on that side sweeps in
+    # through the shadow to the flank; only where it comes down must nothing hide. So the
+    # grasp is near the middle (a quarter of a stroke), as from above, not at an end where
+    # the shadow is short, and the jaws go as deep as from above. (From 45 degrees the
+    # shadow reaches past where the pre-shaped pad comes down, and the grasp is at an end.)
+    handle = Cylinder(x=0.0, y=0.0, yaw=0.0, radius=0.017, h=0.24, upright=False)
+    above = render([handle])
+    from_above = GraspDetector(above.intrinsics).detect(above.depth).grasp
+    for tilt_deg in (20, 30):
+        rotation, centre = tilted_camera(math.radians(tilt_deg))
+        tilted = render_posed([handle], rotation, centre)
+        detection = GraspDetector(tilted.intrinsics,
+                                  config=DetectorConfig(shadows="hidden")).detect(tilted.depth)
+        grasp = detection.grasp
+        assert grasp is not None, detection.reason
+        assert label_at(tilted.labels, grasp.rect) == 1
+        x, y, _ = rotation @ np.asarray(grasp.pose.position_m) + centre
+        assert abs(x) < 0.025 and abs(y) < 0.01
+        assert grasp.pose.finger_depth_m == pytest.approx(from_above.pose.finger_depth_m,
+                                                          abs=0.003)
+        assert_valid_on_truth(above, seen_from_above(grasp, rotation, centre, above), 1)
+
+
 def test_shadow_settings_hidden_support_and_auto():
     # From 45 degrees a 10 cm box's shadow: a ramp where something could hide ("hidden"),
     # table ("support"); "auto" is "hidden" wherever that leaves a grasp.

@@ -439,7 +439,8 @@ class GraspDetector:
             "valid", "finger_collision", "finger_depth_missing")])
         check = np.flatnonzero(geometric)
         fit = fit_fingers(
-            view.height_m, centres[check], angles[check], judgement.part_from_px[check],
+            view.height_m, view.shadowed, centres[check], angles[check],
+            judgement.part_from_px[check],
             judgement.part_to_px[check], VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check],
             px_per_m=px_per_m, gripper=self.gripper,
             preshape_clearance_m=cfg.preshape_clearance_m,

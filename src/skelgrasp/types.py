@@ -207,8 +207,10 @@ class TopDownView:
     may belong to an object in the workspace (above the support, inside the workspace, not
     an intruder from the image border); everything else seen (walls, rims, arms) still
     blocks fingers. ``filled`` marks cells that no camera pixel saw (occlusion shadows and
-    dropouts inside the support area), filled with the lowest height around them.
-    ``support_to_camera`` is the ``4 x 4`` pose of the support frame in the camera frame.
+    dropouts inside the support area), filled with the lowest height around them;
+    ``shadowed`` those of them filled as occlusion shadows, with the top of the space the
+    camera cannot see there (:mod:`skelgrasp.view`). ``support_to_camera`` is the ``4 x 4``
+    pose of the support frame in the camera frame.
     """
 
     depth_m: np.ndarray
@@ -220,6 +222,7 @@ class TopDownView:
     objects: np.ndarray
     workspace: np.ndarray
     filled: np.ndarray
+    shadowed: np.ndarray
     origin_m: tuple[float, float]
     """Support-frame ``(x, y)`` of the view's pixel ``(0, 0)``."""
     support_estimated: bool

@@ -275,7 +275,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     view_cells = _repeat(cells, block)
 
     def finish(shadows_hide: bool) -> TopDownView:
-        filled_heights, filled_coarse = _fill(
+        filled_heights, filled_coarse, shadowed = _fill(
             heights, area, shadow_top if shadows_hide else None, step_m=min_object_height_m,
             reach=near_objects)
         top, filled = _repeat(filled_heights, block), _repeat(filled_coarse, block)
@@ -304,6 +304,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             height_m=np.where(seen, top, np.nan).astype(np.float32), camera=view_camera,
             resolution_m=resolution_m, support=support, support_to_camera=pose,
             objects=found, workspace=space, filled=filled,
+            shadowed=_repeat(shadowed, block),
             origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
         if object_mask is None:
             return view
@@ -493,7 +494,7 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
 
 def _fill(heights: np.ndarray, area: np.ndarray,
           shadow_top: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None, *,
-          step_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+          step_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
     A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
@@ -503,9 +504,9 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     lands fingers on hidden neighbours and on the far side of round objects: in the
     simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the camera
     sees down to the support is a dropout, and a hole ringed by one object alone is its
-    cavity: both take their rim's lowest height. Returns the heights and the cells filled
-    either way. Without ``shadow_top``, shadows are filled like dropouts, and so are those
-    beyond ``reach`` (where no finger or palm can come).
+    cavity: both take their rim's lowest height. Returns the heights, the cells filled
+    either way, and those filled as shadows. Without ``shadow_top``, shadows are filled like
+    dropouts, and so are those beyond ``reach`` (where no finger or palm can come).
     """
     seen = heights > _LOW / 2
     count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
@@ -515,8 +516,9 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     seen = seen | gap
     hole = ~seen & area
     filled = gap.copy()
+    shadowed = np.zeros_like(filled)
     if not hole.any():
-        return out, filled
+        return out, filled, shadowed
     count, labels = cv2.connectedComponents(hole.astype(np.uint8), connectivity=4)
     # Each rim cell takes the label of a hole it touches (the largest label around).
     near = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int64)
@@ -544,9 +546,10 @@ def _fill(heights: np.ndarray, area: np.ndarray,
         highest = shadow_top(rows, cols, rim_top[labels[rows, cols]].astype(float))
         shadow = highest > 0
         value[rows[shadow], cols[shadow]] = highest[shadow]
+        shadowed[rows[shadow], cols[shadow]] = True
     fill = hole & np.isfinite(value)
     out = np.where(fill, value, out).astype(np.float32)
-    return out, filled | fill
+    return out, filled | fill, shadowed
 
 
 def _near(mask: np.ndarray) -> np.ndarray:

@@ -26,6 +26,16 @@ this step
    between cells), gives the angle between its normal and the closing force. Beyond
    atan(``friction_coefficient``) the object slips out (the top of a ball, a wedge's face):
    ``contact_slope``. Only the slope along the closing axis is seen from above.
+
+Occlusion shadows (``shadowed``: the view filled them with the top of the space the camera
+cannot see) count in full under the pads at the pre-shaped opening, where a finger comes
+down into them. On the path a pad sweeps in to the object they do not: beside the object a
+camera seen at an angle cannot see the object's own far flank, which is where that pad
+makes its contact, and the sweep touches nothing else that a sensor could have shown. Nor
+does a contact whose surface lies in a shadow have a slope to judge: only the other
+contact's counts then. (In the simulator, tilted 30 degrees, with shadows counted on the
+path and at the contacts, grasps on a hammer's handle or a drill were left only at their
+ends, where the shadow is short, and slipped.)
 """
 
 from __future__ import annotations
@@ -68,9 +78,10 @@ class FingerFit:
     """The worse contact's angle between its surface normal and the closing axis."""
 
 
-def fit_fingers(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray,
-                part_from_px: np.ndarray, part_to_px: np.ndarray, top_m: np.ndarray, *,
-                px_per_m: float, gripper: GripperSpec, preshape_clearance_m: float,
+def fit_fingers(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,
+                angles_rad: np.ndarray, part_from_px: np.ndarray, part_to_px: np.ndarray,
+                top_m: np.ndarray, *, px_per_m: float, gripper: GripperSpec,
+                preshape_clearance_m: float,
                 finger_clearance_m: float, mask_margin_m: float, depth_threshold_m: float,
                 grip_depth_m: float, friction_coefficient: float, contact_rise_m: float,
                 min_object_height_m: float, step_px: float) -> FingerFit:
@@ -78,8 +89,9 @@ def fit_fingers(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.nd
 
     Parameters
     ----------
-    heights_m
-        ``H x W`` heights above the support (the view's), NaN where unknown.
+    heights_m, shadowed
+        ``H x W`` heights above the support (the view's), NaN where unknown, and the cells
+        filled as occlusion shadows (module docstring).
     centres_px, angles_rad
         ``(n, 2)`` candidate centres and closing-axis angles in the view.
     part_from_px, part_to_px
@@ -107,11 +119,19 @@ def fit_fingers(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.nd
     opening_m = np.minimum(gripper.max_opening_m, width_m + 2 * preshape_clearance_m)
     too_wide = ~(width_m <= gripper.max_opening_m - 2 * finger_clearance_m)
 
-    fingers = box_max(heights_m, centres, angles_rad,
-                      along_px=(half_px + mask_margin_m * px_per_m,
-                                (0.5 * opening_m + gripper.pad_thickness_m) * px_per_m),
-                      across_px=0.5 * gripper.finger_thickness_m * px_per_m, step_px=step_px,
-                      mirrored=True)
+    # The pads' footprints at the pre-shaped opening, and the path from there to the
+    # object's rim, without its shadows.
+    rim_px = half_px + mask_margin_m * px_per_m
+    inner_px = 0.5 * opening_m * px_per_m
+    finger_half_px = 0.5 * gripper.finger_thickness_m * px_per_m
+    pads = box_max(heights_m, centres, angles_rad,
+                   along_px=(np.maximum(inner_px, rim_px),
+                             inner_px + gripper.pad_thickness_m * px_per_m),
+                   across_px=finger_half_px, step_px=step_px, mirrored=True)
+    path = box_max(np.where(shadowed, np.float32(np.nan), heights_m), centres, angles_rad,
+                   along_px=(rim_px, np.maximum(inner_px, rim_px)), across_px=finger_half_px,
+                   step_px=step_px, mirrored=True)
+    fingers = np.maximum(pads, path)
     half_palm = 0.5 * gripper.palm_length_m * px_per_m
     palm = box_max(heights_m, centres, angles_rad, along_px=(-half_palm, half_palm),
                    across_px=0.5 * gripper.palm_width_m * px_per_m, step_px=2 * step_px)
@@ -130,7 +150,7 @@ def fit_fingers(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.nd
     most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m, aim)
     share = np.clip(depth / np.maximum(most, 1e-9), 0.0, 1.0)
 
-    angle = contact_angles(heights_m, centres, angles_rad, 0.5 * opening_m * px_per_m, tips,
+    angle = contact_angles(heights_m, shadowed, centres, angles_rad, inner_px, tips,
                            np.minimum(contact_rise_m, 0.5 * depth), px_per_m=px_per_m)
     slips = ~(angle <= math.atan(friction_coefficient))
 
@@ -144,16 +164,17 @@ def fit_fingers(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.nd
                      contact_angle_rad=angle)
 
 
-def contact_angles(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray,
-                   half_open_px: np.ndarray, tips_m: np.ndarray, rise_m: np.ndarray, *,
-                   px_per_m: float) -> np.ndarray:
+def contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,
+                   angles_rad: np.ndarray, half_open_px: np.ndarray, tips_m: np.ndarray,
+                   rise_m: np.ndarray, *, px_per_m: float) -> np.ndarray:
     """The worse of each candidate's two contacts: the angle between the surface's normal and
     the closing axis (radians; 0 on a vertical wall, pi/2 on a flat top).
 
     Along the closing axis through the centre, one sample per view cell from each pad
     inward: the surface crosses ``tips_m`` at the contact and ``tips_m + rise_m`` a little
     further in; the normal's angle is atan(run / rise). Where the profile never reaches
-    the rise (no surface there) the angle is pi/2.
+    the rise (no surface there) the angle is pi/2. A contact in a ``shadowed`` cell is not
+    seen and does not count (0 where neither is seen).
     """
     n = len(centres_px)
     if n == 0:
@@ -166,17 +187,23 @@ def contact_angles(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np
     y = np.rint(centres_px[:, 1, None] + t * s).astype(np.intp)
     height, width = heights_m.shape
     inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-    profile = heights_m[np.clip(y, 0, height - 1), np.clip(x, 0, width - 1)]
-    profile = np.where(inside & np.isfinite(profile), profile, -np.inf)
+    at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
+    profile = np.where(inside & np.isfinite(heights_m[at]), heights_m[at], -np.inf)
+    hidden = inside & shadowed[at]
     cell = 2 * safe_half / (count - 1)  # pixels between samples
     worst = np.zeros(n)
-    for side in (profile, profile[:, ::-1]):
+    rows = np.arange(n)
+    for side, unseen in ((profile, hidden), (profile[:, ::-1], hidden[:, ::-1])):
         low = crossing(side, tips_m)
         high = crossing(side, tips_m + rise_m)
         run_m = (high - low) * cell / px_per_m
         with np.errstate(invalid="ignore", divide="ignore"):
             angle = np.arctan2(run_m, rise_m)
-        worst = np.maximum(worst, np.where(np.isfinite(angle), angle, 0.5 * math.pi))
+        angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
+        # The sample where the surface reaches the tips: in a shadow, nothing was seen.
+        contact = np.clip(np.ceil(np.nan_to_num(low, nan=0.0)).astype(np.intp), 0, count - 1)
+        seen = ~(np.isfinite(low) & unseen[rows, contact])
+        worst = np.maximum(worst, np.where(seen, angle, 0.0))
     return worst
 
 

@@ -30,10 +30,13 @@ def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarra
     across = np.linspace(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
     c, s = np.cos(angles_rad)[:, None, None], np.sin(angles_rad)[:, None, None]
     a, b = along[:, :, None], across[None, None, :]
-    x = np.rint(centres_px[:, 0, None, None] + a * c - b * s).astype(np.intp)
-    y = np.rint(centres_px[:, 1, None, None] + a * s + b * c).astype(np.intp)
+    x = np.rint(centres_px[:, 0, None, None] + a * c - b * s)
+    y = np.rint(centres_px[:, 1, None, None] + a * s + b * c)
+    # A border of -inf around the heights (and -inf for NaN): a sample outside the image
+    # lands on the border, so one lookup answers for both.
     height, width = heights_m.shape
-    inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-    values = heights_m[np.clip(y, 0, height - 1), np.clip(x, 0, width - 1)]
-    values = np.where(inside & np.isfinite(values), values, -np.inf)
+    padded = np.full((height + 2, width + 2), -np.inf, dtype=heights_m.dtype)
+    padded[1:-1, 1:-1] = np.where(np.isfinite(heights_m), heights_m, -np.inf)
+    flat = ((np.clip(y, -1, height) + 1) * (width + 2) + np.clip(x, -1, width) + 1)
+    values = np.take(padded.ravel(), flat.astype(np.intp))
     return values.reshape(n, -1).max(axis=1)

@@ -132,24 +132,14 @@ def test_contact_angle_of_a_step_and_a_slope_exactly():
     heights[:, 20:40] = 0.05  # a 5 cm wall face at x = 20 and x = 40
     centres = np.array([[30.0, 10.0]])
     tips, rise = np.array([0.01]), np.array([0.005])
-    seen = np.zeros(heights.shape, dtype=bool)
-    wall = contact_angles(heights, seen, centres, np.zeros(1), np.array([15.0]), tips, rise,
+    wall = contact_angles(heights, centres, np.zeros(1), np.array([15.0]), tips, rise,
                           px_per_m=1000.0)[0]
     assert wall < math.radians(2)
     # A 45 degree ramp from x = 15 to 30, 1 mm per pixel at 1000 px/m, mirrored.
     ramp = np.clip(np.minimum(np.arange(60) - 15, 45 - np.arange(60)), 0, None) * 0.001
     heights[:] = ramp[None, :]
-    assert contact_angles(heights, seen, centres, np.zeros(1), np.array([15.0]), tips, rise,
+    assert contact_angles(heights, centres, np.zeros(1), np.array([15.0]), tips, rise,
                           px_per_m=1000.0)[0] == pytest.approx(math.pi / 4, abs=1e-6)
-    # The left ramp in a shadow: the wall on the right is the contact that counts ...
-    shadow = seen.copy()
-    shadow[:, :30] = True
-    heights[:, 30:40], heights[:, 40:] = 0.05, 0.0
-    assert contact_angles(heights, shadow, centres, np.zeros(1), np.array([15.0]), tips, rise,
-                          px_per_m=1000.0)[0] < math.radians(2)
-    # ... and with both in shadows, neither counts.
-    assert contact_angles(heights, np.ones_like(seen), centres, np.zeros(1), np.array([15.0]),
-                          tips, rise, px_per_m=1000.0)[0] == 0.0
 
 
 def test_crossing_interpolates_and_reports_never():

@@ -59,3 +59,18 @@ def test_a_mask_of_another_size_is_bad_input():
     scene = render([TALL])
     with pytest.raises(InputError, match="object_mask is"):
         GraspDetector(scene.intrinsics).detect(scene.depth, object_mask=np.ones((4, 4), bool))
+
+
+def test_the_oracle_mask_leaves_out_objects_cut_by_the_border_and_where_objects_meet():
+    from skelgrasp.sim.planner import separated_objects
+
+    seg = np.full((8, 10), -1, dtype=np.int32)
+    seg[0:3, 0:3] = 0  # cut by the image border: its unseen part is not known
+    seg[3:6, 4:6] = 1
+    seg[3:6, 6:8] = 2  # touches object 1 along one column
+    got = separated_objects(seg)
+    assert not got[seg == 0].any()
+    expected = np.zeros_like(got)
+    expected[3:6, 4:5] = True  # object 1 without the column beside object 2
+    expected[3:6, 7:8] = True  # and object 2 likewise
+    assert np.array_equal(got, expected)

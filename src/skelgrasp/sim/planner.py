@@ -93,7 +93,9 @@ class OraclePlanner(DetectorPlanner):
     ``skeleton`` misses beyond it is perception.
 
     Touching objects are told apart as the segmentation does: the pixels where two objects
-    meet are left out of the mask, so the view's cells of each are separate parts.
+    meet are left out of the mask, so the view's cells of each are separate parts. An object
+    the image border cuts is left out, as the detector leaves out what enters from the
+    border (:mod:`skelgrasp.view`): its unseen part beyond the border is not known.
     """
 
     def __init__(self, gripper: GripperSpec = WSG50, preset: str = "default",
@@ -109,12 +111,13 @@ class OraclePlanner(DetectorPlanner):
 
 
 def separated_objects(segmentation: np.ndarray) -> np.ndarray:
-    """``H x W`` bool: pixels of an object (label >= 0) none of whose 8 neighbours belongs
-    to another object."""
+    """``H x W`` bool: pixels of an object (label >= 0) that the image border does not cut,
+    none of whose 8 neighbours belongs to another object."""
     seg = np.asarray(segmentation)
-    objects = seg >= 0
+    border = np.concatenate([seg[0], seg[-1], seg[:, 0], seg[:, -1]])
+    objects = (seg >= 0) & ~np.isin(seg, border[border >= 0])
     highest = ndimage.maximum_filter(seg, size=3, mode="nearest")
-    lowest = ndimage.minimum_filter(np.where(objects, seg, np.iinfo(seg.dtype).max), size=3,
+    lowest = ndimage.minimum_filter(np.where(seg >= 0, seg, np.iinfo(seg.dtype).max), size=3,
                                     mode="nearest")
     return objects & (highest <= seg) & (lowest >= seg)
 

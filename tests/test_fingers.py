@@ -132,14 +132,27 @@ def test_contact_angle_of_a_step_and_a_slope_exactly():
     heights[:, 20:40] = 0.05  # a 5 cm wall face at x = 20 and x = 40
     centres = np.array([[30.0, 10.0]])
     tips, rise = np.array([0.01]), np.array([0.005])
-    wall = contact_angles(heights, centres, np.zeros(1), np.array([15.0]), tips, rise,
-                          px_per_m=1000.0)[0]
-    assert wall < math.radians(2)
+    seen = np.zeros(heights.shape, dtype=bool)
+
+    def angle(shadowed):
+        return contact_angles(heights, shadowed, centres, np.zeros(1), np.array([15.0]), tips,
+                              rise, px_per_m=1000.0, unseen_rad=0.3)[0]
+
+    assert angle(seen) < math.radians(2)
     # A 45 degree ramp from x = 15 to 30, 1 mm per pixel at 1000 px/m, mirrored.
     ramp = np.clip(np.minimum(np.arange(60) - 15, 45 - np.arange(60)), 0, None) * 0.001
     heights[:] = ramp[None, :]
-    assert contact_angles(heights, centres, np.zeros(1), np.array([15.0]), tips, rise,
-                          px_per_m=1000.0)[0] == pytest.approx(math.pi / 4, abs=1e-6)
+    assert angle(seen) == pytest.approx(math.pi / 4, abs=1e-6)
+    # A contact in a shadow is not seen: it counts at unseen_rad, whatever the fill's slope.
+    heights[:, 30:40], heights[:, 40:] = 0.05, 0.0  # a wall on the right
+    shadow = seen.copy()
+    shadow[:, :30] = True
+    assert angle(shadow) == 0.3
+    # The right ramp in a shadow and the left one seen: the seen one's 45 degrees is worse.
+    heights[:] = ramp[None, :]
+    shadow[:] = False
+    shadow[:, 30:] = True
+    assert angle(shadow) == pytest.approx(math.pi / 4, abs=1e-6)
 
 
 def test_crossing_interpolates_and_reports_never():

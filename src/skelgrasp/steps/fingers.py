@@ -33,9 +33,12 @@ down into them. On the path a pad sweeps in to the object they do not: beside th
 camera seen at an angle cannot see the object's own far flank, which is where that pad
 makes its contact, and the sweep touches nothing else that a sensor could have shown. (In
 the simulator, tilted 30 degrees, with shadows counted on the path, grasps on a hammer's
-handle or a drill were left only at their ends, where the shadow is short, and slipped.
-The contacts keep the shadows' slopes: judging only the seen contact where the other lay
-in a shadow lost two drills and a mug in transfer on another seed.)
+handle or a drill were left only at their ends, where the shadow is short, and slipped.)
+A contact in a shadow is not seen, so its slope is not known: it is taken at the friction
+cone's edge, allowed but the worst allowed, so that grasps on two seen contacts rank first.
+(The shadow's own slope, the line of sight, rejects every such contact from 30 degrees off
+vertical; judging the seen contact alone ranked them first and lost two drills and a mug in
+transfer on another seed.)
 """
 
 from __future__ import annotations
@@ -150,9 +153,11 @@ def fit_fingers(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndar
     most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m, aim)
     share = np.clip(depth / np.maximum(most, 1e-9), 0.0, 1.0)
 
-    angle = contact_angles(heights_m, centres, angles_rad, inner_px, tips,
-                           np.minimum(contact_rise_m, 0.5 * depth), px_per_m=px_per_m)
-    slips = ~(angle <= math.atan(friction_coefficient))
+    cone_rad = math.atan(friction_coefficient)
+    angle = contact_angles(heights_m, shadowed, centres, angles_rad, inner_px, tips,
+                           np.minimum(contact_rise_m, 0.5 * depth), px_per_m=px_per_m,
+                           unseen_rad=cone_rad)
+    slips = ~(angle <= cone_rad)
 
     verdict = np.full(n, VERDICTS.index("valid"), dtype=np.int64)
     verdict[slips] = VERDICTS.index("contact_slope")
@@ -164,16 +169,18 @@ def fit_fingers(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndar
                      contact_angle_rad=angle)
 
 
-def contact_angles(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray,
-                   half_open_px: np.ndarray, tips_m: np.ndarray, rise_m: np.ndarray, *,
-                   px_per_m: float) -> np.ndarray:
+def contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,
+                   angles_rad: np.ndarray, half_open_px: np.ndarray, tips_m: np.ndarray,
+                   rise_m: np.ndarray, *, px_per_m: float, unseen_rad: float) -> np.ndarray:
     """The worse of each candidate's two contacts: the angle between the surface's normal and
     the closing axis (radians; 0 on a vertical wall, pi/2 on a flat top).
 
     Along the closing axis through the centre, one sample per view cell from each pad
     inward: the surface crosses ``tips_m`` at the contact and ``tips_m + rise_m`` a little
     further in; the normal's angle is atan(run / rise). Where the profile never reaches
-    the rise (no surface there) the angle is pi/2.
+    the rise (no surface there) the angle is pi/2. A contact in a ``shadowed`` cell was not
+    seen: its angle is ``unseen_rad`` (the friction cone's edge: allowed, the worst
+    allowed).
     """
     n = len(centres_px)
     if n == 0:
@@ -186,17 +193,23 @@ def contact_angles(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np
     y = np.rint(centres_px[:, 1, None] + t * s).astype(np.intp)
     height, width = heights_m.shape
     inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-    profile = heights_m[np.clip(y, 0, height - 1), np.clip(x, 0, width - 1)]
-    profile = np.where(inside & np.isfinite(profile), profile, -np.inf)
+    at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
+    profile = np.where(inside & np.isfinite(heights_m[at]), heights_m[at], -np.inf)
+    hidden = inside & shadowed[at]
     cell = 2 * safe_half / (count - 1)  # pixels between samples
     worst = np.zeros(n)
-    for side in (profile, profile[:, ::-1]):
+    rows = np.arange(n)
+    for side, unseen in ((profile, hidden), (profile[:, ::-1], hidden[:, ::-1])):
         low = crossing(side, tips_m)
         high = crossing(side, tips_m + rise_m)
         run_m = (high - low) * cell / px_per_m
         with np.errstate(invalid="ignore", divide="ignore"):
             angle = np.arctan2(run_m, rise_m)
-        worst = np.maximum(worst, np.where(np.isfinite(angle), angle, 0.5 * math.pi))
+        angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
+        # The sample where the surface reaches the tips: in a shadow, nothing was seen.
+        contact = np.clip(np.ceil(np.nan_to_num(low, nan=0.0)).astype(np.intp), 0, count - 1)
+        in_shadow = np.isfinite(low) & unseen[rows, contact]
+        worst = np.maximum(worst, np.where(in_shadow, unseen_rad, angle))
     return worst
 
 

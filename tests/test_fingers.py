@@ -10,7 +10,7 @@ import pytest
 from helpers.render import Box, Ring, Sphere, add_noise, render
 
 from skelgrasp import DetectorConfig, GraspDetector
-from skelgrasp.steps.fingers import contact_angles, crossing, fit_fingers
+from skelgrasp.steps.fingers import Footing, contact_angles, crossing, fit_fingers
 from skelgrasp.steps.selection import VERDICTS
 from skelgrasp.types import VIRTUAL_HEIGHT_M, GripperSpec
 
@@ -77,7 +77,8 @@ def test_tube_wall_with_fingers_inside_the_hole_only_when_preshaped():
     def verdict(clearance_m):
         half = 0.5 * chosen.object_width_px
         fit = fit_fingers(
-            detection.view.height_m, detection.view.shadowed, np.array([chosen.rect.center_px]),
+            Footing.of(detection.view.height_m, detection.view.shadowed),
+            np.array([chosen.rect.center_px]),
             np.array([chosen.rect.angle_rad]), np.array([-half]), np.array([half]),
             np.array([VIRTUAL_HEIGHT_M - chosen.reference_depth_m]),
             px_per_m=1 / 0.0015, gripper=gripper, preshape_clearance_m=clearance_m,

@@ -7,6 +7,7 @@ import math
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import lru_cache
 from typing import TypeVar
 
 import cv2
@@ -18,7 +19,13 @@ from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.steps.boundary import boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
-from skelgrasp.steps.fingers import FingerFit, centre_score, fit_fingers, grasp_scores
+from skelgrasp.steps.fingers import (
+    FingerFit,
+    Footing,
+    centre_score,
+    fit_fingers,
+    grasp_scores,
+)
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
 from skelgrasp.steps.region import largest_part, object_region, smooth, split_at_steps
@@ -439,8 +446,7 @@ class GraspDetector:
             "valid", "finger_collision", "finger_depth_missing")])
         check = np.flatnonzero(geometric)
         fit = fit_fingers(
-            view.height_m, view.shadowed, centres[check], angles[check],
-            judgement.part_from_px[check],
+            _footing(view), centres[check], angles[check], judgement.part_from_px[check],
             judgement.part_to_px[check], VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check],
             px_per_m=px_per_m, gripper=self.gripper,
             preshape_clearance_m=cfg.preshape_clearance_m,
@@ -571,6 +577,13 @@ def _distinct(a: Candidate, b: Candidate, camera: CameraIntrinsics) -> bool:
     turn = abs(a.rect.angle_rad - b.rect.angle_rad) % math.pi
     return (apart_px > metres_to_pixels(DISTINCT_M, a.reference_depth_m, camera)
             or min(turn, math.pi - turn) > DISTINCT_RAD)
+
+
+@lru_cache(maxsize=1)
+def _footing(view: TopDownView) -> Footing:
+    """The view's :class:`~skelgrasp.steps.fingers.Footing`, made once for all the objects
+    and tries of a frame (a view is hashed by identity)."""
+    return Footing.of(view.height_m, view.shadowed)
 
 
 def _candidate_list(order: np.ndarray, centres: np.ndarray, angles: np.ndarray,

@@ -7,10 +7,22 @@ from __future__ import annotations
 import numpy as np
 
 
-def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,
+def bordered(heights_m: np.ndarray, hidden: np.ndarray | None = None) -> np.ndarray:
+    """``heights_m`` (``H x W``) as :func:`box_max` looks them up: ``(H + 2) x (W + 2)``,
+    -inf on a border of one cell around them and where they are NaN (or ``hidden``), so
+    that a sample outside the image and one on nothing seen answer alike in one lookup."""
+    height, width = heights_m.shape
+    out = np.full((height + 2, width + 2), -np.inf, dtype=heights_m.dtype)
+    unseen = ~np.isfinite(heights_m) if hidden is None else ~np.isfinite(heights_m) | hidden
+    out[1:-1, 1:-1] = np.where(unseen, -np.inf, heights_m)
+    return out
+
+
+def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,
             along_px: tuple[float | np.ndarray, float | np.ndarray], across_px: float,
             step_px: float, mirrored: bool = False) -> np.ndarray:
-    """Highest height (metres) inside an oriented box around each candidate, NaN ignored.
+    """Highest height (metres) inside an oriented box around each candidate, in heights
+    made by :func:`bordered` (its pixels are the image's, less the border).
 
     The box spans ``along_px`` (from, to; one value for all candidates or one each) along
     each candidate's closing axis and ``+-across_px`` across it, sampled at most ``step_px``
@@ -32,11 +44,8 @@ def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarra
     a, b = along[:, :, None], across[None, None, :]
     x = np.rint(centres_px[:, 0, None, None] + a * c - b * s)
     y = np.rint(centres_px[:, 1, None, None] + a * s + b * c)
-    # A border of -inf around the heights (and -inf for NaN): a sample outside the image
-    # lands on the border, so one lookup answers for both.
-    height, width = heights_m.shape
-    padded = np.full((height + 2, width + 2), -np.inf, dtype=heights_m.dtype)
-    padded[1:-1, 1:-1] = np.where(np.isfinite(heights_m), heights_m, -np.inf)
+    # A sample outside the image lands on the border.
+    height, width = bordered_m.shape[0] - 2, bordered_m.shape[1] - 2
     flat = ((np.clip(y, -1, height) + 1) * (width + 2) + np.clip(x, -1, width) + 1)
-    values = np.take(padded.ravel(), flat.astype(np.intp))
+    values = np.take(bordered_m.ravel(), flat.astype(np.intp))
     return values.reshape(n, -1).max(axis=1)

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skelgrasp.steps.clearance import box_max
+from skelgrasp.steps.clearance import bordered, box_max
 from skelgrasp.steps.selection import VERDICTS
 from skelgrasp.types import GripperSpec
 
@@ -81,10 +81,29 @@ class FingerFit:
     """The worse contact's angle between its surface normal and the closing axis."""
 
 
-def fit_fingers(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,
-                angles_rad: np.ndarray, part_from_px: np.ndarray, part_to_px: np.ndarray,
-                top_m: np.ndarray, *, px_per_m: float, gripper: GripperSpec,
-                preshape_clearance_m: float,
+@dataclass(frozen=True, eq=False)
+class Footing:
+    """What the fingers meet in a top-down view, in the forms its lookups take; made once
+    per view (:meth:`of`), since the jaws are fitted once per object and try."""
+
+    heights_m: np.ndarray
+    """``H x W`` heights above the support, NaN where unknown."""
+    shadowed: np.ndarray
+    """``H x W`` bool: the cells filled as occlusion shadows (module docstring)."""
+    pads_m: np.ndarray
+    """The heights for :func:`~skelgrasp.steps.clearance.box_max` (bordered)."""
+    path_m: np.ndarray
+    """Likewise, with the shadows as nothing there: what a pad's sweep meets."""
+
+    @classmethod
+    def of(cls, heights_m: np.ndarray, shadowed: np.ndarray) -> Footing:
+        return cls(heights_m=heights_m, shadowed=shadowed, pads_m=bordered(heights_m),
+                   path_m=bordered(heights_m, shadowed))
+
+
+def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray,
+                part_from_px: np.ndarray, part_to_px: np.ndarray, top_m: np.ndarray, *,
+                px_per_m: float, gripper: GripperSpec, preshape_clearance_m: float,
                 finger_clearance_m: float, mask_margin_m: float, depth_threshold_m: float,
                 grip_depth_m: float, friction_coefficient: float, contact_rise_m: float,
                 min_object_height_m: float, step_px: float) -> FingerFit:
@@ -92,9 +111,8 @@ def fit_fingers(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndar
 
     Parameters
     ----------
-    heights_m, shadowed
-        ``H x W`` heights above the support (the view's), NaN where unknown, and the cells
-        filled as occlusion shadows (module docstring).
+    footing
+        The view's heights and shadows (:class:`Footing`).
     centres_px, angles_rad
         ``(n, 2)`` candidate centres and closing-axis angles in the view.
     part_from_px, part_to_px
@@ -127,16 +145,16 @@ def fit_fingers(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndar
     rim_px = half_px + mask_margin_m * px_per_m
     inner_px = 0.5 * opening_m * px_per_m
     finger_half_px = 0.5 * gripper.finger_thickness_m * px_per_m
-    pads = box_max(heights_m, centres, angles_rad,
+    pads = box_max(footing.pads_m, centres, angles_rad,
                    along_px=(np.maximum(inner_px, rim_px),
                              inner_px + gripper.pad_thickness_m * px_per_m),
                    across_px=finger_half_px, step_px=step_px, mirrored=True)
-    path = box_max(np.where(shadowed, np.float32(np.nan), heights_m), centres, angles_rad,
+    path = box_max(footing.path_m, centres, angles_rad,
                    along_px=(rim_px, np.maximum(inner_px, rim_px)), across_px=finger_half_px,
                    step_px=step_px, mirrored=True)
     fingers = np.maximum(pads, path)
     half_palm = 0.5 * gripper.palm_length_m * px_per_m
-    palm = box_max(heights_m, centres, angles_rad, along_px=(-half_palm, half_palm),
+    palm = box_max(footing.pads_m, centres, angles_rad, along_px=(-half_palm, half_palm),
                    across_px=0.5 * gripper.palm_width_m * px_per_m, step_px=2 * step_px)
     # What is lower than an object is the support, already kept clear of by the margin.
     fingers = np.where(fingers >= min_object_height_m, fingers, 0.0)
@@ -154,7 +172,8 @@ def fit_fingers(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndar
     share = np.clip(depth / np.maximum(most, 1e-9), 0.0, 1.0)
 
     cone_rad = math.atan(friction_coefficient)
-    angle = contact_angles(heights_m, shadowed, centres, angles_rad, inner_px, tips,
+    angle = contact_angles(footing.heights_m, footing.shadowed, centres, angles_rad, inner_px,
+                           tips,
                            np.minimum(contact_rise_m, 0.5 * depth), px_per_m=px_per_m,
                            unseen_rad=cone_rad)
     slips = ~(angle <= cone_rad)

@@ -117,6 +117,15 @@ def _pixels(image: Any, where: str, itemsize: int, channels: int) -> np.ndarray:
     return rows
 
 
+def _encoding(image: Any, known: dict[str, Any], where: str, kind: str, expected: str) -> Any:
+    """What ``known`` holds for the image's encoding; another encoding is bad input."""
+    encoding = str(getattr(image, "encoding", ""))
+    if encoding not in known:
+        raise InputError(f"{where}: encoding {encoding!r} is not a {kind} encoding; expected "
+                         f"{expected}")
+    return known[encoding]
+
+
 def decode_depth(image: Any, camera: CameraIntrinsics | None = None,
                  source: str = "depth") -> np.ndarray:
     """Depth in metres (``H x W`` float32, 0 = missing) of a depth ``Image``.
@@ -126,11 +135,8 @@ def decode_depth(image: Any, camera: CameraIntrinsics | None = None,
 
 
 def _depth(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarray:
-    encoding = str(getattr(image, "encoding", ""))
-    if encoding not in DEPTH_ENCODINGS:
-        raise InputError(f"{where}: encoding {encoding!r} is not a depth encoding; expected "
-                         f"16UC1 (millimetres) or 32FC1 (metres)")
-    kind, per_metre = DEPTH_ENCODINGS[encoding]
+    kind, per_metre = _encoding(image, DEPTH_ENCODINGS, where, "depth",
+                                "16UC1 (millimetres) or 32FC1 (metres)")
     rows = _pixels(image, where, int(kind[1]), 1)
     if camera is not None and rows.shape != (camera.height, camera.width * int(kind[1])):
         raise InputError(f"{where} is {int(image.width)} x {int(image.height)} pixels but "
@@ -153,11 +159,8 @@ def decode_rgb(image: Any, camera: CameraIntrinsics | None = None,
 
 
 def _rgb(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarray:
-    encoding = str(getattr(image, "encoding", ""))
-    if encoding not in COLOUR_ENCODINGS:
-        raise InputError(f"{where}: encoding {encoding!r} is not a colour encoding; expected "
-                         f"one of {', '.join(COLOUR_ENCODINGS)}")
-    channels, order = COLOUR_ENCODINGS[encoding]
+    channels, order = _encoding(image, COLOUR_ENCODINGS, where, "colour",
+                                f"one of {', '.join(COLOUR_ENCODINGS)}")
     rows = _pixels(image, where, 1, channels)
     pixels = rows.reshape(rows.shape[0], -1, channels)
     rgb = np.ascontiguousarray(pixels[:, :, order])

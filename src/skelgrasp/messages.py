@@ -69,11 +69,6 @@ def describe(msg: Any, source: str) -> str:
         return source
 
 
-def intrinsics_from_info(info: Any, source: str = "camera_info") -> CameraIntrinsics:
-    """The pinhole intrinsics of a ``CameraInfo`` (its ``K`` and image size)."""
-    return _intrinsics(info, describe(info, source))
-
-
 def _intrinsics(info: Any, where: str) -> CameraIntrinsics:
     k = getattr(info, "k", None)
     if k is None:
@@ -126,14 +121,6 @@ def _encoding(image: Any, known: dict[str, Any], where: str, kind: str, expected
     return known[encoding]
 
 
-def decode_depth(image: Any, camera: CameraIntrinsics | None = None,
-                 source: str = "depth") -> np.ndarray:
-    """Depth in metres (``H x W`` float32, 0 = missing) of a depth ``Image``.
-
-    With ``camera`` the image's size must be the camera's."""
-    return _depth(image, camera, describe(image, source))
-
-
 def _depth(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarray:
     kind, per_metre = _encoding(image, DEPTH_ENCODINGS, where, "depth",
                                 "16UC1 (millimetres) or 32FC1 (metres)")
@@ -149,13 +136,6 @@ def _depth(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarra
         values = values.astype(np.float32)
         depth = np.where(np.isfinite(values) & (values > 0), values, np.float32(0))
     return check_depth(depth, camera, where)
-
-
-def decode_rgb(image: Any, camera: CameraIntrinsics | None = None,
-               source: str = "rgb") -> np.ndarray:
-    """An ``H x W x 3`` uint8 RGB image of a colour ``Image``; with ``camera`` one of the
-    camera's aspect ratio is scaled to its size (:func:`skelgrasp.io.fit_rgb`)."""
-    return _rgb(image, camera, describe(image, source))
 
 
 def _rgb(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarray:

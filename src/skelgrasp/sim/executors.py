@@ -12,13 +12,13 @@ import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
-from typing import Literal, Protocol
+from typing import Literal, Protocol, get_args
 
 from skelgrasp.errors import InputError
 from skelgrasp.sim.benchmark import BenchmarkConfig, RoundJob, RoundResult, run_round
 
-EXECUTORS = ("local", "ray")
 ExecutorName = Literal["local", "ray"]
+EXECUTORS: tuple[ExecutorName, ...] = get_args(ExecutorName)
 Outcome = RoundResult | str
 Task = tuple[RoundJob, BenchmarkConfig]
 

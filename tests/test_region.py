@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from skelgrasp.steps.region import largest_part, object_region
+from skelgrasp.steps.region import largest_part, object_region, smooth
 
 
 def square_loop(x0, y0, x1, y1, step=4):
@@ -90,3 +90,24 @@ def test_partial_loop_grows_over_its_smooth_surface_only():
     assert mask[78:97, 50:115].all()  # the other arm, far from the loop
     assert not (mask & (depth == 0.77)).any()
     assert not (mask & (depth == 0.80)).any()
+
+
+def test_smoothing_keeps_a_thin_part_whole_and_still_takes_spurs_off():
+    # Bands of 2 and 3 pixels are thinner than the 5-pixel disc all along: the plain
+    # opening erases them. With keep_thin, the 3-pixel band gets the 3-pixel disc's
+    # opening, and the 2-pixel band, thinner than that too, stays as it is. A square's
+    # one-pixel spur goes either way.
+    thin, band = np.zeros((40, 60), dtype=bool), np.zeros((40, 60), dtype=bool)
+    thin[18:20, 5:55] = True
+    band[18:21, 5:55] = True
+    for mask in (thin, band):
+        assert not smooth(mask, 2).any()
+    assert np.array_equal(smooth(thin, 2, keep_thin=True), thin)
+    assert np.array_equal(smooth(band, 2, keep_thin=True), smooth(band, 1))
+    assert smooth(band, 1).sum() >= 0.9 * band.sum()
+    square = np.zeros((40, 60), dtype=bool)
+    square[10:30, 10:30] = True
+    spurred = square.copy()
+    spurred[20, 30:40] = True
+    for keep_thin in (False, True):
+        assert np.array_equal(smooth(spurred, 2, keep_thin=keep_thin), smooth(square, 2))

@@ -297,7 +297,8 @@ def test_planners_are_cached_by_configuration(tmp_path):
     job = RoundJob("isolated", "skeleton", 0, 4, ("077_rubiks_cube",))
     # Every region a fragment: nothing to grasp. The same strategy in the same process must
     # not reuse the planner of the other configuration.
-    blind = replace(config, detectors={"skeleton": DetectorConfig(min_object_area_m2=1.0)})
+    blind = replace(config, detectors={"skeleton": DetectorConfig(min_object_area_m2=1.0,
+                                                                  min_object_length_m=1.0)})
     assert run_round(job, config).attempts[0].outcome != "no_grasp"
     assert [a.outcome for a in run_round(job, blind).attempts] == ["no_grasp"]
     assert run_round(job, config).attempts[0].outcome != "no_grasp"
@@ -312,6 +313,7 @@ def _sim(*args, cwd):
 @pytest.mark.sim
 def test_sim_takes_a_config_overrides_and_a_preset_per_strategy(tmp_path):
     (tmp_path / "c.toml").write_text("[detector]\nmin_object_area_m2 = 1.0\n"
+                                     "min_object_length_m = 1.0\n"
                                      "[gripper]\nmax_opening_m = 0.09\n")
     done = _sim("--objects", "1", "--strategy", "skeleton,oracle,skeleton@paper", "--config",
                 "c.toml", "--set", "detector.depth_threshold_m=0.04", "--set",
@@ -326,7 +328,7 @@ def test_sim_takes_a_config_overrides_and_a_preset_per_strategy(tmp_path):
     assert document["config"]["gripper"]["max_opening_m"] == 0.09
     assert document["config"]["gripper"]["finger_length_m"] == 0.07
     block = document["scenarios"]["isolated"]["strategies"]
-    # The file's 1 m2 smallest object reaches the view's detectors: nothing to grasp.
+    # The file's 1 m2, 1 m smallest object reaches the view's detectors: nothing to grasp.
     assert block["skeleton"]["failures"]["no_grasp"] == block["skeleton"]["attempts"] == 1
     assert block["oracle"]["failures"]["no_grasp"] == 1
     # The report sets skeleton beside the oracle of its preset (here none for the paper's).

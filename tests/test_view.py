@@ -13,6 +13,7 @@ import pytest
 from helpers.render import (
     Box,
     Cylinder,
+    Ring,
     add_noise,
     box_scene,
     cylinder_scene,
@@ -403,3 +404,54 @@ def test_shadow_settings_hidden_support_and_auto():
     assert auto.grasp == hidden.grasp and auto.reason == "grasp found"
     with pytest.raises(InputError, match="shadows must be"):
         DetectorConfig(shadows="maybe")
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_thin_walled_tube_is_grasped_by_its_wall(seed):
+    # A 5 mm wall is under three samples and under the smoothing disc: neither the speck
+    # filter nor the region's smoothing may erase it. The grasp clamps the wall, one finger
+    # in the tube's hollow.
+    tube = Ring(x=0.01, y=-0.02, outer=0.035, inner=0.030, h=0.07)
+    scene = add_noise(render([tube]), seed=seed)
+    grasp = detect(scene).grasp
+    assert grasp is not None
+    centre = np.asarray(grasp.pose.position_m)
+    axis = np.array([tube.x, tube.y])
+    # The camera looks straight down from the origin: its x and y are the table's.
+    radius = float(np.hypot(*(centre[:2] - axis)))
+    assert 0.026 <= radius <= 0.039
+    closing = grasp.pose.rotation[:2, 0]
+    radial = (centre[:2] - axis) / radius
+    assert abs(float(closing @ radial)) / float(np.linalg.norm(closing)) > math.cos(
+        math.radians(25))
+
+
+def test_distinct_pairs_by_table_and_by_sorting(monkeypatch):
+    from skelgrasp import view
+
+    holes = np.array([1, 1, 1, 2, 2, 0, 3, 3])
+    parts = np.array([1, 1, 2, 0, 0, 4, 4, 2])
+    # Hole 1 touches parts 1 and 2, hole 2 only the background (0), hole 3 parts 2 and 4.
+    expected = [1, 2, 0, 2]
+    assert view._distinct_pairs(holes, parts, 4, 5).tolist() == expected
+    monkeypatch.setattr(view, "PAIR_TABLE_CELLS", 0)
+    assert view._distinct_pairs(holes, parts, 4, 5).tolist() == expected
+
+
+@pytest.mark.parametrize("noise_seed", [None, 0])
+def test_a_thin_upright_plate_is_an_object_though_small_in_area(noise_seed):
+    # 4.5 cm x 5 mm seen from above: 2.3 cm^2, under min_object_area_m2, but long; the
+    # grasp clamps it across its thickness.
+    plate = Box(x=0.02, y=0.01, yaw=0.5, lx=0.045, ly=0.005, h=0.035)
+    scene = render([plate])
+    if noise_seed is not None:
+        scene = add_noise(scene, seed=noise_seed)
+    assert DetectorConfig().min_object_area_m2 > plate.lx * plate.ly
+    grasp = detect(scene).grasp
+    assert grasp is not None
+    position = np.asarray(grasp.pose.position_m)
+    assert np.hypot(position[0] - plate.x, position[1] - plate.y) < 0.5 * plate.lx
+    closing = grasp.pose.rotation[:2, 0] / np.linalg.norm(grasp.pose.rotation[:2, 0])
+    across = np.array([-math.sin(plate.yaw), math.cos(plate.yaw)])
+    assert abs(float(closing @ across)) > math.cos(math.radians(20))
+    assert detect(scene, min_object_length_m=0.05).grasp is None

@@ -34,7 +34,12 @@ class DetectorConfig:
     min_object_height_m: float = 0.01
     """Anything lower than this above the support is support, not an object."""
     min_object_area_m2: float = 0.0003
-    """Regions smaller than this (on the support) are fragments, not objects to grasp."""
+    """Regions smaller than this (on the support) are fragments, not objects to grasp,
+    unless they are long (``min_object_length_m``)."""
+    min_object_length_m: float = 0.03
+    """A region under ``min_object_area_m2`` is still an object when its box's diagonal on
+    the support is at least this: a thin wall (a bracket, a channel's side) is long, a
+    fragment is short as well as small."""
     workspace_margin_m: float = 0.015
     """The default workspace, the support's convex hull, shrinks by this (a wall's foot)."""
     shadows: Literal["hidden", "support", "auto"] = "auto"
@@ -152,7 +157,8 @@ class DetectorConfig:
             "skeleton_radius_px",
             "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
             "view_resolution_m", "view_max_size_m", "support_tolerance_m",
-            "min_object_height_m", "min_object_area_m2", "friction_coefficient",
+            "min_object_height_m", "min_object_area_m2", "min_object_length_m",
+            "friction_coefficient",
             "contact_rise_m",
         )
         for name in positive:

@@ -28,7 +28,13 @@ from skelgrasp.steps.fingers import (
 )
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
-from skelgrasp.steps.region import largest_part, object_region, smooth, split_at_steps
+from skelgrasp.steps.region import (
+    largest_part,
+    object_region,
+    part_areas,
+    smooth,
+    split_at_steps,
+)
 from skelgrasp.steps.selection import (
     VERDICTS,
     Judgement,
@@ -191,14 +197,16 @@ class GraspDetector:
                 within=near_object)
         boundary_xyz = points[is_boundary]
         boundary_px = pixels[is_boundary]
-        if len(boundary_xyz) == 0:
-            return [], (), boundary_px, ("no boundary points" if view is None
-                                         else "nothing in the workspace")
-        with clock.step("contour"):
-            neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
-        available = np.ones(len(boundary_xyz), dtype=bool)
+        if len(boundary_xyz) == 0 and view is None:
+            return [], (), boundary_px, "no boundary points"
         objects: list[ObjectRegion] = []
         grasps: list[Grasp] = []
+        # In the view, an object too thin for any boundary band (a plate on edge) still has
+        # its outline (below).
+        available = np.ones(len(boundary_xyz), dtype=bool)
+        if available.any():
+            with clock.step("contour"):
+                neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
         while len(objects) < cfg.max_objects and available.any() and self._wanted(len(grasps)):
             with clock.step("contour"):
                 loop, visited = closed_contour(
@@ -223,6 +231,8 @@ class GraspDetector:
             reason = "grasp found"
         elif objects:
             reason = f"no valid grasp on {len(objects)} object(s)"
+        elif len(boundary_xyz) == 0:
+            reason = "nothing in the workspace"
         else:
             reason = "no closed contour"
         return grasps[:cfg.top_k], tuple(objects), boundary_px, reason
@@ -249,7 +259,8 @@ class GraspDetector:
                 # Only what stands on the support in the workspace is object: the region
                 # cannot leak onto the table, a wall or a shadow. The cut leaves a ragged
                 # rim where a wall's side was seen (each spur would grow a skeleton branch).
-                full_mask = largest_part(smooth(full_mask & view.objects, cfg.smooth_px))
+                full_mask = largest_part(smooth(full_mask & view.objects, cfg.smooth_px,
+                                                keep_thin=True))
                 # A contour around touching objects: the one on top.
                 full_mask = split_at_steps(full_mask, view.height_m, step_m=cfg.split_step_m)
         return self._judge(depth, camera, view, full_mask, loop_px, loop_depth, clock)
@@ -271,11 +282,12 @@ class GraspDetector:
             covered |= region.mask
         min_cells = math.ceil(cfg.min_object_area_m2 / view.resolution_m ** 2)
         grasps: list[Grasp] = []
-        for part in uncovered_parts(view, covered, min_cells):
+        for part in uncovered_parts(view, covered, min_cells,
+                                    cfg.min_object_length_m / view.resolution_m):
             if not self._wanted(found + len(grasps)) or len(objects) >= cfg.max_objects:
                 break
             with clock.step("region"):
-                mask = largest_part(smooth(part, cfg.smooth_px))
+                mask = largest_part(smooth(part, cfg.smooth_px, keep_thin=True))
             if not mask.any():
                 continue
             with clock.step("contour"):
@@ -300,7 +312,9 @@ class GraspDetector:
         focal_px = 0.5 * (camera.fx + camera.fy)
         if view is not None:
             area_m2 = float(full_mask.sum()) * view.resolution_m ** 2
-            if area_m2 < cfg.min_object_area_m2:
+            _, _, w, h = cv2.boundingRect(full_mask.view(np.uint8))
+            length_m = math.hypot(w, h) * view.resolution_m
+            if area_m2 < cfg.min_object_area_m2 and length_m < cfg.min_object_length_m:
                 return None
         window = self._window(full_mask, depth, focal_px)
         if window is None:
@@ -626,30 +640,49 @@ def rank(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[floa
     return np.lexsort((position, np.where(valid, -scores, np.inf)))
 
 
-def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int
-                    ) -> Iterator[np.ndarray]:
-    """The view's connected parts of object cells (8-connected) of at least ``min_cells``
-    that ``covered`` leaves mostly (over half) uncovered, each as an ``H x W`` bool mask,
-    highest first (ties: the first in row order); made one by one, as they are asked for."""
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(view.objects.view(np.uint8),
-                                                               connectivity=8)
+BRIDGE_M = 0.006
+"""Gaps up to about this between object cells of the view do not split an outlined part."""
+
+
+def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int,
+                    min_length_cells: float) -> Iterator[np.ndarray]:
+    """The view's connected parts of object cells (8-connected) of at least ``min_cells``,
+    or whose box's diagonal is at least ``min_length_cells``, that ``covered`` leaves mostly
+    (over half) uncovered, each as an ``H x W`` bool mask, highest first (ties: the first
+    in row order); made one by one, as they are asked for."""
+    # A thin wall seen through dropouts (a tube's, a bracket's) is a dotted line of object
+    # cells: gaps narrower than a finger's pad is wide do not split it.
+    size = 2 * max(1, int(round(0.5 * BRIDGE_M / view.resolution_m))) + 1
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    bridged = cv2.morphologyEx(view.objects.view(np.uint8), cv2.MORPH_CLOSE, kernel)
+    count, labels = cv2.connectedComponents(bridged, connectivity=8)
     if count <= 1:
         return
-    masks: dict[int, np.ndarray] = {}
-    top: dict[int, float] = {}
-    for k in range(1, count):
-        if stats[k, cv2.CC_STAT_AREA] < min_cells:
-            continue
-        x, y, w, h = stats[k, :4]
-        box = (slice(y, y + h), slice(x, x + w))
-        part = labels[box] == k
-        if covered[box][part].sum() > 0.5 * part.sum():
-            continue
-        masks[k] = np.zeros(labels.shape, dtype=bool)
-        masks[k][box] = part
-        top[k] = float(np.nanmax(view.height_m[box][part]))
-    for k in sorted(masks, key=lambda k: (-top[k], k)):
-        yield masks[k]
+    # Per part, one pass each: its cells, its covered cells and its top.
+    areas = part_areas(labels, count)
+    seen_covered = np.bincount(labels[covered], minlength=count)
+    top = np.full(count, -np.inf)
+    np.fmax.at(top, labels[view.objects], view.height_m[view.objects])
+    # A part too small in area may still be long: its box's diagonal, from the cells of
+    # those parts only (a part as long as that has at least as many cells).
+    small = (areas < min_cells) & (areas >= min_length_cells)
+    small[0] = False
+    long_enough = np.zeros(count, dtype=bool)
+    if small.any():
+        rows, cols = np.nonzero(small[labels])
+        which = labels[rows, cols]
+        extent = []
+        for coords in (rows, cols):
+            low = np.full(count, np.iinfo(np.int64).max)
+            high = np.full(count, -1)
+            np.minimum.at(low, which, coords)
+            np.maximum.at(high, which, coords)
+            extent.append(np.maximum(high - low + 1, 0))
+        long_enough = small & (np.hypot(*extent) >= min_length_cells)
+    kept = [k for k in range(1, count)
+            if (areas[k] >= min_cells or long_enough[k]) and seen_covered[k] <= 0.5 * areas[k]]
+    for k in sorted(kept, key=lambda k: (-top[k], k)):
+        yield labels == k
 
 
 def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics) -> Grasp:

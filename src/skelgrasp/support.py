@@ -91,10 +91,13 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
 
 
 def _refine(points: np.ndarray) -> tuple[np.ndarray, float]:
-    """Total least-squares plane of the points: the normal is the smallest singular vector."""
-    centre = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
-    normal = vt[-1]
+    """Total least-squares plane of the points: the normal is the eigenvector of the
+    smallest eigenvalue of their scatter matrix (the smallest singular vector of the centred
+    points, at a fraction of an SVD's cost)."""
+    centre = np.full(len(points), 1.0 / len(points)) @ points
+    centred = points - centre
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    normal = vectors[:, 0]
     offset = -float(normal @ centre)
     if offset < 0:
         normal, offset = -normal, -offset

@@ -40,6 +40,7 @@ import cv2
 import numpy as np
 
 from skelgrasp.errors import InputError
+from skelgrasp.steps.region import part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -65,6 +66,11 @@ _LOW = -1e3
 SAMPLE_BUDGET = 80_000
 """Camera samples the view is built from, at most (about): a 640 x 480 frame is read every
 second pixel, a 1280 x 720 one every fourth, so the cost does not grow with the sensor."""
+
+
+THIN_PIECE_SAMPLES = 3
+"""Raised camera samples joined (8-connected) in at least this many, none of them inside a
+3 x 3 block of raised samples, are a thin wall's piece, not a speck of depth noise."""
 
 
 def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
@@ -185,9 +191,16 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         if image is not None:
             in_space &= image[::stride, ::stride]
     # Depth noise far from the camera lifts lone samples above the support: an object is
-    # more than a speck in the image.
-    speck = np.ones((3, 3), np.uint8)
-    raised = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, speck).astype(bool)
+    # more than a speck in the image. The opening that takes specks off (and the ragged
+    # rims of wider parts) would also erase a wall thinner than three samples, such as a
+    # tube's, broken into pieces by dropouts: pieces of the raised samples it takes off,
+    # away from what it keeps, stay from THIN_PIECE_SAMPLES up.
+    opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).astype(bool)
+    count, labels = cv2.connectedComponents((above & ~rim).view(np.uint8), connectivity=8)
+    thin = part_areas(labels, count) >= THIN_PIECE_SAMPLES
+    thin[0] = False
+    raised = opened.astype(bool) | thin[labels]
     # Intruders are judged on everything raised, in the workspace or not: the foot of a
     # room's wall lies in the support's area, but the wall runs on to the image border.
     if object_mask is None:
@@ -352,23 +365,30 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     # A thin wall seen through noise has pinholes: close them before looking for a ring.
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
     closed = cv2.morphologyEx(objects.view(np.uint8), cv2.MORPH_CLOSE, kernel)
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8)
-    inside = None
-    for k in range(1, count):
-        x, y, w, h = stats[k, :4]
-        if w * h - stats[k, cv2.CC_STAT_AREA] < min_cells:
-            continue
-        part = (labels[y:y + h, x:x + w] == k).astype(np.uint8)
-        outline = cv2.findContours(part, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0]
-        whole = np.zeros_like(part)
-        cv2.drawContours(whole, outline, -1, 1, thickness=cv2.FILLED)
-        enclosed = whole.astype(bool) & ~part.astype(bool)
-        if enclosed.sum() < min_cells:
-            continue
-        if inside is None:
-            inside = np.zeros(objects.shape, dtype=bool)
-        inside[y:y + h, x:x + w] |= whole.astype(bool)
-    return inside
+    # Outside every ring: the empty cells (4-connected, as around 8-connected parts) that
+    # reach the view's edge. The rest falls into pieces, each an outermost part with all it
+    # encloses (floor and the objects on it); the outermost part is the one beside outside.
+    empty = np.pad(closed == 0, 1, constant_values=True)
+    _, around = cv2.connectedComponents(empty.view(np.uint8), connectivity=4)
+    outside = around == around[0, 0]
+    count, pieces = cv2.connectedComponents((~outside[1:-1, 1:-1]).view(np.uint8),
+                                            connectivity=8)
+    if count <= 1:
+        return None
+    n_parts, parts = cv2.connectedComponents(closed, connectivity=8)
+    beside = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8))[1:-1, 1:-1]
+    rim = closed.astype(bool) & beside.astype(bool)
+    piece_of = np.zeros(n_parts, dtype=np.int64)
+    piece_of[parts[rim]] = pieces[rim]
+    outer = np.zeros(n_parts, dtype=bool)
+    outer[parts[rim]] = True
+    outer[0] = False
+    enclosed = part_areas(pieces, count)[piece_of] - part_areas(parts, n_parts)
+    rings = np.zeros(count, dtype=bool)
+    rings[piece_of[outer & (enclosed >= min_cells)]] = True
+    if not rings.any():
+        return None
+    return rings[pieces]
 
 
 def _extent(xy: np.ndarray, max_size_m: float, margin_m: float
@@ -400,11 +420,10 @@ def _support_part(on_support: np.ndarray) -> np.ndarray:
     """The largest connected piece of the support samples in the image: other surfaces
     that happen to lie in the plane (a shelf beside the tote, the floor beyond a table) do
     not widen the workspace."""
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(on_support.view(np.uint8),
-                                                               connectivity=8)
+    count, labels = cv2.connectedComponents(on_support.view(np.uint8), connectivity=8)
     if count <= 2:
         return on_support
-    keep = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    keep = 1 + int(np.argmax(part_areas(labels, count)[1:]))
     return labels == keep
 
 
@@ -530,10 +549,7 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     # past its near rim): left to the finger as a hollow the object holds open.
     n_parts, parts = cv2.connectedComponents((seen & (out > step_m)).view(np.uint8),
                                              connectivity=8)
-    # Distinct (hole, object) pairs on the rims, as one integer each.
-    pairs = np.unique(near[rim].astype(np.int64) * n_parts + parts[rim])
-    pairs = pairs[pairs % n_parts > 0]
-    objects_around = np.bincount(pairs // n_parts, minlength=count)
+    objects_around = _distinct_pairs(near[rim], parts[rim], count, n_parts)
     support_around = np.bincount(near[rim & (out <= step_m)], minlength=count)
     cavity = (objects_around == 1) & (support_around == 0)
     value = lowest[labels]
@@ -550,6 +566,25 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     fill = hole & np.isfinite(value)
     out = np.where(fill, value, out).astype(np.float32)
     return out, filled | fill, shadowed
+
+
+PAIR_TABLE_CELLS = 4_000_000
+"""Up to this many (hole, part) combinations, distinct pairs are marked in a table, which is
+several times faster than sorting them."""
+
+
+def _distinct_pairs(holes: np.ndarray, parts: np.ndarray, n_holes: int, n_parts: int
+                    ) -> np.ndarray:
+    """Per hole label (``n_holes``), how many distinct part labels above 0 (of ``n_parts``)
+    occur beside it: ``holes[i]`` and ``parts[i]`` are the labels of one rim cell."""
+    codes = holes.astype(np.int64) * n_parts + parts
+    if n_holes * n_parts <= PAIR_TABLE_CELLS:
+        table = np.zeros(n_holes * n_parts, dtype=bool)
+        table[codes] = True
+        return np.count_nonzero(table.reshape(n_holes, n_parts)[:, 1:], axis=1)
+    pairs = np.unique(codes)
+    pairs = pairs[pairs % n_parts > 0]
+    return np.bincount(pairs // n_parts, minlength=n_holes)
 
 
 def _near(mask: np.ndarray) -> np.ndarray:

@@ -69,20 +69,39 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
     return region
 
 
-def smooth(mask: np.ndarray, radius_px: int) -> np.ndarray:
-    """Morphological opening of the mask with a disc of ``radius_px`` (0: unchanged)."""
+def smooth(mask: np.ndarray, radius_px: int, *, keep_thin: bool = False) -> np.ndarray:
+    """Morphological opening of the mask with a disc of ``radius_px`` (0: unchanged).
+
+    With ``keep_thin``, where the opening would leave no piece of at least half the mask
+    (the mask is thinner than the disc nearly all along: a tube's wall, a ring, a bracket
+    seen edge-on, not something wider with spurs on its rim), smaller discs are tried, and
+    at the last the mask stays as it is.
+    """
     if radius_px <= 0:
         return mask
-    size = 2 * radius_px + 1
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     # Only the mask's box (and the disc around it) can change: a sliver of a large image.
     box = _box(mask, radius_px + 1)
     if box is None:
         return mask
+    part = mask[box].astype(np.uint8)
+    whole = int(np.count_nonzero(part))
+    for radius in range(radius_px, 0 if keep_thin else radius_px - 1, -1):
+        size = 2 * radius + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+        opened = cv2.morphologyEx(part, cv2.MORPH_OPEN, kernel)
+        if not keep_thin or 2 * _largest_area(opened) >= whole:
+            break
+    else:
+        opened = part
     out = np.zeros(mask.shape, dtype=bool)
-    out[box] = cv2.morphologyEx(mask[box].astype(np.uint8), cv2.MORPH_OPEN,
-                                kernel).astype(bool)
+    out[box] = opened.astype(bool)
     return out
+
+
+def _largest_area(mask: np.ndarray) -> int:
+    """Cells of the largest 8-connected part of a ``uint8`` mask (0 when empty)."""
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    return int(part_areas(labels, count)[1:].max()) if count > 1 else 0
 
 
 def _box(mask: np.ndarray, pad: int) -> tuple[slice, slice] | None:
@@ -100,14 +119,22 @@ def largest_part(mask: np.ndarray) -> np.ndarray:
     box = _box(mask, 0)
     if box is None:
         return mask
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask[box].astype(np.uint8),
-                                                               connectivity=8)
+    count, labels = cv2.connectedComponents(mask[box].astype(np.uint8), connectivity=8)
     if count <= 2:
         return mask
-    keep = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    keep = 1 + int(np.argmax(part_areas(labels, count)[1:]))
     out = np.zeros(mask.shape, dtype=bool)
     out[box] = labels == keep
     return out
+
+
+def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
+    """Cells per label of a labelling from ``cv2.connectedComponents`` (``count`` labels).
+
+    OpenCV's ``connectedComponentsWithStats`` costs several times the labelling itself; a
+    count is all most callers need.
+    """
+    return np.bincount(labels.ravel(), minlength=count)
 
 
 def holes(mask: np.ndarray, depth: np.ndarray, floor_m: float) -> np.ndarray:

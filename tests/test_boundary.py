@@ -3,9 +3,17 @@
 import math
 
 import numpy as np
+import pytest
 
 from skelgrasp.cloud import organised_cloud
-from skelgrasp.steps.boundary import boundary_points, boundary_score, window_cells
+from skelgrasp.steps.boundary import (
+    EDGE_MARGIN,
+    boundary_points,
+    boundary_score,
+    edge_window_fraction,
+    straight_edge_score,
+    window_cells,
+)
 from skelgrasp.types import CameraIntrinsics
 
 
@@ -71,3 +79,35 @@ def test_points_near_the_image_border_are_not_judged():
     points, pixels = organised_cloud(depth, camera)
     _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
     assert not boundary.any()
+
+
+@pytest.mark.parametrize("distance", [0.0, 0.2, 0.3159, 0.5, 0.8])
+def test_straight_edge_score_is_the_mean_unit_vector_of_a_cut_disc(distance):
+    # Ground truth by summing unit vectors over a fine grid of the disc minus the cap
+    # beyond the edge.
+    ys, xs = np.mgrid[-1:1:801j, -1:1:801j]
+    r = np.hypot(xs, ys)
+    keep = (r <= 1) & (r > 0) & (xs <= distance)
+    resultant = np.hypot((xs[keep] / r[keep]).sum(), (ys[keep] / r[keep]).sum())
+    assert straight_edge_score(distance) == pytest.approx(resultant / keep.sum(), abs=3e-3)
+
+
+def test_the_prefilter_window_follows_the_threshold():
+    # The paper's 0.35 falls at 0.316 of the radius from a straight edge.
+    assert edge_window_fraction(0.35) - EDGE_MARGIN == pytest.approx(0.3159, abs=1e-3)
+    for threshold in (0.1, 0.2, 0.35, 0.5, 0.6):
+        edge = edge_window_fraction(threshold) - EDGE_MARGIN
+        assert straight_edge_score(edge) == pytest.approx(threshold, abs=1e-9)
+    assert edge_window_fraction(0.7) == EDGE_MARGIN  # above 2/pi nothing scores so high
+
+
+@pytest.mark.parametrize("threshold", [0.15, 0.35, 0.5])
+def test_prefiltered_boundary_points_match_scoring_every_point(threshold):
+    # With the window derived from t_h, scoring only the points near a discontinuity
+    # finds every boundary point the k-d tree search over all points finds.
+    camera, depth, _ = flat_disc()
+    points, pixels = organised_cloud(depth, camera, stride=2)
+    grid = boundary_points(points, pixels, camera.shape, camera.fx, 2, threshold=threshold)[1]
+    full = boundary_points(points, pixels, camera.shape, camera.fx, 2, threshold=threshold,
+                           search="kdtree")[1]
+    assert grid.any() and np.array_equal(grid, full)

@@ -215,3 +215,34 @@ def test_touching_boxes_one_grasped_not_the_pile(seed):
     assert highest_under_pads(clean, grasp, WSG50) < tips_height(clean, grasp)
     # Without the cut (the default), the pile is one object and the jaws close on both.
     assert 2 in labels_between_pads(scene, detect(scene).grasp)
+
+
+def test_contact_angle_in_plan_a_corner_a_face_and_a_chord():
+    # 1 mm cells. The lines either side of the axis, 4 cells off, find the outline's turn.
+    tips, rise = np.array([0.01]), np.array([0.005])
+    centres = np.array([[50.0, 50.0]])
+    seen = np.zeros((100, 100), dtype=bool)
+    ys, xs = np.mgrid[0:100, 0:100]
+
+    def angle(heights, closing_rad=0.0):
+        return contact_angles(heights, seen, centres, np.array([closing_rad]),
+                              np.array([40.0]), tips, rise, px_per_m=1000.0, unseen_rad=0.3,
+                              across_px=4.0)[0]
+
+    # A 30 mm square box, square to the axis: walls met square on.
+    box = np.where((abs(xs - 50) <= 15) & (abs(ys - 50) <= 15), 0.05, 0.0)
+    assert angle(box) < math.radians(2)
+    # A box turned 45 degrees, closed on across its corner (the axis 12 mm off its centre):
+    # the pads meet the corner's two faces at 45 degrees in plan, outside a friction cone of
+    # atan(0.5) = 26.6 degrees. Through the box's centre, on its opposite corners, the
+    # outline is symmetric about the axis: no turn.
+    diamond = np.where(abs(xs - 50) + abs(ys - 62) <= 20, 0.05, 0.0)
+    assert angle(diamond) == pytest.approx(math.pi / 4, abs=math.radians(3))
+    assert angle(np.where(abs(xs - 50) + abs(ys - 50) <= 20, 0.05, 0.0)) < math.radians(2)
+    # An upright cylinder of radius 20 mm, closed on along a chord 10 mm off its axis: the
+    # wall's normal at the contact is asin(10 / 20) = 30 degrees off the closing axis.
+    cylinder = np.where(np.hypot(xs - 50, ys - 60) <= 20, 0.05, 0.0)
+    assert angle(cylinder) == pytest.approx(math.radians(30), abs=math.radians(4))
+    # Without the side lines the plan's turn is not seen (the check before it).
+    assert contact_angles(diamond, seen, centres, np.zeros(1), np.array([40.0]), tips, rise,
+                          px_per_m=1000.0, unseen_rad=0.3)[0] < math.radians(2)

@@ -432,6 +432,13 @@ class GraspDetector:
             parts.append((_Proposed(centres, angles, lengths, widths, verdict), judgement, fit))
             if (verdict == VERDICTS.index("valid")).any():
                 break
+        valid, oblique = VERDICTS.index("valid"), VERDICTS.index("contact_oblique")
+        if not any((p[0].verdict == valid).any() for p in parts):
+            # Contacts turned from the closing axis in plan (a corner clipped) rather than
+            # no grasp on the object at all; they rank below square ones by their score.
+            parts = [(dataclasses.replace(p[0], verdict=np.where(p[0].verdict == oblique,
+                                                                 valid, p[0].verdict)),
+                      p[1], p[2]) for p in parts]
         if not parts:
             empty, none = np.zeros(0), np.zeros(0, dtype=np.int64)
             return (_Proposed(np.zeros((0, 2)), empty, empty, empty, none),

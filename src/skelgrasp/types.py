@@ -51,8 +51,12 @@ Verdict = Literal[
     "out_of_image",
     "palm_collision",
     "contact_slope",
+    "contact_oblique",
 ]
-"""Why a candidate rectangle was accepted or rejected by the final selection (step 4)."""
+"""Why a candidate rectangle was accepted or rejected by the final selection (step 4).
+``contact_oblique``: a contact square in the closing axis's vertical plane but turned from
+it in plan beyond the friction cone (a box's corner clipped); such grasps count only for an
+object with no other (:mod:`skelgrasp.steps.fingers`)."""
 
 
 @dataclass(frozen=True)

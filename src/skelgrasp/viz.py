@@ -18,6 +18,7 @@ VERDICT_COLOURS: dict[str, tuple[int, int, int]] = {
     "out_of_image": (90, 90, 90),
     "palm_collision": (160, 30, 30),
     "contact_slope": (255, 110, 180),
+    "contact_oblique": (255, 180, 220),
 }
 CHOSEN = (0, 230, 255)
 

@@ -105,12 +105,14 @@ def discontinuities(points: np.ndarray, cells: int, radius_m: float) -> np.ndarr
 
     Elsewhere the neighbourhood is a full patch of one smooth surface, symmetric about the
     point, and the score of eq. 4 stays far below any useful threshold, so the boundary step
-    scores only these points. A disc cut by a straight edge at 0.4 of its radius from its
-    centre scores 0.28 (0.36 at 0.3 r), so a window of ``cells`` = 0.4 of the sphere's
-    radius (laterally) finds every point that can pass t_h = 0.35. A step is a depth range
+    scores only these points. A disc cut by a straight edge at 0.32 of its radius from its
+    centre scores 0.35 (:func:`straight_edge_score`), so a window of ``cells`` = 0.42 of
+    the sphere's radius (laterally; :func:`edge_window_fraction` for other thresholds)
+    finds every point that can pass t_h = 0.35. A step is a depth range
     over the window of more than a quarter of the sphere radius, measured on the 3 x 3 mean
-    so that sensor noise alone (a few mm at 1 m) does not count; missing depth counts when
-    it fills more than a tenth of the window, so that isolated dropouts do not.
+    so that sensor noise alone (a few mm at 1 m) does not count. Missing depth anywhere in
+    the window counts: a curved rim's missing side can fill less of the window than a
+    straight edge's, and a share threshold misses points that pass t_h beside it.
     """
     z = points[..., 2].astype(np.float32)
     valid = np.isfinite(z)
@@ -125,10 +127,49 @@ def discontinuities(points: np.ndarray, cells: int, radius_m: float) -> np.ndarr
     low_in = np.where(weight > 0, smooth, np.float32(np.inf))
     high = cv2.dilate(high_in, kernel, borderType=cv2.BORDER_REPLICATE)
     low = cv2.erode(low_in, kernel, borderType=cv2.BORDER_REPLICATE)
-    area = float(kernel.sum())
-    missing = cv2.filter2D((~valid).astype(np.float32), -1, kernel.astype(np.float32),
-                           borderType=cv2.BORDER_REPLICATE) / area
-    return valid & ((high - low > 0.25 * radius_m) | (missing > 0.1))
+    missing = cv2.dilate((~valid).view(np.uint8), kernel, borderType=cv2.BORDER_REPLICATE)
+    return valid & ((high - low > 0.25 * radius_m) | missing.astype(bool))
+
+
+EDGE_MARGIN = 0.1
+"""How much farther than a straight edge's reach (:func:`edge_window_fraction`, a share of
+the sphere's radius) the prefilter looks: a real rim is curved and sampled."""
+
+
+def straight_edge_score(distance: float) -> float:
+    """The score (eq. 4) of a point whose neighbourhood is a uniform disc cut by a straight
+    edge at ``distance`` (a share of the radius, in [0, 1]) from the point: 2/pi on the
+    edge, 0 a radius away. The resultant is what the missing cap takes off, ``sin(phi) -
+    d^2 ln((1 + sin(phi)) / d)`` with ``phi = acos(d)``, over the disc's remaining area."""
+    if distance <= 0:
+        return 2 / math.pi
+    if distance >= 1:
+        return 0.0
+    phi = math.acos(distance)
+    resultant = math.sin(phi) - distance ** 2 * math.log((1 + math.sin(phi)) / distance)
+    return resultant / (math.pi - (phi - distance * math.sin(phi)))
+
+
+def edge_reach(threshold: float) -> float:
+    """The distance from a straight edge (a share of the sphere's radius) at which the
+    score falls to the threshold t_h (it falls monotonically): 0.32 for the paper's 0.35,
+    0 above 2/pi."""
+    if threshold >= 2 / math.pi:
+        return 0.0
+    low, high = 0.0, 1.0
+    for _ in range(50):
+        middle = 0.5 * (low + high)
+        if straight_edge_score(middle) > threshold:
+            low = middle
+        else:
+            high = middle
+    return high
+
+
+def edge_window_fraction(threshold: float) -> float:
+    """The prefilter's window (a share of the sphere's radius) for t_h: the edge's reach
+    (:func:`edge_reach`) plus :data:`EDGE_MARGIN`; 0.42 for the paper's 0.35."""
+    return min(1.0, edge_reach(threshold) + EDGE_MARGIN)
 
 
 def boundary_score_kdtree(points: np.ndarray, radius_m: float = 0.02,
@@ -191,8 +232,9 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[i
         score = boundary_score_kdtree(points, radius_m, min_neighbors)
     else:
         cells = window_cells(points, radius_m, focal_px, stride)
-        # 0.4 of the sphere's radius, laterally, at the nearest point's depth.
-        near = max(1, math.ceil(0.4 * radius_m * focal_px / (float(np.nanmin(z)) * stride)))
+        # The window beyond which no point scores t_h, at the nearest point's depth.
+        reach_m = edge_window_fraction(threshold) * radius_m
+        near = max(1, math.ceil(reach_m * focal_px / (float(np.nanmin(z)) * stride)))
         candidates = discontinuities(points, near, radius_m) & inside
         score = np.zeros(z.shape)
         # Points in groups of equal window size: nearer points need larger windows.

@@ -78,7 +78,8 @@ class FingerFit:
     """How deep the fingers go below the top, as a share of the most the object's height and
     the finger length allow (0 to 1)."""
     contact_angle_rad: np.ndarray
-    """The worse contact's angle between its surface normal and the closing axis."""
+    """The worse contact's angle between its surface normal and the closing axis, the
+    outline's turn in plan included (:func:`contact_angles`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,14 +173,14 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     share = np.clip(depth / np.maximum(most, 1e-9), 0.0, 1.0)
 
     cone_rad = math.atan(friction_coefficient)
-    angle = contact_angles(footing.heights_m, footing.shadowed, centres, angles_rad, inner_px,
-                           tips,
-                           np.minimum(contact_rise_m, 0.5 * depth), px_per_m=px_per_m,
-                           unseen_rad=cone_rad)
-    slips = ~(angle <= cone_rad)
+    angle, tilt = _contact_angles(footing.heights_m, footing.shadowed, centres, angles_rad,
+                                  inner_px, tips, np.minimum(contact_rise_m, 0.5 * depth),
+                                  px_per_m=px_per_m, unseen_rad=cone_rad,
+                                  across_px=0.5 * finger_half_px)
 
     verdict = np.full(n, VERDICTS.index("valid"), dtype=np.int64)
-    verdict[slips] = VERDICTS.index("contact_slope")
+    verdict[~(angle <= cone_rad)] = VERDICTS.index("contact_oblique")
+    verdict[~(tilt <= cone_rad)] = VERDICTS.index("contact_slope")
     verdict[short & (under_fingers >= under_palm)] = VERDICTS.index("finger_collision")
     verdict[short & (under_fingers < under_palm)] = VERDICTS.index("palm_collision")
     verdict[too_wide] = VERDICTS.index("object_too_wide")
@@ -190,46 +191,96 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
 
 def contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,
                    angles_rad: np.ndarray, half_open_px: np.ndarray, tips_m: np.ndarray,
-                   rise_m: np.ndarray, *, px_per_m: float, unseen_rad: float) -> np.ndarray:
+                   rise_m: np.ndarray, *, px_per_m: float, unseen_rad: float,
+                   across_px: float = 0.0) -> np.ndarray:
     """The worse of each candidate's two contacts: the angle between the surface's normal and
-    the closing axis (radians; 0 on a vertical wall, pi/2 on a flat top).
+    the closing axis (radians; 0 on a vertical wall square to the axis, pi/2 on a flat top).
 
     Along the closing axis through the centre, one sample per view cell from each pad
     inward: the surface crosses ``tips_m`` at the contact and ``tips_m + rise_m`` a little
-    further in; the normal's angle is atan(run / rise). Where the profile never reaches
-    the rise (no surface there) the angle is pi/2. A contact in a ``shadowed`` cell was not
-    seen: its angle is ``unseen_rad`` (the friction cone's edge: allowed, the worst
-    allowed).
+    further in; the normal's tilt from the horizontal is atan(run / rise). With
+    ``across_px``, two more lines that far to either side find where the surface crosses
+    ``tips_m`` there, and the outline's turn from square to the axis is atan(their shift
+    / their spacing): a box's corner met by a pad's edge slopes 45 degrees in plan, as its
+    faces do (where one line misses the object, its shift from the axis's contact; where
+    both do, or the crossing is in a shadow, unknown: 0). The normal's angle to the
+    axis is acos(cos(tilt) cos(turn)). Where the profile never reaches the rise (no
+    surface there) the angle is pi/2. A contact in a ``shadowed`` cell was not seen: its
+    angle is ``unseen_rad`` (the friction cone's edge: allowed, the worst allowed).
     """
+    return _contact_angles(heights_m, shadowed, centres_px, angles_rad, half_open_px, tips_m,
+                           rise_m, px_per_m=px_per_m, unseen_rad=unseen_rad,
+                           across_px=across_px)[0]
+
+
+def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,
+                    angles_rad: np.ndarray, half_open_px: np.ndarray, tips_m: np.ndarray,
+                    rise_m: np.ndarray, *, px_per_m: float, unseen_rad: float,
+                    across_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`contact_angles`, and the worse contact's tilt alone (its angle in the closing
+    axis's vertical plane, the outline's turn in plan left out)."""
     n = len(centres_px)
     if n == 0:
-        return np.zeros(0)
+        return np.zeros(0), np.zeros(0)
     safe_half = np.nan_to_num(half_open_px, nan=0.0)
     count = max(2, int(np.ceil(2 * np.max(safe_half))) + 1)
     t = np.linspace(-1.0, 1.0, count)[None, :] * safe_half[:, None]
     c, s = np.cos(angles_rad)[:, None], np.sin(angles_rad)[:, None]
-    x = np.rint(centres_px[:, 0, None] + t * c).astype(np.intp)
-    y = np.rint(centres_px[:, 1, None] + t * s).astype(np.intp)
     height, width = heights_m.shape
-    inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-    at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
-    profile = np.where(inside & np.isfinite(heights_m[at]), heights_m[at], -np.inf)
-    hidden = inside & shadowed[at]
+
+    def line(offset_px: float) -> tuple[np.ndarray, np.ndarray]:
+        """The heights (-inf off the view or unknown) and shadow flags along the closing
+        axis shifted ``offset_px`` across it."""
+        x = np.rint(centres_px[:, 0, None] + t * c - offset_px * s).astype(np.intp)
+        y = np.rint(centres_px[:, 1, None] + t * s + offset_px * c).astype(np.intp)
+        inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+        at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
+        return (np.where(inside & np.isfinite(heights_m[at]), heights_m[at], -np.inf),
+                inside & shadowed[at])
+
+    profile, hidden = line(0.0)
+    beside = [line(offset) for offset in ((across_px, -across_px) if across_px > 0 else ())]
     cell = 2 * safe_half / (count - 1)  # pixels between samples
-    worst = np.zeros(n)
+    worst, worst_tilt = np.zeros(n), np.zeros(n)
     rows = np.arange(n)
-    for side, unseen in ((profile, hidden), (profile[:, ::-1], hidden[:, ::-1])):
+    for reverse in (False, True):
+        side, unseen = (profile[:, ::-1], hidden[:, ::-1]) if reverse else (profile, hidden)
         low = crossing(side, tips_m)
         high = crossing(side, tips_m + rise_m)
         run_m = (high - low) * cell / px_per_m
         with np.errstate(invalid="ignore", divide="ignore"):
-            angle = np.arctan2(run_m, rise_m)
+            tilt = np.arctan2(run_m, rise_m)
+        cos_turn = np.ones(n)
+        if beside:
+            left, right = (_seen_crossing(heights[:, ::-1] if reverse else heights,
+                                          flags[:, ::-1] if reverse else flags, tips_m)
+                           for heights, flags in beside)
+            # The outline's slope over both lines; where one misses the object (a pad
+            # over its end), over the other and the axis.
+            slope = np.where(np.isfinite(left) & np.isfinite(right),
+                             np.abs(left - right) / 2,
+                             np.abs(np.where(np.isfinite(left), left, right) - low))
+            with np.errstate(invalid="ignore"):
+                cos_turn = np.where(np.isfinite(slope),
+                                    np.cos(np.arctan2(slope * cell, across_px)), 1.0)
+        with np.errstate(invalid="ignore"):
+            angle = np.arccos(np.clip(np.cos(tilt) * cos_turn, -1.0, 1.0))
         angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
+        tilt = np.where(np.isfinite(tilt), tilt, 0.5 * math.pi)
         # The sample where the surface reaches the tips: in a shadow, nothing was seen.
         contact = np.clip(np.ceil(np.nan_to_num(low, nan=0.0)).astype(np.intp), 0, count - 1)
         in_shadow = np.isfinite(low) & unseen[rows, contact]
         worst = np.maximum(worst, np.where(in_shadow, unseen_rad, angle))
-    return worst
+        worst_tilt = np.maximum(worst_tilt, np.where(in_shadow, unseen_rad, tilt))
+    return worst, worst_tilt
+
+
+def _seen_crossing(profile: np.ndarray, hidden: np.ndarray, level: np.ndarray) -> np.ndarray:
+    """:func:`crossing`, NaN where it falls in a shadow (where the outline was not seen)."""
+    at = crossing(profile, level)
+    sample = np.clip(np.ceil(np.nan_to_num(at, nan=0.0)).astype(np.intp), 0,
+                     profile.shape[1] - 1)
+    return np.where(hidden[np.arange(len(profile)), sample], np.nan, at)
 
 
 def crossing(profile: np.ndarray, level: np.ndarray) -> np.ndarray:

@@ -648,7 +648,8 @@ def rank(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[floa
 
 
 BRIDGE_M = 0.006
-"""Gaps up to about this between object cells of the view do not split an outlined part."""
+"""Gaps up to about this between small pieces of object cells in the view do not split an
+outlined part."""
 
 
 def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int,
@@ -658,10 +659,14 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int,
     (over half) uncovered, each as an ``H x W`` bool mask, highest first (ties: the first
     in row order); made one by one, as they are asked for."""
     # A thin wall seen through dropouts (a tube's, a bracket's) is a dotted line of object
-    # cells: gaps narrower than a finger's pad is wide do not split it.
+    # cells: gaps up to BRIDGE_M between pieces smaller than min_cells do not split it.
+    # (Parts that large stay apart: objects packed in a bin are that close.)
+    count, labels = cv2.connectedComponents(view.objects.view(np.uint8), connectivity=8)
+    pieces = view.objects & (part_areas(labels, count) < min_cells)[labels]
     size = 2 * max(1, int(round(0.5 * BRIDGE_M / view.resolution_m))) + 1
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    bridged = cv2.morphologyEx(view.objects.view(np.uint8), cv2.MORPH_CLOSE, kernel)
+    bridged = cv2.morphologyEx(pieces.view(np.uint8), cv2.MORPH_CLOSE, kernel)
+    bridged |= (view.objects & ~pieces).view(np.uint8)
     count, labels = cv2.connectedComponents(bridged, connectivity=8)
     if count <= 1:
         return

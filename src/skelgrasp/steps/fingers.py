@@ -78,8 +78,10 @@ class FingerFit:
     """How deep the fingers go below the top, as a share of the most the object's height and
     the finger length allow (0 to 1)."""
     contact_angle_rad: np.ndarray
-    """The worse contact's angle between its surface normal and the closing axis, the
-    outline's turn in plan included (:func:`contact_angles`)."""
+    """The worse contact's angle between its surface normal and the closing axis: in the
+    axis's vertical plane where the outline's turn in plan is inside the friction cone (so
+    that the turn does not reorder the grasps that hold), else with the turn
+    (:func:`contact_angles`; ``contact_oblique`` grasps rank by it)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,7 +188,7 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     verdict[too_wide] = VERDICTS.index("object_too_wide")
     return FingerFit(verdict=verdict, centre_px=centres, opening_m=opening_m,
                      object_width_m=width_m, tips_m=tips, depth_share=share,
-                     contact_angle_rad=angle)
+                     contact_angle_rad=np.where(angle <= cone_rad, tilt, angle))
 
 
 def contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,

@@ -202,9 +202,9 @@ class GraspDetector:
         objects: list[ObjectRegion] = []
         grasps: list[Grasp] = []
         # In the view, an object too thin for any boundary band (a plate on edge) still has
-        # its outline (below).
+        # its outline (below): without boundary points there is no walk, not no search.
         available = np.ones(len(boundary_xyz), dtype=bool)
-        if available.any():
+        if len(boundary_xyz):
             with clock.step("contour"):
                 neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
         while len(objects) < cfg.max_objects and available.any() and self._wanted(len(grasps)):
@@ -280,10 +280,8 @@ class GraspDetector:
         covered = np.zeros(view.objects.shape, dtype=bool)
         for region in objects:
             covered |= region.mask
-        min_cells = math.ceil(cfg.min_object_area_m2 / view.resolution_m ** 2)
         grasps: list[Grasp] = []
-        for part in uncovered_parts(view, covered, min_cells,
-                                    cfg.min_object_length_m / view.resolution_m):
+        for part in uncovered_parts(view, covered, cfg):
             if not self._wanted(found + len(grasps)) or len(objects) >= cfg.max_objects:
                 break
             with clock.step("region"):
@@ -313,8 +311,7 @@ class GraspDetector:
         if view is not None:
             area_m2 = float(full_mask.sum()) * view.resolution_m ** 2
             _, _, w, h = cv2.boundingRect(full_mask.view(np.uint8))
-            length_m = math.hypot(w, h) * view.resolution_m
-            if area_m2 < cfg.min_object_area_m2 and length_m < cfg.min_object_length_m:
+            if not holdable(area_m2, math.hypot(w, h) * view.resolution_m, cfg):
                 return None
         window = self._window(full_mask, depth, focal_px)
         if window is None:
@@ -652,12 +649,23 @@ BRIDGE_M = 0.006
 outlined part."""
 
 
-def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int,
-                    min_length_cells: float) -> Iterator[np.ndarray]:
-    """The view's connected parts of object cells (8-connected) of at least ``min_cells``,
-    or whose box's diagonal is at least ``min_length_cells``, that ``covered`` leaves mostly
-    (over half) uncovered, each as an ``H x W`` bool mask, highest first (ties: the first
-    in row order); made one by one, as they are asked for."""
+def holdable(area_m2: float | np.ndarray, length_m: float | np.ndarray,
+             cfg: DetectorConfig) -> bool | np.ndarray:
+    """Whether a region of the view is an object rather than a fragment: at least
+    ``min_object_area_m2`` on the support, or its box's diagonal at least
+    ``min_object_length_m`` (a thin wall is long, a fragment short as well as small)."""
+    return (area_m2 >= cfg.min_object_area_m2) | (length_m >= cfg.min_object_length_m)
+
+
+def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
+                    ) -> Iterator[np.ndarray]:
+    """The view's connected parts of object cells (8-connected) that are objects
+    (:func:`holdable`) and that ``covered`` leaves mostly (over half) uncovered, each as an
+    ``H x W`` bool mask, highest first (ties: the first in row order); made one by one, as
+    they are asked for."""
+    cell_m2 = view.resolution_m ** 2
+    min_cells = math.ceil(cfg.min_object_area_m2 / cell_m2)
+    min_length_cells = cfg.min_object_length_m / view.resolution_m
     # A thin wall seen through dropouts (a tube's, a bracket's) is a dotted line of object
     # cells: gaps up to BRIDGE_M between pieces smaller than min_cells do not split it.
     # (Parts that large stay apart: objects packed in a bin are that close.)
@@ -690,7 +698,7 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, min_cells: int,
             np.minimum.at(low, which, coords)
             np.maximum.at(high, which, coords)
             extent.append(np.maximum(high - low + 1, 0))
-        long_enough = small & (np.hypot(*extent) >= min_length_cells)
+        long_enough = small & holdable(0.0, np.hypot(*extent) * view.resolution_m, cfg)
     kept = [k for k in range(1, count)
             if (areas[k] >= min_cells or long_enough[k]) and seen_covered[k] <= 0.5 * areas[k]]
     for k in sorted(kept, key=lambda k: (-top[k], k)):

@@ -244,7 +244,6 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     beside = [line(offset) for offset in ((across_px, -across_px) if across_px > 0 else ())]
     cell = 2 * safe_half / (count - 1)  # pixels between samples
     worst, worst_tilt = np.zeros(n), np.zeros(n)
-    rows = np.arange(n)
     for reverse in (False, True):
         side, unseen = (profile[:, ::-1], hidden[:, ::-1]) if reverse else (profile, hidden)
         low = crossing(side, tips_m)
@@ -270,19 +269,24 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
         angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
         tilt = np.where(np.isfinite(tilt), tilt, 0.5 * math.pi)
         # The sample where the surface reaches the tips: in a shadow, nothing was seen.
-        contact = np.clip(np.ceil(np.nan_to_num(low, nan=0.0)).astype(np.intp), 0, count - 1)
-        in_shadow = np.isfinite(low) & unseen[rows, contact]
+        in_shadow = np.isfinite(low) & _at_crossing(unseen, low)
         worst = np.maximum(worst, np.where(in_shadow, unseen_rad, angle))
         worst_tilt = np.maximum(worst_tilt, np.where(in_shadow, unseen_rad, tilt))
     return worst, worst_tilt
 
 
+def _at_crossing(flags: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Each row's flag at the sample where its :func:`crossing` ``at`` reaches the level
+    (the first sample at or past it; the first sample where there is none)."""
+    sample = np.clip(np.ceil(np.nan_to_num(at, nan=0.0)).astype(np.intp), 0,
+                     flags.shape[1] - 1)
+    return flags[np.arange(len(flags)), sample]
+
+
 def _seen_crossing(profile: np.ndarray, hidden: np.ndarray, level: np.ndarray) -> np.ndarray:
     """:func:`crossing`, NaN where it falls in a shadow (where the outline was not seen)."""
     at = crossing(profile, level)
-    sample = np.clip(np.ceil(np.nan_to_num(at, nan=0.0)).astype(np.intp), 0,
-                     profile.shape[1] - 1)
-    return np.where(hidden[np.arange(len(profile)), sample], np.nan, at)
+    return np.where(_at_crossing(hidden, at), np.nan, at)
 
 
 def crossing(profile: np.ndarray, level: np.ndarray) -> np.ndarray:

@@ -84,17 +84,16 @@ def smooth(mask: np.ndarray, radius_px: int, *, keep_thin: bool = False) -> np.n
     if box is None:
         return mask
     part = mask[box].astype(np.uint8)
+    out = np.zeros(mask.shape, dtype=bool)
+    out[box] = part.astype(bool)  # the mask as it is, if every disc breaks it
     whole = int(np.count_nonzero(part))
-    for radius in range(radius_px, 0 if keep_thin else radius_px - 1, -1):
+    for radius in range(radius_px, 0, -1) if keep_thin else (radius_px,):
         size = 2 * radius + 1
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
         opened = cv2.morphologyEx(part, cv2.MORPH_OPEN, kernel)
         if not keep_thin or 2 * _largest_area(opened) >= whole:
+            out[box] = opened.astype(bool)
             break
-    else:
-        opened = part
-    out = np.zeros(mask.shape, dtype=bool)
-    out[box] = opened.astype(bool)
     return out
 
 

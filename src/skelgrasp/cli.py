@@ -79,7 +79,6 @@ def detection_record(label: str, detection: Detection, timings_ms: dict[str, flo
     """The JSON object of one frame (the command line's output contract); with a camera
     pose each grasp has its pose in the robot's base frame too."""
     grasps = [grasp_record(grasp, camera_pose=camera_pose) for grasp in detection.grasps]
-    candidates = detection.candidates
     view = detection.view
     return {
         "frame": label,
@@ -87,8 +86,8 @@ def detection_record(label: str, detection: Detection, timings_ms: dict[str, flo
         "grasp": grasps[0] if grasps else None,
         "grasps": grasps,
         "reason": detection.reason,
-        "candidates": len(candidates),
-        "valid": sum(c.valid for c in candidates),
+        "candidates": sum(len(o.candidates) for o in detection.objects),
+        "valid": sum(o.candidates.valid_count for o in detection.objects),
         "objects": len(detection.objects),
         "support": None if view is None else {
             "normal": list(view.support.normal),

@@ -36,7 +36,6 @@ from skelgrasp.steps.region import (
     split_at_steps,
 )
 from skelgrasp.steps.selection import (
-    VERDICTS,
     Judgement,
     judge_rectangles,
     object_zone,
@@ -45,10 +44,12 @@ from skelgrasp.steps.selection import (
 from skelgrasp.steps.skeleton import centroid, core, pixels_of, skeleton
 from skelgrasp.strategies import get_strategy
 from skelgrasp.types import (
+    VERDICTS,
     VIRTUAL_HEIGHT_M,
     WSG50,
     CameraIntrinsics,
     Candidate,
+    Candidates,
     Detection,
     Grasp,
     GraspPose,
@@ -353,7 +354,8 @@ class GraspDetector:
                 None if fit is None else fit.opening_m,
                 None if fit is None else VIRTUAL_HEIGHT_M - judgement.reference_depth_m
                 - fit.tips_m)
-            best = next((k for k, c in enumerate(candidates) if c.valid), None)
+            valid = np.flatnonzero(candidates.verdicts == VERDICTS.index("valid"))
+            best = int(valid[0]) if valid.size else None
         full_skeleton = np.zeros_like(full_mask)
         full_skeleton[window] = skel
         full_zone = np.zeros_like(full_mask)
@@ -531,10 +533,12 @@ class GraspDetector:
         one :data:`DISTINCT_M` or :data:`DISTINCT_RAD` from every better one (the others are
         the same grasp to a gripper)."""
         chosen: list[Candidate] = []
-        for candidate in region.candidates:
+        # The valid candidates rank first.
+        for k in range(region.candidates.valid_count):
             if len(chosen) == self.config.top_k:
                 break
-            if candidate.valid and all(_distinct(candidate, c, camera) for c in chosen):
+            candidate = region.candidates[k]
+            if all(_distinct(candidate, c, camera) for c in chosen):
                 chosen.append(candidate)
         return [self._grasp(c, index, depth, camera) for c in chosen]
 
@@ -608,28 +612,20 @@ def _candidate_list(order: np.ndarray, centres: np.ndarray, angles: np.ndarray,
                     lengths: np.ndarray, breadths: np.ndarray, verdict: np.ndarray,
                     reference_depth_m: np.ndarray, object_widths: np.ndarray,
                     scores: np.ndarray, opening_m: np.ndarray | None,
-                    finger_depth_m: np.ndarray | None) -> tuple[Candidate, ...]:
-    """The :class:`Candidate` records of one object, in ``order``; the arrays go to Python
-    floats in one call each (a frame can have thousands of candidates). ``opening_m`` and
+                    finger_depth_m: np.ndarray | None) -> Candidates:
+    """The :class:`Candidates` of one object, in ``order``. ``opening_m`` and
     ``finger_depth_m`` are None where the jaws were not fitted, NaN for a candidate without."""
-    def floats(values: np.ndarray) -> list[float]:
-        return np.asarray(values, dtype=float)[order].tolist()
-
-    def optional(values: np.ndarray | None) -> list[float | None]:
+    def floats(values: np.ndarray | None) -> np.ndarray:
         if values is None:
-            return [None] * len(order)
-        return [v if math.isfinite(v) else None for v in floats(values)]
+            return np.full(len(order), np.nan)
+        return np.asarray(values, dtype=float)[order]
 
-    return tuple(
-        Candidate(rect=GraspRect(center_px=(x, y), angle_rad=a, length_px=length,
-                                 width_px=breadth),
-                  verdict=VERDICTS[k], reference_depth_m=z, object_width_px=w, score=sc,
-                  opening_m=o, finger_depth_m=d)
-        for x, y, a, length, breadth, k, z, w, sc, o, d in zip(
-            floats(centres[:, 0]), floats(centres[:, 1]), floats(angles), floats(lengths),
-            floats(breadths), np.asarray(verdict)[order].tolist(), floats(reference_depth_m),
-            floats(object_widths), floats(scores), optional(opening_m),
-            optional(finger_depth_m), strict=True))
+    rects = np.stack([floats(centres[:, 0]), floats(centres[:, 1]), floats(angles),
+                      floats(lengths), floats(breadths)], axis=1)
+    return Candidates(rects=rects, verdicts=np.asarray(verdict, dtype=np.int64)[order],
+                      reference_depth_m=floats(reference_depth_m),
+                      object_width_px=floats(object_widths), score=floats(scores),
+                      opening_m=floats(opening_m), finger_depth_m=floats(finger_depth_m))
 
 
 def rank(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[float, float],
@@ -670,7 +666,8 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     # cells: gaps up to BRIDGE_M between pieces smaller than min_cells do not split it.
     # (Parts that large stay apart: objects packed in a bin are that close.)
     count, labels = cv2.connectedComponents(view.objects.view(np.uint8), connectivity=8)
-    pieces = view.objects & (part_areas(labels, count) < min_cells)[labels]
+    # (np.take: a lookup per cell at about half the cost of indexing with an array.)
+    pieces = view.objects & np.take(part_areas(labels, count) < min_cells, labels)
     size = 2 * max(1, int(round(0.5 * BRIDGE_M / view.resolution_m))) + 1
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     bridged = cv2.morphologyEx(pieces.view(np.uint8), cv2.MORPH_CLOSE, kernel)
@@ -681,15 +678,17 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     # Per part, one pass each: its cells, its covered cells and its top.
     areas = part_areas(labels, count)
     seen_covered = np.bincount(labels[covered], minlength=count)
-    top = np.full(count, -np.inf)
-    np.fmax.at(top, labels[view.objects], view.height_m[view.objects])
+    # Object cells are seen: their heights are finite, and maximum.at is fmax.at's equal
+    # there at a fraction of its cost.
+    top = np.full(count, -np.inf, dtype=np.float32)
+    np.maximum.at(top, labels[view.objects], view.height_m[view.objects])
     # A part too small in area may still be long: its box's diagonal, from the cells of
     # those parts only (a part as long as that has at least as many cells).
     small = (areas < min_cells) & (areas >= min_length_cells)
     small[0] = False
     long_enough = np.zeros(count, dtype=bool)
     if small.any():
-        rows, cols = np.nonzero(small[labels])
+        cols, rows = cv2.findNonZero(np.take(small, labels).view(np.uint8)).reshape(-1, 2).T
         which = labels[rows, cols]
         extent = []
         for coords in (rows, cols):

@@ -37,8 +37,9 @@ Frames and units (used everywhere in skelgrasp):
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args, overload
 
 import numpy as np
 
@@ -57,6 +58,9 @@ Verdict = Literal[
 ``contact_oblique``: a contact square in the closing axis's vertical plane but turned from
 it in plan beyond the friction cone (a box's corner clipped); such grasps count only for an
 object with no other (:mod:`skelgrasp.steps.fingers`)."""
+
+VERDICTS: tuple[Verdict, ...] = get_args(Verdict)
+"""The verdict names, in order: arrays of verdicts hold indices into this tuple."""
 
 
 @dataclass(frozen=True)
@@ -329,6 +333,72 @@ class Candidate:
         return self.verdict == "valid"
 
 
+@dataclass(frozen=True, eq=False)
+class Candidates(Sequence[Candidate]):
+    """One object's candidates in the selection's order, as arrays (length ``n``): each
+    :class:`Candidate` record is made when it is read, since an object can have thousands
+    and a grasp needs the first few. Equal to any sequence of the same records."""
+
+    rects: np.ndarray
+    """``(n, 5)`` float: centre x, centre y (pixels), angle (radians), length, width."""
+    verdicts: np.ndarray
+    """``(n,)`` int: index into the :data:`Verdict` names."""
+    reference_depth_m: np.ndarray
+    object_width_px: np.ndarray
+    score: np.ndarray
+    opening_m: np.ndarray
+    """NaN where there is none (:attr:`Candidate.opening_m` None)."""
+    finger_depth_m: np.ndarray
+    """Likewise."""
+
+    @classmethod
+    def empty(cls) -> Candidates:
+        none = np.zeros(0)
+        return cls(np.zeros((0, 5)), np.zeros(0, dtype=np.int64), none, none, none, none, none)
+
+    def __len__(self) -> int:
+        return len(self.verdicts)
+
+    @overload
+    def __getitem__(self, index: int) -> Candidate: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> tuple[Candidate, ...]: ...
+
+    def __getitem__(self, index: int | slice) -> Candidate | tuple[Candidate, ...]:
+        if isinstance(index, slice):
+            return tuple(self[k] for k in range(*index.indices(len(self))))
+        k = range(len(self))[index]  # negative indices, and IndexError beyond the end
+
+        def optional(value: float) -> float | None:
+            return value if math.isfinite(value) else None
+
+        x, y, angle, length, width = (float(v) for v in self.rects[k])
+        return Candidate(rect=GraspRect(center_px=(x, y), angle_rad=angle, length_px=length,
+                                        width_px=width),
+                         verdict=VERDICTS[int(self.verdicts[k])],
+                         reference_depth_m=float(self.reference_depth_m[k]),
+                         object_width_px=float(self.object_width_px[k]),
+                         score=float(self.score[k]),
+                         opening_m=optional(float(self.opening_m[k])),
+                         finger_depth_m=optional(float(self.finger_depth_m[k])))
+
+    def __iter__(self) -> Iterator[Candidate]:
+        return (self[k] for k in range(len(self)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence) or len(other) != len(self):
+            return NotImplemented if not isinstance(other, Sequence) else False
+        return all(a == b for a, b in zip(self, other, strict=True))
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @property
+    def valid_count(self) -> int:
+        """How many are valid, without making the records."""
+        return int(np.count_nonzero(self.verdicts == VERDICTS.index("valid")))
+
+
 @dataclass(frozen=True)
 class Grasp:
     """The chosen grasp, as a rectangle in the image and as a pose in the camera frame."""
@@ -357,7 +427,7 @@ class ObjectRegion:
     """Mean ``(x, y)`` of the mask's pixels."""
     skeleton: np.ndarray
     """``H x W`` bool skeleton of the mask."""
-    candidates: tuple[Candidate, ...]
+    candidates: Candidates
     """Every rectangle the strategy proposed, in the order the selection ranked them."""
     best: int | None
     """Index into ``candidates`` of the chosen rectangle, or ``None`` when none is valid."""

@@ -49,8 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skelgrasp.steps.clearance import bordered, box_max
-from skelgrasp.steps.selection import VERDICTS
-from skelgrasp.types import GripperSpec
+from skelgrasp.types import VERDICTS, GripperSpec
 
 SCORE_WEIGHTS = {"contact": 0.25, "depth": 0.25, "centre": 0.5}
 """The grasp score (0 to 1) within one object: how far the worse contact's normal is inside

@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import get_args
 
 import cv2
 import numpy as np
 
 from skelgrasp.cloud import valid_depth
-from skelgrasp.types import Verdict
-
-VERDICTS: tuple[Verdict, ...] = get_args(Verdict)
-"""The verdict names; :func:`judge_rectangles` returns indices into this tuple."""
+from skelgrasp.types import VERDICTS
 
 
 @dataclass(frozen=True)

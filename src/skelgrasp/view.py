@@ -209,7 +209,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         candidates = np.asarray(object_mask, dtype=bool)[::stride, ::stride] & ok
     if not candidates.any():
         return "nothing in the workspace"
-    low, high = _extent(np.stack([lx[candidates], ly[candidates]], axis=1).astype(np.float64),
+    low, high = _extent(lx[candidates].astype(np.float64), ly[candidates].astype(np.float64),
                         max_size_m, margin_m)
     # Whole render cells: the view is a multiple of the block on each side.
     coarse_w = int(math.ceil((high[0] - low[0]) / (resolution_m * block))) + 1
@@ -391,18 +391,22 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     return rings[pieces]
 
 
-def _extent(xy: np.ndarray, max_size_m: float, margin_m: float
+def _extent(x: np.ndarray, y: np.ndarray, max_size_m: float, margin_m: float
             ) -> tuple[np.ndarray, np.ndarray]:
-    """The view's corners (support ``(x, y)`` metres): the objects' box with the margin, or,
-    when that exceeds ``max_size_m``, the ``max_size_m`` square holding most object samples
-    (first in row order on a tie), shrunk to the objects in it."""
-    low, high = xy.min(axis=0) - margin_m, xy.max(axis=0) + margin_m
+    """The view's corners (support ``(x, y)`` metres, from the object samples' ``x`` and
+    ``y``): the objects' box with the margin, or, when that exceeds ``max_size_m``, the
+    ``max_size_m`` square holding most object samples (first in row order on a tie), shrunk
+    to the objects in it. (Coordinates as two arrays: NumPy reduces the columns of an
+    ``(n, 2)`` array several times slower.)"""
+    least = np.array([x.min(), y.min()])
+    low, high = least - margin_m, np.array([x.max(), y.max()]) + margin_m
     if (high - low).max() <= max_size_m:
         return low, high
     cell = max_size_m / 20
-    ij = np.floor((xy - xy.min(axis=0)) / cell).astype(np.int64)
-    shape = ij.max(axis=0) + 1
-    counts = np.bincount(ij[:, 1] * shape[0] + ij[:, 0], minlength=int(shape.prod()))
+    i = np.floor((x - least[0]) / cell).astype(np.int64)
+    j = np.floor((y - least[1]) / cell).astype(np.int64)
+    shape = np.array([i.max(), j.max()]) + 1
+    counts = np.bincount(j * shape[0] + i, minlength=int(shape.prod()))
     counts = counts.reshape(shape[1], shape[0]).astype(np.float64)
     side = int((max_size_m - 2 * margin_m) / cell)
     padded = np.pad(counts, ((0, side), (0, side)))
@@ -410,9 +414,12 @@ def _extent(xy: np.ndarray, max_size_m: float, margin_m: float
     window = (sums[side:, side:] - sums[:-side, side:] - sums[side:, :-side]
               + sums[:-side, :-side])[:shape[1], :shape[0]]
     row, col = np.unravel_index(int(np.argmax(window)), window.shape)
-    start = xy.min(axis=0) + np.array([col, row]) * cell
-    chosen = xy[np.all((xy >= start) & (xy < start + side * cell), axis=1)]
-    low, high = chosen.min(axis=0) - margin_m, chosen.max(axis=0) + margin_m
+    start = least + np.array([col, row]) * cell
+    end = start + side * cell
+    chosen = (x >= start[0]) & (x < end[0]) & (y >= start[1]) & (y < end[1])
+    cx, cy = x[chosen], y[chosen]
+    low = np.array([cx.min(), cy.min()]) - margin_m
+    high = np.array([cx.max(), cy.max()]) + margin_m
     return low, np.minimum(high, low + max_size_m)
 
 

@@ -228,50 +228,55 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     t = np.linspace(-1.0, 1.0, count)[None, :] * safe_half[:, None]
     c, s = np.cos(angles_rad)[:, None], np.sin(angles_rad)[:, None]
     height, width = heights_m.shape
-
-    def line(offset_px: float) -> tuple[np.ndarray, np.ndarray]:
-        """The heights (-inf off the view or unknown) and shadow flags along the closing
-        axis shifted ``offset_px`` across it."""
-        x = np.rint(centres_px[:, 0, None] + t * c - offset_px * s).astype(np.intp)
-        y = np.rint(centres_px[:, 1, None] + t * s + offset_px * c).astype(np.intp)
-        inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-        at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
-        return (np.where(inside & np.isfinite(heights_m[at]), heights_m[at], -np.inf),
-                inside & shadowed[at])
-
-    profile, hidden = line(0.0)
-    beside = [line(offset) for offset in ((across_px, -across_px) if across_px > 0 else ())]
-    cell = 2 * safe_half / (count - 1)  # pixels between samples
-    worst, worst_tilt = np.zeros(n), np.zeros(n)
-    for reverse in (False, True):
-        side, unseen = (profile[:, ::-1], hidden[:, ::-1]) if reverse else (profile, hidden)
-        low = crossing(side, tips_m)
-        high = crossing(side, tips_m + rise_m)
-        run_m = (high - low) * cell / px_per_m
-        with np.errstate(invalid="ignore", divide="ignore"):
-            tilt = np.arctan2(run_m, rise_m)
-        cos_turn = np.ones(n)
-        if beside:
-            left, right = (_seen_crossing(heights[:, ::-1] if reverse else heights,
-                                          flags[:, ::-1] if reverse else flags, tips_m)
-                           for heights, flags in beside)
-            # The outline's slope over both lines; where one misses the object (a pad
-            # over its end), over the other and the axis.
-            slope = np.where(np.isfinite(left) & np.isfinite(right),
-                             np.abs(left - right) / 2,
-                             np.abs(np.where(np.isfinite(left), left, right) - low))
-            with np.errstate(invalid="ignore"):
-                cos_turn = np.where(np.isfinite(slope),
-                                    np.cos(np.arctan2(slope * cell, across_px)), 1.0)
+    # The closing axis and the lines beside it in one lookup, (lines, n, count): the
+    # heights (-inf off the view or unknown) and the shadow flags. (Each NumPy call costs
+    # about as much as a few hundred candidates' samples: a few calls on stacked arrays
+    # beat many on small ones.)
+    offsets = np.array([0.0, across_px, -across_px] if across_px > 0 else [0.0])
+    x = np.rint((centres_px[:, 0, None] + t * c)[None] - offsets[:, None, None] * s[None]
+                ).astype(np.intp)
+    y = np.rint((centres_px[:, 1, None] + t * s)[None] + offsets[:, None, None] * c[None]
+                ).astype(np.intp)
+    inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+    at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
+    seen = heights_m[at]
+    lines = np.where(inside & np.isfinite(seen), seen, -np.inf)
+    flags = inside & shadowed[at]
+    # Both contacts at once: every line as each pad comes in along it, (lines, 2n, count).
+    lines = np.concatenate([lines, lines[:, :, ::-1]], axis=1)
+    flags = np.concatenate([flags, flags[:, :, ::-1]], axis=1)
+    tips, rise = np.tile(tips_m, 2), np.tile(rise_m, 2)
+    cell = np.tile(2 * safe_half / (count - 1), 2)  # pixels between samples
+    low = crossing(lines[0], tips)
+    high = crossing(lines[0], tips + rise)
+    run_m = (high - low) * cell / px_per_m
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tilt = np.arctan2(run_m, rise)
+    cos_turn = np.ones(2 * n)
+    if across_px > 0:
+        beside = _seen_crossing(lines[1:].reshape(4 * n, count),
+                                flags[1:].reshape(4 * n, count), np.tile(tips, 2))
+        left, right = beside[:2 * n], beside[2 * n:]
+        # The outline's slope over both lines; where one misses the object (a pad over its
+        # end), over the other and the axis.
+        slope = np.where(np.isfinite(left) & np.isfinite(right), np.abs(left - right) / 2,
+                         np.abs(np.where(np.isfinite(left), left, right) - low))
         with np.errstate(invalid="ignore"):
-            angle = np.arccos(np.clip(np.cos(tilt) * cos_turn, -1.0, 1.0))
-        angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
-        tilt = np.where(np.isfinite(tilt), tilt, 0.5 * math.pi)
-        # The sample where the surface reaches the tips: in a shadow, nothing was seen.
-        in_shadow = np.isfinite(low) & _at_crossing(unseen, low)
-        worst = np.maximum(worst, np.where(in_shadow, unseen_rad, angle))
-        worst_tilt = np.maximum(worst_tilt, np.where(in_shadow, unseen_rad, tilt))
-    return worst, worst_tilt
+            cos_turn = np.where(np.isfinite(slope),
+                                np.cos(np.arctan2(slope * cell, across_px)), 1.0)
+    with np.errstate(invalid="ignore"):
+        angle = np.arccos(np.clip(np.cos(tilt) * cos_turn, -1.0, 1.0))
+    angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
+    tilt = np.where(np.isfinite(tilt), tilt, 0.5 * math.pi)
+    # The sample where the surface reaches the tips: in a shadow, nothing was seen.
+    in_shadow = np.isfinite(low) & _at_crossing(flags[0], low)
+    angle = np.where(in_shadow, unseen_rad, angle)
+    tilt = np.where(in_shadow, unseen_rad, tilt)
+    # The worse of the two contacts, and at least 0 (where the tips stay above the object's
+    # top, the rise is negative and so is the tilt).
+    zero = np.zeros(n)
+    return (np.maximum(np.maximum(zero, angle[:n]), angle[n:]),
+            np.maximum(np.maximum(zero, tilt[:n]), tilt[n:]))
 
 
 def _at_crossing(flags: np.ndarray, at: np.ndarray) -> np.ndarray:

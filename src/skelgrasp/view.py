@@ -200,7 +200,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     count, labels = cv2.connectedComponents((above & ~rim).view(np.uint8), connectivity=8)
     thin = part_areas(labels, count) >= THIN_PIECE_SAMPLES
     thin[0] = False
-    raised = opened.astype(bool) | thin[labels]
+    raised = opened.astype(bool) | np.take(thin, labels)
     # Intruders are judged on everything raised, in the workspace or not: the foot of a
     # room's wall lies in the support's area, but the wall runs on to the image border.
     if object_mask is None:
@@ -388,7 +388,7 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     rings[piece_of[outer & (enclosed >= min_cells)]] = True
     if not rings.any():
         return None
-    return rings[pieces]
+    return np.take(rings, pieces)
 
 
 def _extent(x: np.ndarray, y: np.ndarray, max_size_m: float, margin_m: float
@@ -481,7 +481,7 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     border = np.zeros(count, dtype=bool)
     border[labels[edge]] = True
     border[0] = False
-    out = border[labels]
+    out = np.take(border, labels)
     if not out.any():
         return out
     # The jump pixels along an intruder's rim belong to it as well.
@@ -559,8 +559,8 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     objects_around = _distinct_pairs(near[rim], parts[rim], count, n_parts)
     support_around = np.bincount(near[rim & (out <= step_m)], minlength=count)
     cavity = (objects_around == 1) & (support_around == 0)
-    value = lowest[labels]
-    rows, cols = np.nonzero(hole & ~cavity[labels] & reach)
+    value = np.take(lowest, labels)
+    rows, cols = np.nonzero(hole & ~np.take(cavity, labels) & reach)
     if shadow_top is not None and rows.size:
         # Every height from the support up to the hole's highest rim, in steps: a cell may
         # be hidden by a near object low down and by a taller one behind it higher up.

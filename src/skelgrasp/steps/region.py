@@ -150,7 +150,7 @@ def holes(mask: np.ndarray, depth: np.ndarray, floor_m: float) -> np.ndarray:
     through = np.zeros(count, dtype=bool)
     through[np.unique(labels[deep])] = True
     through[0] = False
-    return through[labels]
+    return np.take(through, labels)
 
 
 def grow_to_surface(mask: np.ndarray, depth: np.ndarray, deepest_m: float,

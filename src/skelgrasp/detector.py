@@ -29,6 +29,7 @@ from skelgrasp.steps.fingers import (
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
 from skelgrasp.steps.region import (
+    box_of,
     largest_part,
     object_region,
     part_areas,
@@ -662,16 +663,22 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     cell_m2 = view.resolution_m ** 2
     min_cells = math.ceil(cfg.min_object_area_m2 / cell_m2)
     min_length_cells = cfg.min_object_length_m / view.resolution_m
+    radius = max(1, int(round(0.5 * BRIDGE_M / view.resolution_m)))
+    # Everything below happens within the objects' box (with room for the closing), which
+    # numbers the parts as the whole view would; ``covered`` lies within it too.
+    box = box_of(view.objects, 2 * radius + 1, even=True)
+    if box is None:
+        return
+    objects, covered = view.objects[box], covered[box]
     # A thin wall seen through dropouts (a tube's, a bracket's) is a dotted line of object
     # cells: gaps up to BRIDGE_M between pieces smaller than min_cells do not split it.
     # (Parts that large stay apart: objects packed in a bin are that close.)
-    count, labels = cv2.connectedComponents(view.objects.view(np.uint8), connectivity=8)
+    count, labels = cv2.connectedComponents(objects.view(np.uint8), connectivity=8)
     # (np.take: a lookup per cell at about half the cost of indexing with an array.)
-    pieces = view.objects & np.take(part_areas(labels, count) < min_cells, labels)
-    size = 2 * max(1, int(round(0.5 * BRIDGE_M / view.resolution_m))) + 1
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    pieces = objects & np.take(part_areas(labels, count) < min_cells, labels)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
     bridged = cv2.morphologyEx(pieces.view(np.uint8), cv2.MORPH_CLOSE, kernel)
-    bridged |= (view.objects & ~pieces).view(np.uint8)
+    bridged |= (objects & ~pieces).view(np.uint8)
     count, labels = cv2.connectedComponents(bridged, connectivity=8)
     if count <= 1:
         return
@@ -681,7 +688,7 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     # Object cells are seen: their heights are finite, and maximum.at is fmax.at's equal
     # there at a fraction of its cost.
     top = np.full(count, -np.inf, dtype=np.float32)
-    np.maximum.at(top, labels[view.objects], view.height_m[view.objects])
+    np.maximum.at(top, labels[objects], view.height_m[box][objects])
     # A part too small in area may still be long: its box's diagonal, from the cells of
     # those parts only (a part as long as that has at least as many cells).
     small = (areas < min_cells) & (areas >= min_length_cells)
@@ -701,7 +708,9 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     kept = [k for k in range(1, count)
             if (areas[k] >= min_cells or long_enough[k]) and seen_covered[k] <= 0.5 * areas[k]]
     for k in sorted(kept, key=lambda k: (-top[k], k)):
-        yield labels == k
+        part = np.zeros(view.objects.shape, dtype=bool)
+        part[box] = labels == k
+        yield part
 
 
 def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics) -> Grasp:

@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 
 from skelgrasp.errors import InputError
-from skelgrasp.steps.region import part_areas
+from skelgrasp.steps.region import box_of, part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -362,9 +362,16 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
 
     A ring that holds less (a roll of tape, a mug seen from above) is an object with a hole.
     """
+    # A ring lies within the objects' box and encloses less than the box holds. The rest
+    # of the view is empty: the box with a border that the closing (a dilation, then an
+    # erosion, each of CLOSE_RADIUS) cannot reach across gives the same rings.
+    box = box_of(objects, 2 * CLOSE_RADIUS + 1)
+    if box is None or (box[0].stop - box[0].start) * (box[1].stop - box[1].start) <= min_cells:
+        return None
+    rows, cols = box
     # A thin wall seen through noise has pinholes: close them before looking for a ring.
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
-    closed = cv2.morphologyEx(objects.view(np.uint8), cv2.MORPH_CLOSE, kernel)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * CLOSE_RADIUS + 1,) * 2)
+    closed = cv2.morphologyEx(objects[rows, cols].view(np.uint8), cv2.MORPH_CLOSE, kernel)
     # Outside every ring: the empty cells (4-connected, as around 8-connected parts) that
     # reach the view's edge. The rest falls into pieces, each an outermost part with all it
     # encloses (floor and the objects on it); the outermost part is the one beside outside.
@@ -388,7 +395,14 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     rings[piece_of[outer & (enclosed >= min_cells)]] = True
     if not rings.any():
         return None
-    return np.take(rings, pieces)
+    out = np.zeros(objects.shape, dtype=bool)
+    out[rows, cols] = np.take(rings, pieces)
+    return out
+
+
+CLOSE_RADIUS = 3
+"""Radius (cells) of the closing that seals pinholes in a tote's walls before its ring is
+looked for."""
 
 
 def _extent(x: np.ndarray, y: np.ndarray, max_size_m: float, margin_m: float

@@ -80,7 +80,7 @@ def smooth(mask: np.ndarray, radius_px: int, *, keep_thin: bool = False) -> np.n
     if radius_px <= 0:
         return mask
     # Only the mask's box (and the disc around it) can change: a sliver of a large image.
-    box = _box(mask, radius_px + 1)
+    box = box_of(mask, radius_px + 1)
     if box is None:
         return mask
     part = mask[box].astype(np.uint8)
@@ -103,19 +103,27 @@ def _largest_area(mask: np.ndarray) -> int:
     return int(part_areas(labels, count)[1:].max()) if count > 1 else 0
 
 
-def _box(mask: np.ndarray, pad: int) -> tuple[slice, slice] | None:
-    """The mask's bounding box grown by ``pad`` pixels (clipped), None for an empty mask."""
+def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, slice] | None:
+    """The mask's bounding box grown by ``pad`` pixels (clipped), None for an empty mask.
+
+    ``even``: the box starts on an even row and column. OpenCV labels parts in the order
+    its 2 x 2 block scan meets them, so on such a box a labelling numbers the parts as on
+    the whole image.
+    """
     x, y, w, h = cv2.boundingRect(mask.view(np.uint8) if mask.dtype == bool
                                   else mask.astype(np.uint8))
     if w == 0:
         return None
-    return (slice(max(y - pad, 0), min(y + h + pad, mask.shape[0])),
-            slice(max(x - pad, 0), min(x + w + pad, mask.shape[1])))
+    top, left = max(y - pad, 0), max(x - pad, 0)
+    if even:
+        top, left = top - top % 2, left - left % 2
+    return (slice(top, min(y + h + pad, mask.shape[0])),
+            slice(left, min(x + w + pad, mask.shape[1])))
 
 
 def largest_part(mask: np.ndarray) -> np.ndarray:
     """The largest 8-connected component of the mask (ties: the lowest label)."""
-    box = _box(mask, 0)
+    box = box_of(mask, 0)
     if box is None:
         return mask
     count, labels = cv2.connectedComponents(mask[box].astype(np.uint8), connectivity=8)
@@ -192,7 +200,7 @@ def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float) ->
     cut). Noise rarely closes a cut line, and a round object's rim, which also falls
     steeply, loses at most its outermost cells.
     """
-    box = _box(mask, 1)
+    box = box_of(mask, 1)
     if step_m <= 0 or box is None:
         return mask
     inside = mask[box]

@@ -559,34 +559,46 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     shadowed = np.zeros_like(filled)
     if not hole.any():
         return out, filled, shadowed
-    count, labels = cv2.connectedComponents(hole.astype(np.uint8), connectivity=4)
-    # Each rim cell takes the label of a hole it touches (the largest label around).
-    near = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int64)
-    rim = seen & (near > 0)
+    count, labels = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)
+    # Each rim cell (seen, beside a hole) takes the label of a hole it touches: the largest
+    # label around it. Rims and holes are a small share of the cells: from here on only
+    # their cells are handled, as index lists (in row order, as boolean indexing gives).
+    rim_rows, rim_cols = np.nonzero(seen & cv2.dilate(hole.view(np.uint8),
+                                                      np.ones((3, 3), np.uint8)).view(bool))
+    padded = np.pad(labels, 1)
+    near = padded[rim_rows, rim_cols]
+    for dy in range(3):
+        for dx in range(3):
+            near = np.maximum(near, padded[rim_rows + dy, rim_cols + dx])
+    rim_out = out[rim_rows, rim_cols]
     lowest = np.full(count, np.inf, dtype=np.float32)
-    np.minimum.at(lowest, near[rim], out[rim])
+    np.minimum.at(lowest, near, rim_out)
     lowest[0] = np.inf
     # A hole ringed by one object alone and no support is its cavity (a mug's inside, seen
     # past its near rim): left to the finger as a hollow the object holds open.
     n_parts, parts = cv2.connectedComponents((seen & (out > step_m)).view(np.uint8),
                                              connectivity=8)
-    objects_around = _distinct_pairs(near[rim], parts[rim], count, n_parts)
-    support_around = np.bincount(near[rim & (out <= step_m)], minlength=count)
+    objects_around = _distinct_pairs(near, parts[rim_rows, rim_cols], count, n_parts)
+    support_around = np.bincount(near[rim_out <= step_m], minlength=count)
     cavity = (objects_around == 1) & (support_around == 0)
-    value = np.take(lowest, labels)
-    rows, cols = np.nonzero(hole & ~np.take(cavity, labels) & reach)
-    if shadow_top is not None and rows.size:
+    hole_rows, hole_cols = np.nonzero(hole)
+    hole_labels = labels[hole_rows, hole_cols]
+    value = lowest[hole_labels]
+    asked = np.flatnonzero(~cavity[hole_labels] & reach[hole_rows, hole_cols])
+    if shadow_top is not None and asked.size:
         # Every height from the support up to the hole's highest rim, in steps: a cell may
         # be hidden by a near object low down and by a taller one behind it higher up.
         rim_top = np.zeros(count, dtype=np.float32)
-        np.maximum.at(rim_top, near[rim], out[rim])
-        highest = shadow_top(rows, cols, rim_top[labels[rows, cols]].astype(float))
+        np.maximum.at(rim_top, near, rim_out)
+        rows, cols = hole_rows[asked], hole_cols[asked]
+        highest = shadow_top(rows, cols, rim_top[hole_labels[asked]].astype(float))
         shadow = highest > 0
-        value[rows[shadow], cols[shadow]] = highest[shadow]
+        value[asked[shadow]] = highest[shadow]
         shadowed[rows[shadow], cols[shadow]] = True
-    fill = hole & np.isfinite(value)
-    out = np.where(fill, value, out).astype(np.float32)
-    return out, filled | fill, shadowed
+    fill = np.isfinite(value)
+    out[hole_rows[fill], hole_cols[fill]] = value[fill]
+    filled[hole_rows[fill], hole_cols[fill]] = True
+    return out, filled, shadowed
 
 
 PAIR_TABLE_CELLS = 4_000_000

@@ -55,43 +55,49 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     walk ran out of points) and the ``(n,)`` bool mask of the points it visited (all the
     available points when none can start a walk).
     """
-    visited = np.zeros(len(points), dtype=bool)
-    linked = (neighbours >= 0).sum(axis=1) >= min_start_links
+    # At least m neighbours: the m-th column is not padding (it comes last in each row).
+    if min_start_links > neighbours.shape[1]:
+        return None, available.copy()
+    linked = neighbours[:, min_start_links - 1] >= 0 if min_start_links > 0 else True
     candidates = np.flatnonzero(available & linked)
     if candidates.size == 0:
         return None, available.copy()
     z = points[candidates, 2]
     start = int(candidates[np.lexsort((candidates, z))[0]])
-    free = available.copy()
-    free[start] = False
-    visited[start] = True
     origin = points[start]
     offset = points - origin
     reach = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2 + offset[:, 2] ** 2)
-    far_enough = reach >= min_extent_m
-    near_start = reach <= link_radius_m
+    # The walk itself steps point by point: on Python lists, which it reads several times
+    # faster than NumPy arrays element by element.
+    far_enough = (reach >= min_extent_m).tolist()
+    near_start = (reach <= link_radius_m).tolist()
+    free = available.tolist()
+    free[start] = False
+    seen = [start]
     path = [start]
     far_on_path = 0
     while path:
         head = path[-1]
         if (len(path) >= min_points and far_on_path > 0 and near_start[head]
                 and mean_width(points[path], origin) >= min_width_m):
-            return np.asarray(path, dtype=np.int64), visited
+            break
         step = -1
-        for j in neighbours[head]:
+        for j in neighbours[head].tolist():
             if j < 0:
                 break
             if free[j]:
-                step = int(j)
+                step = j
                 break
         if step < 0:
-            far_on_path -= int(far_enough[path.pop()])
+            far_on_path -= far_enough[path.pop()]
             continue
         free[step] = False
-        visited[step] = True
+        seen.append(step)
         path.append(step)
-        far_on_path += int(far_enough[step])
-    return None, visited
+        far_on_path += far_enough[step]
+    visited = np.zeros(len(points), dtype=bool)
+    visited[seen] = True
+    return (np.asarray(path, dtype=np.int64) if path else None), visited
 
 
 def mean_width(path: np.ndarray, origin: np.ndarray) -> float:

@@ -219,17 +219,21 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     view_camera = CameraIntrinsics(width=view_w, height=view_h, fx=focal, fy=focal,
                                    cx=-low[0] / resolution_m, cy=high[1] / resolution_m)
 
-    seen_h = h[ok]
+    # The samples with depth, by index: each flag below is then one gather.
+    sampled = np.flatnonzero(ok)
+    seen_h = h.ravel()[sampled]
     distance = VIRTUAL_HEIGHT_M - seen_h
-    u = np.rint(view_camera.cx + focal * lx[ok] / distance).astype(np.int64)
-    v = np.rint(view_camera.cy - focal * ly[ok] / distance).astype(np.int64)
+    u = np.rint(view_camera.cx + focal * lx.ravel()[sampled] / distance).astype(np.int64)
+    v = np.rint(view_camera.cy - focal * ly.ravel()[sampled] / distance).astype(np.int64)
     inside = (u >= 0) & (u < view_w) & (v >= 0) & (v < view_h)
+    sampled, u, v, seen_h = sampled[inside], u[inside], v[inside], seen_h[inside]
+    on_object = candidates.ravel()[sampled]
     coarse = (coarse_h, coarse_w)
-    flat = (v[inside] // block) * coarse_w + u[inside] // block
+    flat = (v // block) * coarse_w + u // block
     heights = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
-    np.maximum.at(heights, flat, seen_h[inside])
-    objects = _cells(flat, candidates[ok][inside], coarse)
-    cells = _cells(flat, in_space[ok][inside], coarse)
+    np.maximum.at(heights, flat, seen_h)
+    objects = _cells(flat, on_object, coarse)
+    cells = _cells(flat, in_space.ravel()[sampled], coarse)
     heights = heights.reshape(coarse)
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
@@ -261,9 +265,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             seen_px = ((depth_m > 0) & (col >= 0) & (col < z_cols) & (row >= 0)
                        & (row < z_rows))
             at = np.where(seen_px, row * z_cols + col, 0).astype(np.intp)
-            measured = np.where(seen_px, z_flat[at], np.float32(np.nan))
-            with np.errstate(invalid="ignore"):
-                blocked = measured < depth_m - support_tolerance_m
+            with np.errstate(invalid="ignore"):  # NaN: no depth there, not blocked
+                blocked = seen_px & (z_flat[at] < depth_m - support_tolerance_m)
             highest[:asked][blocked] = level + step_m
         out = np.empty_like(highest)
         out[order] = highest
@@ -278,7 +281,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         # block at their rims, and a staircase rim grows a skeleton spur at every stair:
         # the objects' extent comes from the samples themselves at the view's cells, closed
         # over the gaps between samples.
-        fine = _cells(v[inside] * view_w + u[inside], candidates[ok][inside], (view_h, view_w))
+        fine = _cells(v * view_w + u, on_object, (view_h, view_w))
         size = 2 * block + 1
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
         fine_objects = cv2.morphologyEx(fine.view(np.uint8), cv2.MORPH_CLOSE, kernel)

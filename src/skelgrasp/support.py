@@ -8,6 +8,8 @@ vectorised RANSAC with a least-squares refinement.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from skelgrasp.types import SupportPlane
@@ -45,8 +47,7 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     step = max(1, len(points) // max_points)
     sample = points[::step]
     s32 = sample.astype(np.float32)
-    rng = np.random.default_rng(SEED)
-    triples = rng.integers(0, len(sample), size=(iterations, 3))
+    triples = _triples(len(sample), iterations)
     best_count, best_plane = 0, None
     # Hypotheses in batches, stopping once the best one's inlier share w makes a better
     # one unlikely: P(no all-inlier triple in k tries) = (1 - w^3)^k below CONFIDENCE.
@@ -88,6 +89,15 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     if near.sum() < 0.1 * len(points):
         return None
     return plane, near
+
+
+@lru_cache(maxsize=8)
+def _triples(n: int, iterations: int) -> np.ndarray:
+    """The hypotheses' point triples for ``n`` points: the same for every frame of that
+    size (:data:`SEED`), drawn once (a generator costs a tenth of a millisecond)."""
+    triples = np.random.default_rng(SEED).integers(0, n, size=(iterations, 3))
+    triples.flags.writeable = False
+    return triples
 
 
 def _refine(points: np.ndarray) -> tuple[np.ndarray, float]:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from skelgrasp.steps.sampling import evenly
+
 
 def bordered(heights_m: np.ndarray, hidden: np.ndarray | None = None) -> np.ndarray:
     """``heights_m`` (``H x W``) as :func:`box_max` looks them up: ``(H + 2) x (W + 2)``,
@@ -36,10 +38,10 @@ def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarr
     lo = np.broadcast_to(np.asarray(along_px[0], dtype=float), (n,))
     hi = np.broadcast_to(np.asarray(along_px[1], dtype=float), (n,))
     count = max(2, int(np.ceil(np.max(hi - lo) / step_px)) + 1)
-    along = lo[:, None] + np.linspace(0.0, 1.0, count)[None, :] * (hi - lo)[:, None]
+    along = lo[:, None] + evenly(0.0, 1.0, count)[None, :] * (hi - lo)[:, None]
     if mirrored:
         along = np.concatenate([along, -along], axis=1)
-    across = np.linspace(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
+    across = evenly(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
     c, s = np.cos(angles_rad)[:, None, None], np.sin(angles_rad)[:, None, None]
     a, b = along[:, :, None], across[None, None, :]
     x = np.rint(centres_px[:, 0, None, None] + a * c - b * s)

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skelgrasp.steps.clearance import bordered, box_max
+from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS, GripperSpec
 
 SCORE_WEIGHTS = {"contact": 0.25, "depth": 0.25, "centre": 0.5}
@@ -223,9 +224,9 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     n = len(centres_px)
     if n == 0:
         return np.zeros(0), np.zeros(0)
-    safe_half = np.nan_to_num(half_open_px, nan=0.0)
+    safe_half = np.where(np.isnan(half_open_px), 0.0, half_open_px)
     count = max(2, int(np.ceil(2 * np.max(safe_half))) + 1)
-    t = np.linspace(-1.0, 1.0, count)[None, :] * safe_half[:, None]
+    t = evenly(-1.0, 1.0, count)[None, :] * safe_half[:, None]
     c, s = np.cos(angles_rad)[:, None], np.sin(angles_rad)[:, None]
     height, width = heights_m.shape
     # The closing axis and the lines beside it in one lookup, (lines, n, count): the
@@ -282,8 +283,10 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
 def _at_crossing(flags: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Each row's flag at the sample where its :func:`crossing` ``at`` reaches the level
     (the first sample at or past it; the first sample where there is none)."""
-    sample = np.clip(np.ceil(np.nan_to_num(at, nan=0.0)).astype(np.intp), 0,
-                     flags.shape[1] - 1)
+    # (np.minimum and np.maximum: np.clip and np.nan_to_num cost several times more on
+    # arrays this small.)
+    sample = np.minimum(np.maximum(np.ceil(np.where(np.isnan(at), 0.0, at)).astype(np.intp),
+                                   0), flags.shape[1] - 1)
     return flags[np.arange(len(flags)), sample]
 
 
@@ -304,7 +307,8 @@ def crossing(profile: np.ndarray, level: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         fraction = np.where((first > 0) & np.isfinite(before) & (at > before),
                             (at - level) / (at - before), 0.0)
-    return np.where(above.any(axis=1), first - np.clip(fraction, 0.0, 1.0), np.nan)
+    return np.where(above.any(axis=1), first - np.minimum(np.maximum(fraction, 0.0), 1.0),
+                    np.nan)
 
 
 def grasp_scores(fit: FingerFit, distance_m: np.ndarray, *, friction_coefficient: float,

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from skelgrasp.cloud import valid_depth
+from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS
 
 
@@ -73,8 +74,8 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     height, width = depth.shape
     n_len = max(3, int(np.ceil(np.max(lengths_px, initial=1.0) / sample_step_px)) + 1) | 1
     n_wid = max(3, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1) | 1
-    t_len = np.linspace(-0.5, 0.5, n_len, dtype=np.float32)
-    t_wid = np.linspace(-0.5, 0.5, n_wid, dtype=np.float32)
+    t_len = evenly(-0.5, 0.5, n_len, np.float32)
+    t_wid = evenly(-0.5, 0.5, n_wid, np.float32)
     c = np.cos(angles_rad).astype(np.float32)[:, None, None]
     s = np.sin(angles_rad).astype(np.float32)[:, None, None]
     along = t_len[None, :, None] * lengths_px.astype(np.float32)[:, None, None]

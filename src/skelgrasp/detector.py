@@ -279,10 +279,13 @@ class GraspDetector:
         ``objects``). ``found``: how many grasps the walks found. Returns the outlines' grasps.
         """
         cfg = self.config
+        grasps: list[Grasp] = []
+        # (Before the parts are labelled: often the walks' objects have the grasp.)
+        if not self._wanted(found) or len(objects) >= cfg.max_objects:
+            return grasps
         covered = np.zeros(view.objects.shape, dtype=bool)
         for region in objects:
             covered |= region.mask
-        grasps: list[Grasp] = []
         for part in uncovered_parts(view, covered, cfg):
             if not self._wanted(found + len(grasps)) or len(objects) >= cfg.max_objects:
                 break

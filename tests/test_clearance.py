@@ -8,6 +8,7 @@ from helpers.render import Box, Cylinder, render
 
 from skelgrasp import GraspDetector
 from skelgrasp.steps.clearance import bordered, box_max
+from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import GripperSpec
 
 
@@ -70,3 +71,12 @@ def test_palm_clears_a_tall_wall_beside_the_object():
     assert palm_footprint_clear(scene, grasp, GripperSpec(), px_per_m)
     verdicts = {c.verdict for c in detection.candidates}
     assert "palm_collision" in verdicts
+
+
+def test_sample_positions_are_linspace_made_once_and_read_only():
+    first = evenly(-0.5, 0.5, 7, np.float32)
+    assert first.dtype == np.float32
+    assert np.array_equal(first, np.linspace(-0.5, 0.5, 7, dtype=np.float32))
+    assert evenly(-0.5, 0.5, 7, np.float32) is first
+    with pytest.raises(ValueError):
+        first[0] = 1.0

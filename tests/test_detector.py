@@ -204,3 +204,19 @@ def test_no_intrinsics_and_bad_rgb():
     scene = box_scene()
     with pytest.raises(InputError, match="rgb"):
         GraspDetector(scene.intrinsics).detect(scene.depth, np.zeros((10, 10, 3), np.uint8))
+
+
+def test_candidates_read_as_the_records_they_hold():
+    region = detect(scene_for("l_shape", 1)).objects[0]
+    candidates, records = region.candidates, list(region.candidates)
+    assert len(candidates) == len(records) > 3
+    assert candidates[0] == records[0] and candidates[-1] == records[-1]
+    assert candidates[1:3] == tuple(records[1:3])
+    with pytest.raises(IndexError):
+        candidates[len(records)]
+    assert candidates == tuple(records) and candidates != tuple(records[:-1])
+    assert candidates.valid_count == sum(c.valid for c in records) > 0
+    # The valid ones rank first; the chosen one is the first of them.
+    assert all(c.valid for c in records[:candidates.valid_count])
+    assert not any(c.valid for c in records[candidates.valid_count:])
+    assert region.best == 0

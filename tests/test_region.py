@@ -1,8 +1,9 @@
 """Step 1c: object region by flood fill with the inversion rule, or polygon fill."""
 
+import cv2
 import numpy as np
 
-from skelgrasp.steps.region import largest_part, object_region, smooth
+from skelgrasp.steps.region import box_of, largest_part, object_region, smooth
 
 
 def square_loop(x0, y0, x1, y1, step=4):
@@ -111,3 +112,27 @@ def test_smoothing_keeps_a_thin_part_whole_and_still_takes_spurs_off():
     spurred[20, 30:40] = True
     for keep_thin in (False, True):
         assert np.array_equal(smooth(spurred, 2, keep_thin=keep_thin), smooth(square, 2))
+
+
+def test_a_labelling_on_an_even_box_numbers_the_parts_as_on_the_whole_image():
+    # OpenCV numbers parts in the order its 2 x 2 block scan meets them: on a box starting
+    # at an odd row or column, two parts can swap numbers (in most of these masks they do).
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        mask = rng.random((61, 67)) < 0.2
+        mask[:rng.integers(1, 20)] = False
+        mask[:, :rng.integers(1, 20)] = False
+        _, whole = cv2.connectedComponents(mask.view(np.uint8), connectivity=8)
+        box = box_of(mask, 0, even=True)
+        assert box[0].start % 2 == 0 and box[1].start % 2 == 0
+        assert not mask[:box[0].start].any() and not mask[:, :box[1].start].any()
+        _, boxed = cv2.connectedComponents(mask[box].view(np.uint8), connectivity=8)
+        assert np.array_equal(whole[box], boxed)
+
+
+def test_the_box_of_an_empty_mask_is_none_and_a_pad_is_clipped_to_the_image():
+    assert box_of(np.zeros((5, 5), dtype=bool), 2) is None
+    mask = np.zeros((10, 12), dtype=bool)
+    mask[3:5, 9:11] = True
+    assert box_of(mask, 2) == (slice(1, 7), slice(7, 12))
+    assert box_of(mask, 2, even=True) == (slice(0, 7), slice(6, 12))

@@ -246,3 +246,27 @@ def test_contact_angle_in_plan_a_corner_a_face_and_a_chord():
     # Without the side lines the plan's turn is not seen (the check before it).
     assert contact_angles(diamond, seen, centres, np.zeros(1), np.array([40.0]), tips, rise,
                           px_per_m=1000.0, unseen_rad=0.3)[0] < math.radians(2)
+
+
+@pytest.mark.parametrize(("post_x_m", "verdict"), [(0.07, "palm_collision"), (0.10, "valid")])
+def test_a_tall_post_under_the_palm_only_while_it_is_under_the_palm(post_x_m, verdict):
+    # A 4 cm box, 3 cm high, closed along x; a 1 cm post, 15 cm high, on the closing axis
+    # beyond the pads: 7 cm out it is under the 15.2 cm palm (the fingers cannot reach the
+    # box's depth), 10 cm out it is past the palm's end.
+    cell = 0.0015
+    heights = np.zeros((200, 200), dtype=np.float32)
+    heights[87:113, 87:113] = 0.03
+    post = int(round(post_x_m / cell))
+    heights[97:103, 100 + post - 3:100 + post + 3] = 0.15
+    footing = Footing.of(heights, np.zeros(heights.shape, dtype=bool))
+    cfg = DetectorConfig()
+    half = 0.02 / cell
+    fit = fit_fingers(
+        footing, np.array([[100.0, 100.0]]), np.array([0.0]), np.array([-half]),
+        np.array([half]), np.array([0.03]), px_per_m=1 / cell, gripper=WSG50,
+        preshape_clearance_m=cfg.preshape_clearance_m,
+        finger_clearance_m=cfg.finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
+        depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
+        friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
+        min_object_height_m=cfg.min_object_height_m, step_px=cfg.sample_step_px)
+    assert VERDICTS[int(fit.verdict[0])] == verdict

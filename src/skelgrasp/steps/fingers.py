@@ -157,15 +157,23 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
                    step_px=step_px, mirrored=True)
     fingers = np.maximum(pads, path)
     half_palm = 0.5 * gripper.palm_length_m * px_per_m
-    palm = box_max(footing.pads_m, centres, angles_rad, along_px=(-half_palm, half_palm),
-                   across_px=0.5 * gripper.palm_width_m * px_per_m, step_px=2 * step_px)
+    aim = max(grip_depth_m, depth_threshold_m)
+    if _palm_free(footing.heights_m, centres, math.hypot(half_palm, 0.5 * gripper.palm_width_m
+                                                         * px_per_m),
+                  float(np.min(top_m[np.isfinite(top_m)], initial=np.inf)) - aim
+                  + gripper.finger_length_m - finger_clearance_m):
+        # Nothing near is tall enough to reach the palm at the deepest the fingers go: the
+        # tips below do not depend on it, nor does which part collides.
+        palm = np.full(n, -np.inf, dtype=footing.pads_m.dtype)
+    else:
+        palm = box_max(footing.pads_m, centres, angles_rad, along_px=(-half_palm, half_palm),
+                       across_px=0.5 * gripper.palm_width_m * px_per_m, step_px=2 * step_px)
     # What is lower than an object is the support, already kept clear of by the margin.
     fingers = np.where(fingers >= min_object_height_m, fingers, 0.0)
     under_fingers = fingers + finger_clearance_m
     under_palm = palm + finger_clearance_m - gripper.finger_length_m
     tips = np.maximum(finger_clearance_m, np.maximum(under_fingers, under_palm))
     # No deeper than aimed for: deeper, the pads close on less of a tapered object.
-    aim = max(grip_depth_m, depth_threshold_m)
     tips = np.maximum(tips, top_m - aim)
     depth = top_m - tips
     # th, or the object's height less the margin for an object lower than th.
@@ -189,6 +197,19 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     return FingerFit(verdict=verdict, centre_px=centres, opening_m=opening_m,
                      object_width_m=width_m, tips_m=tips, depth_share=share,
                      contact_angle_rad=np.where(angle <= cone_rad, tilt, angle))
+
+
+def _palm_free(heights_m: np.ndarray, centres_px: np.ndarray, reach_px: float,
+               below_m: float) -> bool:
+    """Whether everything within ``reach_px`` of every centre (their box grown by it) is
+    lower than ``below_m`` (or unknown): then no palm over those centres meets anything."""
+    if len(centres_px) == 0:
+        return True
+    low = np.floor(centres_px.min(axis=0) - reach_px - 1).astype(int)
+    high = np.ceil(centres_px.max(axis=0) + reach_px + 2).astype(int)
+    height, width = heights_m.shape
+    near = heights_m[max(low[1], 0):min(high[1], height), max(low[0], 0):min(high[0], width)]
+    return not bool((near >= below_m).any())
 
 
 def contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,

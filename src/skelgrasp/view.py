@@ -514,10 +514,14 @@ def _cells(flat: np.ndarray, flags: np.ndarray, shape: tuple[int, int]) -> np.nd
 
 
 def _repeat(array: np.ndarray, block: int) -> np.ndarray:
-    """Each render cell onto its ``block x block`` view cells."""
+    """Each render cell onto its ``block x block`` view cells (bool or float32: OpenCV's
+    nearest-neighbour resize by a whole factor, which is np.repeat on both axes in one
+    pass)."""
     if block == 1:
         return array
-    return np.repeat(np.repeat(array, block, axis=0), block, axis=1)
+    if array.dtype == bool:
+        return _repeat(array.view(np.uint8), block).view(bool)
+    return cv2.resize(array, None, fx=block, fy=block, interpolation=cv2.INTER_NEAREST_EXACT)
 
 
 def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float,
@@ -568,11 +572,12 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     # their cells are handled, as index lists (in row order, as boolean indexing gives).
     rim_rows, rim_cols = np.nonzero(seen & cv2.dilate(hole.view(np.uint8),
                                                       np.ones((3, 3), np.uint8)).view(bool))
-    padded = np.pad(labels, 1)
-    near = padded[rim_rows, rim_cols]
-    for dy in range(3):
-        for dx in range(3):
-            near = np.maximum(near, padded[rim_rows + dy, rim_cols + dx])
+    padded = np.pad(labels, 1).ravel()
+    stride = labels.shape[1] + 2
+    at = (rim_rows + 1) * stride + rim_cols + 1
+    near = np.zeros(len(at), dtype=labels.dtype)
+    for step in (-stride - 1, -stride, -stride + 1, -1, 1, stride - 1, stride, stride + 1):
+        near = np.maximum(near, np.take(padded, at + step))
     rim_out = out[rim_rows, rim_cols]
     lowest = np.full(count, np.inf, dtype=np.float32)
     np.minimum.at(lowest, near, rim_out)

@@ -76,13 +76,15 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     n_wid = max(3, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1) | 1
     t_len = evenly(-0.5, 0.5, n_len, np.float32)
     t_wid = evenly(-0.5, 0.5, n_wid, np.float32)
-    c = np.cos(angles_rad).astype(np.float32)[:, None, None]
-    s = np.sin(angles_rad).astype(np.float32)[:, None, None]
-    along = t_len[None, :, None] * lengths_px.astype(np.float32)[:, None, None]
-    across = t_wid[None, None, :] * widths_px.astype(np.float32)[:, None, None]
+    # Samples as (across, rectangle, along): the reductions across the breadth are then
+    # element-wise over whole slabs, several times faster than along a short last axis.
+    c = np.cos(angles_rad).astype(np.float32)[None, :, None]
+    s = np.sin(angles_rad).astype(np.float32)[None, :, None]
+    along = t_len[None, None, :] * lengths_px.astype(np.float32)[None, :, None]
+    across = t_wid[:, None, None] * widths_px.astype(np.float32)[None, :, None]
     centres = centres_px.astype(np.float32)
-    xi = np.rint(centres[:, 0, None, None] + along * c - across * s).astype(np.int32)
-    yi = np.rint(centres[:, 1, None, None] + along * s + across * c).astype(np.int32)
+    xi = np.rint(centres[None, :, 0, None] + along * c - across * s).astype(np.int32)
+    yi = np.rint(centres[None, :, 1, None] + along * s + across * c).astype(np.int32)
     inside = (xi >= 0) & (xi < width) & (yi >= 0) & (yi < height)
     flat = np.clip(yi, 0, height - 1) * width + np.clip(xi, 0, width - 1)
     # One gather of a packed code image instead of one per input image.
@@ -94,26 +96,26 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     has_z = (sample & 4).astype(bool)
 
     # The object part: the run of positions around the centre that touch the zone.
-    on = (sample & 2).any(axis=2)
+    on = (sample & 2).any(axis=0)
     mid = n_len // 2
     index = np.arange(n_len)
     left_gap = np.where(~on[:, :mid], index[:mid], -1).max(axis=1)
     right_gap = np.where(~on[:, mid + 1:], index[mid + 1:], n_len).min(axis=1)
     line = n_wid // 2  # n_wid is odd: the centre line across the breadth
-    centre_on = in_mask[:, mid, line]
+    centre_on = in_mask[line, :, mid]
     part = (index[None, :] > left_gap[:, None]) & (index[None, :] < right_gap[:, None])
     too_wide = (left_gap < 0) | (right_gap >= n_len)
 
     # The centre line suffices for the reference and costs 1/n_wid of the samples.
-    top = np.where(part & in_mask[:, :, line] & has_z[:, :, line], z[:, :, line], np.nan)
+    top = np.where(part & in_mask[line] & has_z[line], z[line], np.nan)
     reference = row_nanmedian(top)
     centre_on &= np.isfinite(reference)
 
     fingers = ~part
     with np.errstate(invalid="ignore"):
-        close = has_z & ~(z - reference[:, None, None] > depth_threshold_m)
-    blocked = (fingers & close.any(axis=2)).any(axis=1)
-    seen = has_z.sum(axis=2)
+        close = has_z & ~(z - reference[None, :, None] > depth_threshold_m)
+    blocked = (fingers & close.any(axis=0)).any(axis=1)
+    seen = has_z.sum(axis=0)
 
     def share_seen(side: np.ndarray) -> np.ndarray:
         return (seen * side).sum(axis=1) >= min_finger_valid * n_wid * np.maximum(
@@ -122,7 +124,7 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     left = index[None, :] <= left_gap[:, None]
     right = index[None, :] >= right_gap[:, None]
     missing = ~(share_seen(left) & share_seen(right))
-    outside = ~inside.all(axis=(1, 2))
+    outside = ~inside.all(axis=(0, 2))
 
     verdict = np.zeros(n, dtype=np.int64)
     # Later conditions override earlier ones: the most basic failure is the one reported.
@@ -132,7 +134,7 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
         verdict = np.where(condition, VERDICTS.index(name), verdict)
     # The object's own width: its mask's positions in the part, without the zone's margin.
     step = lengths_px / max(n_len - 1, 1)
-    on_object = part & in_mask.any(axis=2)
+    on_object = part & in_mask.any(axis=0)
     width_px = on_object.sum(axis=1) * step
     # Its extent: each sample stands for half a step either side of it.
     position = (index[None, :] - mid) * step[:, None]

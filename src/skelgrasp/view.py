@@ -248,8 +248,9 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         across = (cols[order] * block + (block - 1) / 2 - view_camera.cx) / focal
         down = -(rows[order] * block + (block - 1) / 2 - view_camera.cy) / focal
         rotation, shift = pose[:3, :3], pose[:3, 3]
-        # One contiguous row per camera axis: NumPy is slow on the columns of (n, 3).
-        q = [across * rotation[k, 0] + down * rotation[k, 1] for k in range(3)]
+        # One contiguous row per camera axis (NumPy is slow on the columns of (n, 3)), and
+        # each level's three coordinates in one operation.
+        q = np.stack([across * rotation[k, 0] + down * rotation[k, 1] for k in range(3)])
         neg_reached = -reached  # ascending, for the prefix's length
         z_flat, (z_rows, z_cols) = z.ravel(), z.shape
         highest = np.zeros(rows.size)
@@ -257,16 +258,18 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             asked = int(np.searchsorted(neg_reached, -level, side="right"))
             if asked == 0:
                 break
-            x, y, depth_m = ((VIRTUAL_HEIGHT_M - level) * q[k][:asked]
-                             + (level * rotation[k, 2] + shift[k]) for k in range(3))
+            x, y, depth_m = ((VIRTUAL_HEIGHT_M - level) * q[:, :asked]
+                             + (level * rotation[:, 2] + shift)[:, None])
             with np.errstate(invalid="ignore", divide="ignore"):
                 col = np.rint((camera.fx * x / depth_m + camera.cx) / stride)
                 row = np.rint((camera.fy * y / depth_m + camera.cy) / stride)
-            seen_px = ((depth_m > 0) & (col >= 0) & (col < z_cols) & (row >= 0)
-                       & (row < z_rows))
-            at = np.where(seen_px, row * z_cols + col, 0).astype(np.intp)
-            with np.errstate(invalid="ignore"):  # NaN: no depth there, not blocked
-                blocked = seen_px & (z_flat[at] < depth_m - support_tolerance_m)
+                seen_px = ((depth_m > 0) & (col >= 0) & (col < z_cols) & (row >= 0)
+                           & (row < z_rows))
+                # Off the image the index is anything; it is clipped into the image and
+                # the answer masked. NaN depth there: not blocked.
+                at = (row * z_cols + col).astype(np.intp)
+                blocked = seen_px & (z_flat.take(at, mode="clip")
+                                     < depth_m - support_tolerance_m)
             highest[:asked][blocked] = level + step_m
         out = np.empty_like(highest)
         out[order] = highest

@@ -351,11 +351,6 @@ class Candidates(Sequence[Candidate]):
     finger_depth_m: np.ndarray
     """Likewise."""
 
-    @classmethod
-    def empty(cls) -> Candidates:
-        none = np.zeros(0)
-        return cls(np.zeros((0, 5)), np.zeros(0, dtype=np.int64), none, none, none, none, none)
-
     def __len__(self) -> int:
         return len(self.verdicts)
 

@@ -202,7 +202,9 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
 def _palm_free(heights_m: np.ndarray, centres_px: np.ndarray, reach_px: float,
                below_m: float) -> bool:
     """Whether everything within ``reach_px`` of every centre (their box grown by it) is
-    lower than ``below_m`` (or unknown): then no palm over those centres meets anything."""
+    lower than ``below_m`` (or unknown): then no palm over those centres meets anything.
+    (A centre that is NaN has no fit to change.)"""
+    centres_px = centres_px[np.isfinite(centres_px).all(axis=1)]
     if len(centres_px) == 0:
         return True
     low = np.floor(centres_px.min(axis=0) - reach_px - 1).astype(int)

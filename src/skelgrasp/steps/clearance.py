@@ -35,8 +35,7 @@ def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarr
     n = len(centres_px)
     if n == 0:
         return np.zeros(0)
-    lo = np.broadcast_to(np.asarray(along_px[0], dtype=float), (n,))
-    hi = np.broadcast_to(np.asarray(along_px[1], dtype=float), (n,))
+    lo, hi = (_per_candidate(value, n) for value in along_px)
     count = max(2, int(np.ceil(np.max(hi - lo) / step_px)) + 1)
     along = lo[:, None] + evenly(0.0, 1.0, count)[None, :] * (hi - lo)[:, None]
     if mirrored:
@@ -51,3 +50,9 @@ def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarr
     flat = ((np.clip(y, -1, height) + 1) * (width + 2) + np.clip(x, -1, width) + 1)
     values = np.take(bordered_m.ravel(), flat.astype(np.intp))
     return values.reshape(n, -1).max(axis=1)
+
+
+def _per_candidate(value: float | np.ndarray, n: int) -> np.ndarray:
+    """``value`` as ``(n,)`` floats: one for all candidates, or one each."""
+    value = np.asarray(value, dtype=float)
+    return value if value.ndim else np.full(n, float(value))

@@ -180,7 +180,7 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     needed = np.maximum(np.minimum(depth_threshold_m, top_m - finger_clearance_m), 0.0)
     short = ~(depth >= needed - 1e-9)
     most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m, aim)
-    share = np.clip(depth / np.maximum(most, 1e-9), 0.0, 1.0)
+    share = np.minimum(np.maximum(depth / np.maximum(most, 1e-9), 0.0), 1.0)
 
     cone_rad = math.atan(friction_coefficient)
     angle, tilt = _contact_angles(footing.heights_m, footing.shadowed, centres, angles_rad,
@@ -269,8 +269,9 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     # Both contacts at once: every line as each pad comes in along it, (lines, 2n, count).
     lines = np.concatenate([lines, lines[:, :, ::-1]], axis=1)
     flags = np.concatenate([flags, flags[:, :, ::-1]], axis=1)
-    tips, rise = np.tile(tips_m, 2), np.tile(rise_m, 2)
-    cell = np.tile(2 * safe_half / (count - 1), 2)  # pixels between samples
+    tips, rise = np.concatenate([tips_m, tips_m]), np.concatenate([rise_m, rise_m])
+    cell = 2 * safe_half / (count - 1)  # pixels between samples
+    cell = np.concatenate([cell, cell])
     low = crossing(lines[0], tips)
     high = crossing(lines[0], tips + rise)
     run_m = (high - low) * cell / px_per_m
@@ -279,7 +280,7 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     cos_turn = np.ones(2 * n)
     if across_px > 0:
         beside = _seen_crossing(lines[1:].reshape(4 * n, count),
-                                flags[1:].reshape(4 * n, count), np.tile(tips, 2))
+                                flags[1:].reshape(4 * n, count), np.concatenate([tips, tips]))
         left, right = beside[:2 * n], beside[2 * n:]
         # The outline's slope over both lines; where one misses the object (a pad over its
         # end), over the other and the axis.
@@ -289,7 +290,7 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
             cos_turn = np.where(np.isfinite(slope),
                                 np.cos(np.arctan2(slope * cell, across_px)), 1.0)
     with np.errstate(invalid="ignore"):
-        angle = np.arccos(np.clip(np.cos(tilt) * cos_turn, -1.0, 1.0))
+        angle = np.arccos(np.minimum(np.maximum(np.cos(tilt) * cos_turn, -1.0), 1.0))
     angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
     tilt = np.where(np.isfinite(tilt), tilt, 0.5 * math.pi)
     # The sample where the surface reaches the tips: in a shadow, nothing was seen.
@@ -306,8 +307,6 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
 def _at_crossing(flags: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Each row's flag at the sample where its :func:`crossing` ``at`` reaches the level
     (the first sample at or past it; the first sample where there is none)."""
-    # (np.minimum and np.maximum: np.clip and np.nan_to_num cost several times more on
-    # arrays this small.)
     sample = np.minimum(np.maximum(np.ceil(np.where(np.isnan(at), 0.0, at)).astype(np.intp),
                                    0), flags.shape[1] - 1)
     return flags[np.arange(len(flags)), sample]

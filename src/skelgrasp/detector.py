@@ -41,6 +41,7 @@ from skelgrasp.steps.selection import (
     judge_rectangles,
     object_zone,
     rank_by_distance,
+    sample_code,
 )
 from skelgrasp.steps.skeleton import centroid, core, pixels_of, skeleton
 from skelgrasp.strategies import get_strategy
@@ -395,6 +396,7 @@ class GraspDetector:
             tries = [(kept, own), (kept, axes), (skel & ~kept, both)]
         else:
             tries = [(skel, own), (skel, axes)]
+        code = sample_code(mask, zone, z)  # the same for every try on this object
         major = None
         parts: list[tuple[_Proposed, Judgement, FingerFit | None]] = []
         proposals: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -426,7 +428,7 @@ class GraspDetector:
                 judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
                                              depth_threshold_m=th,
                                              min_finger_valid=cfg.min_finger_valid,
-                                             sample_step_px=cfg.sample_step_px)
+                                             sample_step_px=cfg.sample_step_px, code=code)
                 verdict, fit = judgement.verdict, None
                 if view is not None:
                     verdict, fit = self._fit(view, centres + offset, angles, judgement,

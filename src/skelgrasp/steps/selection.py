@@ -43,11 +43,18 @@ def object_zone(mask: np.ndarray, margin_px: int) -> np.ndarray:
     return cv2.dilate(mask.astype(np.uint8), kernel).astype(bool)
 
 
+def sample_code(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """The flags :func:`judge_rectangles` reads at each sample, packed into one ``uint8``
+    image so that a sample is one lookup: 1 on the mask, 2 in the zone, 4 with depth."""
+    return (mask.astype(np.uint8) | (zone.astype(np.uint8) << 1)
+            | (valid_depth(depth).astype(np.uint8) << 2))
+
+
 def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px: np.ndarray,
                      widths_px: np.ndarray, mask: np.ndarray, zone: np.ndarray,
                      depth: np.ndarray, depth_threshold_m: float = 0.03,
-                     min_finger_valid: float = 0.5, sample_step_px: float = 2.0
-                     ) -> Judgement:
+                     min_finger_valid: float = 0.5, sample_step_px: float = 2.0, *,
+                     code: np.ndarray | None = None) -> Judgement:
     """Split each rectangle into object part and finger parts and test it (paper, Sec. III-D).
 
     Each rectangle is sampled every ``sample_step_px`` along its length (the closing axis)
@@ -69,6 +76,8 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     part's samples have depth (else ``finger_depth_missing``): sensors drop exactly the
     pixels beside depth edges, where the fingers go. A rectangle reaching outside the
     image is ``out_of_image``. Inputs in pixels, radians and metres; ``H x W`` arrays.
+    ``code``: :func:`sample_code` of ``mask``, ``zone`` and ``depth``, where the caller
+    judges several batches on one object.
     """
     n = len(centres_px)
     height, width = depth.shape
@@ -87,9 +96,8 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     yi = np.rint(centres[None, :, 1, None] + along * s + across * c).astype(np.int32)
     inside = (xi >= 0) & (xi < width) & (yi >= 0) & (yi < height)
     flat = np.clip(yi, 0, height - 1) * width + np.clip(xi, 0, width - 1)
-    # One gather of a packed code image instead of one per input image.
-    code = (mask.astype(np.uint8) | (zone.astype(np.uint8) << 1)
-            | (valid_depth(depth).astype(np.uint8) << 2))
+    if code is None:
+        code = sample_code(mask, zone, depth)
     sample = np.take(code.ravel(), flat) * inside
     z = np.take(depth.ravel(), flat)
     in_mask = (sample & 1).astype(bool)

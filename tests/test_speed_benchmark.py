@@ -1,4 +1,5 @@
-"""The speed benchmark script runs and writes its figures (it is not a timed test)."""
+"""The speed benchmark script runs and writes its figures (it is not a timed test); the
+detections checker tells a change that keeps every detection from one that does not."""
 
 import json
 import os
@@ -6,10 +7,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+from helpers.optional import require
+
 from skelgrasp.cli import sample_frames
 from skelgrasp.detector import STEPS
 
+require("tqdm", "the benchmarks need the dev extra's tqdm")
+
 SCRIPT = Path(__file__).parents[1] / "benchmarks" / "speed.py"
+SAME = Path(__file__).parents[1] / "benchmarks" / "same_detections.py"
 REAL = Path(__file__).parent / "data" / "real"
 HD = {"hd-rendered-clutter", "hd-arc-bin-input-1"}
 PCD = {f"pcl/{p.stem}" for p in (REAL / "pcl").glob("*.pcd")}
@@ -90,3 +96,29 @@ def test_speed_benchmark_takes_frame_folders_and_frame_names(tmp_path):
     assert figures["summary"]["frames"] == {"all": 2, "real": 0, "hd_1280x720": 1}
     assert figures["summary"]["median_of_median_totals_ms"]["real"] is None
     assert "| isolated |" in stdout
+
+
+def test_the_same_detections_compare_equal_and_a_changed_one_is_named(tmp_path):
+    saved = tmp_path / "before.json"
+    run = [sys.executable, str(SAME)]
+    assert subprocess.run([*run, "--save", str(saved)], capture_output=True, text=True,
+                          check=False).returncode == 0
+    before = json.loads(saved.read_text())
+    # Every default frame (the PCD one where pypcd4 is installed), 3 strategies, top_k 1, 3.
+    assert len(before) >= 6 * 13
+    same = subprocess.run([*run, "--compare", str(saved)], capture_output=True, text=True,
+                          check=False)
+    assert same.returncode == 0, same.stdout + same.stderr
+    assert f"{len(before)} detections compared, 0 differ" in same.stdout
+    before["clutter skeleton top_k=1"]["grasps"][0][0] += 1.0
+    del before["isolated centroid top_k=3"]["objects"][0]["best"]
+    saved.write_text(json.dumps(before))
+    changed = subprocess.run([*run, "--compare", str(saved)], capture_output=True,
+                             text=True, check=False)
+    assert changed.returncode == 1
+    assert "differs: clutter skeleton top_k=1 (grasps)" in changed.stdout
+    assert "differs: isolated centroid top_k=3 (objects)" in changed.stdout
+    assert f"{len(before)} detections compared, 2 differ" in changed.stdout
+    missing = subprocess.run([*run, "--compare", str(tmp_path / "none.json")],
+                             capture_output=True, text=True, check=False)
+    assert missing.returncode == 2 and "none.json: no such file" in missing.stderr

@@ -86,7 +86,8 @@ def boundary_score(points: np.ndarray, cells: int, radius_m: float = 0.02,
     block = max(1, 2**17 // dy.size)
     for start in range(0, rows.size, block):
         index = base[start:start + block, None] + offsets[None, :]
-        d = [plane[index] - plane[base[start:start + block], None] for plane in planes]
+        d = [np.take(plane, index) - np.take(plane, base[start:start + block])[:, None]
+             for plane in planes]
         dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         inside = (dist2 <= r2) & (dist2 > 0)
         inverse = np.zeros(dist2.shape, dtype=np.float32)

@@ -709,7 +709,8 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
             np.minimum.at(low, which, coords)
             np.maximum.at(high, which, coords)
             extent.append(np.maximum(high - low + 1, 0))
-        long_enough = small & holdable(0.0, np.hypot(*extent) * view.resolution_m, cfg)
+        long_enough = small & holdable(areas * cell_m2, np.hypot(*extent) * view.resolution_m,
+                                       cfg)
     kept = [k for k in range(1, count)
             if (areas[k] >= min_cells or long_enough[k]) and seen_covered[k] <= 0.5 * areas[k]]
     for k in sorted(kept, key=lambda k: (-top[k], k)):

@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 
 from skelgrasp.errors import InputError
-from skelgrasp.steps.region import box_of, part_areas
+from skelgrasp.steps.region import box_of, largest_part, part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -178,7 +178,9 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     if workspace is None:
         # A few thousand points outline the support as well as all of them.
         step = max(1, int(math.sqrt(on_support.sum() / 3000)))
-        sub = _support_part(on_support[::step, ::step])
+        # Its largest connected piece: other surfaces that happen to lie in the plane (a
+        # shelf beside the tote, the floor beyond a table) do not widen the workspace.
+        sub = largest_part(on_support[::step, ::step])
         xy = np.stack([lx[::step, ::step][sub], ly[::step, ::step][sub]], axis=1)
         if len(xy) < 3:
             return "no support plane found"
@@ -441,17 +443,6 @@ def _extent(x: np.ndarray, y: np.ndarray, max_size_m: float, margin_m: float
     low = np.array([cx.min(), cy.min()]) - margin_m
     high = np.array([cx.max(), cy.max()]) + margin_m
     return low, np.minimum(high, low + max_size_m)
-
-
-def _support_part(on_support: np.ndarray) -> np.ndarray:
-    """The largest connected piece of the support samples in the image: other surfaces
-    that happen to lie in the plane (a shelf beside the tote, the floor beyond a table) do
-    not widen the workspace."""
-    count, labels = cv2.connectedComponents(on_support.view(np.uint8), connectivity=8)
-    if count <= 2:
-        return on_support
-    keep = 1 + int(np.argmax(part_areas(labels, count)[1:]))
-    return labels == keep
 
 
 def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float

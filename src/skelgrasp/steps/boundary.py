@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Literal
 
 import cv2
@@ -151,10 +152,11 @@ def straight_edge_score(distance: float) -> float:
     return resultant / (math.pi - (phi - distance * math.sin(phi)))
 
 
+@lru_cache(maxsize=16)
 def edge_reach(threshold: float) -> float:
     """The distance from a straight edge (a share of the sphere's radius) at which the
     score falls to the threshold t_h (it falls monotonically): 0.32 for the paper's 0.35,
-    0 above 2/pi."""
+    0 above 2/pi. Found by bisection once per threshold (every frame asks)."""
     if threshold >= 2 / math.pi:
         return 0.0
     low, high = 0.0, 1.0

@@ -122,8 +122,9 @@ def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, sl
 
 
 def largest_part(mask: np.ndarray) -> np.ndarray:
-    """The largest 8-connected component of the mask (ties: the lowest label)."""
-    box = box_of(mask, 0)
+    """The largest 8-connected component of the mask (ties: the lowest label, numbered as
+    on the whole image)."""
+    box = box_of(mask, 0, even=True)
     if box is None:
         return mask
     count, labels = cv2.connectedComponents(mask[box].astype(np.uint8), connectivity=8)

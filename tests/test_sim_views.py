@@ -244,12 +244,22 @@ def test_same_seed_same_bin_round_with_a_tilted_camera():
     assert first.cleared == second.cleared
 
 
-@pytest.mark.parametrize(("tilt", "height"), [(0.0, 0.4), (40.0, 0.5)])
-def test_isolated_objects_are_placed_in_view_of_a_low_or_tilted_camera(tilt, height):
+@pytest.mark.parametrize(("scenario", "tilt", "height"),
+                         [("isolated", 0.0, 0.4), ("isolated", 40.0, 0.5), ("clutter", 0.0, 0.3)])
+def test_objects_are_left_in_the_scene_only_when_seen_whole(scenario, tilt, height):
+    # Bars 8 cm long under a low or tilted camera: placed by their centres alone, or left
+    # where they settled, some stuck out of the image (the detector leaves those out).
     layout = CellLayout(camera_tilt_deg=tilt, camera_height_m=height)
-    world = build_world([_box(f"cube{k}", (0.03,) * 3, k) for k in range(6)], layout=layout)
-    placed = place(GripperDriver(world), "isolated", np.random.default_rng(0))
-    assert placed
-    for i in placed:
-        x, y = project_px(world.object_pose(i)[0], layout.T_world_camera, world.camera)
-        assert 0 <= x < world.camera.width and 0 <= y < world.camera.height
+    world = build_world([_box(f"bar{k}", (0.08, 0.03, 0.03), k) for k in range(6)],
+                        layout=layout)
+    placed = place(GripperDriver(world), scenario, np.random.default_rng(0))
+    assert len(placed) >= 2
+    mujoco.mj_forward(world.model, world.data)  # the parked ones rendered where they went
+    camera = Camera(world, noise=False)
+    try:
+        seg = camera.capture().segmentation
+    finally:
+        camera.close()
+    border = np.concatenate([seg[0], seg[-1], seg[:, 0], seg[:, -1]])
+    assert set(np.unique(seg[seg >= 0])) == set(placed)
+    assert not np.isin(border, placed).any()

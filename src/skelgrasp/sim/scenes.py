@@ -40,15 +40,24 @@ def settle(driver: GripperDriver, indices: list[int], max_s: float = 2.0) -> Non
             return
 
 
-def _in_view(world, xy: np.ndarray, margin_px: float = 20.0) -> bool:
-    """Whether the table point ``xy`` projects ``margin_px`` inside the image (always true for
-    the workspace under the default camera; a low or tilted camera sees less of the table)."""
-    p = np.linalg.inv(world.layout.T_world_camera) @ np.array([xy[0], xy[1], 0.0, 1.0])
+def _in_view(world, xy: np.ndarray, radius_m: float, margin_px: float = 20.0) -> bool:
+    """Whether a sphere of ``radius_m`` resting on the table at ``xy`` projects ``margin_px``
+    inside the image: eight points round its equator's footprint on the table and as high as
+    its top (a camera sees a tall object's top farther out than its foot). Always true for
+    the workspace's centre under the default camera; a low or tilted camera sees less."""
+    to_camera = np.linalg.inv(world.layout.T_world_camera)
     c = world.camera
-    if p[2] <= 0:
-        return False
-    u, v = c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy
-    return bool(margin_px <= u < c.width - margin_px and margin_px <= v < c.height - margin_px)
+    for height_m in (0.0, 2 * radius_m):
+        for turn in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):
+            p = to_camera @ np.array([xy[0] + radius_m * np.cos(turn),
+                                      xy[1] + radius_m * np.sin(turn), height_m, 1.0])
+            if p[2] <= 0:
+                return False
+            u, v = c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy
+            if not (margin_px <= u < c.width - margin_px
+                    and margin_px <= v < c.height - margin_px):
+                return False
+    return True
 
 
 def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float) -> list[int]:
@@ -56,7 +65,9 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
 
     Objects are bounded by spheres of half their largest extent; two spheres keep at least
     ``gap_m`` (the gripper's reach: half the opening plus a finger) between them, and every
-    centre lies in the camera's view.
+    sphere lies in the camera's view: the detector leaves out what the image border cuts (it
+    cannot be judged whole), so an object placed half out of view would be a miss of the
+    scene, not of a strategy.
     """
     world = driver.world
     hx, hy = world.layout.workspace_half_m
@@ -68,7 +79,7 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
         for _ in range(500):
             xy = rng.uniform([-hx + radius, -hy + radius], [hx - radius, hy - radius])
             if (all(np.linalg.norm(xy - p) >= radius + r + gap_m for p, r in placed)
-                    and _in_view(world, xy)):
+                    and _in_view(world, xy, radius)):
                 break
         else:
             continue
@@ -76,15 +87,16 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
         indices.append(i)
         world.set_object_pose(i, np.array([*xy, radius + 0.005]), _random_quat(rng))
     settle(driver, indices)
-    return indices
+    return _kept(world, indices, world.on_table)
 
 
 def place_clutter(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
     """Drop every object into a small square, one after another, into a pile.
 
     Objects that roll off the table while the pile settles (in ycb15 the orange and the
-    baseball, two of ten in most rounds) are parked and left out, as the bin leaves out what
-    lands outside it: the robot never saw them, so they are not objects it failed to clear.
+    baseball, two of ten in most rounds), or out of the camera's sight, are parked and left
+    out, as the bin leaves out what lands outside it: the robot never saw them, so they are
+    not objects it failed to clear.
     """
     world = driver.world
     indices = list(range(len(world.objects)))
@@ -122,14 +134,30 @@ def place_bin(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
 
 
 def _kept(world, indices: list[int], inside: Callable[[int], bool]) -> list[int]:
-    """The objects ``inside`` says are in place; the others are parked and left out."""
+    """The objects ``inside`` says are in place and the camera sees whole; the others are
+    parked and left out. (The detector leaves out what the image border cuts, as it cannot
+    be judged whole: an object that settled half out of view is not one the robot failed
+    to clear.)"""
     placed = []
     for i in indices:
-        if inside(i):
+        if inside(i) and _seen_whole(world, i):
             placed.append(i)
         else:
             world.park(i)
     return placed
+
+
+def _seen_whole(world, i: int, margin_px: float = 2.0) -> bool:
+    """Whether every vertex of object ``i`` projects ``margin_px`` inside the image."""
+    points = world.object_points(i)
+    to_camera = np.linalg.inv(world.layout.T_world_camera)
+    p = points @ to_camera[:3, :3].T + to_camera[:3, 3]
+    if not (p[:, 2] > 0).all():
+        return False
+    c = world.camera
+    u, v = c.fx * p[:, 0] / p[:, 2] + c.cx, c.fy * p[:, 1] / p[:, 2] + c.cy
+    return bool((u >= margin_px).all() and (u < c.width - margin_px).all()
+                and (v >= margin_px).all() and (v < c.height - margin_px).all())
 
 
 def place(driver: GripperDriver, scenario: str, rng: np.random.Generator) -> list[int]:

@@ -264,8 +264,21 @@ class World:
         pos = np.array([x + 0.35 * i, y, self.layout.floor_z_m + 0.15])
         self.set_object_pose(i, pos, np.array([1.0, 0, 0, 0]))
 
+    def object_points(self, i: int) -> np.ndarray:
+        """``(n, 3)`` world positions (m) of the vertices of object ``i``'s visual mesh (what the
+        camera can see of it), as of the last physics step."""
+        m, d = self.model, self.data
+        out = []
+        for k in range(len(self.objects[i].visual)):
+            geom = m.geom(f"obj{i}_v{k}").id
+            mesh = m.geom_dataid[geom]
+            start, count = m.mesh_vertadr[mesh], m.mesh_vertnum[mesh]
+            local = m.mesh_vert[start:start + count]
+            out.append(d.geom_xpos[geom] + local @ d.geom_xmat[geom].reshape(3, 3).T)
+        return np.concatenate(out)
+
     def on_table(self, i: int) -> bool:
-        """Whether object ``i`` rests on the table inside the camera's workspace."""
+        """Whether object ``i`` rests on the table (whether the camera sees it or not)."""
         pos, _ = self.object_pose(i)
         hx, hy = self.layout.table_half_m
         return bool(abs(pos[0]) < hx and abs(pos[1]) < hy and -0.02 < pos[2] < 0.3)

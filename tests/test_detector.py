@@ -122,6 +122,18 @@ def test_clutter_grasp_is_on_an_object_and_clear_of_its_neighbours(pile, seed):
     assert_physically_valid(scene, detection.grasp, label)
 
 
+def test_jaws_centred_beside_the_object_are_off_it():
+    # A box half under a tall ball: every grasp near its middle meets the ball, and one
+    # rectangle left runs along the box's edge. Fitted, its jaws would squeeze a sliver of
+    # the box and their centre lies beside it (ground truth: the table), so it is not valid.
+    scene = add_noise(clutter_scene(11), 3)
+    detection = detect(scene)
+    assert detection.grasp is not None, detection.reason
+    label = label_at(scene, detection.grasp)
+    assert label > 0
+    assert_physically_valid(scene, detection.grasp, label)
+
+
 def test_next_object_when_the_highest_has_no_valid_grasp():
     # The highest object, a 16 cm drum, is too wide for the 10 cm opening; the box is not.
     scene = render([Cylinder(x=-0.09, y=0.0, radius=0.08, h=0.12),

@@ -434,6 +434,7 @@ class GraspDetector:
                     verdict, fit = self._fit(view, centres + offset, angles, judgement,
                                              px_per_m)
                     fit = dataclasses.replace(fit, centre_px=fit.centre_px - offset)
+                    verdict = _jaws_on_object(verdict, fit.centre_px, mask)
             parts.append((_Proposed(centres, angles, lengths, widths, verdict), judgement, fit))
             if (verdict == VERDICTS.index("valid")).any():
                 break
@@ -583,6 +584,24 @@ def _join(parts: list[_Arrays]) -> _Arrays:
     """One record of arrays from several, field by field, in order."""
     return type(parts[0])(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
                              for f in dataclasses.fields(parts[0])})
+
+
+def _jaws_on_object(verdict: np.ndarray, centres_px: np.ndarray, mask: np.ndarray
+                    ) -> np.ndarray:
+    """``verdict`` with ``centre_off_object`` wherever the fitted jaws' centre (``(n, 2)``
+    pixels of ``mask``, NaN where not fitted) is off the mask, as step 4 asks of a
+    rectangle's centre. The fit moves the centre to the middle of the object's extent along
+    the closing axis over the pads' breadth: where the rectangle runs along the object's
+    edge, the pads would squeeze a sliver of it and their centre lies beside it."""
+    fitted = np.flatnonzero(np.isfinite(centres_px).all(axis=1))
+    at = np.rint(centres_px[fitted]).astype(np.intp)
+    height, width = mask.shape
+    inside = (at[:, 0] >= 0) & (at[:, 0] < width) & (at[:, 1] >= 0) & (at[:, 1] < height)
+    on = np.zeros(len(at), dtype=bool)
+    on[inside] = mask[at[inside, 1], at[inside, 0]]
+    out = verdict.copy()
+    out[fitted[~on]] = VERDICTS.index("centre_off_object")
+    return out
 
 
 def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:

@@ -41,22 +41,19 @@ def settle(driver: GripperDriver, indices: list[int], max_s: float = 2.0) -> Non
 
 
 def _in_view(world, xy: np.ndarray, radius_m: float, margin_px: float = 20.0) -> bool:
-    """Whether a sphere of ``radius_m`` resting on the table at ``xy`` projects ``margin_px``
-    inside the image: eight points round its equator's footprint on the table and as high as
-    its top (a camera sees a tall object's top farther out than its foot). Always true for
-    the workspace's centre under the default camera; a low or tilted camera sees less."""
+    """Whether a circle of ``radius_m`` round the table point ``xy`` projects ``margin_px``
+    inside the image (eight points on it). Always true for the workspace's centre under the
+    default camera; a low or tilted camera sees less of the table."""
     to_camera = np.linalg.inv(world.layout.T_world_camera)
     c = world.camera
-    for height_m in (0.0, 2 * radius_m):
-        for turn in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):
-            p = to_camera @ np.array([xy[0] + radius_m * np.cos(turn),
-                                      xy[1] + radius_m * np.sin(turn), height_m, 1.0])
-            if p[2] <= 0:
-                return False
-            u, v = c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy
-            if not (margin_px <= u < c.width - margin_px
-                    and margin_px <= v < c.height - margin_px):
-                return False
+    for turn in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):
+        p = to_camera @ np.array([xy[0] + radius_m * np.cos(turn),
+                                  xy[1] + radius_m * np.sin(turn), 0.0, 1.0])
+        if p[2] <= 0:
+            return False
+        u, v = c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy
+        if not (margin_px <= u < c.width - margin_px and margin_px <= v < c.height - margin_px):
+            return False
     return True
 
 
@@ -64,10 +61,11 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
     """Place every object of the world apart; returns the indices that found room.
 
     Objects are bounded by spheres of half their largest extent; two spheres keep at least
-    ``gap_m`` (the gripper's reach: half the opening plus a finger) between them, and every
-    sphere lies in the camera's view: the detector leaves out what the image border cuts (it
-    cannot be judged whole), so an object placed half out of view would be a miss of the
-    scene, not of a strategy.
+    ``gap_m`` (the gripper's reach: half the opening plus a finger) between them, and each
+    sphere's footprint on the table lies in the camera's view: the detector leaves out what
+    the image border cuts (it cannot be judged whole), so an object placed half out of view
+    would be a miss of the scene, not of a strategy. What settles out of view all the same
+    is left out (:func:`_kept`).
     """
     world = driver.world
     hx, hy = world.layout.workspace_half_m

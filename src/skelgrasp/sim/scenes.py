@@ -40,21 +40,27 @@ def settle(driver: GripperDriver, indices: list[int], max_s: float = 2.0) -> Non
             return
 
 
+def _in_image(world, points_m: np.ndarray, margin_px: float) -> bool:
+    """Whether every world point of ``points_m`` (``(n, 3)``) lies in front of the camera and
+    projects ``margin_px`` inside its image."""
+    to_camera = np.linalg.inv(world.layout.T_world_camera)
+    p = points_m @ to_camera[:3, :3].T + to_camera[:3, 3]
+    if not (p[:, 2] > 0).all():
+        return False
+    c = world.camera
+    u, v = c.fx * p[:, 0] / p[:, 2] + c.cx, c.fy * p[:, 1] / p[:, 2] + c.cy
+    return bool(((u >= margin_px) & (u < c.width - margin_px)
+                 & (v >= margin_px) & (v < c.height - margin_px)).all())
+
+
 def _in_view(world, xy: np.ndarray, radius_m: float, margin_px: float = 20.0) -> bool:
     """Whether a circle of ``radius_m`` round the table point ``xy`` projects ``margin_px``
     inside the image (eight points on it). Always true for the workspace's centre under the
     default camera; a low or tilted camera sees less of the table."""
-    to_camera = np.linalg.inv(world.layout.T_world_camera)
-    c = world.camera
-    for turn in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):
-        p = to_camera @ np.array([xy[0] + radius_m * np.cos(turn),
-                                  xy[1] + radius_m * np.sin(turn), 0.0, 1.0])
-        if p[2] <= 0:
-            return False
-        u, v = c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy
-        if not (margin_px <= u < c.width - margin_px and margin_px <= v < c.height - margin_px):
-            return False
-    return True
+    turns = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
+    circle = np.stack([xy[0] + radius_m * np.cos(turns), xy[1] + radius_m * np.sin(turns),
+                       np.zeros(8)], axis=1)
+    return _in_image(world, circle, margin_px)
 
 
 def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float) -> list[int]:
@@ -147,15 +153,7 @@ def _kept(world, indices: list[int], inside: Callable[[int], bool]) -> list[int]
 
 def _seen_whole(world, i: int, margin_px: float = 2.0) -> bool:
     """Whether every vertex of object ``i`` projects ``margin_px`` inside the image."""
-    points = world.object_points(i)
-    to_camera = np.linalg.inv(world.layout.T_world_camera)
-    p = points @ to_camera[:3, :3].T + to_camera[:3, 3]
-    if not (p[:, 2] > 0).all():
-        return False
-    c = world.camera
-    u, v = c.fx * p[:, 0] / p[:, 2] + c.cx, c.fy * p[:, 1] / p[:, 2] + c.cy
-    return bool((u >= margin_px).all() and (u < c.width - margin_px).all()
-                and (v >= margin_px).all() and (v < c.height - margin_px).all())
+    return _in_image(world, world.object_points(i), margin_px)
 
 
 def place(driver: GripperDriver, scenario: str, rng: np.random.Generator) -> list[int]:

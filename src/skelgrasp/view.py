@@ -287,7 +287,12 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         # the objects' extent comes from the samples themselves at the view's cells, closed
         # over the gaps between samples.
         fine = _cells(v * view_w + u, on_object, (view_h, view_w))
-        size = 2 * block + 1
+        # Where the camera sees the support at a slant (a tilted camera, the far side of a
+        # tote), its samples lie farther apart there than at the median depth the block was
+        # made for: the closing spans the gaps where the object samples are sparsest.
+        size = 2 * max(block, _sparse_spacing_cells(
+            z, ray_x, ray_y, candidates, rotation[:, 2], stride=stride,
+            focal_px=0.5 * (camera.fx + camera.fy), resolution_m=resolution_m)) + 1
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
         fine_objects = cv2.morphologyEx(fine.view(np.uint8), cv2.MORPH_CLOSE, kernel)
         view_objects = _repeat(objects, block) & fine_objects.astype(bool)
@@ -498,6 +503,24 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     # The jump pixels along an intruder's rim belong to it as well.
     grown = cv2.dilate(out.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     return out | (grown & mask & jump)
+
+
+SPARSE_PERCENTILE = 90
+"""The closing of the object samples spans the spacing of this percentile of them."""
+
+
+def _sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
+                          flags: np.ndarray, normal: np.ndarray, *, stride: int,
+                          focal_px: float, resolution_m: float) -> int:
+    """View cells between neighbouring flagged camera samples on the support where they lie
+    sparsest (:data:`SPARSE_PERCENTILE`), rounded: a sample ``stride`` pixels from the next,
+    at depth ``z`` along the ray ``(x, y, 1)``, lands ``stride z |r|^2 / (f |n . r|)``
+    farther along the support, ``n`` its normal (camera frame)."""
+    x = np.broadcast_to(ray_x, z.shape)[flags]
+    y = np.broadcast_to(ray_y, z.shape)[flags]
+    facing = np.abs(normal[0] * x + normal[1] * y + normal[2])
+    step_m = stride * z[flags] * (x * x + y * y + 1) / (focal_px * np.maximum(facing, 0.05))
+    return int(round(float(np.percentile(step_m, SPARSE_PERCENTILE)) / resolution_m))
 
 
 def _cells(flat: np.ndarray, flags: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

@@ -387,6 +387,23 @@ def test_a_handle_seen_at_a_tilt_is_grasped_in_its_middle_through_its_own_shadow
         assert_valid_on_truth(above, seen_from_above(grasp, rotation, centre, above), 1)
 
 
+@pytest.mark.parametrize("y", [-0.15, -0.10])
+def test_a_handle_far_from_a_steep_camera_is_one_object_grasped_in_its_middle(y):
+    # From 45 degrees, a 24 cm handle lying along the tilt on the far side of the table: the
+    # camera sees the table there at a slant, so its samples lie farther apart than at the
+    # median depth. Closed over the median's spacing, the handle's cells fell apart, its
+    # region stopped halfway (half its footprint) and the grasp was 4 cm off its middle.
+    handle = Cylinder(x=0.0, y=y, yaw=math.pi / 2, radius=0.015, h=0.24, upright=False)
+    rotation, centre = tilted_camera(math.radians(45))
+    scene = render_posed([handle], rotation, centre)
+    detection = GraspDetector(scene.intrinsics).detect(scene.depth)
+    assert detection.grasp is not None, detection.reason
+    region = detection.objects[detection.grasp.object_index]
+    assert region.mask.sum() * detection.view.resolution_m ** 2 > 0.8 * 0.03 * 0.24
+    x, along, _ = rotation @ np.asarray(detection.grasp.pose.position_m) + centre
+    assert abs(x) < 0.01 and abs(along - y) < 0.015
+
+
 def test_shadow_settings_hidden_support_and_auto():
     # From 45 degrees a 10 cm box's shadow: a ramp where something could hide ("hidden"),
     # table ("support"); "auto" is "hidden" wherever that leaves a grasp.

@@ -514,10 +514,13 @@ def _sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
                           focal_px: float, resolution_m: float) -> int:
     """View cells between neighbouring flagged camera samples on the support where they lie
     sparsest (:data:`SPARSE_PERCENTILE`), rounded: a sample ``stride`` pixels from the next,
-    at depth ``z`` along the ray ``(x, y, 1)``, lands ``stride z |r|^2 / (f |n . r|)``
-    farther along the support, ``n`` its normal (camera frame)."""
+    at depth ``z`` along the ray ``r = (x, y, 1)``, lands at most ``stride z |r|^2 /
+    (f |n . r|)`` farther along the support, ``n`` its normal (camera frame). The bound is
+    exact along the slant on the optical axis and at most ``|r|^2`` too large off it (1.3 in
+    a Kinect image's corners), so a camera straight down keeps its block."""
     x = np.broadcast_to(ray_x, z.shape)[flags]
     y = np.broadcast_to(ray_y, z.shape)[flags]
+    # (A ray grazing the support within 3 degrees would make the step unbounded.)
     facing = np.abs(normal[0] * x + normal[1] * y + normal[2])
     step_m = stride * z[flags] * (x * x + y * y + 1) / (focal_px * np.maximum(facing, 0.05))
     return int(round(float(np.percentile(step_m, SPARSE_PERCENTILE)) / resolution_m))

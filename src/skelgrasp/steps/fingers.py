@@ -180,6 +180,8 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     needed = np.maximum(np.minimum(depth_threshold_m, top_m - finger_clearance_m), 0.0)
     short = ~(depth >= needed - 1e-9)
     most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m, aim)
+    # (np.minimum and np.maximum here and below: np.clip costs several times more on
+    # arrays this small.)
     share = np.minimum(np.maximum(depth / np.maximum(most, 1e-9), 0.0), 1.0)
 
     cone_rad = math.atan(friction_coefficient)

@@ -10,7 +10,7 @@ from skelgrasp.types import VIRTUAL_HEIGHT_M, support_points_to_camera
 
 CELL_M = 0.0015  # the default view resolution
 TALL = Box(x=0.0, y=0.0, lx=0.06, ly=0.05, h=0.06)
-THIN = Box(x=0.07, y=0.0, lx=0.04, ly=0.05, h=0.007)  # below min_object_height_m (1 cm)
+THIN = Box(x=0.07, y=0.0, lx=0.04, ly=0.05, h=0.005)  # below min_object_height_m (6 mm)
 
 
 def _cells_on(view, box, grown_m=0.0):

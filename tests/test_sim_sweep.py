@@ -275,8 +275,8 @@ def test_executor_flags_are_checked(tmp_path, capsys):
 def _slab_set(folder: Path) -> Path:
     meshes = folder / "slab"
     meshes.mkdir()
-    # 8 mm thin: lower than the view's objects may be (min_object_height_m, 1 cm).
-    trimesh.creation.box((0.05, 0.06, 0.008)).export(meshes / "slab.stl")
+    # 4 mm thin: lower than the view's objects may be (min_object_height_m, 6 mm).
+    trimesh.creation.box((0.05, 0.06, 0.004)).export(meshes / "slab.stl")
     return meshes
 
 

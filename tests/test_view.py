@@ -31,6 +31,7 @@ from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
 from skelgrasp.support import fit_support
 from skelgrasp.types import SupportPlane
+from skelgrasp.view import object_height
 from skelgrasp.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
@@ -287,6 +288,40 @@ def test_an_object_lower_than_th_is_graspable():
     assert_valid_on_truth(scene, grasp.rect, 1, th=0.012)
 
 
+@pytest.mark.parametrize("spread_m, least_height_m", [(0.0, 0.006), (0.0025, 0.01)])
+def test_a_plate_8_mm_thin_is_an_object_only_where_the_sensor_is_quiet(spread_m,
+                                                                         least_height_m):
+    # 8 mm: above the 6 mm an object must rise on a clean sensor. Where the table's heights
+    # spread 2.5 mm, an object must rise 4 spreads, 10 mm at most: the plate is support.
+    scene = render([Box(x=0.0, y=0.0, yaw=0.4, lx=0.07, ly=0.05, h=0.008)])
+    depth = scene.depth + np.random.default_rng(0).normal(0.0, spread_m, scene.depth.shape)
+    detection = GraspDetector(scene.intrinsics).detect(depth)
+    assert detection.view.object_height_m == pytest.approx(least_height_m)
+    if spread_m:
+        assert detection.grasp is None
+    else:
+        assert label_at(scene.labels, detection.grasp.rect) == 1
+        # The fingers reach 3 mm below its top (5 mm above the table): free that deep.
+        assert_valid_on_truth(scene, detection.grasp.rect, 1, th=0.003)
+
+
+def test_the_object_height_follows_the_support_noise_within_its_bounds():
+    on_support = np.ones((40, 40), dtype=bool)
+    # Heights of +a and -a on the sampled grid: the median absolute deviation is a.
+    signs = np.where(np.indices((40, 40)).sum(axis=0) % 8 == 0, 1.0, -1.0)
+    signs[::4, ::4] = np.where(np.indices((10, 10)).sum(axis=0) % 2 == 0, 1.0, -1.0)
+
+    def height(a):
+        return object_height((a * signs).astype(np.float32), on_support, least_m=0.006,
+                             sigmas=4.0, most_m=0.01)
+
+    assert height(0.0) == 0.006
+    assert height(0.008 / (4 * 1.4826)) == pytest.approx(0.008, rel=1e-6)
+    assert height(0.004) == 0.01
+    assert object_height(np.zeros((40, 40)), ~on_support, least_m=0.006, sigmas=4.0,
+                         most_m=0.01) == 0.006
+
+
 def test_config_rejects_bad_view_settings():
     with pytest.raises(InputError, match="view must be"):
         DetectorConfig(view="side")
@@ -294,6 +329,10 @@ def test_config_rejects_bad_view_settings():
         DetectorConfig(view_max_size_m=0.01)
     with pytest.raises(InputError, match="support_tolerance_m must be positive"):
         DetectorConfig(support_tolerance_m=0)
+    with pytest.raises(InputError, match="noisy_object_height_m must be at least"):
+        DetectorConfig(min_object_height_m=0.02)
+    with pytest.raises(InputError, match="support_noise_sigmas must be >= 0"):
+        DetectorConfig(support_noise_sigmas=-1)
 
 
 # --------------------------------------------------------------------------- command line

@@ -31,8 +31,20 @@ class DetectorConfig:
     """Points within this of the support plane are support (the fit's inlier distance)."""
     support_iterations: int = 200
     """RANSAC hypotheses for the support plane."""
-    min_object_height_m: float = 0.01
-    """Anything lower than this above the support is support, not an object."""
+    min_object_height_m: float = 0.006
+    """Anything lower than this above the support is support, not an object (on a clean
+    sensor: see ``support_noise_sigmas``). In the simulator, a stool lying on its 8 mm
+    seat, legs up, got no grasp in 2 of 4 rounds with 1 cm here (its legs alone were
+    fragments) and none was missed with 6 mm."""
+    support_noise_sigmas: float = 4.0
+    """An object must also rise this many of the support's own height spreads (a robust
+    standard deviation over the frame's support cells) above it: the noise of a far or
+    structured-light sensor is not an object. With 3, a Kinect floor frame turned upside
+    down got a grasp on noise at the image's corner."""
+    noisy_object_height_m: float = 0.01
+    """... but never more than this is asked of an object: the spread of a warped bin floor
+    is not all noise, and must not hide thin objects (the SR300 tote frames spread 4 to
+    5 mm, and 1 cm found their objects)."""
     min_object_area_m2: float = 0.0003
     """Regions smaller than this (on the support) are fragments, not objects to grasp,
     unless they are long (``min_object_length_m``)."""
@@ -157,8 +169,8 @@ class DetectorConfig:
             "skeleton_radius_px",
             "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
             "view_resolution_m", "view_max_size_m", "support_tolerance_m",
-            "min_object_height_m", "min_object_area_m2", "min_object_length_m",
-            "friction_coefficient",
+            "min_object_height_m", "noisy_object_height_m", "min_object_area_m2",
+            "min_object_length_m", "friction_coefficient",
             "contact_rise_m",
         )
         for name in positive:
@@ -184,6 +196,12 @@ class DetectorConfig:
                              f"{self.neighbour_search!r}")
         if self.view not in ("support", "camera"):
             raise InputError(f"config: view must be 'support' or 'camera', got {self.view!r}")
+        if not self.support_noise_sigmas >= 0:
+            raise InputError(f"config: support_noise_sigmas must be >= 0, got "
+                             f"{self.support_noise_sigmas}")
+        if self.noisy_object_height_m < self.min_object_height_m:
+            raise InputError("config: noisy_object_height_m must be at least "
+                             "min_object_height_m")
         if self.view_max_size_m < 10 * self.view_resolution_m:
             raise InputError("config: view_max_size_m must span at least 10 view cells")
         if self.shadows not in ("hidden", "support", "auto"):

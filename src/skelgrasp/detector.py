@@ -154,6 +154,8 @@ class GraspDetector:
                 support=self.support, support_tolerance_m=cfg.support_tolerance_m,
                 support_iterations=cfg.support_iterations,
                 min_object_height_m=cfg.min_object_height_m,
+                support_noise_sigmas=cfg.support_noise_sigmas,
+                noisy_object_height_m=cfg.noisy_object_height_m,
                 workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace,
                 reach_m=self._reach_m(), object_mask=object_mask)
         if isinstance(finish, str):
@@ -480,7 +482,7 @@ class GraspDetector:
             finger_clearance_m=cfg.finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
             depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
             friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
-            min_object_height_m=cfg.min_object_height_m, step_px=cfg.sample_step_px)
+            min_object_height_m=view.object_height_m, step_px=cfg.sample_step_px)
         verdict[check] = fit.verdict
         return verdict, _scatter(fit, check, len(verdict))
 

@@ -235,6 +235,9 @@ class TopDownView:
     """Support-frame ``(x, y)`` of the view's pixel ``(0, 0)``."""
     support_estimated: bool
     """Whether ``support`` was estimated from this frame (False: calibrated)."""
+    object_height_m: float
+    """This frame's least height of an object above the support (the configured one, or
+    more where the support's heights are noisier; :func:`skelgrasp.view.object_height`)."""
 
     def view_to_camera(self, points_view: np.ndarray) -> np.ndarray:
         """Camera-frame points of ``(..., 3)`` view-frame points (metres)."""

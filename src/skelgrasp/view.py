@@ -12,13 +12,13 @@ metric resolution, as Dex-Net and VGN do, so that
 * what is not an object in the workspace (walls, rims, an arm from the image border) is
   known before the walk starts, and still blocks fingers.
 
-What counts as an object (:attr:`TopDownView.objects`): cells higher than
-``min_object_height_m`` above the support, inside the workspace, and not part of a surface
-that runs to the edge of the camera's view. The workspace is the user's, else the support's
-own area (the convex hull of its largest piece, shrunk by a margin), and, where a ring of
-raised cells encloses more floor than a gripper's opening squared (a tote standing on the
-table), only the floor inside the ring, a wall's thickness and the margin in from its outer
-face.
+What counts as an object (:attr:`TopDownView.objects`): cells higher than the frame's
+object height (:func:`object_height`) above the support, inside the workspace, and not part
+of a surface that runs to the edge of the camera's view. The workspace is the user's, else
+the support's own area (the convex hull of its largest piece, shrunk by a margin), and,
+where a ring of raised cells encloses more floor than a gripper's opening squared (a tote
+standing on the table), only the floor inside the ring, a wall's thickness and the margin
+in from its outer face.
 
 Cells no camera pixel saw are of three kinds. Gaps of a cell or two between samples are
 filled with their highest seen neighbour. Occlusion shadows (the camera cannot see behind an
@@ -63,6 +63,29 @@ _LOW = -1e3
 """Height of an unseen cell while the view is built (below anything real)."""
 
 
+SHADOW_STEP_M = 0.01
+"""The levels of the space hidden in a shadow are tried every this much: a ramp exact to a
+centimetre, at a cost that grows with its levels."""
+
+NOISE_SAMPLE_STEP = 4
+"""The support's height spread is taken over every this many camera samples along each axis
+(thousands of support samples estimate it as well as all of them)."""
+
+
+def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigmas: float,
+                  most_m: float) -> float:
+    """The least height above the support of what is an object in this frame:
+    ``least_m``, or ``sigmas`` times the support's own height spread where that is more
+    (its robust standard deviation, 1.4826 times the median absolute deviation of the
+    heights ``h`` of the samples ``on_support``), at most ``most_m``."""
+    support_h = h[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP][
+        on_support[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP]]
+    if support_h.size == 0:
+        return least_m
+    spread_m = 1.4826 * float(np.median(np.abs(support_h - np.median(support_h))))
+    return min(most_m, max(least_m, sigmas * spread_m))
+
+
 SAMPLE_BUDGET = 80_000
 """Camera samples the view is built from, at most (about): a 640 x 480 frame is read every
 second pixel, a 1280 x 720 one every fourth, so the cost does not grow with the sensor."""
@@ -96,7 +119,8 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
 def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
                  max_size_m: float, margin_m: float, support: SupportPlane | None,
                  support_tolerance_m: float, support_iterations: int,
-                 min_object_height_m: float, workspace_margin_m: float,
+                 min_object_height_m: float, support_noise_sigmas: float,
+                 noisy_object_height_m: float, workspace_margin_m: float,
                  reach_m: float, workspace: Workspace | None = None,
                  object_mask: np.ndarray | None = None
                  ) -> Callable[[bool], TopDownView] | str:
@@ -120,8 +144,9 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         A calibrated support plane, or None to fit one to this frame.
     support_tolerance_m, support_iterations
         The fit's inlier distance and hypotheses (:func:`skelgrasp.support.fit_support`).
-    min_object_height_m
-        Cells lower than this above the support are support, not object.
+    min_object_height_m, support_noise_sigmas, noisy_object_height_m
+        Cells lower than the frame's object height above the support are support, not
+        object (:func:`object_height`).
     workspace_margin_m
         The default workspace (the support's convex hull) shrinks by this, so the foot of
         a wall is not an object.
@@ -170,8 +195,11 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     lx, ly, h = (z * (rotation[0, k] * ray_x + rotation[1, k] * ray_y + rotation[2, k])
                  - np.float32(shift[k]) for k in range(3))
     with np.errstate(invalid="ignore"):
-        above = h > min_object_height_m
         on_support = np.abs(h) <= support_tolerance_m
+    object_h = object_height(h, on_support, least_m=min_object_height_m,
+                             sigmas=support_noise_sigmas, most_m=noisy_object_height_m)
+    with np.errstate(invalid="ignore"):
+        above = h > object_h
 
     # The default workspace: the support's convex hull, shrunk by the margin.
     hull = None
@@ -241,9 +269,9 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
 
     def shadow_top(rows: np.ndarray, cols: np.ndarray, top_m: np.ndarray) -> np.ndarray:
         """Per render cell, the top of the space hidden from the camera there: the highest
-        of its levels (every ``min_object_height_m`` from the support up to ``top_m``) at
+        of its levels (every :data:`SHADOW_STEP_M` from the support up to ``top_m``) at
         which the camera saw something in front of the point, plus a step; 0 where none."""
-        step_m = min_object_height_m
+        step_m = SHADOW_STEP_M
         order = np.argsort(-top_m, kind="stable")  # the cells asked at a level: a prefix
         reached = top_m[order] + 1e-9
         # A cell's point at level L in the camera frame is linear in L: (V - L) q + L r_z + t.
@@ -302,11 +330,11 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
 
     def finish(shadows_hide: bool) -> TopDownView:
         filled_heights, filled_coarse, shadowed = _fill(
-            heights, area, shadow_top if shadows_hide else None, step_m=min_object_height_m,
+            heights, area, shadow_top if shadows_hide else None, object_height_m=object_h,
             reach=near_objects)
         top, filled = _repeat(filled_heights, block), _repeat(filled_coarse, block)
         seen = top > _LOW / 2
-        raised = seen & (top > min_object_height_m)
+        raised = seen & (top > object_h)
         found = view_objects & raised
         # A gap that was filled inside an object is object too.
         found |= filled & raised & _near(found)
@@ -331,7 +359,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             resolution_m=resolution_m, support=support, support_to_camera=pose,
             objects=found, workspace=space, filled=filled,
             shadowed=_repeat(shadowed, block),
-            origin_m=(float(low[0]), float(high[1])), support_estimated=estimated)
+            origin_m=(float(low[0]), float(high[1])), support_estimated=estimated,
+            object_height_m=object_h)
         if object_mask is None:
             return view
         return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
@@ -561,11 +590,12 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
 
 def _fill(heights: np.ndarray, area: np.ndarray,
           shadow_top: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None, *,
-          step_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+          object_height_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
     A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
-    filled with the highest of its heights (every ``step_m`` up to the highest seen) at
+    filled with the highest of its heights (every :data:`SHADOW_STEP_M` up to the highest
+    seen) at
     which the camera's view is blocked (``shadow_top``), plus a step. Behind an object that is
     a ramp from its top down to the support. (Filling shadows with the support instead
     lands fingers on hidden neighbours and on the far side of round objects: in the
@@ -604,10 +634,10 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     lowest[0] = np.inf
     # A hole ringed by one object alone and no support is its cavity (a mug's inside, seen
     # past its near rim): left to the finger as a hollow the object holds open.
-    n_parts, parts = cv2.connectedComponents((seen & (out > step_m)).view(np.uint8),
+    n_parts, parts = cv2.connectedComponents((seen & (out > object_height_m)).view(np.uint8),
                                              connectivity=8)
     objects_around = _distinct_pairs(near, parts[rim_rows, rim_cols], count, n_parts)
-    support_around = np.bincount(near[rim_out <= step_m], minlength=count)
+    support_around = np.bincount(near[rim_out <= object_height_m], minlength=count)
     cavity = (objects_around == 1) & (support_around == 0)
     hole_rows, hole_cols = np.nonzero(hole)
     hole_labels = labels[hole_rows, hole_cols]

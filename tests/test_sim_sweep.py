@@ -275,20 +275,25 @@ def test_executor_flags_are_checked(tmp_path, capsys):
 def _slab_set(folder: Path) -> Path:
     meshes = folder / "slab"
     meshes.mkdir()
-    # 4 mm thin: lower than the view's objects may be (min_object_height_m, 6 mm).
-    trimesh.creation.box((0.05, 0.06, 0.004)).export(meshes / "slab.stl")
+    # 8 mm thin: lower than the view's objects may be with min_object_height_m = 1 cm.
+    trimesh.creation.box((0.05, 0.06, 0.008)).export(meshes / "slab.stl")
     return meshes
 
 
 @pytest.mark.sim
 def test_the_oracle_sees_what_perception_misses(tmp_path):
-    config = BenchmarkConfig(object_set=str(_slab_set(tmp_path)))
+    tall = DetectorConfig(min_object_height_m=0.01)
+    config = BenchmarkConfig(object_set=str(_slab_set(tmp_path)),
+                             detectors={"skeleton": tall, "oracle": tall})
     job = RoundJob("isolated", "skeleton", 0, 2, ("slab",))
     seen = run_round(job, config)
     truth = run_round(replace(job, strategy="oracle"), config)
     assert [a.outcome for a in seen.attempts] == ["no_grasp"]
     assert truth.attempts[0].outcome != "no_grasp"
     assert truth.attempts[0].object == "slab"
+    # The default 6 mm: the detector sees the slab, and the grasp holds.
+    default = run_round(job, replace(config, detectors={}))
+    assert [a.outcome for a in default.attempts] == ["success"]
 
 
 @pytest.mark.sim

@@ -30,8 +30,8 @@ from skelgrasp.io import write_frame
 from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
 from skelgrasp.support import fit_support
-from skelgrasp.types import SupportPlane
-from skelgrasp.view import object_height
+from skelgrasp.types import CameraIntrinsics, SupportPlane
+from skelgrasp.view import object_height, sampling
 from skelgrasp.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
@@ -320,6 +320,15 @@ def test_the_object_height_follows_the_support_noise_within_its_bounds():
     assert height(0.004) == 0.01
     assert object_height(np.zeros((40, 40)), ~on_support, least_m=0.006, sigmas=4.0,
                          most_m=0.01) == 0.006
+
+
+@pytest.mark.parametrize("depth_m, block", [(0.75, 1), (0.9, 2), (1.5, 2), (2.0, 3)])
+def test_the_render_block_covers_the_samples_footprint(depth_m, block):
+    # Every pixel a sample (10 000 of them); a pixel's footprint is depth / 500 on the
+    # support: 1, 1.2, 2 and 2.67 view cells of 1.5 mm. Above one cell, block 1 would leave
+    # cells between samples empty: 1.2 renders at 2, not at its rounding, 1.
+    camera = CameraIntrinsics(width=100, height=100, fx=500.0, fy=500.0, cx=50.0, cy=50.0)
+    assert sampling(np.full((100, 100), depth_m), camera, 0.0015) == (1, block)
 
 
 def test_config_rejects_bad_view_settings():

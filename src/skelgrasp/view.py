@@ -101,8 +101,9 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
     """The camera pixel step and the render block (view cells per side of a render cell).
 
     The step keeps the samples within :data:`SAMPLE_BUDGET`; the block is how many view
-    cells a sample's footprint at the median depth covers, so that every render cell gets a
-    sample on a surface facing the camera. The heights are rendered at ``block`` times the
+    cells a sample's footprint at the median depth covers (rounded, and 2 at least where it
+    exceeds one cell), so that every render cell gets a sample on a surface facing the
+    camera. The heights are rendered at ``block`` times the
     view's cell and repeated onto the view's cells.
     """
     height, width = depth.shape
@@ -113,7 +114,10 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
     valid = float(ok.mean()) * height * width
     stride = max(1, math.ceil(math.sqrt(valid / SAMPLE_BUDGET)))
     footprint_m = stride * float(np.median(sample[ok])) / (0.5 * (camera.fx + camera.fy))
-    return stride, max(1, int(round(footprint_m / resolution_m)))
+    cells = footprint_m / resolution_m
+    # Samples sparser than the cells (above 1) rendered at block 1 would leave every other
+    # cell without a sample; render those at 2 at least, closed over the gaps like any block.
+    return stride, max(1 if cells <= 1 else 2, int(round(cells)))
 
 
 def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,

@@ -38,7 +38,7 @@ class DetectorConfig:
     fragments) and none was missed with 6 mm."""
     support_noise_sigmas: float = 4.0
     """An object must also rise this many of the support's own height spreads (a robust
-    standard deviation over the frame's support cells) above it: the noise of a far or
+    standard deviation over the frame's support samples) above it: the noise of a far or
     structured-light sensor is not an object. With 3, a Kinect floor frame turned upside
     down got a grasp on noise at the image's corner."""
     noisy_object_height_m: float = 0.01

@@ -103,8 +103,8 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
     The step keeps the samples within :data:`SAMPLE_BUDGET`; the block is how many view
     cells a sample's footprint at the median depth covers (rounded, and 2 at least where it
     exceeds one cell), so that every render cell gets a sample on a surface facing the
-    camera. The heights are rendered at ``block`` times the
-    view's cell and repeated onto the view's cells.
+    camera. The heights are rendered at ``block`` times the view's cell and repeated onto
+    the view's cells.
     """
     height, width = depth.shape
     sample = depth[::8, ::8]
@@ -599,13 +599,12 @@ def _fill(heights: np.ndarray, area: np.ndarray,
 
     A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
     filled with the highest of its heights (every :data:`SHADOW_STEP_M` up to the highest
-    seen) at
-    which the camera's view is blocked (``shadow_top``), plus a step. Behind an object that is
-    a ramp from its top down to the support. (Filling shadows with the support instead
-    lands fingers on hidden neighbours and on the far side of round objects: in the
-    simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the camera
-    sees down to the support is a dropout, and a hole ringed by one object alone is its
-    cavity: both take their rim's lowest height. Returns the heights, the cells filled
+    seen) at which the camera's view is blocked (``shadow_top``), plus a step. Behind an
+    object that is a ramp from its top down to the support. (Filling shadows with the
+    support instead lands fingers on hidden neighbours and on the far side of round objects:
+    in the simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the
+    camera sees down to the support is a dropout, and a hole ringed by one object alone is
+    its cavity: both take their rim's lowest height. Returns the heights, the cells filled
     either way, and those filled as shadows. Without ``shadow_top``, shadows are filled like
     dropouts, and so are those beyond ``reach`` (where no finger or palm can come).
     """

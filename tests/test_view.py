@@ -307,9 +307,9 @@ def test_a_plate_8_mm_thin_is_an_object_only_where_the_sensor_is_quiet(spread_m,
 
 def test_the_object_height_follows_the_support_noise_within_its_bounds():
     on_support = np.ones((40, 40), dtype=bool)
-    # Heights of +a and -a on the sampled grid: the median absolute deviation is a.
-    signs = np.where(np.indices((40, 40)).sum(axis=0) % 8 == 0, 1.0, -1.0)
-    signs[::4, ::4] = np.where(np.indices((10, 10)).sum(axis=0) % 2 == 0, 1.0, -1.0)
+    # Heights of +a and -a in alternate 4 x 4 squares: half of any evenly sampled grid is
+    # each, so the median absolute deviation is a.
+    signs = np.where((np.indices((40, 40)) // 4).sum(axis=0) % 2 == 0, 1.0, -1.0)
 
     def height(a):
         return object_height((a * signs).astype(np.float32), on_support, least_m=0.006,

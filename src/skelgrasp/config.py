@@ -43,7 +43,7 @@ class DetectorConfig:
     down got a grasp on noise at the image's corner."""
     noisy_object_height_m: float = 0.01
     """... but never more than this is asked of an object: the spread of a warped bin floor
-    is not all noise, and must not hide thin objects (the SR300 tote frames spread 4 to
+    is not all noise, and must not hide thin objects (the SR300 tote frames spread 3 to
     5 mm, and 1 cm found their objects)."""
     min_object_area_m2: float = 0.0003
     """Regions smaller than this (on the support) are fragments, not objects to grasp,

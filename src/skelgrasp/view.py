@@ -115,9 +115,9 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
     stride = max(1, math.ceil(math.sqrt(valid / SAMPLE_BUDGET)))
     footprint_m = stride * float(np.median(sample[ok])) / (0.5 * (camera.fx + camera.fy))
     cells = footprint_m / resolution_m
-    # Samples sparser than the cells (above 1) rendered at block 1 would leave every other
-    # cell without a sample; render those at 2 at least, closed over the gaps like any block.
-    return stride, max(1 if cells <= 1 else 2, int(round(cells)))
+    # Samples sparser than the cells rendered at block 1 would leave cells between them
+    # without a sample: those render at 2 at least, closed over the gaps like any block.
+    return stride, 1 if cells <= 1 else max(2, int(round(cells)))
 
 
 def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
@@ -200,9 +200,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
                  - np.float32(shift[k]) for k in range(3))
     with np.errstate(invalid="ignore"):
         on_support = np.abs(h) <= support_tolerance_m
-    object_h = object_height(h, on_support, least_m=min_object_height_m,
-                             sigmas=support_noise_sigmas, most_m=noisy_object_height_m)
-    with np.errstate(invalid="ignore"):
+        object_h = object_height(h, on_support, least_m=min_object_height_m,
+                                 sigmas=support_noise_sigmas, most_m=noisy_object_height_m)
         above = h > object_h
 
     # The default workspace: the support's convex hull, shrunk by the margin.

@@ -23,7 +23,7 @@ $(VENV)/.core: pyproject.toml | $(BIN)/python
 	touch $@
 
 $(VENV)/.full: pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros,view,realsense]"
+	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros,view,realsense,fast]"
 	touch $(VENV)/.core $@
 
 # As root (CI), installs what is missing, quietly; elsewhere the ROS tests skip with the reason.

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skelgrasp import compiled
 from skelgrasp.steps.sampling import evenly
 
 
@@ -37,10 +38,15 @@ def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarr
         return np.zeros(0)
     lo, hi = (_per_candidate(value, n) for value in along_px)
     count = max(2, int(np.ceil(np.max(hi - lo) / step_px)) + 1)
+    across = evenly(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
+    if compiled.enabled():
+        return _box_max_loop(bordered_m, np.ascontiguousarray(centres_px[:, 0]),
+                             np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad),
+                             np.sin(angles_rad), lo, hi, evenly(0.0, 1.0, count), across,
+                             mirrored)
     along = lo[:, None] + evenly(0.0, 1.0, count)[None, :] * (hi - lo)[:, None]
     if mirrored:
         along = np.concatenate([along, -along], axis=1)
-    across = evenly(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
     c, s = np.cos(angles_rad)[:, None, None], np.sin(angles_rad)[:, None, None]
     a, b = along[:, :, None], across[None, None, :]
     x = np.rint(centres_px[:, 0, None, None] + a * c - b * s)
@@ -56,3 +62,28 @@ def _per_candidate(value: float | np.ndarray, n: int) -> np.ndarray:
     """``value`` as ``(n,)`` floats: one for all candidates, or one each."""
     value = np.asarray(value, dtype=float)
     return value if value.ndim else np.full(n, float(value))
+
+
+@compiled.kernel
+def _box_max_loop(bordered_m: np.ndarray, x0: np.ndarray, y0: np.ndarray, c: np.ndarray,
+                  s: np.ndarray, lo: np.ndarray, hi: np.ndarray, t: np.ndarray,
+                  across: np.ndarray, mirrored: bool) -> np.ndarray:
+    """:func:`box_max`'s samples one by one (:mod:`skelgrasp.compiled`), each position and
+    lookup computed as the NumPy code does: candidate ``i`` at ``(x0, y0)``, its axis
+    ``(c, s)``, its box from ``lo`` to ``hi`` at the shares ``t`` and ``across``."""
+    height, width = bordered_m.shape[0] - 2, bordered_m.shape[1] - 2
+    out = np.empty(x0.shape[0], dtype=bordered_m.dtype)
+    for i in range(x0.shape[0]):
+        best = -np.inf
+        for mirror in range(2 if mirrored else 1):
+            sign = -1.0 if mirror else 1.0
+            for k in range(t.shape[0]):
+                a = sign * (lo[i] + t[k] * (hi[i] - lo[i]))
+                for j in range(across.shape[0]):
+                    x = np.rint(x0[i] + a * c[i] - across[j] * s[i])
+                    y = np.rint(y0[i] + a * s[i] + across[j] * c[i])
+                    value = bordered_m[int(min(max(y, -1.0), height)) + 1,
+                                       int(min(max(x, -1.0), width)) + 1]
+                    best = max(best, value)
+        out[i] = best
+    return out

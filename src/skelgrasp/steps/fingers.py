@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from skelgrasp import compiled
 from skelgrasp.steps.clearance import bordered, box_max
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS, GripperSpec
@@ -251,39 +252,22 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
         return np.zeros(0), np.zeros(0)
     safe_half = np.where(np.isnan(half_open_px), 0.0, half_open_px)
     count = max(2, int(np.ceil(2 * np.max(safe_half))) + 1)
-    t = evenly(-1.0, 1.0, count)[None, :] * safe_half[:, None]
-    c, s = np.cos(angles_rad)[:, None], np.sin(angles_rad)[:, None]
-    height, width = heights_m.shape
-    # The closing axis and the lines beside it in one lookup, (lines, n, count): the
-    # heights (-inf off the view or unknown) and the shadow flags. (Each NumPy call costs
-    # about as much as a few hundred candidates' samples: a few calls on stacked arrays
-    # beat many on small ones.)
     offsets = np.array([0.0, across_px, -across_px] if across_px > 0 else [0.0])
-    x = np.rint((centres_px[:, 0, None] + t * c)[None] - offsets[:, None, None] * s[None]
-                ).astype(np.intp)
-    y = np.rint((centres_px[:, 1, None] + t * s)[None] + offsets[:, None, None] * c[None]
-                ).astype(np.intp)
-    inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-    at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
-    seen = heights_m[at]
-    lines = np.where(inside & np.isfinite(seen), seen, -np.inf)
-    flags = inside & shadowed[at]
-    # Both contacts at once: every line as each pad comes in along it, (lines, 2n, count).
-    lines = np.concatenate([lines, lines[:, :, ::-1]], axis=1)
-    flags = np.concatenate([flags, flags[:, :, ::-1]], axis=1)
+    # Both contacts at once: each as its pad comes in, the first n from the start of the
+    # lines, the next n from their end.
     tips, rise = np.concatenate([tips_m, tips_m]), np.concatenate([rise_m, rise_m])
+    low, high, beside, in_shadow = (_crossings_loop if compiled.enabled() else _crossings)(
+        heights_m, shadowed, np.ascontiguousarray(centres_px[:, 0]),
+        np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad), np.sin(angles_rad),
+        safe_half, evenly(-1.0, 1.0, count), offsets, tips, tips + rise)
     cell = 2 * safe_half / (count - 1)  # pixels between samples
     cell = np.concatenate([cell, cell])
-    low = crossing(lines[0], tips)
-    high = crossing(lines[0], tips + rise)
     run_m = (high - low) * cell / px_per_m
     with np.errstate(invalid="ignore", divide="ignore"):
         tilt = np.arctan2(run_m, rise)
     cos_turn = np.ones(2 * n)
     if across_px > 0:
-        beside = _seen_crossing(lines[1:].reshape(4 * n, count),
-                                flags[1:].reshape(4 * n, count), np.concatenate([tips, tips]))
-        left, right = beside[:2 * n], beside[2 * n:]
+        left, right = beside
         # The outline's slope over both lines; where one misses the object (a pad over its
         # end), over the other and the axis.
         slope = np.where(np.isfinite(left) & np.isfinite(right), np.abs(left - right) / 2,
@@ -295,8 +279,7 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
         angle = np.arccos(np.minimum(np.maximum(np.cos(tilt) * cos_turn, -1.0), 1.0))
     angle = np.where(np.isfinite(angle), angle, 0.5 * math.pi)
     tilt = np.where(np.isfinite(tilt), tilt, 0.5 * math.pi)
-    # The sample where the surface reaches the tips: in a shadow, nothing was seen.
-    in_shadow = np.isfinite(low) & _at_crossing(flags[0], low)
+    # In a shadow, nothing was seen where the surface reaches the tips.
     angle = np.where(in_shadow, unseen_rad, angle)
     tilt = np.where(in_shadow, unseen_rad, tilt)
     # The worse of the two contacts, and at least 0 (where the tips stay above the object's
@@ -304,6 +287,104 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     zero = np.zeros(n)
     return (np.maximum(np.maximum(zero, angle[:n]), angle[n:]),
             np.maximum(np.maximum(zero, tilt[:n]), tilt[n:]))
+
+
+def _crossings(heights_m: np.ndarray, shadowed: np.ndarray, x0: np.ndarray, y0: np.ndarray,
+               c: np.ndarray, s: np.ndarray, half_px: np.ndarray, t: np.ndarray,
+               offsets: np.ndarray, tips: np.ndarray, risen: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Where the contacts are on the lines :func:`_contact_angles` samples: ``2n`` rows (each
+    candidate's line as the first pad comes in along it, then as the second does), the
+    crossing of ``tips`` on the closing axis and of ``risen`` (the tips plus the rise), the
+    crossings of ``tips`` on the lines beside it (``(len(offsets) - 1, 2n)``, NaN where in a
+    shadow) and whether the axis's crossing is in a shadow.
+
+    Candidate ``i``'s lines run through ``(x0, y0)`` along ``(c, s)`` at the shares ``t`` of
+    ``half_px`` either side, each ``offsets`` across."""
+    height, width = heights_m.shape
+    # The closing axis and the lines beside it in one lookup, (lines, n, count): the
+    # heights (-inf off the view or unknown) and the shadow flags. (Each NumPy call costs
+    # about as much as a few hundred candidates' samples: a few calls on stacked arrays
+    # beat many on small ones.)
+    along = t[None, :] * half_px[:, None]
+    x = np.rint((x0[:, None] + along * c[:, None])[None] - offsets[:, None, None]
+                * s[None, :, None]).astype(np.intp)
+    y = np.rint((y0[:, None] + along * s[:, None])[None] + offsets[:, None, None]
+                * c[None, :, None]).astype(np.intp)
+    inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+    at = (np.clip(y, 0, height - 1), np.clip(x, 0, width - 1))
+    seen = heights_m[at]
+    lines = np.where(inside & np.isfinite(seen), seen, -np.inf)
+    flags = inside & shadowed[at]
+    lines = np.concatenate([lines, lines[:, :, ::-1]], axis=1)
+    flags = np.concatenate([flags, flags[:, :, ::-1]], axis=1)
+    low = crossing(lines[0], tips)
+    beside = _seen_crossing(lines[1:].reshape(-1, len(t)), flags[1:].reshape(-1, len(t)),
+                            np.tile(tips, len(offsets) - 1))
+    return (low, crossing(lines[0], risen), beside.reshape(len(offsets) - 1, len(tips)),
+            np.isfinite(low) & _at_crossing(flags[0], low))
+
+
+@compiled.kernel
+def _crossings_loop(heights_m: np.ndarray, shadowed: np.ndarray, x0: np.ndarray,
+                    y0: np.ndarray, c: np.ndarray, s: np.ndarray, half_px: np.ndarray,
+                    t: np.ndarray, offsets: np.ndarray, tips: np.ndarray, risen: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_crossings` one line at a time (:mod:`skelgrasp.compiled`)."""
+    n, count, n_lines = x0.shape[0], t.shape[0], offsets.shape[0]
+    height, width = heights_m.shape
+    low, high = np.empty(2 * n), np.empty(2 * n)
+    beside = np.empty((n_lines - 1, 2 * n))
+    in_shadow = np.empty(2 * n, np.bool_)
+    line = np.empty(count, heights_m.dtype)
+    hidden = np.empty(count, np.bool_)
+    for i in range(n):
+        for m in range(n_lines):
+            for k in range(count):
+                along = t[k] * half_px[i]
+                x = int(np.rint((x0[i] + along * c[i]) - offsets[m] * s[i]))
+                y = int(np.rint((y0[i] + along * s[i]) + offsets[m] * c[i]))
+                if 0 <= x < width and 0 <= y < height:
+                    value = heights_m[y, x]
+                    line[k] = value if np.isfinite(value) else -np.inf
+                    hidden[k] = shadowed[y, x]
+                else:
+                    line[k], hidden[k] = -np.inf, False
+            for pad in range(2):
+                row = i + pad * n
+                for level_of in range(1 if m else 2):
+                    level = (risen if level_of else tips)[row]
+                    at = _crossing_at(line, level, pad == 1)
+                    if m == 0 and level_of == 1:
+                        high[row] = at
+                        continue
+                    sample = 0 if np.isnan(at) else int(np.ceil(at))
+                    sample = min(max(sample, 0), count - 1)
+                    shaded = hidden[count - 1 - sample if pad else sample]
+                    if m == 0:
+                        low[row] = at
+                        in_shadow[row] = np.isfinite(at) and shaded
+                    else:
+                        beside[m - 1, row] = np.nan if shaded else at
+    return low, high, beside, in_shadow
+
+
+@compiled.kernel
+def _crossing_at(profile: np.ndarray, level: float, reverse: bool) -> float:
+    """:func:`crossing` of one profile (read from its end where ``reverse``)."""
+    count = profile.shape[0]
+    for first in range(count):
+        at = profile[count - 1 - first if reverse else first]
+        if at >= level:
+            if first == 0:
+                return float(first)
+            before = profile[count - first if reverse else first - 1]
+            fraction = 0.0
+            if np.isfinite(before) and at > before:
+                # (The step in the profile's own precision, as the NumPy code's.)
+                fraction = (at - level) / (at - before)
+            return first - min(max(fraction, 0.0), 1.0)
+    return np.nan
 
 
 def _at_crossing(flags: np.ndarray, at: np.ndarray) -> np.ndarray:

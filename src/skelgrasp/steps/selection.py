@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS
@@ -80,24 +81,68 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     judges several batches on one object.
     """
     n = len(centres_px)
-    height, width = depth.shape
     n_len = max(3, int(np.ceil(np.max(lengths_px, initial=1.0) / sample_step_px)) + 1) | 1
     n_wid = max(3, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1) | 1
     t_len = evenly(-0.5, 0.5, n_len, np.float32)
     t_wid = evenly(-0.5, 0.5, n_wid, np.float32)
-    # Samples as (across, rectangle, along): the reductions across the breadth are then
-    # element-wise over whole slabs, several times faster than along a short last axis.
-    c = np.cos(angles_rad).astype(np.float32)[None, :, None]
-    s = np.sin(angles_rad).astype(np.float32)[None, :, None]
-    along = t_len[None, None, :] * lengths_px.astype(np.float32)[None, :, None]
-    across = t_wid[:, None, None] * widths_px.astype(np.float32)[None, :, None]
-    centres = centres_px.astype(np.float32)
-    xi = np.rint(centres[None, :, 0, None] + along * c - across * s).astype(np.int32)
-    yi = np.rint(centres[None, :, 1, None] + along * s + across * c).astype(np.int32)
-    inside = (xi >= 0) & (xi < width) & (yi >= 0) & (yi < height)
-    flat = np.clip(yi, 0, height - 1) * width + np.clip(xi, 0, width - 1)
     if code is None:
         code = sample_code(mask, zone, depth)
+    centres = centres_px.astype(np.float32)
+    c = np.cos(angles_rad).astype(np.float32)
+    s = np.sin(angles_rad).astype(np.float32)
+    # The threshold in the depth's own precision, as NumPy compares a float32 array with it.
+    th = depth.dtype.type(depth_threshold_m)
+    summary = (_summary_loop if compiled.enabled() else _summary)(
+        np.ascontiguousarray(centres[:, 0]), np.ascontiguousarray(centres[:, 1]), c, s,
+        lengths_px.astype(np.float32), widths_px.astype(np.float32), t_len, t_wid, code,
+        depth, th, float(min_finger_valid))
+    left_gap, right_gap, centre_in, reference, blocked, missing, outside, first, last, count = (
+        summary)
+    too_wide = (left_gap < 0) | (right_gap >= n_len)
+    centre_on = centre_in & np.isfinite(reference)
+    verdict = np.zeros(n, dtype=np.int64)
+    # Later conditions override earlier ones: the most basic failure is the one reported.
+    for name, condition in (("finger_depth_missing", missing), ("finger_collision", blocked),
+                            ("object_too_wide", too_wide), ("centre_off_object", ~centre_on),
+                            ("out_of_image", outside)):
+        verdict = np.where(condition, VERDICTS.index(name), verdict)
+    # The object's own width: its mask's positions in the part, without the zone's margin;
+    # its extent: each sample stands for half a step either side of it.
+    step = lengths_px / max(n_len - 1, 1)
+    mid = n_len // 2
+    return Judgement(verdict=verdict, reference_depth_m=reference,
+                     object_width_px=np.where(centre_on, count * step, 0.0),
+                     part_from_px=np.where(centre_on, (first - mid) * step - 0.5 * step, np.nan),
+                     part_to_px=np.where(centre_on, (last - mid) * step + 0.5 * step, np.nan))
+
+
+_Summary = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                 np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""Per rectangle: the last position before the centre off the zone (-1 for none), the
+first after it (the count of positions for none), whether the centre sample is on the
+mask, the reference depth, whether a finger part is blocked, whether one lacks depth,
+whether the rectangle leaves the image, and the first and last position of the object's
+mask in the part (-1 for none) and how many positions have it."""
+
+
+def _summary(x0: np.ndarray, y0: np.ndarray, c: np.ndarray, s: np.ndarray,
+             lengths: np.ndarray, widths: np.ndarray, t_len: np.ndarray, t_wid: np.ndarray,
+             code: np.ndarray, depth: np.ndarray, th: np.floating, min_valid: float
+             ) -> _Summary:
+    """What :func:`judge_rectangles` needs of each rectangle's samples (:data:`_Summary`):
+    rectangle ``i`` centred on ``(x0, y0)`` (float32), its axis ``(c, s)``, sampled at the
+    shares ``t_len`` of its length and ``t_wid`` of its breadth."""
+    height, width = depth.shape
+    n_len, n_wid = len(t_len), len(t_wid)
+    # Samples as (across, rectangle, along): the reductions across the breadth are then
+    # element-wise over whole slabs, several times faster than along a short last axis.
+    c, s = c[None, :, None], s[None, :, None]
+    along = t_len[None, None, :] * lengths[None, :, None]
+    across = t_wid[:, None, None] * widths[None, :, None]
+    xi = np.rint(x0[None, :, None] + along * c - across * s).astype(np.int32)
+    yi = np.rint(y0[None, :, None] + along * s + across * c).astype(np.int32)
+    inside = (xi >= 0) & (xi < width) & (yi >= 0) & (yi < height)
+    flat = np.clip(yi, 0, height - 1) * width + np.clip(xi, 0, width - 1)
     sample = np.take(code.ravel(), flat) * inside
     z = np.take(depth.ravel(), flat)
     in_mask = (sample & 1).astype(bool)
@@ -110,49 +155,124 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     left_gap = np.where(~on[:, :mid], index[:mid], -1).max(axis=1)
     right_gap = np.where(~on[:, mid + 1:], index[mid + 1:], n_len).min(axis=1)
     line = n_wid // 2  # n_wid is odd: the centre line across the breadth
-    centre_on = in_mask[line, :, mid]
     part = (index[None, :] > left_gap[:, None]) & (index[None, :] < right_gap[:, None])
-    too_wide = (left_gap < 0) | (right_gap >= n_len)
 
     # The centre line suffices for the reference and costs 1/n_wid of the samples.
     top = np.where(part & in_mask[line] & has_z[line], z[line], np.nan)
     reference = row_nanmedian(top)
-    centre_on &= np.isfinite(reference)
 
-    fingers = ~part
     with np.errstate(invalid="ignore"):
-        close = has_z & ~(z - reference[None, :, None] > depth_threshold_m)
-    blocked = (fingers & close.any(axis=0)).any(axis=1)
+        close = has_z & ~(z - reference[None, :, None] > th)
+    blocked = (~part & close.any(axis=0)).any(axis=1)
     seen = has_z.sum(axis=0)
 
     def share_seen(side: np.ndarray) -> np.ndarray:
-        return (seen * side).sum(axis=1) >= min_finger_valid * n_wid * np.maximum(
-            side.sum(axis=1), 1)
+        return (seen * side).sum(axis=1) >= min_valid * n_wid * np.maximum(side.sum(axis=1), 1)
 
     left = index[None, :] <= left_gap[:, None]
     right = index[None, :] >= right_gap[:, None]
     missing = ~(share_seen(left) & share_seen(right))
     outside = ~inside.all(axis=(0, 2))
-
-    verdict = np.zeros(n, dtype=np.int64)
-    # Later conditions override earlier ones: the most basic failure is the one reported.
-    for name, condition in (("finger_depth_missing", missing), ("finger_collision", blocked),
-                            ("object_too_wide", too_wide), ("centre_off_object", ~centre_on),
-                            ("out_of_image", outside)):
-        verdict = np.where(condition, VERDICTS.index(name), verdict)
-    # The object's own width: its mask's positions in the part, without the zone's margin.
-    step = lengths_px / max(n_len - 1, 1)
     on_object = part & in_mask.any(axis=0)
-    width_px = on_object.sum(axis=1) * step
-    # Its extent: each sample stands for half a step either side of it.
-    position = (index[None, :] - mid) * step[:, None]
-    with np.errstate(invalid="ignore"):
-        first = np.where(on_object, position, np.inf).min(axis=1) - 0.5 * step
-        last = np.where(on_object, position, -np.inf).max(axis=1) + 0.5 * step
-    return Judgement(verdict=verdict, reference_depth_m=reference,
-                     object_width_px=np.where(centre_on, width_px, 0.0),
-                     part_from_px=np.where(centre_on, first, np.nan),
-                     part_to_px=np.where(centre_on, last, np.nan))
+    first = np.where(on_object, index, n_len).min(axis=1)
+    last = np.where(on_object, index, -1).max(axis=1)
+    return (left_gap, right_gap, in_mask[line, :, mid], reference, blocked, missing, outside,
+            np.where(first < n_len, first, -1), last, on_object.sum(axis=1))
+
+
+@compiled.kernel
+def _summary_loop(x0: np.ndarray, y0: np.ndarray, c: np.ndarray, s: np.ndarray,
+                  lengths: np.ndarray, widths: np.ndarray, t_len: np.ndarray,
+                  t_wid: np.ndarray, code: np.ndarray, depth: np.ndarray, th: np.floating,
+                  min_valid: float) -> _Summary:
+    """:func:`_summary` one rectangle at a time (:mod:`skelgrasp.compiled`)."""
+    n, n_len, n_wid = x0.shape[0], t_len.shape[0], t_wid.shape[0]
+    height, width = depth.shape
+    mid, line = n_len // 2, n_wid // 2
+    left_gap, right_gap = np.empty(n, np.int64), np.empty(n, np.int64)
+    centre_in, reference = np.empty(n, np.bool_), np.empty(n, depth.dtype)
+    blocked, missing = np.empty(n, np.bool_), np.empty(n, np.bool_)
+    outside = np.empty(n, np.bool_)
+    first, last, count = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    flags = np.empty((n_len, n_wid), np.uint8)
+    z = np.empty((n_len, n_wid), depth.dtype)
+    top = np.empty(n_len, depth.dtype)
+    across_s, across_c = np.empty(n_wid, np.float32), np.empty(n_wid, np.float32)
+    zone_any, mask_any = np.empty(n_len, np.bool_), np.empty(n_len, np.bool_)
+    seen = np.empty(n_len, np.int64)
+    for i in range(n):
+        for j in range(n_wid):
+            across = t_wid[j] * widths[i]
+            across_s[j], across_c[j] = across * s[i], across * c[i]
+        out = False
+        for k in range(n_len):
+            along = t_len[k] * lengths[i]
+            x_along, y_along = x0[i] + along * c[i], y0[i] + along * s[i]
+            zone_k, mask_k, seen_k = False, False, 0
+            for j in range(n_wid):
+                x = int(np.rint(x_along - across_s[j]))
+                y = int(np.rint(y_along + across_c[j]))
+                if x < 0 or x >= width or y < 0 or y >= height:
+                    out = True
+                    flags[k, j] = 0
+                    continue
+                flag = code[y, x]
+                flags[k, j] = flag
+                if flag & 4:
+                    z[k, j] = depth[y, x]
+                    seen_k += 1
+                zone_k |= (flag & 2) != 0
+                mask_k |= (flag & 1) != 0
+            zone_any[k], mask_any[k], seen[k] = zone_k, mask_k, seen_k
+        outside[i] = out
+        left = -1
+        for k in range(mid):
+            if not zone_any[k]:
+                left = k
+        right = n_len
+        for k in range(n_len - 1, mid, -1):
+            if not zone_any[k]:
+                right = k
+        left_gap[i], right_gap[i] = left, right
+        centre_in[i] = (flags[mid, line] & 1) != 0
+        m = 0
+        for k in range(left + 1, right):
+            if (flags[k, line] & 5) == 5:
+                top[m] = z[k, line]
+                m += 1
+        if m == 0:
+            reference[i] = np.nan
+        else:
+            ordered = np.sort(top[:m])
+            # (A float32 sum halved in float32, as the NumPy code's.)
+            reference[i] = (ordered[(m - 1) // 2] + ordered[m // 2]) * depth.dtype.type(0.5)
+        seen_left, seen_right = 0, 0
+        for k in range(left + 1):
+            seen_left += seen[k]
+        for k in range(right, n_len):
+            seen_right += seen[k]
+        missing[i] = not (seen_left >= min_valid * n_wid * max(left + 1, 1)
+                          and seen_right >= min_valid * n_wid * max(n_len - right, 1))
+        hit = False
+        for k in range(n_len):
+            if left < k < right:
+                continue
+            for j in range(n_wid):
+                if flags[k, j] & 4 and not (z[k, j] - reference[i] > th):
+                    hit = True
+                    break
+            if hit:
+                break
+        blocked[i] = hit
+        first[i], last[i], count[i] = -1, -1, 0
+        for k in range(left + 1, right):
+            if mask_any[k]:
+                if first[i] < 0:
+                    first[i] = k
+                last[i] = k
+                count[i] += 1
+    return (left_gap, right_gap, centre_in, reference, blocked, missing, outside, first, last,
+            count)
 
 
 def row_nanmedian(values: np.ndarray) -> np.ndarray:

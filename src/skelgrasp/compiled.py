@@ -1,0 +1,61 @@
+"""Compiled inner loops: the steps' per-sample loops through numba, where it is installed.
+
+The steps are written in NumPy, and the NumPy code is the reference. Its cost is the
+temporaries: a step that samples a few hundred thousand points around its candidates
+makes a dozen arrays of that size. Where the ``fast`` extra (numba) is installed, the
+hottest of those loops run compiled instead, a few times faster, with the same result bit
+for bit (``tests/test_compiled.py`` checks each loop against its NumPy reference, and
+whole detections against each other). Without numba, or with ``SKELGRASP_COMPILED=0`` in
+the environment, the NumPy code runs.
+
+The loops are compiled on their first call and cached beside their module (or in numba's
+cache directory, ``NUMBA_CACHE_DIR``, where that is not writable): a second process loads
+them in milliseconds.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Callable, Iterator
+from typing import TypeVar
+
+try:
+    import numba
+except ImportError:  # the core install: NumPy only
+    numba = None
+
+ENV = "SKELGRASP_COMPILED"
+"""Set to ``0`` to run the NumPy code although numba is installed."""
+
+_F = TypeVar("_F", bound=Callable)
+_enabled = numba is not None and os.environ.get(ENV, "1") != "0"
+
+
+def kernel(function: _F) -> _F:
+    """``function`` compiled (no Python objects inside, released from the GIL, cached), or
+    itself where numba is not installed (the steps then run their NumPy code)."""
+    if numba is None:
+        return function
+    return numba.njit(cache=True, nogil=True)(function)
+
+
+def enabled() -> bool:
+    """Whether the compiled loops run."""
+    return _enabled
+
+
+def available() -> bool:
+    """Whether numba is installed."""
+    return numba is not None
+
+
+@contextlib.contextmanager
+def numpy_only() -> Iterator[None]:
+    """Run the NumPy code inside the block (to compare with the compiled loops)."""
+    global _enabled
+    before, _enabled = _enabled, False
+    try:
+        yield
+    finally:
+        _enabled = before

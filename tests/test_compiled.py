@@ -1,0 +1,154 @@
+"""The compiled loops (numba, the ``fast`` extra) give what the NumPy code gives, bit for
+bit: each loop on random cases that reach its every branch (off the image, unknown
+heights, shadows, empty parts), and whole detections on rendered and real frames."""
+
+import dataclasses
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from helpers.render import add_noise, clutter_scene, ring_scene
+from test_real import read
+
+pytest.importorskip("numba")
+
+from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
+from skelgrasp.steps import fingers  # noqa: E402
+from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
+from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
+
+
+def both(function, *args, **kwargs):
+    """``function``'s result compiled and with NumPy only."""
+    assert compiled.enabled()
+    fast = function(*args, **kwargs)
+    with compiled.numpy_only():
+        assert not compiled.enabled()
+        slow = function(*args, **kwargs)
+    return fast, slow
+
+
+def assert_same(fast, slow):
+    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples and dataclasses."""
+    if dataclasses.is_dataclass(fast):
+        fast, slow = dataclasses.astuple(fast), dataclasses.astuple(slow)
+    if isinstance(fast, tuple):
+        for a, b in zip(fast, slow, strict=True):
+            assert_same(a, b)
+        return
+    fast, slow = np.asarray(fast), np.asarray(slow)
+    assert fast.dtype == slow.dtype and fast.shape == slow.shape
+    assert np.array_equal(fast, slow, equal_nan=True)
+
+
+def heights(rng, shape=(90, 110)):
+    """Random heights with blocks, unknown cells and a shadow mask."""
+    out = np.zeros(shape, dtype=np.float32)
+    for _ in range(12):
+        y, x = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        out[y:y + rng.integers(3, 30), x:x + rng.integers(3, 30)] = rng.uniform(0.005, 0.1)
+    out += rng.normal(0, 0.001, shape).astype(np.float32)
+    out[rng.random(shape) < 0.05] = np.nan
+    return out, rng.random(shape) < 0.2
+
+
+def candidates(rng, n, shape):
+    """Centres over and beyond the image, any angle."""
+    centres = np.stack([rng.uniform(-10, shape[1] + 10, n), rng.uniform(-10, shape[0] + 10, n)],
+                       axis=1)
+    return centres, rng.uniform(-np.pi, np.pi, n)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_box_max_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    top, hidden = heights(rng)
+    centres, angles = candidates(rng, 40, top.shape)
+    lo = rng.uniform(-20, 10, 40)
+    for along, mirrored in (((lo, lo + rng.uniform(0, 30, 40)), True), ((-7.5, 12.0), False)):
+        assert_same(*both(box_max, bordered(top, hidden), centres, angles, along_px=along,
+                          across_px=float(rng.uniform(0, 6)), step_px=float(rng.uniform(0.7, 3)),
+                          mirrored=mirrored))
+    assert_same(*both(box_max, bordered(top), centres[:0], angles[:0], along_px=(0, 1),
+                      across_px=1, step_px=1))
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_judge_rectangles_compiled_is_numpy(seed, dtype):
+    rng = np.random.default_rng(seed)
+    top, _ = heights(rng)
+    depth = np.where(np.isfinite(top), 0.7 - top, 0.0).astype(dtype)
+    mask = np.nan_to_num(top) > 0.004
+    zone = object_zone(mask, int(rng.integers(0, 4)))
+    n = 60
+    centres, angles = candidates(rng, n, top.shape)
+    # Centres on the mask as well as anywhere.
+    on = np.argwhere(mask)[rng.integers(0, mask.sum(), n // 2)]
+    centres[:n // 2] = on[:, ::-1]
+    fast, slow = both(judge_rectangles, centres, angles, rng.uniform(10, 80, n),
+                      rng.uniform(4, 25, n), mask, zone, depth,
+                      depth_threshold_m=float(rng.uniform(0.0, 0.05)),
+                      min_finger_valid=float(rng.uniform(0, 1)),
+                      sample_step_px=float(rng.uniform(1, 3)))
+    assert_same(fast, slow)
+    # Every verdict is reached somewhere among the seeds; here at least three.
+    assert len(set(fast.verdict.tolist())) >= 3
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_contact_angles_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    top, hidden = heights(rng)
+    n = 50
+    centres, angles = candidates(rng, n, top.shape)
+    half = rng.uniform(2, 40, n)
+    half[::7] = np.nan  # candidates not fitted
+    tips = rng.uniform(0.0, 0.08, n)
+    for across in (0.0, float(rng.uniform(1, 5))):
+        assert_same(*both(fingers._contact_angles, top, hidden, centres, angles, half, tips,
+                          rng.uniform(-0.005, 0.02, n), px_per_m=600.0, unseen_rad=0.3,
+                          across_px=across))
+
+
+def detections(depth, camera, config=None):
+    detector = GraspDetector(camera, config=config)
+    return both(detector.detect, depth)
+
+
+def assert_same_detection(fast, slow):
+    assert fast.reason == slow.reason
+    for a, b in zip(fast.grasps, slow.grasps, strict=True):
+        assert a.rect == b.rect and a.view_rect == b.view_rect and a.score == b.score
+        assert a.pose.opening_m == b.pose.opening_m
+        assert np.array_equal(a.pose.position_m, b.pose.position_m)
+    for a, b in zip(fast.objects, slow.objects, strict=True):
+        assert np.array_equal(a.mask, b.mask)
+        for field in dataclasses.fields(a.candidates):
+            assert_same(getattr(a.candidates, field.name), getattr(b.candidates, field.name))
+
+
+@pytest.mark.parametrize("scene", [ring_scene, lambda: clutter_scene(2)])
+def test_detections_compiled_are_numpy_on_rendered_frames(scene):
+    frame = add_noise(scene(), seed=4)
+    fast, slow = detections(frame.depth, frame.intrinsics, DetectorConfig(top_k=3))
+    assert fast.grasp is not None
+    assert_same_detection(fast, slow)
+
+
+@pytest.mark.parametrize("name", ["arc-bin/input-0", "pcl/floor_frame_20121214T142256.068683"])
+def test_detections_compiled_are_numpy_on_real_frames(name):
+    frame = read(name)
+    fast, slow = detections(frame.depth_m, frame.intrinsics, DetectorConfig(top_k=3))
+    assert fast.grasp is not None
+    assert_same_detection(fast, slow)
+
+
+def test_the_environment_turns_the_compiled_loops_off():
+    code = "from skelgrasp import compiled; print(compiled.available(), compiled.enabled())"
+    for value, expected in (("0", "True False"), ("1", "True True")):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env={**os.environ, compiled.ENV: value}, check=True)
+        assert out.stdout.split() == expected.split()

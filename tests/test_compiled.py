@@ -120,6 +120,9 @@ def detections(depth, camera, config=None):
 
 def assert_same_detection(fast, slow):
     assert fast.reason == slow.reason
+    for field in ("height_m", "objects", "workspace", "filled", "shadowed"):
+        assert_same(getattr(fast.view, field), getattr(slow.view, field))
+    assert fast.view.shadowed.any()  # the shadows' levels were asked
     for a, b in zip(fast.grasps, slow.grasps, strict=True):
         assert a.rect == b.rect and a.view_rect == b.view_rect and a.score == b.score
         assert a.pose.opening_m == b.pose.opening_m

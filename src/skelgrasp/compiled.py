@@ -33,11 +33,12 @@ _enabled = numba is not None and os.environ.get(ENV, "1") != "0"
 
 
 def kernel(function: _F) -> _F:
-    """``function`` compiled (no Python objects inside, released from the GIL, cached), or
-    itself where numba is not installed (the steps then run their NumPy code)."""
+    """``function`` compiled (no Python objects inside, released from the GIL, cached, and
+    dividing by zero as NumPy does, to inf or NaN), or itself where numba is not installed
+    (the steps then run their NumPy code)."""
     if numba is None:
         return function
-    return numba.njit(cache=True, nogil=True)(function)
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(function)
 
 
 def enabled() -> bool:

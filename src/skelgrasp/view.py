@@ -39,6 +39,7 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
+from skelgrasp import compiled
 from skelgrasp.errors import InputError
 from skelgrasp.steps.region import box_of, largest_part, part_areas
 from skelgrasp.support import fit_support
@@ -252,22 +253,10 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     view_camera = CameraIntrinsics(width=view_w, height=view_h, fx=focal, fy=focal,
                                    cx=-low[0] / resolution_m, cy=high[1] / resolution_m)
 
-    # The samples with depth, by index: each flag below is then one gather.
-    sampled = np.flatnonzero(ok)
-    seen_h = h.ravel()[sampled]
-    distance = VIRTUAL_HEIGHT_M - seen_h
-    u = np.rint(view_camera.cx + focal * lx.ravel()[sampled] / distance).astype(np.int64)
-    v = np.rint(view_camera.cy - focal * ly.ravel()[sampled] / distance).astype(np.int64)
-    inside = (u >= 0) & (u < view_w) & (v >= 0) & (v < view_h)
-    sampled, u, v, seen_h = sampled[inside], u[inside], v[inside], seen_h[inside]
-    on_object = candidates.ravel()[sampled]
     coarse = (coarse_h, coarse_w)
-    flat = (v // block) * coarse_w + u // block
-    heights = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
-    np.maximum.at(heights, flat, seen_h)
-    objects = _cells(flat, on_object, coarse)
-    cells = _cells(flat, in_space.ravel()[sampled], coarse)
-    heights = heights.reshape(coarse)
+    heights, objects, cells, fine = (_render_loop if compiled.enabled() else _render)(
+        lx, ly, h, ok, candidates, in_space, np.float64(view_camera.cx),
+        np.float64(view_camera.cy), np.float32(focal), block, coarse_h, coarse_w)
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
     def shadow_top(rows: np.ndarray, cols: np.ndarray, top_m: np.ndarray) -> np.ndarray:
@@ -275,12 +264,19 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         of its levels (every :data:`SHADOW_STEP_M` from the support up to ``top_m``) at
         which the camera saw something in front of the point, plus a step; 0 where none."""
         step_m = SHADOW_STEP_M
+        rotation, shift = pose[:3, :3], pose[:3, 3]
+        if compiled.enabled():
+            reached = top_m + 1e-9
+            return _shadow_top_loop(
+                rows, cols, reached, np.arange(0.0, float(reached.max()) + step_m, step_m),
+                block, (block - 1) / 2, view_camera.cx, view_camera.cy, focal, rotation,
+                shift, camera.fx, camera.fy, camera.cx, camera.cy, stride, z,
+                support_tolerance_m)
         order = np.argsort(-top_m, kind="stable")  # the cells asked at a level: a prefix
         reached = top_m[order] + 1e-9
         # A cell's point at level L in the camera frame is linear in L: (V - L) q + L r_z + t.
         across = (cols[order] * block + (block - 1) / 2 - view_camera.cx) / focal
         down = -(rows[order] * block + (block - 1) / 2 - view_camera.cy) / focal
-        rotation, shift = pose[:3, :3], pose[:3, 3]
         # One contiguous row per camera axis (NumPy is slow on the columns of (n, 3)), and
         # each level's three coordinates in one operation.
         q = np.stack([across * rotation[k, 0] + down * rotation[k, 1] for k in range(3)])
@@ -317,7 +313,6 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         # block at their rims, and a staircase rim grows a skeleton spur at every stair:
         # the objects' extent comes from the samples themselves at the view's cells, closed
         # over the gaps between samples.
-        fine = _cells(v * view_w + u, on_object, (view_h, view_w))
         # Where the camera sees the support at a slant (a tilted camera, the far side of a
         # tote), its samples lie farther apart there than at the median depth the block was
         # made for: the closing spans the gaps where the object samples are sparsest.
@@ -369,6 +364,38 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
 
     return finish
+
+
+@compiled.kernel
+def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
+                     levels: np.ndarray, block: int, half_block: float, view_cx: float,
+                     view_cy: float, focal: float, rotation: np.ndarray, shift: np.ndarray,
+                     fx: float, fy: float, cx: float, cy: float, stride: int, z: np.ndarray,
+                     tolerance_m: float) -> np.ndarray:
+    """The shadow levels of :func:`view_builder` one cell at a time
+    (:mod:`skelgrasp.compiled`): each cell's ``levels`` up to ``reached``, computed as the
+    NumPy code does."""
+    z_rows, z_cols = z.shape
+    highest = np.zeros(rows.shape[0])
+    q = np.empty(3)
+    for i in range(rows.shape[0]):
+        across = (cols[i] * block + half_block - view_cx) / focal
+        down = -(rows[i] * block + half_block - view_cy) / focal
+        for k in range(3):
+            q[k] = across * rotation[k, 0] + down * rotation[k, 1]
+        for level in levels:
+            if not reached[i] >= level:
+                break
+            lift = VIRTUAL_HEIGHT_M - level
+            x = lift * q[0] + (level * rotation[0, 2] + shift[0])
+            y = lift * q[1] + (level * rotation[1, 2] + shift[1])
+            depth_m = lift * q[2] + (level * rotation[2, 2] + shift[2])
+            col = np.rint((fx * x / depth_m + cx) / stride)
+            row = np.rint((fy * y / depth_m + cy) / stride)
+            if (depth_m > 0 and 0 <= col < z_cols and 0 <= row < z_rows
+                    and z[int(row), int(col)] < depth_m - tolerance_m):
+                highest[i] = level + SHADOW_STEP_M
+    return highest
 
 
 def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,
@@ -556,6 +583,68 @@ def _sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     facing = np.abs(normal[0] * x + normal[1] * y + normal[2])
     step_m = stride * z[flags] * (x * x + y * y + 1) / (focal_px * np.maximum(facing, 0.05))
     return int(round(float(np.percentile(step_m, SPARSE_PERCENTILE)) / resolution_m))
+
+
+def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
+            on_object: np.ndarray, in_space: np.ndarray, cx: np.float64, cy: np.float64,
+            focal: np.float32, block: int, coarse_h: int, coarse_w: int
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The camera samples (support coordinates ``lx``, ``ly``, ``h`` where ``ok``, float32)
+    seen by the view's camera (``cx``, ``cy``, ``focal``: the samples' projection in
+    float32, offset in float64) on render cells of ``block`` view cells,
+    ``coarse_h x coarse_w`` of them: per render cell the highest sample (``_LOW`` for
+    none) and whether an ``on_object`` and an ``in_space`` sample fall in it; and per view
+    cell whether an ``on_object`` sample does."""
+    # The samples with depth, by index: each flag below is then one gather.
+    sampled = np.flatnonzero(ok)
+    seen_h = h.ravel()[sampled]
+    distance = np.float32(VIRTUAL_HEIGHT_M) - seen_h
+    u = np.rint(cx + focal * lx.ravel()[sampled] / distance).astype(np.int64)
+    v = np.rint(cy - focal * ly.ravel()[sampled] / distance).astype(np.int64)
+    view_h, view_w = coarse_h * block, coarse_w * block
+    inside = (u >= 0) & (u < view_w) & (v >= 0) & (v < view_h)
+    sampled, u, v, seen_h = sampled[inside], u[inside], v[inside], seen_h[inside]
+    objects = on_object.ravel()[sampled]
+    coarse = (coarse_h, coarse_w)
+    flat = (v // block) * coarse_w + u // block
+    heights = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
+    np.maximum.at(heights, flat, seen_h)
+    return (heights.reshape(coarse), _cells(flat, objects, coarse),
+            _cells(flat, in_space.ravel()[sampled], coarse),
+            _cells(v * view_w + u, objects, (view_h, view_w)))
+
+
+@compiled.kernel
+def _render_loop(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
+                 on_object: np.ndarray, in_space: np.ndarray, cx: np.float64, cy: np.float64,
+                 focal: np.float32, block: int, coarse_h: int, coarse_w: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_render` one sample at a time (:mod:`skelgrasp.compiled`), in the same
+    precisions."""
+    view_h, view_w = coarse_h * block, coarse_w * block
+    heights = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
+    objects = np.zeros((coarse_h, coarse_w), dtype=np.bool_)
+    cells = np.zeros((coarse_h, coarse_w), dtype=np.bool_)
+    fine = np.zeros((view_h, view_w), dtype=np.bool_)
+    top = np.float32(VIRTUAL_HEIGHT_M)
+    for row in range(h.shape[0]):
+        for col in range(h.shape[1]):
+            if not ok[row, col]:
+                continue
+            seen = h[row, col]
+            distance = top - seen
+            u = int(np.rint(cx + focal * lx[row, col] / distance))
+            v = int(np.rint(cy - focal * ly[row, col] / distance))
+            if u < 0 or u >= view_w or v < 0 or v >= view_h:
+                continue
+            i, j = v // block, u // block
+            heights[i, j] = max(heights[i, j], seen)
+            if on_object[row, col]:
+                objects[i, j] = True
+                fine[v, u] = True
+            if in_space[row, col]:
+                cells[i, j] = True
+    return heights, objects, cells, fine
 
 
 def _cells(flat: np.ndarray, flags: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

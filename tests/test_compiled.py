@@ -17,6 +17,7 @@ pytest.importorskip("numba")
 from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
 from skelgrasp.steps import fingers  # noqa: E402
 from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
+from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
 
 
@@ -111,6 +112,48 @@ def test_contact_angles_compiled_is_numpy(seed):
         assert_same(*both(fingers._contact_angles, top, hidden, centres, angles, half, tips,
                           rng.uniform(-0.005, 0.02, n), px_per_m=600.0, unseen_rad=0.3,
                           across_px=across))
+
+
+def ring_band(rng, shift=0.0, radius=0.045, gap=False):
+    """Grid points (3 mm apart) in a band 8 mm wide around a ring, as boundary points are;
+    ``gap``: a third of it missing."""
+    grid = np.arange(-0.06, 0.06, 0.003)
+    x, y = (a.ravel() for a in np.meshgrid(grid, grid))
+    band = (np.abs(np.hypot(x, y) - radius) < 0.004) & ~(gap & (x > 0.02))
+    return np.stack([x[band] + shift, y[band], 0.6 + rng.normal(0, 0.001, band.sum())], axis=1)
+
+
+def walk_all(points, available, rng):
+    """Every walk until no point is left, compiled and with NumPy: the same loops and visits;
+    how many loops closed."""
+    neighbours = link_neighbours(points, 0.005)
+    loops = 0
+    while available.any():
+        fast, slow = both(closed_contour, points, neighbours, available, 0.005, 10, 0.02,
+                          min_width_m=float(rng.uniform(0, 0.02)),
+                          min_start_links=int(rng.integers(0, 4)))
+        assert_same(fast[1], slow[1])
+        assert (fast[0] is None) == (slow[0] is None)
+        if fast[0] is not None:
+            assert_same(fast[0], slow[0])
+            loops += 1
+        available = available & ~fast[1]
+    return loops
+
+
+def test_closed_contour_compiled_is_numpy_on_a_ring():
+    rng = np.random.default_rng(0)
+    points = ring_band(rng)
+    assert walk_all(points, np.ones(len(points), dtype=bool), rng) == 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_closed_contour_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    # Two rings, one with a gap, and scattered points below them, some not available.
+    points = np.concatenate([ring_band(rng), ring_band(rng, 0.15, 0.03, gap=True),
+                             rng.uniform([-0.1, -0.1, 0.55], [0.2, 0.1, 0.7], (80, 3))])
+    walk_all(points, rng.random(len(points)) < 0.95, rng)
 
 
 def detections(depth, camera, config=None):

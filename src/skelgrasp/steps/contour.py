@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from skelgrasp import compiled
+
 
 def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np.ndarray:
     """For each of the ``(n, 3)`` points, up to ``k`` others within ``link_radius_m``.
@@ -67,6 +69,9 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     origin = points[start]
     offset = points - origin
     reach = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2 + offset[:, 2] ** 2)
+    if compiled.enabled():
+        return _compiled_walk(points, neighbours, available, start, reach >= min_extent_m,
+                              reach <= link_radius_m, min_points, min_width_m)
     # The walk itself steps point by point: on Python lists, which it reads several times
     # faster than NumPy arrays element by element.
     far_enough = (reach >= min_extent_m).tolist()
@@ -98,6 +103,65 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     visited = np.zeros(len(points), dtype=bool)
     visited[seen] = True
     return (np.asarray(path, dtype=np.int64) if path else None), visited
+
+
+def _compiled_walk(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
+                   start: int, far_enough: np.ndarray, near_start: np.ndarray,
+                   min_points: int, min_width_m: float) -> tuple[np.ndarray | None, np.ndarray]:
+    """:func:`closed_contour`'s walk from ``start`` with :func:`_walk_loop`: the loop hands
+    back each head that could close the path, and the path's width is judged here, with
+    the NumPy code's sums."""
+    free = available.copy()
+    free[start] = False
+    path = np.empty(len(points), dtype=np.int64)
+    seen = np.empty(len(points), dtype=np.int64)
+    path[0] = seen[0] = start
+    state = np.array([1, 1, 0], dtype=np.int64)
+    check = True
+    while _walk_loop(neighbours, free, path, seen, state, far_enough, near_start, min_points,
+                     check):
+        if mean_width(points[path[:state[0]]], points[start]) >= min_width_m:
+            break
+        check = False  # not closed: step on from this head
+    visited = np.zeros(len(points), dtype=bool)
+    visited[seen[:state[1]]] = True
+    return (path[:state[0]].copy() if state[0] else None), visited
+
+
+@compiled.kernel
+def _walk_loop(neighbours: np.ndarray, free: np.ndarray, path: np.ndarray, seen: np.ndarray,
+               state: np.ndarray, far_enough: np.ndarray, near_start: np.ndarray,
+               min_points: int, check: bool) -> bool:
+    """The walk's steps (:mod:`skelgrasp.compiled`) on its state: the path's and the seen
+    points' lengths in ``path`` and ``seen`` and the far points on the path (``state``),
+    the points still ``free``. Stops where the path could close but for its width (True;
+    ``check`` False skips that test at the head it starts from) or is empty (False)."""
+    n_path, n_seen, far = state[0], state[1], state[2]
+    while n_path > 0:
+        head = path[n_path - 1]
+        if check and n_path >= min_points and far > 0 and near_start[head]:
+            state[0], state[1], state[2] = n_path, n_seen, far
+            return True
+        check = True
+        step = -1
+        for j in neighbours[head]:
+            if j < 0:
+                break
+            if free[j]:
+                step = j
+                break
+        if step < 0:
+            n_path -= 1
+            far -= far_enough[path[n_path]]
+            continue
+        free[step] = False
+        seen[n_seen] = step
+        path[n_path] = step
+        n_seen += 1
+        n_path += 1
+        far += far_enough[step]
+    state[0], state[1], state[2] = n_path, n_seen, far
+    return False
 
 
 def mean_width(path: np.ndarray, origin: np.ndarray) -> float:

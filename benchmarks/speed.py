@@ -34,6 +34,10 @@ most 640 x 480 named on the command line), never with ``--reference-runs 0``.
     OMP_NUM_THREADS=1 python benchmarks/speed.py [FRAME ...] [--runs 30] [--reference-runs 1]
                                                  [--out FILE.json] [--list]
 
+Where numba is installed (the ``fast`` extra, part of ``make test``'s environment), the
+steps' hottest loops run compiled (:mod:`skelgrasp.compiled`; the machine record says
+``compiled_loops``); ``SKELGRASP_COMPILED=0`` in the environment times the NumPy code.
+
 A FRAME is a frame folder (``depth.png`` + ``intrinsics.json``, as for ``skelgrasp detect``)
 or the name of a default frame; without any, all default frames run.
 """
@@ -65,7 +69,7 @@ import numpy as np  # noqa: E402
 from machine_info import cpu_name  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from skelgrasp import DetectorConfig, GraspDetector  # noqa: E402
+from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
 from skelgrasp.cli import sample_frames  # noqa: E402
 from skelgrasp.detector import STEPS  # noqa: E402
 from skelgrasp.io import Frame, read_frame, read_frame_files  # noqa: E402
@@ -217,6 +221,8 @@ def machine() -> dict[str, object]:
     """What the figures were measured on."""
     return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "opencv": cv2.__version__,
+            "numba": getattr(compiled.numba, "__version__", None),
+            "compiled_loops": compiled.enabled(),
             "threads": os.environ.get("OMP_NUM_THREADS"), "opencv_threads": cv2.getNumThreads(),
             "platform": platform.platform(), "load_avg_1min_start": _load()}
 
@@ -449,7 +455,9 @@ def main() -> None:
     rss = "excluding" if results["peak_rss_excludes_loading"] else "including"
     print(f"peak RSS (fast detector, {rss} loading the frames): "
           f"{results['peak_rss_mb_fast']:.0f} MB; machine: {results['machine']['cpu']}, "
-          f"{results['machine']['threads']} thread(s), {results['machine']['cores']} cores")
+          f"{results['machine']['threads']} thread(s), {results['machine']['cores']} cores; "
+          + ("compiled loops (numba " + str(results["machine"]["numba"]) + ")"
+             if results["machine"]["compiled_loops"] else "NumPy only"))
     m = results["machine"]
     if m["load_avg_1min_start"] is not None:
         busy = max(m["load_avg_1min_start"], m["load_avg_1min_end"] or 0) > (m["cores"] or 1)

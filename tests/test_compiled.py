@@ -18,6 +18,7 @@ from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
 from skelgrasp.steps import fingers  # noqa: E402
 from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
+from skelgrasp.steps.region import part_areas  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
 
 
@@ -112,6 +113,15 @@ def test_contact_angles_compiled_is_numpy(seed):
         assert_same(*both(fingers._contact_angles, top, hidden, centres, angles, half, tips,
                           rng.uniform(-0.005, 0.02, n), px_per_m=600.0, unseen_rad=0.3,
                           across_px=across))
+
+
+def test_part_areas_compiled_is_numpy():
+    rng = np.random.default_rng(0)
+    labels = rng.integers(0, 7, (40, 50)).astype(np.int32)
+    for count in (7, 9):
+        assert_same(*both(part_areas, labels, count))
+    assert_same(*both(part_areas, labels[::2, 1::3], 7))  # a view, not contiguous
+    assert_same(*both(part_areas, np.zeros((0, 4), dtype=np.int32), 1))
 
 
 def ring_band(rng, shift=0.0, radius=0.045, gap=False):

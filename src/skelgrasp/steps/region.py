@@ -7,6 +7,7 @@ from typing import Literal
 import cv2
 import numpy as np
 
+from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
 
 
@@ -142,7 +143,19 @@ def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
     OpenCV's ``connectedComponentsWithStats`` costs several times the labelling itself; a
     count is all most callers need.
     """
+    if compiled.enabled():
+        return _part_areas_loop(labels, count)
     return np.bincount(labels.ravel(), minlength=count)
+
+
+@compiled.kernel
+def _part_areas_loop(labels: np.ndarray, count: int) -> np.ndarray:
+    """:func:`part_areas` in one pass over the labels (:mod:`skelgrasp.compiled`; NumPy's
+    bincount first copies them to 64 bits)."""
+    areas = np.zeros(max(count, labels.max() + 1 if labels.size else 0), dtype=np.int64)
+    for label in labels.ravel():
+        areas[label] += 1
+    return areas
 
 
 def holes(mask: np.ndarray, depth: np.ndarray, floor_m: float) -> np.ndarray:

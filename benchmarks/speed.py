@@ -53,6 +53,7 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
 
 import argparse  # noqa: E402
 import gc  # noqa: E402
+import importlib.metadata  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
@@ -221,10 +222,18 @@ def machine() -> dict[str, object]:
     """What the figures were measured on."""
     return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "opencv": cv2.__version__,
-            "numba": getattr(compiled.numba, "__version__", None),
+            "numba": _installed("numba"),
             "compiled_loops": compiled.enabled(),
             "threads": os.environ.get("OMP_NUM_THREADS"), "opencv_threads": cv2.getNumThreads(),
             "platform": platform.platform(), "load_avg_1min_start": _load()}
+
+
+def _installed(package: str) -> str | None:
+    """The installed version of ``package``, or None."""
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return None
 
 
 def _load() -> float | None:
@@ -456,7 +465,7 @@ def main() -> None:
     print(f"peak RSS (fast detector, {rss} loading the frames): "
           f"{results['peak_rss_mb_fast']:.0f} MB; machine: {results['machine']['cpu']}, "
           f"{results['machine']['threads']} thread(s), {results['machine']['cores']} cores; "
-          + ("compiled loops (numba " + str(results["machine"]["numba"]) + ")"
+          + (f"compiled loops (numba {results['machine']['numba']})"
              if results["machine"]["compiled_loops"] else "NumPy only"))
     m = results["machine"]
     if m["load_avg_1min_start"] is not None:

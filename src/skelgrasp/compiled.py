@@ -16,20 +16,22 @@ them in milliseconds.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import os
 from collections.abc import Callable, Iterator
 from typing import TypeVar
 
-try:
+ENV = "SKELGRASP_COMPILED"
+"""Set to ``0`` to run the NumPy code although numba is installed (numba is then not even
+loaded, which saves its memory)."""
+
+if os.environ.get(ENV, "1") != "0" and importlib.util.find_spec("numba") is not None:
     import numba
-except ImportError:  # the core install: NumPy only
+else:  # the core install, or turned off: NumPy only
     numba = None
 
-ENV = "SKELGRASP_COMPILED"
-"""Set to ``0`` to run the NumPy code although numba is installed."""
-
 _F = TypeVar("_F", bound=Callable)
-_enabled = numba is not None and os.environ.get(ENV, "1") != "0"
+_enabled = numba is not None
 
 
 def kernel(function: _F) -> _F:
@@ -47,8 +49,8 @@ def enabled() -> bool:
 
 
 def available() -> bool:
-    """Whether numba is installed."""
-    return numba is not None
+    """Whether numba is installed (whether or not it is turned off)."""
+    return importlib.util.find_spec("numba") is not None
 
 
 @contextlib.contextmanager

@@ -450,6 +450,8 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     empty = np.pad(closed == 0, 1, constant_values=True)
     _, around = cv2.connectedComponents(empty.view(np.uint8), connectivity=4)
     outside = around == around[0, 0]
+    if not (empty & ~outside).any():
+        return None  # no empty cell is enclosed (most frames: no ring at all)
     count, pieces = cv2.connectedComponents((~outside[1:-1, 1:-1]).view(np.uint8),
                                             connectivity=8)
     if count <= 1:

@@ -77,6 +77,13 @@ def test_box_max_compiled_is_numpy(seed):
                       across_px=1, step_px=1))
 
 
+def test_bordered_compiled_is_numpy():
+    top, hidden = heights(np.random.default_rng(0))
+    for dtype in (np.float32, np.float64):
+        assert_same(*both(bordered, top.astype(dtype)))
+        assert_same(*both(bordered, top.astype(dtype), hidden))
+
+
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_judge_rectangles_compiled_is_numpy(seed, dtype):

@@ -374,7 +374,8 @@ def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
                      tolerance_m: float) -> np.ndarray:
     """The shadow levels of :func:`view_builder` one cell at a time
     (:mod:`skelgrasp.compiled`): each cell's ``levels`` up to ``reached``, computed as the
-    NumPy code does."""
+    NumPy code does, from the top down to the first that is blocked (the highest, which
+    the NumPy code keeps of all it tries)."""
     z_rows, z_cols = z.shape
     highest = np.zeros(rows.shape[0])
     q = np.empty(3)
@@ -383,9 +384,10 @@ def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
         down = -(rows[i] * block + half_block - view_cy) / focal
         for k in range(3):
             q[k] = across * rotation[k, 0] + down * rotation[k, 1]
-        for level in levels:
+        for index in range(levels.shape[0] - 1, -1, -1):
+            level = levels[index]
             if not reached[i] >= level:
-                break
+                continue
             lift = VIRTUAL_HEIGHT_M - level
             x = lift * q[0] + (level * rotation[0, 2] + shift[0])
             y = lift * q[1] + (level * rotation[1, 2] + shift[1])
@@ -395,6 +397,7 @@ def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
             if (depth_m > 0 and 0 <= col < z_cols and 0 <= row < z_rows
                     and z[int(row), int(col)] < depth_m - tolerance_m):
                 highest[i] = level + SHADOW_STEP_M
+                break
     return highest
 
 
@@ -448,8 +451,7 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     # reach the view's edge. The rest falls into pieces, each an outermost part with all it
     # encloses (floor and the objects on it); the outermost part is the one beside outside.
     empty = np.pad(closed == 0, 1, constant_values=True)
-    _, around = cv2.connectedComponents(empty.view(np.uint8), connectivity=4)
-    outside = around == around[0, 0]
+    outside = _corner_part(empty)
     if not (empty & ~outside).any():
         return None  # no empty cell is enclosed (most frames: no ring at all)
     count, pieces = cv2.connectedComponents((~outside[1:-1, 1:-1]).view(np.uint8),
@@ -533,6 +535,14 @@ def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, ce
                      borderValue=0).astype(bool)
 
 
+def _corner_part(mask: np.ndarray) -> np.ndarray:
+    """The cells of ``mask`` (bool or 0/1, set at its top left corner) 4-connected to that
+    corner: a flood fill, which costs a fraction of labelling every part."""
+    out = mask.astype(np.uint8)
+    cv2.floodFill(out, None, (0, 0), 2, flags=4)
+    return out == 2
+
+
 def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Samples of ``mask`` whose surface (8-connected, not across a depth jump) touches the
     edge of the view: an arm, a cable or a person entering it, or an object cut off by it,
@@ -541,8 +551,7 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     if not mask.any():
         return mask
     missing = np.pad(~np.isfinite(z), 1, constant_values=True).view(np.uint8)
-    count, labels = cv2.connectedComponents(missing, connectivity=4)
-    outside = (labels == labels[0, 0])[1:-1, 1:-1]
+    outside = _corner_part(missing)[1:-1, 1:-1]
     edge = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8),
                       borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
     jump = np.zeros(mask.shape, dtype=bool)

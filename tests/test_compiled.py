@@ -15,7 +15,9 @@ from test_real import read
 pytest.importorskip("numba")
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
+from skelgrasp.cloud import organised_cloud  # noqa: E402
 from skelgrasp.steps import fingers  # noqa: E402
+from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas  # noqa: E402
@@ -75,6 +77,19 @@ def test_box_max_compiled_is_numpy(seed):
                           mirrored=mirrored))
     assert_same(*both(box_max, bordered(top), centres[:0], angles[:0], along_px=(0, 1),
                       across_px=1, step_px=1))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_boundary_score_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    frame = add_noise(clutter_scene(seed), seed=seed)
+    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=4)
+    candidates = rng.random(points.shape[:2]) < 0.3
+    for cells in (2, 5):
+        fast, slow = both(boundary_score, points, cells, radius_m=0.02, min_neighbors=5,
+                          candidates=candidates)
+        assert_same(fast, slow)
+        assert (fast > 0.35).any() and (fast == 0).any()
 
 
 def test_bordered_compiled_is_numpy():

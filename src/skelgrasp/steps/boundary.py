@@ -10,6 +10,8 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from skelgrasp import compiled
+
 
 def window_cells(points: np.ndarray, radius_m: float, focal_px: float, stride: int
                  ) -> np.ndarray:
@@ -80,26 +82,64 @@ def boundary_score(points: np.ndarray, cells: int, radius_m: float = 0.02,
         planes.append(plane.ravel())
     offsets = dy * width + dx
     base = (rows + cells) * width + cols + cells
-    resultant = np.zeros((rows.size, 3))
-    count = np.zeros(rows.size)
     r2 = np.float32(radius_m * radius_m)
-    # Blocks of points bound the (points x window) tables to a few MB.
-    block = max(1, 2**17 // dy.size)
-    for start in range(0, rows.size, block):
-        index = base[start:start + block, None] + offsets[None, :]
-        d = [np.take(plane, index) - np.take(plane, base[start:start + block])[:, None]
-             for plane in planes]
+    resultant, count = (_resultants_loop if compiled.enabled() else _resultants)(
+        *planes, base, offsets, r2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.linalg.norm(resultant, axis=1) / count
+    score[rows, cols] = np.where(count >= min_neighbors, s, 0.0)
+    return score
+
+
+def _resultants(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
+                offsets: np.ndarray, r2: np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """Per point (at ``base`` in the flat coordinate planes ``x``, ``y``, ``z``): the sum R
+    of the unit vectors to its neighbours (at the window's ``offsets`` from it, within
+    ``sqrt(r2)``; float32, added one by one in window order) and their count."""
+    resultant = np.zeros((base.size, 3))
+    count = np.zeros(base.size)
+    # Blocks of points bound the (window x points) tables to a few MB.
+    block = max(1, 2**17 // offsets.size)
+    for start in range(0, base.size, block):
+        # The window along the first axis: summed over it, NumPy adds each offset's term
+        # to the running sums in turn (as a compiled loop does; along the last axis it
+        # would pair them up), several times faster than along a short last axis.
+        index = offsets[:, None] + base[None, start:start + block]
+        d = [np.take(plane, index) - np.take(plane, base[start:start + block])[None, :]
+             for plane in (x, y, z)]
         dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         inside = (dist2 <= r2) & (dist2 > 0)
         inverse = np.zeros(dist2.shape, dtype=np.float32)
         np.divide(1.0, np.sqrt(dist2), out=inverse, where=inside)
         for axis in range(3):
-            resultant[start:start + block, axis] = (inverse * d[axis]).sum(axis=1)
-        count[start:start + block] = inside.sum(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s = np.linalg.norm(resultant, axis=1) / count
-    score[rows, cols] = np.where(count >= min_neighbors, s, 0.0)
-    return score
+            resultant[start:start + block, axis] = np.add.reduce(inverse * d[axis], axis=0)
+        count[start:start + block] = inside.sum(axis=0)
+    return resultant, count
+
+
+@compiled.kernel
+def _resultants_loop(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
+                     offsets: np.ndarray, r2: np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_resultants` one point at a time (:mod:`skelgrasp.compiled`)."""
+    resultant = np.zeros((base.size, 3))
+    count = np.zeros(base.size)
+    one = np.float32(1.0)
+    for i in range(base.size):
+        px, py, pz = x[base[i]], y[base[i]], z[base[i]]
+        sx, sy, sz = np.float32(0.0), np.float32(0.0), np.float32(0.0)
+        inside = 0
+        for j in range(offsets.size):
+            at = base[i] + offsets[j]
+            dx, dy, dz = x[at] - px, y[at] - py, z[at] - pz
+            dist2 = dx * dx + dy * dy + dz * dz
+            inverse = np.float32(0.0)
+            if dist2 <= r2 and dist2 > 0:
+                inverse = one / np.sqrt(dist2)
+                inside += 1
+            sx, sy, sz = sx + inverse * dx, sy + inverse * dy, sz + inverse * dz
+        resultant[i, 0], resultant[i, 1], resultant[i, 2] = sx, sy, sz
+        count[i] = inside
+    return resultant, count
 
 
 def discontinuities(points: np.ndarray, cells: int, radius_m: float) -> np.ndarray:

@@ -14,7 +14,7 @@ from test_real import read
 
 pytest.importorskip("numba")
 
-from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
+from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # noqa: E402
 from skelgrasp.cloud import organised_cloud  # noqa: E402
 from skelgrasp.steps import fingers  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
@@ -90,6 +90,33 @@ def test_boundary_score_compiled_is_numpy(seed):
                           candidates=candidates)
         assert_same(fast, slow)
         assert (fast > 0.35).any() and (fast == 0).any()
+
+
+def test_view_samples_compiled_are_numpy():
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = np.nan
+    z[20:30, 30:50] *= np.float32(0.9)  # depth steps
+    rays = (rng.uniform(-0.6, 0.6, 80).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 60).astype(np.float32))
+    rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
+    assert_same(*both(view._support_coordinates, z, *rays, rotation,
+                      rng.standard_normal(3).astype(np.float32)))
+    jumps = both(view._jumps, z, np.float32(view.DEPTH_JUMP))
+    assert_same(*jumps)
+    assert jumps[0].any() and not jumps[0].all()
+
+
+def test_support_inliers_compiled_are_numpy():
+    rng = np.random.default_rng(1)
+    points = rng.standard_normal((500, 3)).astype(np.float32)
+    points[:300, 2] = 0.8 + rng.normal(0, 0.003, 300)  # a plane, most of them
+    normals = rng.standard_normal((25, 3)).astype(np.float32)
+    offsets = rng.standard_normal(25).astype(np.float32)
+    normals[0], offsets[0] = (0, 0, 1), -0.8
+    counts = both(support._inliers, points, normals, offsets, np.float32(0.005))
+    assert_same(*counts)
+    assert counts[0][0] >= 250
 
 
 def test_bordered_compiled_is_numpy():

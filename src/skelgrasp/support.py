@@ -12,6 +12,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from skelgrasp import compiled
 from skelgrasp.types import SupportPlane
 
 SEED = 0
@@ -62,11 +63,9 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
             # Toward the camera: the camera (the origin) lies on the positive side.
             flip = np.where(offsets < 0, -1.0, 1.0)
             normals, offsets = normals * flip[:, None], offsets * flip
-            # Three broadcasts in float32 beat a small matrix product through BLAS here.
-            n32 = normals.astype(np.float32)
-            heights = (s32[:, 0, None] * n32[:, 0] + s32[:, 1, None] * n32[:, 1]
-                       + s32[:, 2, None] * n32[:, 2] + offsets.astype(np.float32))
-            counts = np.count_nonzero(np.abs(heights) <= tolerance_m, axis=0)
+            counts = (_inliers_loop if compiled.enabled() else _inliers)(
+                s32, normals.astype(np.float32), offsets.astype(np.float32),
+                np.float32(tolerance_m))
             k = int(np.argmax(counts))
             if counts[k] > best_count:
                 best_count, best_plane = int(counts[k]), (normals[k], offsets[k])
@@ -89,6 +88,30 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     if near.sum() < 0.1 * len(points):
         return None
     return plane, near
+
+
+def _inliers(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+             tolerance_m: np.float32) -> np.ndarray:
+    """How many of the ``(n, 3)`` points lie within ``tolerance_m`` of each plane
+    (``normals`` and ``offsets``, all float32)."""
+    # Three broadcasts in float32 beat a small matrix product through BLAS here.
+    heights = (points[:, 0, None] * normals[:, 0] + points[:, 1, None] * normals[:, 1]
+               + points[:, 2, None] * normals[:, 2] + offsets)
+    return np.count_nonzero(np.abs(heights) <= tolerance_m, axis=0)
+
+
+@compiled.kernel
+def _inliers_loop(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+                  tolerance_m: np.float32) -> np.ndarray:
+    """:func:`_inliers` one point and plane at a time (:mod:`skelgrasp.compiled`)."""
+    counts = np.zeros(normals.shape[0], dtype=np.int64)
+    for k in range(normals.shape[0]):
+        for i in range(points.shape[0]):
+            height = (points[i, 0] * normals[k, 0] + points[i, 1] * normals[k, 1]
+                      + points[i, 2] * normals[k, 2] + offsets[k])
+            if abs(height) <= tolerance_m:
+                counts[k] += 1
+    return counts
 
 
 @lru_cache(maxsize=8)

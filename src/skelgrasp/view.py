@@ -197,8 +197,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     pose = support.frame()
     rotation = pose[:3, :3].astype(np.float32)
     shift = pose[:3, 3] @ pose[:3, :3]
-    lx, ly, h = (z * (rotation[0, k] * ray_x + rotation[1, k] * ray_y + rotation[2, k])
-                 - np.float32(shift[k]) for k in range(3))
+    lx, ly, h = (_support_coordinates_loop if compiled.enabled() else _support_coordinates)(
+        z, ray_x[0], ray_y[:, 0], rotation, shift.astype(np.float32))
     with np.errstate(invalid="ignore"):
         on_support = np.abs(h) <= support_tolerance_m
         object_h = object_height(h, on_support, least_m=min_object_height_m,
@@ -535,6 +535,31 @@ def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, ce
                      borderValue=0).astype(bool)
 
 
+def _support_coordinates(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
+                         rotation: np.ndarray, shift: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The camera samples (depth ``z`` on the rays ``(ray_x, ray_y, 1)`` of their columns and
+    rows) in the support's frame, ``x``, ``y`` and height: ``z`` times a combination of the
+    ray, less the camera's position there (float32 ``rotation`` columns and ``shift``)."""
+    return tuple(z * (rotation[0, k] * ray_x[None] + rotation[1, k] * ray_y[:, None]
+                      + rotation[2, k]) - shift[k] for k in range(3))
+
+
+@compiled.kernel
+def _support_coordinates_loop(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
+                              rotation: np.ndarray, shift: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_support_coordinates` one sample at a time (:mod:`skelgrasp.compiled`)."""
+    out = np.empty((3, z.shape[0], z.shape[1]), dtype=np.float32)
+    for k in range(3):
+        for row in range(z.shape[0]):
+            for col in range(z.shape[1]):
+                out[k, row, col] = z[row, col] * (rotation[0, k] * ray_x[col]
+                                                  + rotation[1, k] * ray_y[row]
+                                                  + rotation[2, k]) - shift[k]
+    return out[0], out[1], out[2]
+
+
 def _corner_part(mask: np.ndarray) -> np.ndarray:
     """The cells of ``mask`` (bool or 0/1, set at its top left corner) 4-connected to that
     corner: a flood fill, which costs a fraction of labelling every part."""
@@ -554,14 +579,7 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     outside = _corner_part(missing)[1:-1, 1:-1]
     edge = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8),
                       borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
-    jump = np.zeros(mask.shape, dtype=bool)
-    with np.errstate(invalid="ignore"):
-        dx = np.abs(np.diff(z, axis=1)) > DEPTH_JUMP * z[:, 1:]
-        dy = np.abs(np.diff(z, axis=0)) > DEPTH_JUMP * z[1:, :]
-    jump[:, 1:] |= dx
-    jump[:, :-1] |= dx
-    jump[1:, :] |= dy
-    jump[:-1, :] |= dy
+    jump = (_jumps_loop if compiled.enabled() else _jumps)(z, np.float32(DEPTH_JUMP))
     body = mask & ~jump
     count, labels = cv2.connectedComponents(body.astype(np.uint8), connectivity=8)
     border = np.zeros(count, dtype=bool)
@@ -573,6 +591,34 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     # The jump pixels along an intruder's rim belong to it as well.
     grown = cv2.dilate(out.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     return out | (grown & mask & jump)
+
+
+def _jumps(z: np.ndarray, share: np.float32) -> np.ndarray:
+    """Bool, the shape of ``z`` (float32 depth): samples that step more than ``share`` of
+    the depth to a 4-neighbour (:data:`DEPTH_JUMP`)."""
+    jump = np.zeros(z.shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        dx = np.abs(np.diff(z, axis=1)) > share * z[:, 1:]
+        dy = np.abs(np.diff(z, axis=0)) > share * z[1:, :]
+    jump[:, 1:] |= dx
+    jump[:, :-1] |= dx
+    jump[1:, :] |= dy
+    jump[:-1, :] |= dy
+    return jump
+
+
+@compiled.kernel
+def _jumps_loop(z: np.ndarray, share: np.float32) -> np.ndarray:
+    """:func:`_jumps` one pair of neighbours at a time (:mod:`skelgrasp.compiled`)."""
+    rows, cols = z.shape
+    jump = np.zeros(z.shape, dtype=np.bool_)
+    for row in range(rows):
+        for col in range(cols):
+            if col > 0 and abs(z[row, col] - z[row, col - 1]) > share * z[row, col]:
+                jump[row, col] = jump[row, col - 1] = True
+            if row > 0 and abs(z[row, col] - z[row - 1, col]) > share * z[row, col]:
+                jump[row, col] = jump[row - 1, col] = True
+    return jump
 
 
 SPARSE_PERCENTILE = 90

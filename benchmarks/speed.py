@@ -36,7 +36,10 @@ most 640 x 480 named on the command line), never with ``--reference-runs 0``.
 
 Where numba is installed (the ``fast`` extra, part of ``make test``'s environment), the
 steps' hottest loops run compiled (:mod:`skelgrasp.compiled`; the machine record says
-``compiled_loops``); ``SKELGRASP_COMPILED=0`` in the environment times the NumPy code.
+``compiled_loops``), and each timed run of ``skeleton`` is followed by one of the NumPy
+code, so that both see the machine as it is at the time (``numpy_only`` in the JSON, the
+"NumPy only" column); ``SKELGRASP_COMPILED=0`` in the environment times the NumPy code
+alone.
 
 A FRAME is a frame folder (``depth.png`` + ``intrinsics.json``, as for ``skelgrasp detect``)
 or the name of a default frame; without any, all default frames run.
@@ -262,18 +265,35 @@ def _peak_rss_mb(reset: bool) -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3
-          ) -> tuple[Detection, dict[str, float], float]:
-    """The detection, per-step medians (ms) and the p90 of the total over ``runs``."""
+def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3, *,
+          numpy_too: bool = False
+          ) -> tuple[Detection, dict[str, float], float, dict[str, object] | None]:
+    """The detection, per-step medians (ms) and the p90 of the total over ``runs``; with
+    ``numpy_too``, each run is followed by one of the NumPy code
+    (:func:`skelgrasp.compiled.numpy_only`), so that both see the machine as it is at the
+    time, and their medians and p90 come fourth (else None)."""
     for _ in range(warmup):
         detector.detect(frame.depth_m)
-    timings = []
+    timings: list[dict[str, float]] = []
+    numpy_timings: list[dict[str, float]] = []
     for _ in range(runs):
         detection = detector.detect(frame.depth_m)
         timings.append(detection.timings_ms)
+        if numpy_too:
+            with compiled.numpy_only():
+                numpy_timings.append(detector.detect(frame.depth_m).timings_ms)
+    numpy_stats = None
+    if numpy_too:
+        medians, p90 = _statistics(numpy_timings)
+        numpy_stats = {"median_ms": medians, "p90_total_ms": p90}
+    return (detection, *_statistics(timings), numpy_stats)
+
+
+def _statistics(timings: list[dict[str, float]]) -> tuple[dict[str, float], float]:
+    """Per-step medians and the p90 of the total."""
     medians = {k: statistics.median(t.get(k, 0.0) for t in timings) for k in (*STEPS, "total")}
     totals = sorted(t["total"] for t in timings)
-    return detection, medians, totals[min(len(totals) - 1, math.ceil(0.9 * len(totals)) - 1)]
+    return medians, totals[min(len(totals) - 1, math.ceil(0.9 * len(totals)) - 1)]
 
 
 def grasp_summary(detection: Detection) -> dict[str, object] | None:
@@ -324,16 +344,19 @@ def run(frames: list[BenchFrame], runs: int, reference_runs: int,
             "size": [frame.intrinsics.width, frame.intrinsics.height],
             "valid_depth_fraction": float(np.mean(frame.depth_m > 0))}
         for name in STRATEGIES:
-            detection, medians, p90 = timed(GraspDetector(frame.intrinsics, strategy=name),
-                                            frame, runs)
+            detection, medians, p90, numpy_stats = timed(
+                GraspDetector(frame.intrinsics, strategy=name), frame, runs,
+                numpy_too=name == "skeleton" and compiled.enabled())
             entry[name] = {"median_ms": medians, "p90_total_ms": p90,
                            "grasp": grasp_summary(detection), "reason": detection.reason}
+            if numpy_stats is not None:
+                entry[name]["numpy_only"] = numpy_stats
             if name == "skeleton":
                 fast[bench.name] = detection
             bar.update()
         # The same steps with the paper's k-d tree on the same grid: identical by design.
         kdtree = GraspDetector(frame.intrinsics, config=DetectorConfig(neighbour_search="kdtree"))
-        detection, medians, _ = timed(kdtree, frame, max(3, runs // 10), warmup=1)
+        detection, medians, _, _ = timed(kdtree, frame, max(3, runs // 10), warmup=1)
         entry["kdtree_same_grid"] = {"median_ms": medians, **compare(fast[bench.name], detection)}
         bar.update()
         results["frames"][bench.name] = entry
@@ -347,7 +370,7 @@ def run(frames: list[BenchFrame], runs: int, reference_runs: int,
         entry = results["frames"][bench.name]
         full = GraspDetector(frame.intrinsics, config=DetectorConfig(
             stride_px=1, neighbour_search="kdtree"))
-        detection, medians, _ = timed(full, frame, reference_runs, warmup=0)
+        detection, medians, _, _ = timed(full, frame, reference_runs, warmup=0)
         entry["reference_full_kdtree"] = {
             "median_ms": medians, "grasp": grasp_summary(detection),
             "speedup": medians["total"] / entry["skeleton"]["median_ms"]["total"],
@@ -363,13 +386,15 @@ def summary(results: dict[str, object]) -> dict[str, object]:
     """Medians of the per-frame median totals (skeleton strategy) over groups of frames."""
     frames = results["frames"]
     totals = {name: e["skeleton"]["median_ms"]["total"] for name, e in frames.items()}
+    numpy_totals = {name: e["skeleton"]["numpy_only"]["median_ms"]["total"]
+                    for name, e in frames.items() if "numpy_only" in e["skeleton"]}
     groups = {
         "all": list(totals),
         "real": [n for n, e in frames.items() if e["group"] == "real"],
         "hd_1280x720": [n for n, e in frames.items() if e["size"] == [1280, 720]],
     }
     worst = max(totals, key=totals.get) if totals else None
-    return {
+    out = {
         "target_ms": TARGET_MS,
         "median_of_median_totals_ms": {
             g: statistics.median(totals[n] for n in names) if names else None
@@ -380,6 +405,12 @@ def summary(results: dict[str, object]) -> dict[str, object]:
         "frames_within_target": sum(t <= TARGET_MS for t in totals.values()),
         "all_within_target": bool(totals) and all(t <= TARGET_MS for t in totals.values()),
     }
+    if numpy_totals:
+        # The NumPy code, run in turn with the compiled loops (:func:`timed`).
+        out["numpy_only_median_of_median_totals_ms"] = {
+            g: statistics.median(numpy_totals[n] for n in names) if names else None
+            for g, names in groups.items()}
+    return out
 
 
 # --------------------------------------------------------------------------- report
@@ -387,7 +418,7 @@ def summary(results: dict[str, object]) -> dict[str, object]:
 
 def table(results: dict[str, object]) -> str:
     """A Markdown table of the per-step medians of the skeleton strategy, and the rest."""
-    header = ["frame", "size", *STEPS, "total", "p90", "centroid", "major_axis",
+    header = ["frame", "size", *STEPS, "total", "p90", "NumPy only", "centroid", "major_axis",
               "k-d tree same grid", "k-d tree (full res)", "speed-up", "grasp vs reference"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, entry in results["frames"].items():
@@ -402,6 +433,8 @@ def table(results: dict[str, object]) -> str:
         row = [name, "x".join(map(str, entry["size"])),
                *(f"{fast.get(s, 0.0):.2f}" for s in STEPS), f"**{fast['total']:.2f}**",
                f"{entry['skeleton']['p90_total_ms']:.2f}",
+               f"{entry['skeleton']['numpy_only']['median_ms']['total']:.2f}"
+               if "numpy_only" in entry["skeleton"] else "-",
                f"{entry['centroid']['median_ms']['total']:.2f}",
                f"{entry['major_axis']['median_ms']['total']:.2f}",
                f"{same['median_ms']['total']:.1f} ({'same' if same['same'] else 'DIFFERS'})",
@@ -414,14 +447,18 @@ def table(results: dict[str, object]) -> str:
 def summary_lines(results: dict[str, object]) -> list[str]:
     s = results["summary"]
 
-    def fig(group: str) -> str:
-        value = s["median_of_median_totals_ms"][group]
+    def fig(group: str, key: str = "median_of_median_totals_ms") -> str:
+        value = s[key][group]
         n = s["frames"][group]
         return f"{value:.2f} ms ({n} frames)" if value is not None else "n/a (0 frames)"
 
+    numpy_key = "numpy_only_median_of_median_totals_ms"
     lines = [
         f"median of the per-frame median totals: all {fig('all')}, real {fig('real')}, "
         f"1280x720 {fig('hd_1280x720')}",
+        *([f"the NumPy code, run in turn: all {fig('all', numpy_key)}, real "
+           f"{fig('real', numpy_key)}, 1280x720 {fig('hd_1280x720', numpy_key)}"]
+          if numpy_key in s else []),
         f"max per-frame median total: {s['max_median_total_ms']:.2f} ms "
         f"({s['max_median_total_frame']}); target <= {TARGET_MS:.0f} ms per frame on one "
         f"core: met on {s['frames_within_target']} of {s['frames']['all']} frames",

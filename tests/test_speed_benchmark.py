@@ -9,6 +9,7 @@ from pathlib import Path
 
 from helpers.optional import require
 
+from skelgrasp import compiled
 from skelgrasp.cli import sample_frames
 from skelgrasp.detector import STEPS
 
@@ -85,6 +86,16 @@ def test_speed_benchmark_writes_per_step_medians_on_every_default_frame(tmp_path
     assert "max per-frame median total" in stdout
     assert figures["machine"]["threads"] == "1"
     assert figures["machine"]["cpu"]
+    # With the compiled loops, the NumPy code is timed in turn with them.
+    assert figures["machine"]["compiled_loops"] is compiled.enabled()
+    for name, entry in figures["frames"].items():
+        numpy_only = entry["skeleton"].get("numpy_only")
+        assert (numpy_only is not None) is compiled.enabled(), name
+        if numpy_only is not None:
+            assert set(STEPS) | {"total"} <= set(numpy_only["median_ms"]), name
+    if compiled.enabled():
+        assert set(summary["numpy_only_median_of_median_totals_ms"]) == set(medians)
+        assert "the NumPy code, run in turn" in stdout
 
 
 def test_speed_benchmark_takes_frame_folders_and_frame_names(tmp_path):

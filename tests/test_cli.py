@@ -2,6 +2,7 @@
 
 import json
 import math
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 from helpers.render import add_noise, box_scene, render
 
+from skelgrasp import WSG50, DetectorConfig
 from skelgrasp.cli import main, sample_frames
 from skelgrasp.io import write_frame, write_intrinsics
 
@@ -298,3 +300,31 @@ def test_help_says_what_happens_to_a_bad_frame(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "is skipped" in text and "exit status is 2 at the end" in text
     assert "--depth-scale" in text and "--cloud" in text
+
+
+def test_ctrl_c_ends_a_run_at_the_next_frame_even_where_it_was_swallowed(tmp_path):
+    from skelgrasp import cli
+
+    frames = [cli.FrameSource(label=str(p), folder=p) for p in sample_frames()]
+    out = tmp_path / "out.jsonl"
+    seen = []
+
+    def swallowed(source, frame, detection, record):
+        # As if the KeyboardInterrupt had been lost in a library's callback: only the flag.
+        seen.append(source.label)
+        cli._INTERRUPTED.set()
+
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            for _ in cli.run_detect(frames, "skeleton", DetectorConfig(), WSG50, out, None, 1,
+                                    on_result=swallowed):
+                pass
+    finally:
+        cli._INTERRUPTED.clear()
+    assert seen == [frames[0].label]
+    # The frame done before Ctrl-C keeps its line.
+    assert [json.loads(line)["frame"] for line in out.read_text().splitlines()] == seen
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_ctrl_c(signal.SIGINT, None)
+    assert cli._INTERRUPTED.is_set()
+    cli._INTERRUPTED.clear()

@@ -257,3 +257,20 @@ def test_the_environment_turns_the_compiled_loops_off():
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              env={**os.environ, compiled.ENV: value}, check=True)
         assert out.stdout.split() == expected.split()
+
+
+def test_a_ctrl_c_reported_by_numba_as_a_system_error_is_a_keyboard_interrupt():
+    def interrupted_in_a_callback():
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as err:
+            raise SystemError("returned a result with an exception set") from err
+
+    def failing():
+        raise SystemError("something else")
+
+    with pytest.raises(KeyboardInterrupt):
+        compiled.interruptible(interrupted_in_a_callback)()
+    with pytest.raises(SystemError, match="something else"):
+        compiled.interruptible(failing)()
+    assert compiled.interruptible(lambda a, b: a + b)(1, 2) == 3

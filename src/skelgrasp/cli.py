@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import statistics
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -187,6 +189,7 @@ def run_detect(sources: Iterable[Any], strategy: str, config: DetectorConfig,
     detectors: dict[Any, GraspDetector] = {}
     try:
         for source in sources:
+            _check_interrupt()
             try:
                 frame = source.read()
                 detector = detectors.get(frame.intrinsics)
@@ -533,6 +536,7 @@ def _hold(view: LiveView) -> None:
     try:
         while True:
             time.sleep(0.2)
+            _check_interrupt()
     except KeyboardInterrupt:
         pass
 
@@ -647,7 +651,41 @@ def _demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+_INTERRUPTED = threading.Event()
+"""Set by Ctrl-C while :func:`main` runs (:func:`_on_ctrl_c`)."""
+
+
+def _on_ctrl_c(signum: int, frame: object) -> None:
+    """SIGINT: remembered, then raised as Python does. A KeyboardInterrupt can be lost
+    where it lands in a library's own callback that clears it (numba's runtime, as a
+    compiled loop returns), so the loops over frames also check the flag between frames
+    (:func:`_check_interrupt`): Ctrl-C ends the run there at the latest."""
+    _INTERRUPTED.set()
+    raise KeyboardInterrupt
+
+
+def _check_interrupt() -> None:
+    """KeyboardInterrupt if Ctrl-C was pressed (:func:`_on_ctrl_c`)."""
+    if _INTERRUPTED.is_set():
+        raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    _INTERRUPTED.clear()
+    # Only over Python's own handler, in the main thread: a SIGINT ignored (a job in the
+    # background) or handled by the caller stays as it is.
+    latch = (threading.current_thread() is threading.main_thread()
+             and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+    if latch:
+        signal.signal(signal.SIGINT, _on_ctrl_c)
+    try:
+        return _main(argv)
+    finally:
+        if latch:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
     # ROS takes its remappings and parameters (name:=value) from the command line.

@@ -16,6 +16,7 @@ them in milliseconds.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.util
 import os
 from collections.abc import Callable, Iterator
@@ -35,12 +36,42 @@ _enabled = numba is not None
 
 
 def kernel(function: _F) -> _F:
+    """``function`` compiled (:func:`inner`), called through :func:`interruptible`; or
+    itself where numba is not installed (the steps then run their NumPy code)."""
+    if numba is None:
+        return function
+    return interruptible(inner(function))
+
+
+def inner(function: _F) -> _F:
     """``function`` compiled (no Python objects inside, released from the GIL, cached, and
-    dividing by zero as NumPy does, to inf or NaN), or itself where numba is not installed
-    (the steps then run their NumPy code)."""
+    dividing by zero as NumPy does, to inf or NaN), as the compiled loops call each other;
+    or itself where numba is not installed."""
     if numba is None:
         return function
     return numba.njit(cache=True, nogil=True, error_model="numpy")(function)
+
+
+def interruptible(loop: _F) -> _F:
+    """``loop`` (compiled), raising KeyboardInterrupt for a Ctrl-C that arrived while it ran.
+
+    Python raises a pending KeyboardInterrupt in the next Python code that runs; when that
+    is one of numba's own callbacks as a loop returns, numba reports a SystemError caused
+    by it instead."""
+
+    @functools.wraps(loop)
+    def call(*args: object) -> object:
+        try:
+            return loop(*args)
+        except SystemError as err:
+            cause: BaseException | None = err
+            while cause is not None:
+                if isinstance(cause, KeyboardInterrupt):
+                    raise KeyboardInterrupt from err
+                cause = cause.__cause__ or cause.__context__
+            raise
+
+    return call  # type: ignore[return-value]
 
 
 def enabled() -> bool:

@@ -369,7 +369,7 @@ def _crossings_loop(heights_m: np.ndarray, shadowed: np.ndarray, x0: np.ndarray,
     return low, high, beside, in_shadow
 
 
-@compiled.kernel
+@compiled.inner
 def _crossing_at(profile: np.ndarray, level: float, reverse: bool) -> float:
     """:func:`crossing` of one profile (read from its end where ``reverse``)."""
     count = profile.shape[0]

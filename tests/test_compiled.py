@@ -24,6 +24,13 @@ from skelgrasp.steps.region import part_areas  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def compiled_loops():
+    """Every test here runs with the compiled loops on (they are opt-in)."""
+    with compiled.using():
+        yield
+
+
 def both(function, *args, **kwargs):
     """``function``'s result compiled and with NumPy only."""
     assert compiled.enabled()
@@ -251,11 +258,15 @@ def test_detections_compiled_are_numpy_on_real_frames(name):
     assert_same_detection(fast, slow)
 
 
-def test_the_environment_turns_the_compiled_loops_off():
-    code = "from skelgrasp import compiled; print(compiled.available(), compiled.enabled())"
-    for value, expected in (("0", "True False"), ("1", "True True")):
+def test_the_environment_turns_the_compiled_loops_on():
+    code = ("import sys; from skelgrasp import compiled; print(compiled.available(), "
+            "compiled.enabled(), 'numba' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k != compiled.ENV}
+    for value, expected in ((None, "True False False"), ("0", "True False False"),
+                            ("1", "True True False")):
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             env={**os.environ, compiled.ENV: value}, check=True)
+                             env=env if value is None else {**env, compiled.ENV: value},
+                             check=True)
         assert out.stdout.split() == expected.split()
 
 

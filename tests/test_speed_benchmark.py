@@ -87,13 +87,14 @@ def test_speed_benchmark_writes_per_step_medians_on_every_default_frame(tmp_path
     assert figures["machine"]["threads"] == "1"
     assert figures["machine"]["cpu"]
     # With the compiled loops, the NumPy code is timed in turn with them.
-    assert figures["machine"]["compiled_loops"] is compiled.enabled()
+    on = compiled.available() and os.environ.get(compiled.ENV) != "0"
+    assert figures["machine"]["compiled_loops"] is on
     for name, entry in figures["frames"].items():
         numpy_only = entry["skeleton"].get("numpy_only")
-        assert (numpy_only is not None) is compiled.enabled(), name
+        assert (numpy_only is not None) is on, name
         if numpy_only is not None:
             assert set(STEPS) | {"total"} <= set(numpy_only["median_ms"]), name
-    if compiled.enabled():
+    if on:
         assert set(summary["numpy_only_median_of_median_totals_ms"]) == set(medians)
         assert "the NumPy code, run in turn" in stdout
 

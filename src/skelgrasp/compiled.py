@@ -1,55 +1,67 @@
-"""Compiled inner loops: the steps' per-sample loops through numba, where it is installed.
+"""Compiled inner loops: the steps' per-sample loops through numba, where it is asked for.
 
 The steps are written in NumPy, and the NumPy code is the reference. Its cost is the
 temporaries: a step that samples a few hundred thousand points around its candidates
-makes a dozen arrays of that size. Where the ``fast`` extra (numba) is installed, the
-hottest of those loops run compiled instead, a few times faster, with the same result bit
-for bit (``tests/test_compiled.py`` checks each loop against its NumPy reference, and
-whole detections against each other). Without numba, or with ``SKELGRASP_COMPILED=0`` in
-the environment, the NumPy code runs.
+makes a dozen arrays of that size. With the ``fast`` extra (numba) installed and
+``SKELGRASP_COMPILED=1`` in the environment (or inside :func:`using`), the hottest of those
+loops run compiled instead, a few times faster, with the same result bit for bit
+(``tests/test_compiled.py`` checks each loop against its NumPy reference, and whole
+detections against each other). Otherwise the NumPy code runs and numba is not loaded.
 
-The loops are compiled on their first call and cached beside their module (or in numba's
-cache directory, ``NUMBA_CACHE_DIR``, where that is not writable): a second process loads
-them in milliseconds.
+They are not on by default: with numba loaded, a Ctrl-C to ``skelgrasp live`` or
+``skelgrasp detect --view`` was now and then not delivered to Python at all (in 3 of 5
+runs of the test suite; README, "Speed").
+
+A loop is compiled on its first call and cached beside its module (or in numba's cache
+directory, ``NUMBA_CACHE_DIR``, where that is not writable): a second process loads it in
+milliseconds.
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
+import importlib
 import importlib.util
 import os
 from collections.abc import Callable, Iterator
-from typing import TypeVar
+from typing import Any, TypeVar
 
 ENV = "SKELGRASP_COMPILED"
-"""Set to ``0`` to run the NumPy code although numba is installed (numba is then not even
-loaded, which saves its memory)."""
-
-if os.environ.get(ENV, "1") != "0" and importlib.util.find_spec("numba") is not None:
-    import numba
-else:  # the core install, or turned off: NumPy only
-    numba = None
+"""Set to ``1`` to run the compiled loops (numba must be installed)."""
 
 _F = TypeVar("_F", bound=Callable)
-_enabled = numba is not None
+
+
+def available() -> bool:
+    """Whether numba is installed."""
+    return importlib.util.find_spec("numba") is not None
+
+
+_enabled = os.environ.get(ENV) == "1" and available()
+
+
+def enabled() -> bool:
+    """Whether the compiled loops run."""
+    return _enabled
 
 
 def kernel(function: _F) -> _F:
-    """``function`` compiled (:func:`inner`), called through :func:`interruptible`; or
-    itself where numba is not installed (the steps then run their NumPy code)."""
-    if numba is None:
-        return function
-    return interruptible(inner(function))
+    """``function`` to be compiled on its first compiled call (no Python objects inside,
+    released from the GIL, cached, dividing by zero as NumPy does, to inf or NaN), through
+    :func:`interruptible`. The steps call it only where :func:`enabled`; numba is loaded
+    then."""
+    compiled: list[Any] = []
 
+    @functools.wraps(function)
+    def call(*args: object) -> object:
+        if not compiled:
+            numba = importlib.import_module("numba")
+            compiled.append(interruptible(
+                numba.njit(cache=True, nogil=True, error_model="numpy")(function)))
+        return compiled[0](*args)
 
-def inner(function: _F) -> _F:
-    """``function`` compiled (no Python objects inside, released from the GIL, cached, and
-    dividing by zero as NumPy does, to inf or NaN), as the compiled loops call each other;
-    or itself where numba is not installed."""
-    if numba is None:
-        return function
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(function)
+    return call  # type: ignore[return-value]
 
 
 def interruptible(loop: _F) -> _F:
@@ -74,22 +86,23 @@ def interruptible(loop: _F) -> _F:
     return call  # type: ignore[return-value]
 
 
-def enabled() -> bool:
-    """Whether the compiled loops run."""
-    return _enabled
-
-
-def available() -> bool:
-    """Whether numba is installed (whether or not it is turned off)."""
-    return importlib.util.find_spec("numba") is not None
-
-
 @contextlib.contextmanager
-def numpy_only() -> Iterator[None]:
-    """Run the NumPy code inside the block (to compare with the compiled loops)."""
+def _set(value: bool) -> Iterator[None]:
     global _enabled
-    before, _enabled = _enabled, False
+    before, _enabled = _enabled, value
     try:
         yield
     finally:
         _enabled = before
+
+
+def using() -> contextlib.AbstractContextManager[None]:
+    """Run the compiled loops inside the block (process-wide; numba must be installed)."""
+    if not available():
+        raise RuntimeError("the compiled loops need numba: pip install 'skelgrasp[fast]'")
+    return _set(True)
+
+
+def numpy_only() -> contextlib.AbstractContextManager[None]:
+    """Run the NumPy code inside the block (process-wide), to compare with the loops."""
+    return _set(False)

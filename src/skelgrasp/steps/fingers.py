@@ -338,6 +338,22 @@ def _crossings_loop(heights_m: np.ndarray, shadowed: np.ndarray, x0: np.ndarray,
     in_shadow = np.empty(2 * n, np.bool_)
     line = np.empty(count, heights_m.dtype)
     hidden = np.empty(count, np.bool_)
+
+    def crossing_at(level: float, reverse: bool) -> float:
+        """:func:`crossing` of ``line`` (read from its end where ``reverse``)."""
+        for first in range(count):
+            at = line[count - 1 - first if reverse else first]
+            if at >= level:
+                if first == 0:
+                    return float(first)
+                before = line[count - first if reverse else first - 1]
+                fraction = 0.0
+                if np.isfinite(before) and at > before:
+                    # (The step in the profile's own precision, as the NumPy code's.)
+                    fraction = (at - level) / (at - before)
+                return first - min(max(fraction, 0.0), 1.0)
+        return np.nan
+
     for i in range(n):
         for m in range(n_lines):
             for k in range(count):
@@ -354,7 +370,7 @@ def _crossings_loop(heights_m: np.ndarray, shadowed: np.ndarray, x0: np.ndarray,
                 row = i + pad * n
                 for level_of in range(1 if m else 2):
                     level = (risen if level_of else tips)[row]
-                    at = _crossing_at(line, level, pad == 1)
+                    at = crossing_at(level, pad == 1)
                     if m == 0 and level_of == 1:
                         high[row] = at
                         continue
@@ -367,24 +383,6 @@ def _crossings_loop(heights_m: np.ndarray, shadowed: np.ndarray, x0: np.ndarray,
                     else:
                         beside[m - 1, row] = np.nan if shaded else at
     return low, high, beside, in_shadow
-
-
-@compiled.inner
-def _crossing_at(profile: np.ndarray, level: float, reverse: bool) -> float:
-    """:func:`crossing` of one profile (read from its end where ``reverse``)."""
-    count = profile.shape[0]
-    for first in range(count):
-        at = profile[count - 1 - first if reverse else first]
-        if at >= level:
-            if first == 0:
-                return float(first)
-            before = profile[count - first if reverse else first - 1]
-            fraction = 0.0
-            if np.isfinite(before) and at > before:
-                # (The step in the profile's own precision, as the NumPy code's.)
-                fraction = (at - level) / (at - before)
-            return first - min(max(fraction, 0.0), 1.0)
-    return np.nan
 
 
 def _at_crossing(flags: np.ndarray, at: np.ndarray) -> np.ndarray:

@@ -1,0 +1,288 @@
+"""(Run by ``test_compiled.py`` in a process of its own.) The compiled loops (numba, the
+``fast`` extra) give what the NumPy code gives, bit for
+bit: each loop on random cases that reach its every branch (off the image, unknown
+heights, shadows, empty parts), and whole detections on rendered and real frames."""
+
+import dataclasses
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from helpers.render import add_noise, clutter_scene, ring_scene
+from test_real import read
+
+pytest.importorskip("numba")
+
+from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # noqa: E402
+from skelgrasp.cloud import organised_cloud  # noqa: E402
+from skelgrasp.steps import fingers  # noqa: E402
+from skelgrasp.steps.boundary import boundary_score  # noqa: E402
+from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
+from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
+from skelgrasp.steps.region import part_areas  # noqa: E402
+from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def compiled_loops():
+    """Every test here runs with the compiled loops on (they are opt-in)."""
+    with compiled.using():
+        yield
+
+
+def both(function, *args, **kwargs):
+    """``function``'s result compiled and with NumPy only."""
+    assert compiled.enabled()
+    fast = function(*args, **kwargs)
+    with compiled.numpy_only():
+        assert not compiled.enabled()
+        slow = function(*args, **kwargs)
+    return fast, slow
+
+
+def assert_same(fast, slow):
+    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples and dataclasses."""
+    if dataclasses.is_dataclass(fast):
+        fast, slow = dataclasses.astuple(fast), dataclasses.astuple(slow)
+    if isinstance(fast, tuple):
+        for a, b in zip(fast, slow, strict=True):
+            assert_same(a, b)
+        return
+    fast, slow = np.asarray(fast), np.asarray(slow)
+    assert fast.dtype == slow.dtype and fast.shape == slow.shape
+    assert np.array_equal(fast, slow, equal_nan=True)
+
+
+def heights(rng, shape=(90, 110)):
+    """Random heights with blocks, unknown cells and a shadow mask."""
+    out = np.zeros(shape, dtype=np.float32)
+    for _ in range(12):
+        y, x = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        out[y:y + rng.integers(3, 30), x:x + rng.integers(3, 30)] = rng.uniform(0.005, 0.1)
+    out += rng.normal(0, 0.001, shape).astype(np.float32)
+    out[rng.random(shape) < 0.05] = np.nan
+    return out, rng.random(shape) < 0.2
+
+
+def candidates(rng, n, shape):
+    """Centres over and beyond the image, any angle."""
+    centres = np.stack([rng.uniform(-10, shape[1] + 10, n), rng.uniform(-10, shape[0] + 10, n)],
+                       axis=1)
+    return centres, rng.uniform(-np.pi, np.pi, n)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_box_max_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    top, hidden = heights(rng)
+    centres, angles = candidates(rng, 40, top.shape)
+    lo = rng.uniform(-20, 10, 40)
+    for along, mirrored in (((lo, lo + rng.uniform(0, 30, 40)), True), ((-7.5, 12.0), False)):
+        assert_same(*both(box_max, bordered(top, hidden), centres, angles, along_px=along,
+                          across_px=float(rng.uniform(0, 6)), step_px=float(rng.uniform(0.7, 3)),
+                          mirrored=mirrored))
+    assert_same(*both(box_max, bordered(top), centres[:0], angles[:0], along_px=(0, 1),
+                      across_px=1, step_px=1))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_boundary_score_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    frame = add_noise(clutter_scene(seed), seed=seed)
+    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=4)
+    candidates = rng.random(points.shape[:2]) < 0.3
+    for cells in (2, 5):
+        fast, slow = both(boundary_score, points, cells, radius_m=0.02, min_neighbors=5,
+                          candidates=candidates)
+        assert_same(fast, slow)
+        assert (fast > 0.35).any() and (fast == 0).any()
+
+
+def test_view_samples_compiled_are_numpy():
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = np.nan
+    z[20:30, 30:50] *= np.float32(0.9)  # depth steps
+    rays = (rng.uniform(-0.6, 0.6, 80).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 60).astype(np.float32))
+    rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
+    assert_same(*both(view._support_coordinates, z, *rays, rotation,
+                      rng.standard_normal(3).astype(np.float32)))
+    jumps = both(view._jumps, z, np.float32(view.DEPTH_JUMP))
+    assert_same(*jumps)
+    assert jumps[0].any() and not jumps[0].all()
+
+
+def test_support_inliers_compiled_are_numpy():
+    rng = np.random.default_rng(1)
+    points = rng.standard_normal((500, 3)).astype(np.float32)
+    points[:300, 2] = 0.8 + rng.normal(0, 0.003, 300)  # a plane, most of them
+    normals = rng.standard_normal((25, 3)).astype(np.float32)
+    offsets = rng.standard_normal(25).astype(np.float32)
+    normals[0], offsets[0] = (0, 0, 1), -0.8
+    counts = both(support._inliers, points, normals, offsets, np.float32(0.005))
+    assert_same(*counts)
+    assert counts[0][0] >= 250
+
+
+def test_bordered_compiled_is_numpy():
+    top, hidden = heights(np.random.default_rng(0))
+    for dtype in (np.float32, np.float64):
+        assert_same(*both(bordered, top.astype(dtype)))
+        assert_same(*both(bordered, top.astype(dtype), hidden))
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_judge_rectangles_compiled_is_numpy(seed, dtype):
+    rng = np.random.default_rng(seed)
+    top, _ = heights(rng)
+    depth = np.where(np.isfinite(top), 0.7 - top, 0.0).astype(dtype)
+    mask = np.nan_to_num(top) > 0.004
+    zone = object_zone(mask, int(rng.integers(0, 4)))
+    n = 60
+    centres, angles = candidates(rng, n, top.shape)
+    # Centres on the mask as well as anywhere.
+    on = np.argwhere(mask)[rng.integers(0, mask.sum(), n // 2)]
+    centres[:n // 2] = on[:, ::-1]
+    fast, slow = both(judge_rectangles, centres, angles, rng.uniform(10, 80, n),
+                      rng.uniform(4, 25, n), mask, zone, depth,
+                      depth_threshold_m=float(rng.uniform(0.0, 0.05)),
+                      min_finger_valid=float(rng.uniform(0, 1)),
+                      sample_step_px=float(rng.uniform(1, 3)))
+    assert_same(fast, slow)
+    # Every verdict is reached somewhere among the seeds; here at least three.
+    assert len(set(fast.verdict.tolist())) >= 3
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_contact_angles_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    top, hidden = heights(rng)
+    n = 50
+    centres, angles = candidates(rng, n, top.shape)
+    half = rng.uniform(2, 40, n)
+    half[::7] = np.nan  # candidates not fitted
+    tips = rng.uniform(0.0, 0.08, n)
+    for across in (0.0, float(rng.uniform(1, 5))):
+        assert_same(*both(fingers._contact_angles, top, hidden, centres, angles, half, tips,
+                          rng.uniform(-0.005, 0.02, n), px_per_m=600.0, unseen_rad=0.3,
+                          across_px=across))
+
+
+def test_part_areas_compiled_is_numpy():
+    rng = np.random.default_rng(0)
+    labels = rng.integers(0, 7, (40, 50)).astype(np.int32)
+    for count in (7, 9):
+        assert_same(*both(part_areas, labels, count))
+    assert_same(*both(part_areas, labels[::2, 1::3], 7))  # a view, not contiguous
+    assert_same(*both(part_areas, np.zeros((0, 4), dtype=np.int32), 1))
+
+
+def ring_band(rng, shift=0.0, radius=0.045, gap=False):
+    """Grid points (3 mm apart) in a band 8 mm wide around a ring, as boundary points are;
+    ``gap``: a third of it missing."""
+    grid = np.arange(-0.06, 0.06, 0.003)
+    x, y = (a.ravel() for a in np.meshgrid(grid, grid))
+    band = (np.abs(np.hypot(x, y) - radius) < 0.004) & ~(gap & (x > 0.02))
+    return np.stack([x[band] + shift, y[band], 0.6 + rng.normal(0, 0.001, band.sum())], axis=1)
+
+
+def walk_all(points, available, rng):
+    """Every walk until no point is left, compiled and with NumPy: the same loops and visits;
+    how many loops closed."""
+    neighbours = link_neighbours(points, 0.005)
+    loops = 0
+    while available.any():
+        fast, slow = both(closed_contour, points, neighbours, available, 0.005, 10, 0.02,
+                          min_width_m=float(rng.uniform(0, 0.02)),
+                          min_start_links=int(rng.integers(0, 4)))
+        assert_same(fast[1], slow[1])
+        assert (fast[0] is None) == (slow[0] is None)
+        if fast[0] is not None:
+            assert_same(fast[0], slow[0])
+            loops += 1
+        available = available & ~fast[1]
+    return loops
+
+
+def test_closed_contour_compiled_is_numpy_on_a_ring():
+    rng = np.random.default_rng(0)
+    points = ring_band(rng)
+    assert walk_all(points, np.ones(len(points), dtype=bool), rng) == 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_closed_contour_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    # Two rings, one with a gap, and scattered points below them, some not available.
+    points = np.concatenate([ring_band(rng), ring_band(rng, 0.15, 0.03, gap=True),
+                             rng.uniform([-0.1, -0.1, 0.55], [0.2, 0.1, 0.7], (80, 3))])
+    walk_all(points, rng.random(len(points)) < 0.95, rng)
+
+
+def detections(depth, camera, config=None):
+    detector = GraspDetector(camera, config=config)
+    return both(detector.detect, depth)
+
+
+def assert_same_detection(fast, slow):
+    assert fast.reason == slow.reason
+    for field in ("height_m", "objects", "workspace", "filled", "shadowed"):
+        assert_same(getattr(fast.view, field), getattr(slow.view, field))
+    assert fast.view.shadowed.any()  # the shadows' levels were asked
+    for a, b in zip(fast.grasps, slow.grasps, strict=True):
+        assert a.rect == b.rect and a.view_rect == b.view_rect and a.score == b.score
+        assert a.pose.opening_m == b.pose.opening_m
+        assert np.array_equal(a.pose.position_m, b.pose.position_m)
+    for a, b in zip(fast.objects, slow.objects, strict=True):
+        assert np.array_equal(a.mask, b.mask)
+        for field in dataclasses.fields(a.candidates):
+            assert_same(getattr(a.candidates, field.name), getattr(b.candidates, field.name))
+
+
+@pytest.mark.parametrize("scene", [ring_scene, lambda: clutter_scene(2)])
+def test_detections_compiled_are_numpy_on_rendered_frames(scene):
+    frame = add_noise(scene(), seed=4)
+    fast, slow = detections(frame.depth, frame.intrinsics, DetectorConfig(top_k=3))
+    assert fast.grasp is not None
+    assert_same_detection(fast, slow)
+
+
+@pytest.mark.parametrize("name", ["arc-bin/input-0", "pcl/floor_frame_20121214T142256.068683"])
+def test_detections_compiled_are_numpy_on_real_frames(name):
+    frame = read(name)
+    fast, slow = detections(frame.depth_m, frame.intrinsics, DetectorConfig(top_k=3))
+    assert fast.grasp is not None
+    assert_same_detection(fast, slow)
+
+
+def test_the_environment_turns_the_compiled_loops_on():
+    code = ("import sys; from skelgrasp import compiled; print(compiled.available(), "
+            "compiled.enabled(), 'numba' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k != compiled.ENV}
+    for value, expected in ((None, "True False False"), ("0", "True False False"),
+                            ("1", "True True False")):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env=env if value is None else {**env, compiled.ENV: value},
+                             check=True)
+        assert out.stdout.split() == expected.split()
+
+
+def test_a_ctrl_c_reported_by_numba_as_a_system_error_is_a_keyboard_interrupt():
+    def interrupted_in_a_callback():
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as err:
+            raise SystemError("returned a result with an exception set") from err
+
+    def failing():
+        raise SystemError("something else")
+
+    with pytest.raises(KeyboardInterrupt):
+        compiled.interruptible(interrupted_in_a_callback)()
+    with pytest.raises(SystemError, match="something else"):
+        compiled.interruptible(failing)()
+    assert compiled.interruptible(lambda a, b: a + b)(1, 2) == 3

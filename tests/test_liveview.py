@@ -17,6 +17,7 @@ require("foxglove", "needs the view extra (pip install 'skelgrasp[view]')")
 require("websockets", "needs the dev extra's websockets")
 require("google.protobuf", "needs the dev extra's protobuf")
 
+from helpers.foreground import as_in_a_terminal  # noqa: E402
 from helpers.foxglove_client import FoxgloveClient  # noqa: E402
 from helpers.render import box_scene, render  # noqa: E402
 
@@ -194,7 +195,8 @@ def test_detect_view_serves_until_ctrl_c(tmp_path):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "skelgrasp.cli", "detect", *frames,
                              "--view", "--view-port", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=as_in_a_terminal)
     try:
         url = None
         deadline = time.monotonic() + 60

@@ -1,9 +1,8 @@
 """The compiled loops give what the NumPy code gives, bit for bit: the cases of
 ``compiled_cases.py``, run by pytest in a process of their own.
 
-With numba loaded in the test process, the command line's Ctrl-C tests (the live view's,
-the RealSense run's) failed in 3 of 5 runs of the whole suite, in children that never
-load numba themselves; this keeps numba out of it (README, "Speed")."""
+numba is loaded only where it is tested, not in the test process that the rest of the
+suite shares (README, "Speed")."""
 
 import subprocess
 import sys

@@ -8,9 +8,9 @@ loops run compiled instead, a few times faster, with the same result bit for bit
 (``tests/test_compiled.py`` checks each loop against its NumPy reference, and whole
 detections against each other). Otherwise the NumPy code runs and numba is not loaded.
 
-They are not on by default: with numba loaded, a Ctrl-C to ``skelgrasp live`` or
-``skelgrasp detect --view`` was now and then not delivered to Python at all (in 3 of 5
-runs of the test suite; README, "Speed").
+They are not on by default: while they were built, a Ctrl-C to ``skelgrasp live`` or
+``skelgrasp detect --view`` was now and then lost, for a cause not yet known (README,
+"Speed"); off, numba is not loaded at all.
 
 A loop is compiled on its first call and cached beside its module (or in numba's cache
 directory, ``NUMBA_CACHE_DIR``, where that is not writable): a second process loads it in

@@ -35,7 +35,7 @@ most 640 x 480 named on the command line), never with ``--reference-runs 0``.
                                                  [--out FILE.json] [--list]
 
 Where numba is installed (the ``fast`` extra, part of ``make test``'s environment), the
-steps' hottest loops run compiled here (:mod:`skelgrasp.compiled`, opt-in elsewhere; the
+steps' hottest loops run compiled (:mod:`skelgrasp.compiled`; the
 machine record says ``compiled_loops``), and each timed run of ``skeleton`` is followed by
 one of the NumPy code, so that both see the machine as it is at the time (``numpy_only``
 in the JSON, the "NumPy only" column); ``SKELGRASP_COMPILED=0`` in the environment times
@@ -49,9 +49,6 @@ from __future__ import annotations
 
 import os
 
-# The compiled loops where numba is installed (unless SKELGRASP_COMPILED=0), set before
-# skelgrasp loads.
-os.environ.setdefault("SKELGRASP_COMPILED", "1")
 # Single-threaded before NumPy and OpenCV load: the figures are per core.
 for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "BLIS_NUM_THREADS"):

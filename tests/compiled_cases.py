@@ -27,7 +27,7 @@ from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E40
 
 @pytest.fixture(autouse=True)
 def compiled_loops():
-    """Every test here runs with the compiled loops on (they are opt-in)."""
+    """Every test here runs with the compiled loops on (the test process turns them off)."""
     with compiled.using():
         yield
 
@@ -259,16 +259,33 @@ def test_detections_compiled_are_numpy_on_real_frames(name):
     assert_same_detection(fast, slow)
 
 
-def test_the_environment_turns_the_compiled_loops_on():
+def test_the_compiled_loops_are_on_unless_the_environment_turns_them_off():
+    # numba is loaded only when a detection first asks whether the loops run.
     code = ("import sys; from skelgrasp import compiled; print(compiled.available(), "
-            "compiled.enabled(), 'numba' in sys.modules)")
+            "'numba' in sys.modules, compiled.enabled(), 'numba' in sys.modules)")
     env = {k: v for k, v in os.environ.items() if k != compiled.ENV}
-    for value, expected in ((None, "True False False"), ("0", "True False False"),
-                            ("1", "True True False")):
+    for value, expected in ((None, "True False True True"), ("0", "True False False False"),
+                            ("1", "True False True True")):
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              env=env if value is None else {**env, compiled.ENV: value},
                              check=True)
         assert out.stdout.split() == expected.split()
+
+
+def test_a_numba_that_does_not_load_is_a_warning_and_the_numpy_code_runs(tmp_path):
+    # A numba package that fails on import, as one built for another NumPy does.
+    (tmp_path / "numba").mkdir()
+    (tmp_path / "numba" / "__init__.py").write_text(
+        "raise ImportError('Numba needs NumPy 2.3 or less')\n")
+    code = ("import warnings; warnings.simplefilter('error'); from skelgrasp import compiled\n"
+            "try:\n    compiled.enabled()\nexcept RuntimeWarning as w:\n    print(w)\n"
+            "warnings.simplefilter('ignore'); print(compiled.enabled())")
+    env = {k: v for k, v in os.environ.items() if k != compiled.ENV}
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env.get("PYTHONPATH", "")])
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=True).stdout.splitlines()
+    assert out == ["numba does not load (Numba needs NumPy 2.3 or less): the NumPy code runs",
+                   "False"]
 
 
 def test_a_ctrl_c_reported_by_numba_as_a_system_error_is_a_keyboard_interrupt():

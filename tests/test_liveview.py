@@ -17,7 +17,7 @@ require("foxglove", "needs the view extra (pip install 'skelgrasp[view]')")
 require("websockets", "needs the dev extra's websockets")
 require("google.protobuf", "needs the dev extra's protobuf")
 
-from helpers.foreground import as_in_a_terminal  # noqa: E402
+from helpers.foreground import COMPILED, as_in_a_terminal  # noqa: E402
 from helpers.foxglove_client import FoxgloveClient  # noqa: E402
 from helpers.render import box_scene, render  # noqa: E402
 
@@ -192,7 +192,7 @@ def test_close_is_idempotent_and_publish_without_clients_is_cheap(box):
 def test_detect_view_serves_until_ctrl_c(tmp_path):
     folder = write_frame(tmp_path / "box", box_scene().depth, box_scene().intrinsics)
     frames = [str(p) for p in sample_frames()] + [str(folder)]
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", **COMPILED}
     proc = subprocess.Popen([sys.executable, "-m", "skelgrasp.cli", "detect", *frames,
                              "--view", "--view-port", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,

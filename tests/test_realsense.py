@@ -18,7 +18,7 @@ from helpers.optional import require
 require("pyrealsense2", "needs the realsense extra (pip install 'skelgrasp[realsense]') and "
                         "Debian's libusb-1.0-0 (make test installs it as root)")
 
-from helpers.foreground import as_in_a_terminal  # noqa: E402
+from helpers.foreground import COMPILED, as_in_a_terminal  # noqa: E402
 from helpers.render import box_scene  # noqa: E402
 
 from skelgrasp.cli import main, sample_frames  # noqa: E402
@@ -164,7 +164,7 @@ def test_ctrl_c_ends_the_run_cleanly(folders, tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "skelgrasp.cli", "live", "--realsense",
                              "--playback", str(long), "--out", str(out_file)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            env={**os.environ, "PYTHONUNBUFFERED": "1", **COMPILED},
                             preexec_fn=as_in_a_terminal)
     try:
         deadline = time.monotonic() + 60

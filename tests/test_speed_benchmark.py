@@ -35,7 +35,8 @@ def real_frames() -> set[str]:
 
 def bench(tmp_path: Path, *args: str) -> tuple[dict, str]:
     out = tmp_path / "speed.json"
-    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}
+    # As a user runs it: the compiled loops where numba is installed.
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", compiled.ENV)}
     result = subprocess.run(
         [sys.executable, str(SCRIPT), *args, "--runs", "2", "--reference-runs", "0",
          "--out", str(out)], capture_output=True, text=True, check=False, env=env)
@@ -87,7 +88,7 @@ def test_speed_benchmark_writes_per_step_medians_on_every_default_frame(tmp_path
     assert figures["machine"]["threads"] == "1"
     assert figures["machine"]["cpu"]
     # With the compiled loops, the NumPy code is timed in turn with them.
-    on = compiled.available() and os.environ.get(compiled.ENV) != "0"
+    on = compiled.available()
     assert figures["machine"]["compiled_loops"] is on
     for name, entry in figures["frames"].items():
         numpy_only = entry["skeleton"].get("numpy_only")

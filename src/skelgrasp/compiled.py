@@ -1,20 +1,17 @@
-"""Compiled inner loops: the steps' per-sample loops through numba, where it is asked for.
+"""Compiled inner loops: the steps' per-sample loops through numba, where it is installed.
 
 The steps are written in NumPy, and the NumPy code is the reference. Its cost is the
 temporaries: a step that samples a few hundred thousand points around its candidates
-makes a dozen arrays of that size. With the ``fast`` extra (numba) installed and
-``SKELGRASP_COMPILED=1`` in the environment (or inside :func:`using`), the hottest of those
-loops run compiled instead, a few times faster, with the same result bit for bit
+makes a dozen arrays of that size. With the ``fast`` extra (numba) installed, the hottest
+of those loops run compiled instead, a few times faster, with the same result bit for bit
 (``tests/test_compiled.py`` checks each loop against its NumPy reference, and whole
-detections against each other). Otherwise the NumPy code runs and numba is not loaded.
-
-They are not on by default: while they were built, a Ctrl-C to ``skelgrasp live`` or
-``skelgrasp detect --view`` was now and then lost, for a cause not yet known (README,
-"Speed"); off, numba is not loaded at all.
+detections against each other). ``SKELGRASP_COMPILED=0`` in the environment (or
+:func:`numpy_only`) runs the NumPy code; without numba it always runs, and numba is not
+loaded until a loop runs.
 
 A loop is compiled on its first call and cached beside its module (or in numba's cache
 directory, ``NUMBA_CACHE_DIR``, where that is not writable): a second process loads it in
-milliseconds.
+about half a second.
 """
 
 from __future__ import annotations
@@ -24,11 +21,12 @@ import functools
 import importlib
 import importlib.util
 import os
+import warnings
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 ENV = "SKELGRASP_COMPILED"
-"""Set to ``1`` to run the compiled loops (numba must be installed)."""
+"""Set to ``0`` to run the NumPy code where numba is installed."""
 
 _F = TypeVar("_F", bound=Callable)
 
@@ -38,12 +36,30 @@ def available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-_enabled = os.environ.get(ENV) == "1" and available()
+_enabled: bool | None = False if os.environ.get(ENV) == "0" else None
+"""Whether the loops run; None: wanted, not yet known whether numba loads."""
 
 
 def enabled() -> bool:
-    """Whether the compiled loops run."""
+    """Whether the compiled loops run (where they are wanted, the first call loads numba)."""
+    global _enabled
+    if _enabled is None:
+        _enabled = _loads()
     return _enabled
+
+
+def _loads() -> bool:
+    """Whether numba is installed and loads; a numba that does not (built for another
+    NumPy) is a warning, and the NumPy code runs."""
+    if not available():
+        return False
+    try:
+        importlib.import_module("numba")
+    except Exception as err:  # noqa: BLE001 - any failure to load means: no loops
+        warnings.warn(f"numba does not load ({err}): the NumPy code runs", RuntimeWarning,
+                      stacklevel=3)
+        return False
+    return True
 
 
 def kernel(function: _F) -> _F:
@@ -87,7 +103,7 @@ def interruptible(loop: _F) -> _F:
 
 
 @contextlib.contextmanager
-def _set(value: bool) -> Iterator[None]:
+def _set(value: bool | None) -> Iterator[None]:
     global _enabled
     before, _enabled = _enabled, value
     try:
@@ -98,7 +114,7 @@ def _set(value: bool) -> Iterator[None]:
 
 def using() -> contextlib.AbstractContextManager[None]:
     """Run the compiled loops inside the block (process-wide; numba must be installed)."""
-    if not available():
+    if not _loads():
         raise RuntimeError("the compiled loops need numba: pip install 'skelgrasp[fast]'")
     return _set(True)
 

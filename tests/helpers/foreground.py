@@ -2,10 +2,17 @@
 
 import signal
 
+COMPILED = {"SKELGRASP_COMPILED": "1"}
+"""Environment for a child that runs as users run it: the compiled loops where numba is
+installed (the test process runs the NumPy code). A Ctrl-C that lands while a compiled loop
+returns is where one was lost before (:func:`skelgrasp.compiled.interruptible`)."""
+
 
 def as_in_a_terminal() -> None:
     """``preexec_fn`` for a child sent SIGINT: Python's default disposition and an unblocked
-    SIGINT, whatever the test process inherited or set (a test runner started in the
-    background ignores SIGINT, and its children inherit that across exec)."""
+    SIGINT, whatever the test process inherited. A test runner started in the background of
+    a non-interactive shell (``make test &``) ignores SIGINT, its children inherit that
+    across exec, and Python then installs no KeyboardInterrupt handler at all: in such runs
+    these tests' children went on to their last frame."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})

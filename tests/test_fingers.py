@@ -3,13 +3,16 @@ cone, and the ranked top-k. Each rule on an exact small case that fails without 
 on the noise-free render (ground truth), not by the detector's own checks."""
 
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
-from helpers.render import Box, Ring, Sphere, add_noise, render
+from helpers.render import Box, Ring, Sphere, add_noise, render, tote
 
 from skelgrasp import DetectorConfig, GraspDetector
+from skelgrasp import detector as detector_module
+from skelgrasp.io import read_frame
 from skelgrasp.steps.fingers import Footing, contact_angles, crossing, fit_fingers
 from skelgrasp.steps.selection import VERDICTS
 from skelgrasp.types import VIRTUAL_HEIGHT_M, GripperSpec
@@ -45,6 +48,23 @@ def highest_under_pads(scene, grasp, gripper):
         cv2.fillConvexPoly(footprint, np.rint(np.array(corners)).astype(np.int32), 1)
         worst = max(worst, float(heights[footprint.astype(bool)].max()))
     return worst
+
+
+def highest_under_palm(scene, grasp, gripper):
+    """Ground truth: the highest point (above the table) of the noise-free render under the
+    palm's footprint, seen straight down."""
+    heights = scene.table_z - scene.depth
+    centre = np.asarray(grasp.pose.position_m)
+    closing, across = grasp.pose.rotation[:, 0], grasp.pose.rotation[:, 1]
+    corners = []
+    for along, sideways in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        p = (centre + along * 0.5 * gripper.palm_length_m * closing
+             + sideways * 0.5 * gripper.palm_width_m * across)
+        corners.append([scene.intrinsics.fx * p[0] / p[2] + scene.intrinsics.cx,
+                        scene.intrinsics.fy * p[1] / p[2] + scene.intrinsics.cy])
+    footprint = np.zeros(heights.shape, np.uint8)
+    cv2.fillConvexPoly(footprint, np.rint(np.array(corners)).astype(np.int32), 1)
+    return float(heights[footprint.astype(bool)].max())
 
 
 def tips_height(scene, grasp):
@@ -270,3 +290,42 @@ def test_a_tall_post_under_the_palm_only_while_it_is_under_the_palm(post_x_m, ve
         friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
         min_object_height_m=cfg.min_object_height_m, step_px=cfg.sample_step_px)
     assert VERDICTS[int(fit.verdict[0])] == verdict
+
+
+def test_a_box_against_a_tote_wall_is_grasped_with_the_jaws_slid_off_its_middle(monkeypatch):
+    # A 5 cm wide box touching a 15 cm wall along its 6 cm side. Across the box a finger
+    # meets the wall; along it, centred, the 7 cm palm overlaps the wall by 1 cm. Slid 2 cm
+    # away from the wall, the jaws still close on the box's ends and the palm clears.
+    inner, wide = 0.16, 0.05
+    box = Box(x=0.0, y=inner - wide / 2 - 0.001, lx=0.06, ly=wide, h=0.05)
+    scene = render(tote(inner=inner) + [box])
+    grasp = detect(scene).grasp
+    assert grasp is not None
+    assert labels_between_pads(scene, grasp) <= {0, 5}
+    tips = tips_height(scene, grasp)
+    assert highest_under_pads(scene, grasp, WSG50) < tips
+    assert highest_under_palm(scene, grasp, WSG50) < tips + WSG50.finger_length_m
+    assert box.y - grasp.pose.position_m[1] > 0.01  # off the box's middle, away from the wall
+    monkeypatch.setattr(detector_module, "SLIDES_M", ())
+    assert detect(scene).grasp is None
+
+
+BIN_PILE = Path(__file__).parent / "data" / "sim" / "bin-pile"
+
+
+def test_a_pile_that_is_one_region_is_grasped_by_one_of_its_parts():
+    # Five YCB objects in the simulator's bin (data/sim/bin-pile): they touch at similar
+    # heights, the walk's contour wraps them, and as one region they are too wide for the
+    # jaws everywhere. Cut at its steps, one part is an object the jaws close on alone.
+    frame = read_frame(BIN_PILE)
+    labels = cv2.imread(str(BIN_PILE / "segmentation.png"), cv2.IMREAD_UNCHANGED)
+    grasp = GraspDetector(frame.intrinsics).detect(frame.depth_m).grasp
+    assert grasp is not None
+    x, y = grasp.rect.center_px
+    a, half = grasp.rect.angle_rad, 0.5 * grasp.rect.length_px
+    held = {int(labels[int(round(y + t * math.sin(a))), int(round(x + t * math.cos(a)))])
+            for t in np.linspace(-half, half, 80)} - {0}
+    assert len(held) == 1 and labels[int(round(y)), int(round(x))] in held
+    whole = GraspDetector(frame.intrinsics, config=DetectorConfig(split_failed_step_m=0.0))
+    detection = whole.detect(frame.depth_m)
+    assert detection.grasp is None and detection.reason.startswith("no valid grasp")

@@ -3,7 +3,14 @@
 import cv2
 import numpy as np
 
-from skelgrasp.steps.region import box_of, largest_part, object_region, smooth
+from skelgrasp.steps.region import (
+    box_of,
+    largest_part,
+    object_region,
+    smooth,
+    split_at_steps,
+    step_parts,
+)
 
 
 def square_loop(x0, y0, x1, y1, step=4):
@@ -136,3 +143,21 @@ def test_the_box_of_an_empty_mask_is_none_and_a_pad_is_clipped_to_the_image():
     mask[3:5, 9:11] = True
     assert box_of(mask, 2) == (slice(1, 7), slice(7, 12))
     assert box_of(mask, 2, even=True) == (slice(0, 7), slice(6, 12))
+
+
+def test_a_region_is_cut_at_its_steps_into_parts_highest_first():
+    # Three plateaus side by side, 5, 7 and 6 cm high, one region: the cells at the foot of
+    # each step (just over 5 mm) belong to no part.
+    mask = np.zeros((10, 14), dtype=bool)
+    mask[2:8, 1:13] = True
+    heights = np.zeros(mask.shape, dtype=np.float32)
+    heights[:, 1:5], heights[:, 5:9], heights[:, 9:13] = 0.05, 0.07, 0.06
+    parts = step_parts(mask, heights, step_m=0.0051)
+    assert [sorted(set(np.flatnonzero(p.any(axis=0)))) for p in parts] == [
+        [5, 6, 7, 8], [10, 11, 12], [1, 2, 3]]
+    assert all((p[2:8].any(axis=1)).all() and not p[:2].any() for p in parts)
+    np.testing.assert_array_equal(split_at_steps(mask, heights, step_m=0.0051), parts[0])
+    # Steps no higher than step_m do not cut, nor does a step_m of 0.
+    assert len(step_parts(mask, heights, step_m=0.02)) == 1
+    assert [p.sum() for p in step_parts(mask, heights, step_m=0.0)] == [mask.sum()]
+    assert step_parts(np.zeros_like(mask), heights, step_m=0.005) == []

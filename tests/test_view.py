@@ -21,6 +21,7 @@ from helpers.render import (
     render,
     render_posed,
     tilted_camera,
+    tote,
 )
 
 from skelgrasp import DetectorConfig, GraspDetector
@@ -232,14 +233,6 @@ def test_an_arm_from_the_image_border_is_not_an_object():
     assert label_at(scene.labels, detect(scene).grasp.rect) == 2
     alone = detect(render([arm]))
     assert alone.grasp is None
-
-
-def tote(inner=0.16, wall_h=0.15):
-    """A tote's four walls, 1 cm thick, around the table's centre."""
-    t = 0.01
-    return [Box(x=0.0, y=s * (inner + t / 2), lx=2 * inner + 2 * t, ly=t, h=wall_h)
-            for s in (-1, 1)] + [Box(x=s * (inner + t / 2), y=0.0, lx=t, ly=2 * inner, h=wall_h)
-                                 for s in (-1, 1)]
 
 
 @pytest.mark.parametrize("tilt_deg", [0, 35])

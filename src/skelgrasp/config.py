@@ -88,6 +88,11 @@ class DetectorConfig:
     objects of several heights (a hammer's head, a drill's body) and grasps on the top part
     alone, far from the whole object's centre of mass, fell (isolated: 91.9 % with a 5 mm
     cut, 100 % without, same scenes)."""
+    split_failed_step_m: float = 0.005
+    """In the view, a region that has no valid grasp as a whole is cut at steps of more
+    than this (as ``split_step_m`` cuts), and its parts are tried as objects of their own,
+    highest first (0: not cut). A pile in a bin is often one region, too wide for the jaws
+    everywhere; a single object, grasped whole, is never cut."""
     top_k: int = 1
     """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
     evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""
@@ -215,7 +220,7 @@ class DetectorConfig:
         for name in ("depth_threshold_m", "grip_depth_m", "mask_margin_m", "hole_depth_m",
                      "grow_step_m",
                      "grow_depth_m", "workspace_margin_m", "finger_clearance_m",
-                     "preshape_clearance_m", "split_step_m"):
+                     "preshape_clearance_m", "split_step_m", "split_failed_step_m"):
             if getattr(self, name) < 0:
                 raise InputError(f"config: {name} must not be negative")
 

@@ -35,6 +35,7 @@ from skelgrasp.steps.region import (
     part_areas,
     smooth,
     split_at_steps,
+    step_parts,
 )
 from skelgrasp.steps.selection import (
     Judgement,
@@ -67,6 +68,11 @@ from skelgrasp.workspace import Workspace
 MAX_TURNED_CENTRES = 64
 """Centres (nearest the centroid) tried at the other orientations when none fits."""
 
+MAX_SLID_CENTRES = 16
+SLIDES_M = (-0.02, -0.01, 0.01, 0.02)
+"""Where no rectangle fits and the palm met something, the rectangles nearest the centroid
+whose palm did are tried again slid this far across their closing axis (either way)."""
+
 DISTINCT_M = 0.01
 DISTINCT_RAD = math.radians(15)
 """Two grasps of ``top_k`` on one object differ by more than this in position or angle."""
@@ -90,6 +96,21 @@ class _Clock:
 
     def finish(self) -> dict[str, float]:
         return {**self.ms, "total": (time.perf_counter() - self.start) * 1e3}
+
+
+@dataclasses.dataclass
+class _Found:
+    """What one search has found so far: the objects it looked at, in order, and their
+    grasps; ``parts`` of the objects are parts of a region cut at its steps."""
+
+    objects: list[ObjectRegion] = dataclasses.field(default_factory=list)
+    grasps: list[Grasp] = dataclasses.field(default_factory=list)
+    parts: int = 0
+
+    @property
+    def tried(self) -> int:
+        """The objects that count against ``max_objects``: all but the parts."""
+        return len(self.objects) - self.parts
 
 
 class GraspDetector:
@@ -204,15 +225,15 @@ class GraspDetector:
         boundary_px = pixels[is_boundary]
         if len(boundary_xyz) == 0 and view is None:
             return [], (), boundary_px, "no boundary points"
-        objects: list[ObjectRegion] = []
-        grasps: list[Grasp] = []
+        found = _Found()
         # In the view, an object too thin for any boundary band (a plate on edge) still has
         # its outline (below): without boundary points there is no walk, not no search.
         available = np.ones(len(boundary_xyz), dtype=bool)
         if len(boundary_xyz):
             with clock.step("contour"):
                 neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
-        while len(objects) < cfg.max_objects and available.any() and self._wanted(len(grasps)):
+        while (found.tried < cfg.max_objects and available.any()
+               and self._wanted(len(found.grasps))):
             with clock.step("contour"):
                 loop, visited = closed_contour(
                     boundary_xyz, neighbours, available, cfg.link_radius_m,
@@ -221,17 +242,19 @@ class GraspDetector:
                 available &= ~visited
             if loop is None:
                 continue
-            found = self._object(depth, camera, view, boundary_xyz[loop], boundary_px[loop],
-                                 clock)
-            if found is None:
+            judged = self._object(depth, camera, view, boundary_xyz[loop], boundary_px[loop],
+                                  clock)
+            if judged is None:
                 continue
-            region, zone = found
+            region, zone = judged
             # The object's other band rows would start the next walk on the same object.
             available &= ~zone[boundary_px[:, 1], boundary_px[:, 0]]
-            objects.append(region)
-            grasps += self._grasps(region, len(objects) - 1, depth, camera)
+            self._add(found, region, depth, camera)
+            if view is not None:
+                self._split_failed(depth, view, region, found, clock)
         if view is not None:
-            grasps += self._outlined(depth, view, objects, len(grasps), clock)
+            self._outlined(depth, view, found, clock)
+        grasps, objects = found.grasps, found.objects
         if grasps:
             reason = "grasp found"
         elif objects:
@@ -270,44 +293,83 @@ class GraspDetector:
                 full_mask = split_at_steps(full_mask, view.height_m, step_m=cfg.split_step_m)
         return self._judge(depth, camera, view, full_mask, loop_px, loop_depth, clock)
 
-    def _outlined(self, depth: np.ndarray, view: TopDownView, objects: list[ObjectRegion],
-                  found: int, clock: _Clock) -> list[Grasp]:
+    def _add(self, found: _Found, region: ObjectRegion, depth: np.ndarray,
+             camera: CameraIntrinsics, *, part: bool = False) -> None:
+        """``region`` and its grasps into ``found`` (``part``: of a region cut at its
+        steps)."""
+        found.objects.append(region)
+        found.parts += part
+        found.grasps += self._grasps(region, len(found.objects) - 1, depth, camera)
+
+    def _outlined(self, depth: np.ndarray, view: TopDownView, found: _Found,
+                  clock: _Clock) -> None:
         """Objects the walks did not close around, from their outlines in the view.
 
         An object narrower than the boundary sphere (a pen, a flashlight, a whisk's handle)
         is boundary all through, and the walk cannot loop around a solid band; a shadow or a
         dropout can break the band beside any object. The view knows every object cell:
         each connected part of them that no found region covers is an object too, its
-        outline its contour, tried highest first after the walks' objects (appended to
-        ``objects``). ``found``: how many grasps the walks found. Returns the outlines' grasps.
+        outline its contour, tried highest first after the walks' objects (into
+        ``found``).
         """
         cfg = self.config
-        grasps: list[Grasp] = []
         # (Before the parts are labelled: often the walks' objects have the grasp.)
-        if not self._wanted(found) or len(objects) >= cfg.max_objects:
-            return grasps
+        if not self._wanted(len(found.grasps)) or found.tried >= cfg.max_objects:
+            return
         covered = np.zeros(view.objects.shape, dtype=bool)
-        for region in objects:
+        for region in found.objects:
             covered |= region.mask
         for part in uncovered_parts(view, covered, cfg):
-            if not self._wanted(found + len(grasps)) or len(objects) >= cfg.max_objects:
+            if not self._wanted(len(found.grasps)) or found.tried >= cfg.max_objects:
                 break
-            with clock.step("region"):
-                mask = largest_part(smooth(part, cfg.smooth_px, keep_thin=True))
-            if not mask.any():
-                continue
-            with clock.step("contour"):
-                outline = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL,
-                                           cv2.CHAIN_APPROX_NONE)[0]
-                loop_px = max(outline, key=len).reshape(-1, 2).astype(np.int64)
-            top = float(np.nanmax(view.height_m[mask]))
-            judged = self._judge(depth, view.camera, view, mask, loop_px,
-                                 VIRTUAL_HEIGHT_M - top, clock)
-            if judged is None:
-                continue
-            objects.append(judged[0])
-            grasps += self._grasps(judged[0], len(objects) - 1, depth, view.camera)
-        return grasps
+            self._outlined_object(depth, view, part, found, clock)
+
+    def _outlined_object(self, depth: np.ndarray, view: TopDownView, cells: np.ndarray,
+                         found: _Found, clock: _Clock, *, part: bool = False) -> None:
+        """Steps 2 to 4 for some of the view's object cells, their outline the contour
+        (into ``found`` unless a fragment); without a valid grasp, then for its parts
+        (:meth:`_split_failed`), unless it is one already (``part``)."""
+        cfg = self.config
+        with clock.step("region"):
+            mask = largest_part(smooth(cells, cfg.smooth_px, keep_thin=True))
+        if not mask.any():
+            return
+        with clock.step("contour"):
+            outline = cv2.findContours(mask.view(np.uint8), cv2.RETR_EXTERNAL,
+                                       cv2.CHAIN_APPROX_NONE)[0]
+            loop_px = max(outline, key=len).reshape(-1, 2).astype(np.int64)
+        top = float(np.nanmax(view.height_m[mask]))
+        judged = self._judge(depth, view.camera, view, mask, loop_px, VIRTUAL_HEIGHT_M - top,
+                             clock)
+        if judged is None:
+            return
+        self._add(found, judged[0], depth, view.camera, part=part)
+        if not part:
+            self._split_failed(depth, view, judged[0], found, clock)
+
+    def _split_failed(self, depth: np.ndarray, view: TopDownView, region: ObjectRegion,
+                      found: _Found, clock: _Clock) -> None:
+        """A region without a valid grasp, cut at its steps (``split_failed_step_m``): its
+        parts as objects of their own (into ``found``), highest first, while more grasps
+        are wanted. The parts do not count against ``max_objects``: a pile's parts must
+        not use up the objects that the next walks would find."""
+        cfg = self.config
+        if region.best is not None or cfg.split_failed_step_m <= 0:
+            return
+        with clock.step("region"):
+            # A step the frame's noise could make cuts nothing (the view's object height
+            # follows that noise).
+            parts = [part for part in step_parts(
+                region.mask, view.height_m,
+                step_m=max(cfg.split_failed_step_m, view.object_height_m))
+                if holdable_cells(part, view.resolution_m, cfg)]
+        # Cut into one object and fragments: the same object, already judged.
+        if len(parts) < 2:
+            return
+        for cells in parts:
+            if not self._wanted(len(found.grasps)):
+                break
+            self._outlined_object(depth, view, cells, found, clock, part=True)
 
     def _judge(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
                full_mask: np.ndarray, loop_px: np.ndarray, loop_depth: float, clock: _Clock
@@ -316,11 +378,8 @@ class GraspDetector:
         None for an empty region (or, in the view, a fragment too small to be an object)."""
         cfg = self.config
         focal_px = 0.5 * (camera.fx + camera.fy)
-        if view is not None:
-            area_m2 = float(full_mask.sum()) * view.resolution_m ** 2
-            _, _, w, h = cv2.boundingRect(full_mask.view(np.uint8))
-            if not holdable(area_m2, math.hypot(w, h) * view.resolution_m, cfg):
-                return None
+        if view is not None and not holdable_cells(full_mask, view.resolution_m, cfg):
+            return None
         window = self._window(full_mask, depth, focal_px)
         if window is None:
             return None
@@ -402,6 +461,24 @@ class GraspDetector:
         major = None
         parts: list[tuple[_Proposed, Judgement, FingerFit | None]] = []
         proposals: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        def judged(centres: np.ndarray, angles: np.ndarray
+                   ) -> tuple[_Proposed, Judgement, FingerFit | None]:
+            """Step 4 (and, in the view, the jaws) on one try's rectangles."""
+            with clock.step("rectangles"):
+                lengths, widths = self._sizes(centres, z, object_depth, focal_px)
+            with clock.step("selection"):
+                judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
+                                             depth_threshold_m=th,
+                                             min_finger_valid=cfg.min_finger_valid,
+                                             sample_step_px=cfg.sample_step_px, code=code)
+                verdict, fit = judgement.verdict, None
+                if view is not None:
+                    verdict, fit = self._fit(view, centres + offset, angles, judgement,
+                                             px_per_m)
+                    fit = dataclasses.replace(fit, centre_px=fit.centre_px - offset)
+                    verdict = _jaws_on_object(verdict, fit.centre_px, mask)
+            return _Proposed(centres, angles, lengths, widths, verdict), judgement, fit
+
         for skeleton_used, (use_own, use_axes) in tries:
             if self.strategy_name == "skeleton" and not skeleton_used.any():
                 continue
@@ -425,21 +502,29 @@ class GraspDetector:
                 chosen = ([(centres, angles)] if use_own else []) + turned
                 centres = np.concatenate([c for c, _ in chosen])
                 angles = np.concatenate([a for _, a in chosen])
-                lengths, widths = self._sizes(centres, z, object_depth, focal_px)
-            with clock.step("selection"):
-                judgement = judge_rectangles(centres, angles, lengths, widths, mask, zone, z,
-                                             depth_threshold_m=th,
-                                             min_finger_valid=cfg.min_finger_valid,
-                                             sample_step_px=cfg.sample_step_px, code=code)
-                verdict, fit = judgement.verdict, None
-                if view is not None:
-                    verdict, fit = self._fit(view, centres + offset, angles, judgement,
-                                             px_per_m)
-                    fit = dataclasses.replace(fit, centre_px=fit.centre_px - offset)
-                    verdict = _jaws_on_object(verdict, fit.centre_px, mask)
-            parts.append((_Proposed(centres, angles, lengths, widths, verdict), judgement, fit))
-            if (verdict == VERDICTS.index("valid")).any():
+            parts.append(judged(centres, angles))
+            if (parts[-1][0].verdict == VERDICTS.index("valid")).any():
                 break
+        palm = VERDICTS.index("palm_collision")
+        if view is not None and not any((p[0].verdict == VERDICTS.index("valid")).any()
+                                        for p in parts):
+            # The palm meets something beside the object (a bin's wall): the same jaws
+            # slid across their closing axis, away from it, still hold the object off its
+            # middle if the contacts stay within the friction cone.
+            centres = np.concatenate([p[0].centres[p[0].verdict == palm] for p in parts]
+                                     + [np.zeros((0, 2))])
+            angles = np.concatenate([p[0].angles[p[0].verdict == palm] for p in parts]
+                                    + [np.zeros(0)])
+            if len(centres):
+                with clock.step("rectangles"):
+                    near = np.argsort(np.hypot(centres[:, 0] - centre[0],
+                                               centres[:, 1] - centre[1]),
+                                      kind="stable")[:MAX_SLID_CENTRES]
+                    slide_px = np.asarray(SLIDES_M) * px_per_m
+                    across = np.stack([-np.sin(angles[near]), np.cos(angles[near])], axis=1)
+                    slid = (centres[near][:, None, :]
+                            + slide_px[None, :, None] * across[:, None, :]).reshape(-1, 2)
+                parts.append(judged(slid, np.repeat(angles[near], len(SLIDES_M))))
         valid, oblique = VERDICTS.index("valid"), VERDICTS.index("contact_oblique")
         if not any((p[0].verdict == valid).any() for p in parts):
             # Contacts turned from the closing axis in plan (a corner clipped) rather than
@@ -678,6 +763,14 @@ def holdable(area_m2: float | np.ndarray, length_m: float | np.ndarray,
     ``min_object_area_m2`` on the support, or its box's diagonal at least
     ``min_object_length_m`` (a thin wall is long, a fragment short as well as small)."""
     return (area_m2 >= cfg.min_object_area_m2) | (length_m >= cfg.min_object_length_m)
+
+
+def holdable_cells(mask: np.ndarray, resolution_m: float, cfg: DetectorConfig) -> bool:
+    """Whether the view's cells ``mask`` (cells of ``resolution_m``) are an object rather
+    than a fragment (:func:`holdable`)."""
+    _, _, w, h = cv2.boundingRect(mask.view(np.uint8))
+    return bool(holdable(float(np.count_nonzero(mask)) * resolution_m ** 2,
+                         math.hypot(w, h) * resolution_m, cfg))
 
 
 def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig

@@ -503,6 +503,14 @@ _MAX_TOP_M = 0.15
 """Highest a stack may grow above the table (metres)."""
 
 
+def tote(inner: float = 0.16, wall_h: float = 0.15) -> list[Box]:
+    """A tote's four walls, 1 cm thick, around the table's centre."""
+    t = 0.01
+    return [Box(x=0.0, y=s * (inner + t / 2), lx=2 * inner + 2 * t, ly=t, h=wall_h)
+            for s in (-1, 1)] + [Box(x=s * (inner + t / 2), y=0.0, lx=t, ly=2 * inner, h=wall_h)
+                                 for s in (-1, 1)]
+
+
 def clutter_scene(seed: int = 0) -> RenderedScene:
     """A dense pile of 6 to 10 boxes, cans (upright and lying) and balls in 25 x 25 cm.
 

@@ -208,15 +208,30 @@ def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float) ->
     """The part of a region on its highest surface, cut from what lies a step below it.
 
     A contour can wrap touching objects whose tops differ by less than the walk's link
-    radius (a pile): the region then covers them all. A cell whose 8-neighbour in the
-    region stands more than ``step_m`` higher lies at the foot of a step; those cells cut
-    the region, and the 4-connected part holding its highest cell is the object (0: no
-    cut). Noise rarely closes a cut line, and a round object's rim, which also falls
-    steeply, loses at most its outermost cells.
+    radius (a pile): the region then covers them all. Cut as :func:`step_parts` cuts it,
+    the part holding its highest cell is the object (0: no cut; a region the steps do not
+    cut is returned whole).
+    """
+    parts = step_parts(mask, heights_m, step_m=step_m)
+    return parts[0] if len(parts) > 1 else mask
+
+
+def step_parts(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float
+               ) -> list[np.ndarray]:
+    """A region cut at the steps inside it: its parts, each a mask, highest first.
+
+    A cell whose 8-neighbour in the region stands more than ``step_m`` higher lies at the
+    foot of a step; those cells cut the region into 4-connected parts (the foot cells
+    belong to none). Noise rarely closes a cut line, and a round object's rim, which also
+    falls steeply, loses at most its outermost cells. Parts are ordered by their highest
+    cell (ties: the first in row order). ``[mask]`` where nothing cuts it (or ``step_m``
+    is 0), ``[]`` for an empty one.
     """
     box = box_of(mask, 1)
-    if step_m <= 0 or box is None:
-        return mask
+    if box is None:
+        return []
+    if step_m <= 0:
+        return [mask]
     inside = mask[box]
     h = np.where(inside, np.nan_to_num(heights_m[box], nan=-np.inf), -np.inf).astype(np.float32)
     higher = cv2.dilate(h, np.ones((3, 3), np.uint8))
@@ -224,8 +239,14 @@ def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float) ->
         foot = inside & (higher - h > step_m)
     count, labels = cv2.connectedComponents((inside & ~foot).view(np.uint8), connectivity=4)
     if count <= 2:
-        return mask
-    top = np.unravel_index(np.argmax(np.where(inside & ~foot, h, -np.inf)), h.shape)
-    out = np.zeros(mask.shape, dtype=bool)
-    out[box] = labels == labels[top]
-    return out
+        return [mask]
+    kept = (inside & ~foot).ravel()
+    # Each part's top: the first cell in row order of its highest height.
+    order = np.lexsort((np.flatnonzero(kept), -h.ravel()[kept]))
+    firsts = np.unique(labels.ravel()[kept][order], return_index=True)[1]
+    parts = []
+    for label in labels.ravel()[kept][order][np.sort(firsts)]:
+        part = np.zeros(mask.shape, dtype=bool)
+        part[box] = labels == label
+        parts.append(part)
+    return parts

@@ -90,9 +90,11 @@ class DetectorConfig:
     cut, 100 % without, same scenes)."""
     split_failed_step_m: float = 0.005
     """In the view, a region that has no valid grasp as a whole is cut at steps of more
-    than this (as ``split_step_m`` cuts), and its parts are tried as objects of their own,
-    highest first (0: not cut). A pile in a bin is often one region, too wide for the jaws
-    everywhere; a single object, grasped whole, is never cut."""
+    than this, or of the frame's object height where that is more (its noise makes
+    smaller steps), as ``split_step_m`` cuts; where that leaves two or more parts an
+    object could be, they are tried as objects of their own, highest first, not counted
+    against ``max_objects`` (0: never cut). A pile in a bin is often one region, too wide
+    for the jaws everywhere; a single object, grasped whole, is never cut."""
     top_k: int = 1
     """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
     evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""

@@ -129,7 +129,8 @@ class GraspDetector:
     Beyond the paper's one object per call: when the highest object has no valid grasp,
     its boundary points are removed and the walk starts again from the lowest remaining
     z, for up to ``config.max_objects`` objects; the first object with a valid grasp
-    gives the chosen grasp and ends the search.
+    gives the chosen grasp and ends the search. In the view, a region without one is then
+    cut at its steps, and its parts are tried too (``config.split_failed_step_m``).
     """
 
     def __init__(self, camera: CameraIntrinsics, gripper: GripperSpec = WSG50,
@@ -444,7 +445,8 @@ class GraspDetector:
         centres at six orientations from the object's major axis every 30 degrees (a wall,
         a shadow, a palm or a touching neighbour beside the object; starting from the axis,
         a box's faces are among them), then the pruned branches at their own orientation
-        and those six.
+        and those six; last, where the palm met something, those rectangles slid across
+        their closing axis (:data:`SLIDES_M`).
         """
         cfg = self.config
         th = self._finger_depth(object_depth, view)
@@ -461,6 +463,7 @@ class GraspDetector:
         major = None
         parts: list[tuple[_Proposed, Judgement, FingerFit | None]] = []
         proposals: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
         def judged(centres: np.ndarray, angles: np.ndarray
                    ) -> tuple[_Proposed, Judgement, FingerFit | None]:
             """Step 4 (and, in the view, the jaws) on one try's rectangles."""

@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -189,6 +190,19 @@ def test_demo_on_the_embedded_samples(tmp_path, capsys):
     assert len(records) == 3 and all(r["grasp"] is not None for r in records)
     assert sorted(p.name for p in tmp_path.glob("*.png")) == [
         "clutter.png", "isolated.png", "nonconvex.png"]
+    assert "compiled loops" not in out  # the test process runs the NumPy code
+
+
+def test_the_demo_says_when_its_first_frame_loaded_the_compiled_loops(tmp_path):
+    pytest.importorskip("numba")
+    result = subprocess.run([sys.executable, "-m", "skelgrasp.cli", "demo", "--out",
+                             str(tmp_path)], capture_output=True, text=True, check=False,
+                            env={**os.environ, "SKELGRASP_COMPILED": "1"})
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[3] == ("(the first frame's time includes loading the compiled loops, once "
+                        "a process)")
+    assert lines[4].startswith("overlays and detections.jsonl written to ")
 
 
 def test_console_script_runs_as_a_process(box_dir):

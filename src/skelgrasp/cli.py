@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
+from skelgrasp import compiled
 from skelgrasp.config import (
     PRESETS,
     DetectorConfig,
@@ -647,6 +648,8 @@ def _demo(args: argparse.Namespace) -> int:
                  if grasp else record["reason"])
         print(f"{Path(record['frame']).name:>10}: {where}  "
               f"({record['timings_ms']['total']:.1f} ms)")
+    if compiled.enabled():
+        print("(the first frame's time includes loading the compiled loops, once a process)")
     print(f"overlays and detections.jsonl written to {out}/")
     return EXIT_OK
 

@@ -460,6 +460,8 @@ class GraspDetector:
         else:
             tries = [(skel, own), (skel, axes)]
         code = sample_code(mask, zone, z)  # the same for every try on this object
+        valid, oblique, palm = (VERDICTS.index(v) for v in
+                                ("valid", "contact_oblique", "palm_collision"))
         major = None
         parts: list[tuple[_Proposed, Judgement, FingerFit | None]] = []
         proposals: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -493,9 +495,7 @@ class GraspDetector:
                 if use_axes:
                     # The other orientations at the centres nearest the centroid only: the
                     # ranking prefers those anyway.
-                    near = np.argsort(np.hypot(centres[:, 0] - centre[0],
-                                               centres[:, 1] - centre[1]),
-                                      kind="stable")[:MAX_TURNED_CENTRES]
+                    near = _nearest(centres, centre, MAX_TURNED_CENTRES)
                     if major is None:
                         major = float(line_angles(pixels_of(mask).astype(float),
                                                   np.asarray([centre]), math.inf)[0])
@@ -506,11 +506,9 @@ class GraspDetector:
                 centres = np.concatenate([c for c, _ in chosen])
                 angles = np.concatenate([a for _, a in chosen])
             parts.append(judged(centres, angles))
-            if (parts[-1][0].verdict == VERDICTS.index("valid")).any():
+            if (parts[-1][0].verdict == valid).any():
                 break
-        palm = VERDICTS.index("palm_collision")
-        if view is not None and not any((p[0].verdict == VERDICTS.index("valid")).any()
-                                        for p in parts):
+        if view is not None and not any((p[0].verdict == valid).any() for p in parts):
             # The palm meets something beside the object (a bin's wall): the same jaws
             # slid across their closing axis, away from it, still hold the object off its
             # middle if the contacts stay within the friction cone.
@@ -520,15 +518,12 @@ class GraspDetector:
                                     + [np.zeros(0)])
             if len(centres):
                 with clock.step("rectangles"):
-                    near = np.argsort(np.hypot(centres[:, 0] - centre[0],
-                                               centres[:, 1] - centre[1]),
-                                      kind="stable")[:MAX_SLID_CENTRES]
+                    near = _nearest(centres, centre, MAX_SLID_CENTRES)
                     slide_px = np.asarray(SLIDES_M) * px_per_m
                     across = np.stack([-np.sin(angles[near]), np.cos(angles[near])], axis=1)
                     slid = (centres[near][:, None, :]
                             + slide_px[None, :, None] * across[:, None, :]).reshape(-1, 2)
                 parts.append(judged(slid, np.repeat(angles[near], len(SLIDES_M))))
-        valid, oblique = VERDICTS.index("valid"), VERDICTS.index("contact_oblique")
         if not any((p[0].verdict == valid).any() for p in parts):
             # Contacts turned from the closing axis in plan (a corner clipped) rather than
             # no grasp on the object at all; they rank below square ones by their score.
@@ -668,6 +663,14 @@ class _Proposed:
 
 
 _Arrays = TypeVar("_Arrays", _Proposed, Judgement, FingerFit)
+
+
+def _nearest(centres_px: np.ndarray, centre_px: tuple[float, float], count: int
+             ) -> np.ndarray:
+    """Indices of the (at most) ``count`` of the ``(n, 2)`` centres nearest ``centre_px``,
+    nearest first (ties in their order)."""
+    return np.argsort(np.hypot(centres_px[:, 0] - centre_px[0],
+                               centres_px[:, 1] - centre_px[1]), kind="stable")[:count]
 
 
 def _join(parts: list[_Arrays]) -> _Arrays:

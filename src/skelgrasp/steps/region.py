@@ -241,11 +241,11 @@ def step_parts(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float
     if count <= 2:
         return [mask]
     kept = (inside & ~foot).ravel()
-    # Each part's top: the first cell in row order of its highest height.
-    order = np.lexsort((np.flatnonzero(kept), -h.ravel()[kept]))
-    firsts = np.unique(labels.ravel()[kept][order], return_index=True)[1]
+    # The cells highest first (ties in row order): each part ranks by its first cell there.
+    by_height = labels.ravel()[kept][np.lexsort((np.flatnonzero(kept), -h.ravel()[kept]))]
+    firsts = np.unique(by_height, return_index=True)[1]
     parts = []
-    for label in labels.ravel()[kept][order][np.sort(firsts)]:
+    for label in by_height[np.sort(firsts)]:
         part = np.zeros(mask.shape, dtype=bool)
         part[box] = labels == label
         parts.append(part)

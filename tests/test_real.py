@@ -55,6 +55,38 @@ def test_grasp_lands_on_an_object_or_none_in_an_empty_tote(name):
     assert 0.005 < height < 0.4
 
 
+def on_an_object(name: str, detection) -> bool:
+    x, y = detection.grasp.rect.center_px
+    return any(x0 <= x <= x1 and y0 <= y <= y1 for x0, y0, x1, y1 in OBJECTS[name])
+
+
+def test_an_arm_reaching_over_the_tote_from_the_image_border_is_not_grasped():
+    # A plate facing the camera, 35 cm nearer than most of the frame, from the top border
+    # over the tall box: the box's samples just past its end fall under it in the view,
+    # in the same cells as the plate's own. Those cells are the plate's, not the box's.
+    name = "arc-bin/input-0"
+    frame = read(name)
+    depth = frame.depth_m.copy()
+    depth[:160, 300:340] = np.median(depth[depth > 0]) - 0.35
+    detection = GraspDetector(frame.intrinsics).detect(depth)
+    x, y = detection.grasp.rect.center_px
+    assert not (300 <= x < 340 and y < 160), (x, y)
+    assert on_an_object(name, detection), (x, y)
+
+
+def test_scattered_dropouts_do_not_join_an_object_to_the_view_edge():
+    # 8 % of the pixels lost at random: a chain of them links the small box's shadow to
+    # the band the sensor loses along the image's right border. Through such a chain the
+    # box, beside its shadow, would be taken for something entering the view.
+    name = "pcl/floor_frame_20121214T142256.332395"
+    frame = read(name)
+    depth = frame.depth_m.copy()
+    depth[np.random.default_rng(2).random(depth.shape) < 0.08] = 0.0
+    detection = GraspDetector(frame.intrinsics).detect(depth)
+    assert detection.grasp is not None, detection.reason
+    assert on_an_object(name, detection)
+
+
 def support(name: str):
     return detect(read(name)).view.support
 

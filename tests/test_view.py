@@ -32,7 +32,7 @@ from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
 from skelgrasp.support import fit_support
 from skelgrasp.types import CameraIntrinsics, SupportPlane
-from skelgrasp.view import object_height, sampling
+from skelgrasp.view import _outside, object_height, sampling
 from skelgrasp.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
@@ -233,6 +233,18 @@ def test_an_arm_from_the_image_border_is_not_an_object():
     assert label_at(scene.labels, detect(scene).grasp.rect) == 2
     alone = detect(render([arm]))
     assert alone.grasp is None
+
+
+def test_the_view_edge_runs_through_the_border_band_and_solid_holes_only():
+    missing = np.zeros((20, 30), dtype=bool)
+    missing[:, 28:] = True  # the band a sensor loses along its right border, 2 samples
+    missing[5:10, 10:15] = True  # an object's shadow
+    missing[7, 15:28] = True  # a line of single dropouts from the shadow to the band
+    edge = _outside(missing)
+    assert edge[:, 28:].all() and edge[7, 27]
+    assert not edge[5:10, 10:15].any() and not edge[7, 15:27].any()
+    missing[5:10, 15:28] = True  # the shadow itself reaching the band
+    assert _outside(missing)[5:10, 10:28].all()
 
 
 @pytest.mark.parametrize("tilt_deg", [0, 35])

@@ -256,7 +256,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     coarse = (coarse_h, coarse_w)
     heights, objects, cells, fine = (_render_loop if compiled.enabled() else _render)(
         lx, ly, h, ok, candidates, in_space, np.float64(view_camera.cx),
-        np.float64(view_camera.cy), np.float32(focal), block, coarse_h, coarse_w)
+        np.float64(view_camera.cy), np.float32(focal), block, coarse_h, coarse_w,
+        np.float32(object_h))
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
     def shadow_top(rows: np.ndarray, cols: np.ndarray, top_m: np.ndarray) -> np.ndarray:
@@ -568,6 +569,26 @@ def _corner_part(mask: np.ndarray) -> np.ndarray:
     return out == 2
 
 
+BORDER_BAND_SAMPLES = 3
+"""Missing depth this close to the image border (samples) is the band sensors lose there,
+however thin: part of the view's edge."""
+
+
+def _outside(missing: np.ndarray) -> np.ndarray:
+    """The missing samples that are the view's edge: 4-connected to the image border
+    through the border's band (:data:`BORDER_BAND_SAMPLES`) and missing regions at least
+    3 samples across. Scattered dropouts (a stereo sensor's speckle, a far floor's noise)
+    do not carry the edge to an object's shadow: through them, a lone object beside the
+    band would be taken for something entering the view."""
+    solid = cv2.morphologyEx(missing.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    band = BORDER_BAND_SAMPLES
+    solid[:band] |= missing[:band]
+    solid[-band:] |= missing[-band:]
+    solid[:, :band] |= missing[:, :band]
+    solid[:, -band:] |= missing[:, -band:]
+    return _corner_part(np.pad(solid, 1, constant_values=1))[1:-1, 1:-1]
+
+
 def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Samples of ``mask`` whose surface (8-connected, not across a depth jump) touches the
     edge of the view: an arm, a cable or a person entering it, or an object cut off by it,
@@ -575,8 +596,7 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     that reaches it (sensors lose a band along their borders)."""
     if not mask.any():
         return mask
-    missing = np.pad(~np.isfinite(z), 1, constant_values=True).view(np.uint8)
-    outside = _corner_part(missing)[1:-1, 1:-1]
+    outside = _outside(~np.isfinite(z))
     edge = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8),
                       borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
     jump = (_jumps_loop if compiled.enabled() else _jumps)(z, np.float32(DEPTH_JUMP))
@@ -644,14 +664,16 @@ def _sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
 
 def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
             on_object: np.ndarray, in_space: np.ndarray, cx: np.float64, cy: np.float64,
-            focal: np.float32, block: int, coarse_h: int, coarse_w: int
+            focal: np.float32, block: int, coarse_h: int, coarse_w: int, over: np.float32
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The camera samples (support coordinates ``lx``, ``ly``, ``h`` where ``ok``, float32)
     seen by the view's camera (``cx``, ``cy``, ``focal``: the samples' projection in
     float32, offset in float64) on render cells of ``block`` view cells,
     ``coarse_h x coarse_w`` of them: per render cell the highest sample (``_LOW`` for
-    none) and whether an ``on_object`` and an ``in_space`` sample fall in it; and per view
-    cell whether an ``on_object`` sample does."""
+    none), whether it is an object's (an ``on_object`` sample falls in it and no other
+    sample lies more than ``over`` above the highest of those: an arm reaching over an
+    object, a rim over its edge, are not the object) and whether an ``in_space`` sample
+    falls in it; and per view cell whether an ``on_object`` sample does."""
     # The samples with depth, by index: each flag below is then one gather.
     sampled = np.flatnonzero(ok)
     seen_h = h.ravel()[sampled]
@@ -666,7 +688,10 @@ def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
     flat = (v // block) * coarse_w + u // block
     heights = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
     np.maximum.at(heights, flat, seen_h)
-    return (heights.reshape(coarse), _cells(flat, objects, coarse),
+    object_top = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
+    np.maximum.at(object_top, flat[objects], seen_h[objects])
+    on_top = (object_top > _LOW) & (object_top + over >= heights)
+    return (heights.reshape(coarse), on_top.reshape(coarse),
             _cells(flat, in_space.ravel()[sampled], coarse),
             _cells(v * view_w + u, objects, (view_h, view_w)))
 
@@ -674,13 +699,13 @@ def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
 @compiled.kernel
 def _render_loop(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
                  on_object: np.ndarray, in_space: np.ndarray, cx: np.float64, cy: np.float64,
-                 focal: np.float32, block: int, coarse_h: int, coarse_w: int
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 focal: np.float32, block: int, coarse_h: int, coarse_w: int,
+                 over: np.float32) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_render` one sample at a time (:mod:`skelgrasp.compiled`), in the same
     precisions."""
     view_h, view_w = coarse_h * block, coarse_w * block
     heights = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
-    objects = np.zeros((coarse_h, coarse_w), dtype=np.bool_)
+    object_top = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
     cells = np.zeros((coarse_h, coarse_w), dtype=np.bool_)
     fine = np.zeros((view_h, view_w), dtype=np.bool_)
     top = np.float32(VIRTUAL_HEIGHT_M)
@@ -697,10 +722,11 @@ def _render_loop(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
             i, j = v // block, u // block
             heights[i, j] = max(heights[i, j], seen)
             if on_object[row, col]:
-                objects[i, j] = True
+                object_top[i, j] = max(object_top[i, j], seen)
                 fine[v, u] = True
             if in_space[row, col]:
                 cells[i, j] = True
+    objects = (object_top > _LOW) & (object_top + over >= heights)
     return heights, objects, cells, fine
 
 

@@ -13,12 +13,13 @@ metric resolution, as Dex-Net and VGN do, so that
   known before the walk starts, and still blocks fingers.
 
 What counts as an object (:attr:`TopDownView.objects`): cells higher than the frame's
-object height (:func:`object_height`) above the support, inside the workspace, and not part
-of a surface that runs to the edge of the camera's view. The workspace is the user's, else
-the support's own area (the convex hull of its largest piece, shrunk by a margin), and,
-where a ring of raised cells encloses more floor than a gripper's opening squared (a tote
-standing on the table), only the floor inside the ring, a wall's thickness and the margin
-in from its outer face.
+object height (:func:`object_height`) above the support, inside the workspace, not part
+of a surface that runs to the edge of the camera's view, and not under such a surface (an
+arm reaching over an object, seen from a tilted camera, lies above some of its cells).
+The workspace is the user's, else the support's own area (the convex hull of its largest
+piece, shrunk by a margin), and, where a ring of raised cells encloses more floor than a
+gripper's opening squared (a tote standing on the table), only the floor inside the ring,
+a wall's thickness and the margin in from its outer face.
 
 Cells no camera pixel saw are of three kinds. Gaps of a cell or two between samples are
 filled with their highest seen neighbour. Occlusion shadows (the camera cannot see behind an
@@ -255,7 +256,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
 
     coarse = (coarse_h, coarse_w)
     heights, objects, cells, fine = (_render_loop if compiled.enabled() else _render)(
-        lx, ly, h, ok, candidates, in_space, np.float64(view_camera.cx),
+        lx, ly, h, ok, candidates, raised & ~candidates, in_space, np.float64(view_camera.cx),
         np.float64(view_camera.cy), np.float32(focal), block, coarse_h, coarse_w,
         np.float32(object_h))
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
@@ -663,17 +664,19 @@ def _sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
 
 
 def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
-            on_object: np.ndarray, in_space: np.ndarray, cx: np.float64, cy: np.float64,
-            focal: np.float32, block: int, coarse_h: int, coarse_w: int, over: np.float32
+            on_object: np.ndarray, blocking: np.ndarray, in_space: np.ndarray,
+            cx: np.float64, cy: np.float64, focal: np.float32, block: int, coarse_h: int,
+            coarse_w: int, over: np.float32
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The camera samples (support coordinates ``lx``, ``ly``, ``h`` where ``ok``, float32)
     seen by the view's camera (``cx``, ``cy``, ``focal``: the samples' projection in
     float32, offset in float64) on render cells of ``block`` view cells,
     ``coarse_h x coarse_w`` of them: per render cell the highest sample (``_LOW`` for
-    none), whether it is an object's (an ``on_object`` sample falls in it and no other
-    sample lies more than ``over`` above the highest of those: an arm reaching over an
-    object, a rim over its edge, are not the object) and whether an ``in_space`` sample
-    falls in it; and per view cell whether an ``on_object`` sample does."""
+    none), whether it is an object's (an ``on_object`` sample falls in it and no
+    ``blocking`` one, raised but not an object, lies more than ``over`` above the highest
+    of those: an arm reaching over an object, a rim over its edge, are not the object) and
+    whether an ``in_space`` sample falls in it; and per view cell whether an ``on_object``
+    sample does."""
     # The samples with depth, by index: each flag below is then one gather.
     sampled = np.flatnonzero(ok)
     seen_h = h.ravel()[sampled]
@@ -690,7 +693,10 @@ def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
     np.maximum.at(heights, flat, seen_h)
     object_top = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
     np.maximum.at(object_top, flat[objects], seen_h[objects])
-    on_top = (object_top > _LOW) & (object_top + over >= heights)
+    blocks = blocking.ravel()[sampled]
+    blocker_top = np.full(coarse_h * coarse_w, _LOW, dtype=np.float32)
+    np.maximum.at(blocker_top, flat[blocks], seen_h[blocks])
+    on_top = (object_top > _LOW) & (object_top + over >= blocker_top)
     return (heights.reshape(coarse), on_top.reshape(coarse),
             _cells(flat, in_space.ravel()[sampled], coarse),
             _cells(v * view_w + u, objects, (view_h, view_w)))
@@ -698,14 +704,16 @@ def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
 
 @compiled.kernel
 def _render_loop(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
-                 on_object: np.ndarray, in_space: np.ndarray, cx: np.float64, cy: np.float64,
-                 focal: np.float32, block: int, coarse_h: int, coarse_w: int,
-                 over: np.float32) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 on_object: np.ndarray, blocking: np.ndarray, in_space: np.ndarray,
+                 cx: np.float64, cy: np.float64, focal: np.float32, block: int, coarse_h: int,
+                 coarse_w: int, over: np.float32
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_render` one sample at a time (:mod:`skelgrasp.compiled`), in the same
     precisions."""
     view_h, view_w = coarse_h * block, coarse_w * block
     heights = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
     object_top = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
+    blocker_top = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
     cells = np.zeros((coarse_h, coarse_w), dtype=np.bool_)
     fine = np.zeros((view_h, view_w), dtype=np.bool_)
     top = np.float32(VIRTUAL_HEIGHT_M)
@@ -724,9 +732,11 @@ def _render_loop(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
             if on_object[row, col]:
                 object_top[i, j] = max(object_top[i, j], seen)
                 fine[v, u] = True
+            elif blocking[row, col]:
+                blocker_top[i, j] = max(blocker_top[i, j], seen)
             if in_space[row, col]:
                 cells[i, j] = True
-    objects = (object_top > _LOW) & (object_top + over >= heights)
+    objects = (object_top > _LOW) & (object_top + over >= blocker_top)
     return heights, objects, cells, fine
 
 

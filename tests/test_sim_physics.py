@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
 
 from skelgrasp.sim.camera import Camera  # noqa: E402
-from skelgrasp.sim.episode import Episode, world_grasp_pose  # noqa: E402
+from skelgrasp.sim.episode import Episode, MotionParams, world_grasp_pose  # noqa: E402
 from skelgrasp.sim.objects import MeshPart, make_object  # noqa: E402
 from skelgrasp.sim.world import build_world, yaw_quat  # noqa: E402
 
@@ -49,6 +49,50 @@ def test_grasp_across_short_side_at_centre_lifts_the_box():
     assert attempt.closed_opening_m == pytest.approx(BOX_SIZE[0], abs=0.004)
     assert episode.cleared == [0]
     assert attempt.sim_time_s > 2.0  # the 2 s hold was simulated
+
+
+def test_the_gripper_lets_go_just_above_the_tote_walls():
+    # A spy on the fingers: where the gripper is when they first open wide after the
+    # close, over the tote.
+    world = _box_world()
+    released = []
+    episode = Episode(world, lambda depth, rgb, camera: world_grasp_pose(
+        np.array([*BOX_XY, BOX_SIZE[2]]), 0.0, 0.09, world.layout.T_world_camera),
+        Camera(world, noise=False))
+    set_opening = episode.driver.set_opening
+
+    def spy(opening_m, speed=0.2):
+        if opening_m == world.gripper.max_opening_m and episode.driver.world.opening_m < 0.06:
+            released.append(world.tcp)
+        set_opening(opening_m, speed)
+
+    episode.driver.set_opening = spy
+    assert episode.attempt(0, np.random.default_rng(0)).outcome == "success"
+    motion = MotionParams()
+    tip_z = BOX_SIZE[2] - motion.grasp_depth_m
+    # The box hangs at most tip_z below the fingertips: its bottom clears the walls.
+    expected_z = world.layout.tote_wall_height_m + motion.place_clearance_m + tip_z
+    assert released[0][2] == pytest.approx(expected_z, abs=0.005)
+    assert released[0][2] < episode._approach_z - 0.05
+    assert np.hypot(*(released[0][:2] - np.asarray(world.layout.tote_m))) < 0.005
+
+
+def test_an_object_longer_than_the_tote_lies_along_its_diagonal():
+    # 34 cm long, the tote 30 cm inside: released across a side it rests on the walls.
+    size = (0.03, 0.34, 0.03)
+    outcomes = []
+    for motion in (MotionParams(), MotionParams(place_yaw_rad=0.0)):
+        bar = trimesh.creation.box(size)
+        world = build_world([make_object(
+            "bar", [MeshPart(np.asarray(bar.vertices), np.asarray(bar.faces))], 0.15)])
+        world.set_object_pose(0, np.array([*BOX_XY, size[2] / 2]), yaw_quat(0.0))
+        top = np.array([*BOX_XY, size[2]])
+        episode = Episode(world, lambda depth, rgb, camera, w=world, t=top: world_grasp_pose(
+            t, 0.0, 0.07, w.layout.T_world_camera), Camera(world, noise=False), motion)
+        outcomes.append(episode.attempt(0, np.random.default_rng(0)))
+    assert outcomes[0].outcome == "success", outcomes[0]
+    assert outcomes[1].outcome == "dropped_transfer", outcomes[1]
+    assert outcomes[1].detail == "landed outside the tote"
 
 
 def test_grasp_in_the_air_closes_on_nothing():

@@ -1,7 +1,8 @@
 """One pick-and-place attempt and one round, by the paper's motion sequence, with the judge.
 
 Attempt: view -> detect -> move above the grasp at a fixed height -> descend -> close ->
-lift vertically -> hold -> move to the tote -> open -> back to the view pose.
+lift vertically -> hold -> move to the tote (the closing axis along its diagonal) -> down
+to just above its walls -> open -> back to the view pose.
 
 The judge: an attempt succeeds when the object lifted between the fingers stays there through
 the lift and a 2 s hold and lands in the tote. Otherwise the attempt records one of
@@ -57,6 +58,14 @@ class MotionParams:
     descent_speed: float = 0.25
     lift_speed: float = 0.25
     transfer_speed: float = 0.5
+    place_yaw_rad: float = math.pi / 4
+    """Yaw of the closing axis over the tote: along its diagonal, the longest line inside it.
+    Whether the object is longest across the jaws (a handle held) or along them, its long
+    axis then lies along one of the two diagonals (a 33 cm hammer in a 30 cm tote)."""
+    place_clearance_m: float = 0.03
+    """Over the tote the gripper goes down until what it holds clears the tote's walls by
+    this (it hangs at most as far below the fingertips as they went above what it stood
+    on), then opens: from the lift's height, what was let go fell 15 to 25 cm."""
     hold_s: float = 2.0
     max_consecutive_failures: int = 3
 
@@ -290,7 +299,10 @@ class Episode:
             return record("slip", name, f"lifted {lifted:.3f} m", **grasp)
 
         tx, ty = world.layout.tote_m
-        self.driver.move((tx, ty, approach_z), 0.0, speed=m.transfer_speed)
+        self.driver.move((tx, ty, approach_z), m.place_yaw_rad, speed=m.transfer_speed)
+        release_z = world.layout.tote_wall_height_m + m.place_clearance_m + tip_z
+        if release_z < approach_z:
+            self.driver.move((tx, ty, release_z), m.place_yaw_rad, speed=m.lift_speed)
         carried = target in self._held()
         self.driver.set_opening(world.gripper.max_opening_m, speed=0.4)
         self.driver.step(0.6)

@@ -259,6 +259,16 @@ def test_detections_compiled_are_numpy_on_real_frames(name):
     assert_same_detection(fast, slow)
 
 
+def test_detections_compiled_are_numpy_with_an_arm_over_an_object():
+    # The frame of test_real's arm: cells where the bar lies over the box are the bar's.
+    frame = read("arc-bin/input-0")
+    depth = frame.depth_m.copy()
+    depth[:160, 300:340] = np.median(depth[depth > 0]) - 0.35
+    fast, slow = detections(depth, frame.intrinsics, DetectorConfig(top_k=3))
+    assert fast.grasp is not None
+    assert_same_detection(fast, slow)
+
+
 def test_the_compiled_loops_are_on_unless_the_environment_turns_them_off():
     # numba is loaded only when a detection first asks whether the loops run.
     code = ("import sys; from skelgrasp import compiled; print(compiled.available(), "

@@ -95,6 +95,21 @@ def test_an_object_longer_than_the_tote_lies_along_its_diagonal():
     assert outcomes[1].detail == "landed outside the tote"
 
 
+def test_an_object_that_comes_to_rest_half_out_of_view_leaves_the_round():
+    # One box inside the camera's view, one across the image's right border (the view
+    # reaches 0.49 m from the table's centre at 0.8 m): as if dropped there on the way.
+    box = trimesh.creation.box(BOX_SIZE)
+    part = MeshPart(np.asarray(box.vertices), np.asarray(box.faces))
+    world = build_world([make_object("in", [part], 0.2), make_object("across", [part], 0.2)])
+    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quat(0.0))
+    world.set_object_pose(1, np.array([0.49, 0.0, BOX_SIZE[2] / 2]), yaw_quat(0.0))
+    episode = Episode(world, lambda depth, rgb, camera: None, Camera(world, noise=False))
+    episode.driver.step(0.2)
+    assert episode.remaining() == [0, 1]
+    episode.park_lost()
+    assert episode.remaining() == [0] and not world.on_table(1)
+
+
 def test_grasp_in_the_air_closes_on_nothing():
     attempt, _ = _attempt(_box_world(), offset_xyz=(0.25, 0.0, 0.0))
     assert attempt.outcome == "empty_close"

@@ -24,12 +24,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from skelgrasp.sim.camera import Camera, Frame
 from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
 from skelgrasp.sim.planner import Planner, TruthPlanner
-from skelgrasp.sim.scenes import settle
+from skelgrasp.sim.scenes import seen_whole, settle
 from skelgrasp.sim.world import World
 from skelgrasp.types import CameraIntrinsics, GraspPose
 
@@ -125,8 +126,6 @@ def approach_tilt_deg(pose: GraspPose, T_world_camera: np.ndarray) -> float:
 
 def _matrix_quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
     """Unit quaternion ``(x, y, z, w)`` of a rotation matrix, ``w >= 0``."""
-    import mujoco
-
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R, dtype=float).ravel())
     w, x, y, z = quat if quat[0] >= 0 else -quat
@@ -197,10 +196,19 @@ class Episode:
         return [i for i in range(len(self.world.objects))
                 if i not in self.cleared and self.world.on_table(i)]
 
-    def park_fallen(self) -> None:
-        """Park the objects that fell off the table, so that they cost no physics."""
+    def park_lost(self) -> None:
+        """Park the objects that fell off the table, so that they cost no physics, and those
+        that came to rest where the camera no longer sees them whole (a drop on the way to
+        the tote): as at a round's start (:func:`~skelgrasp.sim.scenes.seen_whole`), they
+        are not objects the robot could be asked to clear, and the drop was its failure."""
+        # The vertices where the poses are now, also when one was set since the last step
+        # (positions only: the next step is the same).
+        mujoco.mj_kinematics(self.world.model, self.world.data)
         for i in range(len(self.world.objects)):
-            if i not in self.cleared and self.world.object_pose(i)[0][2] < -0.1:
+            if i in self.cleared:
+                continue
+            if self.world.object_pose(i)[0][2] < -0.1 or (self.world.on_table(i)
+                                                          and not seen_whole(self.world, i)):
                 self.world.park(i)
 
     def _held(self) -> set[int]:
@@ -327,7 +335,7 @@ class Episode:
         attempts: list[Attempt] = []
         failures = 0
         while True:
-            self.park_fallen()
+            self.park_lost()
             if not self.remaining():
                 return attempts, "cleared"
             if len(attempts) >= max_attempts:

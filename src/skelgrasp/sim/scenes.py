@@ -144,14 +144,14 @@ def _kept(world, indices: list[int], inside: Callable[[int], bool]) -> list[int]
     to clear.)"""
     placed = []
     for i in indices:
-        if inside(i) and _seen_whole(world, i):
+        if inside(i) and seen_whole(world, i):
             placed.append(i)
         else:
             world.park(i)
     return placed
 
 
-def _seen_whole(world, i: int, margin_px: float = 2.0) -> bool:
+def seen_whole(world, i: int, margin_px: float = 2.0) -> bool:
     """Whether every vertex of object ``i`` projects ``margin_px`` inside the image."""
     return _in_image(world, world.object_points(i), margin_px)
 

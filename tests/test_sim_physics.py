@@ -1,5 +1,6 @@
 """The simulated cell's physics and judge: scripted grasps on a box with known pose."""
 
+import math
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -54,10 +55,13 @@ def test_grasp_across_short_side_at_centre_lifts_the_box():
 def test_the_gripper_lets_go_just_above_the_tote_walls():
     # A spy on the fingers: where the gripper is when they first open wide after the
     # close, over the tote.
+    # The box turned by -1 rad and grasped across it: the jaws go to the diagonal on
+    # their side, -45 degrees.
     world = _box_world()
+    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quat(-1.0))
     released = []
     episode = Episode(world, lambda depth, rgb, camera: world_grasp_pose(
-        np.array([*BOX_XY, BOX_SIZE[2]]), 0.0, 0.09, world.layout.T_world_camera),
+        np.array([*BOX_XY, BOX_SIZE[2]]), -1.0, 0.09, world.layout.T_world_camera),
         Camera(world, noise=False))
     set_opening = episode.driver.set_opening
 
@@ -75,6 +79,7 @@ def test_the_gripper_lets_go_just_above_the_tote_walls():
     assert released[0][2] == pytest.approx(expected_z, abs=0.005)
     assert released[0][2] < episode._approach_z - 0.05
     assert np.hypot(*(released[0][:2] - np.asarray(world.layout.tote_m))) < 0.005
+    assert released[0][3] == pytest.approx(-math.pi / 4, abs=0.02)
 
 
 def test_an_object_longer_than_the_tote_lies_along_its_diagonal():

@@ -60,9 +60,11 @@ class MotionParams:
     lift_speed: float = 0.25
     transfer_speed: float = 0.5
     place_yaw_rad: float = math.pi / 4
-    """Yaw of the closing axis over the tote: along its diagonal, the longest line inside it.
+    """Yaw of the closing axis over the tote: along a diagonal, the longest line inside it.
     Whether the object is longest across the jaws (a handle held) or along them, its long
-    axis then lies along one of the two diagonals (a 33 cm hammer in a 30 cm tote)."""
+    axis then lies along one of the two diagonals (a 33 cm hammer in a 30 cm tote). Of
+    ``+-place_yaw_rad`` the one on the grasp's side is taken: the jaws turn 45 degrees at
+    most on the way (a fast turn shakes loose what is held far from its centre of mass)."""
     place_clearance_m: float = 0.03
     """Over the tote the gripper goes down until what it holds clears the tote's walls by
     this (it hangs at most as far below the fingertips as they went above what it stood
@@ -307,10 +309,11 @@ class Episode:
             return record("slip", name, f"lifted {lifted:.3f} m", **grasp)
 
         tx, ty = world.layout.tote_m
-        self.driver.move((tx, ty, approach_z), m.place_yaw_rad, speed=m.transfer_speed)
+        place_yaw = math.copysign(m.place_yaw_rad, yaw)
+        self.driver.move((tx, ty, approach_z), place_yaw, speed=m.transfer_speed)
         release_z = world.layout.tote_wall_height_m + m.place_clearance_m + tip_z
         if release_z < approach_z:
-            self.driver.move((tx, ty, release_z), m.place_yaw_rad, speed=m.lift_speed)
+            self.driver.move((tx, ty, release_z), place_yaw, speed=m.lift_speed)
         carried = target in self._held()
         self.driver.set_opening(world.gripper.max_opening_m, speed=0.4)
         self.driver.step(0.6)

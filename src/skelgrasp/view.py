@@ -14,8 +14,9 @@ metric resolution, as Dex-Net and VGN do, so that
 
 What counts as an object (:attr:`TopDownView.objects`): cells higher than the frame's
 object height (:func:`object_height`) above the support, inside the workspace, not part
-of a surface that runs to the edge of the camera's view, and not under such a surface (an
-arm reaching over an object, seen from a tilted camera, lies above some of its cells).
+of a surface that runs to the edge of the camera's view, and not under something raised
+that is not an object (an arm reaching over an object, seen from a tilted camera, lies
+above some of its cells).
 The workspace is the user's, else the support's own area (the convex hull of its largest
 piece, shrunk by a margin), and, where a ring of raised cells encloses more floor than a
 gripper's opening squared (a tote standing on the table), only the floor inside the ring,

@@ -82,6 +82,46 @@ def test_malformed_intrinsics_name_file_and_problem(tmp_path, content, problem):
     assert str(path) in str(info.value)
 
 
+# GQ-CNN's calibration of its PhoXi camera (data/calib/phoxi/phoxi.intr), as AutoLab writes it.
+PHOXI_INTR = {"_cy": 191.75, "_cx": 255.5, "_fy": 552.5, "_height": 386, "_fx": 552.5,
+              "_width": 516, "_skew": 0.0, "_K": 0, "_frame": "phoxi"}
+
+
+def test_autolab_intrinsics_as_dex_net_data_ship_them(tmp_path):
+    path = tmp_path / "phoxi.intr"
+    write_json(path, PHOXI_INTR)
+    assert read_intrinsics(path) == CameraIntrinsics(516, 386, 552.5, 552.5, 255.5, 191.75)
+
+
+@pytest.mark.parametrize(("change", "problem"), [
+    ({"_skew": 1.5}, "_skew is 1.5; only cameras without skew"),
+    ({"_cy": None}, "lacks _cy"),
+    ({"_width": "516"}, "width must be a number"),
+])
+def test_malformed_autolab_intrinsics(tmp_path, change, problem):
+    data = {k: v for k, v in {**PHOXI_INTR, **change}.items() if v is not None}
+    path = tmp_path / "bad.intr"
+    write_json(path, data)
+    with pytest.raises(InputError, match=problem) as info:
+        read_intrinsics(path)
+    assert str(path) in str(info.value)
+
+
+def test_frame_folder_as_dex_net_stores_it(tmp_path):
+    # A depth array H x W x 1 in metres beside AutoLab intrinsics.
+    write_json(tmp_path / "intrinsics.intr", {**PHOXI_INTR, "_width": 8, "_height": 6,
+                                              "_cx": 3.5, "_cy": 2.5})
+    np.save(tmp_path / "depth.npy", np.full((6, 8, 1), 0.7, dtype=np.float32))
+    frame = read_frame(tmp_path)
+    assert frame.intrinsics == CameraIntrinsics(8, 6, 552.5, 552.5, 3.5, 2.5)
+    assert frame.depth_m.shape == (6, 8)
+    np.testing.assert_allclose(frame.depth_m, 0.7)
+    write_json(tmp_path / "intrinsics.json", {"width": 8, "height": 6, "fx": 5, "fy": 5,
+                                              "cx": 3.5, "cy": 2.5})
+    with pytest.raises(InputError, match="has intrinsics.json and intrinsics.intr; keep one"):
+        read_frame(tmp_path)
+
+
 def test_missing_intrinsics_file(tmp_path):
     with pytest.raises(InputError, match="does not exist") as info:
         read_intrinsics(tmp_path / "none.json")

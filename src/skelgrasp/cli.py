@@ -294,11 +294,12 @@ def build_parser() -> argparse.ArgumentParser:
                "graspable is a result (\"grasp\": null), exit status 0.")
     detect.add_argument("frames", nargs="*", metavar="FRAME_DIR",
                         help="folders with depth.png (or depth.npy), intrinsics.json (or a "
-                             "3 x 3 intrinsics.txt), rgb.png")
+                             "3 x 3 intrinsics.txt, or AutoLab's intrinsics.intr), rgb.png")
     detect.add_argument("--depth", metavar="FILE", help="a depth image outside a frame folder")
     detect.add_argument("--intrinsics", metavar="FILE",
-                        help="its intrinsics: JSON, or a text file with the 3 x 3 camera "
-                             "matrix (the size is the depth's)")
+                        help="its intrinsics: JSON (plain, Open3D or AutoLab .intr), or a "
+                             "text file with the 3 x 3 camera matrix (the size is the "
+                             "depth's)")
     detect.add_argument("--rgb", metavar="FILE",
                         help="its colour image (optional; another resolution of the same "
                              "aspect ratio is scaled to the depth)")

@@ -3,8 +3,10 @@
 * **Intrinsics**: JSON, either plain ``{"width", "height", "fx", "fy", "cx", "cy"}`` (pixels)
   or Open3D's ``PinholeCameraIntrinsic`` ``{"width", "height", "intrinsic_matrix"}`` with the
   3 x 3 matrix stored as 9 numbers in column-major order; either may carry ``depth_scale``
-  (units per metre of its depth PNG). Or a text file holding the 3 x 3 matrix, row by row,
-  whitespace separated (``camera-0.intrinsics.txt``), whose image size comes from the depth.
+  (units per metre of its depth PNG). Or Berkeley AutoLab's ``.intr`` (the calibration
+  files of Dex-Net and GQ-CNN data: ``{"_fx", "_fy", "_cx", "_cy", "_width", "_height",
+  "_skew", ...}``). Or a text file holding the 3 x 3 matrix, row by row, whitespace
+  separated (``camera-0.intrinsics.txt``), whose image size comes from the depth.
 * **Depth**: a 16-bit single-channel PNG in units of 1/``depth_scale`` metres (0 = missing):
   millimetres by default (Kinect and most RGB-D data sets), 5000 for TUM RGB-D, 10000 for
   RealSense SR300 recordings. Or a float ``.npy`` in metres, ``H x W`` or ``H x W x 1``
@@ -13,7 +15,7 @@
 * **RGB**: any 8-bit image OpenCV reads (PNG, JPEG, ...), returned in RGB order; one of
   another resolution with the depth's aspect ratio is scaled to the depth's size.
 * **Frame folder**: ``depth.png`` or ``depth.npy``, ``intrinsics.json`` (or
-  ``intrinsics.txt``), optional ``rgb.png``.
+  ``intrinsics.txt``, or ``intrinsics.intr``), optional ``rgb.png``.
 * **Point clouds** (the optional ``clouds`` extra: pypcd4 and plyfile): PCD (``ascii``,
   ``binary``, ``binary_compressed``) and PLY (``ascii``, ``binary_little_endian``,
   ``binary_big_endian``), ``x y z`` in metres. An organised cloud is also a frame
@@ -74,6 +76,8 @@ def read_intrinsics(path: PathLike, image_shape: tuple[int, int] | None = None
     it. A JSON file's own size wins over ``image_shape``.
     """
     data = _intrinsics_json(path)
+    if data is not None and AUTOLAB_KEYS[0] in data:
+        data = _from_autolab(path, data)
     if data is None:
         fx, fy, cx, cy = _camera_matrix_text(path)
         if image_shape is None:
@@ -112,6 +116,25 @@ def read_intrinsics(path: PathLike, image_shape: tuple[int, int] | None = None
     width = _number(path, "width", data["width"])
     height = _number(path, "height", data["height"])
     return _intrinsics(path, width, height, fx, fy, cx, cy)
+
+
+AUTOLAB_KEYS = ("_fx", "_fy", "_cx", "_cy", "_width", "_height")
+"""The keys of a Berkeley AutoLab ``CameraIntrinsics`` file (``.intr``), as
+:func:`read_intrinsics` reads them (each without its underscore)."""
+
+
+def _from_autolab(path: PathLike, data: dict[str, Any]) -> dict[str, Any]:
+    """A Berkeley AutoLab intrinsics object as a plain one; refused with skew, which a
+    pinhole without it cannot hold."""
+    missing = [k for k in AUTOLAB_KEYS if k not in data]
+    if missing:
+        raise InputError(f"intrinsics {path} lacks {', '.join(missing)} (a Berkeley AutoLab "
+                         f".intr file holds {', '.join(AUTOLAB_KEYS)})")
+    skew = _number(path, "_skew", data.get("_skew", 0.0))
+    if skew != 0:
+        raise InputError(f"intrinsics {path}: _skew is {skew:g}; only cameras without skew "
+                         f"are supported")
+    return {k[1:]: data[k] for k in AUTOLAB_KEYS}
 
 
 def read_depth_scale(path: PathLike) -> float | None:
@@ -437,9 +460,14 @@ def write_frame(
 
 
 
+INTRINSICS_FILES = ("intrinsics.json", "intrinsics.txt", "intrinsics.intr")
+"""The names a frame folder's intrinsics may have (one of them)."""
+
+
 def read_frame(directory: PathLike, depth_scale: float | None = None) -> Frame:
     """Read a frame folder (see :func:`write_frame`); ``depth.npy`` may replace ``depth.png``
-    and ``intrinsics.txt`` (a 3 x 3 matrix) ``intrinsics.json``.
+    and ``intrinsics.txt`` (a 3 x 3 matrix) or ``intrinsics.intr`` (AutoLab's)
+    ``intrinsics.json``.
 
     A PNG's depth scale is ``depth_scale`` if given, else the intrinsics' ``depth_scale``
     key, else 1000 (millimetres).
@@ -448,8 +476,7 @@ def read_frame(directory: PathLike, depth_scale: float | None = None) -> Frame:
     if not directory.is_dir():
         raise InputError(f"frame folder {directory} does not exist or is not a folder")
     depth_files = [directory / n for n in ("depth.png", "depth.npy") if (directory / n).exists()]
-    intrinsics_files = [directory / n for n in ("intrinsics.json", "intrinsics.txt")
-                        if (directory / n).exists()]
+    intrinsics_files = [directory / n for n in INTRINSICS_FILES if (directory / n).exists()]
     missing = []
     if not depth_files:
         missing.append("depth.png or depth.npy")
@@ -460,8 +487,8 @@ def read_frame(directory: PathLike, depth_scale: float | None = None) -> Frame:
     if len(depth_files) > 1:
         raise InputError(f"frame folder {directory} has both depth.png and depth.npy; keep one")
     if len(intrinsics_files) > 1:
-        raise InputError(f"frame folder {directory} has both intrinsics.json and "
-                         f"intrinsics.txt; keep one")
+        raise InputError(f"frame folder {directory} has "
+                         f"{' and '.join(p.name for p in intrinsics_files)}; keep one")
     rgb_path = directory / "rgb.png"
     return read_frame_files(depth_files[0], intrinsics_files[0],
                             rgb_path if rgb_path.exists() else None, depth_scale,

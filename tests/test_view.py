@@ -32,7 +32,7 @@ from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
 from skelgrasp.support import fit_support
 from skelgrasp.types import CameraIntrinsics, SupportPlane
-from skelgrasp.view import _outside, object_height, sampling
+from skelgrasp.view import _container_inside, _intruders, _outside, object_height, sampling
 from skelgrasp.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
@@ -525,3 +525,45 @@ def test_a_thin_upright_plate_is_an_object_though_small_in_area(noise_seed):
     across = np.array([-math.sin(plate.yaw), math.cos(plate.yaw)])
     assert abs(float(closing @ across)) > math.cos(math.radians(20))
     assert detect(scene, min_object_length_m=0.05).grasp is None
+
+
+def ring_around_a_box(moat: int) -> np.ndarray:
+    """A 100 x 100 ring of 4-cell walls on a 120 x 120 grid, and a box filling its inside but
+    for a moat of ``moat`` cells."""
+    cells = np.zeros((120, 120), dtype=bool)
+    cells[10:110, 10:110] = True
+    cells[14:106, 14:106] = False
+    cells[14 + moat:106 - moat, 14 + moat:106 - moat] = True
+    return cells
+
+
+def test_a_ring_around_an_object_that_nearly_fills_it_is_a_container():
+    # 92 x 92 cells inside the walls, of which the moat holds 2624: fewer than the 6400
+    # asked for, but the ring encloses the box as well.
+    inside = _container_inside(ring_around_a_box(8), 6400)
+    assert inside is not None
+    assert inside[60, 60] and inside[12, 12] and not inside[5, 5]
+    # Asked to enclose more than the 8464 cells inside the walls, it is none.
+    assert _container_inside(ring_around_a_box(8), 8465) is None
+    # A moat the closing seals: no empty cell enclosed, no container.
+    assert _container_inside(ring_around_a_box(2), 6400) is None
+
+
+def test_gaps_in_a_pile_make_no_container():
+    # Boxes touching but for a 12 x 12 gap between them (its corners rounded off by the
+    # closing that seals pinholes): the gap is enclosed, but holds fewer cells than asked for.
+    cells = np.zeros((120, 120), dtype=bool)
+    cells[10:110, 10:110] = True
+    cells[54:66, 54:66] = False
+    assert _container_inside(cells, 145) is None
+    assert _container_inside(cells, 100) is not None
+
+
+def test_only_what_reaches_the_view_edge_intrudes():
+    z = np.full((40, 40), 1.0, dtype=np.float32)
+    raised = np.zeros((40, 40), dtype=bool)
+    raised[10:20, 10:20] = True  # an object inside the view
+    assert not _intruders(raised, z).any()
+    raised[25:30, 0:15] = True  # an arm from the left border
+    out = _intruders(raised, z)
+    assert out[25:30, 0:15].all() and not out[10:20, 10:20].any()

@@ -455,8 +455,16 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     # encloses (floor and the objects on it); the outermost part is the one beside outside.
     empty = np.pad(closed == 0, 1, constant_values=True)
     outside = _corner_part(empty)
-    if not (empty & ~outside).any():
+    enclosed_empty = empty & ~outside
+    if not enclosed_empty.any():
         return None  # no empty cell is enclosed (most frames: no ring at all)
+    # What a ring encloses lies within the boxes of the empty cells it encloses (an object
+    # inside it is ringed by empty cells too, or it would be part of the ring): where those
+    # boxes hold fewer cells together, no ring encloses enough (the gaps in a pile).
+    _, _, stats, _ = cv2.connectedComponentsWithStats(enclosed_empty.view(np.uint8),
+                                                      connectivity=8)
+    if int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum()) < min_cells:
+        return None
     count, pieces = cv2.connectedComponents((~outside[1:-1, 1:-1]).view(np.uint8),
                                             connectivity=8)
     if count <= 1:
@@ -603,6 +611,8 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
                       borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
     jump = (_jumps_loop if compiled.enabled() else _jumps)(z, np.float32(DEPTH_JUMP))
     body = mask & ~jump
+    if not (body & edge).any():
+        return np.zeros_like(mask)  # nothing raised reaches the view's edge
     count, labels = cv2.connectedComponents(body.astype(np.uint8), connectivity=8)
     border = np.zeros(count, dtype=bool)
     border[labels[edge]] = True

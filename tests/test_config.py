@@ -37,6 +37,8 @@ def test_overrides_from_the_command_line():
     ("radius_m = \n", "not valid TOML"),
     ("[gripper]\nmax_opening_m = -1\n", "gripper"),
     ("grip_depth_m = -0.02\n", "grip_depth_m must not be negative"),
+    ("min_grip_depth_m = 0\n", "min_grip_depth_m must be above 0 and at most grip_depth_m"),
+    ("min_grip_depth_m = 0.04\n", r"at most grip_depth_m \(0.03\), got 0.04"),
     ("friction_coefficient = 0\n", "friction_coefficient must be positive"),
     ("preshape_clearance_m = -0.01\n", "preshape_clearance_m must not be negative"),
     ("split_step_m = -1\n", "split_step_m must not be negative"),

@@ -103,8 +103,8 @@ def test_tube_wall_with_fingers_inside_the_hole_only_when_preshaped():
             np.array([VIRTUAL_HEIGHT_M - chosen.reference_depth_m]),
             px_per_m=1 / 0.0015, gripper=gripper, preshape_clearance_m=clearance_m,
             finger_clearance_m=0.005, mask_margin_m=0.008, depth_threshold_m=0.03,
-            grip_depth_m=0.03, friction_coefficient=0.5, contact_rise_m=0.005,
-            min_object_height_m=0.01, step_px=2.0)
+            grip_depth_m=0.03, min_grip_depth_m=0.02, friction_coefficient=0.5,
+            contact_rise_m=0.005, min_object_height_m=0.01, step_px=2.0)
         return VERDICTS[fit.verdict[0]]
 
     assert verdict(0.015) == "valid"
@@ -135,11 +135,11 @@ def test_a_ball_held_only_by_its_cap_slips():
     # degrees above its equator, beyond the friction cone (26.6 degrees for mu = 0.5).
     ball = render([Sphere(x=0.0, y=0.0, yaw=0.0, radius=0.04)])
     short = GripperSpec(finger_length_m=0.02)
-    detection = detect(ball, short, depth_threshold_m=0.01)
+    detection = detect(ball, short, min_grip_depth_m=0.01)
     assert detection.grasp is None
     assert "contact_slope" in {c.verdict for c in detection.candidates}
     # With the friction of a sticky pad (mu = 1, 45 degrees) the same grasp holds ...
-    assert detect(ball, short, depth_threshold_m=0.01, friction_coefficient=1.0).grasp
+    assert detect(ball, short, min_grip_depth_m=0.01, friction_coefficient=1.0).grasp
     # ... and fingers reaching 3 cm below its top (the default; the top is the median under
     # the jaws' line, so a little lower) touch it less than 15 degrees above its equator,
     # inside the cone.
@@ -268,28 +268,45 @@ def test_contact_angle_in_plan_a_corner_a_face_and_a_chord():
                           px_per_m=1000.0, unseen_rad=0.3)[0] < math.radians(2)
 
 
-@pytest.mark.parametrize(("post_x_m", "verdict"), [(0.07, "palm_collision"), (0.10, "valid")])
-def test_a_tall_post_under_the_palm_only_while_it_is_under_the_palm(post_x_m, verdict):
-    # A 4 cm box, 3 cm high, closed along x; a 1 cm post, 15 cm high, on the closing axis
-    # beyond the pads: 7 cm out it is under the 15.2 cm palm (the fingers cannot reach the
-    # box's depth), 10 cm out it is past the palm's end.
+def fit_box_with_post(box_h_m: float, post_x_m: float, post_h_m: float,
+                      cfg: DetectorConfig):
+    """The jaws on a 4 cm box (``box_h_m`` high) closed along x, with a 1 cm post
+    ``post_h_m`` high ``post_x_m`` out on the closing axis, on 1.5 mm cells."""
     cell = 0.0015
     heights = np.zeros((200, 200), dtype=np.float32)
-    heights[87:113, 87:113] = 0.03
+    heights[87:113, 87:113] = box_h_m
     post = int(round(post_x_m / cell))
-    heights[97:103, 100 + post - 3:100 + post + 3] = 0.15
+    heights[97:103, 100 + post - 3:100 + post + 3] = post_h_m
     footing = Footing.of(heights, np.zeros(heights.shape, dtype=bool))
-    cfg = DetectorConfig()
     half = 0.02 / cell
-    fit = fit_fingers(
+    return fit_fingers(
         footing, np.array([[100.0, 100.0]]), np.array([0.0]), np.array([-half]),
-        np.array([half]), np.array([0.03]), px_per_m=1 / cell, gripper=WSG50,
+        np.array([half]), np.array([box_h_m]), px_per_m=1 / cell, gripper=WSG50,
         preshape_clearance_m=cfg.preshape_clearance_m,
         finger_clearance_m=cfg.finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
         depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
-        friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
-        min_object_height_m=cfg.min_object_height_m, step_px=cfg.sample_step_px)
+        min_grip_depth_m=cfg.min_grip_depth_m, friction_coefficient=cfg.friction_coefficient,
+        contact_rise_m=cfg.contact_rise_m, min_object_height_m=cfg.min_object_height_m,
+        step_px=cfg.sample_step_px)
+
+
+@pytest.mark.parametrize(("post_x_m", "verdict"), [(0.07, "palm_collision"), (0.10, "valid")])
+def test_a_tall_post_under_the_palm_only_while_it_is_under_the_palm(post_x_m, verdict):
+    # A 3 cm high box; a 15 cm post on the closing axis beyond the pads: 7 cm out it is
+    # under the 15.2 cm palm (the fingers cannot reach the box's depth), 10 cm out it is
+    # past the palm's end.
+    fit = fit_box_with_post(0.03, post_x_m, 0.15, DetectorConfig())
     assert VERDICTS[int(fit.verdict[0])] == verdict
+
+
+@pytest.mark.parametrize(("min_grip_m", "verdict"), [(0.02, "valid"), (0.03, "palm_collision")])
+def test_a_post_under_the_palm_leaves_a_grip_shallower_than_th(min_grip_m, verdict):
+    # A 5 cm box and an 8 cm post under the palm 7 cm out: the palm, 6 cm above the tips,
+    # clears the post by the 5 mm margin with the tips 2.5 cm above the table, 2.5 cm
+    # below the box's top. That holds with a 2 cm least grip, not with the paper's 3 cm.
+    fit = fit_box_with_post(0.05, 0.07, 0.08, DetectorConfig(min_grip_depth_m=min_grip_m))
+    assert VERDICTS[int(fit.verdict[0])] == verdict
+    assert float(fit.tips_m[0]) == pytest.approx(0.08 + 0.005 - WSG50.finger_length_m)
 
 
 def test_a_box_against_a_tote_wall_is_grasped_with_the_jaws_slid_off_its_middle(monkeypatch):
@@ -316,16 +333,28 @@ BIN_PILE = Path(__file__).parent / "data" / "sim" / "bin-pile"
 def test_a_pile_that_is_one_region_is_grasped_by_one_of_its_parts():
     # Five YCB objects in the simulator's bin (data/sim/bin-pile): they touch at similar
     # heights, the walk's contour wraps them, and as one region they are too wide for the
-    # jaws everywhere. Cut at its steps, one part is an object the jaws close on alone.
+    # jaws everywhere. Cut at its steps, one part is an object the jaws close on alone:
+    # along the jaws' line, every other object (the simulator's segmentation) lies below
+    # the fingertips, which pass over it.
     frame = read_frame(BIN_PILE)
     labels = cv2.imread(str(BIN_PILE / "segmentation.png"), cv2.IMREAD_UNCHANGED)
-    grasp = GraspDetector(frame.intrinsics).detect(frame.depth_m).grasp
+    detection = GraspDetector(frame.intrinsics).detect(frame.depth_m)
+    grasp = detection.grasp
     assert grasp is not None
     x, y = grasp.rect.center_px
+    held = labels[int(round(y)), int(round(x))]
+    assert held > 0
+    support = detection.view.support
+    tips_m = support.height_m(np.asarray(grasp.pose.position_m)) - grasp.pose.finger_depth_m
     a, half = grasp.rect.angle_rad, 0.5 * grasp.rect.length_px
-    held = {int(labels[int(round(y + t * math.sin(a))), int(round(x + t * math.cos(a)))])
-            for t in np.linspace(-half, half, 80)} - {0}
-    assert len(held) == 1 and labels[int(round(y)), int(round(x))] in held
+    k = frame.intrinsics
+    for t in np.linspace(-half, half, 80):
+        u, v = int(round(x + t * math.cos(a))), int(round(y + t * math.sin(a)))
+        z = frame.depth_m[v, u]
+        if labels[v, u] in (0, held) or not z > 0:
+            continue
+        point = np.array([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z])
+        assert support.height_m(point) < tips_m, (labels[v, u], t)
     whole = GraspDetector(frame.intrinsics, config=DetectorConfig(split_failed_step_m=0.0))
     detection = whole.detect(frame.depth_m)
     assert detection.grasp is None and detection.reason.startswith("no valid grasp")

@@ -20,6 +20,7 @@ from helpers.render import (
     l_shape_scene,
     render,
     render_posed,
+    seen_from_above,
     tilted_camera,
     tote,
 )
@@ -41,19 +42,6 @@ SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene
 def label_at(labels, rect):
     x, y = rect.center_px
     return int(labels[int(round(y)), int(round(x))])
-
-
-def seen_from_above(grasp, rotation, centre, scene):
-    """The grasp of a posed camera as the top-down camera of ``scene`` would draw it:
-    centre, closing angle and the gripper's size at the grasp point's depth."""
-    p = rotation @ np.asarray(grasp.pose.position_m) + centre
-    closing = rotation @ grasp.pose.rotation[:, 0]
-    c = scene.intrinsics
-    from skelgrasp.types import GraspRect
-
-    return GraspRect(center_px=(c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy),
-                     angle_rad=float(fold_angle(math.atan2(closing[1], closing[0]))),
-                     length_px=0.10 * c.fx / p[2], width_px=0.025 * c.fx / p[2])
 
 
 def assert_valid_on_truth(scene, rect, label, th=0.02):

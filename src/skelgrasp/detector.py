@@ -564,6 +564,7 @@ class GraspDetector:
             preshape_clearance_m=cfg.preshape_clearance_m,
             finger_clearance_m=cfg.finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
             depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
+            min_grip_depth_m=cfg.min_grip_depth_m,
             friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
             min_object_height_m=view.object_height_m, step_px=cfg.sample_step_px)
         verdict[check] = fit.verdict

@@ -24,7 +24,7 @@ import numpy as np
 
 from skelgrasp.noise import KINECT_V1_NOISE, KinectNoise, kinect_noise
 from skelgrasp.steps.rectangles import fold_angle
-from skelgrasp.types import KINECT_V1, CameraIntrinsics
+from skelgrasp.types import KINECT_V1, CameraIntrinsics, Grasp, GraspRect
 
 TABLE_Z_M = 0.80
 """Depth of the table plane (metres): the paper's camera height."""
@@ -395,6 +395,19 @@ def tilted_camera(tilt_rad: float, table_z: float = TABLE_Z_M
     rotation = np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
     centre = np.array([0.0, 0.0, table_z]) - table_z * rotation[:, 2]
     return rotation, centre
+
+
+def seen_from_above(grasp: Grasp, rotation: np.ndarray, centre: np.ndarray,
+                    scene: RenderedScene) -> GraspRect:
+    """The grasp of a camera at pose ``(rotation, centre)`` (:func:`tilted_camera`) as the
+    top-down camera of ``scene`` would draw it: centre, closing angle and the paper's
+    rectangle (10 cm by 2.5 cm) at the grasp point's depth."""
+    p = rotation @ np.asarray(grasp.pose.position_m) + centre
+    closing = rotation @ grasp.pose.rotation[:, 0]
+    c = scene.intrinsics
+    return GraspRect(center_px=(c.fx * p[0] / p[2] + c.cx, c.fy * p[1] / p[2] + c.cy),
+                     angle_rad=float(fold_angle(math.atan2(closing[1], closing[0]))),
+                     length_px=0.10 * c.fx / p[2], width_px=0.025 * c.fx / p[2])
 
 
 def render_posed(objects: tuple[Primitive, ...] | list[Primitive], rotation: np.ndarray,

@@ -18,8 +18,9 @@ this step
    so low that the palm,
    ``finger_length_m`` above the tips, comes within the same margin of anything under it
    (the palm clears the object's top, so the depth is at most the finger's length less the
-   margin). The grasp needs th below the top, or the object's height less the margin for an
-   object lower than th: thin objects are graspable, and every grasp states its depth;
+   margin). The grasp needs ``min_grip_depth_m`` below the top, or the object's height less
+   the margin for an object lower than that: thin objects are graspable, a low object
+   beside a taller one is held less deep than it aims, and every grasp states its depth;
 3. **checks the contacts**: coming in from each pad, the contact is where the surface along
    the closing axis first rises to the fingertips. The surface's slope there, from where it
    crosses the tips' height to where it crosses ``contact_rise_m`` above (interpolated
@@ -109,8 +110,9 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
                 part_from_px: np.ndarray, part_to_px: np.ndarray, top_m: np.ndarray, *,
                 px_per_m: float, gripper: GripperSpec, preshape_clearance_m: float,
                 finger_clearance_m: float, mask_margin_m: float, depth_threshold_m: float,
-                grip_depth_m: float, friction_coefficient: float, contact_rise_m: float,
-                min_object_height_m: float, step_px: float) -> FingerFit:
+                grip_depth_m: float, min_grip_depth_m: float, friction_coefficient: float,
+                contact_rise_m: float, min_object_height_m: float, step_px: float
+                ) -> FingerFit:
     """Pre-shape, finger depth and contacts for each candidate (module docstring).
 
     Parameters
@@ -129,6 +131,8 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
         The fingers', pads' and palm's sizes.
     preshape_clearance_m, finger_clearance_m, mask_margin_m, depth_threshold_m, grip_depth_m
         The :class:`~skelgrasp.config.DetectorConfig` fields of those names.
+    min_grip_depth_m
+        Likewise: the least depth below the top that holds.
     friction_coefficient, contact_rise_m, min_object_height_m
         Likewise: the friction cone, the rise over which a contact's slope is measured, and
         the height below which a cell is support (its noise is not an obstacle).
@@ -177,8 +181,8 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     # No deeper than aimed for: deeper, the pads close on less of a tapered object.
     tips = np.maximum(tips, top_m - aim)
     depth = top_m - tips
-    # th, or the object's height less the margin for an object lower than th.
-    needed = np.maximum(np.minimum(depth_threshold_m, top_m - finger_clearance_m), 0.0)
+    # The least grip, or the object's height less the margin for an object lower than that.
+    needed = np.maximum(np.minimum(min_grip_depth_m, top_m - finger_clearance_m), 0.0)
     short = ~(depth >= needed - 1e-9)
     most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m, aim)
     # (np.minimum and np.maximum here and below: np.clip costs several times more on

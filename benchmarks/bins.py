@@ -61,7 +61,8 @@ def main() -> None:
     for camera, k in tqdm(cases, desc="bins", unit="tote"):
         tilt_deg = float(rng.uniform(0, 25))
         table_z = float(rng.uniform(0.6, 0.85))
-        walls = [turned(b, float(rng.uniform(-0.3, 0.3))) for b in
+        yaw = float(rng.uniform(-0.3, 0.3))
+        walls = [turned(b, yaw) for b in
                  tote(float(rng.uniform(0.15, 0.2)), float(rng.uniform(0.08, 0.15)))]
         pile = clutter_scene(k).objects
         rotation, centre = tilted_camera(math.radians(tilt_deg), table_z)

@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
 
 from accuracy import correct  # noqa: E402
 from helpers.render import (  # noqa: E402
+    PHOXI,
     Box,
     add_noise,
     clutter_scene,
@@ -37,11 +38,11 @@ from helpers.render import (  # noqa: E402
 )
 
 from skelgrasp import GraspDetector  # noqa: E402
-from skelgrasp.types import CameraIntrinsics  # noqa: E402
+from skelgrasp.types import KINECT_V1  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "bins.json"
-CAMERAS = {"phoxi": CameraIntrinsics(516, 386, 552.5, 552.5, 255.5, 191.75),
-           "primesense": CameraIntrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)}
+CAMERAS = {"phoxi": PHOXI,
+           "primesense": KINECT_V1}  # the Primesense sensor inside the Kinect v1
 
 
 def turned(box: Box, yaw: float) -> Box:

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pytest
 from helpers.render import (
+    PHOXI,
     Box,
     Cylinder,
     add_noise,
@@ -25,7 +26,6 @@ from helpers.render import (
 from skelgrasp import WSG50, DetectorConfig
 from skelgrasp.cli import main, sample_frames
 from skelgrasp.io import write_frame, write_intrinsics
-from skelgrasp.types import CameraIntrinsics
 
 GRASP_KEYS = {"center_px", "angle_rad", "length_px", "width_px", "position_m",
               "orientation_xyzw", "opening_m"}
@@ -66,13 +66,13 @@ def test_detect_writes_one_json_line_per_frame(box_dir, empty_dir, capsys):
 def test_a_frame_as_dex_net_stores_it_is_detected_as_it_is(tmp_path, capsys):
     # A PhoXi (GQ-CNN's calibration) 12 degrees off vertical over a tote holding a box and a
     # can: depth.npy H x W x 1 in metres and AutoLab's intrinsics.intr, nothing converted.
-    camera = {"_fx": 552.5, "_fy": 552.5, "_cx": 255.5, "_cy": 191.75, "_width": 516,
-              "_height": 386, "_skew": 0.0, "_K": 0, "_frame": "phoxi"}
-    intrinsics = CameraIntrinsics(516, 386, 552.5, 552.5, 255.5, 191.75)
+    camera = {"_fx": PHOXI.fx, "_fy": PHOXI.fy, "_cx": PHOXI.cx, "_cy": PHOXI.cy,
+              "_width": PHOXI.width, "_height": PHOXI.height, "_skew": 0.0, "_K": 0,
+              "_frame": "phoxi"}
     objects = [Box(x=-0.05, y=0.02, yaw=0.4, lx=0.08, ly=0.05, h=0.06),
                Cylinder(x=0.06, y=-0.03, radius=0.03, h=0.09)] + tote(0.17, 0.12)
     rotation, centre = tilted_camera(math.radians(12), 0.75)
-    scene = render_posed(objects, rotation, centre, intrinsics, 0.75)
+    scene = render_posed(objects, rotation, centre, PHOXI, 0.75)
     folder = tmp_path / "phoxi"
     folder.mkdir()
     np.save(folder / "depth.npy", scene.depth.astype(np.float32)[..., None])

@@ -26,6 +26,10 @@ from skelgrasp.noise import KINECT_V1_NOISE, KinectNoise, kinect_noise
 from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.types import KINECT_V1, CameraIntrinsics, Grasp, GraspRect
 
+PHOXI = CameraIntrinsics(516, 386, 552.5, 552.5, 255.5, 191.75)
+"""A PhoXi as GQ-CNN's data calibrate it (``data/calib/phoxi/phoxi.intr``): bin-picking
+frames as Dex-Net records them."""
+
 TABLE_Z_M = 0.80
 """Depth of the table plane (metres): the paper's camera height."""
 

@@ -208,6 +208,18 @@ def walk_all(points, available, rng):
     return loops
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_link_neighbours_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    # Grid points (equal distances everywhere, rows cut among them) and random ones.
+    grid = np.stack(np.meshgrid(np.arange(15), np.arange(15)), -1).reshape(-1, 2) * 0.006
+    points = (np.concatenate([grid, np.full((len(grid), 1), 0.5)], axis=1) if seed % 2
+              else rng.random((int(rng.integers(2, 400)), 3)) * 0.1)
+    k = int(rng.integers(3, 30))
+    fast, slow = both(link_neighbours, points, float(rng.choice([0.012, 0.02])), k=k)
+    assert_same(fast, slow)
+
+
 def test_closed_contour_compiled_is_numpy_on_a_ring():
     rng = np.random.default_rng(0)
     points = ring_band(rng)

@@ -102,3 +102,15 @@ def test_neighbours_sorted_by_distance_then_index():
     points = np.concatenate([grid, np.zeros((9, 1))], axis=1)
     neighbours = link_neighbours(points, 0.3, k=6)
     assert list(neighbours[4]) == [1, 3, 5, 7, -1, -1]
+
+
+def test_neighbours_cut_among_equal_distances_keep_the_lowest_indices():
+    # The centre of a 5 x 5 grid has four neighbours at 0.25 and four at 0.25 * sqrt(2);
+    # asking for 6 cuts the diagonal four: the two of lowest index stay, whatever order
+    # the tree found them in.
+    grid = np.stack(np.meshgrid(np.arange(5) * 0.25, np.arange(5) * 0.25), -1).reshape(-1, 2)
+    points = np.concatenate([grid, np.zeros((25, 1))], axis=1)
+    neighbours = link_neighbours(points, 0.36, k=6)
+    assert list(neighbours[12]) == [7, 11, 13, 17, 6, 8]
+    # Exactly at the radius is outside it.
+    assert list(link_neighbours(points, 0.25, k=6)[12]) == [-1] * 6

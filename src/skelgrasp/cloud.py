@@ -73,8 +73,13 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
     ok = valid_depth(sample)
     if not ok.any() and not valid_depth(array).any():
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
+    values = sample[ok]
+    # The median exceeds the bound only when half the values do: most frames are settled
+    # by one count, and only the others pay for the median the message names.
+    if np.count_nonzero(values > MAX_PLAUSIBLE_DEPTH_M) < values.size // 2:
+        return array
     with np.errstate(over="ignore"):  # two middle values near the float's top: inf, refused
-        median = float(np.median(sample[ok])) if ok.any() else 0.0
+        median = float(np.median(values)) if values.size else 0.0
     if median > MAX_PLAUSIBLE_DEPTH_M:
         scale = likely_depth_scale(median)
         unit = (f"{scale_name(scale)} (depth scale {scale:g}: {median / scale:.2f} m)"

@@ -852,7 +852,9 @@ def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics) -> Gras
     # View axes in the support frame: x, -y, -z.
     view_to_support = np.diag([1.0, -1.0, -1.0])
     rotation = view.support_to_camera[:3, :3] @ view_to_support @ pose.rotation
-    quat = Rotation.from_matrix(rotation).as_quat(canonical=True)
+    # A product of rotations: SciPy's check and re-orthogonalisation would cost a
+    # tenth of the detection's search.
+    quat = Rotation.from_matrix(rotation, assume_valid=True).as_quat(canonical=True)
     camera_pose = GraspPose(position_m=tuple(float(v) for v in position),
                             orientation_xyzw=tuple(float(v) for v in quat),
                             opening_m=pose.opening_m, object_width_m=pose.object_width_m,

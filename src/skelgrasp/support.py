@@ -49,26 +49,33 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     sample = points[::step]
     s32 = sample.astype(np.float32)
     triples = _triples(len(sample), iterations)
+    # Every hypothesis's plane at once (row by row, the same numbers as batch by batch);
+    # only their scoring goes in batches, to stop early.
+    a, b, c = (sample[triples[:, k]] for k in range(3))
+    u, v = b - a, c - a
+    normals = np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+                        u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+                        u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=1)
+    norms = np.sqrt(normals[:, 0] ** 2 + normals[:, 1] ** 2 + normals[:, 2] ** 2)
+    good = norms > 1e-9
+    with np.errstate(invalid="ignore", divide="ignore"):  # degenerate triples: not scored
+        normals = normals / norms[:, None]
+    offsets = -(normals[:, 0] * a[:, 0] + normals[:, 1] * a[:, 1] + normals[:, 2] * a[:, 2])
+    # Toward the camera: the camera (the origin) lies on the positive side.
+    flip = np.where(offsets < 0, -1.0, 1.0)
+    normals, offsets = normals * flip[:, None], offsets * flip
+    n32, o32 = normals.astype(np.float32), offsets.astype(np.float32)
+    count_inliers = _inliers_loop if compiled.enabled() else _inliers
     best_count, best_plane = 0, None
     # Hypotheses in batches, stopping once the best one's inlier share w makes a better
     # one unlikely: P(no all-inlier triple in k tries) = (1 - w^3)^k below CONFIDENCE.
     for start in range(0, iterations, BATCH):
-        a, b, c = (sample[triples[start:start + BATCH, k]] for k in range(3))
-        normals = np.cross(b - a, c - a)
-        norms = np.linalg.norm(normals, axis=1)
-        good = norms > 1e-9
-        if good.any():
-            normals = normals[good] / norms[good, None]
-            offsets = -np.einsum("ij,ij->i", normals, a[good])
-            # Toward the camera: the camera (the origin) lies on the positive side.
-            flip = np.where(offsets < 0, -1.0, 1.0)
-            normals, offsets = normals * flip[:, None], offsets * flip
-            counts = (_inliers_loop if compiled.enabled() else _inliers)(
-                s32, normals.astype(np.float32), offsets.astype(np.float32),
-                np.float32(tolerance_m))
+        batch = start + np.flatnonzero(good[start:start + BATCH])
+        if batch.size:
+            counts = count_inliers(s32, n32[batch], o32[batch], np.float32(tolerance_m))
             k = int(np.argmax(counts))
             if counts[k] > best_count:
-                best_count, best_plane = int(counts[k]), (normals[k], offsets[k])
+                best_count, best_plane = int(counts[k]), (normals[batch[k]], offsets[batch[k]])
         share = best_count / len(sample)
         tried = start + BATCH
         if share > 0 and (1 - share ** 3) ** tried < 1 - CONFIDENCE:

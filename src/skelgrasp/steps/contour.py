@@ -12,14 +12,21 @@ def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np
     """For each of the ``(n, 3)`` points, up to ``k`` others within ``link_radius_m``.
 
     Returns ``(n, k)`` int indices sorted by distance (ties by index), ``-1`` padded, so
-    that the walk can look up its nearest remaining neighbour without a tree per step.
+    that the walk can look up its nearest remaining neighbour without a tree per step. A
+    point is within the radius when its squared distance is below the radius squared; where
+    more than ``k`` are, the ``k`` first in that order.
     """
+    points = np.ascontiguousarray(points, dtype=np.float64)
     n = len(points)
+    radius_sq = link_radius_m * link_radius_m
+    if compiled.enabled():
+        return _links_loop(points, radius_sq, k)
     if n < 2:
         return np.full((n, k), -1, dtype=np.int64)
-    kk = min(k + 1, n)
-    # An unbalanced tree builds faster and answers as well for a few hundred points.
+    # An unbalanced tree builds faster and answers as well for a few hundred points. It
+    # bounds the distance as above and measures it as the compiled loop does.
     tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+    kk = min(k + 1, n)
     dist, idx = tree.query(points, k=kk, distance_upper_bound=link_radius_m)
     idx = np.where(np.isfinite(dist) & (idx != np.arange(n)[:, None]), idx, -1)
     # Padding last, then by distance, ties by index: the tree's own order of equal
@@ -28,7 +35,59 @@ def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np
     idx = np.take_along_axis(idx, order, axis=1)[:, :k]
     if idx.shape[1] < k:
         idx = np.pad(idx, ((0, 0), (0, k - idx.shape[1])), constant_values=-1)
+    # A row the query filled may have been cut among equal distances, which the tree
+    # orders as it was built: those rows again, from everything within the radius.
+    for row in np.flatnonzero(np.isfinite(dist[:, -1])) if kk == k + 1 else ():
+        others = np.array([j for j in tree.query_ball_point(points[row], link_radius_m)
+                           if j != row], dtype=np.int64)
+        diff = points[others] - points[row]
+        dist_sq = diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2]
+        others, dist_sq = others[dist_sq < radius_sq], dist_sq[dist_sq < radius_sq]
+        chosen = others[np.lexsort((others, np.sqrt(dist_sq)))][:k]
+        idx[row] = -1
+        idx[row, :len(chosen)] = chosen
     return idx.astype(np.int64)
+
+
+@compiled.kernel
+def _links_loop(points: np.ndarray, radius_sq: float, k: int) -> np.ndarray:
+    """:func:`link_neighbours` by a sweep along x (:mod:`skelgrasp.compiled`): each row
+    keeps its ``k`` first others by (distance, index)."""
+    n = points.shape[0]
+    out = np.full((n, k), -1, dtype=np.int64)
+    kept = np.empty((n, k))
+    filled = np.zeros(n, dtype=np.int64)
+    order = np.argsort(points[:, 0], kind="mergesort")
+    for a in range(n):
+        i = order[a]
+        for b in range(a + 1, n):
+            j = order[b]
+            dx = points[j, 0] - points[i, 0]
+            if dx > 0 and dx * dx >= radius_sq:  # so is every later point's distance
+                break
+            dy = points[i, 1] - points[j, 1]
+            dz = points[i, 2] - points[j, 2]
+            dist_sq = dx * dx + dy * dy + dz * dz
+            if not dist_sq < radius_sq:
+                continue
+            dist = np.sqrt(dist_sq)
+            for side in range(2):
+                row, other = (i, j) if side == 0 else (j, i)
+                # Insert (dist, other) into the row's sorted list, dropping its last.
+                end = filled[row]
+                slot = end
+                while slot > 0 and (dist < kept[row, slot - 1] or (
+                        dist == kept[row, slot - 1] and other < out[row, slot - 1])):
+                    slot -= 1
+                if slot == k:
+                    continue
+                for m in range(min(end, k - 1), slot, -1):
+                    kept[row, m] = kept[row, m - 1]
+                    out[row, m] = out[row, m - 1]
+                kept[row, slot] = dist
+                out[row, slot] = other
+                filled[row] = min(end + 1, k)
+    return out
 
 
 def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,

@@ -2,11 +2,13 @@
 
 import cv2
 import numpy as np
+import pytest
 
 from skelgrasp.steps.region import (
     box_of,
     largest_part,
     object_region,
+    padded,
     smooth,
     split_at_steps,
     step_parts,
@@ -161,3 +163,12 @@ def test_a_region_is_cut_at_its_steps_into_parts_highest_first():
     assert len(step_parts(mask, heights, step_m=0.02)) == 1
     assert [p.sum() for p in step_parts(mask, heights, step_m=0.0)] == [mask.sum()]
     assert step_parts(np.zeros_like(mask), heights, step_m=0.005) == []
+
+
+@pytest.mark.parametrize("dtype", [bool, np.uint8, np.int32, np.float32, np.float64])
+def test_padded_is_a_constant_border(dtype):
+    image = (np.arange(12).reshape(3, 4) % 3).astype(dtype)
+    value = True if dtype is bool else 7
+    out = padded(image, 2, value)
+    assert out.dtype == image.dtype
+    np.testing.assert_array_equal(out, np.pad(image, 2, constant_values=value))

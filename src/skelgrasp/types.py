@@ -192,7 +192,10 @@ class SupportPlane:
             x = np.array([0.0, 1.0, 0.0]) - n[1] * n
         x /= np.linalg.norm(x)
         pose = np.eye(4)
-        pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, np.cross(n, x), n, origin
+        # n x x written out: np.cross costs as much as the rest of the frame.
+        y = np.array([n[1] * x[2] - n[2] * x[1], n[2] * x[0] - n[0] * x[2],
+                      n[0] * x[1] - n[1] * x[0]])
+        pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, y, n, origin
         return pose
 
     @property

@@ -43,7 +43,7 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.errors import InputError
-from skelgrasp.steps.region import box_of, largest_part, part_areas
+from skelgrasp.steps.region import box_of, largest_part, padded, part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -453,7 +453,7 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     # Outside every ring: the empty cells (4-connected, as around 8-connected parts) that
     # reach the view's edge. The rest falls into pieces, each an outermost part with all it
     # encloses (floor and the objects on it); the outermost part is the one beside outside.
-    empty = np.pad(closed == 0, 1, constant_values=True)
+    empty = padded(closed == 0, 1, True)
     outside = _corner_part(empty)
     enclosed_empty = empty & ~outside
     if not enclosed_empty.any():
@@ -510,8 +510,7 @@ def _extent(x: np.ndarray, y: np.ndarray, max_size_m: float, margin_m: float
     counts = np.bincount(j * shape[0] + i, minlength=int(shape.prod()))
     counts = counts.reshape(shape[1], shape[0]).astype(np.float64)
     side = int((max_size_m - 2 * margin_m) / cell)
-    padded = np.pad(counts, ((0, side), (0, side)))
-    sums = cv2.integral(padded)
+    sums = cv2.integral(cv2.copyMakeBorder(counts, 0, side, 0, side, cv2.BORDER_CONSTANT))
     window = (sums[side:, side:] - sums[:-side, side:] - sums[side:, :-side]
               + sums[:-side, :-side])[:shape[1], :shape[0]]
     row, col = np.unravel_index(int(np.argmax(window)), window.shape)
@@ -596,7 +595,7 @@ def _outside(missing: np.ndarray) -> np.ndarray:
     solid[-band:] |= missing[-band:]
     solid[:, :band] |= missing[:, :band]
     solid[:, -band:] |= missing[:, -band:]
-    return _corner_part(np.pad(solid, 1, constant_values=1))[1:-1, 1:-1]
+    return _corner_part(padded(solid, 1, True))[1:-1, 1:-1]
 
 
 def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -666,11 +665,11 @@ def _sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     (f |n . r|)`` farther along the support, ``n`` its normal (camera frame). The bound is
     exact along the slant on the optical axis and at most ``|r|^2`` too large off it (1.3 in
     a Kinect image's corners), so a camera straight down keeps its block."""
-    x = np.broadcast_to(ray_x, z.shape)[flags]
-    y = np.broadcast_to(ray_y, z.shape)[flags]
+    rows, cols = np.nonzero(flags)
+    x, y = ray_x.ravel()[cols], ray_y.ravel()[rows]
     # (A ray grazing the support within 3 degrees would make the step unbounded.)
     facing = np.abs(normal[0] * x + normal[1] * y + normal[2])
-    step_m = stride * z[flags] * (x * x + y * y + 1) / (focal_px * np.maximum(facing, 0.05))
+    step_m = stride * z[rows, cols] * (x * x + y * y + 1) / (focal_px * np.maximum(facing, 0.05))
     return int(round(float(np.percentile(step_m, SPARSE_PERCENTILE)) / resolution_m))
 
 
@@ -817,12 +816,12 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     # their cells are handled, as index lists (in row order, as boolean indexing gives).
     rim_rows, rim_cols = np.nonzero(seen & cv2.dilate(hole.view(np.uint8),
                                                       np.ones((3, 3), np.uint8)).view(bool))
-    padded = np.pad(labels, 1).ravel()
+    padded_labels = padded(labels).ravel()
     stride = labels.shape[1] + 2
     at = (rim_rows + 1) * stride + rim_cols + 1
     near = np.zeros(len(at), dtype=labels.dtype)
     for step in (-stride - 1, -stride, -stride + 1, -1, 1, stride - 1, stride, stride + 1):
-        near = np.maximum(near, np.take(padded, at + step))
+        near = np.maximum(near, np.take(padded_labels, at + step))
     rim_out = out[rim_rows, rim_cols]
     lowest = np.full(count, np.inf, dtype=np.float32)
     np.minimum.at(lowest, near, rim_out)

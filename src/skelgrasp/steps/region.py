@@ -122,6 +122,16 @@ def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, sl
             slice(left, min(x + w + pad, mask.shape[1])))
 
 
+def padded(image: np.ndarray, width: int = 1, value: float = 0) -> np.ndarray:
+    """A 2-D image (bool, uint8, int32 or float) with a border ``width`` cells wide of
+    ``value``: ``np.pad`` with a constant, through OpenCV (a tenth of its cost on the
+    small images of the steps)."""
+    if image.dtype == bool:
+        return padded(image.view(np.uint8), width, value).view(bool)
+    return cv2.copyMakeBorder(image, width, width, width, width, cv2.BORDER_CONSTANT,
+                              value=value)
+
+
 def largest_part(mask: np.ndarray) -> np.ndarray:
     """The largest 8-connected component of the mask (ties: the lowest label, numbered as
     on the whole image)."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from skelgrasp.steps.region import padded
+
 
 def centroid(mask: np.ndarray) -> tuple[float, float]:
     """Mean ``(x, y)`` pixel of the mask (paper Section III-B-1). The mask must not be empty."""
@@ -27,7 +29,7 @@ def skeleton(mask: np.ndarray) -> np.ndarray:
     x1, y1 = x0 + w, y0 + h
     # One pixel of background around the box keeps the erosion from treating the crop's
     # edge as object.
-    image = np.pad(mask[y0:y1, x0:x1].astype(np.uint8), 1)
+    image = padded(mask[y0:y1, x0:x1].astype(np.uint8))
     kernel = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
     skel = np.zeros_like(image)
     while image.any():

@@ -33,7 +33,14 @@ from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
 from skelgrasp.support import fit_support
 from skelgrasp.types import CameraIntrinsics, SupportPlane
-from skelgrasp.view import _container_inside, _intruders, _outside, object_height, sampling
+from skelgrasp.view import (
+    _closed,
+    _container_inside,
+    _intruders,
+    _outside,
+    object_height,
+    sampling,
+)
 from skelgrasp.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
@@ -555,3 +562,23 @@ def test_only_what_reaches_the_view_edge_intrudes():
     raised[25:30, 0:15] = True  # an arm from the left border
     out = _intruders(raised, z)
     assert out[25:30, 0:15].all() and not out[10:20, 10:20].any()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_closing_on_the_masks_box_is_the_closing_of_the_whole_view(seed):
+    # Specks and a bar anywhere, at the view's edges too, and kernels wider than the gaps
+    # between them: the closing computed on the grown box is the whole image's, cell for cell.
+    rng = np.random.default_rng(seed)
+    mask = np.zeros((60, 80), dtype=bool)
+    rows, cols = rng.integers(0, 60, 12), rng.integers(0, 80, 12)
+    if seed % 2:
+        rows, cols = rows // 4 + 20, cols // 4 + 30  # a cluster away from the edges
+    mask[rows, cols] = True
+    # A bar: flat faces are where a box too tight would let the erosion keep cells.
+    top, left = int(rng.integers(0, 50)), int(rng.integers(0, 60))
+    mask[top:top + 3, left:left + 20] = True
+    size = int(rng.choice([3, 5, 9, 15]))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    whole = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
+    np.testing.assert_array_equal(_closed(mask, size), whole)
+    assert not _closed(np.zeros((5, 5), dtype=bool), 3).any()

@@ -322,9 +322,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         size = 2 * max(block, _sparse_spacing_cells(
             z, ray_x, ray_y, candidates, rotation[:, 2], stride=stride,
             focal_px=0.5 * (camera.fx + camera.fy), resolution_m=resolution_m)) + 1
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-        fine_objects = cv2.morphologyEx(fine.view(np.uint8), cv2.MORPH_CLOSE, kernel)
-        view_objects = _repeat(objects, block) & fine_objects.astype(bool)
+        view_objects = _repeat(objects, block) & _closed(fine, size)
     else:
         view_objects = objects
     view_cells = _repeat(cells, block)
@@ -431,6 +429,21 @@ def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,
     objects = np.zeros(view.objects.shape, dtype=bool)
     objects[rows[inside], cols[inside]] = seen & mask[v, u]
     return dataclasses.replace(view, objects=objects)
+
+
+def _closed(mask: np.ndarray, size: int) -> np.ndarray:
+    """``mask`` (bool) closed by an ellipse ``size`` cells across, computed on the mask's
+    box grown by twice the radius: the dilation reaches a radius beyond the mask, and the
+    erosion of a cell within that reach looks no farther than another radius, so the box
+    gives the closing exactly (the view's own edge is the same edge) at a fraction of the
+    cost on a view that is mostly the margin around its objects."""
+    out = np.zeros(mask.shape, dtype=bool)
+    box = box_of(mask, 2 * (size // 2))
+    if box is None:
+        return out
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    out[box] = cv2.morphologyEx(mask[box].view(np.uint8), cv2.MORPH_CLOSE, kernel).view(bool)
+    return out
 
 
 def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:

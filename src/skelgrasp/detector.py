@@ -554,8 +554,10 @@ class GraspDetector:
         full stroke and constant th, which the fit replaces): the verdicts, and the fit
         (NaN for the others)."""
         cfg, verdict = self.config, judgement.verdict.copy()
-        geometric = np.isin(verdict, [VERDICTS.index(name) for name in (
-            "valid", "finger_collision", "finger_depth_missing")])
+        # (Three comparisons: np.isin costs more than the rest of this on a few dozen.)
+        geometric = np.zeros(len(verdict), dtype=bool)
+        for name in ("valid", "finger_collision", "finger_depth_missing"):
+            geometric |= verdict == VERDICTS.index(name)
         check = np.flatnonzero(geometric)
         fit = fit_fingers(
             _footing(view), centres[check], angles[check], judgement.part_from_px[check],

@@ -200,10 +200,12 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, deepest_m: float,
     z = np.where(ok, depth, 0.0).astype(np.float32)
     smooth_z = cv2.medianBlur(z, 5)
     jump = np.zeros(depth.shape, dtype=bool)
-    jump[:, 1:] |= np.abs(np.diff(smooth_z, axis=1)) >= step_m
-    jump[:, :-1] |= np.abs(np.diff(smooth_z, axis=1)) >= step_m
-    jump[1:, :] |= np.abs(np.diff(smooth_z, axis=0)) >= step_m
-    jump[:-1, :] |= np.abs(np.diff(smooth_z, axis=0)) >= step_m
+    across = np.abs(np.diff(smooth_z, axis=1)) >= step_m
+    down = np.abs(np.diff(smooth_z, axis=0)) >= step_m
+    jump[:, 1:] |= across
+    jump[:, :-1] |= across
+    jump[1:, :] |= down
+    jump[:-1, :] |= down
     with np.errstate(invalid="ignore"):
         surface = ok & (smooth_z > 0) & (depth <= deepest_m) & ~jump
     count, labels = cv2.connectedComponents(surface.astype(np.uint8), connectivity=4)

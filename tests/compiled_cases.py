@@ -220,6 +220,46 @@ def test_link_neighbours_compiled_is_numpy(seed):
     assert_same(fast, slow)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_in_hull_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    # A hull from (0, 0) and cells of a quarter: points on exact half cells (rounded half
+    # to even by both), beyond the raster, and NaN.
+    hull = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 2.0], [0.5, 2.5]])
+    half = (rng.integers(-4, 16, (40, 30)) + 0.5) / 4
+    x = np.where(rng.random((40, 30)) < 0.5, half, rng.uniform(-1, 4, (40, 30)))
+    y = rng.uniform(-1, 3.5, (40, 30))
+    x[rng.random((40, 30)) < 0.05] = np.nan
+    fast, slow = both(view._in_hull, x.astype(np.float32), y.astype(np.float32), hull,
+                      float(rng.choice([0.0, 0.5])), 0.25)
+    assert_same(fast, slow)
+    assert fast.any() and not fast.all()
+
+
+@pytest.mark.parametrize("block", [1, 2, 3])
+def test_view_layers_compiled_are_numpy(block):
+    rng = np.random.default_rng(block)
+    heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
+    heights[rng.random(heights.shape) < 0.2] = view._LOW  # unseen render cells
+    heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
+    fast, slow = both(view._layers, heights, rng.random(heights.shape) < 0.3, block,
+                      np.float32(0.05))
+    for a, b in zip(fast, slow, strict=True):
+        assert_same(a, b)
+    assert fast[2].any() and not fast[2].all()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.3, 2.0, (47, 61)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = 0.0
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
+    for stride in (1, 2, 3):
+        assert_same(*both(view._samples, depth, stride))
+
+
 def test_closed_contour_compiled_is_numpy_on_a_ring():
     rng = np.random.default_rng(0)
     points = ring_band(rng)

@@ -75,6 +75,31 @@ NOISE_SAMPLE_STEP = 4
 (thousands of support samples estimate it as well as all of them)."""
 
 
+def _samples(depth: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every ``stride``-th pixel's depth as float32 (NaN where missing) and where it holds
+    a measurement."""
+    z = depth[::stride, ::stride].astype(np.float32)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(z) & (z > 0)
+    return np.where(ok, z, np.float32(np.nan)), ok
+
+
+@compiled.kernel
+def _samples_loop(depth: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_samples` one sample at a time (:mod:`skelgrasp.compiled`)."""
+    rows = (depth.shape[0] + stride - 1) // stride
+    cols = (depth.shape[1] + stride - 1) // stride
+    z = np.full((rows, cols), np.nan, dtype=np.float32)
+    ok = np.zeros((rows, cols), dtype=np.bool_)
+    for r in range(rows):
+        for c in range(cols):
+            value = np.float32(depth[r * stride, c * stride])
+            if np.isfinite(value) and value > 0:
+                z[r, c] = value
+                ok[r, c] = True
+    return z, ok
+
+
 def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigmas: float,
                   most_m: float) -> float:
     """The least height above the support of what is an object in this frame:
@@ -176,10 +201,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     if object_mask is not None and np.shape(object_mask) != depth.shape:
         raise InputError(f"object_mask is {np.shape(object_mask)} but depth is {depth.shape}")
     stride, block = sampling(depth, camera, resolution_m)
-    z = depth[::stride, ::stride].astype(np.float32)
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(z) & (z > 0)
-    z = np.where(ok, z, np.float32(np.nan))
+    z, ok = (_samples_loop if compiled.enabled() else _samples)(depth, stride)
     # Everything on the sample grid, a point being depth times its pixel's ray (x, y, 1):
     # a coordinate in any frame is then z times a combination of the ray, plus a constant.
     ray_x = ((np.arange(0, width, stride) - camera.cx) / camera.fx).astype(np.float32)[None]
@@ -331,9 +353,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         filled_heights, filled_coarse, shadowed = _fill(
             heights, area, shadow_top if shadows_hide else None, object_height_m=object_h,
             reach=near_objects)
-        top, filled = _repeat(filled_heights, block), _repeat(filled_coarse, block)
-        seen = top > _LOW / 2
-        raised = seen & (top > object_h)
+        depth_m, height_m, raised, filled = (_layers_loop if compiled.enabled() else _layers)(
+            filled_heights, filled_coarse, block, np.float32(object_h))
         found = view_objects & raised
         # A gap that was filled inside an object is object too.
         found |= filled & raised & _near(found)
@@ -353,8 +374,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             space &= cv2.erode(pick_area.view(np.uint8), kernel).astype(bool)
             found &= space
         view = TopDownView(
-            depth_m=np.where(seen, VIRTUAL_HEIGHT_M - top, 0.0).astype(np.float32),
-            height_m=np.where(seen, top, np.nan).astype(np.float32), camera=view_camera,
+            depth_m=depth_m, height_m=height_m, camera=view_camera,
             resolution_m=resolution_m, support=support, support_to_camera=pose,
             objects=found, workspace=space, filled=filled,
             shadowed=_repeat(shadowed, block),
@@ -365,6 +385,42 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
 
     return finish
+
+
+def _layers(heights: np.ndarray, filled: np.ndarray, block: int, over: np.float32
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The view's cells from its render cells (``heights``, float32, ``_LOW`` where unseen,
+    and the ``filled`` flags, repeated onto their ``block x block`` view cells): depth from
+    the virtual camera (0 where unseen), height (NaN where unseen), whether raised above
+    ``over``, and whether filled."""
+    top, filled = _repeat(heights, block), _repeat(filled, block)
+    seen = top > _LOW / 2
+    return (np.where(seen, VIRTUAL_HEIGHT_M - top, 0.0).astype(np.float32),
+            np.where(seen, top, np.nan).astype(np.float32), seen & (top > over), filled)
+
+
+@compiled.kernel
+def _layers_loop(heights: np.ndarray, filled: np.ndarray, block: int, over: np.float32
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_layers` one view cell at a time (:mod:`skelgrasp.compiled`), in float32."""
+    coarse_h, coarse_w = heights.shape
+    shape = (coarse_h * block, coarse_w * block)
+    depth = np.zeros(shape, dtype=np.float32)
+    height = np.full(shape, np.nan, dtype=np.float32)
+    raised = np.zeros(shape, dtype=np.bool_)
+    out_filled = np.zeros(shape, dtype=np.bool_)
+    top_m, unseen = np.float32(VIRTUAL_HEIGHT_M), np.float32(_LOW / 2)
+    for i in range(coarse_h):
+        for j in range(coarse_w):
+            h = heights[i, j]
+            for r in range(i * block, (i + 1) * block):
+                for c in range(j * block, (j + 1) * block):
+                    out_filled[r, c] = filled[i, j]
+                    if h > unseen:
+                        depth[r, c] = top_m - h
+                        height[r, c] = h
+                        raised[r, c] = h > over
+    return depth, height, raised, out_filled
 
 
 @compiled.kernel
@@ -552,10 +608,29 @@ def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, ce
         raster = cv2.erode(raster, kernel, borderValue=0)
     # One lookup per point in C; beyond the raster (and NaN) is outside.
     scale = np.float32(1.0 / cell_m)
+    if compiled.enabled():
+        return _in_raster_loop(raster, x, y, np.float32(low[0]), np.float32(low[1]), scale)
     i = (x - np.float32(low[0])) * scale + np.float32(1.0)
     j = (y - np.float32(low[1])) * scale + np.float32(1.0)
     return cv2.remap(raster, i, j, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
                      borderValue=0).astype(bool)
+
+
+@compiled.kernel
+def _in_raster_loop(raster: np.ndarray, x: np.ndarray, y: np.ndarray, low_x: np.float32,
+                    low_y: np.float32, scale: np.float32) -> np.ndarray:
+    """:func:`_in_hull`'s lookup one point at a time (:mod:`skelgrasp.compiled`): the
+    raster cell nearest each point, rounded half to even as OpenCV's ``remap`` rounds."""
+    rows, cols = raster.shape
+    out = np.zeros(x.shape, dtype=np.bool_)
+    one = np.float32(1.0)
+    for r in range(x.shape[0]):
+        for c in range(x.shape[1]):
+            i = np.rint((x[r, c] - low_x) * scale + one)
+            j = np.rint((y[r, c] - low_y) * scale + one)
+            if 0 <= i < cols and 0 <= j < rows:
+                out[r, c] = raster[int(j), int(i)] != 0
+    return out
 
 
 def _support_coordinates(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,

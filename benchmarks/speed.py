@@ -5,7 +5,9 @@ reports, per frame, the median over repeated runs of every step, the p90 of the 
 the peak memory. The target is a median total of at most 10 ms per frame on one core; a
 summary gives the median of the per-frame median totals over all frames, over the real
 frames and over the 1280 x 720 frames, and the largest per-frame median. Writes
-``benchmarks/results/speed.json`` and prints a Markdown table.
+``benchmarks/results/speed.json`` and prints a Markdown table. The timed runs go round by
+round: each round runs every frame with every strategy once, so that a machine whose speed
+drifts (a shared one) slows every frame alike rather than the frames that ran at the time.
 
 The default frames, each identified by its name:
 
@@ -79,7 +81,7 @@ from skelgrasp.detector import STEPS  # noqa: E402
 from skelgrasp.io import Frame, read_frame, read_frame_files  # noqa: E402
 from skelgrasp.steps.rectangles import fold_angle  # noqa: E402
 from skelgrasp.strategies import STRATEGIES  # noqa: E402
-from skelgrasp.types import CameraIntrinsics, Detection  # noqa: E402
+from skelgrasp.types import CameraIntrinsics, Detection, Grasp  # noqa: E402
 
 cv2.setNumThreads(1)
 ROOT = Path(__file__).resolve().parents[1]
@@ -265,28 +267,51 @@ def _peak_rss_mb(reset: bool) -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3, *,
-          numpy_too: bool = False
-          ) -> tuple[Detection, dict[str, float], float, dict[str, object] | None]:
-    """The detection, per-step medians (ms) and the p90 of the total over ``runs``; with
-    ``numpy_too``, each run is followed by one of the NumPy code
-    (:func:`skelgrasp.compiled.numpy_only`), so that both see the machine as it is at the
-    time, and their medians and p90 come fourth (else None)."""
+def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3
+          ) -> tuple[Detection, dict[str, float], float]:
+    """The detection, per-step medians (ms) and the p90 of the total over ``runs`` in a
+    row (the k-d tree and reference runs, a few per frame)."""
     for _ in range(warmup):
         detector.detect(frame.depth_m)
-    timings: list[dict[str, float]] = []
-    numpy_timings: list[dict[str, float]] = []
+    timings = [detector.detect(frame.depth_m) for _ in range(runs)]
+    return (timings[-1], *_statistics([d.timings_ms for d in timings]))
+
+
+def interleaved(detectors: list[tuple[GraspDetector, Frame]], runs: int, warmup: int = 3, *,
+                numpy_too: list[bool], bar: tqdm) -> list[dict[str, object]]:
+    """Each detector's last grasp and reason and its timings over ``runs`` rounds, every round
+    running every detector once: a machine that slows for a minute slows every frame's
+    runs alike, not the frames that happened to run then. With ``numpy_too[i]``, each run
+    of detector ``i`` is followed by one of the NumPy code
+    (:func:`skelgrasp.compiled.numpy_only`), so that both see the machine as it is at the
+    time."""
+    for detector, frame in detectors:
+        for _ in range(warmup):
+            detector.detect(frame.depth_m)
+    timings: list[list[dict[str, float]]] = [[] for _ in detectors]
+    numpy_timings: list[list[dict[str, float]]] = [[] for _ in detectors]
+    # Only the grasp and the reason are kept: the detections' views would count in the
+    # peak memory, which is the detector's.
+    last: list[tuple[Grasp | None, str]] = [(None, "")] * len(detectors)
     for _ in range(runs):
-        detection = detector.detect(frame.depth_m)
-        timings.append(detection.timings_ms)
-        if numpy_too:
-            with compiled.numpy_only():
-                numpy_timings.append(detector.detect(frame.depth_m).timings_ms)
-    numpy_stats = None
-    if numpy_too:
-        medians, p90 = _statistics(numpy_timings)
-        numpy_stats = {"median_ms": medians, "p90_total_ms": p90}
-    return (detection, *_statistics(timings), numpy_stats)
+        for i, (detector, frame) in enumerate(detectors):
+            detection = detector.detect(frame.depth_m)
+            last[i] = (detection.grasp, detection.reason)
+            timings[i].append(detection.timings_ms)
+            if numpy_too[i]:
+                with compiled.numpy_only():
+                    numpy_timings[i].append(detector.detect(frame.depth_m).timings_ms)
+        bar.update()
+    out = []
+    for i in range(len(detectors)):
+        medians, p90 = _statistics(timings[i])
+        entry: dict[str, object] = {"grasp": last[i][0], "reason": last[i][1],
+                                    "median_ms": medians, "p90_total_ms": p90}
+        if numpy_too[i]:
+            medians, p90 = _statistics(numpy_timings[i])
+            entry["numpy_only"] = {"median_ms": medians, "p90_total_ms": p90}
+        out.append(entry)
+    return out
 
 
 def _statistics(timings: list[dict[str, float]]) -> tuple[dict[str, float], float]:
@@ -296,22 +321,22 @@ def _statistics(timings: list[dict[str, float]]) -> tuple[dict[str, float], floa
     return medians, totals[min(len(totals) - 1, math.ceil(0.9 * len(totals)) - 1)]
 
 
-def grasp_summary(detection: Detection) -> dict[str, object] | None:
-    if detection.grasp is None:
+def grasp_summary(grasp: Grasp | None) -> dict[str, object] | None:
+    if grasp is None:
         return None
-    rect = detection.grasp.rect
+    rect = grasp.rect
     return {"center_px": list(rect.center_px), "angle_rad": rect.angle_rad,
-            "position_m": list(detection.grasp.pose.position_m)}
+            "position_m": list(grasp.pose.position_m)}
 
 
-def compare(fast: Detection, reference: Detection) -> dict[str, object]:
+def compare(fast: Grasp | None, reference: Grasp | None) -> dict[str, object]:
     """How far the fast grasp lies from the reference's: centre (px), angle (deg)."""
-    if fast.grasp is None or reference.grasp is None:
-        return {"both_found": False, "same": fast.grasp == reference.grasp}
-    a, b = fast.grasp.rect, reference.grasp.rect
+    if fast is None or reference is None:
+        return {"both_found": False, "same": fast == reference}
+    a, b = fast.rect, reference.rect
     return {
         "both_found": True,
-        "same": fast.grasp == reference.grasp,
+        "same": fast == reference,
         "centre_px": math.hypot(a.center_px[0] - b.center_px[0],
                                 a.center_px[1] - b.center_px[1]),
         "angle_deg": abs(math.degrees(float(fold_angle(a.angle_rad - b.angle_rad)))),
@@ -334,32 +359,35 @@ def run(frames: list[BenchFrame], runs: int, reference_runs: int,
     reset = _reset_peak_rss()
     referenced = [reference_runs > 0 and wants_reference(f, frame)
                   for f, frame in zip(frames, loaded, strict=True)]
-    work = len(loaded) * (len(STRATEGIES) + 1) + sum(referenced)
+    work = runs + len(loaded) + sum(referenced)
     bar = tqdm(total=work, desc="speed", unit="step")
-    fast: dict[str, Detection] = {}
-    for bench, frame in zip(frames, loaded, strict=True):
-        bar.set_postfix_str(bench.name)
-        entry: dict[str, object] = {
+    bar.set_postfix_str(f"{len(loaded)} frames x {len(STRATEGIES)} strategies, round by round")
+    jobs = [(bench, frame, name) for bench, frame in zip(frames, loaded, strict=True)
+            for name in STRATEGIES]
+    measured = interleaved(
+        [(GraspDetector(frame.intrinsics, strategy=name), frame) for _, frame, name in jobs],
+        runs, numpy_too=[name == "skeleton" and compiled.enabled() for *_, name in jobs],
+        bar=bar)
+    fast: dict[str, Grasp | None] = {}
+    for (bench, frame, name), m in zip(jobs, measured, strict=True):
+        entry = results["frames"].setdefault(bench.name, {
             "group": bench.group, "about": bench.about,
             "size": [frame.intrinsics.width, frame.intrinsics.height],
-            "valid_depth_fraction": float(np.mean(frame.depth_m > 0))}
-        for name in STRATEGIES:
-            detection, medians, p90, numpy_stats = timed(
-                GraspDetector(frame.intrinsics, strategy=name), frame, runs,
-                numpy_too=name == "skeleton" and compiled.enabled())
-            entry[name] = {"median_ms": medians, "p90_total_ms": p90,
-                           "grasp": grasp_summary(detection), "reason": detection.reason}
-            if numpy_stats is not None:
-                entry[name]["numpy_only"] = numpy_stats
-            if name == "skeleton":
-                fast[bench.name] = detection
-            bar.update()
+            "valid_depth_fraction": float(np.mean(frame.depth_m > 0))})
+        entry[name] = {"median_ms": m["median_ms"], "p90_total_ms": m["p90_total_ms"],
+                       "grasp": grasp_summary(m["grasp"]), "reason": m["reason"]}
+        if "numpy_only" in m:
+            entry[name]["numpy_only"] = m["numpy_only"]
+        if name == "skeleton":
+            fast[bench.name] = m["grasp"]
+    for bench, frame in zip(frames, loaded, strict=True):
+        bar.set_postfix_str(f"{bench.name} (k-d tree)")
         # The same steps with the paper's k-d tree on the same grid: identical by design.
         kdtree = GraspDetector(frame.intrinsics, config=DetectorConfig(neighbour_search="kdtree"))
-        detection, medians, _, _ = timed(kdtree, frame, max(3, runs // 10), warmup=1)
-        entry["kdtree_same_grid"] = {"median_ms": medians, **compare(fast[bench.name], detection)}
+        detection, medians, _ = timed(kdtree, frame, max(3, runs // 10), warmup=1)
+        results["frames"][bench.name]["kdtree_same_grid"] = {
+            "median_ms": medians, **compare(fast[bench.name], detection.grasp)}
         bar.update()
-        results["frames"][bench.name] = entry
     # Before the reference runs, which need far more memory than the detector itself.
     results["peak_rss_mb_fast"] = _peak_rss_mb(reset)
     results["peak_rss_excludes_loading"] = reset
@@ -370,11 +398,11 @@ def run(frames: list[BenchFrame], runs: int, reference_runs: int,
         entry = results["frames"][bench.name]
         full = GraspDetector(frame.intrinsics, config=DetectorConfig(
             stride_px=1, neighbour_search="kdtree"))
-        detection, medians, _, _ = timed(full, frame, reference_runs, warmup=0)
+        detection, medians, _ = timed(full, frame, reference_runs, warmup=0)
         entry["reference_full_kdtree"] = {
-            "median_ms": medians, "grasp": grasp_summary(detection),
+            "median_ms": medians, "grasp": grasp_summary(detection.grasp),
             "speedup": medians["total"] / entry["skeleton"]["median_ms"]["total"],
-            **compare(fast[bench.name], detection)}
+            **compare(fast[bench.name], detection.grasp)}
         bar.update()
     bar.close()
     results["machine"]["load_avg_1min_end"] = _load()

@@ -17,6 +17,7 @@ require("tqdm", "the benchmarks need the dev extra's tqdm")
 
 SCRIPT = Path(__file__).parents[1] / "benchmarks" / "speed.py"
 SAME = Path(__file__).parents[1] / "benchmarks" / "same_detections.py"
+COMPARE = Path(__file__).parents[1] / "benchmarks" / "speed_compare.py"
 REAL = Path(__file__).parent / "data" / "real"
 HD = {"hd-rendered-clutter", "hd-arc-bin-input-1"}
 PCD = {f"pcl/{p.stem}" for p in (REAL / "pcl").glob("*.pcd")}
@@ -135,3 +136,28 @@ def test_the_same_detections_compare_equal_and_a_changed_one_is_named(tmp_path):
     missing = subprocess.run([*run, "--compare", str(tmp_path / "none.json")],
                              capture_output=True, text=True, check=False)
     assert missing.returncode == 2 and "none.json: no such file" in missing.stderr
+
+
+def test_two_trees_are_timed_side_by_side_and_a_commit_matches_itself(tmp_path):
+    out = tmp_path / "compare.json"
+    env = {k: v for k, v in os.environ.items() if k != compiled.ENV}
+    result = subprocess.run(
+        [sys.executable, str(COMPARE), "HEAD", "--runs", "1", "--numpy", "--out", str(out)],
+        capture_output=True, text=True, check=False, env=env)
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(out.read_text())
+    assert set(figures["frames"]) == {p.name for p in sample_frames()} | real_frames() | HD
+    for name, entry in figures["frames"].items():
+        # HEAD's own code, timed in another process: the same grasp, exactly.
+        assert entry["same_grasp"] is True, name
+        assert entry["HEAD"] > 0 and entry["this tree"] > 0, name
+        assert f"| {name} |" in result.stdout
+    assert figures["numpy_only"] is True and figures["runs"] == 1
+    assert figures["geometric_mean_ratio"] > 0
+    assert "median of the per-frame medians" in result.stdout
+    unknown = subprocess.run([sys.executable, str(COMPARE), "no-such-rev", "--out",
+                              str(tmp_path / "x.json")], capture_output=True, text=True,
+                             check=False, env=env)
+    assert unknown.returncode == 1
+    assert unknown.stderr.strip().startswith("speed_compare.py: no-such-rev:")
+    assert "Traceback" not in unknown.stderr and not (tmp_path / "x.json").exists()

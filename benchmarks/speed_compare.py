@@ -1,0 +1,193 @@
+"""Speed of this tree against another commit, on the same machine at the same time.
+
+``speed.py``'s figures follow the machine: a shared one changes speed by up to 2x within
+minutes, so two commits timed one after the other are not comparable. This script times
+both side by side. A worker process for each tree (the other commit's ``src`` taken with
+``git archive``) holds a detector for every default frame of ``speed.py`` (``skeleton``,
+default configuration); the workers run one detection each in turn, frame by frame, round
+after round, the first of each pair alternating. It prints both medians per frame, the
+median over the frames, the geometric mean over the frames of the ratio of the two, and
+whether each frame's grasp is the same (an exact comparison of its rectangle and position),
+and writes ``benchmarks/results/speed_compare.json``. Two copies of one commit agree to
+within about 2 % per frame and 1.5 % on the median here.
+
+    OMP_NUM_THREADS=1 python benchmarks/speed_compare.py REV [--runs 30] [--numpy]
+                                                         [--out FILE.json]
+
+``--numpy`` times the NumPy code of both (``SKELGRASP_COMPILED=0``). The other commit must
+have ``speed.py``'s frame readers (any commit since the real frames were added); its
+compiled loops are compiled once, into the temporary copy, before the timing starts.
+"""
+
+from __future__ import annotations
+
+import os
+
+# Single-threaded before NumPy and OpenCV load: the figures are per core.
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+              "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "BLIS_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tarfile  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from io import BytesIO  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from machine_info import cpu_name  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = Path(__file__).parent / "results" / "speed_compare.json"
+WARMUP = 2
+"""Untimed detections per frame and worker before the rounds (caches, compiled loops)."""
+PIN_ENV = "SPEED_COMPARE_CPU"
+"""Both workers run on this one CPU (Linux): the cores of a shared machine differ in speed
+by more than the changes measured (10 % and more, measured here), and each worker would
+otherwise keep to a core of its own."""
+
+
+def worker() -> None:
+    """One tree's side: a detector per default frame, one timed detection per request."""
+    if PIN_ENV in os.environ:
+        os.sched_setaffinity(0, {int(os.environ[PIN_ENV])})
+    import cv2
+    from speed import default_frames
+
+    from skelgrasp import GraspDetector
+
+    cv2.setNumThreads(1)
+    frames, _ = default_frames()
+    loaded = [f.load() for f in frames]
+    detectors = [GraspDetector(frame.intrinsics) for frame in loaded]
+    for detector, frame in zip(detectors, loaded, strict=True):
+        for _ in range(WARMUP):
+            detector.detect(frame.depth_m)
+    print(json.dumps([f.name for f in frames]), flush=True)
+    for line in sys.stdin:
+        i = int(line)
+        start = time.perf_counter()
+        detection = detectors[i].detect(loaded[i].depth_m)
+        ms = (time.perf_counter() - start) * 1e3
+        grasp = detection.grasp
+        key = None if grasp is None else [*grasp.rect.center_px, grasp.rect.angle_rad,
+                                          grasp.rect.length_px, *grasp.pose.position_m]
+        print(json.dumps({"ms": ms, "grasp": key}), flush=True)
+
+
+class Worker:
+    """A worker process for the tree whose package is in ``src``."""
+
+    def __init__(self, src: Path, numpy_only: bool) -> None:
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(src), str(Path(__file__).parent)]))
+        if numpy_only:
+            env["SKELGRASP_COMPILED"] = "0"
+        if hasattr(os, "sched_getaffinity"):
+            env[PIN_ENV] = str(max(os.sched_getaffinity(0)))
+        self.process = subprocess.Popen(
+            [sys.executable, __file__, "--worker"], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+        line = self.process.stdout.readline()
+        if not line:
+            raise SystemExit(f"speed_compare.py: the worker for {src} did not start")
+        self.frames: list[str] = json.loads(line)
+
+    def detect(self, i: int) -> dict[str, object]:
+        self.process.stdin.write(f"{i}\n")
+        self.process.stdin.flush()
+        return json.loads(self.process.stdout.readline())
+
+    def close(self) -> None:
+        self.process.stdin.close()
+        self.process.wait()
+
+
+def archived_src(rev: str, into: Path) -> Path:
+    """The ``src`` folder of commit ``rev``, extracted under ``into``."""
+    result = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev, "src"],
+                            capture_output=True, check=False)
+    if result.returncode != 0:
+        raise SystemExit(f"speed_compare.py: {rev}: {result.stderr.decode().strip()}")
+    with tarfile.open(fileobj=BytesIO(result.stdout)) as tar:
+        tar.extractall(into, filter="data")
+    return into / "src"
+
+
+def compare(rev: str, runs: int, numpy_only: bool) -> dict[str, object]:
+    from tqdm import tqdm
+
+    with tempfile.TemporaryDirectory() as tmp:
+        workers = {rev: Worker(archived_src(rev, Path(tmp)), numpy_only),
+                   "this tree": Worker(ROOT / "src", numpy_only)}
+        frames = workers["this tree"].frames
+        if workers[rev].frames != frames:
+            raise SystemExit(f"speed_compare.py: {rev} reads other default frames")
+        times = {name: [[] for _ in frames] for name in workers}
+        grasps: dict[str, list[object]] = {name: [None] * len(frames) for name in workers}
+        order = list(workers)
+        for r in tqdm(range(runs), desc="rounds", unit="round"):
+            for i in range(len(frames)):
+                for name in order if (r + i) % 2 == 0 else order[::-1]:
+                    reply = workers[name].detect(i)
+                    times[name][i].append(reply["ms"])
+                    grasps[name][i] = reply["grasp"]
+        for w in workers.values():
+            w.close()
+    medians = {name: [statistics.median(t) for t in per] for name, per in times.items()}
+    return {
+        "machine": {"cpu": cpu_name(), "cores": os.cpu_count(),
+                    "python": platform.python_version()},
+        "rev": rev, "runs": runs, "numpy_only": numpy_only,
+        "frames": {frame: {name: medians[name][i] for name in workers}
+                   | {"same_grasp": grasps[rev][i] == grasps["this tree"][i]}
+                   for i, frame in enumerate(frames)},
+        "median_of_median_totals_ms": {name: statistics.median(m)
+                                       for name, m in medians.items()},
+        # The change frame by frame, summarised: the median over frames can move by
+        # which frames happen to sit in the middle.
+        "geometric_mean_ratio": statistics.geometric_mean(
+            new / old for new, old in zip(medians["this tree"], medians[rev], strict=True)),
+    }
+
+
+def table(results: dict[str, object]) -> str:
+    rev = results["rev"]
+    lines = [f"| frame | {rev} | this tree | change | same grasp |", "|---|---|---|---|---|"]
+    for frame, entry in results["frames"].items():
+        old, new = entry[rev], entry["this tree"]
+        lines.append(f"| {frame} | {old:.2f} | {new:.2f} | {100 * (new - old) / old:+.1f} % | "
+                     f"{'yes' if entry['same_grasp'] else 'no'} |")
+    summary = results["median_of_median_totals_ms"]
+    lines.append(f"\nmedian of the per-frame medians: {rev} {summary[rev]:.2f} ms, this tree "
+                 f"{summary['this tree']:.2f} ms ({results['runs']} rounds"
+                 f"{', NumPy code' if results['numpy_only'] else ''}); this tree's time over "
+                 f"{rev}'s, geometric mean over the frames: {results['geometric_mean_ratio']:.3f}")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    if sys.argv[1:] == ["--worker"]:
+        worker()
+        return
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("rev", help="the commit to compare with (e.g. HEAD~3, a hash)")
+    parser.add_argument("--runs", type=int, default=30, help="rounds (default 30)")
+    parser.add_argument("--numpy", action="store_true", help="time the NumPy code of both")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    if args.runs < 1:
+        parser.error("--runs must be at least 1")
+    results = compare(args.rev, args.runs, args.numpy)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(results, indent=1) + "\n")
+    print(table(results))
+    print(f"written to {args.out}")
+
+
+if __name__ == "__main__":
+    main()

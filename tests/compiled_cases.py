@@ -8,7 +8,6 @@ import os
 import subprocess
 import sys
 
-import cv2
 import numpy as np
 import pytest
 from helpers.render import add_noise, clutter_scene, ring_scene
@@ -259,25 +258,6 @@ def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
     for stride in (1, 2, 3):
         assert_same(*both(view._samples, depth, stride))
-
-
-@pytest.mark.parametrize("size", [40, 300])
-def test_fill_rims_compiled_are_numpy(size):
-    # Speckle: holes, raised parts and support cells everywhere. At 300 cells a side there
-    # are thousands of holes and parts, past the table of (hole, part) pairs.
-    rng = np.random.default_rng(size)
-    kind = rng.choice(3, size=(size, size), p=[0.35, 0.35, 0.3])  # hole, support, raised
-    heights = np.where(kind == 2, rng.uniform(0.02, 0.2, kind.shape),
-                       rng.uniform(-0.003, 0.003, kind.shape)).astype(np.float32)
-    seen = kind != 0
-    count, labels = cv2.connectedComponents((~seen).view(np.uint8), connectivity=4)
-    n_parts, parts = cv2.connectedComponents((seen & (heights > 0.01)).view(np.uint8),
-                                             connectivity=8)
-    assert (count * n_parts > view.PAIR_TABLE_CELLS) == (size == 300)
-    fast, slow = both(view._rims, labels, count, seen, heights, parts, n_parts,
-                      np.float32(0.01))
-    assert_same(fast, slow)
-    assert (fast[2] > 1).any() and (fast[3] > 0).any()
 
 
 def test_closed_contour_compiled_is_numpy_on_a_ring():

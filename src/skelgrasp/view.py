@@ -899,43 +899,10 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     if not hole.any():
         return out, filled, shadowed
     count, labels = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)
-    # A hole ringed by one object alone and no support is its cavity (a mug's inside, seen
-    # past its near rim): left to the finger as a hollow the object holds open.
-    n_parts, parts = cv2.connectedComponents((seen & (out > object_height_m)).view(np.uint8),
-                                             connectivity=8)
-    lowest, rim_top, objects_around, support_around = (
-        _rims_loop if compiled.enabled() else _rims)(
-        labels, count, seen, out, parts, n_parts, np.float32(object_height_m))
-    cavity = (objects_around == 1) & (support_around == 0)
-    hole_rows, hole_cols = np.nonzero(hole)
-    hole_labels = labels[hole_rows, hole_cols]
-    value = lowest[hole_labels]
-    asked = np.flatnonzero(~cavity[hole_labels] & reach[hole_rows, hole_cols])
-    if shadow_top is not None and asked.size:
-        # Every height from the support up to the hole's highest rim, in steps: a cell may
-        # be hidden by a near object low down and by a taller one behind it higher up.
-        rows, cols = hole_rows[asked], hole_cols[asked]
-        highest = shadow_top(rows, cols, rim_top[hole_labels[asked]].astype(float))
-        shadow = highest > 0
-        value[asked[shadow]] = highest[shadow]
-        shadowed[rows[shadow], cols[shadow]] = True
-    fill = np.isfinite(value)
-    out[hole_rows[fill], hole_cols[fill]] = value[fill]
-    filled[hole_rows[fill], hole_cols[fill]] = True
-    return out, filled, shadowed
-
-
-def _rims(labels: np.ndarray, count: int, seen: np.ndarray, out: np.ndarray,
-          parts: np.ndarray, n_parts: int, over: np.float32
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """What :func:`_fill` needs of each hole's rim: per hole label (``labels``, ``count``
-    of them, 0 for none), the lowest and the highest height (float32, from 0) of its rim
-    cells, how many distinct raised parts (``parts``, 8-connected, ``n_parts``) and how many
-    cells at most ``over`` high the rim holds. A rim cell is a ``seen`` cell beside a hole
-    (8-connected); it belongs to the hole of the largest label around it."""
-    # Rims and holes are a small share of the cells: only their cells are handled, as
-    # index lists (in row order, as boolean indexing gives).
-    rim_rows, rim_cols = np.nonzero(seen & cv2.dilate((labels > 0).view(np.uint8),
+    # Each rim cell (seen, beside a hole) takes the label of a hole it touches: the largest
+    # label around it. Rims and holes are a small share of the cells: from here on only
+    # their cells are handled, as index lists (in row order, as boolean indexing gives).
+    rim_rows, rim_cols = np.nonzero(seen & cv2.dilate(hole.view(np.uint8),
                                                       np.ones((3, 3), np.uint8)).view(bool))
     padded_labels = padded(labels).ravel()
     stride = labels.shape[1] + 2
@@ -947,56 +914,31 @@ def _rims(labels: np.ndarray, count: int, seen: np.ndarray, out: np.ndarray,
     lowest = np.full(count, np.inf, dtype=np.float32)
     np.minimum.at(lowest, near, rim_out)
     lowest[0] = np.inf
-    rim_top = np.zeros(count, dtype=np.float32)
-    np.maximum.at(rim_top, near, rim_out)
-    return (lowest, rim_top, _distinct_pairs(near, parts[rim_rows, rim_cols], count, n_parts),
-            np.bincount(near[rim_out <= over], minlength=count))
-
-
-@compiled.kernel
-def _rims_loop(labels: np.ndarray, count: int, seen: np.ndarray, out: np.ndarray,
-               parts: np.ndarray, n_parts: int, over: np.float32
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_rims` one cell at a time (:mod:`skelgrasp.compiled`)."""
-    rows, cols = labels.shape
-    lowest = np.full(count, np.inf, dtype=np.float32)
-    rim_top = np.zeros(count, dtype=np.float32)
-    support = np.zeros(count, dtype=np.int64)
-    table = count * n_parts <= PAIR_TABLE_CELLS
-    marked = np.zeros(count * n_parts if table else 0, dtype=np.bool_)
-    codes = np.empty(rows * cols if not table else 0, dtype=np.int64)
-    n_codes = 0
-    for r in range(rows):
-        for c in range(cols):
-            if not seen[r, c]:
-                continue
-            near = 0
-            for rr in range(max(r - 1, 0), min(r + 2, rows)):
-                for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                    near = max(near, labels[rr, cc])
-            if near == 0:
-                continue  # no hole beside it
-            value = out[r, c]
-            lowest[near] = min(lowest[near], value)
-            rim_top[near] = max(rim_top[near], value)
-            if value <= over:
-                support[near] += 1
-            part = parts[r, c]
-            if part > 0:
-                if table:
-                    marked[near * n_parts + part] = True
-                else:
-                    codes[n_codes] = near * n_parts + part
-                    n_codes += 1
-    lowest[0] = np.inf
-    objects = np.zeros(count, dtype=np.int64)
-    if table:
-        for code in np.flatnonzero(marked):
-            objects[code // n_parts] += 1
-    else:
-        for code in np.unique(codes[:n_codes]):
-            objects[code // n_parts] += 1
-    return lowest, rim_top, objects, support
+    # A hole ringed by one object alone and no support is its cavity (a mug's inside, seen
+    # past its near rim): left to the finger as a hollow the object holds open.
+    n_parts, parts = cv2.connectedComponents((seen & (out > object_height_m)).view(np.uint8),
+                                             connectivity=8)
+    objects_around = _distinct_pairs(near, parts[rim_rows, rim_cols], count, n_parts)
+    support_around = np.bincount(near[rim_out <= object_height_m], minlength=count)
+    cavity = (objects_around == 1) & (support_around == 0)
+    hole_rows, hole_cols = np.nonzero(hole)
+    hole_labels = labels[hole_rows, hole_cols]
+    value = lowest[hole_labels]
+    asked = np.flatnonzero(~cavity[hole_labels] & reach[hole_rows, hole_cols])
+    if shadow_top is not None and asked.size:
+        # Every height from the support up to the hole's highest rim, in steps: a cell may
+        # be hidden by a near object low down and by a taller one behind it higher up.
+        rim_top = np.zeros(count, dtype=np.float32)
+        np.maximum.at(rim_top, near, rim_out)
+        rows, cols = hole_rows[asked], hole_cols[asked]
+        highest = shadow_top(rows, cols, rim_top[hole_labels[asked]].astype(float))
+        shadow = highest > 0
+        value[asked[shadow]] = highest[shadow]
+        shadowed[rows[shadow], cols[shadow]] = True
+    fill = np.isfinite(value)
+    out[hole_rows[fill], hole_cols[fill]] = value[fill]
+    filled[hole_rows[fill], hole_cols[fill]] = True
+    return out, filled, shadowed
 
 
 PAIR_TABLE_CELLS = 4_000_000

@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import os
 
-for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_name] = "1"
+from machine_info import cpu_name, single_threaded
+
+single_threaded()
 
 import argparse  # noqa: E402
 import json  # noqa: E402
@@ -185,12 +186,7 @@ def live_rates(frames: int, repeats: int) -> dict[str, dict[str, object]]:
 
 
 def machine() -> dict[str, object]:
-    cpu = platform.processor() or "unknown"
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            cpu = line.split(":", 1)[1].strip()
-            break
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
             "platform": platform.platform(), "load_avg_1min_start": os.getloadavg()[0]}
 
 

@@ -51,10 +51,9 @@ from __future__ import annotations
 
 import os
 
-# Single-threaded before NumPy and OpenCV load: the figures are per core.
-for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-              "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "BLIS_NUM_THREADS"):
-    os.environ[_name] = "1"
+from machine_info import cpu_name, single_threaded
+
+single_threaded()  # before NumPy and OpenCV load: the figures are per core
 
 import argparse  # noqa: E402
 import gc  # noqa: E402
@@ -72,7 +71,6 @@ from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
-from machine_info import cpu_name  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
@@ -273,8 +271,8 @@ def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3
     row (the k-d tree and reference runs, a few per frame)."""
     for _ in range(warmup):
         detector.detect(frame.depth_m)
-    timings = [detector.detect(frame.depth_m) for _ in range(runs)]
-    return (timings[-1], *_statistics([d.timings_ms for d in timings]))
+    detections = [detector.detect(frame.depth_m) for _ in range(runs)]
+    return (detections[-1], *_statistics([d.timings_ms for d in detections]))
 
 
 def interleaved(detectors: list[tuple[GraspDetector, Frame]], runs: int, warmup: int = 3, *,

@@ -23,10 +23,9 @@ from __future__ import annotations
 
 import os
 
-# Single-threaded before NumPy and OpenCV load: the figures are per core.
-for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-              "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "BLIS_NUM_THREADS"):
-    os.environ[_name] = "1"
+from machine_info import cpu_name, single_threaded
+
+single_threaded()  # before NumPy and OpenCV load: the figures are per core
 
 import argparse  # noqa: E402
 import json  # noqa: E402
@@ -39,8 +38,6 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from io import BytesIO  # noqa: E402
 from pathlib import Path  # noqa: E402
-
-from machine_info import cpu_name  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).parent / "results" / "speed_compare.json"

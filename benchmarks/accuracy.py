@@ -115,8 +115,8 @@ def correct(scene: RenderedScene, clean: RenderedScene, grasp: Grasp | None) -> 
     height_m = clean.table_z - float(clean.depth[mask].min())
     verdict = judge_rectangles(
         np.array([rect.center_px]), np.array([rect.angle_rad]), np.array([rect.length_px]),
-        np.array([rect.width_px]), mask, object_zone(mask, 1), clean.depth,
-        min(TH_M, height_m - 0.005)).verdict[0]
+        np.array([rect.width_px]), mask, object_zone(mask, margin_px=1), clean.depth,
+        depth_threshold_m=min(TH_M, height_m - 0.005)).verdict[0]
     return VERDICTS[verdict] == "valid"
 
 

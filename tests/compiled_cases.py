@@ -94,7 +94,7 @@ def test_boundary_score_compiled_is_numpy(seed):
     points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=4)
     candidates = rng.random(points.shape[:2]) < 0.3
     for cells in (2, 5):
-        fast, slow = both(boundary_score, points, cells, radius_m=0.02, min_neighbors=5,
+        fast, slow = both(boundary_score, points, cells=cells, radius_m=0.02, min_neighbors=5,
                           candidates=candidates)
         assert_same(fast, slow)
         assert (fast > 0.35).any() and (fast == 0).any()
@@ -141,7 +141,7 @@ def test_judge_rectangles_compiled_is_numpy(seed, dtype):
     top, _ = heights(rng)
     depth = np.where(np.isfinite(top), 0.7 - top, 0.0).astype(dtype)
     mask = np.nan_to_num(top) > 0.004
-    zone = object_zone(mask, int(rng.integers(0, 4)))
+    zone = object_zone(mask, margin_px=int(rng.integers(0, 4)))
     n = 60
     centres, angles = candidates(rng, n, top.shape)
     # Centres on the mask as well as anywhere.
@@ -193,10 +193,11 @@ def ring_band(rng, shift=0.0, radius=0.045, gap=False):
 def walk_all(points, available, rng):
     """Every walk until no point is left, compiled and with NumPy: the same loops and visits;
     how many loops closed."""
-    neighbours = link_neighbours(points, 0.005)
+    neighbours = link_neighbours(points, link_radius_m=0.005)
     loops = 0
     while available.any():
-        fast, slow = both(closed_contour, points, neighbours, available, 0.005, 10, 0.02,
+        fast, slow = both(closed_contour, points, neighbours, available, link_radius_m=0.005,
+                          min_points=10, min_extent_m=0.02,
                           min_width_m=float(rng.uniform(0, 0.02)),
                           min_start_links=int(rng.integers(0, 4)))
         assert_same(fast[1], slow[1])
@@ -216,7 +217,8 @@ def test_link_neighbours_compiled_is_numpy(seed):
     points = (np.concatenate([grid, np.full((len(grid), 1), 0.5)], axis=1) if seed % 2
               else rng.random((int(rng.integers(2, 400)), 3)) * 0.1)
     k = int(rng.integers(3, 30))
-    fast, slow = both(link_neighbours, points, float(rng.choice([0.012, 0.02])), k=k)
+    fast, slow = both(link_neighbours, points, link_radius_m=float(rng.choice([0.012, 0.02])),
+                      k=k)
     assert_same(fast, slow)
 
 

@@ -17,6 +17,11 @@ from skelgrasp.steps.boundary import (
 from skelgrasp.types import CameraIntrinsics
 
 
+def seen_by(camera: CameraIntrinsics) -> dict[str, object]:
+    """The image keywords of :func:`boundary_points` for ``camera``."""
+    return {"image_shape": camera.shape, "focal_px": camera.fx}
+
+
 def flat_disc(radius_m: float = 0.05, z: float = 0.8):
     """A flat disc of points facing the camera, nothing around it."""
     camera = CameraIntrinsics(200, 200, 525.0, 525.0, 99.5, 99.5)
@@ -30,8 +35,8 @@ def flat_disc(radius_m: float = 0.05, z: float = 0.8):
 def test_rim_scores_near_two_over_pi_and_interior_near_zero():
     camera, depth, r = flat_disc()
     points, _ = organised_cloud(depth, camera, stride=1)
-    cells = int(window_cells(points, 0.02, camera.fx, 1).max())
-    score = boundary_score(points, cells, radius_m=0.02)
+    cells = int(window_cells(points, radius_m=0.02, focal_px=camera.fx, stride=1).max())
+    score = boundary_score(points, cells=cells, radius_m=0.02)
     rim = (r < 0.05) & (r > 0.05 - 0.0016)
     interior = r < 0.05 - 0.025
     # A half-disc neighbourhood scores 2/pi; the rim of a curved disc a little less.
@@ -43,7 +48,7 @@ def test_rim_scores_near_two_over_pi_and_interior_near_zero():
 def test_boundary_points_mark_the_rim_only():
     camera, depth, r = flat_disc()
     points, pixels = organised_cloud(depth, camera, stride=2)
-    score, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 2)
+    score, boundary = boundary_points(points, pixels, **seen_by(camera), stride=2)
     rr = r[::2, ::2]
     assert boundary.any()
     # Boundary points sit within ~0.4 r_s of the rim, never in the middle.
@@ -57,7 +62,7 @@ def test_isolated_points_are_not_boundary_points():
     depth[50, 50] = 0.8
     depth[50, 52] = 0.8
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
+    _, boundary = boundary_points(points, pixels, **seen_by(camera), stride=1)
     assert not boundary.any()
 
 
@@ -67,7 +72,7 @@ def test_step_edge_marks_the_upper_rim_and_the_lower_side():
     depth = np.full((120, 160), 0.8)
     depth[:, :80] = 0.75
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
+    _, boundary = boundary_points(points, pixels, **seen_by(camera), stride=1)
     cols = np.nonzero(boundary[60])[0]
     assert cols.size > 0
     assert cols.min() >= 70 and cols.max() <= 92
@@ -77,7 +82,7 @@ def test_step_edge_marks_the_upper_rim_and_the_lower_side():
 def test_points_near_the_image_border_are_not_judged():
     camera, depth, _ = flat_disc(radius_m=1.0)  # a plane filling the image
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, camera.shape, camera.fx, 1)
+    _, boundary = boundary_points(points, pixels, **seen_by(camera), stride=1)
     assert not boundary.any()
 
 
@@ -107,7 +112,7 @@ def test_prefiltered_boundary_points_match_scoring_every_point(threshold):
     # finds every boundary point the k-d tree search over all points finds.
     camera, depth, _ = flat_disc()
     points, pixels = organised_cloud(depth, camera, stride=2)
-    grid = boundary_points(points, pixels, camera.shape, camera.fx, 2, threshold=threshold)[1]
-    full = boundary_points(points, pixels, camera.shape, camera.fx, 2, threshold=threshold,
+    grid = boundary_points(points, pixels, **seen_by(camera), stride=2, threshold=threshold)[1]
+    full = boundary_points(points, pixels, **seen_by(camera), stride=2, threshold=threshold,
                            search="kdtree")[1]
     assert grid.any() and np.array_equal(grid, full)

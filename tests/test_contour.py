@@ -6,10 +6,11 @@ from skelgrasp.steps.contour import closed_contour, link_neighbours
 
 
 def walk(points, available=None, link=0.012, min_points=12, extent=0.03):
-    neighbours = link_neighbours(points, link)
+    neighbours = link_neighbours(points, link_radius_m=link)
     if available is None:
         available = np.ones(len(points), dtype=bool)
-    return closed_contour(points, neighbours, available, link, min_points, extent)
+    return closed_contour(points, neighbours, available, link_radius_m=link,
+                          min_points=min_points, min_extent_m=extent)
 
 
 def ring(n=120, radius=0.05, z=0.75, band=1, rng=None):
@@ -100,7 +101,7 @@ def test_neighbours_sorted_by_distance_then_index():
     # Exactly representable coordinates: the four nearest are at exactly the same distance.
     grid = np.stack(np.meshgrid(np.arange(3) * 0.25, np.arange(3) * 0.25), -1).reshape(-1, 2)
     points = np.concatenate([grid, np.zeros((9, 1))], axis=1)
-    neighbours = link_neighbours(points, 0.3, k=6)
+    neighbours = link_neighbours(points, link_radius_m=0.3, k=6)
     assert list(neighbours[4]) == [1, 3, 5, 7, -1, -1]
 
 
@@ -110,7 +111,7 @@ def test_neighbours_cut_among_equal_distances_keep_the_lowest_indices():
     # the tree found them in.
     grid = np.stack(np.meshgrid(np.arange(5) * 0.25, np.arange(5) * 0.25), -1).reshape(-1, 2)
     points = np.concatenate([grid, np.zeros((25, 1))], axis=1)
-    neighbours = link_neighbours(points, 0.36, k=6)
+    neighbours = link_neighbours(points, link_radius_m=0.36, k=6)
     assert list(neighbours[12]) == [7, 11, 13, 17, 6, 8]
     # Exactly at the radius is outside it.
-    assert list(link_neighbours(points, 0.25, k=6)[12]) == [-1] * 6
+    assert list(link_neighbours(points, link_radius_m=0.25, k=6)[12]) == [-1] * 6

@@ -56,7 +56,8 @@ def assert_physically_valid(scene, grasp, label, th=0.025):
     rect = grasp.rect
     judgement = judge_rectangles(
         np.array([rect.center_px]), np.array([rect.angle_rad]), np.array([rect.length_px]),
-        np.array([rect.width_px]), mask, object_zone(mask, 1), clean.depth, th)
+        np.array([rect.width_px]), mask, object_zone(mask, margin_px=1), clean.depth,
+        depth_threshold_m=th)
     assert VERDICTS[judgement.verdict[0]] == "valid"
 
 

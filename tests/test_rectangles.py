@@ -22,7 +22,7 @@ def test_direction_of_straight_skeletons_including_axis_aligned(angle):
 
 def test_pixelated_diagonal():
     points = np.array([(i, i) for i in range(30)], dtype=float)
-    assert abs(line_angles(points, points[15:16], 8)[0] - math.pi / 4) < 1e-9
+    assert abs(line_angles(points, points[15:16], radius_px=8)[0] - math.pi / 4) < 1e-9
 
 
 def test_local_fit_uses_only_the_circle():
@@ -35,7 +35,7 @@ def test_local_fit_uses_only_the_circle():
 
 
 def test_single_point_is_isotropic():
-    assert line_angles(np.array([[5.0, 5.0]]), np.array([[5.0, 5.0]]), 10)[0] == 0.0
+    assert line_angles(np.array([[5.0, 5.0]]), np.array([[5.0, 5.0]]), radius_px=10)[0] == 0.0
 
 
 def test_fold_angle_range():
@@ -45,7 +45,8 @@ def test_fold_angle_range():
 
 
 def test_wsg50_at_0_8_m_is_close_to_the_papers_80_by_20_px():
-    length, width = rectangle_size_px(0.10, 0.025, np.array([0.8]), 525.0)
+    length, width = rectangle_size_px(np.array([0.8]), max_opening_m=0.10, finger_thickness_m=0.025,
+                                      focal_px=525.0)
     assert length[0] == pytest.approx(65.625) and width[0] == pytest.approx(16.40625)
 
 
@@ -60,9 +61,9 @@ def test_large_skeletons_take_the_disc_rows_and_agree_bit_for_bit(monkeypatch):
     for points, centres, radius in ((ring, ring, 10.0), (blob, blob[:250], 5.0),
                                     (ring, shifted, 7.5)):
         assert len(points) * len(centres) > rectangles.PAIR_TABLE_MAX
-        fast = line_angles(points, centres, radius)
+        fast = line_angles(points, centres, radius_px=radius)
         monkeypatch.setattr(rectangles, "PAIR_TABLE_MAX", 10**12)
-        assert np.array_equal(line_angles(points, centres, radius), fast)
+        assert np.array_equal(line_angles(points, centres, radius_px=radius), fast)
         monkeypatch.undo()
 
 
@@ -71,6 +72,6 @@ def test_large_ring_gives_its_tangents():
     t = np.linspace(0, 2 * math.pi, 4000, endpoint=False)
     ring = np.unique(np.rint(np.stack([200 + 120 * np.cos(t), 200 + 120 * np.sin(t)],
                                       axis=1)), axis=0)
-    got = line_angles(ring, ring, 10.0)
+    got = line_angles(ring, ring, radius_px=10.0)
     tangent = np.arctan2(ring[:, 1] - 200, ring[:, 0] - 200) + math.pi / 2
     assert np.abs(fold_angle(got - tangent)).max() < math.radians(4)

@@ -25,7 +25,7 @@ def square_loop(x0, y0, x1, y1, step=4):
 
 def test_flood_fill_from_an_inside_seed():
     depth = np.full((100, 120), 0.75)
-    mask = object_region(square_loop(20, 30, 60, 70), depth, 0.75, smooth_px=0,
+    mask = object_region(square_loop(20, 30, 60, 70), depth, loop_depth_m=0.75, smooth_px=0,
                          grow_step_m=0)
     assert mask[50, 40] and not mask[10, 10]
     assert abs(int(mask.sum()) - 41 * 41) < 5
@@ -36,7 +36,7 @@ def test_smoothing_removes_spurs():
     loop = square_loop(20, 30, 60, 70)
     # A one-pixel spike out of the square and a separate speck.
     spiky = np.concatenate([loop[:3], [(30, 10)], loop[3:]])
-    mask = object_region(spiky, depth, 0.75, smooth_px=2, grow_step_m=0)
+    mask = object_region(spiky, depth, loop_depth_m=0.75, smooth_px=2, grow_step_m=0)
     assert not mask[15, 30] and mask[50, 40]
     assert not mask[:25].any()
 
@@ -47,7 +47,7 @@ def test_seed_outside_the_object_inverts_the_mask():
                         (10, 90)])
     depth = np.full((100, 100), 0.75)
     seed = np.round(c_shape.mean(axis=0)).astype(int)
-    mask = object_region(c_shape, depth, 0.75, fill="flood", grow_step_m=0)
+    mask = object_region(c_shape, depth, loop_depth_m=0.75, fill="flood", grow_step_m=0)
     assert not mask[seed[1], seed[0]]
     assert mask[50, 20] and mask[20, 60] and mask[80, 60]
     assert not mask[50, 60] and not mask[5, 5]
@@ -56,8 +56,8 @@ def test_seed_outside_the_object_inverts_the_mask():
 def test_polygon_fill_agrees_on_a_convex_loop():
     depth = np.full((100, 120), 0.75)
     loop = square_loop(20, 30, 60, 70)
-    flood = object_region(loop, depth, 0.75, fill="flood", grow_step_m=0)
-    polygon = object_region(loop, depth, 0.75, fill="polygon", grow_step_m=0)
+    flood = object_region(loop, depth, loop_depth_m=0.75, fill="flood", grow_step_m=0)
+    polygon = object_region(loop, depth, loop_depth_m=0.75, fill="polygon", grow_step_m=0)
     assert (flood ^ polygon).sum() <= 2
 
 
@@ -66,7 +66,7 @@ def test_hole_deeper_than_the_rim_is_removed():
     ys, xs = np.mgrid[0:100, 0:100]
     hole = np.hypot(xs - 50, ys - 50) < 15
     depth[hole] = 0.80  # the table seen through a ring
-    mask = object_region(square_loop(20, 20, 80, 80), depth, 0.74, hole_depth_m=0.03)
+    mask = object_region(square_loop(20, 20, 80, 80), depth, loop_depth_m=0.74, hole_depth_m=0.03)
     assert not mask[hole].any()
     assert mask[25, 50] and mask[50, 25]
 
@@ -74,7 +74,7 @@ def test_hole_deeper_than_the_rim_is_removed():
 def test_missing_depth_inside_is_kept():
     depth = np.full((100, 100), 0.74)
     depth[45:55, 45:55] = 0.0
-    mask = object_region(square_loop(20, 20, 80, 80), depth, 0.74)
+    mask = object_region(square_loop(20, 20, 80, 80), depth, loop_depth_m=0.74)
     assert mask[50, 50]
 
 
@@ -93,7 +93,7 @@ def test_partial_loop_grows_over_its_smooth_surface_only():
     depth[75:100, 20:120] = 0.75
     depth[40:70, 45:90] = 0.77
     loop = square_loop(24, 24, 40, 60)  # a walk that closed around part of one arm
-    mask = object_region(loop, depth, 0.75)
+    mask = object_region(loop, depth, loop_depth_m=0.75)
     plateau = depth == 0.75
     # All but the rim pixels of the step (the surface ends where the depth jumps).
     assert (mask & plateau).sum() > 0.85 * plateau.sum()
@@ -111,16 +111,17 @@ def test_smoothing_keeps_a_thin_part_whole_and_still_takes_spurs_off():
     thin[18:20, 5:55] = True
     band[18:21, 5:55] = True
     for mask in (thin, band):
-        assert not smooth(mask, 2).any()
-    assert np.array_equal(smooth(thin, 2, keep_thin=True), thin)
-    assert np.array_equal(smooth(band, 2, keep_thin=True), smooth(band, 1))
-    assert smooth(band, 1).sum() >= 0.9 * band.sum()
+        assert not smooth(mask, radius_px=2).any()
+    assert np.array_equal(smooth(thin, radius_px=2, keep_thin=True), thin)
+    assert np.array_equal(smooth(band, radius_px=2, keep_thin=True), smooth(band, radius_px=1))
+    assert smooth(band, radius_px=1).sum() >= 0.9 * band.sum()
     square = np.zeros((40, 60), dtype=bool)
     square[10:30, 10:30] = True
     spurred = square.copy()
     spurred[20, 30:40] = True
     for keep_thin in (False, True):
-        assert np.array_equal(smooth(spurred, 2, keep_thin=keep_thin), smooth(square, 2))
+        assert np.array_equal(smooth(spurred, radius_px=2, keep_thin=keep_thin),
+                              smooth(square, radius_px=2))
 
 
 def test_a_labelling_on_an_even_box_numbers_the_parts_as_on_the_whole_image():

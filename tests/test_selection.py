@@ -22,7 +22,8 @@ def bar_scene(neighbour=False, missing=False):
 
 def judge(depth, mask, centre=(100.0, 60.0), angle=0.0, length=66.0, width=16.0, margin=0):
     judgement = judge_rectangles(np.array([centre]), np.array([angle]), np.array([length]),
-                                 np.array([width]), mask, object_zone(mask, margin), depth)
+                                 np.array([width]), mask, object_zone(mask, margin_px=margin),
+                                 depth)
     return VERDICTS[judgement.verdict[0]], judgement
 
 

@@ -56,7 +56,8 @@ def assert_valid_on_truth(scene, rect, label, th=0.02):
     mask = scene.labels == label
     judgement = judge_rectangles(
         np.array([rect.center_px]), np.array([rect.angle_rad]), np.array([rect.length_px]),
-        np.array([rect.width_px]), mask, object_zone(mask, 1), scene.depth, th)
+        np.array([rect.width_px]), mask, object_zone(mask, margin_px=1), scene.depth,
+        depth_threshold_m=th)
     assert VERDICTS[judgement.verdict[0]] == "valid"
 
 

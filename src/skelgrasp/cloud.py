@@ -16,7 +16,7 @@ def valid_depth(depth: np.ndarray) -> np.ndarray:
         return np.isfinite(depth) & (depth > 0)
 
 
-def organised_cloud(depth: np.ndarray, camera: CameraIntrinsics, stride: int = 1
+def organised_cloud(depth: np.ndarray, camera: CameraIntrinsics, *, stride: int = 1
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Back-project depth (metres) to the organised cloud, every ``stride``-th pixel.
 

@@ -205,7 +205,7 @@ class GraspDetector:
         cfg = self.config
         focal_px = 0.5 * (camera.fx + camera.fy)
         with clock.step("cloud"):
-            points, pixels = organised_cloud(depth, camera, cfg.stride_px)
+            points, pixels = organised_cloud(depth, camera, stride=cfg.stride_px)
         near_object = None
         if view is not None:
             # Walks start and run only beside objects in the workspace: a wall's rim, an
@@ -218,7 +218,8 @@ class GraspDetector:
             near_object = near_object[::cfg.stride_px, ::cfg.stride_px].astype(bool)
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
-                points, pixels, camera.shape, focal_px, cfg.stride_px,
+                points, pixels, image_shape=camera.shape, focal_px=focal_px,
+                stride=cfg.stride_px,
                 radius_m=cfg.radius_m, threshold=cfg.threshold,
                 min_neighbors=cfg.min_neighbors, search=cfg.neighbour_search,
                 within=near_object)
@@ -232,14 +233,14 @@ class GraspDetector:
         available = np.ones(len(boundary_xyz), dtype=bool)
         if len(boundary_xyz):
             with clock.step("contour"):
-                neighbours = link_neighbours(boundary_xyz, cfg.link_radius_m)
+                neighbours = link_neighbours(boundary_xyz, link_radius_m=cfg.link_radius_m)
         while (found.tried < cfg.max_objects and available.any()
                and self._wanted(len(found.grasps))):
             with clock.step("contour"):
                 loop, visited = closed_contour(
-                    boundary_xyz, neighbours, available, cfg.link_radius_m,
-                    cfg.min_loop_points, cfg.min_loop_extent_m, cfg.min_loop_width_m,
-                    cfg.min_start_links)
+                    boundary_xyz, neighbours, available, link_radius_m=cfg.link_radius_m,
+                    min_points=cfg.min_loop_points, min_extent_m=cfg.min_loop_extent_m,
+                    min_width_m=cfg.min_loop_width_m, min_start_links=cfg.min_start_links)
                 available &= ~visited
             if loop is None:
                 continue
@@ -279,7 +280,7 @@ class GraspDetector:
         cfg = self.config
         loop_depth = float(loop_xyz[:, 2].max())
         with clock.step("region"):
-            full_mask = object_region(loop_px, depth, loop_depth, fill=cfg.fill,
+            full_mask = object_region(loop_px, depth, loop_depth_m=loop_depth, fill=cfg.fill,
                                       hole_depth_m=cfg.hole_depth_m, smooth_px=cfg.smooth_px,
                                       grow_step_m=cfg.grow_step_m,
                                       grow_depth_m=cfg.grow_depth_m,
@@ -288,7 +289,7 @@ class GraspDetector:
                 # Only what stands on the support in the workspace is object: the region
                 # cannot leak onto the table, a wall or a shadow. The cut leaves a ragged
                 # rim where a wall's side was seen (each spur would grow a skeleton branch).
-                full_mask = largest_part(smooth(full_mask & view.objects, cfg.smooth_px,
+                full_mask = largest_part(smooth(full_mask & view.objects, radius_px=cfg.smooth_px,
                                                 keep_thin=True))
                 # A contour around touching objects: the one on top.
                 full_mask = split_at_steps(full_mask, view.height_m, step_m=cfg.split_step_m)
@@ -332,7 +333,7 @@ class GraspDetector:
         (:meth:`_split_failed`), unless it is one already (``part``)."""
         cfg = self.config
         with clock.step("region"):
-            mask = largest_part(smooth(cells, cfg.smooth_px, keep_thin=True))
+            mask = largest_part(smooth(cells, radius_px=cfg.smooth_px, keep_thin=True))
         if not mask.any():
             return
         with clock.step("contour"):
@@ -391,8 +392,8 @@ class GraspDetector:
             centre = centroid(mask)
             skel = skeleton(mask)
             object_depth = median_depth(z, mask, loop_depth)
-        zone = object_zone(mask, math.ceil(metres_to_pixels(cfg.mask_margin_m, object_depth,
-                                                            camera)))
+        margin_px = math.ceil(metres_to_pixels(cfg.mask_margin_m, object_depth, camera))
+        zone = object_zone(mask, margin_px=margin_px)
         px_per_m = metres_to_pixels(1.0, object_depth, camera)
         proposed, judgement, fit = self._candidates(mask, zone, skel, centre, z, object_depth,
                                                     focal_px, px_per_m, offset, view, clock)
@@ -498,7 +499,7 @@ class GraspDetector:
                     near = _nearest(centres, centre, MAX_TURNED_CENTRES)
                     if major is None:
                         major = float(line_angles(pixels_of(mask).astype(float),
-                                                  np.asarray([centre]), math.inf)[0])
+                                                  np.asarray([centre]), radius_px=math.inf)[0])
                     turned = [(centres[near],
                                np.full(len(near), fold_angle(major + k * math.pi / 6)))
                               for k in range(6)]
@@ -603,7 +604,8 @@ class GraspDetector:
             box = box[np.isfinite(box) & (box > 0)]
             nearest = float(box.min()) if box.size else float(np.nanmin(
                 np.where(depth > 0, depth, np.nan)))
-            reach = rectangle_size_px(self.gripper.max_opening_m, 0.0, nearest, focal_px)[0]
+            reach = rectangle_size_px(nearest, max_opening_m=self.gripper.max_opening_m,
+                                      finger_thickness_m=0.0, focal_px=focal_px)[0]
         pad = math.ceil(float(reach)) + 2
         height, width = mask.shape
         return (slice(max(y - pad, 0), min(y + h + pad, height)),
@@ -619,8 +621,9 @@ class GraspDetector:
         z = depth_at(depth, centres)
         # Where the centre has no depth, the object's median depth stands in.
         z = np.where(np.isfinite(z), z, object_depth_m)
-        return rectangle_size_px(self.gripper.max_opening_m, self.gripper.finger_thickness_m,
-                                 z, focal_px)
+        return rectangle_size_px(z, max_opening_m=self.gripper.max_opening_m,
+                                 finger_thickness_m=self.gripper.finger_thickness_m,
+                                 focal_px=focal_px)
 
     def _grasps(self, region: ObjectRegion, index: int, depth: np.ndarray,
                 camera: CameraIntrinsics) -> list[Grasp]:

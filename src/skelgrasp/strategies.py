@@ -28,7 +28,7 @@ def skeleton_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple
     """The paper's method: a rectangle at every skeleton pixel, closing across the local
     skeleton line (Section III-C), so that the fingers straddle the object's central axis."""
     centres = pixels_of(skeleton).astype(float)
-    along = line_angles(centres, centres, config.skeleton_radius_px)
+    along = line_angles(centres, centres, radius_px=config.skeleton_radius_px)
     return centres, fold_angle(along + math.pi / 2)
 
 
@@ -47,7 +47,7 @@ def major_axis_strategy(mask: np.ndarray, skeleton: np.ndarray,
     ``config.major_axis_step_px`` along the major axis through the centroid, all closing
     perpendicular to it."""
     pixels = pixels_of(mask).astype(float)
-    major = line_angles(pixels, np.asarray([centroid_px]), math.inf)[0]
+    major = line_angles(pixels, np.asarray([centroid_px]), radius_px=math.inf)[0]
     direction = np.array([math.cos(major), math.sin(major)])
     reach = (pixels - np.asarray(centroid_px)) @ direction
     steps = np.arange(math.ceil(reach.min() / config.major_axis_step_px),

@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 from skelgrasp import compiled
 
 
-def window_cells(points: np.ndarray, radius_m: float, focal_px: float, stride: int
+def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride: int
                  ) -> np.ndarray:
     """Per point, the half-size in grid cells of the image window that holds its neighbours.
 
@@ -33,7 +33,7 @@ def window_cells(points: np.ndarray, radius_m: float, focal_px: float, stride: i
     return np.where(ok, np.maximum(np.ceil(reach), 1), 0).astype(np.int64)
 
 
-def judged(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
+def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
            radius_m: float, focal_px: float) -> np.ndarray:
     """``h x w`` bool: points whose neighbourhood sphere lies wholly inside the image.
 
@@ -50,7 +50,7 @@ def judged(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
     return inside & np.isfinite(z)
 
 
-def boundary_score(points: np.ndarray, cells: int, radius_m: float = 0.02,
+def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,
                    min_neighbors: int = 5, candidates: np.ndarray | None = None) -> np.ndarray:
     """The boundary score s(p) of every point of an organised cloud (paper eqs. 1-4).
 
@@ -142,7 +142,7 @@ def _resultants_loop(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarr
     return resultant, count
 
 
-def discontinuities(points: np.ndarray, cells: int, radius_m: float) -> np.ndarray:
+def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.ndarray:
     """``h x w`` bool: points near a depth step or a patch of missing depth.
 
     Elsewhere the neighbourhood is a full patch of one smooth surface, symmetric about the
@@ -215,7 +215,7 @@ def edge_window_fraction(threshold: float) -> float:
     return min(1.0, edge_reach(threshold) + EDGE_MARGIN)
 
 
-def boundary_score_kdtree(points: np.ndarray, radius_m: float = 0.02,
+def boundary_score_kdtree(points: np.ndarray, *, radius_m: float = 0.02,
                           min_neighbors: int = 5, chunk: int = 4096) -> np.ndarray:
     """The same score as :func:`boundary_score`, with the paper's k-d tree radius search.
 
@@ -248,10 +248,10 @@ def boundary_score_kdtree(points: np.ndarray, radius_m: float = 0.02,
     return score.reshape(h, w)
 
 
-def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
+def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
                     focal_px: float, stride: int, radius_m: float = 0.02,
                     threshold: float = 0.35, min_neighbors: int = 5,
-                    search: Literal["grid", "kdtree"] = "grid", *,
+                    search: Literal["grid", "kdtree"] = "grid",
                     within: np.ndarray | None = None
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Boundary points of an organised cloud: s(p) > t_h (paper eq. 4 and Parameters i).
@@ -268,21 +268,23 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[i
     if not np.isfinite(z).any():
         empty = np.zeros(z.shape)
         return empty, empty.astype(bool)
-    inside = judged(points, pixels, image_shape, radius_m, focal_px)
+    inside = judged(points, pixels, image_shape=image_shape, radius_m=radius_m,
+                    focal_px=focal_px)
     if within is not None:
         inside &= within
     if search == "kdtree":
-        score = boundary_score_kdtree(points, radius_m, min_neighbors)
+        score = boundary_score_kdtree(points, radius_m=radius_m, min_neighbors=min_neighbors)
     else:
-        cells = window_cells(points, radius_m, focal_px, stride)
+        cells = window_cells(points, radius_m=radius_m, focal_px=focal_px, stride=stride)
         # The window beyond which no point scores t_h, at the nearest point's depth.
         reach_m = edge_window_fraction(threshold) * radius_m
         near = max(1, math.ceil(reach_m * focal_px / (float(np.nanmin(z)) * stride)))
-        candidates = discontinuities(points, near, radius_m) & inside
+        candidates = discontinuities(points, cells=near, radius_m=radius_m) & inside
         score = np.zeros(z.shape)
         # Points in groups of equal window size: nearer points need larger windows.
         for size in np.unique(cells[candidates]):
             group = candidates & (cells == size)
-            score += boundary_score(points, int(size), radius_m, min_neighbors, group)
+            score += boundary_score(points, cells=int(size), radius_m=radius_m,
+                                    min_neighbors=min_neighbors, candidates=group)
     score = np.where(inside, score, 0.0)
     return score, score > threshold

@@ -8,7 +8,7 @@ from scipy.spatial import cKDTree
 from skelgrasp import compiled
 
 
-def link_neighbours(points: np.ndarray, link_radius_m: float, k: int = 24) -> np.ndarray:
+def link_neighbours(points: np.ndarray, *, link_radius_m: float, k: int = 24) -> np.ndarray:
     """For each of the ``(n, 3)`` points, up to ``k`` others within ``link_radius_m``.
 
     Returns ``(n, k)`` int indices sorted by distance (ties by index), ``-1`` padded, so
@@ -90,7 +90,7 @@ def _links_loop(points: np.ndarray, radius_sq: float, k: int) -> np.ndarray:
     return out
 
 
-def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
+def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray, *,
                    link_radius_m: float, min_points: int, min_extent_m: float,
                    min_width_m: float = 0.0, min_start_links: int = 1
                    ) -> tuple[np.ndarray | None, np.ndarray]:

@@ -17,7 +17,7 @@ def fold_angle(angle: np.ndarray | float) -> np.ndarray:
     return np.where(folded <= -math.pi / 2 + 1e-12, folded + math.pi, folded)
 
 
-def line_angles(points_px: np.ndarray, centres_px: np.ndarray, radius_px: float
+def line_angles(points_px: np.ndarray, centres_px: np.ndarray, *, radius_px: float
                 ) -> np.ndarray:
     """Direction of the line fitted to the points near each centre (orthogonal regression).
 
@@ -101,7 +101,7 @@ def _disc_sums(points: np.ndarray, moments: np.ndarray, centres: np.ndarray,
     return sums
 
 
-def rectangle_size_px(max_opening_m: float, finger_thickness_m: float, depth_m: np.ndarray,
+def rectangle_size_px(depth_m: np.ndarray, *, max_opening_m: float, finger_thickness_m: float,
                       focal_px: float) -> tuple[np.ndarray, np.ndarray]:
     """Length and breadth (pixels) of the gripper's rectangle seen at depth ``depth_m``.
 

@@ -11,7 +11,7 @@ from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
 
 
-def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
+def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float,
                   fill: Literal["flood", "polygon"] = "flood", hole_depth_m: float = 0.03,
                   smooth_px: int = 2, grow_step_m: float = 0.006,
                   grow_depth_m: float = 0.01, reach_px: int = 80) -> np.ndarray:
@@ -62,15 +62,16 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, loop_depth_m: float,
         cv2.fillPoly(inside, [local], color=1)
         part = inside.astype(bool) | line.astype(bool)
     z = depth[window]
-    part &= ~holes(part, z, loop_depth_m + hole_depth_m)
+    part &= ~holes(part, z, floor_m=loop_depth_m + hole_depth_m)
     if grow_step_m > 0 and part.any():
-        part = grow_to_surface(part, z, loop_depth_m + grow_depth_m, grow_step_m)
+        part = grow_to_surface(part, z, deepest_m=loop_depth_m + grow_depth_m,
+                               step_m=grow_step_m)
     region = np.zeros(depth.shape, dtype=bool)
-    region[window] = largest_part(smooth(part, smooth_px))
+    region[window] = largest_part(smooth(part, radius_px=smooth_px))
     return region
 
 
-def smooth(mask: np.ndarray, radius_px: int, *, keep_thin: bool = False) -> np.ndarray:
+def smooth(mask: np.ndarray, *, radius_px: int, keep_thin: bool = False) -> np.ndarray:
     """Morphological opening of the mask with a disc of ``radius_px`` (0: unchanged).
 
     With ``keep_thin``, where the opening would leave no piece of at least half the mask
@@ -168,7 +169,7 @@ def _part_areas_loop(labels: np.ndarray, count: int) -> np.ndarray:
     return areas
 
 
-def holes(mask: np.ndarray, depth: np.ndarray, floor_m: float) -> np.ndarray:
+def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     """Pixels of ``mask`` that see through the object: deeper than ``floor_m`` (metres),
     together with the missing depth that touches them (sensors drop the pixels along a
     hole's rim, which would otherwise line the hole with "object")."""
@@ -185,7 +186,7 @@ def holes(mask: np.ndarray, depth: np.ndarray, floor_m: float) -> np.ndarray:
     return np.take(through, labels)
 
 
-def grow_to_surface(mask: np.ndarray, depth: np.ndarray, deepest_m: float,
+def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
                     step_m: float = 0.006) -> np.ndarray:
     """The smooth surface the contour's region lies on: ``mask`` grown to its object's rim.
 

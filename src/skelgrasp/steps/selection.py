@@ -30,7 +30,7 @@ class Judgement:
     """Where it ends, likewise; the object's middle along the axis is halfway between."""
 
 
-def object_zone(mask: np.ndarray, margin_px: int) -> np.ndarray:
+def object_zone(mask: np.ndarray, *, margin_px: int) -> np.ndarray:
     """The mask grown by ``margin_px``: what counts as object, not finger region, in step 4.
 
     The contour follows the inner rows of the boundary band, so the filled mask runs a few
@@ -53,8 +53,8 @@ def sample_code(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.nda
 
 def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px: np.ndarray,
                      widths_px: np.ndarray, mask: np.ndarray, zone: np.ndarray,
-                     depth: np.ndarray, depth_threshold_m: float = 0.03,
-                     min_finger_valid: float = 0.5, sample_step_px: float = 2.0, *,
+                     depth: np.ndarray, *, depth_threshold_m: float = 0.03,
+                     min_finger_valid: float = 0.5, sample_step_px: float = 2.0,
                      code: np.ndarray | None = None) -> Judgement:
     """Split each rectangle into object part and finger parts and test it (paper, Sec. III-D).
 

@@ -37,17 +37,23 @@ def _at(mesh: trimesh.Trimesh, *, x: float = 0.0, y: float = 0.0, z: float = 0.0
     return mesh
 
 
-def _ring_segments(outer_m: float, inner_m: float, height_m: float, count: int
-                   ) -> list[trimesh.Trimesh]:
-    """A flat ring (annulus of ``height_m``) as ``count`` convex wedge-shaped segments."""
-    parts = []
-    for k in range(count):
-        a0, a1 = 2 * math.pi * k / count, 2 * math.pi * (k + 1) / count
-        corners = [(r * math.cos(a), r * math.sin(a)) for r in (inner_m, outer_m)
-                   for a in (a0, a1)]
-        points = [(x, y, z) for x, y in corners for z in (0.0, height_m)]
-        parts.append(trimesh.convex.convex_hull(np.asarray(points)))
-    return parts
+def _prism(outline: list[tuple[float, float]], height_m: float) -> trimesh.Trimesh:
+    """The convex prism over a convex ``outline`` (x, y metres), ``height_m`` tall."""
+    return trimesh.convex.convex_hull(np.asarray([(x, y, z) for x, y in outline
+                                                  for z in (0.0, height_m)]))
+
+
+def _polar(radius_m: float, angle_rad: float) -> tuple[float, float]:
+    return radius_m * math.cos(angle_rad), radius_m * math.sin(angle_rad)
+
+
+def _ring_segments(outer_m: float, inner_m: float, height_m: float, count: int,
+                   arc_rad: float = 2 * math.pi) -> list[trimesh.Trimesh]:
+    """A flat ring (annulus of ``height_m``), or the part of it over ``arc_rad`` from the +x
+    axis, as ``count`` convex wedge-shaped segments."""
+    return [_prism([_polar(r, a) for r in (inner_m, outer_m)
+                    for a in (arc_rad * k / count, arc_rad * (k + 1) / count)], height_m)
+            for k in range(count)]
 
 
 def ring() -> list[trimesh.Trimesh]:
@@ -119,16 +125,6 @@ def stool() -> list[trimesh.Trimesh]:
     legs = [_at(box([0.01, 0.01, 0.04]), x=sx * 0.03, y=sy * 0.03, z=0.02)
             for sx in (-1, 1) for sy in (-1, 1)]
     return [top, *legs]
-
-
-def _prism(outline: list[tuple[float, float]], height_m: float) -> trimesh.Trimesh:
-    """The convex prism over a convex ``outline`` (x, y metres), ``height_m`` tall."""
-    return trimesh.convex.convex_hull(np.asarray([(x, y, z) for x, y in outline
-                                                  for z in (0.0, height_m)]))
-
-
-def _polar(radius_m: float, angle_rad: float) -> tuple[float, float]:
-    return radius_m * math.cos(angle_rad), radius_m * math.sin(angle_rad)
 
 
 def star() -> list[trimesh.Trimesh]:
@@ -220,9 +216,7 @@ def pyramid() -> list[trimesh.Trimesh]:
 
 def crescent() -> list[trimesh.Trimesh]:
     """A flat crescent of 8 convex pieces: 2.4 cm wide, 3 cm thick, on a 5 cm radius."""
-    return [_prism([_polar(r, a) for a in (a0, a1) for r in (0.038, 0.062)], 0.03)
-            for a0, a1 in ((math.radians(20 * k), math.radians(20 * (k + 1)))
-                           for k in range(8))]
+    return _ring_segments(0.062, 0.038, 0.03, 8, arc_rad=math.radians(160))
 
 
 def gear() -> list[trimesh.Trimesh]:

@@ -45,7 +45,8 @@ def test_the_command_writes_one_obj_per_shape_with_a_group_per_part(tmp_path):
     files = sorted(p.stem for p in tmp_path.glob("*.obj"))
     assert files == sorted(novel_shapes.PROBES)
     torus = (tmp_path / "torus.obj").read_text()
-    assert torus.count("\no part") + torus.startswith("o part") == len(novel_shapes.torus())
+    groups = [line for line in torus.splitlines() if line.startswith("o ")]
+    assert len(groups) == len(novel_shapes.torus())
     mesh = trimesh.load(tmp_path / "torus.obj", force="mesh")
     # 4.5 cm to the tube's centre plus the 1.1 cm tube: 11.2 cm across, 2.2 cm tall.
     assert np.allclose(mesh.extents[2], 0.022, atol=1e-4)

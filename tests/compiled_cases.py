@@ -127,6 +127,85 @@ def test_support_inliers_compiled_are_numpy():
     assert counts[0][0] >= 250
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_support_scatter_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    n = [2, 500, 4800, 9001][seed]
+    points = rng.standard_normal((n, 3)) * 0.3
+    on = rng.random(n) < 0.6
+    points[on, 2] = 0.8 + 0.3 * points[on, 0] + rng.normal(0, 0.004, on.sum())
+    normal = np.array([-0.3, 0.0, 1.0]) / np.hypot(0.3, 1.0)
+    for tolerance in (0.01, 1e-9):  # most points near, or too few
+        fast, slow = both(support._scatter, points, normal, -0.8 * normal[2], tolerance)
+        assert fast[0] == slow[0] and (fast[0] >= 3) == (tolerance > 1e-6 and n > 2)
+        assert_same(fast[1:], slow[1:])
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_flagged_medians_compiled_are_numpy(dtype):
+    rng = np.random.default_rng(0)
+    for shape in [(1, 1), (1, 2), (7, 9), (60, 80), (61, 81)]:  # odd and even counts
+        values = rng.standard_normal(shape).astype(dtype)
+        values[:, :1] = np.round(values[:, :1], 1)  # ties
+        for flags in (rng.random(shape) < 0.6, np.ones(shape, bool), np.zeros(shape, bool)):
+            for deviations in (False, True):
+                fast, slow = both(view.flagged_median, values, flags,
+                                  of_deviations=deviations)
+                assert fast == slow or (np.isnan(fast) and np.isnan(slow) and not flags.any())
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sparse_spacing_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.3, 2.5, (48, 64)).astype(np.float32)
+    rays = (rng.uniform(-0.6, 0.6, 64).astype(np.float32)[None],
+            rng.uniform(-0.5, 0.5, 48).astype(np.float32)[:, None])
+    normal = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)[:, 2]
+    grazing = np.array([0.0, 0.999, 0.04], dtype=np.float32)  # steps bounded at 3 degrees
+    for count in (1, 2, 3, 11, 1000):  # the percentile on a sample, between two, above all
+        flags = np.zeros(z.shape, bool)
+        flags.ravel()[rng.choice(z.size, count, replace=False)] = True
+        for n in (normal, grazing):
+            fast, slow = both(view._sparse_spacing_m, z, *rays, flags, n, stride=3,
+                              focal_px=525.0)
+            assert fast == slow
+
+
+def fill_case(rng, shape):
+    """Render cells with raised blocks, unseen cells and holes, a ring around a cavity."""
+    heights = rng.uniform(-0.002, 0.002, shape).astype(np.float32)
+    for _ in range(4):
+        r, c = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        heights[r:r + rng.integers(3, 25), c:c + rng.integers(3, 25)] = rng.uniform(0.01, 0.1)
+    heights[5:15, 5:15] = np.float32(0.04)  # a ring, its inside unseen: a cavity
+    unseen = rng.random(shape) < rng.uniform(0.05, 0.4)
+    unseen[7:13, 7:13] = True
+    unseen[16:19, 4:10] = True  # a dropout on the support, within reach
+    heights[unseen] = view._LOW
+    area = np.ones(shape, bool)
+    area[:, :3] = False  # beyond the support's hull: left unknown
+    reach = rng.random(shape) < 0.8
+    reach[16:19, 4:10] = True
+    return heights, area, reach
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_view_fill_compiled_is_numpy(seed):
+    rng = np.random.default_rng(seed)
+    heights, area, reach = fill_case(rng, (int(rng.integers(20, 80)), int(rng.integers(20, 80))))
+
+    def shadow_top(rows, cols, top):
+        return np.where((rows + cols) % 3 == 0, top * 0.5 + 0.01, 0.0)
+
+    for shadows in (None, shadow_top):
+        fast, slow = both(view._fill, heights.copy(), area, shadows, object_height_m=0.005,
+                          reach=reach)
+        assert_same(fast, slow)
+        assert fast[1].any() and not fast[1].all()
+    # Shadows were asked about, but the cavity is left to its rim's lowest height.
+    assert fast[2].any() and not fast[2][7:13, 7:13].any() and fast[1][8:12, 8:12].all()
+
+
 def test_bordered_compiled_is_numpy():
     top, hidden = heights(np.random.default_rng(0))
     for dtype in (np.float32, np.float64):

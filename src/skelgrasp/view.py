@@ -106,12 +106,56 @@ def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigm
     ``least_m``, or ``sigmas`` times the support's own height spread where that is more
     (its robust standard deviation, 1.4826 times the median absolute deviation of the
     heights ``h`` of the samples ``on_support``), at most ``most_m``."""
-    support_h = h[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP][
-        on_support[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP]]
-    if support_h.size == 0:
+    deviation = flagged_median(h[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP],
+                               on_support[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP],
+                               of_deviations=True)
+    if not math.isfinite(deviation):
         return least_m
-    spread_m = 1.4826 * float(np.median(np.abs(support_h - np.median(support_h))))
-    return min(most_m, max(least_m, sigmas * spread_m))
+    return min(most_m, max(least_m, sigmas * 1.4826 * deviation))
+
+
+def flagged_median(values: np.ndarray, flags: np.ndarray, *, of_deviations: bool = False
+                   ) -> float:
+    """The median of the flagged ``values`` (2-D float, no NaN where flagged; NaN for none),
+    or with ``of_deviations`` their median absolute deviation, as :func:`numpy.median`
+    gives it."""
+    if compiled.enabled():
+        return float(_flagged_median_loop(values, flags, of_deviations))
+    chosen = values[flags]
+    if chosen.size == 0:
+        return math.nan
+    middle = np.median(chosen)
+    return float(np.median(np.abs(chosen - middle)) if of_deviations else middle)
+
+
+@compiled.kernel
+def _flagged_median_loop(values: np.ndarray, flags: np.ndarray, of_deviations: bool
+                         ) -> float:
+    """:func:`flagged_median` by selection (:mod:`skelgrasp.compiled`): a median is the
+    middle value, or the mean of the two middle ones in the values' precision, as NumPy's."""
+    chosen = np.empty(values.size, dtype=values.dtype)
+    n = 0
+    for r in range(values.shape[0]):
+        for c in range(values.shape[1]):
+            if flags[r, c]:
+                chosen[n] = values[r, c]
+                n += 1
+    if n == 0:
+        return np.nan
+    chosen = chosen[:n]
+    middle = chosen[0]
+    for deviations in range(2 if of_deviations else 1):
+        if deviations:
+            for i in range(n):
+                chosen[i] = abs(chosen[i] - middle)
+        part = np.partition(chosen, n // 2)
+        middle = part[n // 2]
+        if n % 2 == 0:
+            lower = part[0]
+            for i in range(1, n // 2):
+                lower = max(lower, part[i])
+            middle = (lower + middle) / chosen.dtype.type(2)
+    return middle
 
 
 SAMPLE_BUDGET = 80_000
@@ -141,7 +185,7 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
         return 1, 1
     valid = float(ok.mean()) * height * width
     stride = max(1, math.ceil(math.sqrt(valid / SAMPLE_BUDGET)))
-    footprint_m = stride * float(np.median(sample[ok])) / (0.5 * (camera.fx + camera.fy))
+    footprint_m = stride * flagged_median(sample, ok) / (0.5 * (camera.fx + camera.fy))
     cells = footprint_m / resolution_m
     # Samples sparser than the cells rendered at block 1 would leave cells between them
     # without a sample: those render at 2 at least, closed over the gaps like any block.
@@ -753,12 +797,65 @@ def _sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     (f |n . r|)`` farther along the support, ``n`` its normal (camera frame). The bound is
     exact along the slant on the optical axis and at most ``|r|^2`` too large off it (1.3 in
     a Kinect image's corners), so a camera straight down keeps its block."""
+    spacing_m = _sparse_spacing_m(z, ray_x, ray_y, flags, normal, stride=stride,
+                                  focal_px=focal_px)
+    return int(round(spacing_m / resolution_m))
+
+
+def _sparse_spacing_m(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray, flags: np.ndarray,
+                      normal: np.ndarray, *, stride: int, focal_px: float) -> float:
+    """The :data:`SPARSE_PERCENTILE` of the flagged samples' steps along the support
+    (metres; :func:`_sparse_spacing_cells`)."""
+    if compiled.enabled():
+        return float(_sparse_spacing_loop(z, ray_x.ravel(), ray_y.ravel(), flags, normal,
+                                          np.float32(stride), np.float32(focal_px),
+                                          np.true_divide(SPARSE_PERCENTILE, 100)))
     rows, cols = np.nonzero(flags)
     x, y = ray_x.ravel()[cols], ray_y.ravel()[rows]
     # (A ray grazing the support within 3 degrees would make the step unbounded.)
     facing = np.abs(normal[0] * x + normal[1] * y + normal[2])
     step_m = stride * z[rows, cols] * (x * x + y * y + 1) / (focal_px * np.maximum(facing, 0.05))
-    return int(round(float(np.percentile(step_m, SPARSE_PERCENTILE)) / resolution_m))
+    return float(np.percentile(step_m, SPARSE_PERCENTILE))
+
+
+@compiled.kernel
+def _sparse_spacing_loop(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
+                         flags: np.ndarray, normal: np.ndarray, stride: np.float32,
+                         focal_px: np.float32, quantile: float) -> np.float32:
+    """:func:`_sparse_spacing_cells`'s percentile of the flagged samples' steps (float32,
+    as the NumPy code computes them), one sample at a time (:mod:`skelgrasp.compiled`):
+    by selection, interpolated as NumPy's linear method does."""
+    steps = np.empty(z.size, dtype=np.float32)
+    n = 0
+    least, one = np.float32(0.05), np.float32(1.0)
+    for r in range(z.shape[0]):
+        y = ray_y[r]
+        for c in range(z.shape[1]):
+            if flags[r, c]:
+                x = ray_x[c]
+                facing = abs(normal[0] * x + normal[1] * y + normal[2])
+                if facing < least:
+                    facing = least
+                steps[n] = stride * z[r, c] * (x * x + y * y + one) / (focal_px * facing)
+                n += 1
+    steps = steps[:n]
+    for i in range(n):
+        if np.isnan(steps[i]):
+            return np.float32(np.nan)
+    virtual = (n - 1) * quantile
+    below = int(np.floor(virtual))
+    if virtual >= n - 1:
+        return np.max(steps)
+    part = np.partition(steps, below + 1)
+    upper = part[below + 1]
+    lower = part[0]
+    for i in range(1, below + 1):
+        lower = max(lower, part[i])
+    gamma = virtual - below
+    diff = upper - lower
+    if gamma >= 0.5:
+        return upper - diff * np.float32(1.0 - gamma)
+    return lower + diff * np.float32(gamma)
 
 
 def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
@@ -887,21 +984,88 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     either way, and those filled as shadows. Without ``shadow_top``, shadows are filled like
     dropouts, and so are those beyond ``reach`` (where no finger or palm can come).
     """
+    compiled_loops = compiled.enabled()
+    out, seen, gap, hole = (_gaps_loop if compiled_loops else _gaps)(heights, area)
+    filled = gap.copy()
+    shadowed = np.zeros_like(filled)
+    if not hole.any():
+        return out, filled, shadowed
+    count, labels = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)
+    n_parts, parts = cv2.connectedComponents((seen & (out > object_height_m)).view(np.uint8),
+                                             connectivity=8)
+    hole_rows, hole_cols, value, asked, rim_top = (_holes_loop if compiled_loops else _holes)(
+        seen, labels, count, out, parts, n_parts, np.float32(object_height_m), reach)
+    if shadow_top is not None and asked.size:
+        # Every height from the support up to the hole's highest rim, in steps: a cell may
+        # be hidden by a near object low down and by a taller one behind it higher up.
+        rows, cols = hole_rows[asked], hole_cols[asked]
+        highest = shadow_top(rows, cols, rim_top)
+        shadow = highest > 0
+        value[asked[shadow]] = highest[shadow]
+        shadowed[rows[shadow], cols[shadow]] = True
+    fill = np.isfinite(value)
+    out[hole_rows[fill], hole_cols[fill]] = value[fill]
+    filled[hole_rows[fill], hole_cols[fill]] = True
+    return out, filled, shadowed
+
+
+def _gaps(heights: np.ndarray, area: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_fill`'s sampling gaps (unseen cells with at least 3 seen of their 3 x 3)
+    filled with their highest seen neighbour: the heights, the cells seen or filled so, the
+    gap cells, and the holes left inside ``area``."""
     seen = heights > _LOW / 2
     count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
                           borderType=cv2.BORDER_CONSTANT)
     gap = ~seen & (count >= 3)
     out = np.where(gap, cv2.dilate(heights, np.ones((3, 3), np.uint8)), heights)
     seen = seen | gap
-    hole = ~seen & area
-    filled = gap.copy()
-    shadowed = np.zeros_like(filled)
-    if not hole.any():
-        return out, filled, shadowed
-    count, labels = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)
+    return out, seen, gap, ~seen & area
+
+
+@compiled.kernel
+def _gaps_loop(heights: np.ndarray, area: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_gaps` one cell at a time (:mod:`skelgrasp.compiled`)."""
+    rows, cols = heights.shape
+    out = heights.copy()
+    seen = np.empty(heights.shape, dtype=np.bool_)
+    gap = np.zeros(heights.shape, dtype=np.bool_)
+    hole = np.zeros(heights.shape, dtype=np.bool_)
+    for r in range(rows):
+        for c in range(cols):
+            if heights[r, c] > _LOW / 2:
+                seen[r, c] = True
+                continue
+            count = 0
+            top = heights[r, c]
+            for rr in range(max(r - 1, 0), min(r + 2, rows)):
+                for cc in range(max(c - 1, 0), min(c + 2, cols)):
+                    if heights[rr, cc] > _LOW / 2:
+                        count += 1
+                    top = max(top, heights[rr, cc])
+            gap[r, c] = count >= 3
+            if count >= 3:
+                out[r, c] = top
+            seen[r, c] = count >= 3
+            hole[r, c] = count < 3 and area[r, c]
+    return out, seen, gap, hole
+
+
+def _holes(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,
+           parts: np.ndarray, n_parts: int, object_height: np.float32, reach: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_fill`'s holes (``labels``, ``count`` of them with the background, 4-connected)
+    as index lists in row order: their cells' rows and columns, the lowest height on each
+    cell's hole's rim (float32; inf for none), and of the cells ``reach`` holds outside a
+    cavity, the indices and the highest rim height (float64): what may hide in a shadow.
+
+    ``parts`` labels the raised cells above ``object_height`` (``n_parts`` with the
+    background): a hole ringed by one part alone and no support is its cavity."""
     # Each rim cell (seen, beside a hole) takes the label of a hole it touches: the largest
     # label around it. Rims and holes are a small share of the cells: from here on only
     # their cells are handled, as index lists (in row order, as boolean indexing gives).
+    hole = labels > 0
     rim_rows, rim_cols = np.nonzero(seen & cv2.dilate(hole.view(np.uint8),
                                                       np.ones((3, 3), np.uint8)).view(bool))
     padded_labels = padded(labels).ravel()
@@ -914,31 +1078,76 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     lowest = np.full(count, np.inf, dtype=np.float32)
     np.minimum.at(lowest, near, rim_out)
     lowest[0] = np.inf
+    rim_top = np.zeros(count, dtype=np.float32)
+    np.maximum.at(rim_top, near, rim_out)
     # A hole ringed by one object alone and no support is its cavity (a mug's inside, seen
     # past its near rim): left to the finger as a hollow the object holds open.
-    n_parts, parts = cv2.connectedComponents((seen & (out > object_height_m)).view(np.uint8),
-                                             connectivity=8)
     objects_around = _distinct_pairs(near, parts[rim_rows, rim_cols], count, n_parts)
-    support_around = np.bincount(near[rim_out <= object_height_m], minlength=count)
+    support_around = np.bincount(near[rim_out <= object_height], minlength=count)
     cavity = (objects_around == 1) & (support_around == 0)
     hole_rows, hole_cols = np.nonzero(hole)
     hole_labels = labels[hole_rows, hole_cols]
-    value = lowest[hole_labels]
     asked = np.flatnonzero(~cavity[hole_labels] & reach[hole_rows, hole_cols])
-    if shadow_top is not None and asked.size:
-        # Every height from the support up to the hole's highest rim, in steps: a cell may
-        # be hidden by a near object low down and by a taller one behind it higher up.
-        rim_top = np.zeros(count, dtype=np.float32)
-        np.maximum.at(rim_top, near, rim_out)
-        rows, cols = hole_rows[asked], hole_cols[asked]
-        highest = shadow_top(rows, cols, rim_top[hole_labels[asked]].astype(float))
-        shadow = highest > 0
-        value[asked[shadow]] = highest[shadow]
-        shadowed[rows[shadow], cols[shadow]] = True
-    fill = np.isfinite(value)
-    out[hole_rows[fill], hole_cols[fill]] = value[fill]
-    filled[hole_rows[fill], hole_cols[fill]] = True
-    return out, filled, shadowed
+    return (hole_rows, hole_cols, lowest[hole_labels], asked,
+            rim_top[hole_labels[asked]].astype(float))
+
+
+@compiled.kernel
+def _holes_loop(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,
+                parts: np.ndarray, n_parts: int, object_height: np.float32, reach: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_holes` one cell at a time (:mod:`skelgrasp.compiled`); the distinct parts
+    around each hole by sorting their codes."""
+    rows, cols = labels.shape
+    lowest = np.full(count, np.inf, dtype=np.float32)
+    rim_top = np.zeros(count, dtype=np.float32)
+    support_around = np.zeros(count, dtype=np.int64)
+    codes = np.empty(rows * cols, dtype=np.int64)
+    n_rim = n_hole = 0
+    for r in range(rows):
+        for c in range(cols):
+            if labels[r, c] > 0:
+                n_hole += 1
+                continue
+            if not seen[r, c]:
+                continue
+            near = 0
+            for rr in range(max(r - 1, 0), min(r + 2, rows)):
+                for cc in range(max(c - 1, 0), min(c + 2, cols)):
+                    near = max(near, labels[rr, cc])
+            if near == 0:
+                continue
+            height = out[r, c]
+            lowest[near] = min(lowest[near], height)
+            rim_top[near] = max(rim_top[near], height)
+            if height <= object_height:
+                support_around[near] += 1
+            codes[n_rim] = near * n_parts + parts[r, c]
+            n_rim += 1
+    lowest[0] = np.inf
+    objects_around = np.zeros(count, dtype=np.int64)
+    codes = np.sort(codes[:n_rim])
+    for i in range(n_rim):
+        if (i == 0 or codes[i] != codes[i - 1]) and codes[i] % n_parts > 0:
+            objects_around[codes[i] // n_parts] += 1
+    hole_rows = np.empty(n_hole, dtype=np.int64)
+    hole_cols = np.empty(n_hole, dtype=np.int64)
+    value = np.empty(n_hole, dtype=np.float32)
+    asked = np.empty(n_hole, dtype=np.int64)
+    asked_top = np.empty(n_hole, dtype=np.float64)
+    k = n_asked = 0
+    for r in range(rows):
+        for c in range(cols):
+            label = labels[r, c]
+            if label == 0:
+                continue
+            hole_rows[k], hole_cols[k], value[k] = r, c, lowest[label]
+            if not (objects_around[label] == 1 and support_around[label] == 0) and reach[r, c]:
+                asked[n_asked] = k
+                asked_top[n_asked] = rim_top[label]
+                n_asked += 1
+            k += 1
+    return hole_rows, hole_cols, value, asked[:n_asked], asked_top[:n_asked]
 
 
 PAIR_TABLE_CELLS = 4_000_000

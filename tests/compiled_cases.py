@@ -323,8 +323,8 @@ def test_view_layers_compiled_are_numpy(block):
     heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
     heights[rng.random(heights.shape) < 0.2] = view._LOW  # unseen render cells
     heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
-    fast, slow = both(view._layers, heights, rng.random(heights.shape) < 0.3, block,
-                      np.float32(0.05))
+    fast, slow = both(view._layers, heights, rng.random(heights.shape) < 0.3,
+                      rng.random(heights.shape) < 0.3, block, np.float32(0.05))
     for a, b in zip(fast, slow, strict=True):
         assert_same(a, b)
     assert fast[2].any() and not fast[2].all()

@@ -397,8 +397,9 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         filled_heights, filled_coarse, shadowed = _fill(
             heights, area, shadow_top if shadows_hide else None, object_height_m=object_h,
             reach=near_objects)
-        depth_m, height_m, raised, filled = (_layers_loop if compiled.enabled() else _layers)(
-            filled_heights, filled_coarse, block, np.float32(object_h))
+        depth_m, height_m, raised, filled, shadowed = (
+            _layers_loop if compiled.enabled() else _layers)(
+            filled_heights, filled_coarse, shadowed, block, np.float32(object_h))
         found = view_objects & raised
         # A gap that was filled inside an object is object too.
         found |= filled & raised & _near(found)
@@ -420,8 +421,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         view = TopDownView(
             depth_m=depth_m, height_m=height_m, camera=view_camera,
             resolution_m=resolution_m, support=support, support_to_camera=pose,
-            objects=found, workspace=space, filled=filled,
-            shadowed=_repeat(shadowed, block),
+            objects=found, workspace=space, filled=filled, shadowed=shadowed,
             origin_m=(float(low[0]), float(high[1])), support_estimated=estimated,
             object_height_m=object_h)
         if object_mask is None:
@@ -431,40 +431,49 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     return finish
 
 
-def _layers(heights: np.ndarray, filled: np.ndarray, block: int, over: np.float32
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _layers(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, block: int,
+            over: np.float32) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                       np.ndarray]:
     """The view's cells from its render cells (``heights``, float32, ``_LOW`` where unseen,
-    and the ``filled`` flags, repeated onto their ``block x block`` view cells): depth from
-    the virtual camera (0 where unseen), height (NaN where unseen), whether raised above
-    ``over``, and whether filled."""
-    top, filled = _repeat(heights, block), _repeat(filled, block)
+    and the ``filled`` and ``shadowed`` flags, repeated onto their ``block x block`` view
+    cells): depth from the virtual camera (0 where unseen), height (NaN where unseen),
+    whether raised above ``over``, whether filled and whether shadowed."""
+    top, filled, shadowed = (_repeat(a, block) for a in (heights, filled, shadowed))
     seen = top > _LOW / 2
     return (np.where(seen, VIRTUAL_HEIGHT_M - top, 0.0).astype(np.float32),
-            np.where(seen, top, np.nan).astype(np.float32), seen & (top > over), filled)
+            np.where(seen, top, np.nan).astype(np.float32), seen & (top > over), filled,
+            shadowed)
 
 
 @compiled.kernel
-def _layers_loop(heights: np.ndarray, filled: np.ndarray, block: int, over: np.float32
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_layers` one view cell at a time (:mod:`skelgrasp.compiled`), in float32."""
+def _layers_loop(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, block: int,
+                 over: np.float32) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                            np.ndarray]:
+    """:func:`_layers` one view cell at a time, row after row (:mod:`skelgrasp.compiled`),
+    in float32."""
     coarse_h, coarse_w = heights.shape
     shape = (coarse_h * block, coarse_w * block)
-    depth = np.zeros(shape, dtype=np.float32)
-    height = np.full(shape, np.nan, dtype=np.float32)
-    raised = np.zeros(shape, dtype=np.bool_)
-    out_filled = np.zeros(shape, dtype=np.bool_)
+    depth = np.empty(shape, dtype=np.float32)
+    height = np.empty(shape, dtype=np.float32)
+    raised = np.empty(shape, dtype=np.bool_)
+    out_filled = np.empty(shape, dtype=np.bool_)
+    out_shadowed = np.empty(shape, dtype=np.bool_)
     top_m, unseen = np.float32(VIRTUAL_HEIGHT_M), np.float32(_LOW / 2)
+    zero, nan = np.float32(0.0), np.float32(np.nan)
     for i in range(coarse_h):
-        for j in range(coarse_w):
-            h = heights[i, j]
-            for r in range(i * block, (i + 1) * block):
+        for r in range(i * block, (i + 1) * block):
+            for j in range(coarse_w):
+                top = heights[i, j]
+                seen = top > unseen
+                d, h = (top_m - top, top) if seen else (zero, nan)
+                up, f, s = seen and top > over, filled[i, j], shadowed[i, j]
                 for c in range(j * block, (j + 1) * block):
-                    out_filled[r, c] = filled[i, j]
-                    if h > unseen:
-                        depth[r, c] = top_m - h
-                        height[r, c] = h
-                        raised[r, c] = h > over
-    return depth, height, raised, out_filled
+                    depth[r, c] = d
+                    height[r, c] = h
+                    raised[r, c] = up
+                    out_filled[r, c] = f
+                    out_shadowed[r, c] = s
+    return depth, height, raised, out_filled, out_shadowed
 
 
 @compiled.kernel
@@ -984,8 +993,7 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     either way, and those filled as shadows. Without ``shadow_top``, shadows are filled like
     dropouts, and so are those beyond ``reach`` (where no finger or palm can come).
     """
-    compiled_loops = compiled.enabled()
-    out, seen, gap, hole = (_gaps_loop if compiled_loops else _gaps)(heights, area)
+    out, seen, gap, hole = _gaps(heights, area)
     filled = gap.copy()
     shadowed = np.zeros_like(filled)
     if not hole.any():
@@ -993,7 +1001,7 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     count, labels = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)
     n_parts, parts = cv2.connectedComponents((seen & (out > object_height_m)).view(np.uint8),
                                              connectivity=8)
-    hole_rows, hole_cols, value, asked, rim_top = (_holes_loop if compiled_loops else _holes)(
+    hole_rows, hole_cols, value, asked, rim_top = (_holes_loop if compiled.enabled() else _holes)(
         seen, labels, count, out, parts, n_parts, np.float32(object_height_m), reach)
     if shadow_top is not None and asked.size:
         # Every height from the support up to the hole's highest rim, in steps: a cell may
@@ -1021,35 +1029,6 @@ def _gaps(heights: np.ndarray, area: np.ndarray
     out = np.where(gap, cv2.dilate(heights, np.ones((3, 3), np.uint8)), heights)
     seen = seen | gap
     return out, seen, gap, ~seen & area
-
-
-@compiled.kernel
-def _gaps_loop(heights: np.ndarray, area: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_gaps` one cell at a time (:mod:`skelgrasp.compiled`)."""
-    rows, cols = heights.shape
-    out = heights.copy()
-    seen = np.empty(heights.shape, dtype=np.bool_)
-    gap = np.zeros(heights.shape, dtype=np.bool_)
-    hole = np.zeros(heights.shape, dtype=np.bool_)
-    for r in range(rows):
-        for c in range(cols):
-            if heights[r, c] > _LOW / 2:
-                seen[r, c] = True
-                continue
-            count = 0
-            top = heights[r, c]
-            for rr in range(max(r - 1, 0), min(r + 2, rows)):
-                for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                    if heights[rr, cc] > _LOW / 2:
-                        count += 1
-                    top = max(top, heights[rr, cc])
-            gap[r, c] = count >= 3
-            if count >= 3:
-                out[r, c] = top
-            seen[r, c] = count >= 3
-            hole[r, c] = count < 3 and area[r, c]
-    return out, seen, gap, hole
 
 
 def _holes(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,
@@ -1096,57 +1075,67 @@ def _holes(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,
 def _holes_loop(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,
                 parts: np.ndarray, n_parts: int, object_height: np.float32, reach: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_holes` one cell at a time (:mod:`skelgrasp.compiled`); the distinct parts
-    around each hole by sorting their codes."""
+    """:func:`_holes` from the hole cells out (:mod:`skelgrasp.compiled`): the rim cells
+    are found around them (what is taken of the rim does not depend on its order), the
+    distinct parts around each hole by sorting their codes."""
     rows, cols = labels.shape
-    lowest = np.full(count, np.inf, dtype=np.float32)
-    rim_top = np.zeros(count, dtype=np.float32)
-    support_around = np.zeros(count, dtype=np.int64)
-    codes = np.empty(rows * cols, dtype=np.int64)
-    n_rim = n_hole = 0
+    n_hole = 0
     for r in range(rows):
         for c in range(cols):
             if labels[r, c] > 0:
                 n_hole += 1
+    hole_rows = np.empty(n_hole, dtype=np.int64)
+    hole_cols = np.empty(n_hole, dtype=np.int64)
+    is_rim = np.zeros(labels.shape, dtype=np.bool_)
+    rim_rows = np.empty(8 * n_hole, dtype=np.int64)
+    rim_cols = np.empty(8 * n_hole, dtype=np.int64)
+    k = n_rim = 0
+    for r in range(rows):
+        for c in range(cols):
+            if labels[r, c] == 0:
                 continue
-            if not seen[r, c]:
-                continue
-            near = 0
+            hole_rows[k], hole_cols[k] = r, c
+            k += 1
             for rr in range(max(r - 1, 0), min(r + 2, rows)):
                 for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                    near = max(near, labels[rr, cc])
-            if near == 0:
-                continue
-            height = out[r, c]
-            lowest[near] = min(lowest[near], height)
-            rim_top[near] = max(rim_top[near], height)
-            if height <= object_height:
-                support_around[near] += 1
-            codes[n_rim] = near * n_parts + parts[r, c]
-            n_rim += 1
+                    if seen[rr, cc] and not is_rim[rr, cc]:
+                        is_rim[rr, cc] = True
+                        rim_rows[n_rim], rim_cols[n_rim] = rr, cc
+                        n_rim += 1
+    lowest = np.full(count, np.inf, dtype=np.float32)
+    rim_top = np.zeros(count, dtype=np.float32)
+    support_around = np.zeros(count, dtype=np.int64)
+    codes = np.empty(n_rim, dtype=np.int64)
+    for i in range(n_rim):
+        r, c = rim_rows[i], rim_cols[i]
+        near = 0
+        for rr in range(max(r - 1, 0), min(r + 2, rows)):
+            for cc in range(max(c - 1, 0), min(c + 2, cols)):
+                near = max(near, labels[rr, cc])
+        height = out[r, c]
+        lowest[near] = min(lowest[near], height)
+        rim_top[near] = max(rim_top[near], height)
+        if height <= object_height:
+            support_around[near] += 1
+        codes[i] = near * n_parts + parts[r, c]
     lowest[0] = np.inf
     objects_around = np.zeros(count, dtype=np.int64)
-    codes = np.sort(codes[:n_rim])
+    codes = np.sort(codes)
     for i in range(n_rim):
         if (i == 0 or codes[i] != codes[i - 1]) and codes[i] % n_parts > 0:
             objects_around[codes[i] // n_parts] += 1
-    hole_rows = np.empty(n_hole, dtype=np.int64)
-    hole_cols = np.empty(n_hole, dtype=np.int64)
     value = np.empty(n_hole, dtype=np.float32)
     asked = np.empty(n_hole, dtype=np.int64)
     asked_top = np.empty(n_hole, dtype=np.float64)
-    k = n_asked = 0
-    for r in range(rows):
-        for c in range(cols):
-            label = labels[r, c]
-            if label == 0:
-                continue
-            hole_rows[k], hole_cols[k], value[k] = r, c, lowest[label]
-            if not (objects_around[label] == 1 and support_around[label] == 0) and reach[r, c]:
-                asked[n_asked] = k
-                asked_top[n_asked] = rim_top[label]
-                n_asked += 1
-            k += 1
+    n_asked = 0
+    for k in range(n_hole):
+        r, c = hole_rows[k], hole_cols[k]
+        label = labels[r, c]
+        value[k] = lowest[label]
+        if not (objects_around[label] == 1 and support_around[label] == 0) and reach[r, c]:
+            asked[n_asked] = k
+            asked_top[n_asked] = rim_top[label]
+            n_asked += 1
     return hole_rows, hole_cols, value, asked[:n_asked], asked_top[:n_asked]
 
 

@@ -206,6 +206,17 @@ def test_view_fill_compiled_is_numpy(seed):
     assert fast[2].any() and not fast[2][7:13, 7:13].any() and fast[1][8:12, 8:12].all()
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_depth_counts_compiled_are_numpy(dtype):
+    from skelgrasp import cloud
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(-1.0, 40.0, (120, 160)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :4] = (np.inf, 0.0, 20.0, -np.inf)  # 20 is not beyond 20
+    counts = both(cloud._depth_counts, depth, depth.dtype.type(cloud.MAX_PLAUSIBLE_DEPTH_M))
+    assert counts[0] == counts[1] and 0 < counts[0][1] < counts[0][0]
+
+
 def test_bordered_compiled_is_numpy():
     top, hidden = heights(np.random.default_rng(0))
     for dtype in (np.float32, np.float64):

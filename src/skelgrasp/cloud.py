@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from skelgrasp import compiled
 from skelgrasp.errors import InputError
 from skelgrasp.types import CameraIntrinsics
 
@@ -70,14 +71,15 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
     array = array.astype(np.float32 if array.dtype != np.float64 else np.float64, copy=False)
     # A sparse sample settles the unit and the presence of depth at a fraction of the cost.
     sample = array[::4, ::4]
-    ok = valid_depth(sample)
-    if not ok.any() and not valid_depth(array).any():
+    valid, far = (_depth_counts_loop if compiled.enabled() else _depth_counts)(
+        sample, array.dtype.type(MAX_PLAUSIBLE_DEPTH_M))
+    if valid == 0 and not valid_depth(array).any():
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
-    values = sample[ok]
     # The median exceeds the bound only when half the values do: most frames are settled
     # by one count, and only the others pay for the median the message names.
-    if np.count_nonzero(values > MAX_PLAUSIBLE_DEPTH_M) < values.size // 2:
+    if far < valid // 2:
         return array
+    values = sample[valid_depth(sample)]
     with np.errstate(over="ignore"):  # two middle values near the float's top: inf, refused
         median = float(np.median(values)) if values.size else 0.0
     if median > MAX_PLAUSIBLE_DEPTH_M:
@@ -87,6 +89,26 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
         raise InputError(f"{source} has a median of {median:g}; depth looks like {unit}, "
                          f"expected metres")
     return array
+
+
+def _depth_counts(depth: np.ndarray, limit: np.floating) -> tuple[int, int]:
+    """How many depth values hold a measurement, and how many of those exceed ``limit``
+    (of the depth's float type)."""
+    values = depth[valid_depth(depth)]
+    return values.size, int(np.count_nonzero(values > limit))
+
+
+@compiled.kernel
+def _depth_counts_loop(depth: np.ndarray, limit: np.floating) -> tuple[int, int]:
+    """:func:`_depth_counts` in one pass (:mod:`skelgrasp.compiled`)."""
+    valid = far = 0
+    for r in range(depth.shape[0]):
+        for c in range(depth.shape[1]):
+            value = depth[r, c]
+            if np.isfinite(value) and value > 0:
+                valid += 1
+                far += value > limit
+    return valid, far
 
 
 MAX_PLAUSIBLE_DEPTH_M = 20.0

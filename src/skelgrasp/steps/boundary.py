@@ -67,28 +67,42 @@ def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,
     rows, cols = np.nonzero(np.isfinite(points[..., 2]) if candidates is None else candidates)
     if rows.size == 0:
         return score
-    dy, dx = np.mgrid[-cells:cells + 1, -cells:cells + 1]
-    keep = (dy * dy + dx * dx <= cells * cells) & ((dy != 0) | (dx != 0))
-    dy, dx = dy[keep], dx[keep]
-    # Missing points sit far away instead of at NaN: never inside a sphere, no NaN checks.
-    # One flat array per coordinate: gathers and arithmetic on contiguous planes are
-    # cheaper than on interleaved x, y, z.
-    width = w + 2 * cells
+    score[rows, cols] = _scores(_planes(points, cells), w + 2 * cells, rows, cols, cells=cells,
+                                pad=cells, radius_m=radius_m, min_neighbors=min_neighbors)
+    return score
+
+
+def _planes(points: np.ndarray, pad: int) -> list[np.ndarray]:
+    """The cloud's coordinates as flat float32 planes with a border ``pad`` points wide.
+
+    Missing points sit far away instead of at NaN: never inside a sphere, no NaN checks.
+    One flat array per coordinate: gathers and arithmetic on contiguous planes are cheaper
+    than on interleaved x, y, z."""
+    h, w, _ = points.shape
     planes = []
     for axis in range(3):
-        plane = np.full((h + 2 * cells, width), 1e3, dtype=np.float32)
-        plane[cells:cells + h, cells:cells + w] = np.where(np.isfinite(points[..., axis]),
-                                                           points[..., axis], 1e3)
+        plane = np.full((h + 2 * pad, w + 2 * pad), 1e3, dtype=np.float32)
+        plane[pad:pad + h, pad:pad + w] = np.where(np.isfinite(points[..., axis]),
+                                                   points[..., axis], 1e3)
         planes.append(plane.ravel())
-    offsets = dy * width + dx
-    base = (rows + cells) * width + cols + cells
+    return planes
+
+
+def _scores(planes: list[np.ndarray], width: int, rows: np.ndarray, cols: np.ndarray, *,
+            cells: int, pad: int, radius_m: float, min_neighbors: int) -> np.ndarray:
+    """:func:`boundary_score` of the points at ``rows``, ``cols``, in windows of half-size
+    ``cells``, on the cloud's :func:`_planes` (``width`` wide with their border ``pad`` of
+    at least ``cells``)."""
+    dy, dx = np.mgrid[-cells:cells + 1, -cells:cells + 1]
+    keep = (dy * dy + dx * dx <= cells * cells) & ((dy != 0) | (dx != 0))
+    offsets = dy[keep] * width + dx[keep]
+    base = (rows + pad) * width + cols + pad
     r2 = np.float32(radius_m * radius_m)
     resultant, count = (_resultants_loop if compiled.enabled() else _resultants)(
         *planes, base, offsets, r2)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.linalg.norm(resultant, axis=1) / count
-    score[rows, cols] = np.where(count >= min_neighbors, s, 0.0)
-    return score
+    return np.where(count >= min_neighbors, s, 0.0)
 
 
 def _resultants(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
@@ -281,10 +295,16 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tupl
         near = max(1, math.ceil(reach_m * focal_px / (float(np.nanmin(z)) * stride)))
         candidates = discontinuities(points, cells=near, radius_m=radius_m) & inside
         score = np.zeros(z.shape)
-        # Points in groups of equal window size: nearer points need larger windows.
-        for size in np.unique(cells[candidates]):
-            group = candidates & (cells == size)
-            score += boundary_score(points, cells=int(size), radius_m=radius_m,
-                                    min_neighbors=min_neighbors, candidates=group)
+        # Points in groups of equal window size: nearer points need larger windows. The
+        # planes are bordered once, for the largest.
+        sizes = np.unique(cells[candidates])
+        if sizes.size:
+            pad = int(sizes[-1])
+            planes = _planes(points, pad)
+            for size in sizes:
+                rows, cols = np.nonzero(candidates & (cells == size))
+                score[rows, cols] = _scores(planes, z.shape[1] + 2 * pad, rows, cols,
+                                            cells=int(size), pad=pad, radius_m=radius_m,
+                                            min_neighbors=min_neighbors)
     score = np.where(inside, score, 0.0)
     return score, score > threshold

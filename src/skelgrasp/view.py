@@ -749,10 +749,12 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     outside = _outside(~np.isfinite(z))
     edge = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8),
                       borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
+    if not (mask & edge).any():
+        return np.zeros_like(mask)  # nothing raised reaches the view's edge
     jump = (_jumps_loop if compiled.enabled() else _jumps)(z, np.float32(DEPTH_JUMP))
     body = mask & ~jump
     if not (body & edge).any():
-        return np.zeros_like(mask)  # nothing raised reaches the view's edge
+        return np.zeros_like(mask)
     count, labels = cv2.connectedComponents(body.astype(np.uint8), connectivity=8)
     border = np.zeros(count, dtype=bool)
     border[labels[edge]] = True
@@ -1011,10 +1013,28 @@ def _fill(heights: np.ndarray, area: np.ndarray,
         shadow = highest > 0
         value[asked[shadow]] = highest[shadow]
         shadowed[rows[shadow], cols[shadow]] = True
-    fill = np.isfinite(value)
-    out[hole_rows[fill], hole_cols[fill]] = value[fill]
-    filled[hole_rows[fill], hole_cols[fill]] = True
+    (_filled_in_loop if compiled.enabled() else _filled_in)(out, filled, hole_rows, hole_cols,
+                                                            value)
     return out, filled, shadowed
+
+
+def _filled_in(out: np.ndarray, filled: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+               value: np.ndarray) -> None:
+    """The cells at ``rows``, ``cols`` whose ``value`` is finite take it in ``out`` and are
+    flagged in ``filled`` (both in place)."""
+    fill = np.isfinite(value)
+    out[rows[fill], cols[fill]] = value[fill]
+    filled[rows[fill], cols[fill]] = True
+
+
+@compiled.kernel
+def _filled_in_loop(out: np.ndarray, filled: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                    value: np.ndarray) -> None:
+    """:func:`_filled_in` one cell at a time (:mod:`skelgrasp.compiled`)."""
+    for k in range(value.size):
+        if np.isfinite(value[k]):
+            out[rows[k], cols[k]] = value[k]
+            filled[rows[k], cols[k]] = True
 
 
 def _gaps(heights: np.ndarray, area: np.ndarray
@@ -1077,7 +1097,8 @@ def _holes_loop(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarra
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_holes` from the hole cells out (:mod:`skelgrasp.compiled`): the rim cells
     are found around them (what is taken of the rim does not depend on its order), the
-    distinct parts around each hole by sorting their codes."""
+    distinct parts around each hole marked in a table (or sorted, as in
+    :func:`_distinct_pairs`)."""
     rows, cols = labels.shape
     n_hole = 0
     for r in range(rows):
@@ -1120,10 +1141,17 @@ def _holes_loop(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarra
         codes[i] = near * n_parts + parts[r, c]
     lowest[0] = np.inf
     objects_around = np.zeros(count, dtype=np.int64)
-    codes = np.sort(codes)
-    for i in range(n_rim):
-        if (i == 0 or codes[i] != codes[i - 1]) and codes[i] % n_parts > 0:
-            objects_around[codes[i] // n_parts] += 1
+    if count * n_parts <= PAIR_TABLE_CELLS:
+        table = np.zeros(count * n_parts, dtype=np.bool_)
+        for code in codes:
+            if code % n_parts > 0 and not table[code]:
+                table[code] = True
+                objects_around[code // n_parts] += 1
+    else:
+        codes = np.sort(codes)
+        for i in range(n_rim):
+            if (i == 0 or codes[i] != codes[i - 1]) and codes[i] % n_parts > 0:
+                objects_around[codes[i] // n_parts] += 1
     value = np.empty(n_hole, dtype=np.float32)
     asked = np.empty(n_hole, dtype=np.int64)
     asked_top = np.empty(n_hole, dtype=np.float64)

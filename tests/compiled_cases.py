@@ -217,6 +217,23 @@ def test_depth_counts_compiled_are_numpy(dtype):
     assert counts[0] == counts[1] and 0 < counts[0][1] < counts[0][0]
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
+    rng = np.random.default_rng(seed)
+    grid = (rng.integers(-20, 20, (2, 40, 50)) * 0.01).astype(np.float32)  # ties
+    cloud = (rng.standard_normal((2, 60, 50)) * 0.3).astype(np.float32)
+    line = np.repeat(np.linspace(0, 1, 50, dtype=np.float32)[None, None], 2, axis=0)
+    for x, y in (grid, cloud, line, np.full((2, 1, 5), 0.25, dtype=np.float32)):
+        for flags in (rng.random(x.shape) < 0.7, np.ones(x.shape, bool)):
+            assert_same(*both(view.convex_hull, x, y, flags))
+    flags = np.zeros(cloud[0].shape, bool)
+    flags[0, :2] = True
+    assert both(view.convex_hull, *cloud, flags) == (None, None)  # fewer than 3 points
+    with compiled.using():
+        xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
+        assert view._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
+
+
 def test_bordered_compiled_is_numpy():
     top, hidden = heights(np.random.default_rng(0))
     for dtype in (np.float32, np.float64):

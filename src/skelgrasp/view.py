@@ -280,11 +280,10 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         step = max(1, int(math.sqrt(on_support.sum() / 3000)))
         # Its largest connected piece: other surfaces that happen to lie in the plane (a
         # shelf beside the tote, the floor beyond a table) do not widen the workspace.
-        sub = largest_part(on_support[::step, ::step])
-        xy = np.stack([lx[::step, ::step][sub], ly[::step, ::step][sub]], axis=1)
-        if len(xy) < 3:
+        hull = convex_hull(lx[::step, ::step], ly[::step, ::step],
+                           largest_part(on_support[::step, ::step]))
+        if hull is None:
             return "no support plane found"
-        hull = cv2.convexHull(xy).reshape(-1, 2).astype(np.float64)
         in_space = _in_hull(lx, ly, hull, workspace_margin_m,
                             max(resolution_m, workspace_margin_m / 3))
     else:
@@ -643,6 +642,73 @@ def _extent(x: np.ndarray, y: np.ndarray, max_size_m: float, margin_m: float
     low = np.array([cx.min(), cy.min()]) - margin_m
     high = np.array([cx.max(), cy.max()]) + margin_m
     return low, np.minimum(high, low + max_size_m)
+
+
+def convex_hull(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray | None:
+    """OpenCV's convex hull (``(k, 2)`` float64) of the flagged points ``(x, y)`` (float32),
+    None for fewer than 3. With the compiled loops, it is taken of the points not strictly
+    inside the octagon of their extremes along x, y and the diagonals (Akl and Toussaint's
+    filter): the same hull, of a few per cent of the points."""
+    if compiled.enabled():
+        xy = _gathered_loop(x, y, flags)
+        if len(xy) >= 3:
+            xy = np.ascontiguousarray(xy[_outside_octagon_loop(xy)])
+    else:
+        xy = np.stack([x[flags], y[flags]], axis=1)
+    if len(xy) < 3:
+        return None
+    return cv2.convexHull(xy).reshape(-1, 2).astype(np.float64)
+
+
+@compiled.kernel
+def _gathered_loop(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    """The flagged ``(x, y)`` as ``(n, 2)`` rows, in row order (:mod:`skelgrasp.compiled`)."""
+    out = np.empty((flags.size, 2), dtype=x.dtype)
+    n = 0
+    for r in range(flags.shape[0]):
+        for c in range(flags.shape[1]):
+            if flags[r, c]:
+                out[n, 0], out[n, 1] = x[r, c], y[r, c]
+                n += 1
+    return out[:n]
+
+
+@compiled.kernel
+def _outside_octagon_loop(xy: np.ndarray) -> np.ndarray:
+    """Which points lie on or outside the octagon through the extreme points along x, y
+    and the diagonals (all of them where that has fewer than 3 corners). The signs of the
+    cross products are exact: float32 coordinates, their differences and products in
+    float64."""
+    n = xy.shape[0]
+    corners = np.zeros(8, dtype=np.int64)
+    best = np.full(8, -np.inf)
+    for i in range(n):
+        x, y = np.float64(xy[i, 0]), np.float64(xy[i, 1])
+        # Counterclockwise: the inside lies left of each edge.
+        for k, v in enumerate((x, x + y, y, y - x, -x, -x - y, -y, x - y)):
+            if v > best[k]:
+                best[k], corners[k] = v, i
+    edges = np.empty((8, 4))
+    n_edges = 0
+    for k in range(8):
+        a, b = corners[k], corners[(k + 1) % 8]
+        ax, ay = np.float64(xy[a, 0]), np.float64(xy[a, 1])
+        bx, by = np.float64(xy[b, 0]), np.float64(xy[b, 1])
+        if ax != bx or ay != by:
+            edges[n_edges] = (ax, ay, bx - ax, by - ay)
+            n_edges += 1
+    keep = np.ones(n, dtype=np.bool_)
+    if n_edges < 3:
+        return keep
+    for i in range(n):
+        x, y = np.float64(xy[i, 0]), np.float64(xy[i, 1])
+        inside = True
+        for k in range(n_edges):
+            if not edges[k, 2] * (y - edges[k, 1]) - edges[k, 3] * (x - edges[k, 0]) > 0:
+                inside = False
+                break
+        keep[i] = not inside
+    return keep
 
 
 def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float

@@ -173,17 +173,24 @@ def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     """Pixels of ``mask`` that see through the object: deeper than ``floor_m`` (metres),
     together with the missing depth that touches them (sensors drop the pixels along a
     hole's rim, which would otherwise line the hole with "object")."""
-    ok = valid_depth(depth)
+    out = np.zeros(mask.shape, dtype=bool)
+    # All of it lies in the mask's box: the parts there are the parts.
+    box = box_of(mask, 0)
+    if box is None:
+        return out
+    inside, z = mask[box], depth[box]
+    ok = valid_depth(z)
     with np.errstate(invalid="ignore"):
-        deep = mask & ok & (depth > floor_m)
+        deep = inside & ok & (z > floor_m)
     if not deep.any():
-        return deep
-    open_area = (mask & (deep | ~ok)).astype(np.uint8)
+        return out
+    open_area = (inside & (deep | ~ok)).astype(np.uint8)
     count, labels = cv2.connectedComponents(open_area, connectivity=4)
     through = np.zeros(count, dtype=bool)
     through[np.unique(labels[deep])] = True
     through[0] = False
-    return np.take(through, labels)
+    out[box] = np.take(through, labels)
+    return out
 
 
 def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
@@ -198,23 +205,34 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     the surface). Of these sets, the one that overlaps the mask most is the object.
     """
     ok = valid_depth(depth)
-    z = np.where(ok, depth, 0.0).astype(np.float32)
+    with np.errstate(invalid="ignore"):
+        near = ok & (depth <= deepest_m)  # nothing else can be surface
+    # The surface lies in the box of those pixels; their steps need the median one pixel
+    # beyond it, and the median there the depth two beyond that (the 5 x 5 window; at the
+    # image's edge, replicated as on the whole image). On an even box the parts are
+    # numbered in the order they are on the whole image (ties of the overlap alike).
+    box = box_of(near, 3, even=True)
+    if box is None:
+        return mask
+    ok, near, inside = ok[box], near[box], mask[box]
+    z = np.where(ok, depth[box], 0.0).astype(np.float32)
     smooth_z = cv2.medianBlur(z, 5)
-    jump = np.zeros(depth.shape, dtype=bool)
+    jump = np.zeros(z.shape, dtype=bool)
     across = np.abs(np.diff(smooth_z, axis=1)) >= step_m
     down = np.abs(np.diff(smooth_z, axis=0)) >= step_m
     jump[:, 1:] |= across
     jump[:, :-1] |= across
     jump[1:, :] |= down
     jump[:-1, :] |= down
-    with np.errstate(invalid="ignore"):
-        surface = ok & (smooth_z > 0) & (depth <= deepest_m) & ~jump
+    surface = near & (smooth_z > 0) & ~jump
     count, labels = cv2.connectedComponents(surface.astype(np.uint8), connectivity=4)
-    overlap = np.bincount(labels[mask & surface], minlength=count)
+    overlap = np.bincount(labels[inside & surface], minlength=count)
     overlap[0] = 0
     if overlap.max() == 0:
         return mask
-    return mask | (labels == int(np.argmax(overlap)))
+    out = mask.copy()
+    out[box] |= labels == int(np.argmax(overlap))
+    return out
 
 
 def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float) -> np.ndarray:

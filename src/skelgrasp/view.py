@@ -460,18 +460,25 @@ def _layers_loop(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, 
     top_m, unseen = np.float32(VIRTUAL_HEIGHT_M), np.float32(_LOW / 2)
     zero, nan = np.float32(0.0), np.float32(np.nan)
     for i in range(coarse_h):
-        for r in range(i * block, (i + 1) * block):
-            for j in range(coarse_w):
-                top = heights[i, j]
-                seen = top > unseen
-                d, h = (top_m - top, top) if seen else (zero, nan)
-                up, f, s = seen and top > over, filled[i, j], shadowed[i, j]
-                for c in range(j * block, (j + 1) * block):
-                    depth[r, c] = d
-                    height[r, c] = h
-                    raised[r, c] = up
-                    out_filled[r, c] = f
-                    out_shadowed[r, c] = s
+        # The first of the render cell's view rows, then copied to the others.
+        r = i * block
+        for j in range(coarse_w):
+            top = heights[i, j]
+            seen = top > unseen
+            d, h = (top_m - top, top) if seen else (zero, nan)
+            up, f, s = seen and top > over, filled[i, j], shadowed[i, j]
+            for c in range(j * block, (j + 1) * block):
+                depth[r, c] = d
+                height[r, c] = h
+                raised[r, c] = up
+                out_filled[r, c] = f
+                out_shadowed[r, c] = s
+        for k in range(r + 1, r + block):
+            depth[k] = depth[r]
+            height[k] = height[r]
+            raised[k] = raised[r]
+            out_filled[k] = out_filled[r]
+            out_shadowed[k] = out_shadowed[r]
     return depth, height, raised, out_filled, out_shadowed
 
 

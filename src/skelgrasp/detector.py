@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud
+from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud, valid_depth
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.steps.boundary import boundary_points
@@ -62,7 +62,7 @@ from skelgrasp.types import (
     SupportPlane,
     TopDownView,
 )
-from skelgrasp.view import view_builder
+from skelgrasp.view import flagged_median, view_builder
 from skelgrasp.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
@@ -897,6 +897,6 @@ def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:
 def median_depth(depth: np.ndarray, mask: np.ndarray, fallback_m: float) -> float:
     """Median valid depth inside the mask (metres), or ``fallback_m`` when it has none."""
     x, y, w, h = cv2.boundingRect(mask.astype(np.uint8))
-    values = depth[y:y + h, x:x + w][mask[y:y + h, x:x + w]]
-    values = values[np.isfinite(values) & (values > 0)]
-    return float(np.median(values)) if values.size else fallback_m
+    values = depth[y:y + h, x:x + w]
+    median = flagged_median(values, mask[y:y + h, x:x + w] & valid_depth(values))
+    return median if math.isfinite(median) else fallback_m

@@ -111,7 +111,7 @@ def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigm
                                of_deviations=True)
     if not math.isfinite(deviation):
         return least_m
-    return min(most_m, max(least_m, sigmas * 1.4826 * deviation))
+    return min(most_m, max(least_m, sigmas * (1.4826 * deviation)))
 
 
 def flagged_median(values: np.ndarray, flags: np.ndarray, *, of_deviations: bool = False

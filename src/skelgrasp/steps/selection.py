@@ -9,6 +9,7 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
+from skelgrasp.steps.region import box_of
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS
 
@@ -39,9 +40,16 @@ def object_zone(mask: np.ndarray, *, margin_px: int) -> np.ndarray:
     """
     if margin_px <= 0:
         return mask.copy()
+    # Nothing beyond the margin around the mask's box changes (an elliptical dilation
+    # costs with the cells it covers).
+    out = np.zeros(mask.shape, dtype=bool)
+    box = box_of(mask, margin_px)
+    if box is None:
+        return out
     size = 2 * margin_px + 1
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    return cv2.dilate(mask.astype(np.uint8), kernel).astype(bool)
+    out[box] = cv2.dilate(mask[box].astype(np.uint8), kernel).astype(bool)
+    return out
 
 
 def sample_code(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.ndarray:

@@ -234,6 +234,25 @@ def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
         assert view._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_boundary_windows_and_judged_points_compiled_are_numpy(seed):
+    from skelgrasp.steps.boundary import judged, window_cells
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.2, 3.0, (40, 50))
+    z[rng.random(z.shape) < 0.1] = np.nan
+    x = (np.arange(50)[None] - 25.0) * z / 500
+    y = (np.arange(40)[:, None] - 20.0) * z / 500
+    points = np.stack([x, y, z], axis=-1)
+    pixels = 2 * np.stack(np.broadcast_arrays(np.arange(50)[None], np.arange(40)[:, None]),
+                          axis=-1)
+    cells = both(window_cells, points, radius_m=0.02, focal_px=525.0, stride=2)
+    assert_same(*cells)
+    assert (cells[0] == 0).any() and (cells[0] > 1).any()
+    inside = both(judged, points, pixels, image_shape=(80, 100), radius_m=0.02, focal_px=525.0)
+    assert_same(*inside)
+    assert inside[0].any() and not inside[0].all()
+
+
 def test_bordered_compiled_is_numpy():
     top, hidden = heights(np.random.default_rng(0))
     for dtype in (np.float32, np.float64):

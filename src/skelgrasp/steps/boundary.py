@@ -23,6 +23,8 @@ def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride
     searching that window on the organised grid finds the same neighbourhoods as a k-d
     tree radius search. ``h x w`` int, 0 where the point is missing.
     """
+    if compiled.enabled():
+        return _window_cells_loop(points, radius_m * focal_px, radius_m, stride)
     z = points[..., 2]
     ok = np.isfinite(z)
     safe_z = np.where(ok, z, 1.0)
@@ -33,6 +35,25 @@ def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride
     return np.where(ok, np.maximum(np.ceil(reach), 1), 0).astype(np.int64)
 
 
+@compiled.kernel
+def _window_cells_loop(points: np.ndarray, reach_px: float, radius_m: float, stride: int
+                       ) -> np.ndarray:
+    """:func:`window_cells` one point at a time (:mod:`skelgrasp.compiled`; ``reach_px`` is
+    the radius times the focal length, as the NumPy code multiplies them first)."""
+    rows, cols = points.shape[0], points.shape[1]
+    out = np.zeros((rows, cols), dtype=np.int64)
+    for r in range(rows):
+        for c in range(cols):
+            x, y, z = points[r, c, 0], points[r, c, 1], points[r, c, 2]
+            if not np.isfinite(z):
+                continue
+            tan2 = (x * x + y * y) / (z * z)
+            nearest = max(z - radius_m, 0.25 * z)
+            reach = reach_px * np.sqrt(1.0 + tan2) / (nearest * stride)
+            out[r, c] = max(np.ceil(reach), 1.0)
+    return out
+
+
 def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
            radius_m: float, focal_px: float) -> np.ndarray:
     """``h x w`` bool: points whose neighbourhood sphere lies wholly inside the image.
@@ -40,14 +61,34 @@ def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, in
     A sphere cut by the image border looks one-sided like a real edge; such points cannot
     be judged and are never boundary points (the same rule in every implementation).
     """
+    height, width = image_shape
+    if compiled.enabled():
+        return _judged_loop(points, pixels, radius_m * focal_px, radius_m, height, width)
     z = points[..., 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         reach = radius_m * focal_px / np.maximum(z - radius_m, 1e-6)
     x, y = pixels[..., 0], pixels[..., 1]
-    height, width = image_shape
     inside = (x - reach >= 0) & (x + reach <= width - 1) & (y - reach >= 0)
     inside &= y + reach <= height - 1
     return inside & np.isfinite(z)
+
+
+@compiled.kernel
+def _judged_loop(points: np.ndarray, pixels: np.ndarray, reach_px: float, radius_m: float,
+                 height: int, width: int) -> np.ndarray:
+    """:func:`judged` one point at a time (:mod:`skelgrasp.compiled`)."""
+    rows, cols = points.shape[0], points.shape[1]
+    out = np.zeros((rows, cols), dtype=np.bool_)
+    for r in range(rows):
+        for c in range(cols):
+            z = points[r, c, 2]
+            if not np.isfinite(z):
+                continue
+            reach = reach_px / max(z - radius_m, 1e-6)
+            x, y = pixels[r, c, 0], pixels[r, c, 1]
+            out[r, c] = (x - reach >= 0 and x + reach <= width - 1 and y - reach >= 0
+                         and y + reach <= height - 1)
+    return out
 
 
 def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,

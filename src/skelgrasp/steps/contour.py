@@ -123,8 +123,9 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     candidates = np.flatnonzero(available & linked)
     if candidates.size == 0:
         return None, available.copy()
-    z = points[candidates, 2]
-    start = int(candidates[np.lexsort((candidates, z))[0]])
+    # The nearest (the first on a tie: the candidates are in index order; the points are
+    # finite).
+    start = int(candidates[np.argmin(points[candidates, 2])])
     origin = points[start]
     offset = points - origin
     reach = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2 + offset[:, 2] ** 2)

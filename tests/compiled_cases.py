@@ -127,6 +127,16 @@ def test_support_inliers_compiled_are_numpy():
     assert counts[0][0] >= 250
 
 
+def test_support_hypotheses_compiled_are_numpy():
+    rng = np.random.default_rng(2)
+    sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)
+    sample[:100] = sample[0]  # repeated points: degenerate triples, NaN normals
+    triples = support._triples(len(sample), 200)
+    fast, slow = both(support._hypotheses, sample, triples)
+    assert_same(fast, slow)
+    assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_support_scatter_compiled_is_numpy(seed):
     rng = np.random.default_rng(seed)

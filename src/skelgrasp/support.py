@@ -51,19 +51,8 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     triples = _triples(len(sample), iterations)
     # Every hypothesis's plane at once (row by row, the same numbers as batch by batch);
     # only their scoring goes in batches, to stop early.
-    a, b, c = (sample[triples[:, k]] for k in range(3))
-    u, v = b - a, c - a
-    normals = np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
-                        u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
-                        u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=1)
-    norms = np.sqrt(normals[:, 0] ** 2 + normals[:, 1] ** 2 + normals[:, 2] ** 2)
-    good = norms > 1e-9
-    with np.errstate(invalid="ignore", divide="ignore"):  # degenerate triples: not scored
-        normals = normals / norms[:, None]
-    offsets = -(normals[:, 0] * a[:, 0] + normals[:, 1] * a[:, 1] + normals[:, 2] * a[:, 2])
-    # Toward the camera: the camera (the origin) lies on the positive side.
-    flip = np.where(offsets < 0, -1.0, 1.0)
-    normals, offsets = normals * flip[:, None], offsets * flip
+    normals, offsets, good = (_hypotheses_loop if compiled.enabled() else _hypotheses)(
+        sample, triples)
     n32, o32 = normals.astype(np.float32), offsets.astype(np.float32)
     count_inliers = _inliers_loop if compiled.enabled() else _inliers
     best_count, best_plane = 0, None
@@ -96,6 +85,47 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     if near.sum() < 0.1 * len(points):
         return None
     return plane, near
+
+
+def _hypotheses(sample: np.ndarray, triples: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plane through each triple of the ``(n, 3)`` sample points: unit normals toward the
+    camera (the origin on their positive side), offsets, and whether the triple spans a
+    plane at all (the others' normals are NaN or meaningless, never scored)."""
+    a, b, c = (sample[triples[:, k]] for k in range(3))
+    u, v = b - a, c - a
+    normals = np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+                        u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+                        u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=1)
+    norms = np.sqrt(normals[:, 0] ** 2 + normals[:, 1] ** 2 + normals[:, 2] ** 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normals = normals / norms[:, None]
+    offsets = -(normals[:, 0] * a[:, 0] + normals[:, 1] * a[:, 1] + normals[:, 2] * a[:, 2])
+    flip = np.where(offsets < 0, -1.0, 1.0)
+    return normals * flip[:, None], offsets * flip, norms > 1e-9
+
+
+@compiled.kernel
+def _hypotheses_loop(sample: np.ndarray, triples: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_hypotheses` one triple at a time (:mod:`skelgrasp.compiled`)."""
+    k = triples.shape[0]
+    normals = np.empty((k, 3))
+    offsets = np.empty(k)
+    good = np.empty(k, dtype=np.bool_)
+    for i in range(k):
+        a, b, c = sample[triples[i, 0]], sample[triples[i, 1]], sample[triples[i, 2]]
+        u0, u1, u2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        v0, v1, v2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+        n0, n1, n2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+        norm = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        good[i] = norm > 1e-9
+        n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+        offset = -(n0 * a[0] + n1 * a[1] + n2 * a[2])
+        if offset < 0:
+            n0, n1, n2, offset = -n0, -n1, -n2, -offset
+        normals[i, 0], normals[i, 1], normals[i, 2], offsets[i] = n0, n1, n2, offset
+    return normals, offsets, good
 
 
 def _inliers(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,

@@ -263,6 +263,19 @@ def test_boundary_windows_and_judged_points_compiled_are_numpy(seed):
     assert inside[0].any() and not inside[0].all()
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
+    rng = np.random.default_rng(seed)
+    lx = (rng.standard_normal((50, 60)) * 0.4).astype(np.float32)
+    ly = (rng.standard_normal((50, 60)) * 0.3).astype(np.float32)
+    for flags, size_m in ((rng.random(lx.shape) < 0.05, 1.2), (rng.random(lx.shape) < 0.5, 0.6)):
+        # The objects' box, and the densest square where that exceeds the view's size.
+        assert_same(*both(view._extent, lx, ly, flags, size_m, 0.12))
+    opened = (rng.random(lx.shape) < 0.4).astype(np.uint8)
+    labels = rng.integers(0, 6, lx.shape).astype(np.int32)
+    assert_same(*both(view._raised, opened, rng.random(6) < 0.5, labels))
+
+
 def test_bordered_compiled_is_numpy():
     top, hidden = heights(np.random.default_rng(0))
     for dtype in (np.float32, np.float64):

@@ -301,7 +301,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     count, labels = cv2.connectedComponents((above & ~rim).view(np.uint8), connectivity=8)
     thin = part_areas(labels, count) >= THIN_PIECE_SAMPLES
     thin[0] = False
-    raised = opened.astype(bool) | np.take(thin, labels)
+    raised = (_raised_loop if compiled.enabled() else _raised)(opened, thin, labels)
     # Intruders are judged on everything raised, in the workspace or not: the foot of a
     # room's wall lies in the support's area, but the wall runs on to the image border.
     if object_mask is None:
@@ -310,8 +310,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         candidates = np.asarray(object_mask, dtype=bool)[::stride, ::stride] & ok
     if not candidates.any():
         return "nothing in the workspace"
-    low, high = _extent(lx[candidates].astype(np.float64), ly[candidates].astype(np.float64),
-                        max_size_m, margin_m)
+    low, high = _extent(lx, ly, candidates, max_size_m, margin_m)
     # Whole render cells: the view is a multiple of the block on each side.
     coarse_w = int(math.ceil((high[0] - low[0]) / (resolution_m * block))) + 1
     coarse_h = int(math.ceil((high[1] - low[1]) / (resolution_m * block))) + 1
@@ -620,17 +619,39 @@ CLOSE_RADIUS = 3
 looked for."""
 
 
-def _extent(x: np.ndarray, y: np.ndarray, max_size_m: float, margin_m: float
-            ) -> tuple[np.ndarray, np.ndarray]:
-    """The view's corners (support ``(x, y)`` metres, from the object samples' ``x`` and
-    ``y``): the objects' box with the margin, or, when that exceeds ``max_size_m``, the
-    ``max_size_m`` square holding most object samples (first in row order on a tie), shrunk
-    to the objects in it. (Coordinates as two arrays: NumPy reduces the columns of an
-    ``(n, 2)`` array several times slower.)"""
-    least = np.array([x.min(), y.min()])
-    low, high = least - margin_m, np.array([x.max(), y.max()]) + margin_m
+def _raised(opened: np.ndarray, thin: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """The samples left by the opening (``opened``, 0 or 1) or in a thin piece (``thin`` per
+    label of ``labels``)."""
+    return opened.astype(bool) | np.take(thin, labels)
+
+
+@compiled.kernel
+def _raised_loop(opened: np.ndarray, thin: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """:func:`_raised` one sample at a time (:mod:`skelgrasp.compiled`)."""
+    out = np.empty(opened.shape, dtype=np.bool_)
+    for r in range(opened.shape[0]):
+        for c in range(opened.shape[1]):
+            out[r, c] = opened[r, c] != 0 or thin[labels[r, c]]
+    return out
+
+
+def _extent(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, max_size_m: float,
+            margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The view's corners (support ``(x, y)`` metres, from the flagged object samples'
+    ``lx`` and ``ly``, float32, at least one): the objects' box with the margin, or, when
+    that exceeds ``max_size_m``, the ``max_size_m`` square holding most object samples
+    (first in row order on a tie), shrunk to the objects in it. (Coordinates as two arrays:
+    NumPy reduces the columns of an ``(n, 2)`` array several times slower.)"""
+    if compiled.enabled():
+        least_x, least_y, most_x, most_y = _bounds_loop(lx, ly, flags)
+        least, most = np.array([least_x, least_y]), np.array([most_x, most_y])
+    else:
+        x, y = lx[flags].astype(np.float64), ly[flags].astype(np.float64)
+        least, most = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
+    low, high = least - margin_m, most + margin_m
     if (high - low).max() <= max_size_m:
         return low, high
+    x, y = lx[flags].astype(np.float64), ly[flags].astype(np.float64)
     cell = max_size_m / 20
     i = np.floor((x - least[0]) / cell).astype(np.int64)
     j = np.floor((y - least[1]) / cell).astype(np.int64)
@@ -716,6 +737,21 @@ def _outside_octagon_loop(xy: np.ndarray) -> np.ndarray:
                 break
         keep[i] = not inside
     return keep
+
+
+@compiled.kernel
+def _bounds_loop(x: np.ndarray, y: np.ndarray, flags: np.ndarray
+                 ) -> tuple[float, float, float, float]:
+    """The least and most flagged ``x`` and ``y`` (float32, no NaN where flagged; at least
+    one), in float64 (:mod:`skelgrasp.compiled`)."""
+    least_x = least_y = np.inf
+    most_x = most_y = -np.inf
+    for r in range(flags.shape[0]):
+        for c in range(flags.shape[1]):
+            if flags[r, c]:
+                least_x, most_x = min(least_x, x[r, c]), max(most_x, x[r, c])
+                least_y, most_y = min(least_y, y[r, c]), max(most_y, y[r, c])
+    return least_x, least_y, most_x, most_y
 
 
 def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float

@@ -137,20 +137,6 @@ def test_support_hypotheses_compiled_are_numpy():
     assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_support_scatter_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    n = [2, 500, 4800, 9001][seed]
-    points = rng.standard_normal((n, 3)) * 0.3
-    on = rng.random(n) < 0.6
-    points[on, 2] = 0.8 + 0.3 * points[on, 0] + rng.normal(0, 0.004, on.sum())
-    normal = np.array([-0.3, 0.0, 1.0]) / np.hypot(0.3, 1.0)
-    for tolerance in (0.01, 1e-9):  # most points near, or too few
-        fast, slow = both(support._scatter, points, normal, -0.8 * normal[2], tolerance)
-        assert fast[0] == slow[0] and (fast[0] >= 3) == (tolerance > 1e-6 and n > 2)
-        assert_same(fast[1:], slow[1:])
-
-
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_flagged_medians_compiled_are_numpy(dtype):
     rng = np.random.default_rng(0)

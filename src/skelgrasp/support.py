@@ -74,12 +74,11 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     normal, offset = best_plane
     # The refinement needs far fewer points than the frame holds.
     fit = points[:: max(1, len(points) // (8 * max_points))]
-    scatter = _scatter_loop if compiled.enabled() else _scatter
     for _ in range(2):
-        count, centre, moments = scatter(fit, normal, offset, tolerance_m)
-        if count < 3:
+        near = np.abs(fit @ normal + offset) <= tolerance_m
+        if near.sum() < 3:
             return None
-        normal, offset = _refined(centre, moments)
+        normal, offset = _refine(fit[near])
     plane = SupportPlane.from_coefficients(*normal, offset)
     near = np.abs(plane.height_m(points)) <= tolerance_m
     if near.sum() < 0.1 * len(points):
@@ -161,69 +160,15 @@ def _triples(n: int, iterations: int) -> np.ndarray:
     return triples
 
 
-def _scatter(points: np.ndarray, normal: np.ndarray, offset: float, tolerance_m: float
-             ) -> tuple[int, np.ndarray, np.ndarray]:
-    """How many of the ``(n, 3)`` points lie within ``tolerance_m`` of the plane, and, where
-    at least 3 do, their centre and scatter matrix (zeros otherwise). Every sum runs over the
-    points in order (NumPy adds along the first axis term by term), so that the compiled
-    loop gives the same numbers."""
-    heights = (points[:, 0] * normal[0] + points[:, 1] * normal[1] + points[:, 2] * normal[2]
-               + offset)
-    near = points[np.abs(heights) <= tolerance_m]
-    if len(near) < 3:
-        return len(near), np.zeros(3), np.zeros((3, 3))
-    centre = near.sum(axis=0) / len(near)
-    c = near - centre
-    sums = np.stack([c[:, 0] * c[:, 0], c[:, 0] * c[:, 1], c[:, 0] * c[:, 2],
-                     c[:, 1] * c[:, 1], c[:, 1] * c[:, 2], c[:, 2] * c[:, 2]], axis=1).sum(axis=0)
-    return len(near), centre, sums[[0, 1, 2, 1, 3, 4, 2, 4, 5]].reshape(3, 3)
-
-
-@compiled.kernel
-def _scatter_loop(points: np.ndarray, normal: np.ndarray, offset: float, tolerance_m: float
-                  ) -> tuple[int, np.ndarray, np.ndarray]:
-    """:func:`_scatter` one point at a time (:mod:`skelgrasp.compiled`)."""
-    n = points.shape[0]
-    near = np.zeros(n, dtype=np.bool_)
-    count = 0
-    centre = np.zeros(3)
-    for i in range(n):
-        height = (points[i, 0] * normal[0] + points[i, 1] * normal[1]
-                  + points[i, 2] * normal[2] + offset)
-        if abs(height) <= tolerance_m:
-            near[i] = True
-            count += 1
-            for k in range(3):
-                centre[k] += points[i, k]
-    moments = np.zeros((3, 3))
-    if count < 3:
-        return count, np.zeros(3), moments
-    for k in range(3):
-        centre[k] = centre[k] / count
-    sums = np.zeros(6)
-    for i in range(n):
-        if near[i]:
-            c0 = points[i, 0] - centre[0]
-            c1 = points[i, 1] - centre[1]
-            c2 = points[i, 2] - centre[2]
-            sums[0] += c0 * c0
-            sums[1] += c0 * c1
-            sums[2] += c0 * c2
-            sums[3] += c1 * c1
-            sums[4] += c1 * c2
-            sums[5] += c2 * c2
-    moments[0, 0], moments[1, 1], moments[2, 2] = sums[0], sums[3], sums[5]
-    moments[0, 1] = moments[1, 0] = sums[1]
-    moments[0, 2] = moments[2, 0] = sums[2]
-    moments[1, 2] = moments[2, 1] = sums[4]
-    return count, centre, moments
-
-
-def _refined(centre: np.ndarray, moments: np.ndarray) -> tuple[np.ndarray, float]:
-    """Total least-squares plane of points with this centre and scatter matrix: the normal
-    is the eigenvector of its smallest eigenvalue (the smallest singular vector of the
-    centred points, at a fraction of an SVD's cost), toward the camera."""
-    _, vectors = np.linalg.eigh(moments)
+def _refine(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Total least-squares plane of the points: the normal is the eigenvector of the
+    smallest eigenvalue of their scatter matrix (the smallest singular vector of the centred
+    points, at a fraction of an SVD's cost). (Its products run through BLAS, which a
+    compiled loop cannot match bit for bit, and a plane that moves by a rounding error moves
+    every simulated run after it.)"""
+    centre = np.full(len(points), 1.0 / len(points)) @ points
+    centred = points - centre
+    _, vectors = np.linalg.eigh(centred.T @ centred)
     normal = vectors[:, 0]
     offset = -float(normal @ centre)
     if offset < 0:

@@ -642,13 +642,10 @@ def _extent(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, max_size_m: float
     that exceeds ``max_size_m``, the ``max_size_m`` square holding most object samples
     (first in row order on a tie), shrunk to the objects in it. (Coordinates as two arrays:
     NumPy reduces the columns of an ``(n, 2)`` array several times slower.)"""
-    if compiled.enabled():
-        least_x, least_y, most_x, most_y = _bounds_loop(lx, ly, flags)
-        least, most = np.array([least_x, least_y]), np.array([most_x, most_y])
-    else:
-        x, y = lx[flags].astype(np.float64), ly[flags].astype(np.float64)
-        least, most = np.array([x.min(), y.min()]), np.array([x.max(), y.max()])
-    low, high = least - margin_m, most + margin_m
+    least_x, least_y, most_x, most_y = (_bounds_loop if compiled.enabled() else _bounds)(
+        lx, ly, flags)
+    least = np.array([least_x, least_y])
+    low, high = least - margin_m, np.array([most_x, most_y]) + margin_m
     if (high - low).max() <= max_size_m:
         return low, high
     x, y = lx[flags].astype(np.float64), ly[flags].astype(np.float64)
@@ -739,11 +736,18 @@ def _outside_octagon_loop(xy: np.ndarray) -> np.ndarray:
     return keep
 
 
+def _bounds(x: np.ndarray, y: np.ndarray, flags: np.ndarray
+            ) -> tuple[float, float, float, float]:
+    """The least and most flagged ``x`` and ``y`` (float32, no NaN where flagged; at least
+    one), in float64."""
+    fx, fy = x[flags].astype(np.float64), y[flags].astype(np.float64)
+    return fx.min(), fy.min(), fx.max(), fy.max()
+
+
 @compiled.kernel
 def _bounds_loop(x: np.ndarray, y: np.ndarray, flags: np.ndarray
                  ) -> tuple[float, float, float, float]:
-    """The least and most flagged ``x`` and ``y`` (float32, no NaN where flagged; at least
-    one), in float64 (:mod:`skelgrasp.compiled`)."""
+    """:func:`_bounds` one sample at a time (:mod:`skelgrasp.compiled`)."""
     least_x = least_y = np.inf
     most_x = most_y = -np.inf
     for r in range(flags.shape[0]):

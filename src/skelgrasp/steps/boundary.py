@@ -108,13 +108,14 @@ def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,
     rows, cols = np.nonzero(np.isfinite(points[..., 2]) if candidates is None else candidates)
     if rows.size == 0:
         return score
-    score[rows, cols] = _scores(_planes(points, cells), w + 2 * cells, rows, cols, cells=cells,
-                                pad=cells, radius_m=radius_m, min_neighbors=min_neighbors)
+    score[rows, cols] = _scores(_planes(points, cells), rows, cols, cells=cells, pad=cells,
+                                radius_m=radius_m, min_neighbors=min_neighbors)
     return score
 
 
-def _planes(points: np.ndarray, pad: int) -> list[np.ndarray]:
-    """The cloud's coordinates as flat float32 planes with a border ``pad`` points wide.
+def _planes(points: np.ndarray, pad: int) -> tuple[list[np.ndarray], int]:
+    """The cloud's coordinates as flat float32 planes with a border ``pad`` points wide,
+    and their width.
 
     Missing points sit far away instead of at NaN: never inside a sphere, no NaN checks.
     One flat array per coordinate: gathers and arithmetic on contiguous planes are cheaper
@@ -126,14 +127,14 @@ def _planes(points: np.ndarray, pad: int) -> list[np.ndarray]:
         plane[pad:pad + h, pad:pad + w] = np.where(np.isfinite(points[..., axis]),
                                                    points[..., axis], 1e3)
         planes.append(plane.ravel())
-    return planes
+    return planes, w + 2 * pad
 
 
-def _scores(planes: list[np.ndarray], width: int, rows: np.ndarray, cols: np.ndarray, *,
+def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.ndarray, *,
             cells: int, pad: int, radius_m: float, min_neighbors: int) -> np.ndarray:
     """:func:`boundary_score` of the points at ``rows``, ``cols``, in windows of half-size
-    ``cells``, on the cloud's :func:`_planes` (``width`` wide with their border ``pad`` of
-    at least ``cells``)."""
+    ``cells``, on the cloud's :func:`_planes` (bordered by ``pad``, at least ``cells``)."""
+    planes, width = planes
     dy, dx = np.mgrid[-cells:cells + 1, -cells:cells + 1]
     keep = (dy * dy + dx * dx <= cells * cells) & ((dy != 0) | (dx != 0))
     offsets = dy[keep] * width + dx[keep]
@@ -344,8 +345,7 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tupl
             planes = _planes(points, pad)
             for size in sizes:
                 rows, cols = np.nonzero(candidates & (cells == size))
-                score[rows, cols] = _scores(planes, z.shape[1] + 2 * pad, rows, cols,
-                                            cells=int(size), pad=pad, radius_m=radius_m,
-                                            min_neighbors=min_neighbors)
+                score[rows, cols] = _scores(planes, rows, cols, cells=int(size), pad=pad,
+                                            radius_m=radius_m, min_neighbors=min_neighbors)
     score = np.where(inside, score, 0.0)
     return score, score > threshold

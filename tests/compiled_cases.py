@@ -127,6 +127,35 @@ def test_support_inliers_compiled_are_numpy():
     assert counts[0][0] >= 250
 
 
+def test_support_refinement_compiled_is_numpy():
+    rng = np.random.default_rng(3)
+    points = rng.standard_normal((3000, 3)) * 0.3 + (0.0, 0.0, 1.0)
+    points[:2000, 2] = 0.8 + 0.1 * points[:2000, 0] + rng.normal(0, 0.002, 2000)  # a plane
+    products = points @ np.array([-0.1, 0.0, 1.0]) / np.hypot(0.1, 1.0)
+    near = support._within_loop(points[::3], products[::3], -0.79, 0.004)
+    assert_same(near, support._within(points[::3], products[::3], -0.79, 0.004))
+    assert 0 < len(near) < 1000
+    assert len(support._within_loop(points, products, 5.0, 0.004)) == 0  # none near
+    assert_same(support._centred_loop(near, near.mean(axis=0)),
+                np.subtract(near, near.mean(axis=0)))
+    fast, slow = both(support.fit_support, points, tolerance_m=0.005, iterations=200)
+    assert_same(fast[1], slow[1])
+    assert fast[0] == slow[0] and abs(fast[0].normal[2]) > 0.99
+
+
+def test_view_camera_points_compiled_are_numpy():
+    rng = np.random.default_rng(4)
+    z = rng.uniform(0.5, 1.5, (30, 40)).astype(np.float32)
+    ok = rng.random(z.shape) > 0.2
+    z[~ok] = np.nan
+    rays = (rng.uniform(-0.6, 0.6, 40).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 30).astype(np.float32))
+    fast = view._camera_points_loop(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
+    assert_same(fast, view._camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3],
+                                          rays[1][::2]))
+    assert fast.shape == (int(ok[::2, ::3].sum()), 3) and np.isfinite(fast).all()
+
+
 def test_support_hypotheses_compiled_are_numpy():
     rng = np.random.default_rng(2)
     sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)

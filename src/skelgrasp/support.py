@@ -74,11 +74,12 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     normal, offset = best_plane
     # The refinement needs far fewer points than the frame holds.
     fit = points[:: max(1, len(points) // (8 * max_points))]
+    within = _within_loop if compiled.enabled() else _within
     for _ in range(2):
-        near = np.abs(fit @ normal + offset) <= tolerance_m
-        if near.sum() < 3:
+        near = within(fit, fit @ normal, offset, tolerance_m)
+        if len(near) < 3:
             return None
-        normal, offset = _refine(fit[near])
+        normal, offset = _refine(near)
     plane = SupportPlane.from_coefficients(*normal, offset)
     near = np.abs(plane.height_m(points)) <= tolerance_m
     if near.sum() < 0.1 * len(points):
@@ -167,10 +168,47 @@ def _refine(points: np.ndarray) -> tuple[np.ndarray, float]:
     compiled loop cannot match bit for bit, and a plane that moves by a rounding error moves
     every simulated run after it.)"""
     centre = np.full(len(points), 1.0 / len(points)) @ points
-    centred = points - centre
+    centred = (_centred_loop if compiled.enabled() else np.subtract)(points, centre)
     _, vectors = np.linalg.eigh(centred.T @ centred)
     normal = vectors[:, 0]
     offset = -float(normal @ centre)
     if offset < 0:
         normal, offset = -normal, -offset
     return normal, offset
+
+
+def _within(points: np.ndarray, products: np.ndarray, offset: float, tolerance_m: float
+            ) -> np.ndarray:
+    """The ``(n, 3)`` points within ``tolerance_m`` of the plane, given their ``products``
+    with its normal (through BLAS, which the compiled twin cannot match) and its offset."""
+    return points[np.abs(products + offset) <= tolerance_m]
+
+
+@compiled.kernel
+def _within_loop(points: np.ndarray, products: np.ndarray, offset: float, tolerance_m: float
+                 ) -> np.ndarray:
+    """:func:`_within` one point at a time (:mod:`skelgrasp.compiled`; NumPy's boolean
+    indexing of rows costs a few times more than the plane's products)."""
+    keep = np.empty(products.shape[0], dtype=np.bool_)
+    count = 0
+    for i in range(products.shape[0]):
+        keep[i] = abs(products[i] + offset) <= tolerance_m
+        count += keep[i]
+    out = np.empty((count, 3))
+    k = 0
+    for i in range(products.shape[0]):
+        if keep[i]:
+            out[k, 0], out[k, 1], out[k, 2] = points[i, 0], points[i, 1], points[i, 2]
+            k += 1
+    return out
+
+
+@compiled.kernel
+def _centred_loop(points: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """``points - centre`` for ``(n, 3)`` points, one point at a time
+    (:mod:`skelgrasp.compiled`: NumPy broadcasts a row of three slowly)."""
+    out = np.empty((points.shape[0], 3))
+    for i in range(points.shape[0]):
+        for k in range(3):
+            out[i, k] = points[i, k] - centre[k]
+    return out

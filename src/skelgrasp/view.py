@@ -253,12 +253,11 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     estimated = support is None
     if support is None:
         coarse = max(1, SUPPORT_STRIDE_PX // stride)
-        zc = z[::coarse, ::coarse]
-        okc = ok[::coarse, ::coarse]
-        rx = np.broadcast_to(ray_x[:, ::coarse], zc.shape)[okc]
-        ry = np.broadcast_to(ray_y[::coarse], zc.shape)[okc]
-        fitted = fit_support(np.stack([rx * zc[okc], ry * zc[okc], zc[okc]], axis=1),
-                             tolerance_m=support_tolerance_m, iterations=support_iterations)
+        fitted = fit_support(
+            (_camera_points_loop if compiled.enabled() else _camera_points)(
+                z[::coarse, ::coarse], ok[::coarse, ::coarse], ray_x[0, ::coarse],
+                ray_y[::coarse, 0]),
+            tolerance_m=support_tolerance_m, iterations=support_iterations)
         if fitted is None:
             return "no support plane found"
         support = fitted[0]
@@ -796,6 +795,31 @@ def _in_raster_loop(raster: np.ndarray, x: np.ndarray, y: np.ndarray, low_x: np.
             j = np.rint((y[r, c] - low_y) * scale + one)
             if 0 <= i < cols and 0 <= j < rows:
                 out[r, c] = raster[int(j), int(i)] != 0
+    return out
+
+
+def _camera_points(z: np.ndarray, ok: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray
+                   ) -> np.ndarray:
+    """The ``(n, 3)`` camera-frame points (float64, of float32 products) of the samples
+    flagged ``ok``: depth ``z`` on the rays ``(ray_x, ray_y, 1)`` of their columns and rows."""
+    x = np.broadcast_to(ray_x[None], z.shape)[ok] * z[ok]
+    y = np.broadcast_to(ray_y[:, None], z.shape)[ok] * z[ok]
+    return np.stack([x, y, z[ok]], axis=1).astype(np.float64)
+
+
+@compiled.kernel
+def _camera_points_loop(z: np.ndarray, ok: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray
+                        ) -> np.ndarray:
+    """:func:`_camera_points` one sample at a time (:mod:`skelgrasp.compiled`)."""
+    out = np.empty((np.count_nonzero(ok), 3))
+    k = 0
+    for row in range(z.shape[0]):
+        for col in range(z.shape[1]):
+            if ok[row, col]:
+                out[k, 0] = ray_x[col] * z[row, col]
+                out[k, 1] = ray_y[row] * z[row, col]
+                out[k, 2] = z[row, col]
+                k += 1
     return out
 
 

@@ -1,6 +1,8 @@
 """Step 2: centroid and morphological skeleton."""
 
+import cv2
 import numpy as np
+import pytest
 
 from skelgrasp.steps.skeleton import centroid, core, skeleton
 
@@ -27,6 +29,37 @@ def test_skeleton_stays_inside_and_handles_empty_and_border_masks():
     full = np.ones((30, 30), dtype=bool)
     skel = skeleton(full)
     assert skel.any() and skel[15, 15]
+
+
+def lantuejoul(mask):
+    """The paper's skeleton as written: the union over k of erode^k(mask) minus its
+    opening, by repeated erosions with the 3 x 3 cross (the image padded with background)."""
+    image = np.pad(mask.astype(np.uint8), 1)
+    kernel = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    skel = np.zeros_like(image)
+    while image.any():
+        eroded = cv2.erode(image, kernel)
+        skel |= image & ~cv2.dilate(eroded, kernel)
+        image = eroded
+    return skel[1:-1, 1:-1].astype(bool)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_skeleton_is_lantuejouls_by_erosions(seed):
+    # Discs, boxes and speckle, touching the image's edges and each other: the distance
+    # maxima are the erosions' skeleton pixel for pixel (maxima over 8 neighbours, or of
+    # the L2 distance, would differ).
+    rng = np.random.default_rng(seed)
+    for _ in range(150):
+        rows, cols = rng.integers(1, 80, 2)
+        mask = np.zeros((rows, cols), dtype=bool)
+        yy, xx = np.ogrid[:rows, :cols]
+        for _ in range(rng.integers(1, 5)):
+            cy, cx, r = rng.integers(0, rows), rng.integers(0, cols), rng.integers(1, 25)
+            mask |= (yy - cy) ** 2 + (xx - cx) ** 2 <= r * r
+            mask[cy:cy + rng.integers(1, 20), cx:cx + rng.integers(1, 30)] = True
+        mask ^= rng.random(mask.shape) < 0.05
+        assert np.array_equal(skeleton(mask), lantuejoul(mask))
 
 
 def test_skeleton_of_an_l_shape_follows_both_arms():

@@ -18,26 +18,26 @@ def centroid(mask: np.ndarray) -> tuple[float, float]:
 def skeleton(mask: np.ndarray) -> np.ndarray:
     """Morphological skeleton of the ``H x W`` bool mask (paper Section III-B-2, Params iii).
 
-    Lantuejoul's skeleton with OpenCV erosion and dilation and the default 3 x 3 cross:
-    the union over k of erode^k(mask) minus its opening. Computed on the mask's bounding
-    box, since the cost grows with the image only through the box.
+    Lantuejoul's skeleton with the default 3 x 3 cross: the union over k of erode^k(mask)
+    minus its opening. k erosions by the cross keep the pixels whose city-block distance
+    to the background exceeds k, so a pixel at distance D is in the union exactly when no
+    4-neighbour lies at D + 1: the skeleton is the distance's 4-neighbour maxima, found in
+    three OpenCV passes rather than two per erosion (the same pixels; the tests compare
+    it with the erosions). Computed on the mask's bounding box, since the cost grows with
+    the image only through the box.
     """
+    mask = np.asarray(mask, dtype=bool)
     out = np.zeros(mask.shape, dtype=bool)
-    x0, y0, w, h = cv2.boundingRect(mask.astype(np.uint8))
+    x0, y0, w, h = cv2.boundingRect(mask.view(np.uint8))
     if w == 0:
         return out
     x1, y1 = x0 + w, y0 + h
-    # One pixel of background around the box keeps the erosion from treating the crop's
-    # edge as object.
-    image = padded(mask[y0:y1, x0:x1].astype(np.uint8))
-    kernel = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
-    skel = np.zeros_like(image)
-    while image.any():
-        eroded = cv2.erode(image, kernel)
-        opened = cv2.dilate(eroded, kernel)
-        skel |= image & ~opened
-        image = eroded
-    out[y0:y1, x0:x1] = skel[1:-1, 1:-1].astype(bool)
+    # One pixel of background around the box: the distance is to the mask's outside, the
+    # crop's edge included (where the erosion met its padding).
+    image = padded(mask[y0:y1, x0:x1].view(np.uint8))
+    distance = cv2.distanceTransform(image, cv2.DIST_L1, 3)  # exact: integers in float32
+    most = cv2.dilate(distance, cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3)))
+    out[y0:y1, x0:x1] = ((distance > 0) & (distance >= most))[1:-1, 1:-1]
     return out
 
 

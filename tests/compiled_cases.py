@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 
+import cv2
 import numpy as np
 import pytest
 from helpers.render import add_noise, clutter_scene, ring_scene
@@ -154,6 +155,17 @@ def test_view_camera_points_compiled_are_numpy():
     assert_same(fast, view._camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3],
                                           rays[1][::2]))
     assert fast.shape == (int(ok[::2, ::3].sum()), 3) and np.isfinite(fast).all()
+
+
+@pytest.mark.parametrize("density", [0.0, 0.002, 0.05, 0.6])
+def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
+    rng = np.random.default_rng(5)
+    mask = cv2.dilate((rng.random((70, 90)) < density).astype(np.uint8), np.ones((3, 3)))
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    stats = cv2.connectedComponentsWithStats(mask, connectivity=8)[2]
+    boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
+    assert view._box_cells_loop(labels, count) == view._box_cells(labels, count) == boxes
+    assert (boxes > 0) == (density > 0)
 
 
 def test_support_hypotheses_compiled_are_numpy():

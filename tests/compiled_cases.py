@@ -22,7 +22,7 @@ from skelgrasp.steps import fingers  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
-from skelgrasp.steps.region import part_areas  # noqa: E402
+from skelgrasp.steps.region import part_areas, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
 
 
@@ -355,6 +355,18 @@ def test_part_areas_compiled_is_numpy():
         assert_same(*both(part_areas, labels, count))
     assert_same(*both(part_areas, labels[::2, 1::3], 7))  # a view, not contiguous
     assert_same(*both(part_areas, np.zeros((0, 4), dtype=np.int32), 1))
+
+
+def test_part_summary_compiled_is_numpy():
+    rng = np.random.default_rng(1)
+    labels = rng.integers(0, 6, (40, 50)).astype(np.int32)
+    covered, objects = rng.random((40, 50)) < 0.3, rng.random((40, 50)) < 0.8
+    heights = rng.uniform(0.0, 0.2, (60, 70)).astype(np.float32)[5:45, 10:60]  # a view
+    objects[labels == 5] = False  # a part with no object cell: its top stays -inf
+    fast, slow = both(part_summary, labels, 7, covered, objects, heights)
+    assert_same(fast, slow)
+    assert fast[2][5] == fast[2][6] == -np.inf and np.isfinite(fast[2][:5]).all()
+    assert fast[0].sum() == labels.size and fast[1].sum() == covered.sum()
 
 
 def ring_band(rng, shift=0.0, radius=0.045, gap=False):

@@ -33,6 +33,7 @@ from skelgrasp.steps.region import (
     largest_part,
     object_region,
     part_areas,
+    part_summary,
     smooth,
     split_at_steps,
     step_parts,
@@ -813,13 +814,9 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     count, labels = cv2.connectedComponents(bridged, connectivity=8)
     if count <= 1:
         return
-    # Per part, one pass each: its cells, its covered cells and its top.
-    areas = part_areas(labels, count)
-    seen_covered = np.bincount(labels[covered], minlength=count)
-    # Object cells are seen: their heights are finite, and maximum.at is fmax.at's equal
-    # there at a fraction of its cost.
-    top = np.full(count, -np.inf, dtype=np.float32)
-    np.maximum.at(top, labels[objects], view.height_m[box][objects])
+    # Per part: its cells, its covered cells and its top (object cells are seen: finite).
+    areas, seen_covered, top = part_summary(labels, count, covered, objects,
+                                            view.height_m[box])
     # A part too small in area may still be long: its box's diagonal, from the cells of
     # those parts only (a part as long as that has at least as many cells).
     small = (areas < min_cells) & (areas >= min_length_cells)

@@ -169,6 +169,38 @@ def _part_areas_loop(labels: np.ndarray, count: int) -> np.ndarray:
     return areas
 
 
+def part_summary(labels: np.ndarray, count: int, covered: np.ndarray, objects: np.ndarray,
+                 heights_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per label of a labelling (``count`` labels with the background): its cells, those of
+    them ``covered``, and the highest of the float32 ``heights_m`` over those in
+    ``objects`` (finite there; -inf for none)."""
+    if compiled.enabled():
+        return _part_summary_loop(labels, count, covered, objects, heights_m)
+    top = np.full(count, -np.inf, dtype=np.float32)
+    # Finite heights: maximum.at is fmax.at's equal at a fraction of its cost.
+    np.maximum.at(top, labels[objects], heights_m[objects])
+    return part_areas(labels, count), np.bincount(labels[covered], minlength=count), top
+
+
+@compiled.kernel
+def _part_summary_loop(labels: np.ndarray, count: int, covered: np.ndarray,
+                       objects: np.ndarray, heights_m: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`part_summary` in one pass over the labels (:mod:`skelgrasp.compiled`)."""
+    areas = np.zeros(count, dtype=np.int64)
+    seen = np.zeros(count, dtype=np.int64)
+    top = np.full(count, -np.inf, dtype=np.float32)
+    for r in range(labels.shape[0]):
+        for c in range(labels.shape[1]):
+            label = labels[r, c]
+            areas[label] += 1
+            if covered[r, c]:
+                seen[label] += 1
+            if objects[r, c] and heights_m[r, c] > top[label]:
+                top[label] = heights_m[r, c]
+    return areas, seen, top
+
+
 def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     """Pixels of ``mask`` that see through the object: deeper than ``floor_m`` (metres),
     together with the missing depth that touches them (sensors drop the pixels along a

@@ -30,6 +30,7 @@ from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
 from skelgrasp.steps.region import (
     box_of,
+    dilated,
     largest_part,
     object_region,
     part_areas,
@@ -214,9 +215,7 @@ class GraspDetector:
             # are not even scored. The boundary band lies within about r_s of an
             # object's rim.
             reach = 2 * math.ceil(cfg.radius_m / view.resolution_m) + 1
-            near_object = cv2.dilate(view.objects.view(np.uint8), np.ones((reach, reach),
-                                                                           np.uint8))
-            near_object = near_object[::cfg.stride_px, ::cfg.stride_px].astype(bool)
+            near_object = dilated(view.objects, reach)[::cfg.stride_px, ::cfg.stride_px]
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
                 points, pixels, image_shape=camera.shape, focal_px=focal_px,

@@ -44,7 +44,7 @@ from scipy import ndimage
 
 from skelgrasp import compiled
 from skelgrasp.errors import InputError
-from skelgrasp.steps.region import box_of, largest_part, padded, part_areas
+from skelgrasp.steps.region import box_of, dilated, largest_part, padded, part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -373,8 +373,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
 
     # Only shadows within a gripper's reach of an object can meet a finger or the palm.
     reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
-    near_objects = cv2.dilate(objects.view(np.uint8), np.ones((reach, reach),
-                                                               np.uint8)).astype(bool)
+    near_objects = dilated(objects, reach)
     if block > 1:
         # A render cell is as high as its highest sample, so objects would grow by up to a
         # block at their rims, and a staircase rim grows a skeleton spur at every stair:

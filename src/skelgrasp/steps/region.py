@@ -123,6 +123,18 @@ def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, sl
             slice(left, min(x + w + pad, mask.shape[1])))
 
 
+def dilated(mask: np.ndarray, size: int) -> np.ndarray:
+    """The bool ``mask`` dilated by a ``size`` x ``size`` square (odd ``size``), computed
+    on its box grown by half the square: the dilation reaches no farther, and the view's
+    edge is the same edge (a fraction of the cost where the mask is a small part)."""
+    out = np.zeros(mask.shape, dtype=bool)
+    box = box_of(mask, size // 2)
+    if box is not None:
+        out[box] = cv2.dilate(mask[box].view(np.uint8), np.ones((size, size), np.uint8)
+                              ).view(bool)
+    return out
+
+
 def padded(image: np.ndarray, width: int = 1, value: float = 0) -> np.ndarray:
     """A 2-D image (bool, uint8, int32 or float) with a border ``width`` cells wide of
     ``value``: ``np.pad`` with a constant, through OpenCV (a tenth of its cost on the

@@ -18,7 +18,7 @@ pytest.importorskip("numba")
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # noqa: E402
 from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import fingers  # noqa: E402
+from skelgrasp.steps import fingers, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
@@ -367,6 +367,19 @@ def test_part_summary_compiled_is_numpy():
     assert_same(fast, slow)
     assert fast[2][5] == fast[2][6] == -np.inf and np.isfinite(fast[2][:5]).all()
     assert fast[0].sum() == labels.size and fast[1].sum() == covered.sum()
+
+
+def test_region_surface_compiled_is_numpy():
+    # Depths half a step apart: many differences fall exactly on the step.
+    rng = np.random.default_rng(2)
+    z = (1.0 + rng.integers(0, 3, (40, 50)) * 0.375).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = 0  # no depth
+    near = rng.random(z.shape) < 0.9
+    for step in (0.75, 1.0, 6.0):
+        fast, slow = region._surface_loop(z, near, np.float32(step)), region._surface(
+            z, near, np.float32(step))
+        assert_same(fast, slow)
+        assert fast.any() and not fast.all()
 
 
 def ring_band(rng, shift=0.0, radius=0.045, gap=False):

@@ -260,15 +260,9 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
         return mask
     ok, near, inside = ok[box], near[box], mask[box]
     z = np.where(ok, depth[box], 0.0).astype(np.float32)
-    smooth_z = cv2.medianBlur(z, 5)
-    jump = np.zeros(z.shape, dtype=bool)
-    across = np.abs(np.diff(smooth_z, axis=1)) >= step_m
-    down = np.abs(np.diff(smooth_z, axis=0)) >= step_m
-    jump[:, 1:] |= across
-    jump[:, :-1] |= across
-    jump[1:, :] |= down
-    jump[:-1, :] |= down
-    surface = near & (smooth_z > 0) & ~jump
+    # (The step in the depth's precision, as NumPy compares a float32 array with it.)
+    surface = (_surface_loop if compiled.enabled() else _surface)(
+        cv2.medianBlur(z, 5), near, np.float32(step_m))
     count, labels = cv2.connectedComponents(surface.astype(np.uint8), connectivity=4)
     overlap = np.bincount(labels[inside & surface], minlength=count)
     overlap[0] = 0
@@ -277,6 +271,41 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     out = mask.copy()
     out[box] |= labels == int(np.argmax(overlap))
     return out
+
+
+def _surface(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:
+    """:func:`grow_to_surface`'s surface pixels: ``near``, with a smoothed depth
+    ``smooth_z`` (float32, 0 for none) less than ``step_m`` from each 4-neighbour's."""
+    jump = np.zeros(smooth_z.shape, dtype=bool)
+    across = np.abs(np.diff(smooth_z, axis=1)) >= step_m
+    down = np.abs(np.diff(smooth_z, axis=0)) >= step_m
+    jump[:, 1:] |= across
+    jump[:, :-1] |= across
+    jump[1:, :] |= down
+    jump[:-1, :] |= down
+    return near & (smooth_z > 0) & ~jump
+
+
+@compiled.kernel
+def _surface_loop(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:
+    """:func:`_surface` one pixel at a time (:mod:`skelgrasp.compiled`)."""
+    rows, cols = smooth_z.shape
+    surface = np.zeros((rows, cols), dtype=np.bool_)
+    for r in range(rows):
+        for c in range(cols):
+            z = smooth_z[r, c]
+            if not (near[r, c] and z > 0):
+                continue
+            if c > 0 and abs(z - smooth_z[r, c - 1]) >= step_m:
+                continue
+            if c + 1 < cols and abs(smooth_z[r, c + 1] - z) >= step_m:
+                continue
+            if r > 0 and abs(z - smooth_z[r - 1, c]) >= step_m:
+                continue
+            if r + 1 < rows and abs(smooth_z[r + 1, c] - z) >= step_m:
+                continue
+            surface[r, c] = True
+    return surface
 
 
 def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float) -> np.ndarray:

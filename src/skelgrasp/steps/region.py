@@ -288,23 +288,20 @@ def _surface(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.n
 
 @compiled.kernel
 def _surface_loop(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:
-    """:func:`_surface` one pixel at a time (:mod:`skelgrasp.compiled`)."""
+    """:func:`_surface` in three passes without temporaries (:mod:`skelgrasp.compiled`)."""
     rows, cols = smooth_z.shape
-    surface = np.zeros((rows, cols), dtype=np.bool_)
+    surface = np.empty((rows, cols), dtype=np.bool_)
     for r in range(rows):
         for c in range(cols):
-            z = smooth_z[r, c]
-            if not (near[r, c] and z > 0):
-                continue
-            if c > 0 and abs(z - smooth_z[r, c - 1]) >= step_m:
-                continue
-            if c + 1 < cols and abs(smooth_z[r, c + 1] - z) >= step_m:
-                continue
-            if r > 0 and abs(z - smooth_z[r - 1, c]) >= step_m:
-                continue
-            if r + 1 < rows and abs(smooth_z[r + 1, c] - z) >= step_m:
-                continue
-            surface[r, c] = True
+            surface[r, c] = near[r, c] and smooth_z[r, c] > 0
+    for r in range(rows):
+        for c in range(cols - 1):
+            if abs(smooth_z[r, c + 1] - smooth_z[r, c]) >= step_m:
+                surface[r, c] = surface[r, c + 1] = False
+    for r in range(rows - 1):
+        for c in range(cols):
+            if abs(smooth_z[r + 1, c] - smooth_z[r, c]) >= step_m:
+                surface[r, c] = surface[r + 1, c] = False
     return surface
 
 

@@ -18,7 +18,7 @@ pytest.importorskip("numba")
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # noqa: E402
 from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import fingers, region  # noqa: E402
+from skelgrasp.steps import contour, fingers, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
@@ -461,6 +461,20 @@ def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
     for stride in (1, 2, 3):
         assert_same(*both(view._samples, depth, stride))
+
+
+def test_walk_start_compiled_is_numpy():
+    rng = np.random.default_rng(3)
+    points = rng.uniform([-0.1, -0.1, 0.6], [0.1, 0.1, 0.7], (300, 3))
+    points[::7, 2] = 0.6  # ties for the nearest: the first wins
+    neighbours = link_neighbours(points, link_radius_m=0.02)
+    for links in (0, 1, 3, 24):
+        for share in (0.0, 0.3, 1.0):
+            available = rng.random(len(points)) < share
+            fast = contour._start_loop(points, neighbours, available, links, 0.03, 0.01)
+            slow = contour._start(points, neighbours, available, links, 0.03, 0.01)
+            assert fast[0] == slow[0] and (fast[0] >= 0) == (share > 0 and links < 24)
+            assert_same(fast[1:], slow[1:])
 
 
 def test_closed_contour_compiled_is_numpy_on_a_ring():

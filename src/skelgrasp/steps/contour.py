@@ -119,23 +119,17 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     # At least m neighbours: the m-th column is not padding (it comes last in each row).
     if min_start_links > neighbours.shape[1]:
         return None, available.copy()
-    linked = neighbours[:, min_start_links - 1] >= 0 if min_start_links > 0 else True
-    candidates = np.flatnonzero(available & linked)
-    if candidates.size == 0:
+    start, far, near = (_start_loop if compiled.enabled() else _start)(
+        points, neighbours, available, min_start_links, min_extent_m, link_radius_m)
+    if start < 0:
         return None, available.copy()
-    # The nearest (the first on a tie: the candidates are in index order; the points are
-    # finite).
-    start = int(candidates[np.argmin(points[candidates, 2])])
-    origin = points[start]
-    offset = points - origin
-    reach = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2 + offset[:, 2] ** 2)
     if compiled.enabled():
-        return _compiled_walk(points, neighbours, available, start, reach >= min_extent_m,
-                              reach <= link_radius_m, min_points, min_width_m)
+        return _compiled_walk(points, neighbours, available, start, far, near, min_points,
+                              min_width_m)
+    origin = points[start]
     # The walk itself steps point by point: on Python lists, which it reads several times
     # faster than NumPy arrays element by element.
-    far_enough = (reach >= min_extent_m).tolist()
-    near_start = (reach <= link_radius_m).tolist()
+    far_enough, near_start = far.tolist(), near.tolist()
     free = available.tolist()
     free[start] = False
     seen = [start]
@@ -163,6 +157,47 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     visited = np.zeros(len(points), dtype=bool)
     visited[seen] = True
     return (np.asarray(path, dtype=np.int64) if path else None), visited
+
+
+def _start(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
+           min_start_links: int, min_extent_m: float, link_radius_m: float
+           ) -> tuple[int, np.ndarray, np.ndarray]:
+    """:func:`closed_contour`'s start: the available point nearest the camera with at
+    least ``min_start_links`` neighbours (-1 for none), and which points lie at least
+    ``min_extent_m`` from it and which within ``link_radius_m``."""
+    linked = neighbours[:, min_start_links - 1] >= 0 if min_start_links > 0 else True
+    candidates = np.flatnonzero(available & linked)
+    if candidates.size == 0:
+        return -1, np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
+    # The nearest (the first on a tie: the candidates are in index order; the points are
+    # finite).
+    start = int(candidates[np.argmin(points[candidates, 2])])
+    offset = points - points[start]
+    reach = np.sqrt(offset[:, 0] ** 2 + offset[:, 1] ** 2 + offset[:, 2] ** 2)
+    return start, reach >= min_extent_m, reach <= link_radius_m
+
+
+@compiled.kernel
+def _start_loop(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
+                min_start_links: int, min_extent_m: float, link_radius_m: float
+                ) -> tuple[int, np.ndarray, np.ndarray]:
+    """:func:`_start` one point at a time (:mod:`skelgrasp.compiled`)."""
+    n = points.shape[0]
+    start, nearest = -1, np.inf
+    for i in range(n):
+        if (available[i] and (min_start_links == 0 or neighbours[i, min_start_links - 1] >= 0)
+                and points[i, 2] < nearest):
+            start, nearest = i, points[i, 2]
+    if start < 0:
+        return -1, np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.bool_)
+    far = np.empty(n, dtype=np.bool_)
+    near = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        dx, dy, dz = (points[i, 0] - points[start, 0], points[i, 1] - points[start, 1],
+                      points[i, 2] - points[start, 2])
+        reach = np.sqrt(dx * dx + dy * dy + dz * dz)
+        far[i], near[i] = reach >= min_extent_m, reach <= link_radius_m
+    return start, far, near
 
 
 def _compiled_walk(points: np.ndarray, neighbours: np.ndarray, available: np.ndarray,
@@ -228,6 +263,8 @@ def mean_width(path: np.ndarray, origin: np.ndarray) -> float:
     """Area of the closed polygon ``path`` (``(n, 3)``, its x-y plane) over its farthest
     distance from ``origin``: near 0 for a path that went out and came back."""
     x, y = path[:, 0], path[:, 1]
-    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    # (The shifted copies as np.roll makes them, at a fraction of its cost.)
+    area = 0.5 * abs(float(np.dot(x, np.concatenate([y[1:], y[:1]]))
+                           - np.dot(y, np.concatenate([x[1:], x[:1]]))))
     extent = float(np.linalg.norm(path - origin, axis=1).max())
     return area / extent if extent > 0 else 0.0

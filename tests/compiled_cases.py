@@ -168,6 +168,21 @@ def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
     assert (boxes > 0) == (density > 0)
 
 
+@pytest.mark.parametrize("density", [0.2, 0.45, 0.7])
+def test_view_parts_touching_compiled_are_numpy(density):
+    # Parts that touch only diagonally, seeds on the background, none at all.
+    rng = np.random.default_rng(6)
+    mask = rng.random((60, 80)) < density
+    seeds = np.zeros_like(mask)
+    seeds[0], seeds[:, -1] = True, True  # the view's edge
+    seeds[rng.random(mask.shape) < 0.002] = True
+    fast = view._parts_touching_loop(mask, seeds)
+    assert_same(fast, view._parts_touching(mask, seeds))
+    assert fast.any() and not (fast & ~mask).any()
+    assert fast[mask].all() == (density > 0.6)  # beyond percolation: one part
+    assert not view._parts_touching_loop(mask, np.zeros_like(mask)).any()
+
+
 def test_support_hypotheses_compiled_are_numpy():
     rng = np.random.default_rng(2)
     sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)

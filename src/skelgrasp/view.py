@@ -921,16 +921,47 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     body = mask & ~jump
     if not (body & edge).any():
         return np.zeros_like(mask)
-    count, labels = cv2.connectedComponents(body.astype(np.uint8), connectivity=8)
-    border = np.zeros(count, dtype=bool)
-    border[labels[edge]] = True
-    border[0] = False
-    out = np.take(border, labels)
+    out = (_parts_touching_loop if compiled.enabled() else _parts_touching)(body, edge)
     if not out.any():
         return out
     # The jump pixels along an intruder's rim belong to it as well.
     grown = cv2.dilate(out.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     return out | (grown & mask & jump)
+
+
+def _parts_touching(mask: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """The 8-connected parts of the bool ``mask`` that hold a ``seeds`` cell."""
+    count, labels = cv2.connectedComponents(mask.view(np.uint8), connectivity=8)
+    touching = np.zeros(count, dtype=bool)
+    touching[labels[seeds]] = True
+    touching[0] = False
+    return np.take(touching, labels)
+
+
+@compiled.kernel
+def _parts_touching_loop(mask: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """:func:`_parts_touching` by a flood from the seeds (:mod:`skelgrasp.compiled`): its
+    cost is the parts', not the image's (an intruder is a small part of the view)."""
+    rows, cols = mask.shape
+    out = np.zeros((rows, cols), dtype=np.bool_)
+    stack = np.empty(rows * cols, dtype=np.int64)
+    for r0 in range(rows):
+        for c0 in range(cols):
+            if not (mask[r0, c0] and seeds[r0, c0]) or out[r0, c0]:
+                continue
+            out[r0, c0] = True
+            stack[0] = r0 * cols + c0
+            top = 1
+            while top > 0:
+                top -= 1
+                r, c = stack[top] // cols, stack[top] % cols
+                for rr in range(max(r - 1, 0), min(r + 2, rows)):
+                    for cc in range(max(c - 1, 0), min(c + 2, cols)):
+                        if mask[rr, cc] and not out[rr, cc]:
+                            out[rr, cc] = True
+                            stack[top] = rr * cols + cc
+                            top += 1
+    return out
 
 
 def _jumps(z: np.ndarray, share: np.float32) -> np.ndarray:

@@ -20,7 +20,7 @@ from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # 
 from skelgrasp.cloud import organised_cloud  # noqa: E402
 from skelgrasp.steps import contour, fingers, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
-from skelgrasp.steps.clearance import bordered, box_max  # noqa: E402
+from skelgrasp.steps.clearance import bordered, bordered_pair, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
@@ -323,6 +323,9 @@ def test_bordered_compiled_is_numpy():
     for dtype in (np.float32, np.float64):
         assert_same(*both(bordered, top.astype(dtype)))
         assert_same(*both(bordered, top.astype(dtype), hidden))
+        pair = both(bordered_pair, top.astype(dtype), hidden)
+        assert_same(*pair)
+        assert_same(pair[0], (bordered(top.astype(dtype)), bordered(top.astype(dtype), hidden)))
 
 
 @pytest.mark.parametrize("seed", range(6))

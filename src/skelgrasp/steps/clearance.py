@@ -38,6 +38,34 @@ def _bordered_loop(heights_m: np.ndarray, hidden: np.ndarray, use_hidden: bool
     return out
 
 
+def bordered_pair(heights_m: np.ndarray, hidden: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`bordered` of ``heights_m`` with nothing hidden and with ``hidden``, in one
+    pass where the loops are compiled."""
+    if compiled.enabled():
+        return _bordered_pair_loop(heights_m, hidden)
+    return bordered(heights_m), bordered(heights_m, hidden)
+
+
+@compiled.kernel
+def _bordered_pair_loop(heights_m: np.ndarray, hidden: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`bordered_pair` in one pass (:mod:`skelgrasp.compiled`), every cell written
+    once (a select per cell, no branch)."""
+    height, width = heights_m.shape
+    seen = np.empty((height + 2, width + 2), dtype=heights_m.dtype)
+    shown = np.empty((height + 2, width + 2), dtype=heights_m.dtype)
+    nothing = heights_m.dtype.type(-np.inf)
+    for out in (seen, shown):
+        out[0, :] = out[-1, :] = out[:, 0] = out[:, -1] = nothing
+    for row in range(height):
+        for col in range(width):
+            value = heights_m[row, col]
+            known = np.isfinite(value)
+            seen[row + 1, col + 1] = value if known else nothing
+            shown[row + 1, col + 1] = value if known and not hidden[row, col] else nothing
+    return seen, shown
+
+
 def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,
             along_px: tuple[float | np.ndarray, float | np.ndarray], across_px: float,
             step_px: float, mirrored: bool = False) -> np.ndarray:

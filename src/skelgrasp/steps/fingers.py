@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skelgrasp import compiled
-from skelgrasp.steps.clearance import bordered, box_max
+from skelgrasp.steps.clearance import bordered_pair, box_max
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS, GripperSpec
 
@@ -102,8 +102,8 @@ class Footing:
 
     @classmethod
     def of(cls, heights_m: np.ndarray, shadowed: np.ndarray) -> Footing:
-        return cls(heights_m=heights_m, shadowed=shadowed, pads_m=bordered(heights_m),
-                   path_m=bordered(heights_m, shadowed))
+        pads_m, path_m = bordered_pair(heights_m, shadowed)
+        return cls(heights_m=heights_m, shadowed=shadowed, pads_m=pads_m, path_m=path_m)
 
 
 def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray,

@@ -49,8 +49,8 @@ def bordered_pair(heights_m: np.ndarray, hidden: np.ndarray) -> tuple[np.ndarray
 @compiled.kernel
 def _bordered_pair_loop(heights_m: np.ndarray, hidden: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`bordered_pair` in one pass (:mod:`skelgrasp.compiled`), every cell written
-    once (a select per cell, no branch)."""
+    """:func:`bordered_pair` in one pass, every cell written once
+    (:mod:`skelgrasp.compiled`)."""
     height, width = heights_m.shape
     seen = np.empty((height + 2, width + 2), dtype=heights_m.dtype)
     shown = np.empty((height + 2, width + 2), dtype=heights_m.dtype)

@@ -6,7 +6,6 @@ import dataclasses
 import math
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
 from functools import lru_cache
 from typing import TypeVar
 
@@ -90,14 +89,28 @@ class _Clock:
         self.ms = dict.fromkeys(STEPS, 0.0)
         self.start = time.perf_counter()
 
-    @contextmanager
-    def step(self, name: str) -> Iterator[None]:
-        t0 = time.perf_counter()
-        yield
-        self.ms[name] += (time.perf_counter() - t0) * 1e3
+    def step(self, name: str) -> _Step:
+        """A ``with`` block timed as ``name``."""
+        return _Step(self.ms, name)
 
     def finish(self) -> dict[str, float]:
         return {**self.ms, "total": (time.perf_counter() - self.start) * 1e3}
+
+
+class _Step:
+    """One timed block of a :class:`_Clock` (a class: a generator's context manager costs
+    a microsecond more, some forty times a frame)."""
+
+    __slots__ = ("ms", "name", "t0")
+
+    def __init__(self, ms: dict[str, float], name: str) -> None:
+        self.ms, self.name = ms, name
+
+    def __enter__(self) -> None:
+        self.t0 = time.perf_counter()
+
+    def __exit__(self, *exc: object) -> None:
+        self.ms[self.name] += (time.perf_counter() - self.t0) * 1e3
 
 
 @dataclasses.dataclass

@@ -24,6 +24,7 @@ from skelgrasp.steps.clearance import bordered, bordered_pair, box_max  # noqa: 
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
+from skelgrasp.types import CameraIntrinsics  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -114,6 +115,21 @@ def test_view_samples_compiled_are_numpy():
     jumps = both(view._jumps, z, np.float32(view.DEPTH_JUMP))
     assert_same(*jumps)
     assert jumps[0].any() and not jumps[0].all()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_organised_cloud_compiled_is_numpy(dtype):
+    rng = np.random.default_rng(7)
+    depth = rng.uniform(0.4, 1.2, (61, 83)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = 0  # missing
+    depth[rng.random(depth.shape) < 0.05] = np.nan
+    depth[rng.random(depth.shape) < 0.05] = -0.5  # not a measurement
+    camera = CameraIntrinsics(width=83, height=61, fx=71.3, fy=69.9, cx=40.7, cy=-3.25)
+    for stride in (1, 3, 4):
+        fast, slow = both(organised_cloud, depth, camera, stride=stride)
+        assert_same(fast, slow)
+        assert fast[0].shape == (-(-61 // stride), -(-83 // stride), 3)
+        assert np.isnan(fast[0][..., 2]).any() and np.isfinite(fast[0][..., 2]).any()
 
 
 def test_support_inliers_compiled_are_numpy():

@@ -24,6 +24,8 @@ def organised_cloud(depth: np.ndarray, camera: CameraIntrinsics, *, stride: int 
     Returns ``points`` (``h x w x 3`` float64, metres, NaN where missing) and ``pixels``
     (``h x w x 2`` int, the ``(x, y)`` pixel of each point), with ``h = ceil(H / stride)``.
     """
+    if compiled.enabled():
+        return _organised_cloud_loop(depth, camera.fx, camera.fy, camera.cx, camera.cy, stride)
     sub = depth[::stride, ::stride].astype(np.float64)
     rows = np.arange(0, depth.shape[0], stride)
     cols = np.arange(0, depth.shape[1], stride)
@@ -33,6 +35,26 @@ def organised_cloud(depth: np.ndarray, camera: CameraIntrinsics, *, stride: int 
     y = (rows[:, None] - camera.cy) * z / camera.fy
     pixels = np.stack(np.broadcast_arrays(cols[None, :], rows[:, None]), axis=-1)
     return np.stack([x, y, z], axis=-1), pixels
+
+
+@compiled.kernel
+def _organised_cloud_loop(depth: np.ndarray, fx: float, fy: float, cx: float, cy: float,
+                          stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`organised_cloud` one point at a time (:mod:`skelgrasp.compiled`)."""
+    rows = (depth.shape[0] + stride - 1) // stride
+    cols = (depth.shape[1] + stride - 1) // stride
+    points = np.empty((rows, cols, 3))
+    pixels = np.empty((rows, cols, 2), dtype=np.int64)
+    for r in range(rows):
+        for c in range(cols):
+            z = np.float64(depth[r * stride, c * stride])
+            if not (np.isfinite(z) and z > 0):
+                z = np.nan
+            points[r, c, 0] = (c * stride - cx) * z / fx
+            points[r, c, 1] = (r * stride - cy) * z / fy
+            points[r, c, 2] = z
+            pixels[r, c, 0], pixels[r, c, 1] = c * stride, r * stride
+    return points, pixels
 
 
 def pixel_to_point(x: float, y: float, z: float, camera: CameraIntrinsics) -> np.ndarray:

@@ -135,9 +135,8 @@ def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.nda
     """:func:`boundary_score` of the points at ``rows``, ``cols``, in windows of half-size
     ``cells``, on the cloud's :func:`_planes` (bordered by ``pad``, at least ``cells``)."""
     planes, width = planes
-    dy, dx = np.mgrid[-cells:cells + 1, -cells:cells + 1]
-    keep = (dy * dy + dx * dx <= cells * cells) & ((dy != 0) | (dx != 0))
-    offsets = dy[keep] * width + dx[keep]
+    disc_rows, disc_cols = _window_disc(cells)
+    offsets = disc_rows * width + disc_cols
     base = (rows + pad) * width + cols + pad
     r2 = np.float32(radius_m * radius_m)
     resultant, count = (_resultants_loop if compiled.enabled() else _resultants)(
@@ -145,6 +144,17 @@ def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.nda
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.linalg.norm(resultant, axis=1) / count
     return np.where(count >= min_neighbors, s, 0.0)
+
+
+@lru_cache(maxsize=16)
+def _window_disc(cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows and columns, from its centre, of a window's disc of radius ``cells``
+    without the centre, row by row (made once per radius: frames share a few)."""
+    dy, dx = np.mgrid[-cells:cells + 1, -cells:cells + 1]
+    keep = (dy * dy + dx * dx <= cells * cells) & ((dy != 0) | (dx != 0))
+    rows, cols = dy[keep], dx[keep]
+    rows.flags.writeable = cols.flags.writeable = False
+    return rows, cols
 
 
 def _resultants(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,

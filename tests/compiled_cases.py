@@ -18,7 +18,7 @@ pytest.importorskip("numba")
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # noqa: E402
 from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import contour, fingers, region  # noqa: E402
+from skelgrasp.steps import boundary, contour, fingers, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import bordered, bordered_pair, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
@@ -100,6 +100,11 @@ def test_boundary_score_compiled_is_numpy(seed):
                           candidates=candidates)
         assert_same(fast, slow)
         assert (fast > 0.35).any() and (fast == 0).any()
+    points[candidates] = np.nan  # missing points sit far away in the planes
+    for pad in (0, 3):
+        (fast, fast_width), (slow, slow_width) = both(boundary._planes, points, pad)
+        assert fast_width == slow_width == points.shape[1] + 2 * pad
+        assert_same(tuple(fast), tuple(slow))
 
 
 def test_view_samples_compiled_are_numpy():

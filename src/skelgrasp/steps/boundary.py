@@ -120,6 +120,8 @@ def _planes(points: np.ndarray, pad: int) -> tuple[list[np.ndarray], int]:
     Missing points sit far away instead of at NaN: never inside a sphere, no NaN checks.
     One flat array per coordinate: gathers and arithmetic on contiguous planes are cheaper
     than on interleaved x, y, z."""
+    if compiled.enabled():
+        return list(_planes_loop(points, pad)), points.shape[1] + 2 * pad
     h, w, _ = points.shape
     planes = []
     for axis in range(3):
@@ -128,6 +130,20 @@ def _planes(points: np.ndarray, pad: int) -> tuple[list[np.ndarray], int]:
                                                    points[..., axis], 1e3)
         planes.append(plane.ravel())
     return planes, w + 2 * pad
+
+
+@compiled.kernel
+def _planes_loop(points: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_planes`' planes in one pass (:mod:`skelgrasp.compiled`)."""
+    h, w = points.shape[0], points.shape[1]
+    out = np.full((3, h + 2 * pad, w + 2 * pad), np.float32(1e3), dtype=np.float32)
+    for r in range(h):
+        for c in range(w):
+            for axis in range(3):
+                value = points[r, c, axis]
+                if np.isfinite(value):
+                    out[axis, r + pad, c + pad] = value
+    return out[0].ravel(), out[1].ravel(), out[2].ravel()
 
 
 def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.ndarray, *,
@@ -344,7 +360,9 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tupl
         cells = window_cells(points, radius_m=radius_m, focal_px=focal_px, stride=stride)
         # The window beyond which no point scores t_h, at the nearest point's depth.
         reach_m = edge_window_fraction(threshold) * radius_m
-        near = max(1, math.ceil(reach_m * focal_px / (float(np.nanmin(z)) * stride)))
+        # (fmin skips the NaN of missing points, at a fraction of nanmin's cost.)
+        near = max(1, math.ceil(reach_m * focal_px / (float(np.fmin.reduce(z, axis=None))
+                                                        * stride)))
         candidates = discontinuities(points, cells=near, radius_m=radius_m) & inside
         score = np.zeros(z.shape)
         # Points in groups of equal window size: nearer points need larger windows. The

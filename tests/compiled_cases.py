@@ -408,6 +408,18 @@ def test_part_summary_compiled_is_numpy():
     assert fast[0].sum() == labels.size and fast[1].sum() == covered.sum()
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_region_near_surface_compiled_is_numpy(dtype):
+    rng = np.random.default_rng(8)
+    depth = rng.choice(np.array([0.0, 0.1, 0.1 + 1e-9, 0.7, np.nan, -1.0], dtype=dtype),
+                       (30, 40))
+    bound = depth.dtype.type(0.1)  # 0.1 as the depth's precision rounds it
+    fast = region._near_surface_loop(depth, bound)
+    assert_same(fast, region._near_surface(depth, bound))
+    assert fast[1].any() and not fast[1][depth == dtype(0.7)].any()
+    assert not fast[0][~(depth > 0)].any()
+
+
 def test_region_surface_compiled_is_numpy():
     # Depths half a step apart: many differences fall exactly on the step.
     rng = np.random.default_rng(2)

@@ -248,9 +248,9 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     each 4-neighbour on the 5 x 5 median of the depth (sensor noise alone must not break
     the surface). Of these sets, the one that overlaps the mask most is the object.
     """
-    ok = valid_depth(depth)
-    with np.errstate(invalid="ignore"):
-        near = ok & (depth <= deepest_m)  # nothing else can be surface
+    # Nothing else can be surface. (The bound in the depth's precision, as NumPy compares.)
+    ok, near = (_near_surface_loop if compiled.enabled() else _near_surface)(
+        depth, depth.dtype.type(deepest_m))
     # The surface lies in the box of those pixels; their steps need the median one pixel
     # beyond it, and the median there the depth two beyond that (the 5 x 5 window; at the
     # image's edge, replicated as on the whole image). On an even box the parts are
@@ -271,6 +271,28 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     out = mask.copy()
     out[box] |= labels == int(np.argmax(overlap))
     return out
+
+
+def _near_surface(depth: np.ndarray, deepest_m: np.floating) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`grow_to_surface`'s pixels with depth, and those no deeper than ``deepest_m``
+    (of the depth's dtype)."""
+    ok = valid_depth(depth)
+    with np.errstate(invalid="ignore"):
+        return ok, ok & (depth <= deepest_m)
+
+
+@compiled.kernel
+def _near_surface_loop(depth: np.ndarray, deepest_m: np.floating
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_near_surface` in one pass (:mod:`skelgrasp.compiled`)."""
+    ok = np.empty(depth.shape, dtype=np.bool_)
+    near = np.empty(depth.shape, dtype=np.bool_)
+    for r in range(depth.shape[0]):
+        for c in range(depth.shape[1]):
+            z = depth[r, c]
+            ok[r, c] = np.isfinite(z) and z > 0
+            near[r, c] = ok[r, c] and z <= deepest_m
+    return ok, near
 
 
 def _surface(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:

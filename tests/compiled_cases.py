@@ -4,6 +4,7 @@ bit: each loop on random cases that reach its every branch (off the image, unkno
 heights, shadows, empty parts), and whole detections on rendered and real frames."""
 
 import dataclasses
+import math
 import os
 import subprocess
 import sys
@@ -18,7 +19,7 @@ pytest.importorskip("numba")
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # noqa: E402
 from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import boundary, contour, fingers, region  # noqa: E402
+from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import bordered, bordered_pair, box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
@@ -385,6 +386,19 @@ def test_contact_angles_compiled_is_numpy(seed):
         assert_same(*both(fingers._contact_angles, top, hidden, centres, angles, half, tips,
                           rng.uniform(-0.005, 0.02, n), px_per_m=600.0, unseen_rad=0.3,
                           across_px=across))
+
+
+def test_line_angles_compiled_are_numpy():
+    # Skeleton-like whole pixels (the compiled pair sums), with a centroid off the grid and
+    # every pixel in reach; points off the grid take NumPy's product in both.
+    rng = np.random.default_rng(9)
+    points = np.unique(rng.integers(0, 120, (200, 2)), axis=0).astype(float)
+    for centres, radius in ((points, 10.0), (points[:40], 3.0),
+                            (np.array([[57.3, 61.8]]), math.inf)):
+        fast, slow = both(rectangles.line_angles, points, centres, radius_px=radius)
+        assert_same(fast, slow)
+        assert np.isfinite(fast).all() and (len(fast) == 1 or len(np.unique(fast)) > 2)
+    assert_same(*both(rectangles.line_angles, points + 0.25, points, radius_px=10.0))
 
 
 def test_part_areas_compiled_is_numpy():

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from skelgrasp import compiled
+
 PAIR_TABLE_MAX = 60_000
 """Point-centre pairs up to which :func:`line_angles` sums over the table of all pairs
 (measured here: quicker than the disc's rows below about 250 skeleton pixels)."""
@@ -33,12 +35,18 @@ def line_angles(points_px: np.ndarray, centres_px: np.ndarray, *, radius_px: flo
     x, y = points[:, 0], points[:, 1]
     # Per point 1, x, y, x^2, y^2, xy: summed over each centre's neighbours.
     moments = np.stack([np.ones_like(x), x, y, x * x, y * y, x * y], axis=1)
-    # The table of pairs is quicker for small skeletons; both give the same bits.
+    # The table of pairs is quicker for small skeletons; both give the same bits. On whole
+    # pixels the moments are whole numbers, summed exactly in any order: the compiled loop
+    # gives the table's bits too.
+    whole = np.array_equal(points, np.rint(points))
     on_grid = (math.isfinite(radius_px) and len(points) * len(centres) > PAIR_TABLE_MAX
-               and np.array_equal(points, np.rint(points))
-               and np.array_equal(centres, np.rint(centres)))
-    sums = (_disc_sums(points, moments, centres, radius_px) if on_grid
-            else _pair_sums(points, moments, centres, radius_px))
+               and whole and np.array_equal(centres, np.rint(centres)))
+    if on_grid:
+        sums = _disc_sums(points, moments, centres, radius_px)
+    elif whole and compiled.enabled():
+        sums = _pair_sums_loop(points, moments, centres, radius_px * radius_px)
+    else:
+        sums = _pair_sums(points, moments, centres, radius_px)
     n, sx, sy, sx2, sy2, sxy_raw = sums.T
     mx, my = sx / n, sy / n
     sxx = sx2 - n * mx * mx
@@ -64,6 +72,22 @@ def _pair_sums(points: np.ndarray, moments: np.ndarray, centres: np.ndarray,
         dy = block[:, 1, None] - y[None, :]
         near = (dx * dx + dy * dy <= radius_px * radius_px).astype(float)
         sums[start:start + 512] = near @ moments
+    return sums
+
+
+@compiled.kernel
+def _pair_sums_loop(points: np.ndarray, moments: np.ndarray, centres: np.ndarray,
+                    radius_sq: float) -> np.ndarray:
+    """:func:`_pair_sums` one pair at a time (:mod:`skelgrasp.compiled`; the same bits for
+    moments that are whole numbers, as the table's product sums them in another order)."""
+    sums = np.zeros((centres.shape[0], moments.shape[1]))
+    for i in range(centres.shape[0]):
+        for j in range(points.shape[0]):
+            dx = centres[i, 0] - points[j, 0]
+            dy = centres[i, 1] - points[j, 1]
+            if dx * dx + dy * dy <= radius_sq:
+                for k in range(moments.shape[1]):
+                    sums[i, k] += moments[j, k]
     return sums
 
 

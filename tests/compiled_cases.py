@@ -335,6 +335,14 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
     for flags, size_m in ((rng.random(lx.shape) < 0.05, 1.2), (rng.random(lx.shape) < 0.5, 0.6)):
         # The objects' box, and the densest square where that exceeds the view's size.
         assert_same(*both(view._extent, lx, ly, flags, size_m, 0.12))
+    # Samples on the grid's lines, squares often tied: the first in row order wins in both.
+    grid = np.round(lx / 0.06) * np.float32(0.06), np.round(ly / 0.06) * np.float32(0.06)
+    flags = rng.random(lx.shape) < 0.3
+    for side in (1, 4, 15):
+        fast = view._densest_loop(*grid, flags, float(grid[0][flags].min()),
+                                  float(grid[1][flags].min()), 0.06, side)
+        assert fast == view._densest(*grid, flags, float(grid[0][flags].min()),
+                                     float(grid[1][flags].min()), 0.06, side)
     opened = (rng.random(lx.shape) < 0.4).astype(np.uint8)
     labels = rng.integers(0, 6, lx.shape).astype(np.int32)
     assert_same(*both(view._raised, opened, rng.random(6) < 0.5, labels))

@@ -676,25 +676,76 @@ def _extent(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, max_size_m: float
     low, high = least - margin_m, np.array([most_x, most_y]) + margin_m
     if (high - low).max() <= max_size_m:
         return low, high
-    x, y = lx[flags].astype(np.float64), ly[flags].astype(np.float64)
     cell = max_size_m / 20
-    i = np.floor((x - least[0]) / cell).astype(np.int64)
-    j = np.floor((y - least[1]) / cell).astype(np.int64)
+    least_x, least_y, most_x, most_y = (_densest_loop if compiled.enabled() else _densest)(
+        lx, ly, flags, least_x, least_y, cell, int((max_size_m - 2 * margin_m) / cell))
+    low = np.array([least_x, least_y]) - margin_m
+    high = np.array([most_x, most_y]) + margin_m
+    return low, np.minimum(high, low + max_size_m)
+
+
+def _densest(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, least_x: float,
+             least_y: float, cell: float, side: int) -> tuple[float, float, float, float]:
+    """:func:`_extent`'s densest square: on a grid of ``cell`` from the flagged samples'
+    least ``x`` and ``y``, the ``side`` cells square holding most of them (first in row
+    order on a tie); the least and most ``x`` and ``y`` of those in it (float64)."""
+    x, y = lx[flags].astype(np.float64), ly[flags].astype(np.float64)
+    i = np.floor((x - least_x) / cell).astype(np.int64)
+    j = np.floor((y - least_y) / cell).astype(np.int64)
     shape = np.array([i.max(), j.max()]) + 1
     counts = np.bincount(j * shape[0] + i, minlength=int(shape.prod()))
     counts = counts.reshape(shape[1], shape[0]).astype(np.float64)
-    side = int((max_size_m - 2 * margin_m) / cell)
     sums = cv2.integral(cv2.copyMakeBorder(counts, 0, side, 0, side, cv2.BORDER_CONSTANT))
     window = (sums[side:, side:] - sums[:-side, side:] - sums[side:, :-side]
               + sums[:-side, :-side])[:shape[1], :shape[0]]
     row, col = np.unravel_index(int(np.argmax(window)), window.shape)
-    start = least + np.array([col, row]) * cell
-    end = start + side * cell
-    chosen = (x >= start[0]) & (x < end[0]) & (y >= start[1]) & (y < end[1])
+    start_x, start_y = least_x + col * cell, least_y + row * cell
+    end_x, end_y = start_x + side * cell, start_y + side * cell
+    chosen = (x >= start_x) & (x < end_x) & (y >= start_y) & (y < end_y)
     cx, cy = x[chosen], y[chosen]
-    low = np.array([cx.min(), cy.min()]) - margin_m
-    high = np.array([cx.max(), cy.max()]) + margin_m
-    return low, np.minimum(high, low + max_size_m)
+    return cx.min(), cy.min(), cx.max(), cy.max()
+
+
+@compiled.kernel
+def _densest_loop(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, least_x: float,
+                  least_y: float, cell: float, side: int) -> tuple[float, float, float, float]:
+    """:func:`_densest` with the counts' prefix sums in integers (:mod:`skelgrasp.compiled`;
+    OpenCV's integral of the same whole numbers gives the same windows)."""
+    rows, cols = flags.shape
+    n_i = n_j = 0
+    for r in range(rows):
+        for c in range(cols):
+            if flags[r, c]:
+                n_i = max(n_i, int(np.floor((np.float64(lx[r, c]) - least_x) / cell)) + 1)
+                n_j = max(n_j, int(np.floor((np.float64(ly[r, c]) - least_y) / cell)) + 1)
+    sums = np.zeros((n_j + side + 1, n_i + side + 1), dtype=np.int64)
+    for r in range(rows):
+        for c in range(cols):
+            if flags[r, c]:
+                i = int(np.floor((np.float64(lx[r, c]) - least_x) / cell))
+                j = int(np.floor((np.float64(ly[r, c]) - least_y) / cell))
+                sums[j + 1, i + 1] += 1
+    for j in range(1, sums.shape[0]):
+        for i in range(1, sums.shape[1]):
+            sums[j, i] += sums[j - 1, i] + sums[j, i - 1] - sums[j - 1, i - 1]
+    best, row, col = -1, 0, 0
+    for j in range(n_j):
+        for i in range(n_i):
+            inside = (sums[j + side, i + side] - sums[j, i + side] - sums[j + side, i]
+                      + sums[j, i])
+            if inside > best:
+                best, row, col = inside, j, i
+    start_x, start_y = least_x + col * cell, least_y + row * cell
+    end_x, end_y = start_x + side * cell, start_y + side * cell
+    low_x = low_y = np.inf
+    high_x = high_y = -np.inf
+    for r in range(rows):
+        for c in range(cols):
+            x, y = np.float64(lx[r, c]), np.float64(ly[r, c])
+            if flags[r, c] and start_x <= x < end_x and start_y <= y < end_y:
+                low_x, high_x = min(low_x, x), max(high_x, x)
+                low_y, high_y = min(low_y, y), max(high_y, y)
+    return low_x, low_y, high_x, high_y
 
 
 def convex_hull(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray | None:

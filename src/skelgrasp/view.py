@@ -1343,50 +1343,58 @@ def _holes(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,
 def _holes_loop(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,
                 parts: np.ndarray, n_parts: int, object_height: np.float32, reach: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_holes` from the hole cells out (:mod:`skelgrasp.compiled`): the rim cells
-    are found around them (what is taken of the rim does not depend on its order), the
-    distinct parts around each hole marked in a table (or sorted, as in
-    :func:`_distinct_pairs`)."""
+    """:func:`_holes` in passes over the cells (:mod:`skelgrasp.compiled`): the largest
+    label around each cell (its 3 x 3 window, a row pass and a column pass), then the rim
+    cells (seen, a hole beside them) in one scan with the hole cells (what is taken of the
+    rim does not depend on its order), the distinct parts around each hole marked in a
+    table (or sorted, as in :func:`_distinct_pairs`)."""
     rows, cols = labels.shape
-    n_hole = 0
+    across = np.empty((rows, cols), dtype=labels.dtype)
+    for r in range(rows):
+        for c in range(cols):
+            most = labels[r, c]
+            if c > 0:
+                most = max(most, labels[r, c - 1])
+            if c + 1 < cols:
+                most = max(most, labels[r, c + 1])
+            across[r, c] = most
+    near = np.empty((rows, cols), dtype=labels.dtype)
+    for r in range(rows):
+        for c in range(cols):
+            most = across[r, c]
+            if r > 0:
+                most = max(most, across[r - 1, c])
+            if r + 1 < rows:
+                most = max(most, across[r + 1, c])
+            near[r, c] = most
+    n_hole = n_rim = 0
     for r in range(rows):
         for c in range(cols):
             if labels[r, c] > 0:
                 n_hole += 1
+            elif seen[r, c] and near[r, c] > 0:
+                n_rim += 1
     hole_rows = np.empty(n_hole, dtype=np.int64)
     hole_cols = np.empty(n_hole, dtype=np.int64)
-    is_rim = np.zeros(labels.shape, dtype=np.bool_)
-    rim_rows = np.empty(8 * n_hole, dtype=np.int64)
-    rim_cols = np.empty(8 * n_hole, dtype=np.int64)
-    k = n_rim = 0
-    for r in range(rows):
-        for c in range(cols):
-            if labels[r, c] == 0:
-                continue
-            hole_rows[k], hole_cols[k] = r, c
-            k += 1
-            for rr in range(max(r - 1, 0), min(r + 2, rows)):
-                for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                    if seen[rr, cc] and not is_rim[rr, cc]:
-                        is_rim[rr, cc] = True
-                        rim_rows[n_rim], rim_cols[n_rim] = rr, cc
-                        n_rim += 1
     lowest = np.full(count, np.inf, dtype=np.float32)
     rim_top = np.zeros(count, dtype=np.float32)
     support_around = np.zeros(count, dtype=np.int64)
     codes = np.empty(n_rim, dtype=np.int64)
-    for i in range(n_rim):
-        r, c = rim_rows[i], rim_cols[i]
-        near = 0
-        for rr in range(max(r - 1, 0), min(r + 2, rows)):
-            for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                near = max(near, labels[rr, cc])
-        height = out[r, c]
-        lowest[near] = min(lowest[near], height)
-        rim_top[near] = max(rim_top[near], height)
-        if height <= object_height:
-            support_around[near] += 1
-        codes[i] = near * n_parts + parts[r, c]
+    k = i = 0
+    for r in range(rows):
+        for c in range(cols):
+            if labels[r, c] > 0:
+                hole_rows[k], hole_cols[k] = r, c
+                k += 1
+            elif seen[r, c] and near[r, c] > 0:
+                label = near[r, c]
+                height = out[r, c]
+                lowest[label] = min(lowest[label], height)
+                rim_top[label] = max(rim_top[label], height)
+                if height <= object_height:
+                    support_around[label] += 1
+                codes[i] = label * n_parts + parts[r, c]
+                i += 1
     lowest[0] = np.inf
     objects_around = np.zeros(count, dtype=np.int64)
     if count * n_parts <= PAIR_TABLE_CELLS:

@@ -339,20 +339,20 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
     grid = np.round(lx / 0.06) * np.float32(0.06), np.round(ly / 0.06) * np.float32(0.06)
     flags = rng.random(lx.shape) < 0.3
     for side in (1, 4, 15):
-        fast = view._densest_loop(*grid, flags, float(grid[0][flags].min()),
-                                  float(grid[1][flags].min()), 0.06, side)
-        assert fast == view._densest(*grid, flags, float(grid[0][flags].min()),
-                                     float(grid[1][flags].min()), 0.06, side)
+        least = float(grid[0][flags].min()), float(grid[1][flags].min())
+        most = float(grid[0][flags].max()), float(grid[1][flags].max())
+        cells = (int(np.floor((most[1] - least[1]) / 0.06)) + 1,
+                 int(np.floor((most[0] - least[0]) / 0.06)) + 1)
+        fast = view._densest_loop(*grid, flags, *least, 0.06, cells, side)
+        assert fast == view._densest(*grid, flags, *least, 0.06, cells, side)
     opened = (rng.random(lx.shape) < 0.4).astype(np.uint8)
     labels = rng.integers(0, 6, lx.shape).astype(np.int32)
     assert_same(*both(view._raised, opened, rng.random(6) < 0.5, labels))
 
 
-def test_bordered_compiled_is_numpy():
+def test_bordered_pair_compiled_is_numpy():
     top, hidden = heights(np.random.default_rng(0))
     for dtype in (np.float32, np.float64):
-        assert_same(*both(bordered, top.astype(dtype)))
-        assert_same(*both(bordered, top.astype(dtype), hidden))
         pair = both(bordered_pair, top.astype(dtype), hidden)
         assert_same(*pair)
         assert_same(pair[0], (bordered(top.astype(dtype)), bordered(top.astype(dtype), hidden)))

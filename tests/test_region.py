@@ -176,15 +176,18 @@ def test_padded_is_a_constant_border(dtype):
     np.testing.assert_array_equal(out, np.pad(image, 2, constant_values=value))
 
 
-@pytest.mark.parametrize("size", [1, 3, 29])
-def test_dilated_is_the_whole_images_dilation(size):
+@pytest.mark.parametrize(("size", "shape"), [(1, cv2.MORPH_RECT), (3, cv2.MORPH_RECT),
+                                             (29, cv2.MORPH_RECT), (9, cv2.MORPH_ELLIPSE)])
+def test_dilated_is_the_whole_images_dilation(size, shape):
     # Parts in the middle, at the image's edges and corners, and none: the box gives the
     # whole image's dilation cell for cell.
     rng = np.random.default_rng(size)
+    kernel = cv2.getStructuringElement(shape, (size, size))
     for _ in range(40):
         mask = rng.random(tuple(rng.integers(1, 70, 2))) < rng.choice([0.0, 0.001, 0.02])
-        whole = cv2.dilate(mask.view(np.uint8), np.ones((size, size), np.uint8)).view(bool)
-        assert np.array_equal(dilated(mask, size), whole)
+        whole = cv2.dilate(mask.view(np.uint8), kernel).view(bool)
+        assert np.array_equal(dilated(mask, kernel), whole)
     mask = np.zeros((50, 60), dtype=bool)
     mask[0, 59] = True
-    assert dilated(mask, 29).sum() == 15 * 15  # a corner cell: a quarter of the square
+    # A corner cell: a quarter of the square.
+    assert dilated(mask, np.ones((29, 29), np.uint8)).sum() == 15 * 15

@@ -228,7 +228,8 @@ class GraspDetector:
             # are not even scored. The boundary band lies within about r_s of an
             # object's rim.
             reach = 2 * math.ceil(cfg.radius_m / view.resolution_m) + 1
-            near_object = dilated(view.objects, reach)[::cfg.stride_px, ::cfg.stride_px]
+            near_object = dilated(view.objects, np.ones((reach, reach), np.uint8))[
+                ::cfg.stride_px, ::cfg.stride_px]
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
                 points, pixels, image_shape=camera.shape, focal_px=focal_px,

@@ -373,7 +373,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
 
     # Only shadows within a gripper's reach of an object can meet a finger or the palm.
     reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
-    near_objects = dilated(objects, reach)
+    near_objects = dilated(objects, np.ones((reach, reach), np.uint8))
     if block > 1:
         # A render cell is as high as its highest sample, so objects would grow by up to a
         # block at their rims, and a staircase rim grows a skeleton spur at every stair:
@@ -677,27 +677,31 @@ def _extent(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, max_size_m: float
     if (high - low).max() <= max_size_m:
         return low, high
     cell = max_size_m / 20
-    least_x, least_y, most_x, most_y = (_densest_loop if compiled.enabled() else _densest)(
-        lx, ly, flags, least_x, least_y, cell, int((max_size_m - 2 * margin_m) / cell))
-    low = np.array([least_x, least_y]) - margin_m
-    high = np.array([most_x, most_y]) + margin_m
+    # The grid's size from the bounds: the last cell is the most's (floor keeps the order).
+    grid = (int(math.floor((most_y - least_y) / cell)) + 1,
+            int(math.floor((most_x - least_x) / cell)) + 1)
+    square = (_densest_loop if compiled.enabled() else _densest)(
+        lx, ly, flags, least_x, least_y, cell, grid, int((max_size_m - 2 * margin_m) / cell))
+    low = np.array(square[:2]) - margin_m
+    high = np.array(square[2:]) + margin_m
     return low, np.minimum(high, low + max_size_m)
 
 
 def _densest(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, least_x: float,
-             least_y: float, cell: float, side: int) -> tuple[float, float, float, float]:
-    """:func:`_extent`'s densest square: on a grid of ``cell`` from the flagged samples'
-    least ``x`` and ``y``, the ``side`` cells square holding most of them (first in row
-    order on a tie); the least and most ``x`` and ``y`` of those in it (float64)."""
+             least_y: float, cell: float, grid: tuple[int, int], side: int
+             ) -> tuple[float, float, float, float]:
+    """:func:`_extent`'s densest square: on a ``grid`` (rows, columns) of ``cell`` from
+    the flagged samples' least ``x`` and ``y``, the ``side`` cells square holding most of
+    them (first in row order on a tie); the least and most ``x`` and ``y`` of those in it
+    (float64)."""
     x, y = lx[flags].astype(np.float64), ly[flags].astype(np.float64)
     i = np.floor((x - least_x) / cell).astype(np.int64)
     j = np.floor((y - least_y) / cell).astype(np.int64)
-    shape = np.array([i.max(), j.max()]) + 1
-    counts = np.bincount(j * shape[0] + i, minlength=int(shape.prod()))
-    counts = counts.reshape(shape[1], shape[0]).astype(np.float64)
+    counts = np.bincount(j * grid[1] + i, minlength=grid[0] * grid[1])
+    counts = counts.reshape(grid).astype(np.float64)
     sums = cv2.integral(cv2.copyMakeBorder(counts, 0, side, 0, side, cv2.BORDER_CONSTANT))
     window = (sums[side:, side:] - sums[:-side, side:] - sums[side:, :-side]
-              + sums[:-side, :-side])[:shape[1], :shape[0]]
+              + sums[:-side, :-side])[:grid[0], :grid[1]]
     row, col = np.unravel_index(int(np.argmax(window)), window.shape)
     start_x, start_y = least_x + col * cell, least_y + row * cell
     end_x, end_y = start_x + side * cell, start_y + side * cell
@@ -708,16 +712,12 @@ def _densest(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, least_x: float,
 
 @compiled.kernel
 def _densest_loop(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, least_x: float,
-                  least_y: float, cell: float, side: int) -> tuple[float, float, float, float]:
+                  least_y: float, cell: float, grid: tuple[int, int], side: int
+                  ) -> tuple[float, float, float, float]:
     """:func:`_densest` with the counts' prefix sums in integers (:mod:`skelgrasp.compiled`;
     OpenCV's integral of the same whole numbers gives the same windows)."""
     rows, cols = flags.shape
-    n_i = n_j = 0
-    for r in range(rows):
-        for c in range(cols):
-            if flags[r, c]:
-                n_i = max(n_i, int(np.floor((np.float64(lx[r, c]) - least_x) / cell)) + 1)
-                n_j = max(n_j, int(np.floor((np.float64(ly[r, c]) - least_y) / cell)) + 1)
+    n_j, n_i = grid
     sums = np.zeros((n_j + side + 1, n_i + side + 1), dtype=np.int64)
     for r in range(rows):
         for c in range(cols):

@@ -14,27 +14,10 @@ def bordered(heights_m: np.ndarray, hidden: np.ndarray | None = None) -> np.ndar
     """``heights_m`` (``H x W``) as :func:`box_max` looks them up: ``(H + 2) x (W + 2)``,
     -inf on a border of one cell around them and where they are NaN (or ``hidden``), so
     that a sample outside the image and one on nothing seen answer alike in one lookup."""
-    if compiled.enabled():
-        return _bordered_loop(heights_m, np.zeros((1, 1), dtype=bool) if hidden is None
-                              else hidden, hidden is not None)
     height, width = heights_m.shape
     out = np.full((height + 2, width + 2), -np.inf, dtype=heights_m.dtype)
     unseen = ~np.isfinite(heights_m) if hidden is None else ~np.isfinite(heights_m) | hidden
     out[1:-1, 1:-1] = np.where(unseen, -np.inf, heights_m)
-    return out
-
-
-@compiled.kernel
-def _bordered_loop(heights_m: np.ndarray, hidden: np.ndarray, use_hidden: bool
-                   ) -> np.ndarray:
-    """:func:`bordered` in one pass (:mod:`skelgrasp.compiled`)."""
-    height, width = heights_m.shape
-    out = np.full((height + 2, width + 2), -np.inf, dtype=heights_m.dtype)
-    for row in range(height):
-        for col in range(width):
-            value = heights_m[row, col]
-            if np.isfinite(value) and not (use_hidden and hidden[row, col]):
-                out[row + 1, col + 1] = value
     return out
 
 

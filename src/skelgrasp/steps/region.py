@@ -123,15 +123,15 @@ def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, sl
             slice(left, min(x + w + pad, mask.shape[1])))
 
 
-def dilated(mask: np.ndarray, size: int) -> np.ndarray:
-    """The bool ``mask`` dilated by a ``size`` x ``size`` square (odd ``size``), computed
-    on its box grown by half the square: the dilation reaches no farther, and the view's
-    edge is the same edge (a fraction of the cost where the mask is a small part)."""
+def dilated(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """The bool ``mask`` dilated by ``kernel`` (a structuring element of odd size, centred),
+    computed on the mask's box grown by half the kernel: the dilation reaches no farther,
+    and the view's edge is the same edge (a fraction of the cost where the mask is a small
+    part)."""
     out = np.zeros(mask.shape, dtype=bool)
-    box = box_of(mask, size // 2)
+    box = box_of(mask, max(kernel.shape) // 2)
     if box is not None:
-        out[box] = cv2.dilate(mask[box].view(np.uint8), np.ones((size, size), np.uint8)
-                              ).view(bool)
+        out[box] = cv2.dilate(mask[box].view(np.uint8), kernel).view(bool)
     return out
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
-from skelgrasp.steps.region import box_of
+from skelgrasp.steps.region import dilated
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS
 
@@ -40,16 +40,9 @@ def object_zone(mask: np.ndarray, *, margin_px: int) -> np.ndarray:
     """
     if margin_px <= 0:
         return mask.copy()
-    # Nothing beyond the margin around the mask's box changes (an elliptical dilation
-    # costs with the cells it covers).
-    out = np.zeros(mask.shape, dtype=bool)
-    box = box_of(mask, margin_px)
-    if box is None:
-        return out
     size = 2 * margin_px + 1
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    out[box] = cv2.dilate(mask[box].astype(np.uint8), kernel).astype(bool)
-    return out
+    # (On the mask's box: an elliptical dilation costs with the cells it covers.)
+    return dilated(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
 
 
 def sample_code(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from test_real import read
 
 pytest.importorskip("numba")
 
-from skelgrasp import DetectorConfig, GraspDetector, compiled, support, view  # noqa: E402
+from skelgrasp import DetectorConfig, GraspDetector, compiled, medians, support, view  # noqa: E402
 from skelgrasp.cloud import organised_cloud  # noqa: E402
 from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
@@ -223,7 +223,7 @@ def test_flagged_medians_compiled_are_numpy(dtype):
         values[:, :1] = np.round(values[:, :1], 1)  # ties
         for flags in (rng.random(shape) < 0.6, np.ones(shape, bool), np.zeros(shape, bool)):
             for deviations in (False, True):
-                fast, slow = both(view.flagged_median, values, flags,
+                fast, slow = both(medians.flagged_median, values, flags,
                                   of_deviations=deviations)
                 assert fast == slow or (np.isnan(fast) and np.isnan(slow) and not flags.any())
 

@@ -583,3 +583,12 @@ def test_the_closing_on_the_masks_box_is_the_closing_of_the_whole_view(seed):
     whole = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
     np.testing.assert_array_equal(_closed(mask, size), whole)
     assert not _closed(np.zeros((5, 5), dtype=bool), 3).any()
+    # Within render cells of 2 and 3 view cells, the box's start and end on any cell.
+    for block in (2, 3):
+        shape = (-(-60 // block), -(-80 // block))
+        cells = rng.random(shape) < 0.7
+        big = np.zeros((shape[0] * block, shape[1] * block), dtype=bool)
+        big[:60, :80] = mask
+        grown = cv2.morphologyEx(big.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
+        expected = grown & np.repeat(np.repeat(cells, block, axis=0), block, axis=1)
+        np.testing.assert_array_equal(_closed(big, size, within=cells, block=block), expected)

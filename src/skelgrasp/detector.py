@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud, valid_depth
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
+from skelgrasp.medians import flagged_median
 from skelgrasp.steps.boundary import boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.fingers import (
@@ -63,7 +64,7 @@ from skelgrasp.types import (
     SupportPlane,
     TopDownView,
 )
-from skelgrasp.view import flagged_median, view_builder
+from skelgrasp.view import view_builder
 from skelgrasp.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
@@ -898,8 +899,9 @@ def project(points: np.ndarray, camera: CameraIntrinsics) -> np.ndarray:
 
 def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:
     """Depth (metres) at the nearest pixel of each ``(x, y)`` centre; NaN where missing."""
-    xi = np.clip(np.rint(centres_px[:, 0]).astype(int), 0, depth.shape[1] - 1)
-    yi = np.clip(np.rint(centres_px[:, 1]).astype(int), 0, depth.shape[0] - 1)
+    # (np.minimum and np.maximum: np.clip costs several times more on a few centres.)
+    xi = np.minimum(np.maximum(np.rint(centres_px[:, 0]).astype(int), 0), depth.shape[1] - 1)
+    yi = np.minimum(np.maximum(np.rint(centres_px[:, 1]).astype(int), 0), depth.shape[0] - 1)
     z = depth[yi, xi].astype(float)
     return np.where(np.isfinite(z) & (z > 0), z, np.nan)
 

@@ -44,6 +44,7 @@ from scipy import ndimage
 
 from skelgrasp import compiled
 from skelgrasp.errors import InputError
+from skelgrasp.medians import flagged_median
 from skelgrasp.steps.region import box_of, dilated, largest_part, padded, part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
@@ -113,50 +114,6 @@ def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigm
     if not math.isfinite(deviation):
         return least_m
     return min(most_m, max(least_m, sigmas * (1.4826 * deviation)))
-
-
-def flagged_median(values: np.ndarray, flags: np.ndarray, *, of_deviations: bool = False
-                   ) -> float:
-    """The median of the flagged ``values`` (2-D float, no NaN where flagged; NaN for none),
-    or with ``of_deviations`` their median absolute deviation, as :func:`numpy.median`
-    gives it."""
-    if compiled.enabled():
-        return float(_flagged_median_loop(values, flags, of_deviations))
-    chosen = values[flags]
-    if chosen.size == 0:
-        return math.nan
-    middle = np.median(chosen)
-    return float(np.median(np.abs(chosen - middle)) if of_deviations else middle)
-
-
-@compiled.kernel
-def _flagged_median_loop(values: np.ndarray, flags: np.ndarray, of_deviations: bool
-                         ) -> float:
-    """:func:`flagged_median` by selection (:mod:`skelgrasp.compiled`): a median is the
-    middle value, or the mean of the two middle ones in the values' precision, as NumPy's."""
-    chosen = np.empty(values.size, dtype=values.dtype)
-    n = 0
-    for r in range(values.shape[0]):
-        for c in range(values.shape[1]):
-            if flags[r, c]:
-                chosen[n] = values[r, c]
-                n += 1
-    if n == 0:
-        return np.nan
-    chosen = chosen[:n]
-    middle = chosen[0]
-    for deviations in range(2 if of_deviations else 1):
-        if deviations:
-            for i in range(n):
-                chosen[i] = abs(chosen[i] - middle)
-        part = np.partition(chosen, n // 2)
-        middle = part[n // 2]
-        if n % 2 == 0:
-            lower = part[0]
-            for i in range(1, n // 2):
-                lower = max(lower, part[i])
-            middle = (lower + middle) / chosen.dtype.type(2)
-    return middle
 
 
 SAMPLE_BUDGET = 80_000
@@ -297,7 +254,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     # tube's, broken into pieces by dropouts: pieces of the raised samples it takes off,
     # away from what it keeps, stay from THIN_PIECE_SAMPLES up.
     opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).astype(bool)
+    rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
     count, labels = cv2.connectedComponents((above & ~rim).view(np.uint8), connectivity=8)
     thin = part_areas(labels, count) >= THIN_PIECE_SAMPLES
     thin[0] = False
@@ -385,7 +342,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         size = 2 * max(block, _sparse_spacing_cells(
             z, ray_x, ray_y, candidates, rotation[:, 2], stride=stride,
             focal_px=0.5 * (camera.fx + camera.fy), resolution_m=resolution_m)) + 1
-        view_objects = _repeat(objects, block) & _closed(fine, size)
+        view_objects = _closed(fine, size, within=objects, block=block)
     else:
         view_objects = objects
     view_cells = _repeat(cells, block)
@@ -413,7 +370,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
             kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
                                                (2 * radius + 1, 2 * radius + 1))
-            space &= cv2.erode(pick_area.view(np.uint8), kernel).astype(bool)
+            space &= cv2.erode(pick_area.view(np.uint8), kernel).view(bool)
             found &= space
         view = TopDownView(
             depth_m=depth_m, height_m=height_m, camera=view_camera,
@@ -544,16 +501,32 @@ def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,
     return dataclasses.replace(view, objects=objects)
 
 
-def _closed(mask: np.ndarray, size: int) -> np.ndarray:
-    """``mask`` (bool) closed by an ellipse ``size`` cells across, computed on the mask's
-    box grown by twice the radius: the dilation reaches a radius beyond the mask, and the
-    erosion of a cell within that reach looks no farther than another radius, so the box
-    gives the closing exactly (the view's own edge is the same edge) at a fraction of the
-    cost on a view that is mostly the margin around its objects."""
+def _closed(mask: np.ndarray, size: int, *, within: np.ndarray | None = None,
+            block: int = 1) -> np.ndarray:
+    """``mask`` (bool) closed by an ellipse ``size`` cells across, and with ``within``
+    (bool render cells of ``block x block`` of the mask's cells) only in those cells.
+
+    Computed on the mask's box grown by twice the radius: the dilation reaches a radius
+    beyond the mask, and the erosion of a cell within that reach looks no farther than
+    another radius, so the box gives the closing exactly (the view's own edge is the same
+    edge) at a fraction of the cost on a view that is mostly the margin around its objects.
+    Only the box's render cells are repeated onto view cells.
+    """
     out = np.zeros(mask.shape, dtype=bool)
     box = box_of(mask, 2 * (size // 2))
     if box is None:
         return out
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    closed = cv2.morphologyEx(mask[box].view(np.uint8), cv2.MORPH_CLOSE, kernel).view(bool)
+    if within is not None:
+        rows, cols = box
+        top, left = rows.start // block, cols.start // block
+        cells = _repeat(within[top:(rows.stop - 1) // block + 1,
+                               left:(cols.stop - 1) // block + 1], block)
+        row, col = rows.start - top * block, cols.start - left * block
+        closed &= cells[row:row + closed.shape[0], col:col + closed.shape[1]]
+    out[box] = closed
+    return out
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     out[box] = cv2.morphologyEx(mask[box].view(np.uint8), cv2.MORPH_CLOSE, kernel).view(bool)
     return out
@@ -965,7 +938,7 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
         return mask
     outside = _outside(~np.isfinite(z))
     edge = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8),
-                      borderType=cv2.BORDER_CONSTANT, borderValue=1).astype(bool)
+                      borderType=cv2.BORDER_CONSTANT, borderValue=1).view(bool)
     if not (mask & edge).any():
         return np.zeros_like(mask)  # nothing raised reaches the view's edge
     jump = (_jumps_loop if compiled.enabled() else _jumps)(z, np.float32(DEPTH_JUMP))
@@ -976,7 +949,7 @@ def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:
     if not out.any():
         return out
     # The jump pixels along an intruder's rim belong to it as well.
-    grown = cv2.dilate(out.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    grown = cv2.dilate(out.view(np.uint8), np.ones((3, 3), np.uint8)).view(bool)
     return out | (grown & mask & jump)
 
 
@@ -1443,5 +1416,5 @@ def _distinct_pairs(holes: np.ndarray, parts: np.ndarray, n_holes: int, n_parts:
 
 
 def _near(mask: np.ndarray) -> np.ndarray:
-    """The mask grown by one cell."""
-    return cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    """The bool mask grown by one cell (OpenCV's 0 and 1 read as bool in place)."""
+    return cv2.dilate(mask.view(np.uint8), np.ones((3, 3), np.uint8)).view(bool)

@@ -155,8 +155,9 @@ def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.nda
     offsets = disc_rows * width + disc_cols
     base = (rows + pad) * width + cols + pad
     r2 = np.float32(radius_m * radius_m)
-    resultant, count = (_resultants_loop if compiled.enabled() else _resultants)(
-        *planes, base, offsets, r2)
+    if compiled.enabled():
+        return _scores_loop(*planes, base, offsets, r2, min_neighbors)
+    resultant, count = _resultants(*planes, base, offsets, r2)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.linalg.norm(resultant, axis=1) / count
     return np.where(count >= min_neighbors, s, 0.0)
@@ -200,11 +201,12 @@ def _resultants(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
 
 
 @compiled.kernel
-def _resultants_loop(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
-                     offsets: np.ndarray, r2: np.float32) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_resultants` one point at a time (:mod:`skelgrasp.compiled`)."""
-    resultant = np.zeros((base.size, 3))
-    count = np.zeros(base.size)
+def _scores_loop(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
+                 offsets: np.ndarray, r2: np.float32, min_neighbors: int) -> np.ndarray:
+    """:func:`_scores` one point at a time (:mod:`skelgrasp.compiled`): each point's
+    :func:`_resultants`, then its score as NumPy's norm gives it (the squares added in
+    turn, in float64)."""
+    out = np.empty(base.size)
     one = np.float32(1.0)
     for i in range(base.size):
         px, py, pz = x[base[i]], y[base[i]], z[base[i]]
@@ -219,9 +221,10 @@ def _resultants_loop(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarr
                 inverse = one / np.sqrt(dist2)
                 inside += 1
             sx, sy, sz = sx + inverse * dx, sy + inverse * dy, sz + inverse * dz
-        resultant[i, 0], resultant[i, 1], resultant[i, 2] = sx, sy, sz
-        count[i] = inside
-    return resultant, count
+        rx, ry, rz = np.float64(sx), np.float64(sy), np.float64(sz)
+        count = np.float64(inside)
+        out[i] = np.sqrt(rx * rx + ry * ry + rz * rz) / count if count >= min_neighbors else 0.0
+    return out
 
 
 def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.ndarray:

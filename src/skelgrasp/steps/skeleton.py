@@ -5,6 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from skelgrasp.medians import flagged_median
 from skelgrasp.steps.region import padded
 
 
@@ -49,7 +50,7 @@ def core(skel: np.ndarray, mask: np.ndarray) -> np.ndarray:
     if not skel.any():
         return skel
     depth = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, 3)
-    keep = skel & (depth >= 0.5 * float(np.median(depth[skel])))
+    keep = skel & (depth >= 0.5 * flagged_median(depth, skel))
     return keep if keep.any() else skel
 
 

@@ -1,0 +1,55 @@
+"""Medians of the flagged values of an array, as :func:`numpy.median` gives them, in one
+pass where the loops are compiled (NumPy's median costs some twenty microseconds in Python
+around a selection that takes a few)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from skelgrasp import compiled
+
+
+def flagged_median(values: np.ndarray, flags: np.ndarray, *, of_deviations: bool = False
+                   ) -> float:
+    """The median of the flagged ``values`` (2-D float, no NaN where flagged; NaN for none),
+    or with ``of_deviations`` their median absolute deviation, as :func:`numpy.median`
+    gives it."""
+    if compiled.enabled():
+        return float(_flagged_median_loop(values, flags, of_deviations))
+    chosen = values[flags]
+    if chosen.size == 0:
+        return math.nan
+    middle = np.median(chosen)
+    return float(np.median(np.abs(chosen - middle)) if of_deviations else middle)
+
+
+@compiled.kernel
+def _flagged_median_loop(values: np.ndarray, flags: np.ndarray, of_deviations: bool
+                         ) -> float:
+    """:func:`flagged_median` by selection (:mod:`skelgrasp.compiled`): a median is the
+    middle value, or the mean of the two middle ones in the values' precision, as NumPy's."""
+    chosen = np.empty(values.size, dtype=values.dtype)
+    n = 0
+    for r in range(values.shape[0]):
+        for c in range(values.shape[1]):
+            if flags[r, c]:
+                chosen[n] = values[r, c]
+                n += 1
+    if n == 0:
+        return np.nan
+    chosen = chosen[:n]
+    middle = chosen[0]
+    for deviations in range(2 if of_deviations else 1):
+        if deviations:
+            for i in range(n):
+                chosen[i] = abs(chosen[i] - middle)
+        part = np.partition(chosen, n // 2)
+        middle = part[n // 2]
+        if n % 2 == 0:
+            lower = part[0]
+            for i in range(1, n // 2):
+                lower = max(lower, part[i])
+            middle = (lower + middle) / chosen.dtype.type(2)
+    return middle

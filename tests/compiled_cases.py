@@ -21,7 +21,7 @@ from skelgrasp import DetectorConfig, GraspDetector, compiled, medians, support,
 from skelgrasp.cloud import organised_cloud  # noqa: E402
 from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
-from skelgrasp.steps.clearance import bordered, bordered_pair, box_max  # noqa: E402
+from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
@@ -83,11 +83,13 @@ def test_box_max_compiled_is_numpy(seed):
     centres, angles = candidates(rng, 40, top.shape)
     lo = rng.uniform(-20, 10, 40)
     for along, mirrored in (((lo, lo + rng.uniform(0, 30, 40)), True), ((-7.5, 12.0), False)):
-        assert_same(*both(box_max, bordered(top, hidden), centres, angles, along_px=along,
-                          across_px=float(rng.uniform(0, 6)), step_px=float(rng.uniform(0.7, 3)),
-                          mirrored=mirrored))
-    assert_same(*both(box_max, bordered(top), centres[:0], angles[:0], along_px=(0, 1),
-                      across_px=1, step_px=1))
+        for masked in (hidden, None):
+            assert_same(*both(box_max, top, centres, angles, along_px=along,
+                              across_px=float(rng.uniform(0, 6)),
+                              step_px=float(rng.uniform(0.7, 3)), mirrored=mirrored,
+                              hidden=masked))
+    assert_same(*both(box_max, top, centres[:0], angles[:0], along_px=(0, 1), across_px=1,
+                      step_px=1))
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -145,9 +147,16 @@ def test_support_inliers_compiled_are_numpy():
     normals = rng.standard_normal((25, 3)).astype(np.float32)
     offsets = rng.standard_normal(25).astype(np.float32)
     normals[0], offsets[0] = (0, 0, 1), -0.8
-    counts = both(support._inliers, points, normals, offsets, np.float32(0.005))
-    assert_same(*counts)
-    assert counts[0][0] >= 250
+    planes = np.ascontiguousarray(points.T)
+    fast = support._inliers_loop(planes, normals, offsets, np.float32(0.005))
+    assert_same(fast, support._inliers(planes, normals, offsets, np.float32(0.005)))
+    assert fast[0] >= 250 and fast.min() < 250
+    # Points exactly at the tolerance count, in both.
+    at = np.array([[0.0], [0.0], [0.805]], dtype=np.float32)
+    edge = np.float32(abs(np.float32(0.805) - np.float32(0.8)))
+    for count in (support._inliers_loop, support._inliers):
+        assert count(at, normals[:1], offsets[:1], edge)[0] == 1
+        assert count(at, normals[:1], offsets[:1], np.nextafter(edge, np.float32(0)))[0] == 0
 
 
 def test_support_refinement_compiled_is_numpy():
@@ -348,14 +357,6 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
     opened = (rng.random(lx.shape) < 0.4).astype(np.uint8)
     labels = rng.integers(0, 6, lx.shape).astype(np.int32)
     assert_same(*both(view._raised, opened, rng.random(6) < 0.5, labels))
-
-
-def test_bordered_pair_compiled_is_numpy():
-    top, hidden = heights(np.random.default_rng(0))
-    for dtype in (np.float32, np.float64):
-        pair = both(bordered_pair, top.astype(dtype), hidden)
-        assert_same(*pair)
-        assert_same(pair[0], (bordered(top.astype(dtype)), bordered(top.astype(dtype), hidden)))
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -7,7 +7,7 @@ import pytest
 from helpers.render import Box, Cylinder, render
 
 from skelgrasp import GraspDetector
-from skelgrasp.steps.clearance import bordered, box_max
+from skelgrasp.steps.clearance import box_max
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import GripperSpec
 
@@ -17,22 +17,24 @@ def test_box_max_sees_exactly_what_lies_in_the_box():
     heights[50, 70] = 0.3  # 20 px right of the centre
     centre = np.array([[50.0, 50.0]])
     # Along the closing axis (angle 0) from 15 to 25 px: the spike is inside.
-    assert box_max(bordered(heights), centre, np.array([0.0]), along_px=(15, 25), across_px=2,
+    assert box_max(heights, centre, np.array([0.0]), along_px=(15, 25), across_px=2,
                    step_px=1)[0] == pytest.approx(0.3)
     # Turned a quarter: the box now runs down the image, the spike is beside it.
-    assert box_max(bordered(heights), centre, np.array([math.pi / 2]), along_px=(15, 25),
+    assert box_max(heights, centre, np.array([math.pi / 2]), along_px=(15, 25),
                    across_px=2, step_px=1)[0] == 0.0
     # Mirrored: the spike at -20 px is found as well.
     heights[50, 70], heights[50, 30] = 0.0, 0.2
-    assert box_max(bordered(heights), centre, np.array([0.0]), along_px=(15, 25), across_px=2,
+    assert box_max(heights, centre, np.array([0.0]), along_px=(15, 25), across_px=2,
                    step_px=1, mirrored=True)[0] == pytest.approx(0.2)
-    assert box_max(bordered(heights), centre, np.array([0.0]), along_px=(15, 25), across_px=2,
+    assert box_max(heights, centre, np.array([0.0]), along_px=(15, 25), across_px=2,
                    step_px=1)[0] == 0.0
     # Hidden, unknown (NaN) and beyond the image count as nothing there.
-    assert box_max(bordered(heights, heights > 0.1), centre, np.array([0.0]),
-                   along_px=(15, 25), across_px=2, step_px=1, mirrored=True)[0] == 0.0
+    assert box_max(heights, centre, np.array([0.0]), along_px=(15, 25), across_px=2,
+                   step_px=1, mirrored=True, hidden=heights > 0.1)[0] == 0.0
+    assert box_max(heights, centre, np.array([0.0]), along_px=(60, 80), across_px=2,
+                   step_px=1)[0] == -np.inf  # every sample beyond the image's right edge
     heights[:] = np.nan
-    assert box_max(bordered(heights), centre, np.array([0.0]), along_px=(60, 80), across_px=2,
+    assert box_max(heights, centre, np.array([0.0]), along_px=(15, 25), across_px=2,
                    step_px=1)[0] == -np.inf
 
 
@@ -48,7 +50,7 @@ def palm_footprint_clear(scene, grasp, gripper, px_per_m):
     its underside, a finger's length above the fingertips (3 cm below the top)."""
     heights = scene.table_z - scene.depth
     top = scene.table_z - grasp.pose.position_m[2]
-    clear = box_max(bordered(heights), np.array([grasp.rect.center_px]),
+    clear = box_max(heights, np.array([grasp.rect.center_px]),
                     np.array([grasp.rect.angle_rad]),
                     along_px=(-0.5 * gripper.palm_length_m * px_per_m,
                               0.5 * gripper.palm_length_m * px_per_m),

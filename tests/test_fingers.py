@@ -97,7 +97,7 @@ def test_tube_wall_with_fingers_inside_the_hole_only_when_preshaped():
     def verdict(clearance_m):
         half = 0.5 * chosen.object_width_px
         fit = fit_fingers(
-            Footing.of(detection.view.height_m, detection.view.shadowed),
+            Footing(heights_m=detection.view.height_m, shadowed=detection.view.shadowed),
             np.array([chosen.rect.center_px]),
             np.array([chosen.rect.angle_rad]), np.array([-half]), np.array([half]),
             np.array([VIRTUAL_HEIGHT_M - chosen.reference_depth_m]),
@@ -277,7 +277,7 @@ def fit_box_with_post(box_h_m: float, post_x_m: float, post_h_m: float,
     heights[87:113, 87:113] = box_h_m
     post = int(round(post_x_m / cell))
     heights[97:103, 100 + post - 3:100 + post + 3] = post_h_m
-    footing = Footing.of(heights, np.zeros(heights.shape, dtype=bool))
+    footing = Footing(heights_m=heights, shadowed=np.zeros(heights.shape, dtype=bool))
     half = 0.02 / cell
     return fit_fingers(
         footing, np.array([[100.0, 100.0]]), np.array([0.0]), np.array([-half]),

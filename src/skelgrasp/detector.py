@@ -6,7 +6,6 @@ import dataclasses
 import math
 import time
 from collections.abc import Iterator
-from functools import lru_cache
 from typing import TypeVar
 
 import cv2
@@ -576,8 +575,9 @@ class GraspDetector:
             geometric |= verdict == VERDICTS.index(name)
         check = np.flatnonzero(geometric)
         fit = fit_fingers(
-            _footing(view), centres[check], angles[check], judgement.part_from_px[check],
-            judgement.part_to_px[check], VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check],
+            Footing(heights_m=view.height_m, shadowed=view.shadowed), centres[check],
+            angles[check], judgement.part_from_px[check], judgement.part_to_px[check],
+            VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check],
             px_per_m=px_per_m, gripper=self.gripper,
             preshape_clearance_m=cfg.preshape_clearance_m,
             finger_clearance_m=cfg.finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
@@ -738,13 +738,6 @@ def _distinct(a: Candidate, b: Candidate, camera: CameraIntrinsics) -> bool:
     turn = abs(a.rect.angle_rad - b.rect.angle_rad) % math.pi
     return (apart_px > metres_to_pixels(DISTINCT_M, a.reference_depth_m, camera)
             or min(turn, math.pi - turn) > DISTINCT_RAD)
-
-
-@lru_cache(maxsize=1)
-def _footing(view: TopDownView) -> Footing:
-    """The view's :class:`~skelgrasp.steps.fingers.Footing`, made once for all the objects
-    and tries of a frame (a view is hashed by identity)."""
-    return Footing.of(view.height_m, view.shadowed)
 
 
 def _candidate_list(order: np.ndarray, centres: np.ndarray, angles: np.ndarray,

@@ -47,7 +47,8 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
         return None
     step = max(1, len(points) // max_points)
     sample = points[::step]
-    s32 = sample.astype(np.float32)
+    # One row per coordinate: the compiled count runs along contiguous rows in SIMD lanes.
+    planes = np.ascontiguousarray(sample.T, dtype=np.float32)
     triples = _triples(len(sample), iterations)
     # Every hypothesis's plane at once (row by row, the same numbers as batch by batch);
     # only their scoring goes in batches, to stop early.
@@ -61,7 +62,7 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     for start in range(0, iterations, BATCH):
         batch = start + np.flatnonzero(good[start:start + BATCH])
         if batch.size:
-            counts = count_inliers(s32, n32[batch], o32[batch], np.float32(tolerance_m))
+            counts = count_inliers(planes, n32[batch], o32[batch], np.float32(tolerance_m))
             k = int(np.argmax(counts))
             if counts[k] > best_count:
                 best_count, best_plane = int(counts[k]), (normals[batch[k]], offsets[batch[k]])
@@ -128,27 +129,30 @@ def _hypotheses_loop(sample: np.ndarray, triples: np.ndarray
     return normals, offsets, good
 
 
-def _inliers(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+def _inliers(planes: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
              tolerance_m: np.float32) -> np.ndarray:
-    """How many of the ``(n, 3)`` points lie within ``tolerance_m`` of each plane
-    (``normals`` and ``offsets``, all float32)."""
+    """How many of the points (``planes``: ``(3, n)``, a row per coordinate) lie within
+    ``tolerance_m`` of each plane (``normals`` and ``offsets``, all float32)."""
     # Three broadcasts in float32 beat a small matrix product through BLAS here.
-    heights = (points[:, 0, None] * normals[:, 0] + points[:, 1, None] * normals[:, 1]
-               + points[:, 2, None] * normals[:, 2] + offsets)
+    heights = (planes[0, :, None] * normals[:, 0] + planes[1, :, None] * normals[:, 1]
+               + planes[2, :, None] * normals[:, 2] + offsets)
     return np.count_nonzero(np.abs(heights) <= tolerance_m, axis=0)
 
 
 @compiled.kernel
-def _inliers_loop(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+def _inliers_loop(planes: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
                   tolerance_m: np.float32) -> np.ndarray:
-    """:func:`_inliers` one point and plane at a time (:mod:`skelgrasp.compiled`)."""
+    """:func:`_inliers` one plane at a time (:mod:`skelgrasp.compiled`), its points' heights
+    in the same float32 operations, counted without a branch (the loop over the rows runs
+    in SIMD lanes: the count is the same in any order)."""
+    x, y, z = planes[0], planes[1], planes[2]
     counts = np.zeros(normals.shape[0], dtype=np.int64)
     for k in range(normals.shape[0]):
-        for i in range(points.shape[0]):
-            height = (points[i, 0] * normals[k, 0] + points[i, 1] * normals[k, 1]
-                      + points[i, 2] * normals[k, 2] + offsets[k])
-            if abs(height) <= tolerance_m:
-                counts[k] += 1
+        a, b, c, d = normals[k, 0], normals[k, 1], normals[k, 2], offsets[k]
+        count = 0
+        for i in range(x.shape[0]):
+            count += abs(x[i] * a + y[i] * b + z[i] * c + d) <= tolerance_m
+        counts[k] = count
     return counts
 
 

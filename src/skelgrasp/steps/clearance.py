@@ -10,56 +10,18 @@ from skelgrasp import compiled
 from skelgrasp.steps.sampling import evenly
 
 
-def bordered(heights_m: np.ndarray, hidden: np.ndarray | None = None) -> np.ndarray:
-    """``heights_m`` (``H x W``) as :func:`box_max` looks them up: ``(H + 2) x (W + 2)``,
-    -inf on a border of one cell around them and where they are NaN (or ``hidden``), so
-    that a sample outside the image and one on nothing seen answer alike in one lookup."""
-    height, width = heights_m.shape
-    out = np.full((height + 2, width + 2), -np.inf, dtype=heights_m.dtype)
-    unseen = ~np.isfinite(heights_m) if hidden is None else ~np.isfinite(heights_m) | hidden
-    out[1:-1, 1:-1] = np.where(unseen, -np.inf, heights_m)
-    return out
-
-
-def bordered_pair(heights_m: np.ndarray, hidden: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`bordered` of ``heights_m`` with nothing hidden and with ``hidden``, in one
-    pass where the loops are compiled."""
-    if compiled.enabled():
-        return _bordered_pair_loop(heights_m, hidden)
-    return bordered(heights_m), bordered(heights_m, hidden)
-
-
-@compiled.kernel
-def _bordered_pair_loop(heights_m: np.ndarray, hidden: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`bordered_pair` in one pass, every cell written once
-    (:mod:`skelgrasp.compiled`)."""
-    height, width = heights_m.shape
-    seen = np.empty((height + 2, width + 2), dtype=heights_m.dtype)
-    shown = np.empty((height + 2, width + 2), dtype=heights_m.dtype)
-    nothing = heights_m.dtype.type(-np.inf)
-    for out in (seen, shown):
-        out[0, :] = out[-1, :] = out[:, 0] = out[:, -1] = nothing
-    for row in range(height):
-        for col in range(width):
-            value = heights_m[row, col]
-            known = np.isfinite(value)
-            seen[row + 1, col + 1] = value if known else nothing
-            shown[row + 1, col + 1] = value if known and not hidden[row, col] else nothing
-    return seen, shown
-
-
-def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,
+def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,
             along_px: tuple[float | np.ndarray, float | np.ndarray], across_px: float,
-            step_px: float, mirrored: bool = False) -> np.ndarray:
-    """Highest height (metres) inside an oriented box around each candidate, in heights
-    made by :func:`bordered` (its pixels are the image's, less the border).
+            step_px: float, mirrored: bool = False, hidden: np.ndarray | None = None
+            ) -> np.ndarray:
+    """Highest height (metres) inside an oriented box around each candidate, in the
+    ``H x W`` ``heights_m`` (NaN unknown).
 
     The box spans ``along_px`` (from, to; one value for all candidates or one each) along
     each candidate's closing axis and ``+-across_px`` across it, sampled at most ``step_px``
     apart, both ends included; ``mirrored`` adds its mirror image through the centre (the
-    two pads). Outside the image counts as nothing there (-inf); a box with no height seen
-    is -inf.
+    two pads). Outside the image, unknown and ``hidden`` (``H x W`` bool) cells count as
+    nothing there (-inf); a box with no height seen is -inf.
     """
     n = len(centres_px)
     if n == 0:
@@ -68,7 +30,10 @@ def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarr
     count = max(2, int(np.ceil(np.max(hi - lo) / step_px)) + 1)
     across = evenly(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
     if compiled.enabled():
-        return _box_max_loop(bordered_m, np.ascontiguousarray(centres_px[:, 0]),
+        # (The unknown and hidden cells are tested at each sample: no bordered copy of
+        # the view's heights to make, which costs more than the samples' tests.)
+        return _box_max_loop(heights_m, np.zeros((0, 0), np.bool_) if hidden is None
+                             else hidden, np.ascontiguousarray(centres_px[:, 0]),
                              np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad),
                              np.sin(angles_rad), lo, hi, evenly(0.0, 1.0, count), across,
                              mirrored)
@@ -79,10 +44,14 @@ def box_max(bordered_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarr
     a, b = along[:, :, None], across[None, None, :]
     x = np.rint(centres_px[:, 0, None, None] + a * c - b * s)
     y = np.rint(centres_px[:, 1, None, None] + a * s + b * c)
-    # A sample outside the image lands on the border.
-    height, width = bordered_m.shape[0] - 2, bordered_m.shape[1] - 2
-    flat = ((np.clip(y, -1, height) + 1) * (width + 2) + np.clip(x, -1, width) + 1)
-    values = np.take(bordered_m.ravel(), flat.astype(np.intp))
+    height, width = heights_m.shape
+    inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+    at = (np.clip(y, 0, height - 1).astype(np.intp), np.clip(x, 0, width - 1).astype(np.intp))
+    seen = heights_m[at]
+    known = inside & np.isfinite(seen)
+    if hidden is not None:
+        known &= ~hidden[at]
+    values = np.where(known, seen, -np.inf).astype(heights_m.dtype)
     return values.reshape(n, -1).max(axis=1)
 
 
@@ -93,14 +62,16 @@ def _per_candidate(value: float | np.ndarray, n: int) -> np.ndarray:
 
 
 @compiled.kernel
-def _box_max_loop(bordered_m: np.ndarray, x0: np.ndarray, y0: np.ndarray, c: np.ndarray,
-                  s: np.ndarray, lo: np.ndarray, hi: np.ndarray, t: np.ndarray,
-                  across: np.ndarray, mirrored: bool) -> np.ndarray:
-    """:func:`box_max`'s samples one by one (:mod:`skelgrasp.compiled`), each position and
-    lookup computed as the NumPy code does: candidate ``i`` at ``(x0, y0)``, its axis
-    ``(c, s)``, its box from ``lo`` to ``hi`` at the shares ``t`` and ``across``."""
-    height, width = bordered_m.shape[0] - 2, bordered_m.shape[1] - 2
-    out = np.empty(x0.shape[0], dtype=bordered_m.dtype)
+def _box_max_loop(heights_m: np.ndarray, hidden: np.ndarray, x0: np.ndarray, y0: np.ndarray,
+                  c: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                  t: np.ndarray, across: np.ndarray, mirrored: bool) -> np.ndarray:
+    """:func:`box_max`'s samples one by one (:mod:`skelgrasp.compiled`), each position
+    computed as the NumPy code does: candidate ``i`` at ``(x0, y0)``, its axis ``(c, s)``,
+    its box from ``lo`` to ``hi`` at the shares ``t`` and ``across``; ``hidden`` empty for
+    none."""
+    height, width = heights_m.shape
+    masked = hidden.size > 0
+    out = np.empty(x0.shape[0], dtype=heights_m.dtype)
     for i in range(x0.shape[0]):
         best = -np.inf
         for mirror in range(2 if mirrored else 1):
@@ -110,8 +81,10 @@ def _box_max_loop(bordered_m: np.ndarray, x0: np.ndarray, y0: np.ndarray, c: np.
                 for j in range(across.shape[0]):
                     x = np.rint(x0[i] + a * c[i] - across[j] * s[i])
                     y = np.rint(y0[i] + a * s[i] + across[j] * c[i])
-                    value = bordered_m[int(min(max(y, -1.0), height)) + 1,
-                                       int(min(max(x, -1.0), width)) + 1]
-                    best = max(best, value)
+                    if 0 <= x < width and 0 <= y < height:
+                        row, col = int(y), int(x)
+                        value = heights_m[row, col]
+                        if np.isfinite(value) and not (masked and hidden[row, col]):
+                            best = max(best, value)
         out[i] = best
     return out

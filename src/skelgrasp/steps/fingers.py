@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skelgrasp import compiled
-from skelgrasp.steps.clearance import bordered_pair, box_max
+from skelgrasp.steps.clearance import box_max
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS, GripperSpec
 
@@ -88,22 +88,13 @@ class FingerFit:
 
 @dataclass(frozen=True, eq=False)
 class Footing:
-    """What the fingers meet in a top-down view, in the forms its lookups take; made once
-    per view (:meth:`of`), since the jaws are fitted once per object and try."""
+    """What the fingers meet in a top-down view."""
 
     heights_m: np.ndarray
     """``H x W`` heights above the support, NaN where unknown."""
     shadowed: np.ndarray
-    """``H x W`` bool: the cells filled as occlusion shadows (module docstring)."""
-    pads_m: np.ndarray
-    """The heights for :func:`~skelgrasp.steps.clearance.box_max` (bordered)."""
-    path_m: np.ndarray
-    """Likewise, with the shadows as nothing there: what a pad's sweep meets."""
-
-    @classmethod
-    def of(cls, heights_m: np.ndarray, shadowed: np.ndarray) -> Footing:
-        pads_m, path_m = bordered_pair(heights_m, shadowed)
-        return cls(heights_m=heights_m, shadowed=shadowed, pads_m=pads_m, path_m=path_m)
+    """``H x W`` bool: the cells filled as occlusion shadows (module docstring): nothing
+    there for a pad's sweep, which pushes what it meets."""
 
 
 def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray,
@@ -153,13 +144,13 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     rim_px = half_px + mask_margin_m * px_per_m
     inner_px = 0.5 * opening_m * px_per_m
     finger_half_px = 0.5 * gripper.finger_thickness_m * px_per_m
-    pads = box_max(footing.pads_m, centres, angles_rad,
+    pads = box_max(footing.heights_m, centres, angles_rad,
                    along_px=(np.maximum(inner_px, rim_px),
                              inner_px + gripper.pad_thickness_m * px_per_m),
                    across_px=finger_half_px, step_px=step_px, mirrored=True)
-    path = box_max(footing.path_m, centres, angles_rad,
+    path = box_max(footing.heights_m, centres, angles_rad,
                    along_px=(rim_px, np.maximum(inner_px, rim_px)), across_px=finger_half_px,
-                   step_px=step_px, mirrored=True)
+                   step_px=step_px, mirrored=True, hidden=footing.shadowed)
     fingers = np.maximum(pads, path)
     half_palm = 0.5 * gripper.palm_length_m * px_per_m
     aim = max(grip_depth_m, depth_threshold_m)
@@ -169,9 +160,9 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
                   + gripper.finger_length_m - finger_clearance_m):
         # Nothing near is tall enough to reach the palm at the deepest the fingers go: the
         # tips below do not depend on it, nor does which part collides.
-        palm = np.full(n, -np.inf, dtype=footing.pads_m.dtype)
+        palm = np.full(n, -np.inf, dtype=footing.heights_m.dtype)
     else:
-        palm = box_max(footing.pads_m, centres, angles_rad, along_px=(-half_palm, half_palm),
+        palm = box_max(footing.heights_m, centres, angles_rad, along_px=(-half_palm, half_palm),
                        across_px=0.5 * gripper.palm_width_m * px_per_m, step_px=2 * step_px)
     # What is lower than an object is the support, already kept clear of by the margin.
     fingers = np.where(fingers >= min_object_height_m, fingers, 0.0)

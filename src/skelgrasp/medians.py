@@ -53,3 +53,38 @@ def _flagged_median_loop(values: np.ndarray, flags: np.ndarray, of_deviations: b
                 lower = max(lower, part[i])
             middle = (lower + middle) / chosen.dtype.type(2)
     return middle
+
+
+def valid_median(values: np.ndarray) -> tuple[int, float]:
+    """How many of the 2-D ``values`` are depth (finite and above 0), and their median as
+    :func:`flagged_median` gives it (NaN for none), in one pass where the loops are
+    compiled."""
+    if compiled.enabled():
+        count, median = _valid_median_loop(values)
+        return int(count), float(median)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(values) & (values > 0)
+    return int(np.count_nonzero(ok)), flagged_median(values, ok)
+
+
+@compiled.kernel
+def _valid_median_loop(values: np.ndarray) -> tuple[int, float]:
+    """:func:`valid_median` by selection (:mod:`skelgrasp.compiled`)."""
+    chosen = np.empty(values.size, dtype=values.dtype)
+    n = 0
+    for r in range(values.shape[0]):
+        for c in range(values.shape[1]):
+            value = values[r, c]
+            if np.isfinite(value) and value > 0:
+                chosen[n] = value
+                n += 1
+    if n == 0:
+        return 0, np.nan
+    part = np.partition(chosen[:n], n // 2)
+    middle = part[n // 2]
+    if n % 2 == 0:
+        lower = part[0]
+        for i in range(1, n // 2):
+            lower = max(lower, part[i])
+        middle = (lower + middle) / chosen.dtype.type(2)
+    return n, middle

@@ -44,7 +44,7 @@ from scipy import ndimage
 
 from skelgrasp import compiled
 from skelgrasp.errors import InputError
-from skelgrasp.medians import flagged_median
+from skelgrasp.medians import flagged_median, valid_median
 from skelgrasp.steps.region import box_of, dilated, largest_part, padded, part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
@@ -138,12 +138,12 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
     """
     height, width = depth.shape
     sample = depth[::8, ::8]
-    ok = np.isfinite(sample) & (sample > 0)
-    if not ok.any():
+    count, median = valid_median(sample)
+    if count == 0:
         return 1, 1
-    valid = float(ok.mean()) * height * width
+    valid = float(count / sample.size) * height * width
     stride = max(1, math.ceil(math.sqrt(valid / SAMPLE_BUDGET)))
-    footprint_m = stride * flagged_median(sample, ok) / (0.5 * (camera.fx + camera.fy))
+    footprint_m = stride * median / (0.5 * (camera.fx + camera.fy))
     cells = footprint_m / resolution_m
     # Samples sparser than the cells rendered at block 1 would leave cells between them
     # without a sample: those render at 2 at least, closed over the gaps like any block.

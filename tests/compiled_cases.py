@@ -214,6 +214,28 @@ def test_view_parts_touching_compiled_are_numpy(density):
     assert not view._parts_touching_loop(mask, np.zeros_like(mask)).any()
 
 
+def test_view_parts_touching_flood_runs_round_every_shape():
+    # The flood fills runs: combs, spirals and U-turns make runs that meet again above and
+    # below, and random masks of any density with seeds anywhere.
+    rng = np.random.default_rng(9)
+    comb = np.zeros((30, 40), dtype=bool)
+    comb[0] = True
+    comb[:, ::3] = True  # teeth joined only along the top row
+    comb[-1, 1:] = True  # and a bar along the bottom that meets every tooth
+    spiral = np.zeros((31, 31), dtype=bool)
+    for k in range(0, 15, 2):  # nested square rings, each broken at a corner
+        spiral[k, k:31 - k] = spiral[30 - k, k:31 - k] = True
+        spiral[k:31 - k, k] = spiral[k:31 - k, 30 - k] = True
+        spiral[k + 1, k] = False
+    cases = [(comb, np.eye(30, 40, dtype=bool)), (spiral, np.eye(31, dtype=bool))]
+    for _ in range(300):
+        shape = tuple(int(v) for v in rng.integers(1, 40, 2))
+        cases.append((rng.random(shape) < rng.uniform(0.2, 0.9),
+                      rng.random(shape) < rng.uniform(0.0, 0.1)))
+    for mask, seeds in cases:
+        assert_same(view._parts_touching_loop(mask, seeds), view._parts_touching(mask, seeds))
+
+
 def test_support_hypotheses_compiled_are_numpy():
     rng = np.random.default_rng(2)
     sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)

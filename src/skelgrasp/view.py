@@ -965,26 +965,46 @@ def _parts_touching(mask: np.ndarray, seeds: np.ndarray) -> np.ndarray:
 @compiled.kernel
 def _parts_touching_loop(mask: np.ndarray, seeds: np.ndarray) -> np.ndarray:
     """:func:`_parts_touching` by a flood from the seeds (:mod:`skelgrasp.compiled`): its
-    cost is the parts', not the image's (an intruder is a small part of the view)."""
+    cost is the parts', not the image's (an intruder is a small part of the view). The
+    flood fills a row's run at a time and looks for runs in the rows above and below it
+    (a tote's walls are tens of thousands of samples: cell by cell, with a stack entry
+    each, it cost three times as much)."""
     rows, cols = mask.shape
     out = np.zeros((rows, cols), dtype=np.bool_)
-    stack = np.empty(rows * cols, dtype=np.int64)
+    # A run is pushed at most once from the row above it and once from the row below.
+    stack_rows = np.empty(2 * rows * cols + 1, dtype=np.int32)
+    stack_cols = np.empty(2 * rows * cols + 1, dtype=np.int32)
     for r0 in range(rows):
         for c0 in range(cols):
             if not (mask[r0, c0] and seeds[r0, c0]) or out[r0, c0]:
                 continue
-            out[r0, c0] = True
-            stack[0] = r0 * cols + c0
+            stack_rows[0], stack_cols[0] = r0, c0
             top = 1
             while top > 0:
                 top -= 1
-                r, c = stack[top] // cols, stack[top] % cols
-                for rr in range(max(r - 1, 0), min(r + 2, rows)):
-                    for cc in range(max(c - 1, 0), min(c + 2, cols)):
-                        if mask[rr, cc] and not out[rr, cc]:
-                            out[rr, cc] = True
-                            stack[top] = rr * cols + cc
+                r, c = stack_rows[top], stack_cols[top]
+                if out[r, c]:
+                    continue  # filled since it was pushed
+                left, right = c, c
+                while left > 0 and mask[r, left - 1] and not out[r, left - 1]:
+                    left -= 1
+                while right < cols - 1 and mask[r, right + 1] and not out[r, right + 1]:
+                    right += 1
+                out[r, left:right + 1] = True
+                # 8-connected: the runs beside it reach one cell beyond its ends.
+                start, end = max(left - 1, 0), min(right + 1, cols - 1)
+                for rr in (r - 1, r + 1):
+                    if rr < 0 or rr >= rows:
+                        continue
+                    x = start
+                    while x <= end:
+                        if mask[rr, x] and not out[rr, x]:
+                            stack_rows[top], stack_cols[top] = rr, x
                             top += 1
+                            while x <= end and mask[rr, x] and not out[rr, x]:
+                                x += 1
+                        else:
+                            x += 1
     return out
 
 

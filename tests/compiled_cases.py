@@ -25,7 +25,7 @@ from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
-from skelgrasp.types import CameraIntrinsics  # noqa: E402
+from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -420,6 +420,40 @@ def test_judge_rectangles_compiled_is_numpy(seed, dtype):
     assert_same(fast, slow)
     # Every verdict is reached somewhere among the seeds; here at least three.
     assert len(set(fast.verdict.tolist())) >= 3
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("dtypes", [(np.float32, np.float32), (np.float64, np.float32),
+                                    (np.float32, np.float64)])
+def test_fit_fingers_compiled_is_numpy(seed, dtypes):
+    # Heights and tops in either precision; objects wider than the stroke, tops below the
+    # least grip, palms over tall neighbours and free, no candidate at all.
+    rng = np.random.default_rng(seed)
+    top, hidden = heights(rng)
+    top = top.astype(dtypes[0])
+    n = 60
+    centres, angles = candidates(rng, n, top.shape)
+    part_from = -rng.uniform(1, 40, n)
+    part_to = rng.uniform(1, 40, n)
+    tops = rng.uniform(-0.005, 0.12, n).astype(dtypes[1])
+    footing = fingers.Footing(heights_m=top, shadowed=hidden)
+    for tall in (0.5, 0.0):
+        footing.heights_m[5, 5] = tall  # a tall neighbour, or none: the palm free
+        fit = both(fingers.fit_fingers, footing, centres, angles, part_from, part_to, tops,
+                   px_per_m=float(rng.uniform(300, 900)), gripper=GripperSpec(),
+                   preshape_clearance_m=0.01, finger_clearance_m=0.005, mask_margin_m=0.003,
+                   depth_threshold_m=0.03, grip_depth_m=0.02, min_grip_depth_m=0.01,
+                   friction_coefficient=0.5, contact_rise_m=0.01, min_object_height_m=0.006,
+                   step_px=float(rng.uniform(1, 3)))
+        assert_same(*fit)
+        assert len(set(fit[0].verdict.tolist())) >= 3
+    empty = both(fingers.fit_fingers, footing, centres[:0], angles[:0], part_from[:0],
+                 part_to[:0], tops[:0], px_per_m=500.0, gripper=GripperSpec(),
+                 preshape_clearance_m=0.01, finger_clearance_m=0.005, mask_margin_m=0.003,
+                 depth_threshold_m=0.03, grip_depth_m=0.02, min_grip_depth_m=0.01,
+                 friction_coefficient=0.5, contact_rise_m=0.01, min_object_height_m=0.006,
+                 step_px=2.0)
+    assert_same(*empty)
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -24,26 +24,36 @@ def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarra
     nothing there (-inf); a box with no height seen is -inf.
     """
     n = len(centres_px)
-    if n == 0:
-        return np.zeros(0)
     lo, hi = (_per_candidate(value, n) for value in along_px)
+    return boxes_max(heights_m, np.ascontiguousarray(centres_px[:, 0]),
+                     np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad),
+                     np.sin(angles_rad), lo, hi, across_px=across_px, step_px=step_px,
+                     mirrored=mirrored, hidden=hidden)
+
+
+def boxes_max(heights_m: np.ndarray, x0: np.ndarray, y0: np.ndarray, c: np.ndarray,
+              s: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, across_px: float,
+              step_px: float, mirrored: bool = False, hidden: np.ndarray | None = None
+              ) -> np.ndarray:
+    """:func:`box_max` of ``n`` candidates given as arrays: centres ``(x0, y0)``, closing
+    axes ``(c, s)`` (cosine and sine of their angles) and boxes from ``lo`` to ``hi``
+    (all ``(n,)`` float64), for callers that have them at hand."""
+    if len(x0) == 0:
+        return np.zeros(0)
     count = max(2, int(np.ceil(np.max(hi - lo) / step_px)) + 1)
     across = evenly(-across_px, across_px, max(2, int(np.ceil(2 * across_px / step_px)) + 1))
     if compiled.enabled():
         # (The unknown and hidden cells are tested at each sample: no bordered copy of
         # the view's heights to make, which costs more than the samples' tests.)
         return _box_max_loop(heights_m, np.zeros((0, 0), np.bool_) if hidden is None
-                             else hidden, np.ascontiguousarray(centres_px[:, 0]),
-                             np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad),
-                             np.sin(angles_rad), lo, hi, evenly(0.0, 1.0, count), across,
-                             mirrored)
+                             else hidden, x0, y0, c, s, lo, hi, evenly(0.0, 1.0, count),
+                             across, mirrored)
     along = lo[:, None] + evenly(0.0, 1.0, count)[None, :] * (hi - lo)[:, None]
     if mirrored:
         along = np.concatenate([along, -along], axis=1)
-    c, s = np.cos(angles_rad)[:, None, None], np.sin(angles_rad)[:, None, None]
     a, b = along[:, :, None], across[None, None, :]
-    x = np.rint(centres_px[:, 0, None, None] + a * c - b * s)
-    y = np.rint(centres_px[:, 1, None, None] + a * s + b * c)
+    x = np.rint(x0[:, None, None] + a * c[:, None, None] - b * s[:, None, None])
+    y = np.rint(y0[:, None, None] + a * s[:, None, None] + b * c[:, None, None])
     height, width = heights_m.shape
     inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
     at = (np.clip(y, 0, height - 1).astype(np.intp), np.clip(x, 0, width - 1).astype(np.intp))
@@ -52,7 +62,7 @@ def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarra
     if hidden is not None:
         known &= ~hidden[at]
     values = np.where(known, seen, -np.inf).astype(heights_m.dtype)
-    return values.reshape(n, -1).max(axis=1)
+    return values.reshape(len(x0), -1).max(axis=1)
 
 
 def _per_candidate(value: float | np.ndarray, n: int) -> np.ndarray:

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skelgrasp import compiled
-from skelgrasp.steps.clearance import box_max
+from skelgrasp.steps.clearance import boxes_max
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS, GripperSpec
 
@@ -131,59 +131,48 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
         Sample spacing of the footprints.
     """
     n = len(centres_px)
+    g = gripper
     c, s = np.cos(angles_rad), np.sin(angles_rad)
-    middle = 0.5 * (part_from_px + part_to_px)
-    half_px = 0.5 * (part_to_px - part_from_px)
-    centres = np.stack([centres_px[:, 0] + middle * c, centres_px[:, 1] + middle * s], axis=1)
-    width_m = 2 * half_px / px_per_m
-    opening_m = np.minimum(gripper.max_opening_m, width_m + 2 * preshape_clearance_m)
-    too_wide = ~(width_m <= gripper.max_opening_m - 2 * finger_clearance_m)
+    # The kernels below keep to the heights' precision, as NumPy keeps to an array's
+    # precision against a Python float; none is worth its call on no candidate.
+    fast = compiled.enabled() and n > 0
+    x, y, width_m, opening_m, too_wide, rim_px, inner_px, reach_px, outer_px = (
+        _preshape_loop if fast else _preshape)(
+        centres_px, c, s, part_from_px, part_to_px, px_per_m, g.max_opening_m,
+        2 * preshape_clearance_m, g.max_opening_m - 2 * finger_clearance_m,
+        mask_margin_m * px_per_m, g.pad_thickness_m * px_per_m)
+    centres = np.stack([x, y], axis=1)
 
     # The pads' footprints at the pre-shaped opening, and the path from there to the
     # object's rim, without its shadows.
-    rim_px = half_px + mask_margin_m * px_per_m
-    inner_px = 0.5 * opening_m * px_per_m
-    finger_half_px = 0.5 * gripper.finger_thickness_m * px_per_m
-    pads = box_max(footing.heights_m, centres, angles_rad,
-                   along_px=(np.maximum(inner_px, rim_px),
-                             inner_px + gripper.pad_thickness_m * px_per_m),
-                   across_px=finger_half_px, step_px=step_px, mirrored=True)
-    path = box_max(footing.heights_m, centres, angles_rad,
-                   along_px=(rim_px, np.maximum(inner_px, rim_px)), across_px=finger_half_px,
-                   step_px=step_px, mirrored=True, hidden=footing.shadowed)
-    fingers = np.maximum(pads, path)
-    half_palm = 0.5 * gripper.palm_length_m * px_per_m
+    finger_half_px = 0.5 * g.finger_thickness_m * px_per_m
+    pads = boxes_max(footing.heights_m, x, y, c, s, reach_px, outer_px,
+                     across_px=finger_half_px, step_px=step_px, mirrored=True)
+    path = boxes_max(footing.heights_m, x, y, c, s, rim_px, reach_px,
+                     across_px=finger_half_px, step_px=step_px, mirrored=True,
+                     hidden=footing.shadowed)
+    half_palm = 0.5 * g.palm_length_m * px_per_m
     aim = max(grip_depth_m, depth_threshold_m)
-    if _palm_free(footing.heights_m, centres, math.hypot(half_palm, 0.5 * gripper.palm_width_m
+    if _palm_free(footing.heights_m, centres, math.hypot(half_palm, 0.5 * g.palm_width_m
                                                          * px_per_m),
                   float(np.min(top_m[np.isfinite(top_m)], initial=np.inf)) - aim
-                  + gripper.finger_length_m - finger_clearance_m):
+                  + g.finger_length_m - finger_clearance_m):
         # Nothing near is tall enough to reach the palm at the deepest the fingers go: the
         # tips below do not depend on it, nor does which part collides.
         palm = np.full(n, -np.inf, dtype=footing.heights_m.dtype)
     else:
-        palm = box_max(footing.heights_m, centres, angles_rad, along_px=(-half_palm, half_palm),
-                       across_px=0.5 * gripper.palm_width_m * px_per_m, step_px=2 * step_px)
-    # What is lower than an object is the support, already kept clear of by the margin.
-    fingers = np.where(fingers >= min_object_height_m, fingers, 0.0)
-    under_fingers = fingers + finger_clearance_m
-    under_palm = palm + finger_clearance_m - gripper.finger_length_m
-    tips = np.maximum(finger_clearance_m, np.maximum(under_fingers, under_palm))
-    # No deeper than aimed for: deeper, the pads close on less of a tapered object.
-    tips = np.maximum(tips, top_m - aim)
-    depth = top_m - tips
-    # The least grip, or the object's height less the margin for an object lower than that.
-    needed = np.maximum(np.minimum(min_grip_depth_m, top_m - finger_clearance_m), 0.0)
-    short = ~(depth >= needed - 1e-9)
-    most = np.minimum(np.minimum(gripper.finger_length_m, top_m) - finger_clearance_m, aim)
-    # (np.minimum and np.maximum here and below: np.clip costs several times more on
-    # arrays this small.)
-    share = np.minimum(np.maximum(depth / np.maximum(most, 1e-9), 0.0), 1.0)
+        palm = boxes_max(footing.heights_m, x, y, c, s, np.full(n, -half_palm),
+                         np.full(n, half_palm), across_px=0.5 * g.palm_width_m * px_per_m,
+                         step_px=2 * step_px)
+    tips, depth, short, share, rise, under_fingers, under_palm = (
+        _depths_compiled if fast else _depths)(
+        pads, path, palm, top_m, floor_m=min_object_height_m,
+        clearance_m=finger_clearance_m, finger_length_m=g.finger_length_m, aim_m=aim,
+        min_grip_depth_m=min_grip_depth_m, contact_rise_m=contact_rise_m)
 
     cone_rad = math.atan(friction_coefficient)
     angle, tilt = _contact_angles(footing.heights_m, footing.shadowed, centres, angles_rad,
-                                  inner_px, tips, np.minimum(contact_rise_m, 0.5 * depth),
-                                  px_per_m=px_per_m, unseen_rad=cone_rad,
+                                  inner_px, tips, rise, px_per_m=px_per_m, unseen_rad=cone_rad,
                                   across_px=0.5 * finger_half_px)
 
     verdict = np.full(n, VERDICTS.index("valid"), dtype=np.int64)
@@ -195,6 +184,138 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     return FingerFit(verdict=verdict, centre_px=centres, opening_m=opening_m,
                      object_width_m=width_m, tips_m=tips, depth_share=share,
                      contact_angle_rad=np.where(angle <= cone_rad, tilt, angle))
+
+
+def _preshape(centres_px: np.ndarray, c: np.ndarray, s: np.ndarray, part_from_px: np.ndarray,
+              part_to_px: np.ndarray, px_per_m: float, max_opening_m: float, preshape_m: float,
+              free_m: float, margin_px: float, pad_px: float) -> tuple[np.ndarray, ...]:
+    """:func:`fit_fingers`' pre-shape of candidates at ``centres_px`` with closing axes
+    ``(c, s)``: the jaws' centre ``x`` and ``y`` (the middle of the object's part), the
+    object's width and the opening (``preshape_m`` wider, at most ``max_opening_m``),
+    whether the object is wider than ``free_m``, and along the closing axis (pixels) the
+    object's rim with the margin ``margin_px``, the pads' inner face, the farther of those
+    two (where the pads' footprint starts and their path ends) and the pads' outer face
+    (``pad_px`` beyond the inner)."""
+    middle = 0.5 * (part_from_px + part_to_px)
+    half_px = 0.5 * (part_to_px - part_from_px)
+    x, y = centres_px[:, 0] + middle * c, centres_px[:, 1] + middle * s
+    width_m = 2 * half_px / px_per_m
+    opening_m = np.minimum(max_opening_m, width_m + preshape_m)
+    too_wide = ~(width_m <= free_m)
+    rim_px = half_px + margin_px
+    inner_px = 0.5 * opening_m * px_per_m
+    return (x, y, width_m, opening_m, too_wide, rim_px, inner_px, np.maximum(inner_px, rim_px),
+            inner_px + pad_px)
+
+
+@compiled.kernel
+def _preshape_loop(centres_px: np.ndarray, c: np.ndarray, s: np.ndarray,
+                   part_from_px: np.ndarray, part_to_px: np.ndarray, px_per_m: float,
+                   max_opening_m: float, preshape_m: float, free_m: float, margin_px: float,
+                   pad_px: float) -> tuple[np.ndarray, ...]:
+    """:func:`_preshape` one candidate at a time (:mod:`skelgrasp.compiled`; NumPy's
+    minimum and maximum: the first where it is not above the second, or NaN)."""
+    n = centres_px.shape[0]
+    x, y, width_m, opening_m = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    too_wide = np.empty(n, dtype=np.bool_)
+    rim_px, inner_px, reach_px, outer_px = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        middle = 0.5 * (part_from_px[i] + part_to_px[i])
+        half = 0.5 * (part_to_px[i] - part_from_px[i])
+        x[i] = centres_px[i, 0] + middle * c[i]
+        y[i] = centres_px[i, 1] + middle * s[i]
+        width = 2.0 * half / px_per_m
+        width_m[i] = width
+        wanted = width + preshape_m
+        opening = max_opening_m if max_opening_m <= wanted else wanted
+        opening_m[i] = opening
+        too_wide[i] = not width <= free_m
+        rim = half + margin_px
+        inner = 0.5 * opening * px_per_m
+        rim_px[i], inner_px[i] = rim, inner
+        reach_px[i] = inner if inner >= rim or np.isnan(inner) else rim
+        outer_px[i] = inner + pad_px
+    return x, y, width_m, opening_m, too_wide, rim_px, inner_px, reach_px, outer_px
+
+
+def _depths(pads: np.ndarray, path: np.ndarray, palm: np.ndarray, top_m: np.ndarray, *,
+            floor_m: float, clearance_m: float, finger_length_m: float, aim_m: float,
+            min_grip_depth_m: float, contact_rise_m: float) -> tuple[np.ndarray, ...]:
+    """:func:`fit_fingers`' depths: from the highest thing under the ``pads`` and on their
+    ``path`` and under the ``palm``, and the object's ``top_m``, the tips' height, the
+    depth below the top, whether it is short of the least grip, its share of what the
+    fingers aim for, the rise over which the contacts' slopes are measured, and how high
+    the fingers' and the palm's obstacles hold the tips."""
+    # What is lower than an object is the support, already kept clear of by the margin.
+    fingers = np.maximum(pads, path)
+    fingers = np.where(fingers >= floor_m, fingers, 0.0)
+    under_fingers = fingers + clearance_m
+    under_palm = palm + clearance_m - finger_length_m
+    tips = np.maximum(clearance_m, np.maximum(under_fingers, under_palm))
+    # No deeper than aimed for: deeper, the pads close on less of a tapered object.
+    tips = np.maximum(tips, top_m - aim_m)
+    depth = top_m - tips
+    # The least grip, or the object's height less the margin for an object lower than that.
+    needed = np.maximum(np.minimum(min_grip_depth_m, top_m - clearance_m), 0.0)
+    short = ~(depth >= needed - 1e-9)
+    most = np.minimum(np.minimum(finger_length_m, top_m) - clearance_m, aim_m)
+    # (np.minimum and np.maximum here and below: np.clip costs several times more on
+    # arrays this small.)
+    share = np.minimum(np.maximum(depth / np.maximum(most, 1e-9), 0.0), 1.0)
+    return (tips, depth, short, share, np.minimum(contact_rise_m, 0.5 * depth),
+            under_fingers, under_palm)
+
+
+def _depths_compiled(pads: np.ndarray, path: np.ndarray, palm: np.ndarray, top_m: np.ndarray,
+                     *, floor_m: float, clearance_m: float, finger_length_m: float,
+                     aim_m: float, min_grip_depth_m: float, contact_rise_m: float
+                     ) -> tuple[np.ndarray, ...]:
+    """:func:`_depths` in one compiled pass (:mod:`skelgrasp.compiled`), each operation in
+    the precision NumPy gives it: the obstacles' (``pads``, ``path`` and ``palm`` share
+    one), the top's, and their common one from where they meet."""
+    low, top, both = pads.dtype.type, top_m.dtype.type, np.result_type(pads, top_m)
+    n = len(pads)
+    out = (np.empty(n, both), np.empty(n, both), np.empty(n, bool), np.empty(n, both),
+           np.empty(n, both), np.empty(n, pads.dtype), np.empty(n, pads.dtype))
+    _depths_loop(pads, path, palm, top_m, low(floor_m), low(clearance_m),
+                 low(finger_length_m), top(clearance_m), top(aim_m), top(min_grip_depth_m),
+                 top(finger_length_m), top(1e-9), both.type(contact_rise_m), *out)
+    return out
+
+
+@compiled.kernel
+def _depths_loop(pads: np.ndarray, path: np.ndarray, palm: np.ndarray, top_m: np.ndarray,
+                 floor_low: np.floating, clearance_low: np.floating, length_low: np.floating,
+                 clearance_top: np.floating, aim_top: np.floating, grip_top: np.floating,
+                 length_top: np.floating, tiny_top: np.floating, rise_both: np.floating,
+                 tips: np.ndarray, depth: np.ndarray, short: np.ndarray, share: np.ndarray,
+                 rise: np.ndarray, under_fingers: np.ndarray, under_palm: np.ndarray) -> None:
+    """:func:`_depths` one candidate at a time into the outputs (:mod:`skelgrasp.compiled`:
+    the scalars come in the precision of the arrays they meet; NumPy's maximum and minimum:
+    the first where it is not below or above the second, or NaN)."""
+
+    def most(a: float, b: float) -> float:
+        return a if a >= b or np.isnan(a) else b
+
+    def least(a: float, b: float) -> float:
+        return a if a <= b or np.isnan(a) else b
+
+    zero_low = pads.dtype.type(0.0)
+    for i in range(pads.shape[0]):
+        fingers = most(pads[i], path[i])
+        if not fingers >= floor_low:
+            fingers = zero_low
+        below_fingers = fingers + clearance_low
+        below_palm = palm[i] + clearance_low - length_low
+        under_fingers[i], under_palm[i] = below_fingers, below_palm
+        tip = most(most(clearance_low, most(below_fingers, below_palm)), top_m[i] - aim_top)
+        down = top_m[i] - tip
+        tips[i], depth[i] = tip, down
+        needed = most(least(grip_top, top_m[i] - clearance_top), top_m.dtype.type(0.0))
+        short[i] = not down >= needed - tiny_top
+        aimed = least(least(length_top, top_m[i]) - clearance_top, aim_top)
+        share[i] = least(most(down / most(aimed, tiny_top), 0.0), 1.0)
+        rise[i] = least(rise_both, 0.5 * down)
 
 
 def _palm_free(heights_m: np.ndarray, centres_px: np.ndarray, reach_px: float,

@@ -80,6 +80,7 @@ def candidates(rng, n, shape):
 def test_box_max_compiled_is_numpy(seed):
     rng = np.random.default_rng(seed)
     top, hidden = heights(rng)
+    top[rng.integers(0, 90, 2), rng.integers(0, 110, 2)] = np.inf  # an obstacle, counted
     centres, angles = candidates(rng, 40, top.shape)
     lo = rng.uniform(-20, 10, 40)
     for along, mirrored in (((lo, lo + rng.uniform(0, 30, 40)), True), ((-7.5, 12.0), False)):

@@ -33,6 +33,9 @@ def test_box_max_sees_exactly_what_lies_in_the_box():
                    step_px=1, mirrored=True, hidden=heights > 0.1)[0] == 0.0
     assert box_max(heights, centre, np.array([0.0]), along_px=(60, 80), across_px=2,
                    step_px=1)[0] == -np.inf  # every sample beyond the image's right edge
+    heights[50, 70] = np.inf  # higher than anything: an obstacle, not unknown
+    assert box_max(heights, centre, np.array([0.0]), along_px=(15, 25), across_px=2,
+                   step_px=1)[0] == np.inf
     heights[:] = np.nan
     assert box_max(heights, centre, np.array([0.0]), along_px=(15, 25), across_px=2,
                    step_px=1)[0] == -np.inf

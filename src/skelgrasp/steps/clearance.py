@@ -15,7 +15,7 @@ def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarra
             step_px: float, mirrored: bool = False, hidden: np.ndarray | None = None
             ) -> np.ndarray:
     """Highest height (metres) inside an oriented box around each candidate, in the
-    ``H x W`` ``heights_m`` (NaN unknown).
+    ``H x W`` ``heights_m`` (NaN unknown, -inf nothing there).
 
     The box spans ``along_px`` (from, to; one value for all candidates or one each) along
     each candidate's closing axis and ``+-across_px`` across it, sampled at most ``step_px``
@@ -58,7 +58,7 @@ def boxes_max(heights_m: np.ndarray, x0: np.ndarray, y0: np.ndarray, c: np.ndarr
     inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
     at = (np.clip(y, 0, height - 1).astype(np.intp), np.clip(x, 0, width - 1).astype(np.intp))
     seen = heights_m[at]
-    known = inside & np.isfinite(seen)
+    known = inside & ~np.isnan(seen)
     if hidden is not None:
         known &= ~hidden[at]
     values = np.where(known, seen, -np.inf).astype(heights_m.dtype)
@@ -78,23 +78,42 @@ def _box_max_loop(heights_m: np.ndarray, hidden: np.ndarray, x0: np.ndarray, y0:
     """:func:`box_max`'s samples one by one (:mod:`skelgrasp.compiled`), each position
     computed as the NumPy code does: candidate ``i`` at ``(x0, y0)``, its axis ``(c, s)``,
     its box from ``lo`` to ``hi`` at the shares ``t`` and ``across``; ``hidden`` empty for
-    none."""
+    none.
+
+    A sample counts where it is higher than the highest so far: one comparison that NaN
+    fails, not a test for NaN first (whose branch, on a view with gaps, costs more than the
+    rest of the sample). The maximum is the same in any order.
+    """
     height, width = heights_m.shape
     masked = hidden.size > 0
     out = np.empty(x0.shape[0], dtype=heights_m.dtype)
+    shift_x, shift_y = np.empty(across.shape[0]), np.empty(across.shape[0])
     for i in range(x0.shape[0]):
+        for j in range(across.shape[0]):
+            shift_x[j], shift_y[j] = across[j] * s[i], across[j] * c[i]
         best = -np.inf
         for mirror in range(2 if mirrored else 1):
             sign = -1.0 if mirror else 1.0
             for k in range(t.shape[0]):
                 a = sign * (lo[i] + t[k] * (hi[i] - lo[i]))
-                for j in range(across.shape[0]):
-                    x = np.rint(x0[i] + a * c[i] - across[j] * s[i])
-                    y = np.rint(y0[i] + a * s[i] + across[j] * c[i])
-                    if 0 <= x < width and 0 <= y < height:
-                        row, col = int(y), int(x)
-                        value = heights_m[row, col]
-                        if np.isfinite(value) and not (masked and hidden[row, col]):
-                            best = max(best, value)
+                x_along, y_along = x0[i] + a * c[i], y0[i] + a * s[i]
+                # (Two loops: without shadows, the comparison is a select, not a branch.)
+                if masked:
+                    for j in range(across.shape[0]):
+                        x = np.rint(x_along - shift_x[j])
+                        y = np.rint(y_along + shift_y[j])
+                        if 0 <= x < width and 0 <= y < height:
+                            row, col = int(y), int(x)
+                            value = heights_m[row, col]
+                            if value > best and not hidden[row, col]:
+                                best = value
+                else:
+                    for j in range(across.shape[0]):
+                        x = np.rint(x_along - shift_x[j])
+                        y = np.rint(y_along + shift_y[j])
+                        if 0 <= x < width and 0 <= y < height:
+                            value = heights_m[int(y), int(x)]
+                            if value > best:
+                                best = value
         out[i] = best
     return out

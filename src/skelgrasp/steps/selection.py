@@ -209,7 +209,9 @@ def _summary_loop(x0: np.ndarray, y0: np.ndarray, c: np.ndarray, s: np.ndarray,
         for k in range(n_len):
             along = t_len[k] * lengths[i]
             x_along, y_along = x0[i] + along * c[i], y0[i] + along * s[i]
-            zone_k, mask_k, seen_k = False, False, 0
+            # The flags of a position's samples together, and their depth read whether or
+            # not they have it (it is read below only where they do): no branch per sample.
+            bits, seen_k = 0, 0
             for j in range(n_wid):
                 x = int(np.rint(x_along - across_s[j]))
                 y = int(np.rint(y_along + across_c[j]))
@@ -219,12 +221,10 @@ def _summary_loop(x0: np.ndarray, y0: np.ndarray, c: np.ndarray, s: np.ndarray,
                     continue
                 flag = code[y, x]
                 flags[k, j] = flag
-                if flag & 4:
-                    z[k, j] = depth[y, x]
-                    seen_k += 1
-                zone_k |= (flag & 2) != 0
-                mask_k |= (flag & 1) != 0
-            zone_any[k], mask_any[k], seen[k] = zone_k, mask_k, seen_k
+                z[k, j] = depth[y, x]
+                seen_k += (flag >> 2) & 1
+                bits |= flag
+            zone_any[k], mask_any[k], seen[k] = (bits & 2) != 0, (bits & 1) != 0, seen_k
         outside[i] = out
         left = -1
         for k in range(mid):

@@ -677,6 +677,22 @@ def test_detections_compiled_are_numpy_on_real_frames(name):
     assert_same_detection(fast, slow)
 
 
+@pytest.mark.parametrize("scale", [1.5, 2.0])
+def test_detections_compiled_are_numpy_on_larger_frames(scale):
+    # Camera samples every third and every fourth pixel: the shadows' steps divide by the
+    # sample step, or multiply by its reciprocal where that is a power of two.
+    frame = read("arc-bin/input-0")
+    depth = cv2.resize(frame.depth_m, None, fx=scale, fy=scale,
+                       interpolation=cv2.INTER_NEAREST)
+    k = frame.intrinsics
+    camera = CameraIntrinsics(width=depth.shape[1], height=depth.shape[0], fx=k.fx * scale,
+                              fy=k.fy * scale, cx=k.cx * scale, cy=k.cy * scale)
+    assert view.sampling(depth, camera, DetectorConfig().view_resolution_m)[0] == 2 * scale
+    fast, slow = detections(depth, camera, DetectorConfig(top_k=3))
+    assert fast.grasp is not None
+    assert_same_detection(fast, slow)
+
+
 def test_detections_compiled_are_numpy_with_an_arm_over_an_object():
     # The frame of test_real's arm: cells where the bar lies over the box are the bar's.
     frame = read("arc-bin/input-0")

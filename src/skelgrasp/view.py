@@ -450,6 +450,10 @@ def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
     z_rows, z_cols = z.shape
     highest = np.zeros(rows.shape[0])
     q = np.empty(3)
+    # A power of two divides exactly as its reciprocal multiplies, at a fraction of the
+    # cost (the sample step is 2 on a 640 x 480 frame, 4 on a 1280 x 720 one).
+    halving = stride & (stride - 1) == 0
+    inverse = 1.0 / stride
     for i in range(rows.shape[0]):
         across = (cols[i] * block + half_block - view_cx) / focal
         down = -(rows[i] * block + half_block - view_cy) / focal
@@ -463,8 +467,11 @@ def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
             x = lift * q[0] + (level * rotation[0, 2] + shift[0])
             y = lift * q[1] + (level * rotation[1, 2] + shift[1])
             depth_m = lift * q[2] + (level * rotation[2, 2] + shift[2])
-            col = np.rint((fx * x / depth_m + cx) / stride)
-            row = np.rint((fy * y / depth_m + cy) / stride)
+            u, v = fx * x / depth_m + cx, fy * y / depth_m + cy
+            if halving:
+                col, row = np.rint(u * inverse), np.rint(v * inverse)
+            else:
+                col, row = np.rint(u / stride), np.rint(v / stride)
             if (depth_m > 0 and 0 <= col < z_cols and 0 <= row < z_rows
                     and z[int(row), int(col)] < depth_m - tolerance_m):
                 highest[i] = level + SHADOW_STEP_M

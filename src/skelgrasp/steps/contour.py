@@ -58,18 +58,23 @@ def _links_loop(points: np.ndarray, radius_sq: float, k: int) -> np.ndarray:
     kept = np.empty((n, k))
     filled = np.zeros(n, dtype=np.int64)
     order = np.argsort(points[:, 0], kind="mergesort")
+    # The coordinates in the sweep's order, one contiguous row each: the inner loop reads
+    # them in turn.
+    xs, ys, zs = np.empty(n), np.empty(n), np.empty(n)
+    for a in range(n):
+        xs[a], ys[a], zs[a] = points[order[a], 0], points[order[a], 1], points[order[a], 2]
     for a in range(n):
         i = order[a]
         for b in range(a + 1, n):
-            j = order[b]
-            dx = points[j, 0] - points[i, 0]
+            dx = xs[b] - xs[a]
             if dx > 0 and dx * dx >= radius_sq:  # so is every later point's distance
                 break
-            dy = points[i, 1] - points[j, 1]
-            dz = points[i, 2] - points[j, 2]
+            dy = ys[a] - ys[b]
+            dz = zs[a] - zs[b]
             dist_sq = dx * dx + dy * dy + dz * dz
             if not dist_sq < radius_sq:
                 continue
+            j = order[b]
             dist = np.sqrt(dist_sq)
             for side in range(2):
                 row, other = (i, j) if side == 0 else (j, i)

@@ -1291,7 +1291,8 @@ def _gaps(heights: np.ndarray, area: np.ndarray
     filled with their highest seen neighbour: the heights, the cells seen or filled so, the
     gap cells, and the holes left inside ``area``."""
     seen = heights > _LOW / 2
-    count = cv2.boxFilter(seen.astype(np.float32), -1, (3, 3), normalize=False,
+    # (Counted in 16-bit integers: exact, as the float sums of 0 and 1 were, and quicker.)
+    count = cv2.boxFilter(seen.view(np.uint8), cv2.CV_16U, (3, 3), normalize=False,
                           borderType=cv2.BORDER_CONSTANT)
     gap = ~seen & (count >= 3)
     out = np.where(gap, cv2.dilate(heights, np.ones((3, 3), np.uint8)), heights)

@@ -259,11 +259,11 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     if box is None:
         return mask
     ok, near, inside = ok[box], near[box], mask[box]
-    z = np.where(ok, depth[box], 0.0).astype(np.float32)
+    z = np.where(ok, depth[box], 0.0).astype(np.float32, copy=False)
     # (The step in the depth's precision, as NumPy compares a float32 array with it.)
     surface = (_surface_loop if compiled.enabled() else _surface)(
         cv2.medianBlur(z, 5), near, np.float32(step_m))
-    count, labels = cv2.connectedComponents(surface.astype(np.uint8), connectivity=4)
+    count, labels = cv2.connectedComponents(surface.view(np.uint8), connectivity=4)
     overlap = np.bincount(labels[inside & surface], minlength=count)
     overlap[0] = 0
     if overlap.max() == 0:

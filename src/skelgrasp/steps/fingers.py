@@ -133,8 +133,8 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     n = len(centres_px)
     g = gripper
     c, s = np.cos(angles_rad), np.sin(angles_rad)
-    # The kernels below keep to the heights' precision, as NumPy keeps to an array's
-    # precision against a Python float; none is worth its call on no candidate.
+    # The compiled twins below, except on no candidate: there the NumPy code's empty
+    # arrays (float64 where the boxes found nothing) are the result as it always was.
     fast = compiled.enabled() and n > 0
     x, y, width_m, opening_m, too_wide, rim_px, inner_px, reach_px, outer_px = (
         _preshape_loop if fast else _preshape)(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -271,5 +273,8 @@ def mean_width(path: np.ndarray, origin: np.ndarray) -> float:
     # (The shifted copies as np.roll makes them, at a fraction of its cost.)
     area = 0.5 * abs(float(np.dot(x, np.concatenate([y[1:], y[:1]]))
                            - np.dot(y, np.concatenate([x[1:], x[:1]]))))
-    extent = float(np.linalg.norm(path - origin, axis=1).max())
+    # The largest distance is the root of the largest square (the root keeps the order);
+    # the squares added in turn, as np.linalg.norm adds them along a row.
+    d = path - origin
+    extent = math.sqrt(float((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]).max()))
     return area / extent if extent > 0 else 0.0

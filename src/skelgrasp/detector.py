@@ -394,9 +394,11 @@ class GraspDetector:
         None for an empty region (or, in the view, a fragment too small to be an object)."""
         cfg = self.config
         focal_px = 0.5 * (camera.fx + camera.fy)
-        if view is not None and not holdable_cells(full_mask, view.resolution_m, cfg):
+        # (The mask's box serves both the fragment test and the window.)
+        box = cv2.boundingRect(full_mask.view(np.uint8))
+        if view is not None and not holdable_cells(full_mask, view.resolution_m, cfg, box=box):
             return None
-        window = self._window(full_mask, depth, focal_px)
+        window = self._window(full_mask, depth, focal_px, box)
         if window is None:
             return None
         # Steps 2 to 4 see only the window: same results, a fraction of the pixels.
@@ -601,23 +603,24 @@ class GraspDetector:
         height_m = VIRTUAL_HEIGHT_M - object_depth_m
         return max(min(th, height_m - self.config.finger_clearance_m), 0.0)
 
-    def _window(self, mask: np.ndarray, depth: np.ndarray, focal_px: float
-                ) -> tuple[slice, slice] | None:
-        """The mask's bounding box grown by a rectangle's length, or None for an empty mask.
+    def _window(self, mask: np.ndarray, depth: np.ndarray, focal_px: float,
+                box: tuple[int, int, int, int]) -> tuple[slice, slice] | None:
+        """The mask's bounding ``box`` (OpenCV's ``x, y, w, h``) grown by a rectangle's
+        length, or None for an empty mask.
 
         A rectangle centred on the object reaches less than its length beyond the box, so
         inside the image the window holds every sample of step 4; where the window meets
         the image border, so do the rectangles, and ``out_of_image`` stays exact.
         """
-        x, y, w, h = cv2.boundingRect(mask.view(np.uint8))
+        x, y, w, h = box
         if w == 0:
             return None
         if self.config.rect_size == "fixed":
             reach = self.config.fixed_length_px
         else:
-            box = depth[y:y + h, x:x + w][mask[y:y + h, x:x + w]]
-            box = box[np.isfinite(box) & (box > 0)]
-            nearest = float(box.min()) if box.size else float(np.nanmin(
+            under = depth[y:y + h, x:x + w][mask[y:y + h, x:x + w]]
+            under = under[np.isfinite(under) & (under > 0)]
+            nearest = float(under.min()) if under.size else float(np.nanmin(
                 np.where(depth > 0, depth, np.nan)))
             reach = rectangle_size_px(nearest, max_opening_m=self.gripper.max_opening_m,
                                       finger_thickness_m=0.0, focal_px=focal_px)[0]
@@ -785,10 +788,11 @@ def holdable(area_m2: float | np.ndarray, length_m: float | np.ndarray,
     return (area_m2 >= cfg.min_object_area_m2) | (length_m >= cfg.min_object_length_m)
 
 
-def holdable_cells(mask: np.ndarray, resolution_m: float, cfg: DetectorConfig) -> bool:
+def holdable_cells(mask: np.ndarray, resolution_m: float, cfg: DetectorConfig, *,
+                   box: tuple[int, int, int, int] | None = None) -> bool:
     """Whether the view's cells ``mask`` (cells of ``resolution_m``) are an object rather
-    than a fragment (:func:`holdable`)."""
-    _, _, w, h = cv2.boundingRect(mask.view(np.uint8))
+    than a fragment (:func:`holdable`); ``box``: the mask's bounding box, where known."""
+    _, _, w, h = cv2.boundingRect(mask.view(np.uint8)) if box is None else box
     return bool(holdable(float(np.count_nonzero(mask)) * resolution_m ** 2,
                          math.hypot(w, h) * resolution_m, cfg))
 

@@ -17,7 +17,7 @@ def flagged_median(values: np.ndarray, flags: np.ndarray, *, of_deviations: bool
     or with ``of_deviations`` their median absolute deviation, as :func:`numpy.median`
     gives it."""
     if compiled.enabled():
-        return float(_flagged_median_loop(values, flags, of_deviations))
+        return float(_median_loop(values, flags, of_deviations, False)[1])
     chosen = values[flags]
     if chosen.size == 0:
         return math.nan
@@ -25,20 +25,35 @@ def flagged_median(values: np.ndarray, flags: np.ndarray, *, of_deviations: bool
     return float(np.median(np.abs(chosen - middle)) if of_deviations else middle)
 
 
+def valid_median(values: np.ndarray) -> tuple[int, float]:
+    """How many of the 2-D ``values`` are depth (finite and above 0), and their median as
+    :func:`flagged_median` gives it (NaN for none), in one pass where the loops are
+    compiled."""
+    if compiled.enabled():
+        count, median = _median_loop(values, np.zeros((0, 0), np.bool_), False, True)
+        return int(count), float(median)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(values) & (values > 0)
+    return int(np.count_nonzero(ok)), flagged_median(values, ok)
+
+
 @compiled.kernel
-def _flagged_median_loop(values: np.ndarray, flags: np.ndarray, of_deviations: bool
-                         ) -> float:
-    """:func:`flagged_median` by selection (:mod:`skelgrasp.compiled`): a median is the
-    middle value, or the mean of the two middle ones in the values' precision, as NumPy's."""
+def _median_loop(values: np.ndarray, flags: np.ndarray, of_deviations: bool, depth: bool
+                 ) -> tuple[int, float]:
+    """How many values are flagged (with ``depth``: are depth, ``flags`` unused) and their
+    median or median absolute deviation by selection (:mod:`skelgrasp.compiled`): a median
+    is the middle value, or the mean of the two middle ones in the values' precision, as
+    NumPy's."""
     chosen = np.empty(values.size, dtype=values.dtype)
     n = 0
     for r in range(values.shape[0]):
         for c in range(values.shape[1]):
-            if flags[r, c]:
-                chosen[n] = values[r, c]
+            value = values[r, c]
+            if (np.isfinite(value) and value > 0) if depth else flags[r, c]:
+                chosen[n] = value
                 n += 1
     if n == 0:
-        return np.nan
+        return 0, np.nan
     chosen = chosen[:n]
     middle = chosen[0]
     for deviations in range(2 if of_deviations else 1):
@@ -52,39 +67,4 @@ def _flagged_median_loop(values: np.ndarray, flags: np.ndarray, of_deviations: b
             for i in range(1, n // 2):
                 lower = max(lower, part[i])
             middle = (lower + middle) / chosen.dtype.type(2)
-    return middle
-
-
-def valid_median(values: np.ndarray) -> tuple[int, float]:
-    """How many of the 2-D ``values`` are depth (finite and above 0), and their median as
-    :func:`flagged_median` gives it (NaN for none), in one pass where the loops are
-    compiled."""
-    if compiled.enabled():
-        count, median = _valid_median_loop(values)
-        return int(count), float(median)
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(values) & (values > 0)
-    return int(np.count_nonzero(ok)), flagged_median(values, ok)
-
-
-@compiled.kernel
-def _valid_median_loop(values: np.ndarray) -> tuple[int, float]:
-    """:func:`valid_median` by selection (:mod:`skelgrasp.compiled`)."""
-    chosen = np.empty(values.size, dtype=values.dtype)
-    n = 0
-    for r in range(values.shape[0]):
-        for c in range(values.shape[1]):
-            value = values[r, c]
-            if np.isfinite(value) and value > 0:
-                chosen[n] = value
-                n += 1
-    if n == 0:
-        return 0, np.nan
-    part = np.partition(chosen[:n], n // 2)
-    middle = part[n // 2]
-    if n % 2 == 0:
-        lower = part[0]
-        for i in range(1, n // 2):
-            lower = max(lower, part[i])
-        middle = (lower + middle) / chosen.dtype.type(2)
     return n, middle

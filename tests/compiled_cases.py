@@ -119,9 +119,11 @@ def test_view_samples_compiled_are_numpy():
     rays = (rng.uniform(-0.6, 0.6, 80).astype(np.float32),
             rng.uniform(-0.5, 0.5, 60).astype(np.float32))
     rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
-    assert_same(*both(view._support_coordinates, z, *rays, rotation,
-                      rng.standard_normal(3).astype(np.float32)))
-    jumps = both(view._jumps, z, np.float32(view.DEPTH_JUMP))
+    shift = rng.standard_normal(3).astype(np.float32)
+    assert_same(view._support_coordinates_loop(z, *rays, rotation, shift),
+                view._support_coordinates(z, *rays, rotation, shift))
+    jumps = (view._jumps_loop(z, np.float32(view.DEPTH_JUMP)),
+             view._jumps(z, np.float32(view.DEPTH_JUMP)))
     assert_same(*jumps)
     assert jumps[0].any() and not jumps[0].all()
 
@@ -242,7 +244,8 @@ def test_support_hypotheses_compiled_are_numpy():
     sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)
     sample[:100] = sample[0]  # repeated points: degenerate triples, NaN normals
     triples = support._triples(len(sample), 200)
-    fast, slow = both(support._hypotheses, sample, triples)
+    fast, slow = (support._hypotheses_loop(sample, triples),
+                  support._hypotheses(sample, triples))
     assert_same(fast, slow)
     assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
 
@@ -337,7 +340,8 @@ def test_depth_counts_compiled_are_numpy(dtype):
     depth = rng.uniform(-1.0, 40.0, (120, 160)).astype(dtype)
     depth[rng.random(depth.shape) < 0.1] = np.nan
     depth[0, :4] = (np.inf, 0.0, 20.0, -np.inf)  # 20 is not beyond 20
-    counts = both(cloud._depth_counts, depth, depth.dtype.type(cloud.MAX_PLAUSIBLE_DEPTH_M))
+    bound = depth.dtype.type(cloud.MAX_PLAUSIBLE_DEPTH_M)
+    counts = cloud._depth_counts_loop(depth, bound), cloud._depth_counts(depth, bound)
     assert counts[0] == counts[1] and 0 < counts[0][1] < counts[0][0]
 
 
@@ -397,7 +401,8 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
         assert fast == view._densest(*grid, flags, *least, 0.06, cells, side)
     opened = (rng.random(lx.shape) < 0.4).astype(np.uint8)
     labels = rng.integers(0, 6, lx.shape).astype(np.int32)
-    assert_same(*both(view._raised, opened, rng.random(6) < 0.5, labels))
+    thin = rng.random(6) < 0.5
+    assert_same(view._raised_loop(opened, thin, labels), view._raised(opened, thin, labels))
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -594,8 +599,9 @@ def test_view_layers_compiled_are_numpy(block):
     heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
     heights[rng.random(heights.shape) < 0.2] = view._LOW  # unseen render cells
     heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
-    fast, slow = both(view._layers, heights, rng.random(heights.shape) < 0.3,
-                      rng.random(heights.shape) < 0.3, block, np.float32(0.05))
+    flags = rng.random(heights.shape) < 0.3, rng.random(heights.shape) < 0.3
+    fast, slow = (view._layers_loop(heights, *flags, block, np.float32(0.05)),
+                  view._layers(heights, *flags, block, np.float32(0.05)))
     for a, b in zip(fast, slow, strict=True):
         assert_same(a, b)
     assert fast[2].any() and not fast[2].all()
@@ -609,7 +615,7 @@ def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     depth[rng.random(depth.shape) < 0.1] = np.nan
     depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
     for stride in (1, 2, 3):
-        assert_same(*both(view._samples, depth, stride))
+        assert_same(view._samples_loop(depth, stride), view._samples(depth, stride))
 
 
 def test_walk_start_compiled_is_numpy():

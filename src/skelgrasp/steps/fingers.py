@@ -173,7 +173,7 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     cone_rad = math.atan(friction_coefficient)
     angle, tilt = _contact_angles(footing.heights_m, footing.shadowed, centres, angles_rad,
                                   inner_px, tips, rise, px_per_m=px_per_m, unseen_rad=cone_rad,
-                                  across_px=0.5 * finger_half_px)
+                                  across_px=0.5 * finger_half_px, axes=(c, s))
 
     verdict = np.full(n, VERDICTS.index("valid"), dtype=np.int64)
     verdict[~(angle <= cone_rad)] = VERDICTS.index("contact_oblique")
@@ -360,9 +360,11 @@ def contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.n
 def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,
                     angles_rad: np.ndarray, half_open_px: np.ndarray, tips_m: np.ndarray,
                     rise_m: np.ndarray, *, px_per_m: float, unseen_rad: float,
-                    across_px: float) -> tuple[np.ndarray, np.ndarray]:
+                    across_px: float, axes: tuple[np.ndarray, np.ndarray] | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`contact_angles`, and the worse contact's tilt alone (its angle in the closing
-    axis's vertical plane, the outline's turn in plan left out)."""
+    axis's vertical plane, the outline's turn in plan left out); ``axes``: the angles'
+    cosines and sines, where the caller has them."""
     n = len(centres_px)
     if n == 0:
         return np.zeros(0), np.zeros(0)
@@ -374,7 +376,8 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     tips, rise = np.concatenate([tips_m, tips_m]), np.concatenate([rise_m, rise_m])
     low, high, beside, in_shadow = (_crossings_loop if compiled.enabled() else _crossings)(
         heights_m, shadowed, np.ascontiguousarray(centres_px[:, 0]),
-        np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad), np.sin(angles_rad),
+        np.ascontiguousarray(centres_px[:, 1]),
+        *((np.cos(angles_rad), np.sin(angles_rad)) if axes is None else axes),
         safe_half, evenly(-1.0, 1.0, count), offsets, tips, tips + rise)
     cell = 2 * safe_half / (count - 1)  # pixels between samples
     cell = np.concatenate([cell, cell])

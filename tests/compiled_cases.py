@@ -607,6 +607,15 @@ def test_view_layers_compiled_are_numpy(block):
     assert fast[2].any() and not fast[2].all()
 
 
+@pytest.mark.parametrize("block", [1, 2, 3, 4])
+def test_view_repeat_compiled_is_opencv(block):
+    rng = np.random.default_rng(block)
+    mask = rng.random((19, 27)) < 0.4  # odd sides: the pairs' writes end mid-row
+    fast, slow = both(view._repeat, mask, block)
+    assert_same(fast, slow)
+    assert_same(fast, np.repeat(np.repeat(mask, block, axis=0), block, axis=1))
+
+
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     rng = np.random.default_rng(0)

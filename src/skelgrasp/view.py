@@ -403,7 +403,7 @@ def _layers(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, block
 def _layers_loop(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, block: int,
                  over: np.float32) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                             np.ndarray]:
-    """:func:`_layers` one view cell at a time, row after row (:mod:`skelgrasp.compiled`),
+    """:func:`_layers` one render cell at a time, row after row (:mod:`skelgrasp.compiled`),
     in float32."""
     coarse_h, coarse_w = heights.shape
     shape = (coarse_h * block, coarse_w * block)
@@ -414,20 +414,41 @@ def _layers_loop(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, 
     out_shadowed = np.empty(shape, dtype=np.bool_)
     top_m, unseen = np.float32(VIRTUAL_HEIGHT_M), np.float32(_LOW / 2)
     zero, nan = np.float32(0.0), np.float32(np.nan)
+    # A render row's values first, then onto the view cells.
+    d_row = np.empty(coarse_w, dtype=np.float32)
+    h_row = np.empty(coarse_w, dtype=np.float32)
+    up_row = np.empty(coarse_w, dtype=np.bool_)
     for i in range(coarse_h):
-        # The first of the render cell's view rows, then copied to the others.
-        r = i * block
+        r = i * block  # the first of the render cell's view rows, copied to the others
         for j in range(coarse_w):
             top = heights[i, j]
             seen = top > unseen
-            d, h = (top_m - top, top) if seen else (zero, nan)
-            up, f, s = seen and top > over, filled[i, j], shadowed[i, j]
-            for c in range(j * block, (j + 1) * block):
-                depth[r, c] = d
-                height[r, c] = h
-                raised[r, c] = up
-                out_filled[r, c] = f
-                out_shadowed[r, c] = s
+            d_row[j], h_row[j] = (top_m - top, top) if seen else (zero, nan)
+            up_row[j] = seen and top > over
+        if block == 2:
+            # Both view cells of a render cell in one write, of twice the width: a loop
+            # that the compiler vectorises (cell by cell it does not), several times faster
+            # at the 2 that 640 x 480 and 1280 x 720 frames get.
+            pair32, pair8 = np.uint64(0x100000001), np.uint16(0x101)
+            d_bits, h_bits = d_row.view(np.uint32), h_row.view(np.uint32)
+            up, f, s = up_row.view(np.uint8), filled[i].view(np.uint8), shadowed[i].view(np.uint8)
+            d_out, h_out = depth[r].view(np.uint64), height[r].view(np.uint64)
+            up_out, f_out = raised[r].view(np.uint16), out_filled[r].view(np.uint16)
+            s_out = out_shadowed[r].view(np.uint16)
+            for j in range(coarse_w):
+                d_out[j] = np.uint64(d_bits[j]) * pair32
+                h_out[j] = np.uint64(h_bits[j]) * pair32
+                up_out[j] = np.uint16(up[j]) * pair8
+                f_out[j] = np.uint16(f[j]) * pair8
+                s_out[j] = np.uint16(s[j]) * pair8
+        else:
+            for j in range(coarse_w):
+                for c in range(j * block, (j + 1) * block):
+                    depth[r, c] = d_row[j]
+                    height[r, c] = h_row[j]
+                    raised[r, c] = up_row[j]
+                    out_filled[r, c] = filled[i, j]
+                    out_shadowed[r, c] = shadowed[i, j]
         for k in range(r + 1, r + block):
             depth[k] = depth[r]
             height[k] = height[r]
@@ -1208,8 +1229,32 @@ def _repeat(array: np.ndarray, block: int) -> np.ndarray:
     if block == 1:
         return array
     if array.dtype == bool:
+        if compiled.enabled():
+            return _repeat_loop(array.view(np.uint8), block).view(bool)
         return _repeat(array.view(np.uint8), block).view(bool)
     return cv2.resize(array, None, fx=block, fy=block, interpolation=cv2.INTER_NEAREST_EXACT)
+
+
+@compiled.kernel
+def _repeat_loop(array: np.ndarray, block: int) -> np.ndarray:
+    """:func:`_repeat` of a uint8 array (:mod:`skelgrasp.compiled`): at a block of 2 both
+    view cells of a render cell in one write of twice the width, which the compiler
+    vectorises (OpenCV's resize goes cell by cell, ten times slower)."""
+    rows, cols = array.shape
+    out = np.empty((rows * block, cols * block), dtype=np.uint8)
+    pair = np.uint16(0x101)
+    for i in range(rows):
+        r = i * block
+        if block == 2:
+            wide = out[r].view(np.uint16)
+            for j in range(cols):
+                wide[j] = np.uint16(array[i, j]) * pair
+        else:
+            for j in range(cols):
+                out[r, j * block:(j + 1) * block] = array[i, j]
+        for k in range(r + 1, r + block):
+            out[k] = out[r]
+    return out
 
 
 def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float,

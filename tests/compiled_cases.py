@@ -126,6 +126,9 @@ def test_view_samples_compiled_are_numpy():
              view._jumps(z, np.float32(view.DEPTH_JUMP)))
     assert_same(*jumps)
     assert jumps[0].any() and not jumps[0].all()
+    for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1)):  # the shifted rows' ends
+        assert_same(view._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
+                    view._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

@@ -44,6 +44,17 @@ def test_fold_angle_range():
     assert abs(values[0] - math.pi / 2) < 1e-12 and abs(values[2]) < 1e-12
 
 
+def test_fold_angle_of_a_float_is_the_arrays_bit_for_bit():
+    rng = np.random.default_rng(0)
+    angles = np.concatenate([rng.uniform(-20.0, 20.0, 2000), np.arange(-12, 13) * math.pi / 2,
+                             np.arange(-12, 13) * math.pi / 6, [0.0, -0.0, 1e-300, -1e-300]])
+    folded = fold_angle(angles)
+    for angle, expected in zip(angles, folded, strict=True):
+        got = fold_angle(float(angle))
+        assert isinstance(got, float) and got == expected
+        assert math.copysign(1.0, got) == math.copysign(1.0, expected)
+
+
 def test_wsg50_at_0_8_m_is_close_to_the_papers_80_by_20_px():
     length, width = rectangle_size_px(np.array([0.8]), max_opening_m=0.10, finger_thickness_m=0.025,
                                       focal_px=525.0)

@@ -88,17 +88,23 @@ def _samples(depth: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
 
 @compiled.kernel
 def _samples_loop(depth: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_samples` one sample at a time (:mod:`skelgrasp.compiled`)."""
-    rows = (depth.shape[0] + stride - 1) // stride
-    cols = (depth.shape[1] + stride - 1) // stride
-    z = np.full((rows, cols), np.nan, dtype=np.float32)
-    ok = np.zeros((rows, cols), dtype=np.bool_)
+    """:func:`_samples` one sample at a time (:mod:`skelgrasp.compiled`).
+
+    The samples are read through a strided view by the loop's own indices, without a
+    branch: the compiler vectorises that loop, not one indexing ``depth[r * stride, ...]``
+    (an index it cannot prove non-negative is wrapped around first, sample by sample)."""
+    sub = depth[::stride, ::stride]
+    rows, cols = sub.shape
+    z = np.empty((rows, cols), dtype=np.float32)
+    ok = np.empty((rows, cols), dtype=np.bool_)
+    nan = np.float32(np.nan)
     for r in range(rows):
+        line, z_row, ok_row = sub[r], z[r], ok[r]
         for c in range(cols):
-            value = np.float32(depth[r * stride, c * stride])
-            if np.isfinite(value) and value > 0:
-                z[r, c] = value
-                ok[r, c] = True
+            value = np.float32(line[c])
+            good = (value > 0) & (value < np.inf)  # neither NaN nor infinite, as isfinite
+            z_row[c] = value if good else nan
+            ok_row[c] = good
     return z, ok
 
 
@@ -475,6 +481,12 @@ def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
     # cost (the sample step is 2 on a 640 x 480 frame, 4 on a 1280 x 720 one).
     halving = stride & (stride - 1) == 0
     inverse = 1.0 / stride
+    # What a level adds to every cell's point, once per level.
+    lifts = VIRTUAL_HEIGHT_M - levels
+    offsets = np.empty((levels.shape[0], 3))
+    for index in range(levels.shape[0]):
+        for k in range(3):
+            offsets[index, k] = levels[index] * rotation[k, 2] + shift[k]
     for i in range(rows.shape[0]):
         across = (cols[i] * block + half_block - view_cx) / focal
         down = -(rows[i] * block + half_block - view_cy) / focal
@@ -484,10 +496,10 @@ def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
             level = levels[index]
             if not reached[i] >= level:
                 continue
-            lift = VIRTUAL_HEIGHT_M - level
-            x = lift * q[0] + (level * rotation[0, 2] + shift[0])
-            y = lift * q[1] + (level * rotation[1, 2] + shift[1])
-            depth_m = lift * q[2] + (level * rotation[2, 2] + shift[2])
+            lift = lifts[index]
+            x = lift * q[0] + offsets[index, 0]
+            y = lift * q[1] + offsets[index, 1]
+            depth_m = lift * q[2] + offsets[index, 2]
             u, v = fx * x / depth_m + cx, fy * y / depth_m + cy
             if halving:
                 col, row = np.rint(u * inverse), np.rint(v * inverse)
@@ -554,9 +566,6 @@ def _closed(mask: np.ndarray, size: int, *, within: np.ndarray | None = None,
         row, col = rows.start - top * block, cols.start - left * block
         closed &= cells[row:row + closed.shape[0], col:col + closed.shape[1]]
     out[box] = closed
-    return out
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    out[box] = cv2.morphologyEx(mask[box].view(np.uint8), cv2.MORPH_CLOSE, kernel).view(bool)
     return out
 
 
@@ -1052,15 +1061,29 @@ def _jumps(z: np.ndarray, share: np.float32) -> np.ndarray:
 
 @compiled.kernel
 def _jumps_loop(z: np.ndarray, share: np.float32) -> np.ndarray:
-    """:func:`_jumps` one pair of neighbours at a time (:mod:`skelgrasp.compiled`)."""
+    """:func:`_jumps` a row of neighbours at a time (:mod:`skelgrasp.compiled`): each pair's
+    test into a row of flags, then onto both cells, in loops over shifted views of the rows
+    that the compiler vectorises (indexing ``z[row, col - 1]`` it does not)."""
     rows, cols = z.shape
     jump = np.zeros(z.shape, dtype=np.bool_)
+    step = np.empty(cols, dtype=np.bool_)
     for row in range(rows):
-        for col in range(cols):
-            if col > 0 and abs(z[row, col] - z[row, col - 1]) > share * z[row, col]:
-                jump[row, col] = jump[row, col - 1] = True
-            if row > 0 and abs(z[row, col] - z[row - 1, col]) > share * z[row, col]:
-                jump[row, col] = jump[row - 1, col] = True
+        here, out = z[row], jump[row]
+        left, right = here[:cols - 1], here[1:]
+        for col in range(cols - 1):
+            step[col] = abs(right[col] - left[col]) > share * right[col]
+        out_left, out_right = out[:cols - 1], out[1:]
+        for col in range(cols - 1):
+            out_right[col] |= step[col]
+        for col in range(cols - 1):
+            out_left[col] |= step[col]
+        if row > 0:
+            above, out_above = z[row - 1], jump[row - 1]
+            for col in range(cols):
+                step[col] = abs(here[col] - above[col]) > share * here[col]
+            for col in range(cols):
+                out[col] |= step[col]
+                out_above[col] |= step[col]
     return jump
 
 
@@ -1184,7 +1207,8 @@ def _render_loop(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
                  coarse_w: int, over: np.float32
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_render` one sample at a time (:mod:`skelgrasp.compiled`), in the same
-    precisions."""
+    precisions: a row's projections first, for every sample (a loop the compiler
+    vectorises), then its samples with depth into their cells."""
     view_h, view_w = coarse_h * block, coarse_w * block
     heights = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
     object_top = np.full((coarse_h, coarse_w), _LOW, dtype=np.float32)
@@ -1192,14 +1216,18 @@ def _render_loop(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,
     cells = np.zeros((coarse_h, coarse_w), dtype=np.bool_)
     fine = np.zeros((view_h, view_w), dtype=np.bool_)
     top = np.float32(VIRTUAL_HEIGHT_M)
+    across, down = np.empty(h.shape[1]), np.empty(h.shape[1])
     for row in range(h.shape[0]):
+        h_row, x_row, y_row = h[row], lx[row], ly[row]
+        for col in range(h.shape[1]):
+            distance = top - h_row[col]
+            across[col] = np.rint(cx + focal * x_row[col] / distance)
+            down[col] = np.rint(cy - focal * y_row[col] / distance)
         for col in range(h.shape[1]):
             if not ok[row, col]:
                 continue
             seen = h[row, col]
-            distance = top - seen
-            u = int(np.rint(cx + focal * lx[row, col] / distance))
-            v = int(np.rint(cy - focal * ly[row, col] / distance))
+            u, v = int(across[col]), int(down[col])
             if u < 0 or u >= view_w or v < 0 or v >= view_h:
                 continue
             i, j = v // block, u // block
@@ -1395,24 +1423,25 @@ def _holes_loop(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarra
     rim does not depend on its order), the distinct parts around each hole marked in a
     table (or sorted, as in :func:`_distinct_pairs`)."""
     rows, cols = labels.shape
+    # (Both passes run over shifted views of whole rows: loops the compiler vectorises. At
+    # the top and the bottom the row itself stands in for the missing one, which a maximum
+    # does not notice.)
     across = np.empty((rows, cols), dtype=labels.dtype)
     for r in range(rows):
+        row, out_row = labels[r], across[r]
         for c in range(cols):
-            most = labels[r, c]
-            if c > 0:
-                most = max(most, labels[r, c - 1])
-            if c + 1 < cols:
-                most = max(most, labels[r, c + 1])
-            across[r, c] = most
+            out_row[c] = row[c]
+        left, right, inner = row[:cols - 1], row[1:], out_row[1:]
+        for c in range(cols - 1):
+            inner[c] = max(inner[c], left[c])
+        for c in range(cols - 1):
+            out_row[c] = max(out_row[c], right[c])
     near = np.empty((rows, cols), dtype=labels.dtype)
     for r in range(rows):
+        up, mid, down = across[max(r - 1, 0)], across[r], across[min(r + 1, rows - 1)]
+        out_row = near[r]
         for c in range(cols):
-            most = across[r, c]
-            if r > 0:
-                most = max(most, across[r - 1, c])
-            if r + 1 < rows:
-                most = max(most, across[r + 1, c])
-            near[r, c] = most
+            out_row[c] = max(max(up[c], mid[c]), down[c])
     n_hole = n_rim = 0
     for r in range(rows):
         for c in range(cols):

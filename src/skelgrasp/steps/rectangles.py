@@ -13,8 +13,14 @@ PAIR_TABLE_MAX = 60_000
 (measured here: quicker than the disc's rows below about 250 skeleton pixels)."""
 
 
-def fold_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Fold angles (radians) into ``(-pi/2, pi/2]``: a two-finger grasp is symmetric."""
+def fold_angle(angle: np.ndarray | float) -> np.ndarray | float:
+    """Fold angles (radians) into ``(-pi/2, pi/2]``: a two-finger grasp is symmetric. A
+    float gives a float."""
+    if isinstance(angle, float):
+        # Python's float remainder is NumPy's, bit for bit, at a tenth of a 0-d array's
+        # cost (a detection folds a dozen single angles).
+        folded = (angle + math.pi / 2) % math.pi - math.pi / 2
+        return folded + math.pi if folded <= -math.pi / 2 + 1e-12 else folded
     folded = np.mod(np.asarray(angle, dtype=float) + math.pi / 2, math.pi) - math.pi / 2
     return np.where(folded <= -math.pi / 2 + 1e-12, folded + math.pi, folded)
 

@@ -665,11 +665,11 @@ def _raised(opened: np.ndarray, thin: np.ndarray, labels: np.ndarray) -> np.ndar
 
 @compiled.kernel
 def _raised_loop(opened: np.ndarray, thin: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """:func:`_raised` one sample at a time (:mod:`skelgrasp.compiled`)."""
+    """:func:`_raised` one sample at a time (:mod:`skelgrasp.compiled`), without a branch."""
     out = np.empty(opened.shape, dtype=np.bool_)
     for r in range(opened.shape[0]):
         for c in range(opened.shape[1]):
-            out[r, c] = opened[r, c] != 0 or thin[labels[r, c]]
+            out[r, c] = (opened[r, c] != 0) | thin[labels[r, c]]
     return out
 
 
@@ -879,12 +879,18 @@ def _in_raster_loop(raster: np.ndarray, x: np.ndarray, y: np.ndarray, low_x: np.
     rows, cols = raster.shape
     out = np.zeros(x.shape, dtype=np.bool_)
     one = np.float32(1.0)
+    # A row's raster coordinates first (a loop the compiler vectorises), then its lookups.
+    across, down = np.empty(x.shape[1], np.float32), np.empty(x.shape[1], np.float32)
     for r in range(x.shape[0]):
+        x_row, y_row = x[r], y[r]
         for c in range(x.shape[1]):
-            i = np.rint((x[r, c] - low_x) * scale + one)
-            j = np.rint((y[r, c] - low_y) * scale + one)
+            across[c] = np.rint((x_row[c] - low_x) * scale + one)
+            down[c] = np.rint((y_row[c] - low_y) * scale + one)
+        out_row = out[r]
+        for c in range(x.shape[1]):
+            i, j = across[c], down[c]
             if 0 <= i < cols and 0 <= j < rows:
-                out[r, c] = raster[int(j), int(i)] != 0
+                out_row[c] = raster[int(j), int(i)] != 0
     return out
 
 

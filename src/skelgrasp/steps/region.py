@@ -175,10 +175,16 @@ def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
 @compiled.kernel
 def _part_areas_loop(labels: np.ndarray, count: int) -> np.ndarray:
     """:func:`part_areas` in one pass over the labels (:mod:`skelgrasp.compiled`; NumPy's
-    bincount first copies them to 64 bits)."""
+    bincount first copies them to 64 bits). The background, most of an image, is counted
+    in a register: one count in memory for a run of a label waits for the one before."""
     areas = np.zeros(max(count, labels.max() + 1 if labels.size else 0), dtype=np.int64)
+    background = 0
     for label in labels.ravel():
-        areas[label] += 1
+        if label == 0:
+            background += 1
+        else:
+            areas[label] += 1
+    areas[0] += background
     return areas
 
 
@@ -311,20 +317,24 @@ def _surface(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.n
 
 @compiled.kernel
 def _surface_loop(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:
-    """:func:`_surface` in three passes without temporaries (:mod:`skelgrasp.compiled`)."""
+    """:func:`_surface` in three passes without temporaries (:mod:`skelgrasp.compiled`),
+    the steps down the rows a row of flags at a time, taken off both rows."""
     rows, cols = smooth_z.shape
     surface = np.empty((rows, cols), dtype=np.bool_)
     for r in range(rows):
         for c in range(cols):
-            surface[r, c] = near[r, c] and smooth_z[r, c] > 0
+            surface[r, c] = near[r, c] & (smooth_z[r, c] > 0)
     for r in range(rows):
         for c in range(cols - 1):
             if abs(smooth_z[r, c + 1] - smooth_z[r, c]) >= step_m:
                 surface[r, c] = surface[r, c + 1] = False
+    step = np.empty(cols, dtype=np.bool_)
     for r in range(rows - 1):
         for c in range(cols):
-            if abs(smooth_z[r + 1, c] - smooth_z[r, c]) >= step_m:
-                surface[r, c] = surface[r + 1, c] = False
+            step[c] = abs(smooth_z[r + 1, c] - smooth_z[r, c]) >= step_m
+        for c in range(cols):
+            surface[r, c] &= ~step[c]
+            surface[r + 1, c] &= ~step[c]
     return surface
 
 

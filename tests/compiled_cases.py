@@ -104,6 +104,16 @@ def test_boundary_score_compiled_is_numpy(seed):
                           candidates=candidates)
         assert_same(fast, slow)
         assert (fast > 0.35).any() and (fast == 0).any()
+    # The loop scores runs of points along rows: runs with gaps wider than it bridges,
+    # whole rows, points out of order and twice over.
+    for share in (0.02, 1.0):
+        assert_same(*both(boundary_score, points, cells=3, radius_m=0.02, min_neighbors=5,
+                          candidates=rng.random(points.shape[:2]) < share))
+    planes = boundary._planes(points, 3)
+    rows, cols = np.nonzero(candidates)
+    order = np.concatenate([rng.permutation(rows.size), [0, 0]])
+    assert_same(*both(boundary._scores, planes, rows[order], cols[order], cells=3, pad=3,
+                      radius_m=0.02, min_neighbors=5))
     points[candidates] = np.nan  # missing points sit far away in the planes
     for pad in (0, 3):
         (fast, fast_width), (slow, slow_width) = both(boundary._planes, points, pad)

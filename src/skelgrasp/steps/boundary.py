@@ -156,7 +156,7 @@ def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.nda
     base = (rows + pad) * width + cols + pad
     r2 = np.float32(radius_m * radius_m)
     if compiled.enabled():
-        return _scores_loop(*planes, base, offsets, r2, min_neighbors)
+        return _scores_loop(*planes, base, offsets, r2, min_neighbors, width)
     resultant, count = _resultants(*planes, base, offsets, r2)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.linalg.norm(resultant, axis=1) / count
@@ -200,30 +200,59 @@ def _resultants(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
     return resultant, count
 
 
+RUN_GAP = 16
+"""Points this close along a row (grid cells) are scored as one run, with those between."""
+
+
 @compiled.kernel
 def _scores_loop(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
-                 offsets: np.ndarray, r2: np.float32, min_neighbors: int) -> np.ndarray:
-    """:func:`_scores` one point at a time (:mod:`skelgrasp.compiled`): each point's
-    :func:`_resultants`, then its score as NumPy's norm gives it (the squares added in
-    turn, in float64)."""
-    out = np.empty(base.size)
-    one = np.float32(1.0)
-    for i in range(base.size):
-        px, py, pz = x[base[i]], y[base[i]], z[base[i]]
-        sx, sy, sz = np.float32(0.0), np.float32(0.0), np.float32(0.0)
-        inside = 0
+                 offsets: np.ndarray, r2: np.float32, min_neighbors: int, width: int
+                 ) -> np.ndarray:
+    """:func:`_scores` (:mod:`skelgrasp.compiled`): each point's :func:`_resultants`, then
+    its score as NumPy's norm gives it (the squares added in turn, in float64).
+
+    The points go by runs along the planes' rows (``width`` wide): every point of a run,
+    and those between them, takes each window offset in turn. The offset's neighbours of
+    a run are then contiguous, a loop the compiler vectorises (one point at a time, each
+    neighbour is a load from anywhere and a branch), and each point still adds its
+    neighbours in window order. The points between cost a little; scoring them is
+    several times faster overall (a boundary band is dense along the rows)."""
+    n = base.size
+    out = np.empty(n)
+    one, zero = np.float32(1.0), np.float32(0.0)
+    sum_x, sum_y = np.empty(width, np.float32), np.empty(width, np.float32)
+    sum_z, inside = np.empty(width, np.float32), np.empty(width, np.int64)
+    first = 0
+    while first < n:
+        row = base[first] // width
+        end = first + 1
+        while (end < n and base[end] // width == row
+               and 0 < base[end] - base[end - 1] <= RUN_GAP):
+            end += 1
+        start = base[first]
+        span = base[end - 1] + 1 - start
+        for t in range(span):
+            sum_x[t], sum_y[t], sum_z[t], inside[t] = zero, zero, zero, 0
+        px, py, pz = x[start:start + span], y[start:start + span], z[start:start + span]
         for j in range(offsets.size):
-            at = base[i] + offsets[j]
-            dx, dy, dz = x[at] - px, y[at] - py, z[at] - pz
-            dist2 = dx * dx + dy * dy + dz * dz
-            inverse = np.float32(0.0)
-            if dist2 <= r2 and dist2 > 0:
-                inverse = one / np.sqrt(dist2)
-                inside += 1
-            sx, sy, sz = sx + inverse * dx, sy + inverse * dy, sz + inverse * dz
-        rx, ry, rz = np.float64(sx), np.float64(sy), np.float64(sz)
-        count = np.float64(inside)
-        out[i] = np.sqrt(rx * rx + ry * ry + rz * rz) / count if count >= min_neighbors else 0.0
+            at = start + offsets[j]
+            nx, ny, nz = x[at:at + span], y[at:at + span], z[at:at + span]
+            for t in range(span):
+                dx, dy, dz = nx[t] - px[t], ny[t] - py[t], nz[t] - pz[t]
+                dist2 = dx * dx + dy * dy + dz * dz
+                near = (dist2 <= r2) & (dist2 > 0)
+                inverse = one / np.sqrt(dist2) if near else zero
+                inside[t] += near
+                sum_x[t] = sum_x[t] + inverse * dx
+                sum_y[t] = sum_y[t] + inverse * dy
+                sum_z[t] = sum_z[t] + inverse * dz
+        for i in range(first, end):
+            t = base[i] - start
+            rx, ry, rz = np.float64(sum_x[t]), np.float64(sum_y[t]), np.float64(sum_z[t])
+            count = np.float64(inside[t])
+            out[i] = (np.sqrt(rx * rx + ry * ry + rz * rz) / count if count >= min_neighbors
+                      else 0.0)
+        first = end
     return out
 
 

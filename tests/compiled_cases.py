@@ -17,7 +17,15 @@ from test_real import read
 
 pytest.importorskip("numba")
 
-from skelgrasp import DetectorConfig, GraspDetector, compiled, medians, support, view  # noqa: E402
+from skelgrasp import (  # noqa: E402
+    DetectorConfig,
+    GraspDetector,
+    compiled,
+    medians,
+    morphology,
+    support,
+    view,
+)
 from skelgrasp.cloud import organised_cloud  # noqa: E402
 from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
@@ -618,6 +626,22 @@ def test_view_layers_compiled_are_numpy(block):
     for a, b in zip(fast, slow, strict=True):
         assert_same(a, b)
     assert fast[2].any() and not fast[2].all()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_packed_closing_is_opencvs(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(120):
+        # Rows of one word and of several, ending mid-word; masks sparse to full; views.
+        shape = (int(rng.integers(1, 70)), int(rng.choice([1, 5, 63, 64, 65, 130, 257])))
+        size = int(rng.choice([7, 9, 13, 27, 41]))
+        mask = rng.random((shape[0] + 3, shape[1] + 5)) < rng.random()
+        mask = mask[1:1 + shape[0], 2:2 + shape[1]]
+        fast, slow = both(morphology.close_ellipse, mask, size)
+        assert_same(fast, slow)
+        assert_same(fast, cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE,
+                                           cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
+                                                                     (size, size))))
 
 
 @pytest.mark.parametrize("block", [1, 2, 3, 4])

@@ -16,6 +16,7 @@ from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud, vali
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.medians import flagged_median
+from skelgrasp.morphology import close_ellipse
 from skelgrasp.steps.boundary import boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.fingers import (
@@ -819,8 +820,7 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     count, labels = cv2.connectedComponents(objects.view(np.uint8), connectivity=8)
     # (np.take: a lookup per cell at about half the cost of indexing with an array.)
     pieces = objects & np.take(part_areas(labels, count) < min_cells, labels)
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-    bridged = cv2.morphologyEx(pieces.view(np.uint8), cv2.MORPH_CLOSE, kernel)
+    bridged = close_ellipse(pieces, 2 * radius + 1)
     bridged |= (objects & ~pieces).view(np.uint8)
     count, labels = cv2.connectedComponents(bridged, connectivity=8)
     if count <= 1:

@@ -45,6 +45,7 @@ from scipy import ndimage
 from skelgrasp import compiled
 from skelgrasp.errors import InputError
 from skelgrasp.medians import flagged_median, valid_median
+from skelgrasp.morphology import close_ellipse, ellipse
 from skelgrasp.steps.region import box_of, dilated, largest_part, padded, part_areas
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
@@ -374,9 +375,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             # them, a wall's thickness (up to a margin) and the margin in from their outer
             # face.
             radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
-            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
-                                               (2 * radius + 1, 2 * radius + 1))
-            space &= cv2.erode(pick_area.view(np.uint8), kernel).view(bool)
+            space &= cv2.erode(pick_area.view(np.uint8), ellipse(2 * radius + 1)).view(bool)
             found &= space
         view = TopDownView(
             depth_m=depth_m, height_m=height_m, camera=view_camera,
@@ -556,8 +555,7 @@ def _closed(mask: np.ndarray, size: int, *, within: np.ndarray | None = None,
     box = box_of(mask, 2 * (size // 2))
     if box is None:
         return out
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    closed = cv2.morphologyEx(mask[box].view(np.uint8), cv2.MORPH_CLOSE, kernel).view(bool)
+    closed = close_ellipse(mask[box], size).view(bool)
     if within is not None:
         rows, cols = box
         top, left = rows.start // block, cols.start // block
@@ -584,8 +582,7 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
         return None
     rows, cols = box
     # A thin wall seen through noise has pinholes: close them before looking for a ring.
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * CLOSE_RADIUS + 1,) * 2)
-    closed = cv2.morphologyEx(objects[rows, cols].view(np.uint8), cv2.MORPH_CLOSE, kernel)
+    closed = close_ellipse(objects[rows, cols], 2 * CLOSE_RADIUS + 1)
     # Outside every ring: the empty cells (4-connected, as around 8-connected parts) that
     # reach the view's edge. The rest falls into pieces, each an outermost part with all it
     # encloses (floor and the objects on it); the outermost part is the one beside outside.
@@ -859,8 +856,7 @@ def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, ce
     cv2.fillConvexPoly(raster, polygon, 1)
     radius = int(round(margin_m / cell_m))
     if radius > 0:
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-        raster = cv2.erode(raster, kernel, borderValue=0)
+        raster = cv2.erode(raster, ellipse(2 * radius + 1), borderValue=0)
     # One lookup per point in C; beyond the raster (and NaN) is outside.
     scale = np.float32(1.0 / cell_m)
     if compiled.enabled():

@@ -11,6 +11,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from skelgrasp import compiled
+from skelgrasp.morphology import ellipse
 
 
 def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride: int
@@ -273,7 +274,7 @@ def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.nd
     z = points[..., 2].astype(np.float32)
     valid = np.isfinite(z)
     size = 2 * cells + 1
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    kernel = ellipse(size)
     filled = np.where(valid, z, np.float32(0.0))
     weight = cv2.blur(valid.astype(np.float32), (3, 3), borderType=cv2.BORDER_REPLICATE)
     with np.errstate(invalid="ignore", divide="ignore"):

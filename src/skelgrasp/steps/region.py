@@ -9,6 +9,7 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
+from skelgrasp.morphology import ellipse
 
 
 def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float,
@@ -92,8 +93,7 @@ def smooth(mask: np.ndarray, *, radius_px: int, keep_thin: bool = False) -> np.n
     whole = int(np.count_nonzero(part))
     for radius in range(radius_px, 0, -1) if keep_thin else (radius_px,):
         size = 2 * radius + 1
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-        opened = cv2.morphologyEx(part, cv2.MORPH_OPEN, kernel)
+        opened = cv2.morphologyEx(part, cv2.MORPH_OPEN, ellipse(size))
         if not keep_thin or 2 * _largest_area(opened) >= whole:
             out[box] = opened.astype(bool)
             break

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
+from skelgrasp.morphology import ellipse
 from skelgrasp.steps.region import dilated
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS
@@ -42,7 +42,7 @@ def object_zone(mask: np.ndarray, *, margin_px: int) -> np.ndarray:
         return mask.copy()
     size = 2 * margin_px + 1
     # (On the mask's box: an elliptical dilation costs with the cells it covers.)
-    return dilated(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+    return dilated(mask, ellipse(size))
 
 
 def sample_code(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.ndarray:

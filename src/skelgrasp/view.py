@@ -1445,12 +1445,12 @@ def _holes_loop(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarra
         for c in range(cols):
             out_row[c] = max(max(up[c], mid[c]), down[c])
     n_hole = n_rim = 0
-    for r in range(rows):
+    for r in range(rows):  # (counted without branches: a loop the compiler vectorises)
+        row_labels, row_seen, row_near = labels[r], seen[r], near[r]
         for c in range(cols):
-            if labels[r, c] > 0:
-                n_hole += 1
-            elif seen[r, c] and near[r, c] > 0:
-                n_rim += 1
+            in_hole = row_labels[c] > 0
+            n_hole += in_hole
+            n_rim += (~in_hole) & row_seen[c] & (row_near[c] > 0)
     hole_rows = np.empty(n_hole, dtype=np.int64)
     hole_cols = np.empty(n_hole, dtype=np.int64)
     lowest = np.full(count, np.inf, dtype=np.float32)

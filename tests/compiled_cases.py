@@ -32,7 +32,7 @@ from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_summary  # noqa: E402
-from skelgrasp.steps.selection import judge_rectangles, object_zone  # noqa: E402
+from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 
 
@@ -626,6 +626,19 @@ def test_view_layers_compiled_are_numpy(block):
     for a, b in zip(fast, slow, strict=True):
         assert_same(a, b)
     assert fast[2].any() and not fast[2].all()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_sample_code_compiled_is_numpy(dtype):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.3, 1.2, (41, 53)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :4] = (0.0, -0.5, np.inf, -np.inf)
+    mask, zone = rng.random(depth.shape) < 0.4, rng.random(depth.shape) < 0.5
+    for window in ((slice(None), slice(None)), (slice(3, 30), slice(5, 41))):
+        code = both(sample_code, mask[window], zone[window], depth[window])
+        assert_same(*code)
+        assert set(np.unique(code[0])) == set(range(8))
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -402,8 +402,10 @@ class GraspDetector:
         window = self._window(full_mask, depth, focal_px, box)
         if window is None:
             return None
-        # Steps 2 to 4 see only the window: same results, a fraction of the pixels.
-        mask, z = full_mask[window], depth[window]
+        # Steps 2 to 4 see only the window: same results, a fraction of the pixels. (Copies
+        # of it: the compiled loops run several times faster on whole rows.)
+        mask = np.ascontiguousarray(full_mask[window])
+        z = np.ascontiguousarray(depth[window])
         offset = np.array([window[1].start, window[0].start], dtype=float)
         with clock.step("skeleton"):
             centre = centroid(mask)

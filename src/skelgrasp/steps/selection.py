@@ -48,8 +48,22 @@ def object_zone(mask: np.ndarray, *, margin_px: int) -> np.ndarray:
 def sample_code(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.ndarray:
     """The flags :func:`judge_rectangles` reads at each sample, packed into one ``uint8``
     image so that a sample is one lookup: 1 on the mask, 2 in the zone, 4 with depth."""
+    if compiled.enabled():
+        return _sample_code_loop(mask, zone, depth)
     return (mask.astype(np.uint8) | (zone.astype(np.uint8) << 1)
             | (valid_depth(depth).astype(np.uint8) << 2))
+
+
+@compiled.kernel
+def _sample_code_loop(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """:func:`sample_code` in one pass (:mod:`skelgrasp.compiled`)."""
+    code = np.empty(mask.shape, dtype=np.uint8)
+    for r in range(mask.shape[0]):
+        on, near, z, out = mask[r], zone[r], depth[r], code[r]
+        for c in range(mask.shape[1]):
+            seen = (z[c] > 0) & (z[c] < np.inf)  # neither NaN nor infinite, as valid_depth
+            out[c] = np.uint8(on[c]) | (np.uint8(near[c]) << 1) | (np.uint8(seen) << 2)
+    return code
 
 
 def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px: np.ndarray,

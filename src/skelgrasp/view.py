@@ -603,7 +603,7 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
         return None
     n_parts, parts = cv2.connectedComponents(closed, connectivity=8)
     beside = cv2.dilate(outside.view(np.uint8), np.ones((3, 3), np.uint8))[1:-1, 1:-1]
-    rim = closed.astype(bool) & beside.astype(bool)
+    rim = closed.view(bool) & beside.view(bool)
     piece_of = np.zeros(n_parts, dtype=np.int64)
     piece_of[parts[rim]] = pieces[rim]
     outer = np.zeros(n_parts, dtype=bool)
@@ -1299,7 +1299,7 @@ def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float
     polygon = np.rint(np.stack([u, v], axis=1)).astype(np.int32).reshape(-1, 1, 2)
     mask = np.zeros(shape, dtype=np.uint8)
     cv2.fillConvexPoly(mask, polygon, 1)
-    return mask.astype(bool)
+    return mask.view(bool)
 
 
 def _fill(heights: np.ndarray, area: np.ndarray,

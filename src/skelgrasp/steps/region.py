@@ -57,11 +57,11 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
         outside = filled[0].any() or filled[-1].any() or filled[:, 0].any() or \
             filled[:, -1].any()
         area = int(filled.sum()) + (height * width - line.size if outside else 0)
-        part = ~filled if area > height * width / 2 else filled | line.astype(bool)
+        part = ~filled if area > height * width / 2 else filled | line.view(bool)
     else:
         inside = np.zeros(shape, dtype=np.uint8)
         cv2.fillPoly(inside, [local], color=1)
-        part = inside.astype(bool) | line.astype(bool)
+        part = inside.view(bool) | line.view(bool)
     # (A copy: the compiled loops below run several times faster on whole rows.)
     z = np.ascontiguousarray(depth[window])
     part &= ~holes(part, z, floor_m=loop_depth_m + hole_depth_m)
@@ -87,15 +87,15 @@ def smooth(mask: np.ndarray, *, radius_px: int, keep_thin: bool = False) -> np.n
     box = box_of(mask, radius_px + 1)
     if box is None:
         return mask
-    part = mask[box].astype(np.uint8)
+    part = np.asarray(mask[box], dtype=bool).view(np.uint8)  # (OpenCV's 0 and 1, in place)
     out = np.zeros(mask.shape, dtype=bool)
-    out[box] = part.astype(bool)  # the mask as it is, if every disc breaks it
+    out[box] = mask[box]  # the mask as it is, if every disc breaks it
     whole = int(np.count_nonzero(part))
     for radius in range(radius_px, 0, -1) if keep_thin else (radius_px,):
         size = 2 * radius + 1
         opened = cv2.morphologyEx(part, cv2.MORPH_OPEN, ellipse(size))
         if not keep_thin or 2 * _largest_area(opened) >= whole:
-            out[box] = opened.astype(bool)
+            out[box] = opened.view(bool)
             break
     return out
 
@@ -152,7 +152,8 @@ def largest_part(mask: np.ndarray) -> np.ndarray:
     box = box_of(mask, 0, even=True)
     if box is None:
         return mask
-    count, labels = cv2.connectedComponents(mask[box].astype(np.uint8), connectivity=8)
+    count, labels = cv2.connectedComponents(np.asarray(mask[box], dtype=bool).view(np.uint8),
+                                            connectivity=8)
     if count <= 2:
         return mask
     keep = 1 + int(np.argmax(part_areas(labels, count)[1:]))
@@ -235,7 +236,7 @@ def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
         deep = inside & ok & (z > floor_m)
     if not deep.any():
         return out
-    open_area = (inside & (deep | ~ok)).astype(np.uint8)
+    open_area = (inside & (deep | ~ok)).view(np.uint8)
     count, labels = cv2.connectedComponents(open_area, connectivity=4)
     through = np.zeros(count, dtype=bool)
     through[np.unique(labels[deep])] = True

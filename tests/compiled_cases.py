@@ -628,6 +628,17 @@ def test_view_layers_compiled_are_numpy(block):
     assert fast[2].any() and not fast[2].all()
 
 
+def test_view_gaps_compiled_are_numpy():
+    rng = np.random.default_rng(0)
+    heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)
+    heights[rng.random(heights.shape) < 0.35] = view._LOW  # unseen render cells
+    area = rng.random(heights.shape) < 0.8
+    for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
+        fast = view._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
+        assert_same(fast, view._gaps(heights[:rows, :cols], area[:rows, :cols]))
+    assert view._gaps_loop(heights, area)[2].any()  # some gaps were filled
+
+
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_sample_code_compiled_is_numpy(dtype):
     rng = np.random.default_rng(0)

@@ -1318,7 +1318,7 @@ def _fill(heights: np.ndarray, area: np.ndarray,
     either way, and those filled as shadows. Without ``shadow_top``, shadows are filled like
     dropouts, and so are those beyond ``reach`` (where no finger or palm can come).
     """
-    out, seen, gap, hole = _gaps(heights, area)
+    out, seen, gap, hole = (_gaps_loop if compiled.enabled() else _gaps)(heights, area)
     filled = gap.copy()
     shadowed = np.zeros_like(filled)
     if not hole.any():
@@ -1373,6 +1373,52 @@ def _gaps(heights: np.ndarray, area: np.ndarray
     out = np.where(gap, cv2.dilate(heights, np.ones((3, 3), np.uint8)), heights)
     seen = seen | gap
     return out, seen, gap, ~seen & area
+
+
+@compiled.kernel
+def _gaps_loop(heights: np.ndarray, area: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_gaps` in two passes (:mod:`skelgrasp.compiled`): per row, each cell's seen
+    count and highest height over its row's three, over shifted views of the row; then
+    per cell, those of the rows above and below (none beyond the edge) with its own. Loops
+    the compiler vectorises."""
+    rows, cols = heights.shape
+    unseen = np.float32(_LOW / 2)
+    count = np.empty((rows, cols), dtype=np.uint8)
+    top = np.empty((rows, cols), dtype=np.float32)
+    for r in range(rows):
+        row, row_count, row_top = heights[r], count[r], top[r]
+        for c in range(cols):
+            row_count[c], row_top[c] = np.uint8(row[c] > unseen), row[c]
+        left, right = row[:cols - 1], row[1:]
+        inner_count, inner_top = row_count[1:], row_top[1:]
+        for c in range(cols - 1):
+            inner_count[c] += np.uint8(left[c] > unseen)
+            inner_top[c] = max(inner_top[c], left[c])
+        for c in range(cols - 1):
+            row_count[c] += np.uint8(right[c] > unseen)
+            row_top[c] = max(row_top[c], right[c])
+    out = np.empty((rows, cols), dtype=np.float32)
+    seen_out = np.empty((rows, cols), dtype=np.bool_)
+    gap = np.empty((rows, cols), dtype=np.bool_)
+    hole = np.empty((rows, cols), dtype=np.bool_)
+    no_count = np.zeros(cols, dtype=np.uint8)
+    no_top = np.full(cols, -np.inf, dtype=np.float32)
+    for r in range(rows):
+        up_count, up_top = (count[r - 1], top[r - 1]) if r > 0 else (no_count, no_top)
+        down_count, down_top = ((count[r + 1], top[r + 1]) if r + 1 < rows
+                                else (no_count, no_top))
+        mid_count, mid_top, row, row_area = count[r], top[r], heights[r], area[r]
+        row_out, row_seen, row_gap, row_hole = out[r], seen_out[r], gap[r], hole[r]
+        for c in range(cols):
+            seen = row[c] > unseen
+            filled = (~seen) & (mid_count[c] + up_count[c] + down_count[c] >= 3)
+            highest = max(mid_top[c], max(up_top[c], down_top[c]))
+            row_out[c] = highest if filled else row[c]
+            row_gap[c] = filled
+            row_seen[c] = seen | filled
+            row_hole[c] = (~(seen | filled)) & row_area[c]
+    return out, seen_out, gap, hole
 
 
 def _holes(seen: np.ndarray, labels: np.ndarray, count: int, out: np.ndarray,

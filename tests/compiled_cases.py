@@ -555,6 +555,9 @@ def test_region_surface_compiled_is_numpy():
             z, near, np.float32(step))
         assert_same(fast, slow)
         assert fast.any() and not fast.all()
+    for rows, cols in ((1, 9), (9, 1), (1, 1)):  # the shifted rows' ends
+        assert_same(region._surface_loop(z[:rows, :cols], near[:rows, :cols], np.float32(0.75)),
+                    region._surface(z[:rows, :cols], near[:rows, :cols], np.float32(0.75)))
 
 
 def ring_band(rng, shift=0.0, radius=0.045, gap=False):

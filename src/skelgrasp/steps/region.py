@@ -318,18 +318,25 @@ def _surface(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.n
 
 @compiled.kernel
 def _surface_loop(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:
-    """:func:`_surface` in three passes without temporaries (:mod:`skelgrasp.compiled`),
-    the steps down the rows a row of flags at a time, taken off both rows."""
+    """:func:`_surface` in three passes (:mod:`skelgrasp.compiled`): the steps along and
+    down the rows a row of flags at a time, taken off both cells, over shifted views of the
+    rows (loops the compiler vectorises)."""
     rows, cols = smooth_z.shape
     surface = np.empty((rows, cols), dtype=np.bool_)
     for r in range(rows):
         for c in range(cols):
             surface[r, c] = near[r, c] & (smooth_z[r, c] > 0)
-    for r in range(rows):
-        for c in range(cols - 1):
-            if abs(smooth_z[r, c + 1] - smooth_z[r, c]) >= step_m:
-                surface[r, c] = surface[r, c + 1] = False
     step = np.empty(cols, dtype=np.bool_)
+    for r in range(rows):
+        z, out = smooth_z[r], surface[r]
+        left, right = z[:cols - 1], z[1:]
+        for c in range(cols - 1):
+            step[c] = abs(right[c] - left[c]) >= step_m
+        out_left, out_right = out[:cols - 1], out[1:]
+        for c in range(cols - 1):
+            out_left[c] &= ~step[c]
+        for c in range(cols - 1):
+            out_right[c] &= ~step[c]
     for r in range(rows - 1):
         for c in range(cols):
             step[c] = abs(smooth_z[r + 1, c] - smooth_z[r, c]) >= step_m

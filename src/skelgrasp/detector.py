@@ -403,7 +403,7 @@ class GraspDetector:
         if window is None:
             return None
         # Steps 2 to 4 see only the window: same results, a fraction of the pixels. (Copies
-        # of it: the compiled loops run several times faster on whole rows.)
+        # of it: the compiled loops run several times faster on contiguous rows.)
         mask = np.ascontiguousarray(full_mask[window])
         z = np.ascontiguousarray(depth[window])
         offset = np.array([window[1].start, window[0].start], dtype=float)

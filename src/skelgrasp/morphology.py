@@ -11,6 +11,7 @@ compiled (:mod:`skelgrasp.compiled`) the closing goes so, the same cells as Open
 
 from __future__ import annotations
 
+import sys
 from functools import lru_cache
 
 import cv2
@@ -60,7 +61,9 @@ def close_ellipse(mask: np.ndarray, size: int) -> np.ndarray:
     0/1."""
     cells = mask.view(np.uint8)
     half = _runs(size)
-    if not compiled.enabled() or half is None or size < PACKED_FROM or cells.size == 0:
+    # (The packed words are the mask's bytes read as little-endian 64-bit integers.)
+    if (not compiled.enabled() or half is None or size < PACKED_FROM or cells.size == 0
+            or sys.byteorder != "little"):
         return cv2.morphologyEx(cells, cv2.MORPH_CLOSE, ellipse(size))
     rows, cols = cells.shape
     words = (cols + WORD_BITS - 1) // WORD_BITS

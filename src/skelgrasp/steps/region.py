@@ -62,7 +62,7 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
         inside = np.zeros(shape, dtype=np.uint8)
         cv2.fillPoly(inside, [local], color=1)
         part = inside.view(bool) | line.view(bool)
-    # (A copy: the compiled loops below run several times faster on whole rows.)
+    # (A copy: the compiled loops below run several times faster on contiguous rows.)
     z = np.ascontiguousarray(depth[window])
     part &= ~holes(part, z, floor_m=loop_depth_m + hole_depth_m)
     if grow_step_m > 0 and part.any():

@@ -29,6 +29,7 @@ from skelgrasp.steps.fingers import (
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
 from skelgrasp.steps.region import (
+    as_cells,
     box_of,
     dilated,
     largest_part,
@@ -907,7 +908,7 @@ def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:
 
 def median_depth(depth: np.ndarray, mask: np.ndarray, fallback_m: float) -> float:
     """Median valid depth inside the mask (metres), or ``fallback_m`` when it has none."""
-    x, y, w, h = cv2.boundingRect(np.asarray(mask, dtype=bool).view(np.uint8))
+    x, y, w, h = cv2.boundingRect(as_cells(mask))
     values = depth[y:y + h, x:x + w]
     median = flagged_median(values, mask[y:y + h, x:x + w] & valid_depth(values))
     return median if math.isfinite(median) else fallback_m

@@ -87,7 +87,7 @@ def smooth(mask: np.ndarray, *, radius_px: int, keep_thin: bool = False) -> np.n
     box = box_of(mask, radius_px + 1)
     if box is None:
         return mask
-    part = np.asarray(mask[box], dtype=bool).view(np.uint8)  # (OpenCV's 0 and 1, in place)
+    part = as_cells(mask[box])
     out = np.zeros(mask.shape, dtype=bool)
     out[box] = mask[box]  # the mask as it is, if every disc breaks it
     whole = int(np.count_nonzero(part))
@@ -106,6 +106,12 @@ def _largest_area(mask: np.ndarray) -> int:
     return int(part_areas(labels, count)[1:].max()) if count > 1 else 0
 
 
+def as_cells(mask: np.ndarray) -> np.ndarray:
+    """A mask as OpenCV's 0/1 ``uint8`` cells: a bool mask read in place (no copy), any
+    other one's nonzero cells as 1."""
+    return np.asarray(mask, dtype=bool).view(np.uint8)
+
+
 def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, slice] | None:
     """The mask's bounding box grown by ``pad`` pixels (clipped), None for an empty mask.
 
@@ -113,8 +119,7 @@ def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, sl
     its 2 x 2 block scan meets them, so on such a box a labelling numbers the parts as on
     the whole image.
     """
-    x, y, w, h = cv2.boundingRect(mask.view(np.uint8) if mask.dtype == bool
-                                  else mask.astype(np.uint8))
+    x, y, w, h = cv2.boundingRect(as_cells(mask))
     if w == 0:
         return None
     top, left = max(y - pad, 0), max(x - pad, 0)
@@ -152,8 +157,7 @@ def largest_part(mask: np.ndarray) -> np.ndarray:
     box = box_of(mask, 0, even=True)
     if box is None:
         return mask
-    count, labels = cv2.connectedComponents(np.asarray(mask[box], dtype=bool).view(np.uint8),
-                                            connectivity=8)
+    count, labels = cv2.connectedComponents(as_cells(mask[box]), connectivity=8)
     if count <= 2:
         return mask
     keep = 1 + int(np.argmax(part_areas(labels, count)[1:]))

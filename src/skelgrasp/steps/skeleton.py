@@ -6,13 +6,13 @@ import cv2
 import numpy as np
 
 from skelgrasp.medians import flagged_median
-from skelgrasp.steps.region import padded
+from skelgrasp.steps.region import as_cells, padded
 
 
 def centroid(mask: np.ndarray) -> tuple[float, float]:
     """Mean ``(x, y)`` pixel of the mask (paper Section III-B-1). The mask must not be empty."""
     # Image moments are exact sums of pixel coordinates, and faster than np.nonzero.
-    moments = cv2.moments(_cells(mask), binaryImage=True)
+    moments = cv2.moments(as_cells(mask), binaryImage=True)
     return moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
 
 
@@ -49,19 +49,14 @@ def core(skel: np.ndarray, mask: np.ndarray) -> np.ndarray:
     leave none."""
     if not skel.any():
         return skel
-    depth = cv2.distanceTransform(_cells(mask), cv2.DIST_L2, 3)
+    depth = cv2.distanceTransform(as_cells(mask), cv2.DIST_L2, 3)
     keep = skel & (depth >= 0.5 * flagged_median(depth, skel))
     return keep if keep.any() else skel
 
 
 def pixels_of(image: np.ndarray) -> np.ndarray:
     """``(n, 2)`` int ``(x, y)`` of the nonzero pixels of a sparse image, row by row."""
-    found = cv2.findNonZero(_cells(image))
+    found = cv2.findNonZero(as_cells(image))
     if found is None:
         return np.zeros((0, 2), dtype=np.int64)
     return found.reshape(-1, 2).astype(np.int64)
-
-
-def _cells(image: np.ndarray) -> np.ndarray:
-    """A mask as OpenCV's 0/1 ``uint8``: a bool mask read in place, anything else copied."""
-    return image.view(np.uint8) if image.dtype == bool else image.astype(np.uint8)

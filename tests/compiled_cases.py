@@ -31,7 +31,7 @@ from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # no
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
-from skelgrasp.steps.region import part_areas, part_summary  # noqa: E402
+from skelgrasp.steps.region import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 
@@ -362,8 +362,10 @@ def test_depth_counts_compiled_are_numpy(dtype):
     depth[rng.random(depth.shape) < 0.1] = np.nan
     depth[0, :4] = (np.inf, 0.0, 20.0, -np.inf)  # 20 is not beyond 20
     bound = depth.dtype.type(cloud.MAX_PLAUSIBLE_DEPTH_M)
-    counts = cloud._depth_counts_loop(depth, bound), cloud._depth_counts(depth, bound)
-    assert counts[0] == counts[1] and 0 < counts[0][1] < counts[0][0]
+    for step in (1, 4):
+        counts = (cloud._depth_counts_loop(depth, step, bound),
+                  cloud._depth_counts(depth, step, bound))
+        assert counts[0] == counts[1] and 0 < counts[0][1] < counts[0][0]
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -530,6 +532,20 @@ def test_part_summary_compiled_is_numpy():
     assert_same(fast, slow)
     assert fast[2][5] == fast[2][6] == -np.inf and np.isfinite(fast[2][:5]).all()
     assert fast[0].sum() == labels.size and fast[1].sum() == covered.sum()
+
+
+def test_part_extents_compiled_are_numpy():
+    rng = np.random.default_rng(2)
+    labels = np.zeros((40, 50), dtype=np.int32)
+    for label in range(1, 7):  # scattered boxes, overlapping, the later on top
+        r, c = rng.integers(0, 35), rng.integers(0, 45)
+        labels[r:r + rng.integers(1, 6), c:c + rng.integers(1, 6)] = label
+    labels[39, 49] = 7  # one cell in the last row and column
+    wanted = np.array([False, True, True, False, True, True, True, True, False])
+    fast, slow = both(part_extents, labels, 9, wanted)  # label 8 has no cell
+    assert_same(fast, slow)
+    assert fast[0][7] == fast[1][7] == 1 and fast[0][3] == fast[0][8] == fast[0][0] == 0
+    assert (fast[0][[1, 2, 4, 5, 6]] > 0).all()
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

@@ -92,15 +92,15 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
                          f"intrinsics are {camera.width} x {camera.height}")
     array = array.astype(np.float32 if array.dtype != np.float64 else np.float64, copy=False)
     # A sparse sample settles the unit and the presence of depth at a fraction of the cost.
-    sample = array[::4, ::4]
     valid, far = (_depth_counts_loop if compiled.enabled() else _depth_counts)(
-        sample, array.dtype.type(MAX_PLAUSIBLE_DEPTH_M))
+        array, SAMPLE_STEP, array.dtype.type(MAX_PLAUSIBLE_DEPTH_M))
     if valid == 0 and not valid_depth(array).any():
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
     # The median exceeds the bound only when half the values do: most frames are settled
     # by one count, and only the others pay for the median the message names.
     if far < valid // 2:
         return array
+    sample = array[::SAMPLE_STEP, ::SAMPLE_STEP]
     values = sample[valid_depth(sample)]
     with np.errstate(over="ignore"):  # two middle values near the float's top: inf, refused
         median = float(np.median(values)) if values.size else 0.0
@@ -113,23 +113,31 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
     return array
 
 
-def _depth_counts(depth: np.ndarray, limit: np.floating) -> tuple[int, int]:
-    """How many depth values hold a measurement, and how many of those exceed ``limit``
-    (of the depth's float type)."""
-    values = depth[valid_depth(depth)]
+SAMPLE_STEP = 4
+""":func:`check_depth` reads every this many rows and columns."""
+
+
+def _depth_counts(depth: np.ndarray, step: int, limit: np.floating) -> tuple[int, int]:
+    """How many depth values of every ``step``-th row and column hold a measurement, and
+    how many of those exceed ``limit`` (of the depth's float type)."""
+    sample = depth[::step, ::step]
+    values = sample[valid_depth(sample)]
     return values.size, int(np.count_nonzero(values > limit))
 
 
 @compiled.kernel
-def _depth_counts_loop(depth: np.ndarray, limit: np.floating) -> tuple[int, int]:
-    """:func:`_depth_counts` in one pass (:mod:`skelgrasp.compiled`)."""
+def _depth_counts_loop(depth: np.ndarray, step: int, limit: np.floating) -> tuple[int, int]:
+    """:func:`_depth_counts` in one pass (:mod:`skelgrasp.compiled`) over the rows in place
+    (a strided view would be read twice as slowly), counted without a branch: where depth
+    drops out, a branch per value mispredicts at every hole's edge."""
     valid = far = 0
-    for r in range(depth.shape[0]):
-        for c in range(depth.shape[1]):
-            value = depth[r, c]
-            if np.isfinite(value) and value > 0:
-                valid += 1
-                far += value > limit
+    for r in range(0, depth.shape[0], step):
+        row = depth[r]
+        for c in range(0, depth.shape[1], step):
+            value = row[c]
+            measured = (value > 0) & (value < np.inf)  # neither NaN nor infinite
+            valid += measured
+            far += measured & (value > limit)
     return valid, far
 
 

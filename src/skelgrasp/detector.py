@@ -35,6 +35,7 @@ from skelgrasp.steps.region import (
     largest_part,
     object_region,
     part_areas,
+    part_extents,
     part_summary,
     smooth,
     split_at_steps,
@@ -837,15 +838,7 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
     small[0] = False
     long_enough = np.zeros(count, dtype=bool)
     if small.any():
-        cols, rows = cv2.findNonZero(np.take(small, labels).view(np.uint8)).reshape(-1, 2).T
-        which = labels[rows, cols]
-        extent = []
-        for coords in (rows, cols):
-            low = np.full(count, np.iinfo(np.int64).max)
-            high = np.full(count, -1)
-            np.minimum.at(low, which, coords)
-            np.maximum.at(high, which, coords)
-            extent.append(np.maximum(high - low + 1, 0))
+        extent = part_extents(labels, count, small)
         long_enough = small & holdable(areas * cell_m2, np.hypot(*extent) * view.resolution_m,
                                        cfg)
     kept = [k for k in range(1, count)

@@ -379,6 +379,18 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
         np.ascontiguousarray(centres_px[:, 1]),
         *((np.cos(angles_rad), np.sin(angles_rad)) if axes is None else axes),
         safe_half, evenly(-1.0, 1.0, count), offsets, tips, tips + rise)
+    if compiled.enabled():
+        # The arithmetic around the NumPy trigonometry in compiled passes (the trigonometry
+        # stays NumPy's: on some machines it runs its own SIMD versions, which a compiled
+        # loop would not match bit for bit).
+        run_m, slope_px, turned = _contact_runs_loop(low, high, beside, safe_half, count,
+                                                     px_per_m)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tilt = np.arctan2(run_m, rise)
+            cos_turn = np.cos(np.arctan2(slope_px, across_px))
+        with np.errstate(invalid="ignore"):
+            angle = np.arccos(_contact_cosines_loop(np.cos(tilt), cos_turn, turned))
+        return _contact_worse_loop(angle, tilt, in_shadow, unseen_rad)
     cell = 2 * safe_half / (count - 1)  # pixels between samples
     cell = np.concatenate([cell, cell])
     run_m = (high - low) * cell / px_per_m
@@ -406,6 +418,75 @@ def _contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.
     zero = np.zeros(n)
     return (np.maximum(np.maximum(zero, angle[:n]), angle[n:]),
             np.maximum(np.maximum(zero, tilt[:n]), tilt[n:]))
+
+
+@compiled.kernel
+def _contact_runs_loop(low: np.ndarray, high: np.ndarray, beside: np.ndarray,
+                       safe_half: np.ndarray, count: int, px_per_m: float
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_contact_angles`' arithmetic before its trigonometry, one contact at a time
+    (:mod:`skelgrasp.compiled`): the run to the rise (metres), the outline's slope over the
+    lines beside the axis (pixels across them, NaN for none) and whether it has one (all
+    False without those lines: no turn)."""
+    m = low.shape[0]
+    n = m // 2
+    run_m, slope_px = np.empty(m), np.empty(m)
+    turned = np.zeros(m, dtype=np.bool_)
+    for row in range(m):
+        cell = 2 * safe_half[row % n] / (count - 1)  # pixels between samples
+        run_m[row] = (high[row] - low[row]) * cell / px_per_m
+        if beside.shape[0] == 0:
+            slope_px[row] = np.nan
+            continue
+        left, right = beside[0, row], beside[1, row]
+        # The outline's slope over both lines; where one misses the object (a pad over its
+        # end), over the other and the axis.
+        if np.isfinite(left) and np.isfinite(right):
+            slope = abs(left - right) / 2
+        else:
+            slope = abs((left if np.isfinite(left) else right) - low[row])
+        slope_px[row] = slope * cell
+        turned[row] = np.isfinite(slope)
+    return run_m, slope_px, turned
+
+
+@compiled.kernel
+def _contact_cosines_loop(cos_tilt: np.ndarray, cos_turn: np.ndarray, turned: np.ndarray
+                          ) -> np.ndarray:
+    """The cosine of each contact's angle to the closing axis, from its tilt's and its
+    turn's (the turn's only where ``turned``), within [-1, 1] as NumPy clips (NaN stays)
+    (:mod:`skelgrasp.compiled`)."""
+    out = np.empty(cos_tilt.shape[0])
+    for row in range(cos_tilt.shape[0]):
+        value = cos_tilt[row] * (cos_turn[row] if turned[row] else 1.0)
+        if value < -1.0:
+            value = -1.0
+        if value > 1.0:
+            value = 1.0
+        out[row] = value
+    return out
+
+
+@compiled.kernel
+def _contact_worse_loop(angle: np.ndarray, tilt: np.ndarray, in_shadow: np.ndarray,
+                        unseen_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_contact_angles`' worse contact of each candidate (the first ``n`` rows are
+    its first pad's, the next ``n`` its second's), its angle and its tilt: pi/2 where not
+    finite, ``unseen_rad`` in a shadow, at least 0 (:mod:`skelgrasp.compiled`)."""
+    n = angle.shape[0] // 2
+    worse_angle, worse_tilt = np.zeros(n), np.zeros(n)
+    for row in range(2 * n):
+        a, t = angle[row], tilt[row]
+        if not np.isfinite(a):
+            a = 0.5 * math.pi
+        if not np.isfinite(t):
+            t = 0.5 * math.pi
+        if in_shadow[row]:
+            a, t = unseen_rad, unseen_rad
+        i = row % n
+        worse_angle[i] = max(worse_angle[i], a)
+        worse_tilt[i] = max(worse_tilt[i], t)
+    return worse_angle, worse_tilt
 
 
 def _crossings(heights_m: np.ndarray, shadowed: np.ndarray, x0: np.ndarray, y0: np.ndarray,

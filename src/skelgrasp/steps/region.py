@@ -225,6 +225,44 @@ def _part_summary_loop(labels: np.ndarray, count: int, covered: np.ndarray,
     return areas, seen, top
 
 
+def part_extents(labels: np.ndarray, count: int, wanted: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Per label of a labelling (``count`` labels), the rows and the columns its cells span
+    (int64; 0 for a label not ``wanted``, ``(count,)`` bool, or without cells)."""
+    if compiled.enabled():
+        return _part_extents_loop(labels, count, wanted)
+    cols, rows = cv2.findNonZero(np.take(wanted, labels).view(np.uint8)).reshape(-1, 2).T
+    which = labels[rows, cols]
+    extent = []
+    for coords in (rows, cols):
+        low = np.full(count, np.iinfo(np.int64).max)
+        high = np.full(count, -1)
+        np.minimum.at(low, which, coords)
+        np.maximum.at(high, which, coords)
+        extent.append(np.maximum(high - low + 1, 0))
+    return extent[0], extent[1]
+
+
+@compiled.kernel
+def _part_extents_loop(labels: np.ndarray, count: int, wanted: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`part_extents` in one pass over the labels (:mod:`skelgrasp.compiled`; the
+    NumPy code makes a list of the wanted cells first)."""
+    top = np.full(count, labels.shape[0], dtype=np.int64)
+    bottom = np.full(count, -1, dtype=np.int64)
+    left = np.full(count, labels.shape[1], dtype=np.int64)
+    right = np.full(count, -1, dtype=np.int64)
+    for r in range(labels.shape[0]):
+        for c in range(labels.shape[1]):
+            label = labels[r, c]
+            if wanted[label]:
+                top[label] = min(top[label], r)
+                bottom[label] = max(bottom[label], r)
+                left[label] = min(left[label], c)
+                right[label] = max(right[label], c)
+    return np.maximum(bottom - top + 1, 0), np.maximum(right - left + 1, 0)
+
+
 def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     """Pixels of ``mask`` that see through the object: deeper than ``floor_m`` (metres),
     together with the missing depth that touches them (sensors drop the pixels along a

@@ -7,6 +7,7 @@ import pytest
 from skelgrasp.steps.region import (
     box_of,
     dilated,
+    grow_to_surface,
     largest_part,
     object_region,
     padded,
@@ -101,6 +102,23 @@ def test_partial_loop_grows_over_its_smooth_surface_only():
     assert mask[78:97, 50:115].all()  # the other arm, far from the loop
     assert not (mask & (depth == 0.77)).any()
     assert not (mask & (depth == 0.80)).any()
+
+
+@pytest.mark.parametrize("left_cells", [0, 3, 12])
+def test_the_surface_a_mask_overlaps_most_is_grown_over(left_cells):
+    # Two plateaus at 0.75 m apart from each other by a step down to 0.78 m: a mask over
+    # the right one only, or over both with fewer of its cells on the left one, grows over
+    # the right one; with more on the left, over the left one.
+    depth = np.full((60, 100), 0.78)
+    depth[10:50, 10:40] = 0.75
+    depth[10:50, 60:90] = 0.75
+    mask = np.zeros(depth.shape, dtype=bool)
+    mask[28:32, 70:72] = True  # 8 cells on the right
+    mask[28:28 + left_cells // 3, 25:28] = True  # 0, 3 or 12 on the left
+    grown = grow_to_surface(mask, depth, deepest_m=0.76)
+    left, right = grown[12:48, 12:38], grown[12:48, 62:88]
+    assert left.all() != right.all() and left.all() == (left_cells > 8)
+    assert (grown[mask]).all() and not grown[:, 45:55].any()
 
 
 def test_smoothing_keeps_a_thin_part_whole_and_still_takes_spurs_off():

@@ -313,14 +313,30 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     # (The step in the depth's precision, as NumPy compares a float32 array with it.)
     surface = (_surface_loop if compiled.enabled() else _surface)(
         cv2.medianBlur(z, 5), near, np.float32(step_m))
-    count, labels = cv2.connectedComponents(surface.view(np.uint8), connectivity=4)
-    overlap = np.bincount(labels[inside & surface], minlength=count)
-    overlap[0] = 0
-    if overlap.max() == 0:
+    seeds = inside & surface
+    first = int(np.argmax(seeds))
+    if not seeds.flat[first]:
         return mask
+    # Mostly one set meets the mask: the one of its first cell, flood-filled, is then the
+    # answer, at a fraction of the cost of labelling every set in the box.
+    part = _filled_from(surface, divmod(first, surface.shape[1]))
+    if (seeds & ~part).any():
+        count, labels = cv2.connectedComponents(surface.view(np.uint8), connectivity=4)
+        overlap = np.bincount(labels[seeds], minlength=count)
+        overlap[0] = 0
+        part = labels == int(np.argmax(overlap))
     out = mask.copy()
-    out[box] |= labels == int(np.argmax(overlap))
+    out[box] |= part
     return out
+
+
+def _filled_from(mask: np.ndarray, seed: tuple[int, int]) -> np.ndarray:
+    """The cells of the bool ``mask`` 4-connected to its cell ``seed`` (row, column), which
+    is set."""
+    flood = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), dtype=np.uint8)
+    cv2.floodFill(mask.view(np.uint8), flood, (seed[1], seed[0]), 1, 0, 0,
+                  flags=4 | (1 << 8) | cv2.FLOODFILL_MASK_ONLY)
+    return flood[1:-1, 1:-1].view(bool)
 
 
 def _near_surface(depth: np.ndarray, deepest_m: np.floating) -> tuple[np.ndarray, np.ndarray]:

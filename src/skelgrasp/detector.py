@@ -849,6 +849,11 @@ def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
         yield part
 
 
+_VIEW_TO_SUPPORT = np.diag([1.0, -1.0, -1.0])
+"""The view's axes in the support frame: x, -y, -z."""
+_VIEW_TO_SUPPORT.flags.writeable = False
+
+
 def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics) -> Grasp:
     """A grasp found in the view, in the camera's frame and image.
 
@@ -858,36 +863,37 @@ def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics) -> Gras
     """
     pose = grasp.pose
     position = view.view_to_camera(np.asarray(pose.position_m))
-    # View axes in the support frame: x, -y, -z.
-    view_to_support = np.diag([1.0, -1.0, -1.0])
-    rotation = view.support_to_camera[:3, :3] @ view_to_support @ pose.rotation
+    rotation = view.support_to_camera[:3, :3] @ _VIEW_TO_SUPPORT @ pose.rotation
     # A product of rotations: SciPy's check and re-orthogonalisation cost about 0.2 ms a
     # grasp, against 0.03 without.
     quat = Rotation.from_matrix(rotation, assume_valid=True).as_quat(canonical=True)
-    camera_pose = GraspPose(position_m=tuple(float(v) for v in position),
-                            orientation_xyzw=tuple(float(v) for v in quat),
+    point = tuple(position.tolist())
+    camera_pose = GraspPose(position_m=point, orientation_xyzw=tuple(quat.tolist()),
                             opening_m=pose.opening_m, object_width_m=pose.object_width_m,
                             finger_depth_m=pose.finger_depth_m)
-    closing, across = rotation[:, 0], rotation[:, 1]
+    # The rectangle's ends in Python floats, the same IEEE operations as NumPy's on a few
+    # points at a tenth of their cost.
     half_length = 0.5 * pose.opening_m
     half_width = 0.5 * grasp.rect.width_px * view.resolution_m  # the finger's thickness
-    ends = project(np.stack([position - half_length * closing, position + half_length * closing,
-                             position - half_width * across, position + half_width * across,
-                             position]), camera)
-    axis = ends[1] - ends[0]
-    rect = GraspRect(center_px=(float(ends[4, 0]), float(ends[4, 1])),
+    closing, across = rotation[:, 0].tolist(), rotation[:, 1].tolist()
+
+    def pixel(x: float, y: float, z: float) -> tuple[float, float]:
+        return camera.fx * x / z + camera.cx, camera.fy * y / z + camera.cy
+
+    def along(shift: float, axis: list[float]) -> tuple[float, float]:
+        """The pixel ``shift`` metres from the grasp point along ``axis`` (``p + (-s) a``
+        is ``p - s a`` exactly)."""
+        x, y, z = (p + shift * a for p, a in zip(point, axis, strict=True))
+        return pixel(x, y, z)
+
+    start, end = along(-half_length, closing), along(half_length, closing)
+    side = np.subtract(along(half_width, across), along(-half_width, across))
+    axis = np.subtract(end, start)
+    rect = GraspRect(center_px=pixel(*point),
                      angle_rad=float(fold_angle(math.atan2(axis[1], axis[0]))),
-                     length_px=float(np.linalg.norm(axis)),
-                     width_px=float(np.linalg.norm(ends[3] - ends[2])))
+                     length_px=float(np.linalg.norm(axis)), width_px=float(np.linalg.norm(side)))
     return Grasp(rect=rect, pose=camera_pose, object_index=grasp.object_index,
                  view_rect=grasp.rect, score=grasp.score)
-
-
-def project(points: np.ndarray, camera: CameraIntrinsics) -> np.ndarray:
-    """Pixels ``(n, 2)`` of ``(n, 3)`` camera-frame points (metres) in front of the camera."""
-    p = np.asarray(points, dtype=float)
-    return np.stack([camera.fx * p[:, 0] / p[:, 2] + camera.cx,
-                     camera.fy * p[:, 1] / p[:, 2] + camera.cy], axis=1)
 
 
 def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:

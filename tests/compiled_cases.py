@@ -129,6 +129,28 @@ def test_boundary_score_compiled_is_numpy(seed):
         assert_same(tuple(fast), tuple(slow))
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_discontinuities_compiled_are_numpy(seed):
+    frame = add_noise(clutter_scene(seed), seed=seed)
+    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=2)
+    rng = np.random.default_rng(seed)
+    points[rng.random(points.shape[:2]) < 0.02] = np.nan  # dropouts
+    points[:2, :2, 2] = (-np.inf, np.inf)  # infinite: no depth
+    for cells in (1, 4):
+        fast, slow = both(boundary.discontinuities, points, cells=cells, radius_m=0.02)
+        assert_same(fast, slow)
+        assert fast.any() and not fast.all()
+    # Ranges of none, exactly the step (not over it) and over it, in float32.
+    step = np.float32(0.005)
+    high = np.array([[0.5, 0.505, 0.5, 0.5]], dtype=np.float32)
+    low = np.array([[0.5, 0.505 - step, 0.494, 0.5]], dtype=np.float32)
+    valid = np.array([[True, True, True, False]])
+    missing = np.array([[0, 0, 0, 1]], dtype=np.uint8)
+    fast = boundary._stepped_loop(valid, high, low, missing, step)
+    assert_same(fast, boundary._stepped(valid, high, low, missing, step))
+    assert fast.tolist() == [[False, high[0, 1] - low[0, 1] > step, True, False]]
+
+
 def test_view_samples_compiled_are_numpy():
     rng = np.random.default_rng(0)
     z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)

@@ -271,21 +271,86 @@ def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.nd
     the window counts: a curved rim's missing side can fill less of the window than a
     straight edge's, and a share threshold misses points that pass t_h beside it.
     """
-    z = points[..., 2].astype(np.float32)
-    valid = np.isfinite(z)
-    size = 2 * cells + 1
-    kernel = ellipse(size)
-    filled = np.where(valid, z, np.float32(0.0))
-    weight = cv2.blur(valid.astype(np.float32), (3, 3), borderType=cv2.BORDER_REPLICATE)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        smooth = cv2.blur(filled, (3, 3), borderType=cv2.BORDER_REPLICATE) / weight
+    fast = compiled.enabled()
+    valid, filled, weight_in = (_depth_planes_loop if fast else _depth_planes)(points)
+    kernel = ellipse(2 * cells + 1)
+    weight = cv2.blur(weight_in, (3, 3), borderType=cv2.BORDER_REPLICATE)
+    sums = cv2.blur(filled, (3, 3), borderType=cv2.BORDER_REPLICATE)
     # Missing cells must not widen the range: they are set to a neighbour's level.
-    high_in = np.where(weight > 0, smooth, np.float32(0.0))
-    low_in = np.where(weight > 0, smooth, np.float32(np.inf))
+    high_in, low_in = (_levels_loop if fast else _levels)(sums, weight)
     high = cv2.dilate(high_in, kernel, borderType=cv2.BORDER_REPLICATE)
     low = cv2.erode(low_in, kernel, borderType=cv2.BORDER_REPLICATE)
     missing = cv2.dilate((~valid).view(np.uint8), kernel, borderType=cv2.BORDER_REPLICATE)
-    return valid & ((high - low > 0.25 * radius_m) | missing.astype(bool))
+    # (The step in float32, as NumPy compares a float32 array with a Python float.)
+    return (_stepped_loop if fast else _stepped)(valid, high, low, missing,
+                                                 np.float32(0.25 * radius_m))
+
+
+def _depth_planes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`discontinuities`' depth planes (float32) of the ``h x w x 3`` points: where
+    depth is, the depth there (0 elsewhere), and 1 there (0 elsewhere)."""
+    z = points[..., 2].astype(np.float32)
+    valid = np.isfinite(z)
+    return valid, np.where(valid, z, np.float32(0.0)), valid.astype(np.float32)
+
+
+@compiled.kernel
+def _depth_planes_loop(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_depth_planes` in one pass (:mod:`skelgrasp.compiled`)."""
+    rows, cols = points.shape[0], points.shape[1]
+    valid = np.empty((rows, cols), dtype=np.bool_)
+    filled = np.empty((rows, cols), dtype=np.float32)
+    weight = np.empty((rows, cols), dtype=np.float32)
+    for r in range(rows):
+        for c in range(cols):
+            z = np.float32(points[r, c, 2])
+            ok = np.isfinite(z)
+            valid[r, c] = ok
+            filled[r, c] = z if ok else np.float32(0.0)
+            weight[r, c] = np.float32(1.0) if ok else np.float32(0.0)
+    return valid, filled, weight
+
+
+def _levels(sums: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`discontinuities`' smoothed depth (the 3 x 3 ``sums`` over their ``weight``,
+    float32) where any was seen, and 0 or inf elsewhere: the inputs of the range's highest
+    and lowest."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        smooth = sums / weight
+    return (np.where(weight > 0, smooth, np.float32(0.0)),
+            np.where(weight > 0, smooth, np.float32(np.inf)))
+
+
+@compiled.kernel
+def _levels_loop(sums: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_levels` in one pass (:mod:`skelgrasp.compiled`)."""
+    high = np.empty(sums.shape, dtype=np.float32)
+    low = np.empty(sums.shape, dtype=np.float32)
+    for r in range(sums.shape[0]):
+        for c in range(sums.shape[1]):
+            seen = weight[r, c] > 0
+            smooth = sums[r, c] / weight[r, c] if seen else np.float32(0.0)
+            high[r, c] = smooth
+            low[r, c] = smooth if seen else np.float32(np.inf)
+    return high, low
+
+
+def _stepped(valid: np.ndarray, high: np.ndarray, low: np.ndarray, missing: np.ndarray,
+             step: np.float32) -> np.ndarray:
+    """:func:`discontinuities`' verdict: depth here, and a range over ``step`` or missing
+    depth (``missing``, uint8) in the window."""
+    return valid & ((high - low > step) | missing.astype(bool))
+
+
+@compiled.kernel
+def _stepped_loop(valid: np.ndarray, high: np.ndarray, low: np.ndarray, missing: np.ndarray,
+                  step: np.float32) -> np.ndarray:
+    """:func:`_stepped` in one pass (:mod:`skelgrasp.compiled`)."""
+    out = np.empty(valid.shape, dtype=np.bool_)
+    for r in range(valid.shape[0]):
+        for c in range(valid.shape[1]):
+            out[r, c] = valid[r, c] & ((high[r, c] - low[r, c] > step) | (missing[r, c] != 0))
+    return out
 
 
 EDGE_MARGIN = 0.1

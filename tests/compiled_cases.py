@@ -151,6 +151,19 @@ def test_discontinuities_compiled_are_numpy(seed):
     assert fast.tolist() == [[False, high[0, 1] - low[0, 1] > step, True, False]]
 
 
+def test_candidates_grouped_by_window_size_compiled_are_numpy():
+    rng = np.random.default_rng(3)
+    cells = rng.integers(0, 6, (30, 40))
+    candidates = (rng.random(cells.shape) < 0.4) & (cells > 0)
+    candidates[cells == 4] = False  # a size that occurs, but not among the candidates
+    fast = boundary._size_groups_compiled(cells, candidates)
+    slow = boundary._size_groups(cells, candidates)
+    assert [size for size, _, _ in fast] == [size for size, _, _ in slow] == [1, 2, 3, 5]
+    for (_, rows, cols), (_, slow_rows, slow_cols) in zip(fast, slow, strict=True):
+        assert_same((rows, cols), (slow_rows, slow_cols))
+    assert boundary._size_groups_compiled(cells, np.zeros(cells.shape, dtype=bool)) == []
+
+
 def test_view_samples_compiled_are_numpy():
     rng = np.random.default_rng(0)
     z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)

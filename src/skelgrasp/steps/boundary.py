@@ -428,6 +428,56 @@ def boundary_score_kdtree(points: np.ndarray, *, radius_m: float = 0.02,
     return score.reshape(h, w)
 
 
+def _size_groups(cells: np.ndarray, candidates: np.ndarray
+                 ) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """The ``candidates`` grouped by their window size in ``cells``, smallest first: each
+    size with its points' rows and columns in row order."""
+    return [(int(size), *np.nonzero(candidates & (cells == size)))
+            for size in np.unique(cells[candidates])]
+
+
+def _size_groups_compiled(cells: np.ndarray, candidates: np.ndarray
+                      ) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """:func:`_size_groups` from :func:`_grouped_loop`'s two passes
+    (:mod:`skelgrasp.compiled`; ``np.unique`` alone costs tens of microseconds)."""
+    sizes, starts, rows, cols = _grouped_loop(cells, candidates)
+    return [(int(sizes[k]), rows[starts[k]:starts[k + 1]], cols[starts[k]:starts[k + 1]])
+            for k in range(len(sizes))]
+
+
+@compiled.kernel
+def _grouped_loop(cells: np.ndarray, candidates: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The candidates' window sizes that occur (ascending), where each one's points start
+    in the rows and columns that follow (and where the last ends), and those rows and
+    columns, grouped by size, in row order within each."""
+    largest = 0
+    for r in range(cells.shape[0]):
+        for c in range(cells.shape[1]):
+            if candidates[r, c]:
+                largest = max(largest, cells[r, c])
+    count = np.zeros(largest + 2, dtype=np.int64)
+    for r in range(cells.shape[0]):
+        for c in range(cells.shape[1]):
+            if candidates[r, c]:
+                count[cells[r, c] + 1] += 1
+    sizes = np.flatnonzero(count[1:])
+    at = np.cumsum(count)  # where each size's points start
+    starts = np.empty(sizes.size + 1, dtype=np.int64)
+    for k in range(sizes.size):
+        starts[k] = at[sizes[k]]
+    starts[sizes.size] = at[-1]
+    rows = np.empty(at[-1], dtype=np.int64)
+    cols = np.empty(at[-1], dtype=np.int64)
+    for r in range(cells.shape[0]):
+        for c in range(cells.shape[1]):
+            if candidates[r, c]:
+                k = at[cells[r, c]]
+                rows[k], cols[k] = r, c
+                at[cells[r, c]] = k + 1
+    return sizes.astype(np.int64), starts, rows, cols
+
+
 def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
                     focal_px: float, stride: int, radius_m: float = 0.02,
                     threshold: float = 0.35, min_neighbors: int = 5,
@@ -465,13 +515,12 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tupl
         score = np.zeros(z.shape)
         # Points in groups of equal window size: nearer points need larger windows. The
         # planes are bordered once, for the largest.
-        sizes = np.unique(cells[candidates])
-        if sizes.size:
-            pad = int(sizes[-1])
+        groups = (_size_groups_compiled if compiled.enabled() else _size_groups)(cells, candidates)
+        if groups:
+            pad = groups[-1][0]
             planes = _planes(points, pad)
-            for size in sizes:
-                rows, cols = np.nonzero(candidates & (cells == size))
-                score[rows, cols] = _scores(planes, rows, cols, cells=int(size), pad=pad,
+            for size, rows, cols in groups:
+                score[rows, cols] = _scores(planes, rows, cols, cells=size, pad=pad,
                                             radius_m=radius_m, min_neighbors=min_neighbors)
     score = np.where(inside, score, 0.0)
     return score, score > threshold

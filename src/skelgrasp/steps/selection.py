@@ -95,7 +95,6 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
     ``code``: :func:`sample_code` of ``mask``, ``zone`` and ``depth``, where the caller
     judges several batches on one object.
     """
-    n = len(centres_px)
     n_len = max(3, int(np.ceil(np.max(lengths_px, initial=1.0) / sample_step_px)) + 1) | 1
     n_wid = max(3, int(np.ceil(np.max(widths_px, initial=1.0) / sample_step_px)) + 1) | 1
     t_len = evenly(-0.5, 0.5, n_len, np.float32)
@@ -111,24 +110,69 @@ def judge_rectangles(centres_px: np.ndarray, angles_rad: np.ndarray, lengths_px:
         np.ascontiguousarray(centres[:, 0]), np.ascontiguousarray(centres[:, 1]), c, s,
         lengths_px.astype(np.float32), widths_px.astype(np.float32), t_len, t_wid, code,
         depth, th, float(min_finger_valid))
-    left_gap, right_gap, centre_in, reference, blocked, missing, outside, first, last, count = (
-        summary)
+    # Each sample stands for half a step either side of it.
+    step = lengths_px / max(n_len - 1, 1)
+    verdict, width, part_from, part_to = (_judgement_loop if compiled.enabled() else _judgement)(
+        *summary, step, 0.5 * step, n_len, _FAILURES)
+    return Judgement(verdict=verdict, reference_depth_m=summary[3], object_width_px=width,
+                     part_from_px=part_from, part_to_px=part_to)
+
+
+_FAILURES = np.array([VERDICTS.index(name) for name in (
+    "finger_depth_missing", "finger_collision", "object_too_wide", "centre_off_object",
+    "out_of_image")], dtype=np.int64)
+"""The verdicts of :func:`judge_rectangles`' failures, in the order they are tested: later
+ones override earlier ones, so that the most basic failure is the one reported."""
+_FAILURES.flags.writeable = False
+
+
+def _judgement(left_gap: np.ndarray, right_gap: np.ndarray, centre_in: np.ndarray,
+               reference: np.ndarray, blocked: np.ndarray, missing: np.ndarray,
+               outside: np.ndarray, first: np.ndarray, last: np.ndarray, count: np.ndarray,
+               step: np.ndarray, half_step: np.ndarray, n_len: int, failures: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`judge_rectangles`' verdicts from the :data:`_Summary` of ``n_len`` positions
+    ``step`` apart (and half that), and the object's width (its mask's positions in the
+    part, without the zone's margin) and extent along the axis (NaN where the centre is
+    off it)."""
     too_wide = (left_gap < 0) | (right_gap >= n_len)
     centre_on = centre_in & np.isfinite(reference)
-    verdict = np.zeros(n, dtype=np.int64)
-    # Later conditions override earlier ones: the most basic failure is the one reported.
-    for name, condition in (("finger_depth_missing", missing), ("finger_collision", blocked),
-                            ("object_too_wide", too_wide), ("centre_off_object", ~centre_on),
-                            ("out_of_image", outside)):
-        verdict = np.where(condition, VERDICTS.index(name), verdict)
-    # The object's own width: its mask's positions in the part, without the zone's margin;
-    # its extent: each sample stands for half a step either side of it.
-    step = lengths_px / max(n_len - 1, 1)
+    verdict = np.zeros(len(left_gap), dtype=np.int64)
+    for failure, condition in zip(failures, (missing, blocked, too_wide, ~centre_on, outside),
+                                  strict=True):
+        verdict = np.where(condition, failure, verdict)
     mid = n_len // 2
-    return Judgement(verdict=verdict, reference_depth_m=reference,
-                     object_width_px=np.where(centre_on, count * step, 0.0),
-                     part_from_px=np.where(centre_on, (first - mid) * step - 0.5 * step, np.nan),
-                     part_to_px=np.where(centre_on, (last - mid) * step + 0.5 * step, np.nan))
+    return (verdict, np.where(centre_on, count * step, 0.0),
+            np.where(centre_on, (first - mid) * step - half_step, np.nan),
+            np.where(centre_on, (last - mid) * step + half_step, np.nan))
+
+
+@compiled.kernel
+def _judgement_loop(left_gap: np.ndarray, right_gap: np.ndarray, centre_in: np.ndarray,
+                    reference: np.ndarray, blocked: np.ndarray, missing: np.ndarray,
+                    outside: np.ndarray, first: np.ndarray, last: np.ndarray,
+                    count: np.ndarray, step: np.ndarray, half_step: np.ndarray, n_len: int,
+                    failures: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_judgement` one rectangle at a time (:mod:`skelgrasp.compiled`)."""
+    n = left_gap.shape[0]
+    mid = n_len // 2
+    verdict = np.zeros(n, dtype=np.int64)
+    width, part_from, part_to = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        centre_on = centre_in[i] and np.isfinite(reference[i])
+        for failure, condition in ((failures[0], missing[i]), (failures[1], blocked[i]),
+                                   (failures[2], left_gap[i] < 0 or right_gap[i] >= n_len),
+                                   (failures[3], not centre_on), (failures[4], outside[i])):
+            if condition:
+                verdict[i] = failure
+        if centre_on:
+            width[i] = count[i] * step[i]
+            part_from[i] = (first[i] - mid) * step[i] - half_step[i]
+            part_to[i] = (last[i] - mid) * step[i] + half_step[i]
+        else:
+            width[i], part_from[i], part_to[i] = 0.0, np.nan, np.nan
+    return verdict, width, part_from, part_to
 
 
 _Summary = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,

@@ -546,6 +546,14 @@ def test_line_angles_compiled_are_numpy():
         assert_same(fast, slow)
         assert np.isfinite(fast).all() and (len(fast) == 1 or len(np.unique(fast)) > 2)
     assert_same(*both(rectangles.line_angles, points + 0.25, points, radius_px=10.0))
+    # The fold at its edges (twice the angle: +-pi folds to pi/2), NaN, and tiny scatter.
+    theta2 = np.concatenate([[math.pi, -math.pi, 0.0, np.nan, 3.0, -2 * math.pi],
+                             rng.uniform(-math.pi, math.pi, 500)])
+    tiny = np.zeros(theta2.size, dtype=bool)
+    tiny[4] = True
+    fast = rectangles._direction_loop(theta2, tiny)
+    assert_same(fast, rectangles.fold_angle(np.where(tiny, 0.0, 0.5 * theta2)))
+    assert fast[0] == fast[1] == math.pi / 2 and fast[4] == 0.0 and np.isnan(fast[3])
 
 
 def test_part_areas_compiled_is_numpy():

@@ -53,15 +53,59 @@ def line_angles(points_px: np.ndarray, centres_px: np.ndarray, *, radius_px: flo
         sums = _pair_sums_loop(points, moments, centres, radius_px * radius_px)
     else:
         sums = _pair_sums(points, moments, centres, radius_px)
+    if compiled.enabled():
+        # (The arctangent stays NumPy's: on some machines it runs its own SIMD version,
+        # which a compiled loop would not match bit for bit.)
+        double_sxy, spread, tiny = _scatter_loop(sums)
+        return _direction_loop(np.arctan2(double_sxy, spread), tiny)
+    double_sxy, spread, tiny = _scatter(sums)
+    return fold_angle(np.where(tiny, 0.0, 0.5 * np.arctan2(double_sxy, spread)))
+
+
+def _scatter(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From each row of :func:`line_angles`' moment sums (count, x, y, x^2, y^2, xy), twice
+    the scatter's s_xy, s_xx - s_yy, and whether the scatter is below rounding noise
+    (isotropic: no direction to fit)."""
     n, sx, sy, sx2, sy2, sxy_raw = sums.T
     mx, my = sx / n, sy / n
     sxx = sx2 - n * mx * mx
     syy = sy2 - n * my * my
     sxy = sxy_raw - n * mx * my
-    # Scatter below rounding noise is isotropic: no direction to fit.
     tiny = np.abs(sxx - syy) + np.abs(sxy) < 1e-9 * np.maximum(sxx + syy, 1.0)
-    theta = 0.5 * np.arctan2(2 * sxy, sxx - syy)
-    return fold_angle(np.where(tiny, 0.0, theta))
+    return 2 * sxy, sxx - syy, tiny
+
+
+@compiled.kernel
+def _scatter_loop(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_scatter` one row at a time (:mod:`skelgrasp.compiled`; NumPy's maximum:
+    the first where it is not below the second, or NaN)."""
+    m = sums.shape[0]
+    double_sxy, spread = np.empty(m), np.empty(m)
+    tiny = np.empty(m, dtype=np.bool_)
+    for i in range(m):
+        n = sums[i, 0]
+        mx, my = sums[i, 1] / n, sums[i, 2] / n
+        sxx = sums[i, 3] - n * mx * mx
+        syy = sums[i, 4] - n * my * my
+        sxy = sums[i, 5] - n * mx * my
+        total = sxx + syy
+        floor = total if total >= 1.0 or np.isnan(total) else 1.0
+        tiny[i] = abs(sxx - syy) + abs(sxy) < 1e-9 * floor
+        double_sxy[i], spread[i] = 2 * sxy, sxx - syy
+    return double_sxy, spread, tiny
+
+
+@compiled.kernel
+def _direction_loop(theta2: np.ndarray, tiny: np.ndarray) -> np.ndarray:
+    """Half of each ``theta2`` (0 where ``tiny``), folded as :func:`fold_angle` folds it
+    (:mod:`skelgrasp.compiled`; numba's float remainder is Python's, which is NumPy's)."""
+    out = np.empty(theta2.shape[0])
+    half_pi = math.pi / 2
+    for i in range(theta2.shape[0]):
+        angle = 0.0 if tiny[i] else 0.5 * theta2[i]
+        folded = (angle + half_pi) % math.pi - half_pi
+        out[i] = folded + math.pi if folded <= -half_pi + 1e-12 else folded
+    return out
 
 
 def _pair_sums(points: np.ndarray, moments: np.ndarray, centres: np.ndarray,

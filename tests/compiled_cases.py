@@ -556,6 +556,18 @@ def test_line_angles_compiled_are_numpy():
     assert fast[0] == fast[1] == math.pi / 2 and fast[4] == 0.0 and np.isnan(fast[3])
 
 
+def test_centroid_compiled_is_opencvs_moments():
+    from skelgrasp.steps.skeleton import centroid
+    rng = np.random.default_rng(4)
+    for share in (0.001, 0.3, 1.0):
+        mask = rng.random((70, 90)) < share
+        mask[rng.integers(70), rng.integers(90)] = True
+        for cells in (mask, mask[5:60, 3:80:2]):  # contiguous, and a view with steps
+            if cells.any():
+                fast, slow = both(centroid, cells)
+                assert fast == slow and all(isinstance(v, float) for v in fast)
+
+
 def test_part_areas_compiled_is_numpy():
     rng = np.random.default_rng(0)
     labels = rng.integers(0, 7, (40, 50)).astype(np.int32)

@@ -568,6 +568,30 @@ def test_centroid_compiled_is_opencvs_moments():
                 assert fast == slow and all(isinstance(v, float) for v in fast)
 
 
+@pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])
+def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
+    from skelgrasp import detector
+    from skelgrasp.steps.fingers import FingerFit
+    rng = np.random.default_rng(5)
+    k, n = 7, 12
+    fit = FingerFit(verdict=rng.integers(0, 9, k), centre_px=rng.uniform(-3, 23, (k, 2)),
+                    opening_m=rng.random(k), object_width_m=rng.random(k),
+                    tips_m=rng.random(k).astype(tips_dtype), depth_share=rng.random(k),
+                    contact_angle_rad=rng.random(k))
+    index = np.sort(rng.choice(n, k, replace=False))
+    fast, slow = both(detector._scatter, fit, index, n)
+    assert_same(fast, slow)
+    assert fast.tips_m.dtype == tips_dtype and np.isnan(fast.opening_m).sum() == n - k
+    mask = rng.random((20, 20)) < 0.5
+    centres = fast.centre_px.copy()
+    centres[0] = (19.5, 3.0)  # rounds to 20: off the image
+    centres[1] = (-0.5, 0.4)  # rounds to 0 (half to even): on the image
+    verdict = rng.integers(0, 9, n)
+    fast_v, slow_v = both(detector._jaws_on_object, verdict, centres, mask)
+    assert_same(fast_v, slow_v)
+    assert (fast_v != verdict).any() and (fast_v == verdict).any()
+
+
 def test_part_areas_compiled_is_numpy():
     rng = np.random.default_rng(0)
     labels = rng.integers(0, 7, (40, 50)).astype(np.int32)

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from skelgrasp import compiled
 from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud, valid_depth
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
@@ -715,6 +716,8 @@ def _jaws_on_object(verdict: np.ndarray, centres_px: np.ndarray, mask: np.ndarra
     rectangle's centre. The fit moves the centre to the middle of the object's extent along
     the closing axis over the pads' breadth: where the rectangle runs along the object's
     edge, the pads would squeeze a sliver of it and their centre lies beside it."""
+    if compiled.enabled():
+        return _jaws_on_object_loop(verdict, centres_px, mask, VERDICTS.index("centre_off_object"))
     fitted = np.flatnonzero(np.isfinite(centres_px).all(axis=1))
     at = np.rint(centres_px[fitted]).astype(np.intp)
     height, width = mask.shape
@@ -726,9 +729,30 @@ def _jaws_on_object(verdict: np.ndarray, centres_px: np.ndarray, mask: np.ndarra
     return out
 
 
+@compiled.kernel
+def _jaws_on_object_loop(verdict: np.ndarray, centres_px: np.ndarray, mask: np.ndarray,
+                         off: int) -> np.ndarray:
+    """:func:`_jaws_on_object` one candidate at a time (:mod:`skelgrasp.compiled`), ``off``
+    the verdict ``centre_off_object``."""
+    out = verdict.copy()
+    height, width = mask.shape
+    for i in range(centres_px.shape[0]):
+        x, y = centres_px[i, 0], centres_px[i, 1]
+        if not (np.isfinite(x) and np.isfinite(y)):
+            continue
+        col, row = int(np.rint(x)), int(np.rint(y))
+        if not (0 <= col < width and 0 <= row < height and mask[row, col]):
+            out[i] = off
+    return out
+
+
 def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:
     """The fit of candidates ``index`` spread over all ``n``: NaN for the others (0 for the
     integer verdicts, which are not read there)."""
+    if compiled.enabled():
+        return FingerFit(*_scatter_loop(index, n, fit.verdict, fit.centre_px, fit.opening_m,
+                                        fit.object_width_m, fit.tips_m, fit.depth_share,
+                                        fit.contact_angle_rad))
     spread = {}
     for f in dataclasses.fields(fit):
         values = getattr(fit, f.name)
@@ -737,6 +761,29 @@ def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:
         full[index] = values
         spread[f.name] = full
     return FingerFit(**spread)
+
+
+@compiled.kernel
+def _scatter_loop(index: np.ndarray, n: int, verdict: np.ndarray, centre_px: np.ndarray,
+                  opening_m: np.ndarray, object_width_m: np.ndarray, tips_m: np.ndarray,
+                  depth_share: np.ndarray, contact_angle_rad: np.ndarray
+                  ) -> tuple[np.ndarray, ...]:
+    """:func:`_scatter` of the :class:`FingerFit` fields in their order, one candidate at
+    a time (:mod:`skelgrasp.compiled`)."""
+    def spread(values: np.ndarray) -> np.ndarray:
+        out = np.full(n, np.nan, dtype=values.dtype)
+        for k in range(index.shape[0]):
+            out[index[k]] = values[k]
+        return out
+
+    out_verdict = np.zeros(n, dtype=verdict.dtype)
+    out_centre = np.full((n, 2), np.nan, dtype=centre_px.dtype)
+    for k in range(index.shape[0]):
+        i = index[k]
+        out_verdict[i] = verdict[k]
+        out_centre[i, 0], out_centre[i, 1] = centre_px[k, 0], centre_px[k, 1]
+    return (out_verdict, out_centre, spread(opening_m), spread(object_width_m), spread(tips_m),
+            spread(depth_share), spread(contact_angle_rad))
 
 
 def _distinct(a: Candidate, b: Candidate, camera: CameraIntrinsics) -> bool:

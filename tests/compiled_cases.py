@@ -457,10 +457,19 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
                  int(np.floor((most[0] - least[0]) / 0.06)) + 1)
         fast = view._densest_loop(*grid, flags, *least, 0.06, cells, side)
         assert fast == view._densest(*grid, flags, *least, 0.06, cells, side)
-    opened = (rng.random(lx.shape) < 0.4).astype(np.uint8)
-    labels = rng.integers(0, 6, lx.shape).astype(np.int32)
-    thin = rng.random(6) < 0.5
-    assert_same(view._raised_loop(opened, thin, labels), view._raised(opened, thin, labels))
+    # Raised samples, the opening's and its rim, and specks beyond it: alone, in pairs, in
+    # threes and more, at the grid's edges too.
+    for share in (0.0, 0.02, 0.1, 0.3):
+        above = rng.random(lx.shape) < share
+        above[0, :3] = above[-1, -2:] = above[:2, -1] = True
+        opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN,
+                                  np.ones((3, 3), np.uint8))
+        rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
+        for least in (1, 3, 4):
+            fast = view._raised_loop(above, rim, opened, least)
+            assert_same(fast, view._raised(above, rim, opened, least))
+            if least == 1:  # every speck beyond the rim is a piece of one at least
+                assert_same(fast, opened.view(bool) | (above & ~rim))
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -46,7 +46,14 @@ from skelgrasp import compiled
 from skelgrasp.errors import InputError
 from skelgrasp.medians import flagged_median, valid_median
 from skelgrasp.morphology import close_ellipse, ellipse
-from skelgrasp.steps.region import box_of, dilated, largest_part, padded, part_areas
+from skelgrasp.steps.region import (
+    box_of,
+    dilated,
+    filled_from,
+    largest_part,
+    padded,
+    part_areas,
+)
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
@@ -585,7 +592,7 @@ def _container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     # reach the view's edge. The rest falls into pieces, each an outermost part with all it
     # encloses (floor and the objects on it); the outermost part is the one beside outside.
     empty = padded(closed == 0, 1, True)
-    outside = _corner_part(empty)
+    outside = filled_from(empty, (0, 0))
     enclosed_empty = empty & ~outside
     if not enclosed_empty.any():
         return None  # no empty cell is enclosed (most frames: no ring at all)
@@ -984,14 +991,6 @@ def _support_coordinates_loop(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarra
     return out[0], out[1], out[2]
 
 
-def _corner_part(mask: np.ndarray) -> np.ndarray:
-    """The cells of ``mask`` (bool or 0/1, set at its top left corner) 4-connected to that
-    corner: a flood fill, which costs a fraction of labelling every part."""
-    out = mask.astype(np.uint8)
-    cv2.floodFill(out, None, (0, 0), 2, flags=4)
-    return out == 2
-
-
 BORDER_BAND_SAMPLES = 3
 """Missing depth this close to the image border (samples) is the band sensors lose there,
 however thin: part of the view's edge."""
@@ -1009,7 +1008,7 @@ def _outside(missing: np.ndarray) -> np.ndarray:
     solid[-band:] |= missing[-band:]
     solid[:, :band] |= missing[:, :band]
     solid[:, -band:] |= missing[:, -band:]
-    return _corner_part(padded(solid, 1, True))[1:-1, 1:-1]
+    return filled_from(padded(solid.view(bool), 1, True), (0, 0))[1:-1, 1:-1]
 
 
 def _intruders(mask: np.ndarray, z: np.ndarray) -> np.ndarray:

@@ -319,7 +319,7 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
         return mask
     # Mostly one set meets the mask: the one of its first cell, flood-filled, is then the
     # answer, at a fraction of the cost of labelling every set in the box.
-    part = _filled_from(surface, divmod(first, surface.shape[1]))
+    part = filled_from(surface, divmod(first, surface.shape[1]))
     if (seeds & ~part).any():
         count, labels = cv2.connectedComponents(surface.view(np.uint8), connectivity=4)
         overlap = np.bincount(labels[seeds], minlength=count)
@@ -330,9 +330,9 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     return out
 
 
-def _filled_from(mask: np.ndarray, seed: tuple[int, int]) -> np.ndarray:
+def filled_from(mask: np.ndarray, seed: tuple[int, int]) -> np.ndarray:
     """The cells of the bool ``mask`` 4-connected to its cell ``seed`` (row, column), which
-    is set."""
+    is set: a flood fill, which costs a fraction of labelling every part."""
     flood = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), dtype=np.uint8)
     cv2.floodFill(mask.view(np.uint8), flood, (seed[1], seed[0]), 1, 0, 0,
                   flags=4 | (1 << 8) | cv2.FLOODFILL_MASK_ONLY)

@@ -775,21 +775,6 @@ def test_packed_closing_is_opencvs(seed):
                                                                      (size, size))))
 
 
-@pytest.mark.parametrize("seed", range(2))
-def test_packed_dilation_is_opencvs(seed):
-    rng = np.random.default_rng(seed)
-    for _ in range(80):
-        shape = (int(rng.integers(1, 60)), int(rng.choice([1, 9, 64, 65, 200])))
-        mask = rng.random((shape[0] + 2, shape[1] + 3)) < 0.2 * rng.random()
-        mask = mask[1:1 + shape[0], 1:1 + shape[1]]
-        for kernel in (morphology.ellipse(int(rng.choice([3, 7, 13, 25]))),
-                       np.ones((int(rng.choice([5, 29])),) * 2, np.uint8),  # OpenCV's
-                       cv2.getStructuringElement(cv2.MORPH_CROSS, (9, 9))):
-            fast, slow = both(morphology.dilate, mask, kernel)
-            assert_same(fast, slow)
-            assert_same(fast, cv2.dilate(mask.view(np.uint8), kernel))
-
-
 @pytest.mark.parametrize("block", [1, 2, 3, 4])
 def test_view_repeat_compiled_is_opencv(block):
     rng = np.random.default_rng(block)

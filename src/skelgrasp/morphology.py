@@ -1,13 +1,12 @@
-"""Binary dilation and closing by elliptic structuring elements, as OpenCV's ``dilate``
-and ``morphologyEx`` give them with their default border.
+"""Binary closing by an elliptic structuring element, as OpenCV's ``morphologyEx`` gives it.
 
 OpenCV dilates and erodes by an ellipse cell by cell over all its cells (121 for the 13
 across that a tilted camera's sparse samples ask for), several times the cost of the
 rectangles it runs separably. An ellipse is a stack of centred runs, one per row: with the
 mask's rows packed 64 cells to a word, a run of half-width ``w`` is ``w`` shifts of each
 word, and the ellipse the runs of its rows over the rows around. Where the loops are
-compiled (:mod:`skelgrasp.compiled`) the large ellipses go so, the same cells as OpenCV's
-(``tests/compiled_cases.py`` compares them); otherwise, and for rectangles, OpenCV does.
+compiled (:mod:`skelgrasp.compiled`) the closing goes so, the same cells as OpenCV's
+(``tests/compiled_cases.py`` compares them); otherwise OpenCV closes.
 """
 
 from __future__ import annotations
@@ -36,38 +35,23 @@ def ellipse(size: int) -> np.ndarray:
     return kernel
 
 
-def _runs(kernel: np.ndarray) -> np.ndarray | None:
-    """The half-widths of a structuring element's row runs (-1 for an empty row), or None
-    where a row is not one run centred on the middle column, a run is as wide as a word,
-    or the element is not square with an odd side (then OpenCV does the work)."""
-    return _runs_of(kernel.shape, np.ascontiguousarray(kernel, dtype=np.uint8).tobytes())
-
-
-@lru_cache(maxsize=64)
-def _runs_of(shape: tuple[int, ...], cells: bytes) -> np.ndarray | None:
-    """:func:`_runs` of the element of ``shape`` with these 0/1 ``cells`` (made once per
-    element)."""
-    if len(shape) != 2 or shape[0] != shape[1] or shape[0] % 2 == 0:
-        return None
-    size = shape[0]
-    kernel = np.frombuffer(cells, dtype=np.uint8).reshape(shape)
+@lru_cache(maxsize=32)
+def _runs(size: int) -> np.ndarray | None:
+    """The half-widths of :func:`ellipse` ``size``'s row runs (-1 for an empty row), or None
+    where a row is not one run centred on the middle column or a run is as wide as a word
+    (then OpenCV closes)."""
+    kernel = ellipse(size)
     half = np.full(size, -1, dtype=np.int64)
     for row in range(size):
-        on = np.flatnonzero(kernel[row])
-        if on.size == 0:
+        cells = np.flatnonzero(kernel[row])
+        if cells.size == 0:
             continue
-        width = size // 2 - int(on[0])
-        if on.size != 2 * width + 1 or on[-1] != size // 2 + width or width >= WORD_BITS:
+        width = size // 2 - int(cells[0])
+        if cells.size != 2 * width + 1 or cells[-1] != size // 2 + width or width >= WORD_BITS:
             return None
         half[row] = width
     half.flags.writeable = False
     return half
-
-
-def dilate(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """``mask`` (2-D bool or 0/1 uint8) dilated by ``kernel``, as ``cv2.dilate`` gives it
-    with its default border (nothing dilates in from beyond the edge): uint8 0/1."""
-    return _morphology(mask, kernel, (False,), cv2.MORPH_DILATE)
 
 
 def close_ellipse(mask: np.ndarray, size: int) -> np.ndarray:
@@ -75,33 +59,24 @@ def close_ellipse(mask: np.ndarray, size: int) -> np.ndarray:
     ``cv2.morphologyEx(mask, cv2.MORPH_CLOSE, ellipse(size))`` gives it with its default
     border (nothing dilates in from beyond the edge, nothing erodes from there): uint8
     0/1."""
-    return _morphology(mask, ellipse(size), (False, True), cv2.MORPH_CLOSE)
-
-
-def _morphology(mask: np.ndarray, kernel: np.ndarray, passes: tuple[bool, ...],
-                operation: int) -> np.ndarray:
-    """``passes`` of dilation (False) and erosion (True) by ``kernel`` on packed rows, or
-    OpenCV's ``operation`` where they would not pay or do not apply."""
     cells = mask.view(np.uint8)
-    half = _runs(kernel)
-    # (The packed words are the mask's bytes read as little-endian 64-bit integers. OpenCV
-    # runs a rectangle separably, faster than its rows' runs packed.)
-    if (not compiled.enabled() or half is None or kernel.shape[0] < PACKED_FROM
-            or (half == half[0]).all() or cells.size == 0 or sys.byteorder != "little"):
-        return cv2.morphologyEx(cells, operation, kernel)
+    half = _runs(size)
+    # (The packed words are the mask's bytes read as little-endian 64-bit integers.)
+    if (not compiled.enabled() or half is None or size < PACKED_FROM or cells.size == 0
+            or sys.byteorder != "little"):
+        return cv2.morphologyEx(cells, cv2.MORPH_CLOSE, ellipse(size))
     rows, cols = cells.shape
     words = (cols + WORD_BITS - 1) // WORD_BITS
     packed = np.zeros((rows, words * WORD_BITS // 8), dtype=np.uint8)
     packed[:, :(cols + 7) // 8] = np.packbits(cells, axis=1, bitorder="little")
-    out = packed.view(np.uint64)
-    for erosion in passes:
-        out = _runs_loop(out, cols, half, erosion)
-    return np.unpackbits(out.view(np.uint8), axis=1, count=cols, bitorder="little")
+    closed = _runs_loop(_runs_loop(packed.view(np.uint64), cols, half, False), cols, half,
+                        True)
+    return np.unpackbits(closed.view(np.uint8), axis=1, count=cols, bitorder="little")
 
 
 @compiled.kernel
-def _runs_loop(packed: np.ndarray, cols: int, half: np.ndarray, erosion: bool) -> np.ndarray:
-    """One dilation (or, with ``erosion``, erosion) of the ``rows x words`` packed mask (cell
+def _runs_loop(packed: np.ndarray, cols: int, half: np.ndarray, erode: bool) -> np.ndarray:
+    """One dilation (or, with ``erode``, erosion) of the ``rows x words`` packed mask (cell
     ``c`` of a row is bit ``c % 64`` of word ``c // 64``; ``cols`` cells a row) by the
     ellipse of row runs ``half`` (:mod:`skelgrasp.compiled`). Beyond the mask's edge is
     empty for a dilation and full for an erosion, as OpenCV's default border."""
@@ -111,7 +86,7 @@ def _runs_loop(packed: np.ndarray, cols: int, half: np.ndarray, erosion: bool) -
     for width in half:
         widest = max(widest, width)
     full, empty = ~np.uint64(0), np.uint64(0)
-    beyond = full if erosion else empty
+    beyond = full if erode else empty
     used = cols - (words - 1) * WORD_BITS  # cells in a row's last word
     tail = full if used == WORD_BITS else (np.uint64(1) << np.uint64(used)) - np.uint64(1)
     # Per row and half-width, the row's runs: each bit the OR (AND) of its run's bits.
@@ -130,7 +105,7 @@ def _runs_loop(packed: np.ndarray, cols: int, half: np.ndarray, erosion: bool) -
                 after = row[k + 1] if k + 1 < words else beyond
                 left = (row[k] << up) | (before >> down)  # each bit's neighbour `width` left
                 right = (row[k] >> up) | (after << down)
-                if erosion:
+                if erode:
                     runs[width, r, k] = runs[width - 1, r, k] & left & right
                 else:
                     runs[width, r, k] = runs[width - 1, r, k] | left | right
@@ -144,7 +119,7 @@ def _runs_loop(packed: np.ndarray, cols: int, half: np.ndarray, erosion: bool) -
             if half[j] < 0 or other < 0 or other >= rows:
                 continue
             for k in range(words):
-                if erosion:
+                if erode:
                     out[r, k] &= runs[half[j], other, k]
                 else:
                     out[r, k] |= runs[half[j], other, k]

@@ -9,7 +9,7 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
-from skelgrasp.morphology import dilate, ellipse
+from skelgrasp.morphology import ellipse
 
 
 def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float,
@@ -137,7 +137,7 @@ def dilated(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     out = np.zeros(mask.shape, dtype=bool)
     box = box_of(mask, max(kernel.shape) // 2)
     if box is not None:
-        out[box] = dilate(mask[box], kernel).view(bool)
+        out[box] = cv2.dilate(mask[box].view(np.uint8), kernel).view(bool)
     return out
 
 

@@ -544,6 +544,24 @@ def test_contact_angles_compiled_is_numpy(seed):
                           across_px=across))
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_palm_free_compiled_is_numpy(dtype):
+    rng = np.random.default_rng(6)
+    top = rng.uniform(0.0, 0.1, (40, 50)).astype(dtype)
+    top[rng.random(top.shape) < 0.1] = np.nan
+    top[30, 40] = dtype(0.3)
+    centres = rng.uniform(0, 20, (9, 2))
+    centres[3] = np.nan
+    for shift, reach, below in ((0.0, 5.0, 0.2), (0.0, 30.0, 0.2), (0.0, 5.0, 0.05),
+                                (-70.0, 5.0, 0.0), (-30.0, 5.0, 0.0), (100.0, 5.0, 0.0),
+                                (0.0, 5.0, 0.3),
+                                (0.0, 30.0, float(dtype(0.3)) + 1e-9)):
+        fast, slow = both(fingers._palm_free, top, centres + shift, reach, below)
+        assert fast == slow
+    assert both(fingers._palm_free, top, np.full((2, 2), np.nan), 5.0, 0.0) == (True, True)
+    assert not fingers._palm_free(top, centres, 30.0, 0.3)  # the cell at 0.3 is near
+
+
 def test_line_angles_compiled_are_numpy():
     # Skeleton-like whole pixels (the compiled pair sums), with a centroid off the grid and
     # every pixel in reach; points off the grid take NumPy's product in both.

@@ -323,6 +323,10 @@ def _palm_free(heights_m: np.ndarray, centres_px: np.ndarray, reach_px: float,
     """Whether everything within ``reach_px`` of every centre (their box grown by it) is
     lower than ``below_m`` (or unknown): then no palm over those centres meets anything.
     (A centre that is NaN has no fit to change.)"""
+    if compiled.enabled():
+        # (The bound in the heights' precision, as NumPy compares them with a float.)
+        return _palm_free_loop(heights_m, centres_px, reach_px,
+                               heights_m.dtype.type(below_m))
     centres_px = centres_px[np.isfinite(centres_px).all(axis=1)]
     if len(centres_px) == 0:
         return True
@@ -331,6 +335,38 @@ def _palm_free(heights_m: np.ndarray, centres_px: np.ndarray, reach_px: float,
     height, width = heights_m.shape
     near = heights_m[max(low[1], 0):min(high[1], height), max(low[0], 0):min(high[0], width)]
     return not bool((near >= below_m).any())
+
+
+@compiled.kernel
+def _palm_free_loop(heights_m: np.ndarray, centres_px: np.ndarray, reach_px: float,
+                    below: np.floating) -> bool:
+    """:func:`_palm_free` in a pass over the centres and one over their box, which stops
+    at the first cell as high as ``below`` (:mod:`skelgrasp.compiled`)."""
+    least_x = least_y = np.inf
+    most_x = most_y = -np.inf
+    for i in range(centres_px.shape[0]):
+        x, y = centres_px[i, 0], centres_px[i, 1]
+        if np.isfinite(x) and np.isfinite(y):
+            least_x, most_x = min(least_x, x), max(most_x, x)
+            least_y, most_y = min(least_y, y), max(most_y, y)
+    if least_x > most_x:
+        return True
+    height, width = heights_m.shape
+    top = max(int(np.floor(least_y - reach_px - 1)), 0)
+    bottom = min(int(np.ceil(most_y + reach_px + 2)), height)
+    left = max(int(np.floor(least_x - reach_px - 1)), 0)
+    right = min(int(np.ceil(most_x + reach_px + 2)), width)
+    # (A negative end counts from the far edge, as in the NumPy code's slice.)
+    if bottom < 0:
+        bottom = max(bottom + height, 0)
+    if right < 0:
+        right = max(right + width, 0)
+    for r in range(top, bottom):
+        row = heights_m[r]
+        for c in range(left, right):
+            if row[c] >= below:
+                return False
+    return True
 
 
 def contact_angles(heights_m: np.ndarray, shadowed: np.ndarray, centres_px: np.ndarray,

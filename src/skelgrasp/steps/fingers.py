@@ -175,15 +175,61 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
                                   inner_px, tips, rise, px_per_m=px_per_m, unseen_rad=cone_rad,
                                   across_px=0.5 * finger_half_px, axes=(c, s))
 
-    verdict = np.full(n, VERDICTS.index("valid"), dtype=np.int64)
-    verdict[~(angle <= cone_rad)] = VERDICTS.index("contact_oblique")
-    verdict[~(tilt <= cone_rad)] = VERDICTS.index("contact_slope")
-    verdict[short & (under_fingers >= under_palm)] = VERDICTS.index("finger_collision")
-    verdict[short & (under_fingers < under_palm)] = VERDICTS.index("palm_collision")
-    verdict[too_wide] = VERDICTS.index("object_too_wide")
+    verdict, contact = (_verdicts_loop if fast else _verdicts)(
+        angle, tilt, short, under_fingers, under_palm, too_wide, cone_rad, _FIT_VERDICTS)
     return FingerFit(verdict=verdict, centre_px=centres, opening_m=opening_m,
                      object_width_m=width_m, tips_m=tips, depth_share=share,
-                     contact_angle_rad=np.where(angle <= cone_rad, tilt, angle))
+                     contact_angle_rad=contact)
+
+
+_FIT_VERDICTS = np.array([VERDICTS.index(name) for name in (
+    "valid", "contact_oblique", "contact_slope", "finger_collision", "palm_collision",
+    "object_too_wide")], dtype=np.int64)
+""":func:`fit_fingers`' verdicts, in the order they are tested: a later one overrides an
+earlier one."""
+_FIT_VERDICTS.flags.writeable = False
+
+
+def _verdicts(angle: np.ndarray, tilt: np.ndarray, short: np.ndarray,
+              under_fingers: np.ndarray, under_palm: np.ndarray, too_wide: np.ndarray,
+              cone_rad: float, codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`fit_fingers`' verdicts (``codes``: :data:`_FIT_VERDICTS`) from the contacts'
+    angles and tilts against the friction cone, the depth short of a grip and what holds
+    the tips up, and the object's width; and the contact angle the score weighs (the
+    tilt where the angle is inside the cone)."""
+    verdict = np.full(len(angle), codes[0], dtype=np.int64)
+    verdict[~(angle <= cone_rad)] = codes[1]
+    verdict[~(tilt <= cone_rad)] = codes[2]
+    verdict[short & (under_fingers >= under_palm)] = codes[3]
+    verdict[short & (under_fingers < under_palm)] = codes[4]
+    verdict[too_wide] = codes[5]
+    return verdict, np.where(angle <= cone_rad, tilt, angle)
+
+
+@compiled.kernel
+def _verdicts_loop(angle: np.ndarray, tilt: np.ndarray, short: np.ndarray,
+                   under_fingers: np.ndarray, under_palm: np.ndarray, too_wide: np.ndarray,
+                   cone_rad: float, codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_verdicts` one candidate at a time (:mod:`skelgrasp.compiled`)."""
+    n = angle.shape[0]
+    verdict = np.empty(n, dtype=np.int64)
+    contact = np.empty(n)
+    for i in range(n):
+        inside = angle[i] <= cone_rad
+        code = codes[0]
+        if not inside:
+            code = codes[1]
+        if not tilt[i] <= cone_rad:
+            code = codes[2]
+        if short[i] and under_fingers[i] >= under_palm[i]:
+            code = codes[3]
+        if short[i] and under_fingers[i] < under_palm[i]:
+            code = codes[4]
+        if too_wide[i]:
+            code = codes[5]
+        verdict[i] = code
+        contact[i] = tilt[i] if inside else angle[i]
+    return verdict, contact
 
 
 def _preshape(centres_px: np.ndarray, c: np.ndarray, s: np.ndarray, part_from_px: np.ndarray,

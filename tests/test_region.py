@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from skelgrasp.steps.region import (
+    bounding_rect,
     box_of,
     dilated,
     grow_to_surface,
@@ -165,6 +166,12 @@ def test_the_box_of_an_empty_mask_is_none_and_a_pad_is_clipped_to_the_image():
     mask[3:5, 9:11] = True
     assert box_of(mask, 2) == (slice(1, 7), slice(7, 12))
     assert box_of(mask, 2, even=True) == (slice(0, 7), slice(6, 12))
+    # Looked for only within a box that holds the mask: the same box, the same rectangle.
+    within = (slice(2, 8), slice(5, 12))
+    assert box_of(mask, 2, even=True, within=within) == (slice(0, 7), slice(6, 12))
+    assert bounding_rect(mask, within=within) == bounding_rect(mask) == (9, 3, 2, 2)
+    assert bounding_rect(mask, within=(slice(0, 2), slice(0, 12))) == (0, 0, 0, 0)
+    assert box_of(mask, 1, within=(slice(6, 10), slice(0, 12))) is None
 
 
 def test_a_region_is_cut_at_its_steps_into_parts_highest_first():

@@ -30,7 +30,9 @@ from skelgrasp.steps.fingers import (
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
 from skelgrasp.steps.region import (
+    Box,
     as_cells,
+    bounding_rect,
     box_of,
     dilated,
     largest_part,
@@ -225,15 +227,16 @@ class GraspDetector:
         focal_px = 0.5 * (camera.fx + camera.fy)
         with clock.step("cloud"):
             points, pixels = organised_cloud(depth, camera, stride=cfg.stride_px)
-        near_object = None
+        near_object = objects_box = None
         if view is not None:
             # Walks start and run only beside objects in the workspace: a wall's rim, an
             # arm or the table's far edge never starts a walk, so boundary points there
             # are not even scored. The boundary band lies within about r_s of an
-            # object's rim.
+            # object's rim. (The objects' box bounds every region below as well.)
+            objects_box = box_of(view.objects, 0)
             reach = 2 * math.ceil(cfg.radius_m / view.resolution_m) + 1
-            near_object = dilated(view.objects, np.ones((reach, reach), np.uint8))[
-                ::cfg.stride_px, ::cfg.stride_px]
+            near_object = dilated(view.objects, np.ones((reach, reach), np.uint8),
+                                  within=objects_box)[::cfg.stride_px, ::cfg.stride_px]
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
                 points, pixels, image_shape=camera.shape, focal_px=focal_px,
@@ -263,7 +266,7 @@ class GraspDetector:
             if loop is None:
                 continue
             judged = self._object(depth, camera, view, boundary_xyz[loop], boundary_px[loop],
-                                  clock)
+                                  clock, within=objects_box)
             if judged is None:
                 continue
             region, zone = judged
@@ -291,10 +294,11 @@ class GraspDetector:
         return found == 0 or self.config.top_k > 1
 
     def _object(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
-                loop_xyz: np.ndarray, loop_px: np.ndarray, clock: _Clock
-                ) -> tuple[ObjectRegion, np.ndarray] | None:
+                loop_xyz: np.ndarray, loop_px: np.ndarray, clock: _Clock, *,
+                within: Box | None = None) -> tuple[ObjectRegion, np.ndarray] | None:
         """Steps 1c to 4 for one closed contour: the region and its zone, or None if empty
-        (or, in the view, a fragment too small to be an object)."""
+        (or, in the view, a fragment too small to be an object); ``within``: the box of the
+        view's objects."""
         cfg = self.config
         loop_depth = float(loop_xyz[:, 2].max())
         with clock.step("region"):
@@ -308,10 +312,12 @@ class GraspDetector:
                 # cannot leak onto the table, a wall or a shadow. The cut leaves a ragged
                 # rim where a wall's side was seen (each spur would grow a skeleton branch).
                 full_mask = largest_part(smooth(full_mask & view.objects, radius_px=cfg.smooth_px,
-                                                keep_thin=True))
+                                                keep_thin=True, within=within), within=within)
                 # A contour around touching objects: the one on top.
-                full_mask = split_at_steps(full_mask, view.height_m, step_m=cfg.split_step_m)
-        return self._judge(depth, camera, view, full_mask, loop_px, loop_depth, clock)
+                full_mask = split_at_steps(full_mask, view.height_m, step_m=cfg.split_step_m,
+                                           within=within)
+        return self._judge(depth, camera, view, full_mask, loop_px, loop_depth, clock,
+                           within=within)
 
     def _add(self, found: _Found, region: ObjectRegion, depth: np.ndarray,
              camera: CameraIntrinsics, *, part: bool = False) -> None:
@@ -392,14 +398,15 @@ class GraspDetector:
             self._outlined_object(depth, view, cells, found, clock, part=True)
 
     def _judge(self, depth: np.ndarray, camera: CameraIntrinsics, view: TopDownView | None,
-               full_mask: np.ndarray, loop_px: np.ndarray, loop_depth: float, clock: _Clock
-               ) -> tuple[ObjectRegion, np.ndarray] | None:
+               full_mask: np.ndarray, loop_px: np.ndarray, loop_depth: float, clock: _Clock,
+               *, within: Box | None = None) -> tuple[ObjectRegion, np.ndarray] | None:
         """Steps 2 to 4 for one object's region: the :class:`ObjectRegion` and its zone, or
-        None for an empty region (or, in the view, a fragment too small to be an object)."""
+        None for an empty region (or, in the view, a fragment too small to be an object);
+        ``within``: a box that holds the region."""
         cfg = self.config
         focal_px = 0.5 * (camera.fx + camera.fy)
         # (The mask's box serves both the fragment test and the window.)
-        box = cv2.boundingRect(full_mask.view(np.uint8))
+        box = bounding_rect(full_mask, within=within)
         if view is not None and not holdable_cells(full_mask, view.resolution_m, cfg, box=box):
             return None
         window = self._window(full_mask, depth, focal_px, box)

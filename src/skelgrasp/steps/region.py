@@ -73,18 +73,19 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
     return region
 
 
-def smooth(mask: np.ndarray, *, radius_px: int, keep_thin: bool = False) -> np.ndarray:
+def smooth(mask: np.ndarray, *, radius_px: int, keep_thin: bool = False,
+           within: Box | None = None) -> np.ndarray:
     """Morphological opening of the mask with a disc of ``radius_px`` (0: unchanged).
 
     With ``keep_thin``, where the opening would leave no piece of at least half the mask
     (the mask is thinner than the disc nearly all along: a tube's wall, a ring, a bracket
     seen edge-on, not something wider with spurs on its rim), smaller discs are tried, and
-    at the last the mask stays as it is.
+    at the last the mask stays as it is. ``within``: as in :func:`bounding_rect`.
     """
     if radius_px <= 0:
         return mask
     # Only the mask's box (and the disc around it) can change: a sliver of a large image.
-    box = box_of(mask, radius_px + 1)
+    box = box_of(mask, radius_px + 1, within=within)
     if box is None:
         return mask
     part = as_cells(mask[box])
@@ -112,14 +113,30 @@ def as_cells(mask: np.ndarray) -> np.ndarray:
     return np.asarray(mask, dtype=bool).view(np.uint8)
 
 
-def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, slice] | None:
+Box = tuple[slice, slice]
+"""Rows and columns of a part of an image (from :func:`box_of`: both with a start)."""
+
+
+def bounding_rect(mask: np.ndarray, *, within: Box | None = None
+                  ) -> tuple[int, int, int, int]:
+    """OpenCV's bounding rectangle ``(x, y, w, h)`` of the mask's set cells (all 0 for none).
+    ``within``: a box known to hold all of them, the only part scanned (a fraction of the
+    cost where the mask covers a sliver of the view)."""
+    if within is None:
+        return cv2.boundingRect(as_cells(mask))
+    x, y, w, h = cv2.boundingRect(as_cells(mask[within]))
+    return (x + within[1].start, y + within[0].start, w, h) if w else (0, 0, 0, 0)
+
+
+def box_of(mask: np.ndarray, pad: int, *, even: bool = False, within: Box | None = None
+           ) -> Box | None:
     """The mask's bounding box grown by ``pad`` pixels (clipped), None for an empty mask.
 
     ``even``: the box starts on an even row and column. OpenCV labels parts in the order
     its 2 x 2 block scan meets them, so on such a box a labelling numbers the parts as on
-    the whole image.
+    the whole image. ``within``: as in :func:`bounding_rect`.
     """
-    x, y, w, h = cv2.boundingRect(as_cells(mask))
+    x, y, w, h = bounding_rect(mask, within=within)
     if w == 0:
         return None
     top, left = max(y - pad, 0), max(x - pad, 0)
@@ -129,13 +146,14 @@ def box_of(mask: np.ndarray, pad: int, *, even: bool = False) -> tuple[slice, sl
             slice(left, min(x + w + pad, mask.shape[1])))
 
 
-def dilated(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+def dilated(mask: np.ndarray, kernel: np.ndarray, *, within: Box | None = None
+            ) -> np.ndarray:
     """The bool ``mask`` dilated by ``kernel`` (a structuring element of odd size, centred),
     computed on the mask's box grown by half the kernel: the dilation reaches no farther,
     and the view's edge is the same edge (a fraction of the cost where the mask is a small
-    part)."""
+    part). ``within``: as in :func:`bounding_rect`."""
     out = np.zeros(mask.shape, dtype=bool)
-    box = box_of(mask, max(kernel.shape) // 2)
+    box = box_of(mask, max(kernel.shape) // 2, within=within)
     if box is not None:
         out[box] = cv2.dilate(mask[box].view(np.uint8), kernel).view(bool)
     return out
@@ -151,10 +169,10 @@ def padded(image: np.ndarray, width: int = 1, value: float = 0) -> np.ndarray:
                               value=value)
 
 
-def largest_part(mask: np.ndarray) -> np.ndarray:
+def largest_part(mask: np.ndarray, *, within: Box | None = None) -> np.ndarray:
     """The largest 8-connected component of the mask (ties: the lowest label, numbered as
-    on the whole image)."""
-    box = box_of(mask, 0, even=True)
+    on the whole image). ``within``: as in :func:`bounding_rect`."""
+    box = box_of(mask, 0, even=True, within=within)
     if box is None:
         return mask
     count, labels = cv2.connectedComponents(as_cells(mask[box]), connectivity=8)
@@ -404,20 +422,21 @@ def _surface_loop(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) ->
     return surface
 
 
-def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float) -> np.ndarray:
+def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float,
+                   within: Box | None = None) -> np.ndarray:
     """The part of a region on its highest surface, cut from what lies a step below it.
 
     A contour can wrap touching objects whose tops differ by less than the walk's link
     radius (a pile): the region then covers them all. Cut as :func:`step_parts` cuts it,
     the part holding its highest cell is the object (0: no cut; a region the steps do not
-    cut is returned whole).
+    cut is returned whole). ``within``: as in :func:`bounding_rect`.
     """
-    parts = step_parts(mask, heights_m, step_m=step_m)
+    parts = step_parts(mask, heights_m, step_m=step_m, within=within)
     return parts[0] if len(parts) > 1 else mask
 
 
-def step_parts(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float
-               ) -> list[np.ndarray]:
+def step_parts(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float,
+               within: Box | None = None) -> list[np.ndarray]:
     """A region cut at the steps inside it: its parts, each a mask, highest first.
 
     A cell whose 8-neighbour in the region stands more than ``step_m`` higher lies at the
@@ -425,9 +444,9 @@ def step_parts(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float
     belong to none). Noise rarely closes a cut line, and a round object's rim, which also
     falls steeply, loses at most its outermost cells. Parts are ordered by their highest
     cell (ties: the first in row order). ``[mask]`` where nothing cuts it (or ``step_m``
-    is 0), ``[]`` for an empty one.
+    is 0), ``[]`` for an empty one. ``within``: as in :func:`bounding_rect`.
     """
-    box = box_of(mask, 1)
+    box = box_of(mask, 1, within=within)
     if box is None:
         return []
     if step_m <= 0:

@@ -619,6 +619,23 @@ def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
     assert (fast_v != verdict).any() and (fast_v == verdict).any()
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_region_holes_compiled_are_numpy(dtype):
+    rng = np.random.default_rng(7)
+    depth = rng.uniform(0.70, 0.74, (40, 50)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.05] = np.nan
+    mask = np.zeros(depth.shape, dtype=bool)
+    mask[5:35, 5:45] = True
+    floor = 0.75
+    for deep_value in (None, floor, np.inf, 0.8):  # none, at the floor, infinite, deeper
+        z = depth.copy()
+        if deep_value is not None:
+            z[15:20, 15:25] = deep_value
+        fast, slow = both(region.holes, mask, z, floor_m=floor)
+        assert_same(fast, slow)
+        assert fast.any() == (deep_value == 0.8)
+
+
 def test_part_areas_compiled_is_numpy():
     rng = np.random.default_rng(0)
     labels = rng.integers(0, 7, (40, 50)).astype(np.int32)

@@ -46,7 +46,11 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
     shape = (window[0].stop - window[0].start, window[1].stop - window[1].start)
     line = np.zeros(shape, dtype=np.uint8)
     cv2.polylines(line, [local], isClosed=True, color=1, thickness=1)
-    seed_x, seed_y = (int(v) for v in np.round(loop_px.mean(axis=0)).astype(int) - origin)
+    # The loop's mean pixel rounded half to even, as np.round rounds np.mean's: the sums
+    # are whole numbers and the quotient of two is correctly rounded either way.
+    sum_x, sum_y = loop_px.sum(axis=0).tolist()
+    seed_x = round(sum_x / len(loop_px)) - int(origin[0])
+    seed_y = round(sum_y / len(loop_px)) - int(origin[1])
     if fill == "flood" and not line[seed_y, seed_x]:
         flood = np.zeros((shape[0] + 2, shape[1] + 2), dtype=np.uint8)
         cv2.floodFill(line.copy(), flood, (seed_x, seed_y), 2, flags=4 | (1 << 8)
@@ -291,6 +295,9 @@ def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     if box is None:
         return out
     inside, z = mask[box], depth[box]
+    # (The floor in the depth's precision, as NumPy compares the depth with it.)
+    if compiled.enabled() and not _any_deep_loop(inside, z, z.dtype.type(floor_m)):
+        return out  # (most regions: a scan that stops at the first deep pixel)
     ok = valid_depth(z)
     with np.errstate(invalid="ignore"):
         deep = inside & ok & (z > floor_m)
@@ -303,6 +310,18 @@ def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     through[0] = False
     out[box] = np.take(through, labels)
     return out
+
+
+@compiled.kernel
+def _any_deep_loop(inside: np.ndarray, depth: np.ndarray, floor: np.floating) -> bool:
+    """Whether a pixel ``inside`` has depth (finite, above 0) deeper than ``floor``, as
+    :func:`holes` asks first (:mod:`skelgrasp.compiled`)."""
+    for r in range(depth.shape[0]):
+        for c in range(depth.shape[1]):
+            z = depth[r, c]
+            if inside[r, c] and z > floor and z > 0 and z < np.inf:
+                return True
+    return False
 
 
 def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,

@@ -31,7 +31,6 @@ from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
 from skelgrasp.steps.region import (
     Box,
-    as_cells,
     bounding_rect,
     box_of,
     dilated,
@@ -757,9 +756,8 @@ def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:
     """The fit of candidates ``index`` spread over all ``n``: NaN for the others (0 for the
     integer verdicts, which are not read there)."""
     if compiled.enabled():
-        return FingerFit(*_scatter_loop(index, n, fit.verdict, fit.centre_px, fit.opening_m,
-                                        fit.object_width_m, fit.tips_m, fit.depth_share,
-                                        fit.contact_angle_rad))
+        fields = [getattr(fit, f.name) for f in dataclasses.fields(fit)]
+        return FingerFit(*_scatter_loop(index, n, *fields))
     spread = {}
     for f in dataclasses.fields(fit):
         values = getattr(fit, f.name)
@@ -851,7 +849,7 @@ def holdable_cells(mask: np.ndarray, resolution_m: float, cfg: DetectorConfig, *
                    box: tuple[int, int, int, int] | None = None) -> bool:
     """Whether the view's cells ``mask`` (cells of ``resolution_m``) are an object rather
     than a fragment (:func:`holdable`); ``box``: the mask's bounding box, where known."""
-    _, _, w, h = cv2.boundingRect(mask.view(np.uint8)) if box is None else box
+    _, _, w, h = bounding_rect(mask) if box is None else box
     return bool(holdable(float(np.count_nonzero(mask)) * resolution_m ** 2,
                          math.hypot(w, h) * resolution_m, cfg))
 
@@ -961,7 +959,7 @@ def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:
 
 def median_depth(depth: np.ndarray, mask: np.ndarray, fallback_m: float) -> float:
     """Median valid depth inside the mask (metres), or ``fallback_m`` when it has none."""
-    x, y, w, h = cv2.boundingRect(as_cells(mask))
+    x, y, w, h = bounding_rect(mask)
     values = depth[y:y + h, x:x + w]
     median = flagged_median(values, mask[y:y + h, x:x + w] & valid_depth(values))
     return median if math.isfinite(median) else fallback_m

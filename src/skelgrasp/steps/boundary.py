@@ -437,7 +437,7 @@ def _size_groups(cells: np.ndarray, candidates: np.ndarray
 
 
 def _size_groups_compiled(cells: np.ndarray, candidates: np.ndarray
-                      ) -> list[tuple[int, np.ndarray, np.ndarray]]:
+                          ) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """:func:`_size_groups` from :func:`_grouped_loop`'s two passes
     (:mod:`skelgrasp.compiled`; ``np.unique`` alone costs tens of microseconds)."""
     sizes, starts, rows, cols = _grouped_loop(cells, candidates)

@@ -56,13 +56,13 @@ def line_angles(points_px: np.ndarray, centres_px: np.ndarray, *, radius_px: flo
     if compiled.enabled():
         # (The arctangent stays NumPy's: on some machines it runs its own SIMD version,
         # which a compiled loop would not match bit for bit.)
-        double_sxy, spread, tiny = _scatter_loop(sums)
+        double_sxy, spread, tiny = _scatter_terms_loop(sums)
         return _direction_loop(np.arctan2(double_sxy, spread), tiny)
-    double_sxy, spread, tiny = _scatter(sums)
+    double_sxy, spread, tiny = _scatter_terms(sums)
     return fold_angle(np.where(tiny, 0.0, 0.5 * np.arctan2(double_sxy, spread)))
 
 
-def _scatter(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _scatter_terms(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From each row of :func:`line_angles`' moment sums (count, x, y, x^2, y^2, xy), twice
     the scatter's s_xy, s_xx - s_yy, and whether the scatter is below rounding noise
     (isotropic: no direction to fit)."""
@@ -76,8 +76,8 @@ def _scatter(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @compiled.kernel
-def _scatter_loop(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_scatter` one row at a time (:mod:`skelgrasp.compiled`; NumPy's maximum:
+def _scatter_terms_loop(sums: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_scatter_terms` one row at a time (:mod:`skelgrasp.compiled`; NumPy's maximum:
     the first where it is not below the second, or NaN)."""
     m = sums.shape[0]
     double_sxy, spread = np.empty(m), np.empty(m)

@@ -7,7 +7,7 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.medians import flagged_median
-from skelgrasp.steps.region import as_cells, padded
+from skelgrasp.steps.region import as_cells, bounding_rect, padded
 
 
 def centroid(mask: np.ndarray) -> tuple[float, float]:
@@ -51,7 +51,7 @@ def skeleton(mask: np.ndarray) -> np.ndarray:
     """
     mask = np.asarray(mask, dtype=bool)
     out = np.zeros(mask.shape, dtype=bool)
-    x0, y0, w, h = cv2.boundingRect(mask.view(np.uint8))
+    x0, y0, w, h = bounding_rect(mask)
     if w == 0:
         return out
     x1, y1 = x0 + w, y0 + h

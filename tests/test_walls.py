@@ -3,6 +3,7 @@
 import json
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -155,3 +156,46 @@ def test_a_calibrated_cell_gives_the_support_from_the_tables_height(tmp_path, ca
     assert main(["detect", str(folder), "--config", str(config), "--camera-pose",
                  str(pose)]) == 2
     assert "must stand above the table" in capsys.readouterr().err
+
+
+def _covered(detection, scene, label, first_px=None):
+    """The share of the camera's pixels of object ``label`` (its ``first_px`` columns from
+    its left, where given) that the view's object cells cover (each cell drawn where the
+    camera sees it, grown by a pixel)."""
+    view = detection.view
+    rows, cols = np.nonzero(view.objects)
+    cam = scene.intrinsics
+    vc = view.camera
+    depth = view.depth_m[rows, cols]
+    points = np.stack([(cols - vc.cx) / vc.fx * depth, (rows - vc.cy) / vc.fy * depth, depth],
+                      axis=1)
+    seen = view.view_to_camera(points)
+    u = np.rint(seen[:, 0] / seen[:, 2] * cam.fx + cam.cx).astype(int)
+    v = np.rint(seen[:, 1] / seen[:, 2] * cam.fy + cam.cy).astype(int)
+    inside = (u >= 0) & (u < cam.width) & (v >= 0) & (v < cam.height)
+    drawn = np.zeros(scene.labels.shape, dtype=np.uint8)
+    drawn[v[inside], u[inside]] = 1
+    drawn = cv2.dilate(drawn, np.ones((3, 3), np.uint8)).astype(bool)
+    truth = scene.labels == label
+    if first_px is not None:
+        left = np.nonzero(truth.any(axis=0))[0][0]
+        truth[:, left + first_px:] = False
+    return float((drawn & truth).sum() / truth.sum())
+
+
+@pytest.mark.parametrize("tilt_deg", [0, 25])
+def test_a_package_pressed_against_a_wall_is_object_up_to_the_wall(tilt_deg):
+    # A flat package 6 cm wide lying against the tote's wall: the top crosses the wall's
+    # band, but it is the pile's, not the wall's (and the inside runs to the walls).
+    rotation, centre = tilted_camera(math.radians(tilt_deg), 0.6)
+    inner = 0.25
+    package = Box(x=-inner + 0.03, y=0.0, lx=0.06, ly=0.14, h=0.035)
+    scene = render_posed(tote(inner=inner, wall_h=0.15) + [package], rotation, centre,
+                         table_z=0.6)
+    detection = GraspDetector(scene.intrinsics).detect(scene.depth)
+    # Its 2 cm next to the wall (20 px here) are object, as the rest is (a 3 cm margin
+    # along the walls left none of them).
+    assert _covered(detection, scene, 5, first_px=20) > 0.4
+    assert _covered(detection, scene, 5) > 0.7
+    for wall in (1, 2, 3, 4):
+        assert _covered(detection, scene, wall) < 0.02

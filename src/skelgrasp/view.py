@@ -270,10 +270,11 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
             # Inside the walls and below their top: an arm reaching in from above is not.
             foot_m = max(workspace_margin_m, WALL_FOOT_M)
             with np.errstate(invalid="ignore"):
-                enclosed = (walls.inside(lx, ly, h, margin_m=foot_m)
+                enclosed = (walls.inside(lx, ly, h, margin_m=-walls.tolerance_m)
                             & (h <= walls.top_m + ABOVE_WALLS_M))
             on_floor = on_support & enclosed
-            # The walls and their feet are not objects, nor what joins a pile to them.
+            # The walls and their feet are not objects, nor what joins a pile to them (they
+            # still stand over what lies against them: frame.raised).
             raised = raised & ~walls.near(lx, ly, h, inner_m=foot_m)
         # A few thousand points outline the support as well as all of them.
         step = max(1, int(math.sqrt(on_floor.sum() / 3000)))
@@ -313,7 +314,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         lx, ly, h, candidates & edge, view_camera, (view_h, view_w))
     coarse = (coarse_h, coarse_w)
     heights, objects, cells, fine = (_render_loop if compiled.enabled() else _render)(
-        lx, ly, h, ok, candidates, raised & ~candidates, in_space, np.float64(view_camera.cx),
+        lx, ly, h, ok, candidates, frame.raised & ~candidates, in_space,
+        np.float64(view_camera.cx),
         np.float64(view_camera.cy), np.float32(focal), block, coarse_h, coarse_w,
         np.float32(object_h))
     area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
@@ -400,9 +402,9 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
                                       int((margin_m / resolution_m) ** 2))
         if pick_area is not None:
             # Walls around a floor (a tote standing on the table): the pick area is inside
-            # them, a wall's thickness (up to a margin) and the margin in from their outer
-            # face.
-            radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
+            # them, a wall's thickness (up to the margin) in from their outer face. (What
+            # lies against a wall is the pile's: no more margin than that.)
+            radius = max(1, int(round(workspace_margin_m / resolution_m)))
             space &= cv2.erode(pick_area.view(np.uint8), ellipse(2 * radius + 1)).view(bool)
             found &= space
         view = TopDownView(

@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+import cv2
 import numpy as np
 
 SEED = 1
@@ -39,6 +40,23 @@ MAX_INWARD_LEAN_RAD = np.radians(10.0)
 """A tote's walls lean outward (stacking totes' draft) or stand upright, never far inward:
 a plane leaning over the inside is a package in the pile."""
 
+CORNER_M = 0.05
+"""A tote's walls meet in a curve of about this radius."""
+
+LEDGE_M = 0.04
+"""A wall's own flat parts (a handle's recess, a rib's top) stand less than this inside its
+plane."""
+
+RIM_M = 0.06
+"""A tote's wall curves into its rim, and holds its handles' recesses, over its top few
+centimetres."""
+
+MAX_FLAT_SLOPE_RAD = np.radians(45.0)
+"""A surface sloping less than this is not a wall's, even in a wall's plane."""
+
+FLAT_WINDOW = 5
+"""The square of samples a surface's slope is measured over."""
+
 MAX_SQUARE_RAD = np.radians(15.0)
 """A tote is a box: each wall is parallel or square to the first one found, within this."""
 
@@ -50,6 +68,9 @@ class Wall:
 
     normal: tuple[float, float, float]
     offset_m: float
+    top_m: float
+    """How high the wall stands above the support: the 95th percentile of its samples'
+    heights along its length (a neighbouring tote's taller wall beyond it is not its)."""
 
     def inside_m(self, x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
         """How far inside the wall (metres, negative beyond it) support-frame points are."""
@@ -65,22 +86,30 @@ class Walls:
     samples: np.ndarray
     """Bool, the samples' shape: on a wall (within the tolerance of its plane)."""
     top_m: float
-    """How high the walls stand above the support (the 95th percentile of their samples)."""
+    """How high the highest wall stands above the support."""
     tolerance_m: float
     """Their samples lie within this of their planes."""
 
     def near(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, *, inner_m: float
              ) -> np.ndarray:
-        """Bool: support-frame points on a wall's samples or on its inner side within
-        ``inner_m`` of its plane (its foot), and not beyond any wall's tolerance."""
+        """Bool: support-frame points on a wall's samples, or within its tolerance of its
+        plane or on its inner side up to ``inner_m`` from it, where the wall curves into the
+        floor (below ``inner_m``) or into its rim (within :data:`RIM_M` of its top),
+        or within :data:`CORNER_M` of two walls (a corner's curve), and not beyond any
+        wall's tolerance. Elsewhere what stands against a wall is the pile leaning on it."""
         foot = np.zeros(x.shape, dtype=bool)
         beyond = np.zeros(x.shape, dtype=bool)
+        corner = np.zeros(x.shape, dtype=np.uint8)
         with np.errstate(invalid="ignore"):
+            low = h < np.float32(inner_m)
             for wall in self.walls:
                 inside_m = wall.inside_m(x, y, h)
-                foot |= (inside_m >= 0) & (inside_m < np.float32(inner_m))
+                foot |= ((inside_m >= -np.float32(self.tolerance_m))
+                         & (inside_m < np.float32(inner_m))
+                         & (low | (h > np.float32(wall.top_m - RIM_M))))
                 beyond |= inside_m < -np.float32(self.tolerance_m)
-        return (foot & ~beyond) | self.samples
+                corner += inside_m < np.float32(CORNER_M)
+        return (foot | (corner >= 2)) & ~beyond | self.samples
 
     def inside(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, *, margin_m: float
                ) -> np.ndarray:
@@ -142,12 +171,70 @@ def find_walls(x: np.ndarray, y: np.ndarray, h: np.ndarray, raised: np.ndarray, 
         free &= np.abs(wall.inside_m(*points)) > np.float32(tolerance_m)
     if not walls:
         return None
+    # A wall's samples are the raised samples in its plane, less the flat surfaces that
+    # run on into the tote, beyond LEDGE_M from every wall: the top of a package pressed
+    # against a wall crosses the plane's band, while a wall's own ledges do not reach that
+    # far in.
     on_wall = np.zeros(x.shape, dtype=bool)
+    away = np.ones(x.shape, dtype=bool)
     with np.errstate(invalid="ignore"):
         for wall in walls:
-            on_wall |= raised & (np.abs(wall.inside_m(x, y, h)) <= np.float32(tolerance_m))
+            inside_m = wall.inside_m(x, y, h)
+            on_wall |= raised & (np.abs(inside_m) <= np.float32(tolerance_m))
+            away &= inside_m > np.float32(LEDGE_M)
+    # (The rims are left out: they run around the tote to what stands at the image's
+    # border.)
+    with np.errstate(invalid="ignore"):
+        below_rim = h <= np.float32(min(wall.top_m for wall in walls) - RIM_M)
+    on_wall &= ~_pile_tops(raised & below_rim & _flat(x, y, h), away, x, y)
     return Walls(walls=tuple(walls), samples=on_wall,
-                 top_m=float(np.percentile(h[on_wall], 95)), tolerance_m=tolerance_m)
+                 top_m=max(wall.top_m for wall in walls), tolerance_m=tolerance_m)
+
+
+def _flat(x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Bool, the samples' shape (a grid): where the surface is known and slopes less than
+    :data:`MAX_FLAT_SLOPE_RAD`, from the heights' gradient over the neighbouring samples
+    (NaN-aware, over a :data:`FLAT_WINDOW` square)."""
+    seen = np.isfinite(h)
+    if x.ndim != 2 or not seen.any():
+        return np.zeros(x.shape, dtype=bool)
+    def mean(values: np.ndarray) -> np.ndarray:
+        weight = cv2.boxFilter(seen.astype(np.float32), -1, (FLAT_WINDOW, FLAT_WINDOW),
+                               normalize=False)
+        total = cv2.boxFilter(np.where(seen, values, 0).astype(np.float32), -1,
+                              (FLAT_WINDOW, FLAT_WINDOW), normalize=False)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return total / weight
+    sx, sy, sh = mean(x), mean(y), mean(h)
+    # The surface's normal from the grid's two tangents (central differences).
+    tr = np.stack([np.gradient(v, axis=0) for v in (sx, sy, sh)], axis=-1)
+    tc = np.stack([np.gradient(v, axis=1) for v in (sx, sy, sh)], axis=-1)
+    normal = np.cross(tr, tc)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        up = np.abs(normal[..., 2]) / np.linalg.norm(normal, axis=-1)
+    return seen & (up > np.cos(MAX_FLAT_SLOPE_RAD))
+
+
+def _pile_tops(flat: np.ndarray, away: np.ndarray, x: np.ndarray, y: np.ndarray
+               ) -> np.ndarray:
+    """The cells of ``flat`` (a grid) reached from its cells ``away`` from every wall
+    within ``flat``, over at most :data:`LEDGE_M` (a wall's own ledge touches a package's
+    top at times, but does not run on to the middle of the tote with it)."""
+    seeds = flat & away
+    if flat.ndim != 2 or not seeds.any():
+        return np.zeros(flat.shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        spacing_m = np.nanmedian(np.hypot(np.diff(x, axis=1), np.diff(y, axis=1)))
+    steps = int(np.ceil(LEDGE_M / spacing_m)) if spacing_m > 0 else 0
+    reached = seeds.view(np.uint8).copy()
+    allowed = flat.view(np.uint8)
+    square = np.ones((3, 3), np.uint8)
+    for _ in range(steps):
+        grown = cv2.dilate(reached, square) & allowed
+        if np.array_equal(grown, reached):
+            break
+        reached = grown
+    return reached.view(bool)
 
 
 def _best_wall(points: np.ndarray, free: np.ndarray, *, tolerance_m: float,
@@ -216,7 +303,8 @@ def _as_wall(on: np.ndarray, normal: np.ndarray, offset: float, *, min_height_m:
     sign = 1.0 if offset > 0 else -1.0
     if normal[2] * sign < -np.sin(MAX_INWARD_LEAN_RAD):
         return None
-    return Wall(normal=tuple(float(v) * sign for v in normal), offset_m=abs(offset))
+    return Wall(normal=tuple(float(v) * sign for v in normal), offset_m=abs(offset),
+                top_m=float(high_h))
 
 
 def _longest_run(position_m: np.ndarray) -> tuple[float, float] | None:

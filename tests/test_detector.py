@@ -251,3 +251,18 @@ def test_an_object_touching_found_ones_is_tried_too():
     assert detection.grasp is not None, detection.reason
     x, y = (int(round(v)) for v in detection.grasp.rect.center_px)
     assert cube[y, x]
+
+
+def test_jaws_open_less_where_neighbours_leave_less_room():
+    # A box 4 cm wide between two as tall, 2.5 cm away on each side (a full bin): opened
+    # 3 cm a side, the pads would land on the neighbours; opened less, they fit between.
+    box = Box(x=0.0, y=0.0, lx=0.04, ly=0.14, h=0.06)
+    neighbours = [Box(x=s * 0.065, y=0.0, lx=0.04, ly=0.14, h=0.06) for s in (-1, 1)]
+    scene = render([box, *neighbours])
+    detection = detect(scene, top_k=3)
+    assert detection.grasps, detection.reason
+    for grasp in detection.grasps:
+        assert label_at(scene, grasp) in (1, 2, 3)
+        # Across the box's 4 cm, the pads inside the 2.5 cm gaps.
+        assert abs(fold_angle(grasp.rect.angle_rad)) < math.radians(10)
+        assert grasp.pose.opening_m < 0.04 + 2 * 0.025

@@ -116,6 +116,15 @@ class DetectorConfig:
     object could be, they are tried as objects of their own, highest first, not counted
     against ``max_objects`` (0: never cut). A pile in a bin is often one region, too wide
     for the jaws everywhere; a single object, grasped whole, is never cut."""
+    split_fold_deg: float = 30.0
+    """Such a region is also cut where its surface folds: where the normal turns by more
+    than this within a few cells, or where it slopes more (an object's flank); 0: not at
+    folds (:func:`skelgrasp.steps.surfaces.surface_parts`). Packages lying side by side at
+    the same height part there."""
+    split_neck_m: float = 0.02
+    """And each part is cut at its necks: where an erosion by a disc of this radius leaves
+    it in two or more cores (two items touching at a corner; an object's limbs narrower
+    than twice this leave none); 0: not at necks."""
     top_k: int = 1
     """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
     evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""
@@ -244,9 +253,12 @@ class DetectorConfig:
                      "grow_step_m",
                      "grow_depth_m", "workspace_margin_m", "finger_clearance_m",
                      "preshape_clearance_m", "split_step_m", "split_failed_step_m",
-                     "finger_noise_sigmas"):
+                     "split_neck_m", "finger_noise_sigmas"):
             if getattr(self, name) < 0:
                 raise InputError(f"config: {name} must not be negative")
+        if not 0 <= self.split_fold_deg < 90:
+            raise InputError(f"config: split_fold_deg must lie in [0, 90), got "
+                             f"{self.split_fold_deg}")
         if not 0 < self.min_grip_depth_m <= self.grip_depth_m:
             raise InputError(f"config: min_grip_depth_m must be above 0 and at most "
                              f"grip_depth_m ({self.grip_depth_m}), got {self.min_grip_depth_m}")

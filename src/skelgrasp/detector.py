@@ -41,7 +41,6 @@ from skelgrasp.steps.region import (
     part_summary,
     smooth,
     split_at_steps,
-    step_parts,
 )
 from skelgrasp.steps.selection import (
     Judgement,
@@ -51,6 +50,7 @@ from skelgrasp.steps.selection import (
     sample_code,
 )
 from skelgrasp.steps.skeleton import centroid, core, pixels_of, skeleton
+from skelgrasp.steps.surfaces import surface_parts
 from skelgrasp.strategies import get_strategy
 from skelgrasp.types import (
     VERDICTS,
@@ -78,6 +78,10 @@ MAX_SLID_CENTRES = 16
 SLIDES_M = (-0.02, -0.01, 0.01, 0.02)
 """Where no rectangle fits and the palm met something, the rectangles nearest the centroid
 whose palm did are tried again slid this far across their closing axis (either way)."""
+
+NARROWER_PRESHAPES = (0.5, 0.25)
+"""Where no candidate of a try holds and fingers met something, the jaws are fitted to
+those candidates again, opened by these shares of ``preshape_clearance_m`` a side."""
 
 DISTINCT_M = 0.01
 DISTINCT_RAD = math.radians(15)
@@ -395,9 +399,10 @@ class GraspDetector:
         with clock.step("region"):
             # A step the frame's noise could make cuts nothing (the view's object height
             # follows that noise).
-            parts = [part for part in step_parts(
-                mask, view.height_m,
-                step_m=max(cfg.split_failed_step_m, view.object_height_m))
+            parts = [part for part in surface_parts(
+                mask, view.height_m, resolution_m=view.resolution_m,
+                step_m=max(cfg.split_failed_step_m, view.object_height_m),
+                fold_rad=math.radians(cfg.split_fold_deg), neck_m=cfg.split_neck_m)
                 if holdable_cells(part, view.resolution_m, cfg)]
         # Cut into one object and fragments: the same object, already judged.
         if len(parts) < 2:
@@ -600,21 +605,45 @@ class GraspDetector:
         for name in ("valid", "finger_collision", "finger_depth_missing"):
             geometric |= verdict == VERDICTS.index(name)
         check = np.flatnonzero(geometric)
-        fit = fit_fingers(
-            Footing(heights_m=view.height_m, shadowed=view.shadowed), centres[check],
-            angles[check], judgement.part_from_px[check], judgement.part_to_px[check],
-            VIRTUAL_HEIGHT_M - judgement.reference_depth_m[check],
+        footing = Footing(heights_m=view.height_m, shadowed=view.shadowed)
+        jaws = {"px_per_m": px_per_m, "min_object_height_m": view.object_height_m,
+                "finger_clearance_m": max(cfg.finger_clearance_m,
+                                          cfg.finger_noise_sigmas * view.support_spread_m)}
+        fit = _scatter(self._fit_jaws(footing, centres[check], angles[check], judgement, check,
+                                      preshape_clearance_m=cfg.preshape_clearance_m, **jaws),
+                       check, len(verdict))
+        # Where no candidate holds and fingers met something, those candidates again with
+        # the jaws opened less: in a full bin a gripper pre-shapes to the room left it.
+        for share in NARROWER_PRESHAPES:
+            if (fit.verdict[check] == VERDICTS.index("valid")).any():
+                break
+            again = check[fit.verdict[check] == VERDICTS.index("finger_collision")]
+            if not again.size:
+                break
+            fit = _merged(fit, self._fit_jaws(
+                footing, centres[again], angles[again], judgement, again,
+                preshape_clearance_m=share * cfg.preshape_clearance_m, **jaws), again)
+        verdict[check] = fit.verdict[check]
+        return verdict, fit
+
+    def _fit_jaws(self, footing: Footing, centres: np.ndarray, angles: np.ndarray,
+                  judgement: Judgement, index: np.ndarray, *, px_per_m: float,
+                  preshape_clearance_m: float, finger_clearance_m: float,
+                  min_object_height_m: float) -> FingerFit:
+        """:func:`~skelgrasp.steps.fingers.fit_fingers` on the candidates ``index`` of the
+        judgement (``centres`` and ``angles`` theirs) with this pre-shape."""
+        cfg = self.config
+        return fit_fingers(
+            footing, centres, angles, judgement.part_from_px[index],
+            judgement.part_to_px[index],
+            VIRTUAL_HEIGHT_M - judgement.reference_depth_m[index],
             px_per_m=px_per_m, gripper=self.gripper,
-            preshape_clearance_m=cfg.preshape_clearance_m,
-            finger_clearance_m=max(cfg.finger_clearance_m,
-                                   cfg.finger_noise_sigmas * view.support_spread_m),
-            mask_margin_m=cfg.mask_margin_m,
+            preshape_clearance_m=preshape_clearance_m,
+            finger_clearance_m=finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
             depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
             min_grip_depth_m=cfg.min_grip_depth_m,
             friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
-            min_object_height_m=view.object_height_m, step_px=cfg.sample_step_px)
-        verdict[check] = fit.verdict
-        return verdict, _scatter(fit, check, len(verdict))
+            min_object_height_m=min_object_height_m, step_px=cfg.sample_step_px)
 
     def _finger_depth(self, object_depth_m: float, view: TopDownView | None) -> float:
         """How far below the object's top the fingers must be free (th).
@@ -764,6 +793,16 @@ def _jaws_on_object_loop(verdict: np.ndarray, centres_px: np.ndarray, mask: np.n
         if not (0 <= col < width and 0 <= row < height and mask[row, col]):
             out[i] = off
     return out
+
+
+def _merged(fit: FingerFit, part: FingerFit, index: np.ndarray) -> FingerFit:
+    """``fit`` with the candidates ``index`` refitted: ``part``'s values there."""
+    merged = {}
+    for f in dataclasses.fields(fit):
+        values = getattr(fit, f.name).copy()
+        values[index] = getattr(part, f.name)
+        merged[f.name] = values
+    return FingerFit(**merged)
 
 
 def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:

@@ -1,0 +1,236 @@
+"""A heap's region cut into the surfaces of its objects: at depth steps, folds and necks.
+
+Objects in a full bin touch and overlap, and the view sees one raised region where a person
+sees a dozen items. Their surfaces part where the height steps (one lies on another), where
+the surface folds (two packages meet at an angle, a box's edge) and where the region narrows
+to a neck (two items touch at a corner). The region is cut at the first two, and each piece
+is then cut at its necks by its cores: what an erosion leaves of it. Every piece grows back
+over the cut cells beside it where the surface runs on (a flank joins the top it falls from,
+a step's foot the surface it lies on), so that each object keeps its outline. Pure NumPy,
+SciPy and OpenCV on the view's cells.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from skelgrasp.steps.region import Box, box_of
+
+NORMAL_SIGMA_M = 0.00225
+"""The heights are smoothed by a Gaussian this wide before their normals are taken (a
+sensor's depth is noisy from cell to cell; a fold is centimetres long)."""
+
+FOLD_SPAN_M = 0.006
+"""A fold is measured between normals this far apart (twice the smoothing's reach, so that
+the turn shows whole)."""
+
+GROW_BACK_M = 0.01
+"""A piece grows back over cut cells up to this far from it."""
+
+
+def surface_parts(mask: np.ndarray, heights_m: np.ndarray, *, resolution_m: float,
+                  step_m: float, fold_rad: float, neck_m: float,
+                  within: Box | None = None) -> list[np.ndarray]:
+    """The surfaces of the objects in a region of the view, each a mask, highest first.
+
+    Parameters
+    ----------
+    mask
+        ``H x W`` bool, the region's cells.
+    heights_m
+        ``H x W`` float heights above the support, metres (NaN where nothing was seen).
+    resolution_m
+        The cells' size, metres.
+    step_m
+        A cell whose 8-neighbour in the region stands more than this higher lies at the foot
+        of a step, and is cut (as :func:`skelgrasp.steps.region.step_parts` cuts; 0: no
+        steps cut).
+    fold_rad
+        A cell where the surface's normal turns by more than this over
+        :data:`FOLD_SPAN_M` is cut (0: no folds cut).
+    neck_m
+        Each piece is eroded by a disc of this radius; where the erosion leaves two or more
+        cores, the piece is cut between them, each cell to its nearest core (0: no necks
+        cut). Limbs narrower than twice this (a bar, an L's arms, a ring) leave no core.
+    within
+        A box that holds the region (as in :func:`skelgrasp.steps.region.bounding_rect`).
+
+    Returns
+    -------
+    The parts as ``H x W`` bool masks, ordered by their highest cell (ties: the first in row
+    order); ``[mask]`` where nothing cuts it, ``[]`` for an empty region.
+    """
+    box = box_of(mask, 1, within=within)
+    if box is None:
+        return []
+    inside = mask[box] & np.isfinite(heights_m[box])
+    h = np.where(inside, heights_m[box], np.nan).astype(np.float32)
+    cut = np.zeros(inside.shape, dtype=bool)
+    if step_m > 0:
+        low = np.where(inside, h, -np.inf).astype(np.float32)
+        with np.errstate(invalid="ignore"):
+            cut |= inside & (cv2.dilate(low, np.ones((3, 3), np.uint8)) - low > step_m)
+    if fold_rad > 0:
+        cut |= _folds(h, inside, resolution_m=resolution_m, fold_rad=fold_rad)
+    pieces = _without_slivers(_labels(inside & ~cut),
+                              min_width_cells=_span_cells(resolution_m) / 2)
+    if neck_m > 0:
+        pieces = _necks_cut(pieces, radius_cells=neck_m / resolution_m)
+    pieces = _grown_back(pieces, h, inside, reach_cells=GROW_BACK_M / resolution_m,
+                         step_m=step_m)
+    count = int(pieces.max())
+    if count <= 1:
+        return [mask]
+    return _highest_first(pieces, count, h, mask.shape, box)
+
+
+def _span_cells(resolution_m: float) -> int:
+    """:data:`FOLD_SPAN_M` in whole cells, even (a cell lies midway), at least 2."""
+    return max(2, 2 * round(FOLD_SPAN_M / resolution_m / 2))
+
+
+def _folds(h: np.ndarray, inside: np.ndarray, *, resolution_m: float, fold_rad: float
+           ) -> np.ndarray:
+    """Bool: cells where the smoothed surface's normals :data:`FOLD_SPAN_M` apart, on
+    either side of the cell (along a row, a column or a diagonal), differ by more than
+    ``fold_rad``."""
+    sigma = NORMAL_SIGMA_M / resolution_m
+    weight = cv2.GaussianBlur(inside.astype(np.float32), (0, 0), sigma)
+    total = cv2.GaussianBlur(np.where(inside, h, 0).astype(np.float32), (0, 0), sigma)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        smooth = np.where(inside, total / weight, 0).astype(np.float32)
+    # Sobel's 3 x 3 kernels sum eight times the step between cells.
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / np.float32(8 * resolution_m)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / np.float32(8 * resolution_m)
+    # Cells beside the region's rim (or the box's edge) see the zeros outside it through
+    # the gradient's kernel: their normals are not taken.
+    known = cv2.erode(inside.view(np.uint8), np.ones((5, 5), np.uint8),
+                      borderType=cv2.BORDER_CONSTANT, borderValue=0).view(bool)
+    normal = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    fold = np.zeros(h.shape, dtype=bool)
+    half = _span_cells(resolution_m) // 2
+    rows, cols = h.shape
+    for dy, dx in ((0, half), (half, 0), (half, half), (half, -half)):
+        # Cell (r, c) between (r - dy, c - dx) and (r + dy, c + dx), both known.
+        centre = (slice(dy, rows - dy), slice(abs(dx), cols - abs(dx)))
+        before = (slice(0, rows - 2 * dy), slice(abs(dx) - dx, cols - abs(dx) - dx))
+        after = (slice(2 * dy, rows), slice(abs(dx) + dx, cols - abs(dx) + dx))
+        both = known[before] & known[after]
+        cosine = np.einsum("ijk,ijk->ij", normal[before], normal[after])
+        fold[centre] |= both & (cosine < math.cos(fold_rad))
+    return fold & inside
+
+
+def _labels(cells: np.ndarray) -> np.ndarray:
+    """The 4-connected parts of ``cells``, numbered from 1 (0: none)."""
+    return cv2.connectedComponents(cells.view(np.uint8), connectivity=4)[1]
+
+
+def _without_slivers(pieces: np.ndarray, *, min_width_cells: float) -> np.ndarray:
+    """``pieces`` less those no more than ``min_width_cells`` from their rim anywhere (a
+    strip between a step's foot and the fold about it, which is the surface beside it, not
+    an object): their cells go to the pieces beside them (:func:`_grown_back`)."""
+    count = int(pieces.max())
+    if count == 0:
+        return pieces
+    apart = cv2.distanceTransform((pieces > 0).view(np.uint8), cv2.DIST_L2, 3)
+    widest = np.zeros(count + 1, dtype=np.float32)
+    widest[1:] = ndimage.maximum(apart, pieces, index=np.arange(1, count + 1))
+    kept = widest > min_width_cells
+    kept[0] = False
+    return np.where(kept[pieces], pieces, 0).astype(pieces.dtype)
+
+
+def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
+    """``pieces`` with each cut between its cores (what an erosion by a disc of
+    ``radius_cells`` leaves of it, 8-connected), where it has two or more: every cell of
+    it goes to its nearest core; a piece with one core or none stays whole."""
+    size = 2 * max(1, round(radius_cells)) + 1
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    cores = cv2.erode((pieces > 0).astype(np.uint8), disc)
+    # A core lies within one piece (an erosion never joins pieces): number them apart.
+    count, core_labels = cv2.connectedComponents(cores, connectivity=8)
+    if count <= 1:
+        return pieces
+    piece_of_core = ndimage.maximum(pieces, core_labels, index=np.arange(1, count))
+    cores_per_piece = np.bincount(np.asarray(piece_of_core, dtype=np.int64),
+                                  minlength=int(pieces.max()) + 1)
+    split = cores_per_piece[pieces] >= 2
+    if not split.any():
+        return pieces
+    # Each cell of a piece with several cores takes its nearest core's number (new numbers
+    # after the pieces' own).
+    nearest = ndimage.distance_transform_edt(core_labels == 0, return_distances=False,
+                                             return_indices=True)
+    core_at = core_labels[nearest[0], nearest[1]]
+    out = pieces.astype(np.int64)
+    out[split] = int(pieces.max()) + core_at[split]
+    # The nearest core may lie across a gap, in another piece: such cells stay as they were.
+    wrong = split & (np.asarray(piece_of_core)[np.maximum(core_at, 1) - 1] != pieces)
+    out[wrong] = pieces[wrong]
+    return _renumbered(out)
+
+
+def _grown_back(pieces: np.ndarray, h: np.ndarray, inside: np.ndarray, *,
+                reach_cells: float, step_m: float) -> np.ndarray:
+    """``pieces`` grown over the region's cut cells (``inside`` and in no piece), a cell a
+    round for ``reach_cells`` rounds: each free cell beside pieces joins the one whose
+    neighbouring cell's height is nearest its own, if within ``step_m`` of it (the surface
+    runs on: a flank joins the top it falls from, a step's foot the surface it lies on)."""
+    out = pieces.copy()
+    rows, cols = h.shape
+    seen_h = np.where(np.isfinite(h), h, np.inf).astype(np.float32)
+    for _ in range(math.ceil(reach_cells)):
+        free = inside & (out == 0)
+        if not free.any():
+            break
+        nearest = np.full(h.shape, np.inf, dtype=np.float32)
+        best = np.zeros_like(out)
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dy == dx == 0:
+                    continue
+                # The neighbour at (r + dy, c + dx) of each cell (r, c).
+                there = (slice(max(dy, 0), rows + min(dy, 0)),
+                         slice(max(dx, 0), cols + min(dx, 0)))
+                here = (slice(max(-dy, 0), rows + min(-dy, 0)),
+                        slice(max(-dx, 0), cols + min(-dx, 0)))
+                label = out[there]
+                with np.errstate(invalid="ignore"):
+                    apart = np.where(label > 0, np.abs(seen_h[there] - seen_h[here]), np.inf)
+                closer = apart < nearest[here]
+                nearest[here] = np.where(closer, apart, nearest[here])
+                best[here] = np.where(closer, label, best[here])
+        take = free & (nearest <= np.float32(step_m))
+        if not take.any():
+            break
+        out[take] = best[take]
+    return out
+
+
+def _renumbered(labels: np.ndarray) -> np.ndarray:
+    """``labels`` with their numbers made 1, 2, ... (0 stays 0)."""
+    values, inverse = np.unique(labels, return_inverse=True)
+    new = np.arange(len(values)) + int(values[0] != 0)
+    return new[inverse].reshape(labels.shape).astype(np.int32)
+
+
+def _highest_first(pieces: np.ndarray, count: int, h: np.ndarray, shape: tuple[int, int],
+                   box: tuple[slice, slice]) -> list[np.ndarray]:
+    """The pieces as full-size masks, by their highest cell (ties in row order)."""
+    labelled = pieces.ravel() > 0
+    cells = np.flatnonzero(labelled)
+    heights = np.nan_to_num(h.ravel()[cells], nan=-np.inf)
+    by_height = pieces.ravel()[cells][np.lexsort((cells, -heights))]
+    firsts = np.unique(by_height, return_index=True)[1]
+    parts = []
+    for label in by_height[np.sort(firsts)]:
+        part = np.zeros(shape, dtype=bool)
+        part[box] = pieces == label
+        parts.append(part)
+    return parts

@@ -18,12 +18,16 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
-# Reinstall when the project's dependencies change.
-$(VENV)/.core: pyproject.toml | $(BIN)/python
+# Reinstall when the project's dependencies or its compiled kernels change: the install
+# compiles the kernels (the .pyx beside their modules) with the system's C compiler.
+KERNELS := $(wildcard src/skelgrasp/_*.pyx src/skelgrasp/*/_*.pyx)
+BUILD := pyproject.toml setup.py $(KERNELS)
+
+$(VENV)/.core: $(BUILD) | $(BIN)/python
 	$(BIN)/pip install --quiet -e .
 	touch $@
 
-$(VENV)/.full: pyproject.toml | $(BIN)/python
+$(VENV)/.full: $(BUILD) | $(BIN)/python
 	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros,view,realsense,fast]"
 	touch $(VENV)/.core $@
 

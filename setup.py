@@ -1,0 +1,30 @@
+"""The compiled kernels: each ``_*.pyx`` beside the module it serves, built by Cython and
+the system's C compiler when the package is built or installed (docs/compiled.md)."""
+
+import sys
+from pathlib import Path
+
+from Cython.Build import cythonize
+from setuptools import Extension, setup
+
+# -O3 lets the compiler vectorise the kernels' inner loops. Contraction of a multiply and
+# an add into one fused instruction is off: it rounds once where NumPy rounds twice, and
+# the kernels give NumPy's bits (GCC contracts by default wherever the target has FMA).
+FLAGS = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
+
+DIRECTIVES = {
+    "language_level": 3,
+    # The kernels index within the shapes they are given and never from the end; C's
+    # division (inf and NaN for floats, as NumPy's) without a check per division.
+    "boundscheck": False,
+    "wraparound": False,
+    "initializedcheck": False,
+    "cdivision": True,
+}
+
+SOURCES = sorted(Path("src").glob("skelgrasp/**/_*.pyx"))
+
+setup(ext_modules=cythonize(
+    [Extension(".".join(path.relative_to("src").with_suffix("").parts), [str(path)],
+               extra_compile_args=FLAGS) for path in SOURCES],
+    compiler_directives=DIRECTIVES))

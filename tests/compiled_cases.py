@@ -22,7 +22,6 @@ from skelgrasp import (  # noqa: E402
     DetectorConfig,
     GraspDetector,
     compiled,
-    medians,
     morphology,
     support,
     view,
@@ -313,37 +312,6 @@ def test_support_hypotheses_compiled_are_numpy():
                   support._hypotheses(sample, triples))
     assert_same(fast, slow)
     assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_flagged_medians_compiled_are_numpy(dtype):
-    rng = np.random.default_rng(0)
-    for shape in [(1, 1), (1, 2), (7, 9), (60, 80), (61, 81)]:  # odd and even counts
-        values = rng.standard_normal(shape).astype(dtype)
-        values[:, :1] = np.round(values[:, :1], 1)  # ties
-        for flags in (rng.random(shape) < 0.6, np.ones(shape, bool), np.zeros(shape, bool)):
-            for deviations in (False, True):
-                fast, slow = both(medians.flagged_median, values, flags,
-                                  of_deviations=deviations)
-                assert fast == slow or (np.isnan(fast) and np.isnan(slow) and not flags.any())
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_valid_medians_compiled_are_numpy(dtype):
-    rng = np.random.default_rng(1)
-    for shape in [(1, 1), (2, 3), (60, 80), (61, 81)]:
-        values = rng.uniform(0.2, 3.0, shape).astype(dtype)
-        values[rng.random(shape) < 0.2] = 0.0
-        values[rng.random(shape) < 0.1] = np.nan
-        values[rng.random(shape) < 0.05] = -1.0
-        values[rng.random(shape) < 0.02] = np.inf
-        fast, slow = both(medians.valid_median, values)
-        assert fast == slow and fast[0] == np.count_nonzero(np.isfinite(values) & (values > 0))
-    for empty in (np.zeros((3, 4), dtype), np.full((2, 2), np.nan, dtype)):
-        fast, slow = both(medians.valid_median, empty)
-        assert fast[0] == slow[0] == 0 and np.isnan(fast[1]) and np.isnan(slow[1])
-    even = np.array([[1.0, 2.0], [0.0, np.nan]], dtype)  # the mean of the two middle ones
-    assert both(medians.valid_median, even) == ((2, 1.5), (2, 1.5))
 
 
 @pytest.mark.parametrize("seed", range(4))

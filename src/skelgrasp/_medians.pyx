@@ -1,0 +1,105 @@
+"""Medians by selection, in one pass over the values (:mod:`skelgrasp.medians`)."""
+
+import numpy as np
+
+from libc.math cimport NAN, fabs, isfinite
+
+ctypedef fused real:
+    float
+    double
+
+
+cdef real _select(real* values, Py_ssize_t n, Py_ssize_t k) noexcept nogil:
+    """The ``k``-th smallest of the ``n`` values, moved to ``values[k]``, the smaller ones
+    before it and the larger after (Wirth's selection: a median costs a few passes)."""
+    cdef Py_ssize_t low = 0, high = n - 1, i, j
+    cdef real pivot, swap
+    while low < high:
+        pivot = values[k]
+        i, j = low, high
+        while True:
+            while values[i] < pivot:
+                i += 1
+            while pivot < values[j]:
+                j -= 1
+            if i <= j:
+                swap = values[i]
+                values[i] = values[j]
+                values[j] = swap
+                i += 1
+                j -= 1
+            if i > j:
+                break
+        if j < k:
+            low = i
+        if k < i:
+            high = j
+    return values[k]
+
+
+cdef real _median(real* values, Py_ssize_t n) noexcept nogil:
+    """The median of the ``n`` values (reordered), as NumPy's: the middle one, or the mean
+    of the two middle ones in the values' precision."""
+    cdef real middle = _select(values, n, n // 2), lower
+    cdef Py_ssize_t i
+    if n % 2 == 0:
+        # The selection left the lower half before the middle: its largest is the other.
+        lower = values[0]
+        for i in range(1, n // 2):
+            if values[i] > lower:
+                lower = values[i]
+        middle = (lower + middle) / <real>2
+    return middle
+
+
+cdef real _middle(real* chosen, Py_ssize_t n, bint of_deviations) noexcept nogil:
+    """The median of the ``n`` chosen values or, with ``of_deviations``, of their absolute
+    deviations from it (NaN for none)."""
+    cdef real middle
+    cdef Py_ssize_t i
+    if n == 0:
+        return NAN
+    middle = _median(chosen, n)
+    if of_deviations:
+        for i in range(n):
+            chosen[i] = fabs(chosen[i] - middle)
+        middle = _median(chosen, n)
+    return middle
+
+
+def flagged_median(const real[:, :] values, const unsigned char[:, :] flags,
+                   bint of_deviations):
+    """The median (or median absolute deviation) of the ``values`` where ``flags`` (0/1, of
+    the same shape) are set: ``(count, median)``, NaN for none."""
+    chosen_array = np.empty(values.shape[0] * values.shape[1],
+                            dtype=np.float32 if real is float else np.float64)
+    cdef real[::1] chosen = chosen_array
+    cdef Py_ssize_t n = 0, r, c
+    cdef real middle
+    with nogil:
+        for r in range(values.shape[0]):
+            for c in range(values.shape[1]):
+                if flags[r, c]:
+                    chosen[n] = values[r, c]
+                    n += 1
+        middle = _middle(&chosen[0], n, of_deviations) if n else NAN
+    return n, middle
+
+
+def valid_median(const real[:, :] values):
+    """How many of the ``values`` are depth (finite and above 0), and their median:
+    ``(count, median)``, NaN for none."""
+    chosen_array = np.empty(values.shape[0] * values.shape[1],
+                            dtype=np.float32 if real is float else np.float64)
+    cdef real[::1] chosen = chosen_array
+    cdef Py_ssize_t n = 0, r, c
+    cdef real value, middle
+    with nogil:
+        for r in range(values.shape[0]):
+            for c in range(values.shape[1]):
+                value = values[r, c]
+                if isfinite(value) and value > 0:
+                    chosen[n] = value
+                    n += 1
+        middle = _middle(&chosen[0], n, False) if n else NAN
+    return n, middle

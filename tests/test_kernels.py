@@ -1,0 +1,79 @@
+"""The compiled kernels (``src/skelgrasp/**/_*.pyx``) give what their NumPy references
+(``tests/reference``) or OpenCV give, bit for bit: on cases that reach each kernel's every
+branch (off the image, missing depth, ties, empty inputs) and on hypothesis's inputs."""
+
+import numpy as np
+import pytest
+from helpers.optional import require
+
+require("hypothesis", "needs the dev extra's hypothesis")
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
+from reference import medians as reference_medians  # noqa: E402
+
+from skelgrasp import medians  # noqa: E402
+
+
+def assert_same(fast, slow):
+    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples."""
+    if isinstance(fast, tuple):
+        assert isinstance(slow, tuple) and len(fast) == len(slow)
+        for a, b in zip(fast, slow, strict=True):
+            assert_same(a, b)
+        return
+    fast, slow = np.asarray(fast), np.asarray(slow)
+    assert fast.dtype == slow.dtype and fast.shape == slow.shape
+    assert np.array_equal(fast, slow, equal_nan=True)
+
+
+def floats(dtype, shape, **bounds):
+    """Hypothesis arrays of ``dtype`` and ``shape`` (a strategy), finite within bounds."""
+    return hnp.arrays(dtype, shape, elements=st.floats(width=np.dtype(dtype).itemsize * 8,
+                                                       allow_nan=False, **bounds))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_flagged_medians_are_numpys(dtype):
+    rng = np.random.default_rng(0)
+    for shape in [(1, 1), (1, 2), (7, 9), (60, 80), (61, 81)]:  # odd and even counts
+        values = rng.standard_normal(shape).astype(dtype)
+        values[:, :1] = np.round(values[:, :1], 1)  # ties
+        for flags in (rng.random(shape) < 0.6, np.ones(shape, bool), np.zeros(shape, bool)):
+            for window in ((slice(None), slice(None)), (slice(None, None, 2), slice(1, None))):
+                for deviations in (False, True):
+                    assert_same(
+                        medians.flagged_median(values[window], flags[window],
+                                               of_deviations=deviations),
+                        reference_medians.flagged_median(values[window], flags[window],
+                                                         of_deviations=deviations))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from([np.float32, np.float64]).flatmap(
+    lambda dtype: floats(dtype, hnp.array_shapes(min_dims=2, max_dims=2, max_side=12),
+                         min_value=-1e6, max_value=1e6)),
+       st.integers(0, 2**32 - 1), st.booleans())
+def test_flagged_medians_are_numpys_on_any_values(values, seed, deviations):
+    flags = np.random.default_rng(seed).random(values.shape) < 0.5
+    assert_same(medians.flagged_median(values, flags, of_deviations=deviations),
+                reference_medians.flagged_median(values, flags, of_deviations=deviations))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_valid_medians_are_numpys(dtype):
+    rng = np.random.default_rng(1)
+    for shape in [(1, 1), (2, 3), (60, 80), (61, 81)]:
+        values = rng.uniform(0.2, 3.0, shape).astype(dtype)
+        values[rng.random(shape) < 0.2] = 0.0
+        values[rng.random(shape) < 0.1] = np.nan
+        values[rng.random(shape) < 0.05] = -1.0
+        values[rng.random(shape) < 0.02] = np.inf
+        fast = medians.valid_median(values)
+        assert fast == reference_medians.valid_median(values)
+        assert fast[0] == np.count_nonzero(np.isfinite(values) & (values > 0))
+    for empty in (np.zeros((3, 4), dtype), np.full((2, 2), np.nan, dtype)):
+        assert_same(medians.valid_median(empty), (0, np.nan))
+    even = np.array([[1.0, 2.0], [0.0, np.nan]], dtype)  # the mean of the two middle ones
+    assert medians.valid_median(even) == reference_medians.valid_median(even) == (2, 1.5)

@@ -22,7 +22,6 @@ from skelgrasp import (  # noqa: E402
     DetectorConfig,
     GraspDetector,
     compiled,
-    morphology,
     support,
     view,
 )
@@ -769,22 +768,6 @@ def test_sample_code_compiled_is_numpy(dtype):
         code = both(sample_code, mask[window], zone[window], depth[window])
         assert_same(*code)
         assert set(np.unique(code[0])) == set(range(8))
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_packed_closing_is_opencvs(seed):
-    rng = np.random.default_rng(seed)
-    for _ in range(120):
-        # Rows of one word and of several, ending mid-word; masks sparse to full; views.
-        shape = (int(rng.integers(1, 70)), int(rng.choice([1, 5, 63, 64, 65, 130, 257])))
-        size = int(rng.choice([7, 9, 13, 27, 41]))
-        mask = rng.random((shape[0] + 3, shape[1] + 5)) < rng.random()
-        mask = mask[1:1 + shape[0], 2:2 + shape[1]]
-        fast, slow = both(morphology.close_ellipse, mask, size)
-        assert_same(fast, slow)
-        assert_same(fast, cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE,
-                                           cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
-                                                                     (size, size))))
 
 
 @pytest.mark.parametrize("block", [1, 2, 3, 4])

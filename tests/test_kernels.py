@@ -2,6 +2,7 @@
 (``tests/reference``) or OpenCV give, bit for bit: on cases that reach each kernel's every
 branch (off the image, missing depth, ties, empty inputs) and on hypothesis's inputs."""
 
+import cv2
 import numpy as np
 import pytest
 from helpers.optional import require
@@ -13,7 +14,7 @@ from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 
-from skelgrasp import medians  # noqa: E402
+from skelgrasp import medians, morphology  # noqa: E402
 
 
 def assert_same(fast, slow):
@@ -77,3 +78,27 @@ def test_valid_medians_are_numpys(dtype):
         assert_same(medians.valid_median(empty), (0, np.nan))
     even = np.array([[1.0, 2.0], [0.0, np.nan]], dtype)  # the mean of the two middle ones
     assert medians.valid_median(even) == reference_medians.valid_median(even) == (2, 1.5)
+
+
+def opencv_closing(mask, size):
+    return cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE,
+                            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_packed_closing_is_opencvs(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(120):
+        # Rows of one word and of several, ending mid-word; masks sparse to full; views.
+        shape = (int(rng.integers(1, 70)), int(rng.choice([1, 5, 63, 64, 65, 130, 257])))
+        size = int(rng.choice([7, 9, 13, 27, 41]))
+        mask = rng.random((shape[0] + 3, shape[1] + 5)) < rng.random()
+        mask = mask[1:1 + shape[0], 2:2 + shape[1]]
+        assert_same(morphology.close_ellipse(mask, size), opencv_closing(mask, size))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.bool_, hnp.array_shapes(min_dims=2, max_dims=2, max_side=140)),
+       st.sampled_from([3, 5, 7, 9, 11, 13, 21, 41]))
+def test_closing_is_opencvs_on_any_mask(mask, size):
+    assert_same(morphology.close_ellipse(mask, size), opencv_closing(mask, size))

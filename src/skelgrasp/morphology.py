@@ -4,9 +4,9 @@ OpenCV dilates and erodes by an ellipse cell by cell over all its cells (121 for
 across that a tilted camera's sparse samples ask for), several times the cost of the
 rectangles it runs separably. An ellipse is a stack of centred runs, one per row: with the
 mask's rows packed 64 cells to a word, a run of half-width ``w`` is ``w`` shifts of each
-word, and the ellipse the runs of its rows over the rows around. Where the loops are
-compiled (:mod:`skelgrasp.compiled`) the closing goes so, the same cells as OpenCV's
-(``tests/compiled_cases.py`` compares them); otherwise OpenCV closes.
+word, and the ellipse the runs of its rows over the rows around. The closing goes so
+(``_morphology.pyx``), the same cells as OpenCV's (``tests/test_kernels.py`` compares
+them), for ellipses from :data:`PACKED_FROM` across; OpenCV closes the smaller ones.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from skelgrasp import compiled
+from skelgrasp import _morphology
 
 WORD_BITS = 64
 
@@ -62,65 +62,12 @@ def close_ellipse(mask: np.ndarray, size: int) -> np.ndarray:
     cells = mask.view(np.uint8)
     half = _runs(size)
     # (The packed words are the mask's bytes read as little-endian 64-bit integers.)
-    if (not compiled.enabled() or half is None or size < PACKED_FROM or cells.size == 0
-            or sys.byteorder != "little"):
+    if half is None or size < PACKED_FROM or cells.size == 0 or sys.byteorder != "little":
         return cv2.morphologyEx(cells, cv2.MORPH_CLOSE, ellipse(size))
     rows, cols = cells.shape
     words = (cols + WORD_BITS - 1) // WORD_BITS
     packed = np.zeros((rows, words * WORD_BITS // 8), dtype=np.uint8)
     packed[:, :(cols + 7) // 8] = np.packbits(cells, axis=1, bitorder="little")
-    closed = _runs_loop(_runs_loop(packed.view(np.uint64), cols, half, False), cols, half,
-                        True)
+    closed = _morphology.close_packed(packed.view(np.uint64), cols, half)
     return np.unpackbits(closed.view(np.uint8), axis=1, count=cols, bitorder="little")
 
-
-@compiled.kernel
-def _runs_loop(packed: np.ndarray, cols: int, half: np.ndarray, erode: bool) -> np.ndarray:
-    """One dilation (or, with ``erode``, erosion) of the ``rows x words`` packed mask (cell
-    ``c`` of a row is bit ``c % 64`` of word ``c // 64``; ``cols`` cells a row) by the
-    ellipse of row runs ``half`` (:mod:`skelgrasp.compiled`). Beyond the mask's edge is
-    empty for a dilation and full for an erosion, as OpenCV's default border."""
-    rows, words = packed.shape
-    reach = half.size // 2
-    widest = 0
-    for width in half:
-        widest = max(widest, width)
-    full, empty = ~np.uint64(0), np.uint64(0)
-    beyond = full if erode else empty
-    used = cols - (words - 1) * WORD_BITS  # cells in a row's last word
-    tail = full if used == WORD_BITS else (np.uint64(1) << np.uint64(used)) - np.uint64(1)
-    # Per row and half-width, the row's runs: each bit the OR (AND) of its run's bits.
-    runs = np.empty((widest + 1, rows, words), dtype=np.uint64)
-    row = np.empty(words, dtype=np.uint64)
-    for r in range(rows):
-        for k in range(words):
-            row[k] = packed[r, k]
-        row[words - 1] = (row[words - 1] & tail) | (beyond & ~tail)
-        for k in range(words):
-            runs[0, r, k] = row[k]
-        for width in range(1, widest + 1):
-            up, down = np.uint64(width), np.uint64(WORD_BITS - width)
-            for k in range(words):
-                before = row[k - 1] if k > 0 else beyond
-                after = row[k + 1] if k + 1 < words else beyond
-                left = (row[k] << up) | (before >> down)  # each bit's neighbour `width` left
-                right = (row[k] >> up) | (after << down)
-                if erode:
-                    runs[width, r, k] = runs[width - 1, r, k] & left & right
-                else:
-                    runs[width, r, k] = runs[width - 1, r, k] | left | right
-    out = np.empty((rows, words), dtype=np.uint64)
-    for r in range(rows):
-        for k in range(words):
-            out[r, k] = beyond
-        for j in range(half.size):
-            other = r + j - reach
-            # (Rows beyond the edge change neither an OR of empty nor an AND of full.)
-            if half[j] < 0 or other < 0 or other >= rows:
-                continue
-            for k in range(words):
-                if erode:
-                    out[r, k] &= runs[half[j], other, k]
-                else:
-                    out[r, k] |= runs[half[j], other, k]
-    return out

@@ -183,21 +183,6 @@ def test_view_samples_compiled_are_numpy():
                     view._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
 
 
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_organised_cloud_compiled_is_numpy(dtype):
-    rng = np.random.default_rng(7)
-    depth = rng.uniform(0.4, 1.2, (61, 83)).astype(dtype)
-    depth[rng.random(depth.shape) < 0.1] = 0  # missing
-    depth[rng.random(depth.shape) < 0.05] = np.nan
-    depth[rng.random(depth.shape) < 0.05] = -0.5  # not a measurement
-    camera = CameraIntrinsics(width=83, height=61, fx=71.3, fy=69.9, cx=40.7, cy=-3.25)
-    for stride in (1, 3, 4):
-        fast, slow = both(organised_cloud, depth, camera, stride=stride)
-        assert_same(fast, slow)
-        assert fast[0].shape == (-(-61 // stride), -(-83 // stride), 3)
-        assert np.isnan(fast[0][..., 2]).any() and np.isfinite(fast[0][..., 2]).any()
-
-
 def test_support_counts_compiled_are_numpy():
     rng = np.random.default_rng(1)
     points = rng.standard_normal((500, 3)).astype(np.float32)
@@ -363,20 +348,6 @@ def test_view_fill_compiled_is_numpy(seed):
         assert fast[1].any() and not fast[1].all()
     # Shadows were asked about, but the cavity is left to its rim's lowest height.
     assert fast[2].any() and not fast[2][7:13, 7:13].any() and fast[1][8:12, 8:12].all()
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_depth_counts_compiled_are_numpy(dtype):
-    from skelgrasp import cloud
-    rng = np.random.default_rng(0)
-    depth = rng.uniform(-1.0, 40.0, (120, 160)).astype(dtype)
-    depth[rng.random(depth.shape) < 0.1] = np.nan
-    depth[0, :4] = (np.inf, 0.0, 20.0, -np.inf)  # 20 is not beyond 20
-    bound = depth.dtype.type(cloud.MAX_PLAUSIBLE_DEPTH_M)
-    for step in (1, 4):
-        counts = (cloud._depth_counts_loop(depth, step, bound),
-                  cloud._depth_counts(depth, step, bound))
-        assert counts[0] == counts[1] and 0 < counts[0][1] < counts[0][0]
 
 
 @pytest.mark.parametrize("seed", range(4))

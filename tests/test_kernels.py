@@ -12,9 +12,12 @@ require("hypothesis", "needs the dev extra's hypothesis")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
+from reference import cloud as reference_cloud  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 
-from skelgrasp import medians, morphology  # noqa: E402
+from skelgrasp import _cloud, medians, morphology  # noqa: E402
+from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
+from skelgrasp.types import CameraIntrinsics  # noqa: E402
 
 
 def assert_same(fast, slow):
@@ -102,3 +105,49 @@ def test_packed_closing_is_opencvs(seed):
        st.sampled_from([3, 5, 7, 9, 11, 13, 21, 41]))
 def test_closing_is_opencvs_on_any_mask(mask, size):
     assert_same(morphology.close_ellipse(mask, size), opencv_closing(mask, size))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_organised_cloud_is_numpys(dtype):
+    rng = np.random.default_rng(7)
+    depth = rng.uniform(0.4, 1.2, (61, 83)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = 0  # missing
+    depth[rng.random(depth.shape) < 0.05] = np.nan
+    depth[rng.random(depth.shape) < 0.05] = -0.5  # not a measurement
+    depth[0, :2] = (np.inf, -np.inf)
+    camera = CameraIntrinsics(width=83, height=61, fx=71.3, fy=69.9, cx=40.7, cy=-3.25)
+    for stride in (1, 3, 4):
+        for image in (depth, depth[::-1]):  # and a view, its rows backwards
+            fast = organised_cloud(image, camera, stride=stride)
+            assert_same(fast, reference_cloud.organised_cloud(image, camera, stride=stride))
+            assert fast[0].shape == (-(-61 // stride), -(-83 // stride), 3)
+            assert np.isnan(fast[0][..., 2]).any() and np.isfinite(fast[0][..., 2]).any()
+    integers = (np.nan_to_num(depth, posinf=0, neginf=0).clip(0) * 1000).astype(np.uint16)
+    assert_same(organised_cloud(integers, camera),
+                reference_cloud.organised_cloud(integers, camera))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_depth_counts_are_numpys(dtype):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(-1.0, 40.0, (120, 160)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :4] = (np.inf, 0.0, 20.0, -np.inf)  # 20 is not beyond 20
+    for step in (1, 4):
+        counts = _cloud.depth_counts(depth, step, MAX_PLAUSIBLE_DEPTH_M)
+        assert counts == reference_cloud.depth_counts(depth, step, MAX_PLAUSIBLE_DEPTH_M)
+        assert 0 < counts[1] < counts[0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from([np.float32, np.float64]).flatmap(
+    lambda dtype: hnp.arrays(dtype, hnp.array_shapes(min_dims=2, max_dims=2, max_side=30))),
+       st.integers(1, 5), st.floats(-10, 10))
+def test_depth_kernels_are_numpys_on_any_depth(depth, stride, limit):
+    camera = CameraIntrinsics(width=depth.shape[1], height=depth.shape[0], fx=500.0, fy=510.0,
+                              cx=depth.shape[1] / 2, cy=depth.shape[0] / 2)
+    with np.errstate(all="ignore"):  # huge depths overflow to inf in both
+        assert_same(organised_cloud(depth, camera, stride=stride),
+                    reference_cloud.organised_cloud(depth, camera, stride=stride))
+    assert (_cloud.depth_counts(depth, stride, limit)
+            == reference_cloud.depth_counts(depth, stride, limit))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from skelgrasp import compiled
+from skelgrasp import _cloud
 from skelgrasp.errors import InputError
 from skelgrasp.types import CameraIntrinsics
 
@@ -24,37 +24,13 @@ def organised_cloud(depth: np.ndarray, camera: CameraIntrinsics, *, stride: int 
     Returns ``points`` (``h x w x 3`` float64, metres, NaN where missing) and ``pixels``
     (``h x w x 2`` int, the ``(x, y)`` pixel of each point), with ``h = ceil(H / stride)``.
     """
-    if compiled.enabled():
-        return _organised_cloud_loop(depth, camera.fx, camera.fy, camera.cx, camera.cy, stride)
-    sub = depth[::stride, ::stride].astype(np.float64)
-    rows = np.arange(0, depth.shape[0], stride)
-    cols = np.arange(0, depth.shape[1], stride)
-    ok = valid_depth(sub)
-    z = np.where(ok, sub, np.nan)
-    x = (cols[None, :] - camera.cx) * z / camera.fx
-    y = (rows[:, None] - camera.cy) * z / camera.fy
-    pixels = np.stack(np.broadcast_arrays(cols[None, :], rows[:, None]), axis=-1)
-    return np.stack([x, y, z], axis=-1), pixels
+    return _cloud.organised_cloud(_depth_floats(depth), camera.fx, camera.fy, camera.cx,
+                                  camera.cy, stride)
 
 
-@compiled.kernel
-def _organised_cloud_loop(depth: np.ndarray, fx: float, fy: float, cx: float, cy: float,
-                          stride: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`organised_cloud` one point at a time (:mod:`skelgrasp.compiled`)."""
-    rows = (depth.shape[0] + stride - 1) // stride
-    cols = (depth.shape[1] + stride - 1) // stride
-    points = np.empty((rows, cols, 3))
-    pixels = np.empty((rows, cols, 2), dtype=np.int64)
-    for r in range(rows):
-        for c in range(cols):
-            z = np.float64(depth[r * stride, c * stride])
-            if not (np.isfinite(z) and z > 0):
-                z = np.nan
-            points[r, c, 0] = (c * stride - cx) * z / fx
-            points[r, c, 1] = (r * stride - cy) * z / fy
-            points[r, c, 2] = z
-            pixels[r, c, 0], pixels[r, c, 1] = c * stride, r * stride
-    return points, pixels
+def _depth_floats(depth: np.ndarray) -> np.ndarray:
+    """``depth`` as the kernels take it: float32 stays, anything else is float64."""
+    return depth if depth.dtype in (np.float32, np.float64) else depth.astype(np.float64)
 
 
 def pixel_to_point(x: float, y: float, z: float, camera: CameraIntrinsics) -> np.ndarray:
@@ -92,8 +68,7 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
                          f"intrinsics are {camera.width} x {camera.height}")
     array = array.astype(np.float32 if array.dtype != np.float64 else np.float64, copy=False)
     # A sparse sample settles the unit and the presence of depth at a fraction of the cost.
-    valid, far = (_depth_counts_loop if compiled.enabled() else _depth_counts)(
-        array, SAMPLE_STEP, array.dtype.type(MAX_PLAUSIBLE_DEPTH_M))
+    valid, far = _cloud.depth_counts(array, SAMPLE_STEP, MAX_PLAUSIBLE_DEPTH_M)
     if valid == 0 and not valid_depth(array).any():
         raise InputError(f"{source}: no valid depth (every pixel is 0 or NaN)")
     # The median exceeds the bound only when half the values do: most frames are settled
@@ -115,30 +90,6 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
 
 SAMPLE_STEP = 4
 """:func:`check_depth` reads every this many rows and columns."""
-
-
-def _depth_counts(depth: np.ndarray, step: int, limit: np.floating) -> tuple[int, int]:
-    """How many depth values of every ``step``-th row and column hold a measurement, and
-    how many of those exceed ``limit`` (of the depth's float type)."""
-    sample = depth[::step, ::step]
-    values = sample[valid_depth(sample)]
-    return values.size, int(np.count_nonzero(values > limit))
-
-
-@compiled.kernel
-def _depth_counts_loop(depth: np.ndarray, step: int, limit: np.floating) -> tuple[int, int]:
-    """:func:`_depth_counts` in one pass (:mod:`skelgrasp.compiled`) over the rows in place
-    (a strided view would be read twice as slowly), counted without a branch: where depth
-    drops out, a branch per value mispredicts at every hole's edge."""
-    valid = far = 0
-    for r in range(0, depth.shape[0], step):
-        row = depth[r]
-        for c in range(0, depth.shape[1], step):
-            value = row[c]
-            measured = (value > 0) & (value < np.inf)  # neither NaN nor infinite
-            valid += measured
-            far += measured & (value > limit)
-    return valid, far
 
 
 MAX_PLAUSIBLE_DEPTH_M = 20.0

@@ -530,18 +530,6 @@ def test_line_angles_compiled_are_numpy():
     assert fast[0] == fast[1] == math.pi / 2 and fast[4] == 0.0 and np.isnan(fast[3])
 
 
-def test_centroid_compiled_is_opencvs_moments():
-    from skelgrasp.steps.skeleton import centroid
-    rng = np.random.default_rng(4)
-    for share in (0.001, 0.3, 1.0):
-        mask = rng.random((70, 90)) < share
-        mask[rng.integers(70), rng.integers(90)] = True
-        for cells in (mask, mask[5:60, 3:80:2]):  # contiguous, and a view with steps
-            if cells.any():
-                fast, slow = both(centroid, cells)
-                assert fast == slow and all(isinstance(v, float) for v in fast)
-
-
 @pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])
 def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
     from skelgrasp import detector

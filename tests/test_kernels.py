@@ -17,6 +17,7 @@ from reference import medians as reference_medians  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
+from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
 
 
@@ -151,3 +152,27 @@ def test_depth_kernels_are_numpys_on_any_depth(depth, stride, limit):
                     reference_cloud.organised_cloud(depth, camera, stride=stride))
     assert (_cloud.depth_counts(depth, stride, limit)
             == reference_cloud.depth_counts(depth, stride, limit))
+
+
+def opencv_centroid(mask):
+    moments = cv2.moments(mask.view(np.uint8), binaryImage=True)
+    return moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
+
+
+def test_centroid_is_opencvs_moments():
+    rng = np.random.default_rng(4)
+    for share in (0.001, 0.3, 1.0):
+        mask = rng.random((70, 90)) < share
+        mask[rng.integers(70), rng.integers(90)] = True
+        for cells in (mask, mask[5:60, 3:80:2]):  # contiguous, and a view with steps
+            if cells.any():
+                fast = centroid(cells)
+                assert fast == opencv_centroid(cells)
+                assert all(isinstance(v, float) for v in fast)
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.bool_, hnp.array_shapes(min_dims=2, max_dims=2, max_side=200)))
+def test_centroid_is_opencvs_moments_on_any_mask(mask):
+    if mask.any():
+        assert centroid(mask) == opencv_centroid(mask)

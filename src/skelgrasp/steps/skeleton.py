@@ -5,37 +5,17 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from skelgrasp import compiled
 from skelgrasp.medians import flagged_median
+from skelgrasp.steps import _skeleton
 from skelgrasp.steps.region import as_cells, bounding_rect, padded
 
 
 def centroid(mask: np.ndarray) -> tuple[float, float]:
     """Mean ``(x, y)`` pixel of the mask (paper Section III-B-1). The mask must not be empty."""
-    if compiled.enabled():
-        count, sum_x, sum_y = _sums_loop(as_cells(mask))
-        return float(sum_x) / float(count), float(sum_y) / float(count)
-    # Image moments are exact sums of pixel coordinates, and faster than np.nonzero.
-    moments = cv2.moments(as_cells(mask), binaryImage=True)
-    return moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
-
-
-@compiled.kernel
-def _sums_loop(cells: np.ndarray) -> tuple[int, int, int]:
-    """How many of the 0/1 ``cells`` are set, and the sums of their columns and rows: the
-    moments :func:`centroid` takes from OpenCV, which computes all ten up to the third
-    order (:mod:`skelgrasp.compiled`; integers, exact as OpenCV's are)."""
-    count = sum_x = sum_y = 0
-    for r in range(cells.shape[0]):
-        row = cells[r]
-        row_count = row_x = 0
-        for c in range(cells.shape[1]):
-            row_count += row[c]
-            row_x += row[c] * c
-        count += row_count
-        sum_x += row_x
-        sum_y += row_count * r
-    return count, sum_x, sum_y
+    # The count and coordinate sums in one pass (_skeleton.pyx), where OpenCV's moments
+    # compute all ten up to the third order.
+    count, sum_x, sum_y = _skeleton.cell_sums(as_cells(mask))
+    return float(sum_x) / float(count), float(sum_y) / float(count)
 
 
 def skeleton(mask: np.ndarray) -> np.ndarray:

@@ -26,10 +26,9 @@ from skelgrasp import (  # noqa: E402
     view,
 )
 from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # noqa: E402
+from skelgrasp.steps import boundary, fingers, rectangles, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
-from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
@@ -634,47 +633,6 @@ def test_region_surface_compiled_is_numpy():
                     region._surface(z[:rows, :cols], near[:rows, :cols], np.float32(0.75)))
 
 
-def ring_band(rng, shift=0.0, radius=0.045, gap=False):
-    """Grid points (3 mm apart) in a band 8 mm wide around a ring, as boundary points are;
-    ``gap``: a third of it missing."""
-    grid = np.arange(-0.06, 0.06, 0.003)
-    x, y = (a.ravel() for a in np.meshgrid(grid, grid))
-    band = (np.abs(np.hypot(x, y) - radius) < 0.004) & ~(gap & (x > 0.02))
-    return np.stack([x[band] + shift, y[band], 0.6 + rng.normal(0, 0.001, band.sum())], axis=1)
-
-
-def walk_all(points, available, rng):
-    """Every walk until no point is left, compiled and with NumPy: the same loops and visits;
-    how many loops closed."""
-    neighbours = link_neighbours(points, link_radius_m=0.005)
-    loops = 0
-    while available.any():
-        fast, slow = both(closed_contour, points, neighbours, available, link_radius_m=0.005,
-                          min_points=10, min_extent_m=0.02,
-                          min_width_m=float(rng.uniform(0, 0.02)),
-                          min_start_links=int(rng.integers(0, 4)))
-        assert_same(fast[1], slow[1])
-        assert (fast[0] is None) == (slow[0] is None)
-        if fast[0] is not None:
-            assert_same(fast[0], slow[0])
-            loops += 1
-        available = available & ~fast[1]
-    return loops
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_link_neighbours_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    # Grid points (equal distances everywhere, rows cut among them) and random ones.
-    grid = np.stack(np.meshgrid(np.arange(15), np.arange(15)), -1).reshape(-1, 2) * 0.006
-    points = (np.concatenate([grid, np.full((len(grid), 1), 0.5)], axis=1) if seed % 2
-              else rng.random((int(rng.integers(2, 400)), 3)) * 0.1)
-    k = int(rng.integers(3, 30))
-    fast, slow = both(link_neighbours, points, link_radius_m=float(rng.choice([0.012, 0.02])),
-                      k=k)
-    assert_same(fast, slow)
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_in_hull_compiled_is_numpy(seed):
     rng = np.random.default_rng(seed)
@@ -747,35 +705,6 @@ def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
     for stride in (1, 2, 3):
         assert_same(view._samples_loop(depth, stride), view._samples(depth, stride))
-
-
-def test_walk_start_compiled_is_numpy():
-    rng = np.random.default_rng(3)
-    points = rng.uniform([-0.1, -0.1, 0.6], [0.1, 0.1, 0.7], (300, 3))
-    points[::7, 2] = 0.6  # ties for the nearest: the first wins
-    neighbours = link_neighbours(points, link_radius_m=0.02)
-    for links in (0, 1, 3, 24):
-        for share in (0.0, 0.3, 1.0):
-            available = rng.random(len(points)) < share
-            fast = contour._start_loop(points, neighbours, available, links, 0.03, 0.01)
-            slow = contour._start(points, neighbours, available, links, 0.03, 0.01)
-            assert fast[0] == slow[0] and (fast[0] >= 0) == (share > 0 and links < 24)
-            assert_same(fast[1:], slow[1:])
-
-
-def test_closed_contour_compiled_is_numpy_on_a_ring():
-    rng = np.random.default_rng(0)
-    points = ring_band(rng)
-    assert walk_all(points, np.ones(len(points), dtype=bool), rng) == 1
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_closed_contour_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    # Two rings, one with a gap, and scattered points below them, some not available.
-    points = np.concatenate([ring_band(rng), ring_band(rng, 0.15, 0.03, gap=True),
-                             rng.uniform([-0.1, -0.1, 0.55], [0.2, 0.1, 0.7], (80, 3))])
-    walk_all(points, rng.random(len(points)) < 0.95, rng)
 
 
 def detections(depth, camera, config=None):

@@ -13,10 +13,13 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
+from reference import contour as reference_contour  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
+from skelgrasp.steps import _contour  # noqa: E402
+from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
 
@@ -176,3 +179,87 @@ def test_centroid_is_opencvs_moments():
 def test_centroid_is_opencvs_moments_on_any_mask(mask):
     if mask.any():
         assert centroid(mask) == opencv_centroid(mask)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_link_neighbours_are_the_k_d_trees(seed):
+    rng = np.random.default_rng(seed)
+    # Grid points (equal distances everywhere, rows cut among them) and random ones.
+    grid = np.stack(np.meshgrid(np.arange(15), np.arange(15)), -1).reshape(-1, 2) * 0.006
+    points = (np.concatenate([grid, np.full((len(grid), 1), 0.5)], axis=1) if seed % 2
+              else rng.random((int(rng.integers(2, 400)), 3)) * 0.1)
+    k = int(rng.integers(3, 30))
+    radius = float(rng.choice([0.012, 0.02]))
+    assert_same(link_neighbours(points, link_radius_m=radius, k=k),
+                reference_contour.link_neighbours(points, link_radius_m=radius, k=k))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(0, 60), st.just(3)),
+                  elements=st.integers(0, 6).map(lambda v: v * 0.004)),
+       st.integers(1, 12), st.sampled_from([0.004, 0.0075, 0.012]))
+def test_link_neighbours_are_the_k_d_trees_on_any_points(points, k, radius):
+    # Points on a coarse grid: repeated points and equal distances everywhere.
+    assert_same(link_neighbours(points, link_radius_m=radius, k=k),
+                reference_contour.link_neighbours(points, link_radius_m=radius, k=k))
+
+
+def test_walk_start_is_numpys():
+    rng = np.random.default_rng(3)
+    points = rng.uniform([-0.1, -0.1, 0.6], [0.1, 0.1, 0.7], (300, 3))
+    points[::7, 2] = 0.6  # ties for the nearest: the first wins
+    neighbours = link_neighbours(points, link_radius_m=0.02)
+    for links in (0, 1, 3, 24):
+        for share in (0.0, 0.3, 1.0):
+            available = rng.random(len(points)) < share
+            fast = _contour.walk_start(points, neighbours, available.view(np.uint8), links,
+                                       0.03, 0.01)
+            slow = reference_contour.walk_start(points, neighbours, available, links, 0.03,
+                                                0.01)
+            assert fast[0] == slow[0] and (fast[0] >= 0) == (share > 0 and links < 24)
+            if fast[0] >= 0:
+                assert_same(fast[1].view(bool), np.stack(slow[1:]))
+
+
+def ring_band(rng, shift=0.0, radius=0.045, gap=False):
+    """Grid points (3 mm apart) in a band 8 mm wide around a ring, as boundary points are;
+    ``gap``: a third of it missing."""
+    grid = np.arange(-0.06, 0.06, 0.003)
+    x, y = (a.ravel() for a in np.meshgrid(grid, grid))
+    band = (np.abs(np.hypot(x, y) - radius) < 0.004) & ~(gap & (x > 0.02))
+    return np.stack([x[band] + shift, y[band], 0.6 + rng.normal(0, 0.001, band.sum())], axis=1)
+
+
+def walk_all(points, available, rng):
+    """Every walk until no point is left, by the kernels and by the reference: the same
+    loops and visits; how many loops closed."""
+    neighbours = link_neighbours(points, link_radius_m=0.005)
+    loops = 0
+    while available.any():
+        options = dict(link_radius_m=0.005, min_points=10, min_extent_m=0.02,
+                       min_width_m=float(rng.uniform(0, 0.02)),
+                       min_start_links=int(rng.integers(0, 4)))
+        fast = closed_contour(points, neighbours, available, **options)
+        slow = reference_contour.closed_contour(points, neighbours, available, **options)
+        assert_same(fast[1], slow[1])
+        assert (fast[0] is None) == (slow[0] is None)
+        if fast[0] is not None:
+            assert_same(fast[0], slow[0])
+            loops += 1
+        available = available & ~fast[1]
+    return loops
+
+
+def test_closed_contour_is_the_python_walk_on_a_ring():
+    rng = np.random.default_rng(0)
+    points = ring_band(rng)
+    assert walk_all(points, np.ones(len(points), dtype=bool), rng) == 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_closed_contour_is_the_python_walk(seed):
+    rng = np.random.default_rng(seed)
+    # Two rings, one with a gap, and scattered points below them, some not available.
+    points = np.concatenate([ring_band(rng), ring_band(rng, 0.15, 0.03, gap=True),
+                             rng.uniform([-0.1, -0.1, 0.55], [0.2, 0.1, 0.7], (80, 3))])
+    walk_all(points, rng.random(len(points)) < 0.95, rng)

@@ -4,7 +4,6 @@ bit: each loop on random cases that reach its every branch (off the image, unkno
 heights, shadows, empty parts), and whole detections on rendered and real frames."""
 
 import dataclasses
-import math
 import os
 import subprocess
 import sys
@@ -26,7 +25,7 @@ from skelgrasp import (  # noqa: E402
     view,
 )
 from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import boundary, fingers, rectangles, region  # noqa: E402
+from skelgrasp.steps import boundary, fingers, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_extents, part_summary  # noqa: E402
@@ -506,27 +505,6 @@ def test_palm_free_compiled_is_numpy(dtype):
         assert fast == slow
     assert both(fingers._palm_free, top, np.full((2, 2), np.nan), 5.0, 0.0) == (True, True)
     assert not fingers._palm_free(top, centres, 30.0, 0.3)  # the cell at 0.3 is near
-
-
-def test_line_angles_compiled_are_numpy():
-    # Skeleton-like whole pixels (the compiled pair sums), with a centroid off the grid and
-    # every pixel in reach; points off the grid take NumPy's product in both.
-    rng = np.random.default_rng(9)
-    points = np.unique(rng.integers(0, 120, (200, 2)), axis=0).astype(float)
-    for centres, radius in ((points, 10.0), (points[:40], 3.0),
-                            (np.array([[57.3, 61.8]]), math.inf)):
-        fast, slow = both(rectangles.line_angles, points, centres, radius_px=radius)
-        assert_same(fast, slow)
-        assert np.isfinite(fast).all() and (len(fast) == 1 or len(np.unique(fast)) > 2)
-    assert_same(*both(rectangles.line_angles, points + 0.25, points, radius_px=10.0))
-    # The fold at its edges (twice the angle: +-pi folds to pi/2), NaN, and tiny scatter.
-    theta2 = np.concatenate([[math.pi, -math.pi, 0.0, np.nan, 3.0, -2 * math.pi],
-                             rng.uniform(-math.pi, math.pi, 500)])
-    tiny = np.zeros(theta2.size, dtype=bool)
-    tiny[4] = True
-    fast = rectangles._direction_loop(theta2, tiny)
-    assert_same(fast, rectangles.fold_angle(np.where(tiny, 0.0, 0.5 * theta2)))
-    assert fast[0] == fast[1] == math.pi / 2 and fast[4] == 0.0 and np.isnan(fast[3])
 
 
 @pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])

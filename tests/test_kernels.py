@@ -2,6 +2,8 @@
 (``tests/reference``) or OpenCV give, bit for bit: on cases that reach each kernel's every
 branch (off the image, missing depth, ties, empty inputs) and on hypothesis's inputs."""
 
+import math
+
 import cv2
 import numpy as np
 import pytest
@@ -15,10 +17,11 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
+from reference import rectangles as reference_rectangles  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
-from skelgrasp.steps import _contour  # noqa: E402
+from skelgrasp.steps import _contour, _rectangles, rectangles  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
@@ -263,3 +266,42 @@ def test_closed_contour_is_the_python_walk(seed):
     points = np.concatenate([ring_band(rng), ring_band(rng, 0.15, 0.03, gap=True),
                              rng.uniform([-0.1, -0.1, 0.55], [0.2, 0.1, 0.7], (80, 3))])
     walk_all(points, rng.random(len(points)) < 0.95, rng)
+
+
+def test_line_angles_are_numpys():
+    # Skeleton-like whole pixels, with a centroid off the grid and every pixel in reach;
+    # few pairs (summed pair by pair) and many (the disc's runs).
+    rng = np.random.default_rng(9)
+    points = np.unique(rng.integers(0, 120, (200, 2)), axis=0).astype(float)
+    many = np.unique(rng.integers(0, 400, (900, 2)), axis=0).astype(float)
+    for pixels, centres, radius in ((points, points, 10.0), (points, points[:40], 3.0),
+                                    (points, np.array([[57.3, 61.8]]), math.inf),
+                                    (many, many, 12.0)):
+        fast = rectangles.line_angles(pixels, centres, radius_px=radius)
+        assert_same(fast, reference_rectangles.line_angles(pixels, centres, radius_px=radius))
+        assert np.isfinite(fast).all() and (len(fast) == 1 or len(np.unique(fast)) > 2)
+    # Off the grid the pairs are summed in another order than the matrix product's.
+    off = rectangles.line_angles(points + 0.25, points, radius_px=10.0)
+    assert np.allclose(off, reference_rectangles.line_angles(points + 0.25, points,
+                                                             radius_px=10.0), atol=1e-9)
+
+
+def test_directions_fold_as_numpy():
+    # The fold at its edges (twice the angle: +-pi folds to pi/2), NaN, and tiny scatter.
+    rng = np.random.default_rng(9)
+    theta2 = np.concatenate([[math.pi, -math.pi, 0.0, np.nan, 3.0, -2 * math.pi, -0.0],
+                             rng.uniform(-math.pi, math.pi, 500),
+                             rng.uniform(-1e3, 1e3, 50)])
+    tiny = np.zeros(theta2.size, dtype=bool)
+    tiny[4] = True
+    fast = _rectangles.directions(theta2, tiny.view(np.uint8))
+    assert_same(fast, reference_rectangles.directions(theta2, tiny))
+    assert fast[0] == fast[1] == math.pi / 2 and fast[4] == 0.0 and np.isnan(fast[3])
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(1, 30), st.just(6)),
+                  elements=st.floats(-1e6, 1e6)))
+def test_scatter_terms_are_numpys_on_any_sums(sums):
+    with np.errstate(all="ignore"):
+        assert_same(_rectangles.scatter_terms(sums), reference_rectangles.scatter_terms(sums))

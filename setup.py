@@ -7,10 +7,12 @@ from pathlib import Path
 from Cython.Build import cythonize
 from setuptools import Extension, setup
 
-# -O3 lets the compiler vectorise the kernels' inner loops. Contraction of a multiply and
-# an add into one fused instruction is off: it rounds once where NumPy rounds twice, and
-# the kernels give NumPy's bits (GCC contracts by default wherever the target has FMA).
-FLAGS = [] if sys.platform == "win32" else ["-O3", "-ffp-contract=off"]
+# -O3 lets the compiler vectorise the kernels' inner loops, and so does -fno-math-errno
+# (a square root that need not set errno is one instruction, in a loop too; no result
+# changes). Contraction of a multiply and an add into one fused instruction is off: it
+# rounds once where NumPy rounds twice, and the kernels give NumPy's bits (GCC contracts
+# by default wherever the target has FMA).
+FLAGS = [] if sys.platform == "win32" else ["-O3", "-fno-math-errno", "-ffp-contract=off"]
 
 DIRECTIVES = {
     "language_level": 3,

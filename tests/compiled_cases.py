@@ -24,9 +24,7 @@ from skelgrasp import (  # noqa: E402
     support,
     view,
 )
-from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import boundary, fingers, region  # noqa: E402
-from skelgrasp.steps.boundary import boundary_score  # noqa: E402
+from skelgrasp.steps import fingers, region  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
@@ -96,69 +94,6 @@ def test_box_max_compiled_is_numpy(seed):
                               hidden=masked))
     assert_same(*both(box_max, top, centres[:0], angles[:0], along_px=(0, 1), across_px=1,
                       step_px=1))
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_boundary_score_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    frame = add_noise(clutter_scene(seed), seed=seed)
-    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=4)
-    candidates = rng.random(points.shape[:2]) < 0.3
-    for cells in (2, 5):
-        fast, slow = both(boundary_score, points, cells=cells, radius_m=0.02, min_neighbors=5,
-                          candidates=candidates)
-        assert_same(fast, slow)
-        assert (fast > 0.35).any() and (fast == 0).any()
-    # The loop scores runs of points along rows: runs with gaps wider than it bridges,
-    # whole rows, points out of order and twice over.
-    for share in (0.02, 1.0):
-        assert_same(*both(boundary_score, points, cells=3, radius_m=0.02, min_neighbors=5,
-                          candidates=rng.random(points.shape[:2]) < share))
-    planes = boundary._planes(points, 3)
-    rows, cols = np.nonzero(candidates)
-    order = np.concatenate([rng.permutation(rows.size), [0, 0]])
-    assert_same(*both(boundary._scores, planes, rows[order], cols[order], cells=3, pad=3,
-                      radius_m=0.02, min_neighbors=5))
-    points[candidates] = np.nan  # missing points sit far away in the planes
-    for pad in (0, 3):
-        (fast, fast_width), (slow, slow_width) = both(boundary._planes, points, pad)
-        assert fast_width == slow_width == points.shape[1] + 2 * pad
-        assert_same(tuple(fast), tuple(slow))
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_discontinuities_compiled_are_numpy(seed):
-    frame = add_noise(clutter_scene(seed), seed=seed)
-    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=2)
-    rng = np.random.default_rng(seed)
-    points[rng.random(points.shape[:2]) < 0.02] = np.nan  # dropouts
-    points[:2, :2, 2] = (-np.inf, np.inf)  # infinite: no depth
-    for cells in (1, 4):
-        fast, slow = both(boundary.discontinuities, points, cells=cells, radius_m=0.02)
-        assert_same(fast, slow)
-        assert fast.any() and not fast.all()
-    # Ranges of none, exactly the step (not over it) and over it, in float32.
-    step = np.float32(0.005)
-    high = np.array([[0.5, 0.505, 0.5, 0.5]], dtype=np.float32)
-    low = np.array([[0.5, 0.505 - step, 0.494, 0.5]], dtype=np.float32)
-    valid = np.array([[True, True, True, False]])
-    missing = np.array([[0, 0, 0, 1]], dtype=np.uint8)
-    fast = boundary._stepped_loop(valid, high, low, missing, step)
-    assert_same(fast, boundary._stepped(valid, high, low, missing, step))
-    assert fast.tolist() == [[False, high[0, 1] - low[0, 1] > step, True, False]]
-
-
-def test_candidates_grouped_by_window_size_compiled_are_numpy():
-    rng = np.random.default_rng(3)
-    cells = rng.integers(0, 6, (30, 40))
-    candidates = (rng.random(cells.shape) < 0.4) & (cells > 0)
-    candidates[cells == 4] = False  # a size that occurs, but not among the candidates
-    fast = boundary._size_groups_compiled(cells, candidates)
-    slow = boundary._size_groups(cells, candidates)
-    assert [size for size, _, _ in fast] == [size for size, _, _ in slow] == [1, 2, 3, 5]
-    for (_, rows, cols), (_, slow_rows, slow_cols) in zip(fast, slow, strict=True):
-        assert_same((rows, cols), (slow_rows, slow_cols))
-    assert boundary._size_groups_compiled(cells, np.zeros(cells.shape, dtype=bool)) == []
 
 
 def test_view_samples_compiled_are_numpy():
@@ -363,25 +298,6 @@ def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
     with compiled.using():
         xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
         assert view._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_boundary_windows_and_judged_points_compiled_are_numpy(seed):
-    from skelgrasp.steps.boundary import judged, window_cells
-    rng = np.random.default_rng(seed)
-    z = rng.uniform(0.2, 3.0, (40, 50))
-    z[rng.random(z.shape) < 0.1] = np.nan
-    x = (np.arange(50)[None] - 25.0) * z / 500
-    y = (np.arange(40)[:, None] - 20.0) * z / 500
-    points = np.stack([x, y, z], axis=-1)
-    pixels = 2 * np.stack(np.broadcast_arrays(np.arange(50)[None], np.arange(40)[:, None]),
-                          axis=-1)
-    cells = both(window_cells, points, radius_m=0.02, focal_px=525.0, stride=2)
-    assert_same(*cells)
-    assert (cells[0] == 0).any() and (cells[0] > 1).any()
-    inside = both(judged, points, pixels, image_shape=(80, 100), radius_m=0.02, focal_px=525.0)
-    assert_same(*inside)
-    assert inside[0].any() and not inside[0].all()
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -14,6 +14,7 @@ require("hypothesis", "needs the dev extra's hypothesis")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
+from reference import boundary as reference_boundary  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
@@ -21,9 +22,10 @@ from reference import rectangles as reference_rectangles  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
-from skelgrasp.steps import _contour, _rectangles, rectangles  # noqa: E402
+from skelgrasp.steps import _boundary, _contour, _rectangles, boundary, rectangles  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
+from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
 
 
@@ -305,3 +307,104 @@ def test_directions_fold_as_numpy():
 def test_scatter_terms_are_numpys_on_any_sums(sums):
     with np.errstate(all="ignore"):
         assert_same(_rectangles.scatter_terms(sums), reference_rectangles.scatter_terms(sums))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_boundary_score_is_numpys(seed):
+    rng = np.random.default_rng(seed)
+    frame = add_noise(clutter_scene(seed), seed=seed)
+    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=4)
+    candidates = rng.random(points.shape[:2]) < 0.3
+    for cells in (2, 5):
+        fast = boundary.boundary_score(points, cells=cells, radius_m=0.02, min_neighbors=5,
+                                       candidates=candidates)
+        assert_same(fast, reference_boundary.boundary_score(
+            points, cells=cells, radius_m=0.02, min_neighbors=5, candidates=candidates))
+        assert (fast > 0.35).any() and (fast == 0).any()
+    # The kernel scores runs of points along rows: runs with gaps wider than it bridges,
+    # whole rows, points out of order and twice over.
+    for share in (0.02, 1.0):
+        chosen = rng.random(points.shape[:2]) < share
+        assert_same(boundary.boundary_score(points, cells=3, radius_m=0.02, min_neighbors=5,
+                                            candidates=chosen),
+                    reference_boundary.boundary_score(points, cells=3, radius_m=0.02,
+                                                      min_neighbors=5, candidates=chosen))
+    rows, cols = np.nonzero(candidates)
+    order = np.concatenate([rng.permutation(rows.size), [0, 0]])
+    options = dict(cells=3, pad=3, radius_m=0.02, min_neighbors=5)
+    assert_same(boundary._scores(boundary._planes(points, 3), rows[order], cols[order],
+                                 **options),
+                reference_boundary.scores(reference_boundary.planes(points, 3), rows[order],
+                                          cols[order], **options))
+    points[candidates] = np.nan  # missing points sit far away in the planes
+    for pad in (0, 3):
+        fast, width = boundary._planes(points, pad)
+        slow, slow_width = reference_boundary.planes(points, pad)
+        assert width == slow_width == points.shape[1] + 2 * pad
+        assert_same(tuple(fast), tuple(slow))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_discontinuities_are_numpys(seed):
+    frame = add_noise(clutter_scene(seed), seed=seed)
+    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=2)
+    rng = np.random.default_rng(seed)
+    points[rng.random(points.shape[:2]) < 0.02] = np.nan  # dropouts
+    points[:2, :2, 2] = (-np.inf, np.inf)  # infinite: no depth
+    for cells in (1, 4):
+        fast = boundary.discontinuities(points, cells=cells, radius_m=0.02)
+        assert_same(fast, reference_boundary.discontinuities(points, cells=cells,
+                                                             radius_m=0.02))
+        assert fast.any() and not fast.all()
+    # Ranges of none, exactly the step (not over it) and over it, in float32.
+    step = np.float32(0.005)
+    high = np.array([[0.5, 0.505, 0.5, 0.5]], dtype=np.float32)
+    low = np.array([[0.5, 0.505 - step, 0.494, 0.5]], dtype=np.float32)
+    valid = np.array([[True, True, True, False]])
+    missing = np.array([[0, 0, 0, 1]], dtype=np.uint8)
+    fast = _boundary.stepped(valid.view(np.uint8), high, low, missing, step)
+    assert_same(fast, reference_boundary.stepped(valid, high, low, missing, step))
+    assert fast.tolist() == [[False, high[0, 1] - low[0, 1] > step, True, False]]
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, st.tuples(st.integers(1, 20), st.integers(1, 20)),
+                  elements=st.floats(-10, 10, width=32)),
+       st.integers(0, 2**32 - 1))
+def test_prefilter_levels_are_numpys_on_any_depth(sums, seed):
+    weight = np.random.default_rng(seed).integers(0, 10, sums.shape).astype(np.float32)
+    assert_same(_boundary.levels(sums, weight), reference_boundary.levels(sums, weight))
+
+
+def test_candidates_grouped_by_window_size_are_numpys():
+    rng = np.random.default_rng(3)
+    cells = rng.integers(0, 6, (30, 40))
+    candidates = (rng.random(cells.shape) < 0.4) & (cells > 0)
+    candidates[cells == 4] = False  # a size that occurs, but not among the candidates
+    fast = boundary._size_groups(cells, candidates)
+    slow = reference_boundary.size_groups(cells, candidates)
+    assert [size for size, _, _ in fast] == [size for size, _, _ in slow] == [1, 2, 3, 5]
+    for (_, rows, cols), (_, slow_rows, slow_cols) in zip(fast, slow, strict=True):
+        assert_same((rows, cols), (slow_rows, slow_cols))
+    assert boundary._size_groups(cells, np.zeros(cells.shape, dtype=bool)) == []
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_boundary_windows_and_judged_points_are_numpys(seed):
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.2, 3.0, (40, 50))
+    z[rng.random(z.shape) < 0.1] = np.nan
+    z[0, :2] = 0.019, 0.02  # nearer than the radius: a quarter of the depth, the least
+    x = (np.arange(50)[None] - 25.0) * z / 500
+    y = (np.arange(40)[:, None] - 20.0) * z / 500
+    points = np.stack([x, y, z], axis=-1)
+    pixels = 2 * np.stack(np.broadcast_arrays(np.arange(50)[None], np.arange(40)[:, None]),
+                          axis=-1)
+    options = dict(radius_m=0.02, focal_px=525.0)
+    cells = boundary.window_cells(points, stride=2, **options)
+    assert_same(cells, reference_boundary.window_cells(points, stride=2, **options))
+    assert (cells == 0).any() and (cells > 1).any()
+    inside = boundary.judged(points, pixels, image_shape=(80, 100), **options)
+    assert_same(inside, reference_boundary.judged(points, pixels, image_shape=(80, 100),
+                                                  **options))
+    assert inside.any() and not inside.all()

@@ -10,8 +10,8 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from skelgrasp import compiled
 from skelgrasp.morphology import ellipse
+from skelgrasp.steps import _boundary
 
 
 def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride: int
@@ -24,35 +24,7 @@ def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride
     searching that window on the organised grid finds the same neighbourhoods as a k-d
     tree radius search. ``h x w`` int, 0 where the point is missing.
     """
-    if compiled.enabled():
-        return _window_cells_loop(points, radius_m * focal_px, radius_m, stride)
-    z = points[..., 2]
-    ok = np.isfinite(z)
-    safe_z = np.where(ok, z, 1.0)
-    tan2 = (np.where(ok, points[..., 0], 0.0) ** 2 + np.where(ok, points[..., 1], 0.0) ** 2
-            ) / safe_z**2
-    nearest = np.maximum(safe_z - radius_m, 0.25 * safe_z)
-    reach = radius_m * focal_px * np.sqrt(1.0 + tan2) / (nearest * stride)
-    return np.where(ok, np.maximum(np.ceil(reach), 1), 0).astype(np.int64)
-
-
-@compiled.kernel
-def _window_cells_loop(points: np.ndarray, reach_px: float, radius_m: float, stride: int
-                       ) -> np.ndarray:
-    """:func:`window_cells` one point at a time (:mod:`skelgrasp.compiled`; ``reach_px`` is
-    the radius times the focal length, as the NumPy code multiplies them first)."""
-    rows, cols = points.shape[0], points.shape[1]
-    out = np.zeros((rows, cols), dtype=np.int64)
-    for r in range(rows):
-        for c in range(cols):
-            x, y, z = points[r, c, 0], points[r, c, 1], points[r, c, 2]
-            if not np.isfinite(z):
-                continue
-            tan2 = (x * x + y * y) / (z * z)
-            nearest = max(z - radius_m, 0.25 * z)
-            reach = reach_px * np.sqrt(1.0 + tan2) / (nearest * stride)
-            out[r, c] = max(np.ceil(reach), 1.0)
-    return out
+    return _boundary.window_cells(points, radius_m * focal_px, radius_m, stride)
 
 
 def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
@@ -63,33 +35,7 @@ def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, in
     be judged and are never boundary points (the same rule in every implementation).
     """
     height, width = image_shape
-    if compiled.enabled():
-        return _judged_loop(points, pixels, radius_m * focal_px, radius_m, height, width)
-    z = points[..., 2]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        reach = radius_m * focal_px / np.maximum(z - radius_m, 1e-6)
-    x, y = pixels[..., 0], pixels[..., 1]
-    inside = (x - reach >= 0) & (x + reach <= width - 1) & (y - reach >= 0)
-    inside &= y + reach <= height - 1
-    return inside & np.isfinite(z)
-
-
-@compiled.kernel
-def _judged_loop(points: np.ndarray, pixels: np.ndarray, reach_px: float, radius_m: float,
-                 height: int, width: int) -> np.ndarray:
-    """:func:`judged` one point at a time (:mod:`skelgrasp.compiled`)."""
-    rows, cols = points.shape[0], points.shape[1]
-    out = np.zeros((rows, cols), dtype=np.bool_)
-    for r in range(rows):
-        for c in range(cols):
-            z = points[r, c, 2]
-            if not np.isfinite(z):
-                continue
-            reach = reach_px / max(z - radius_m, 1e-6)
-            x, y = pixels[r, c, 0], pixels[r, c, 1]
-            out[r, c] = (x - reach >= 0 and x + reach <= width - 1 and y - reach >= 0
-                         and y + reach <= height - 1)
-    return out
+    return _boundary.judged(points, pixels, radius_m * focal_px, radius_m, height, width)
 
 
 def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,
@@ -114,40 +60,17 @@ def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,
     return score
 
 
-def _planes(points: np.ndarray, pad: int) -> tuple[list[np.ndarray], int]:
-    """The cloud's coordinates as flat float32 planes with a border ``pad`` points wide,
-    and their width.
+def _planes(points: np.ndarray, pad: int) -> tuple[np.ndarray, int]:
+    """The cloud's coordinates as flat float32 planes (``3 x n``) with a border ``pad``
+    points wide, and their width.
 
     Missing points sit far away instead of at NaN: never inside a sphere, no NaN checks.
     One flat array per coordinate: gathers and arithmetic on contiguous planes are cheaper
     than on interleaved x, y, z."""
-    if compiled.enabled():
-        return list(_planes_loop(points, pad)), points.shape[1] + 2 * pad
-    h, w, _ = points.shape
-    planes = []
-    for axis in range(3):
-        plane = np.full((h + 2 * pad, w + 2 * pad), 1e3, dtype=np.float32)
-        plane[pad:pad + h, pad:pad + w] = np.where(np.isfinite(points[..., axis]),
-                                                   points[..., axis], 1e3)
-        planes.append(plane.ravel())
-    return planes, w + 2 * pad
+    return _boundary.planes(points, pad), points.shape[1] + 2 * pad
 
 
-@compiled.kernel
-def _planes_loop(points: np.ndarray, pad: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_planes`' planes in one pass (:mod:`skelgrasp.compiled`)."""
-    h, w = points.shape[0], points.shape[1]
-    out = np.full((3, h + 2 * pad, w + 2 * pad), np.float32(1e3), dtype=np.float32)
-    for r in range(h):
-        for c in range(w):
-            for axis in range(3):
-                value = points[r, c, axis]
-                if np.isfinite(value):
-                    out[axis, r + pad, c + pad] = value
-    return out[0].ravel(), out[1].ravel(), out[2].ravel()
-
-
-def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.ndarray, *,
+def _scores(planes: tuple[np.ndarray, int], rows: np.ndarray, cols: np.ndarray, *,
             cells: int, pad: int, radius_m: float, min_neighbors: int) -> np.ndarray:
     """:func:`boundary_score` of the points at ``rows``, ``cols``, in windows of half-size
     ``cells``, on the cloud's :func:`_planes` (bordered by ``pad``, at least ``cells``)."""
@@ -155,13 +78,9 @@ def _scores(planes: tuple[list[np.ndarray], int], rows: np.ndarray, cols: np.nda
     disc_rows, disc_cols = _window_disc(cells)
     offsets = disc_rows * width + disc_cols
     base = (rows + pad) * width + cols + pad
-    r2 = np.float32(radius_m * radius_m)
-    if compiled.enabled():
-        return _scores_loop(*planes, base, offsets, r2, min_neighbors, width)
-    resultant, count = _resultants(*planes, base, offsets, r2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s = np.linalg.norm(resultant, axis=1) / count
-    return np.where(count >= min_neighbors, s, 0.0)
+    # (The radius squared in float32, as NumPy compares float32 with a float32 scalar.)
+    return _boundary.scores(planes, base, offsets, np.float32(radius_m * radius_m),
+                            min_neighbors, width)
 
 
 @lru_cache(maxsize=16)
@@ -173,88 +92,6 @@ def _window_disc(cells: int) -> tuple[np.ndarray, np.ndarray]:
     rows, cols = dy[keep], dx[keep]
     rows.flags.writeable = cols.flags.writeable = False
     return rows, cols
-
-
-def _resultants(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
-                offsets: np.ndarray, r2: np.float32) -> tuple[np.ndarray, np.ndarray]:
-    """Per point (at ``base`` in the flat coordinate planes ``x``, ``y``, ``z``): the sum R
-    of the unit vectors to its neighbours (at the window's ``offsets`` from it, within
-    ``sqrt(r2)``; float32, added one by one in window order) and their count."""
-    resultant = np.zeros((base.size, 3))
-    count = np.zeros(base.size)
-    # Blocks of points bound the (window x points) tables to a few MB.
-    block = max(1, 2**17 // offsets.size)
-    for start in range(0, base.size, block):
-        # The window along the first axis: summed over it, NumPy adds each offset's term
-        # to the running sums in turn (as a compiled loop does; along the last axis it
-        # would pair them up), several times faster than along a short last axis.
-        index = offsets[:, None] + base[None, start:start + block]
-        d = [np.take(plane, index) - np.take(plane, base[start:start + block])[None, :]
-             for plane in (x, y, z)]
-        dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-        inside = (dist2 <= r2) & (dist2 > 0)
-        inverse = np.zeros(dist2.shape, dtype=np.float32)
-        np.divide(1.0, np.sqrt(dist2), out=inverse, where=inside)
-        for axis in range(3):
-            resultant[start:start + block, axis] = np.add.reduce(inverse * d[axis], axis=0)
-        count[start:start + block] = inside.sum(axis=0)
-    return resultant, count
-
-
-RUN_GAP = 16
-"""Points this close along a row (grid cells) are scored as one run, with those between."""
-
-
-@compiled.kernel
-def _scores_loop(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
-                 offsets: np.ndarray, r2: np.float32, min_neighbors: int, width: int
-                 ) -> np.ndarray:
-    """:func:`_scores` (:mod:`skelgrasp.compiled`): each point's :func:`_resultants`, then
-    its score as NumPy's norm gives it (the squares added in turn, in float64).
-
-    The points go by runs along the planes' rows (``width`` wide): every point of a run,
-    and those between them, takes each window offset in turn. The offset's neighbours of
-    a run are then contiguous, a loop the compiler vectorises (one point at a time, each
-    neighbour is a load from anywhere and a branch), and each point still adds its
-    neighbours in window order. The points between cost a little; scoring them is
-    several times faster overall (a boundary band is dense along the rows)."""
-    n = base.size
-    out = np.empty(n)
-    one, zero = np.float32(1.0), np.float32(0.0)
-    sum_x, sum_y = np.empty(width, np.float32), np.empty(width, np.float32)
-    sum_z, inside = np.empty(width, np.float32), np.empty(width, np.int64)
-    first = 0
-    while first < n:
-        row = base[first] // width
-        end = first + 1
-        while (end < n and base[end] // width == row
-               and 0 < base[end] - base[end - 1] <= RUN_GAP):
-            end += 1
-        start = base[first]
-        span = base[end - 1] + 1 - start
-        for t in range(span):
-            sum_x[t], sum_y[t], sum_z[t], inside[t] = zero, zero, zero, 0
-        px, py, pz = x[start:start + span], y[start:start + span], z[start:start + span]
-        for j in range(offsets.size):
-            at = start + offsets[j]
-            nx, ny, nz = x[at:at + span], y[at:at + span], z[at:at + span]
-            for t in range(span):
-                dx, dy, dz = nx[t] - px[t], ny[t] - py[t], nz[t] - pz[t]
-                dist2 = dx * dx + dy * dy + dz * dz
-                near = (dist2 <= r2) & (dist2 > 0)
-                inverse = one / np.sqrt(dist2) if near else zero
-                inside[t] += near
-                sum_x[t] = sum_x[t] + inverse * dx
-                sum_y[t] = sum_y[t] + inverse * dy
-                sum_z[t] = sum_z[t] + inverse * dz
-        for i in range(first, end):
-            t = base[i] - start
-            rx, ry, rz = np.float64(sum_x[t]), np.float64(sum_y[t]), np.float64(sum_z[t])
-            count = np.float64(inside[t])
-            out[i] = (np.sqrt(rx * rx + ry * ry + rz * rz) / count if count >= min_neighbors
-                      else 0.0)
-        first = end
-    return out
 
 
 def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.ndarray:
@@ -271,86 +108,18 @@ def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.nd
     the window counts: a curved rim's missing side can fill less of the window than a
     straight edge's, and a share threshold misses points that pass t_h beside it.
     """
-    fast = compiled.enabled()
-    valid, filled, weight_in = (_depth_planes_loop if fast else _depth_planes)(points)
+    valid, filled, weight_in = _boundary.depth_planes(points)
     kernel = ellipse(2 * cells + 1)
     weight = cv2.blur(weight_in, (3, 3), borderType=cv2.BORDER_REPLICATE)
     sums = cv2.blur(filled, (3, 3), borderType=cv2.BORDER_REPLICATE)
     # Missing cells must not widen the range: they are set to a neighbour's level.
-    high_in, low_in = (_levels_loop if fast else _levels)(sums, weight)
+    high_in, low_in = _boundary.levels(sums, weight)
     high = cv2.dilate(high_in, kernel, borderType=cv2.BORDER_REPLICATE)
     low = cv2.erode(low_in, kernel, borderType=cv2.BORDER_REPLICATE)
     missing = cv2.dilate((~valid).view(np.uint8), kernel, borderType=cv2.BORDER_REPLICATE)
     # (The step in float32, as NumPy compares a float32 array with a Python float.)
-    return (_stepped_loop if fast else _stepped)(valid, high, low, missing,
-                                                 np.float32(0.25 * radius_m))
-
-
-def _depth_planes(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`discontinuities`' depth planes (float32) of the ``h x w x 3`` points: where
-    depth is, the depth there (0 elsewhere), and 1 there (0 elsewhere)."""
-    z = points[..., 2].astype(np.float32)
-    valid = np.isfinite(z)
-    return valid, np.where(valid, z, np.float32(0.0)), valid.astype(np.float32)
-
-
-@compiled.kernel
-def _depth_planes_loop(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_depth_planes` in one pass (:mod:`skelgrasp.compiled`)."""
-    rows, cols = points.shape[0], points.shape[1]
-    valid = np.empty((rows, cols), dtype=np.bool_)
-    filled = np.empty((rows, cols), dtype=np.float32)
-    weight = np.empty((rows, cols), dtype=np.float32)
-    for r in range(rows):
-        for c in range(cols):
-            z = np.float32(points[r, c, 2])
-            ok = np.isfinite(z)
-            valid[r, c] = ok
-            filled[r, c] = z if ok else np.float32(0.0)
-            weight[r, c] = np.float32(1.0) if ok else np.float32(0.0)
-    return valid, filled, weight
-
-
-def _levels(sums: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`discontinuities`' smoothed depth (the 3 x 3 ``sums`` over their ``weight``,
-    float32) where any was seen, and 0 or inf elsewhere: the inputs of the range's highest
-    and lowest."""
-    with np.errstate(invalid="ignore", divide="ignore"):
-        smooth = sums / weight
-    return (np.where(weight > 0, smooth, np.float32(0.0)),
-            np.where(weight > 0, smooth, np.float32(np.inf)))
-
-
-@compiled.kernel
-def _levels_loop(sums: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_levels` in one pass (:mod:`skelgrasp.compiled`)."""
-    high = np.empty(sums.shape, dtype=np.float32)
-    low = np.empty(sums.shape, dtype=np.float32)
-    for r in range(sums.shape[0]):
-        for c in range(sums.shape[1]):
-            seen = weight[r, c] > 0
-            smooth = sums[r, c] / weight[r, c] if seen else np.float32(0.0)
-            high[r, c] = smooth
-            low[r, c] = smooth if seen else np.float32(np.inf)
-    return high, low
-
-
-def _stepped(valid: np.ndarray, high: np.ndarray, low: np.ndarray, missing: np.ndarray,
-             step: np.float32) -> np.ndarray:
-    """:func:`discontinuities`' verdict: depth here, and a range over ``step`` or missing
-    depth (``missing``, uint8) in the window."""
-    return valid & ((high - low > step) | missing.astype(bool))
-
-
-@compiled.kernel
-def _stepped_loop(valid: np.ndarray, high: np.ndarray, low: np.ndarray, missing: np.ndarray,
-                  step: np.float32) -> np.ndarray:
-    """:func:`_stepped` in one pass (:mod:`skelgrasp.compiled`)."""
-    out = np.empty(valid.shape, dtype=np.bool_)
-    for r in range(valid.shape[0]):
-        for c in range(valid.shape[1]):
-            out[r, c] = valid[r, c] & ((high[r, c] - low[r, c] > step) | (missing[r, c] != 0))
-    return out
+    return _boundary.stepped(valid.view(np.uint8), high, low, missing,
+                             np.float32(0.25 * radius_m))
 
 
 EDGE_MARGIN = 0.1
@@ -432,50 +201,9 @@ def _size_groups(cells: np.ndarray, candidates: np.ndarray
                  ) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """The ``candidates`` grouped by their window size in ``cells``, smallest first: each
     size with its points' rows and columns in row order."""
-    return [(int(size), *np.nonzero(candidates & (cells == size)))
-            for size in np.unique(cells[candidates])]
-
-
-def _size_groups_compiled(cells: np.ndarray, candidates: np.ndarray
-                          ) -> list[tuple[int, np.ndarray, np.ndarray]]:
-    """:func:`_size_groups` from :func:`_grouped_loop`'s two passes
-    (:mod:`skelgrasp.compiled`; ``np.unique`` alone costs tens of microseconds)."""
-    sizes, starts, rows, cols = _grouped_loop(cells, candidates)
+    sizes, starts, rows, cols = _boundary.size_groups(cells, candidates.view(np.uint8))
     return [(int(sizes[k]), rows[starts[k]:starts[k + 1]], cols[starts[k]:starts[k + 1]])
             for k in range(len(sizes))]
-
-
-@compiled.kernel
-def _grouped_loop(cells: np.ndarray, candidates: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The candidates' window sizes that occur (ascending), where each one's points start
-    in the rows and columns that follow (and where the last ends), and those rows and
-    columns, grouped by size, in row order within each."""
-    largest = 0
-    for r in range(cells.shape[0]):
-        for c in range(cells.shape[1]):
-            if candidates[r, c]:
-                largest = max(largest, cells[r, c])
-    count = np.zeros(largest + 2, dtype=np.int64)
-    for r in range(cells.shape[0]):
-        for c in range(cells.shape[1]):
-            if candidates[r, c]:
-                count[cells[r, c] + 1] += 1
-    sizes = np.flatnonzero(count[1:])
-    at = np.cumsum(count)  # where each size's points start
-    starts = np.empty(sizes.size + 1, dtype=np.int64)
-    for k in range(sizes.size):
-        starts[k] = at[sizes[k]]
-    starts[sizes.size] = at[-1]
-    rows = np.empty(at[-1], dtype=np.int64)
-    cols = np.empty(at[-1], dtype=np.int64)
-    for r in range(cells.shape[0]):
-        for c in range(cells.shape[1]):
-            if candidates[r, c]:
-                k = at[cells[r, c]]
-                rows[k], cols[k] = r, c
-                at[cells[r, c]] = k + 1
-    return sizes.astype(np.int64), starts, rows, cols
 
 
 def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
@@ -515,7 +243,7 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tupl
         score = np.zeros(z.shape)
         # Points in groups of equal window size: nearer points need larger windows. The
         # planes are bordered once, for the largest.
-        groups = (_size_groups_compiled if compiled.enabled() else _size_groups)(cells, candidates)
+        groups = _size_groups(cells, candidates)
         if groups:
             pad = groups[-1][0]
             planes = _planes(points, pad)

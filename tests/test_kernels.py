@@ -3,6 +3,7 @@
 branch (off the image, missing depth, ties, empty inputs) and on hypothesis's inputs."""
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -408,3 +409,18 @@ def test_boundary_windows_and_judged_points_are_numpys(seed):
     assert_same(inside, reference_boundary.judged(points, pixels, image_shape=(80, 100),
                                                   **options))
     assert inside.any() and not inside.all()
+
+
+def test_kernels_run_side_by_side_in_threads():
+    # The kernels release the GIL and keep nothing between calls: threads scoring frames
+    # at once get what one thread gets.
+    frames = [add_noise(clutter_scene(seed), seed=seed) for seed in range(2)]
+    clouds = [organised_cloud(f.depth, f.intrinsics, stride=2)[0] for f in frames]
+
+    def score(index):
+        return boundary.boundary_score(clouds[index % 2], cells=4, radius_m=0.02)
+
+    alone = [score(i) for i in range(2)]
+    with ThreadPoolExecutor(4) as pool:
+        for i, result in enumerate(pool.map(score, range(16))):
+            assert_same(result, alone[i % 2])

@@ -4,7 +4,6 @@ bit: each loop on random cases that reach its every branch (off the image, unkno
 heights, shadows, empty parts), and whole detections on rendered and real frames."""
 
 import dataclasses
-import math
 import os
 import subprocess
 import sys
@@ -22,16 +21,11 @@ from skelgrasp import (  # noqa: E402
     DetectorConfig,
     GraspDetector,
     compiled,
-    medians,
-    morphology,
     support,
     view,
 )
-from skelgrasp.cloud import organised_cloud  # noqa: E402
-from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # noqa: E402
-from skelgrasp.steps.boundary import boundary_score  # noqa: E402
+from skelgrasp.steps import fingers, region  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
-from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.region import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
@@ -102,69 +96,6 @@ def test_box_max_compiled_is_numpy(seed):
                       step_px=1))
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_boundary_score_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    frame = add_noise(clutter_scene(seed), seed=seed)
-    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=4)
-    candidates = rng.random(points.shape[:2]) < 0.3
-    for cells in (2, 5):
-        fast, slow = both(boundary_score, points, cells=cells, radius_m=0.02, min_neighbors=5,
-                          candidates=candidates)
-        assert_same(fast, slow)
-        assert (fast > 0.35).any() and (fast == 0).any()
-    # The loop scores runs of points along rows: runs with gaps wider than it bridges,
-    # whole rows, points out of order and twice over.
-    for share in (0.02, 1.0):
-        assert_same(*both(boundary_score, points, cells=3, radius_m=0.02, min_neighbors=5,
-                          candidates=rng.random(points.shape[:2]) < share))
-    planes = boundary._planes(points, 3)
-    rows, cols = np.nonzero(candidates)
-    order = np.concatenate([rng.permutation(rows.size), [0, 0]])
-    assert_same(*both(boundary._scores, planes, rows[order], cols[order], cells=3, pad=3,
-                      radius_m=0.02, min_neighbors=5))
-    points[candidates] = np.nan  # missing points sit far away in the planes
-    for pad in (0, 3):
-        (fast, fast_width), (slow, slow_width) = both(boundary._planes, points, pad)
-        assert fast_width == slow_width == points.shape[1] + 2 * pad
-        assert_same(tuple(fast), tuple(slow))
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_discontinuities_compiled_are_numpy(seed):
-    frame = add_noise(clutter_scene(seed), seed=seed)
-    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=2)
-    rng = np.random.default_rng(seed)
-    points[rng.random(points.shape[:2]) < 0.02] = np.nan  # dropouts
-    points[:2, :2, 2] = (-np.inf, np.inf)  # infinite: no depth
-    for cells in (1, 4):
-        fast, slow = both(boundary.discontinuities, points, cells=cells, radius_m=0.02)
-        assert_same(fast, slow)
-        assert fast.any() and not fast.all()
-    # Ranges of none, exactly the step (not over it) and over it, in float32.
-    step = np.float32(0.005)
-    high = np.array([[0.5, 0.505, 0.5, 0.5]], dtype=np.float32)
-    low = np.array([[0.5, 0.505 - step, 0.494, 0.5]], dtype=np.float32)
-    valid = np.array([[True, True, True, False]])
-    missing = np.array([[0, 0, 0, 1]], dtype=np.uint8)
-    fast = boundary._stepped_loop(valid, high, low, missing, step)
-    assert_same(fast, boundary._stepped(valid, high, low, missing, step))
-    assert fast.tolist() == [[False, high[0, 1] - low[0, 1] > step, True, False]]
-
-
-def test_candidates_grouped_by_window_size_compiled_are_numpy():
-    rng = np.random.default_rng(3)
-    cells = rng.integers(0, 6, (30, 40))
-    candidates = (rng.random(cells.shape) < 0.4) & (cells > 0)
-    candidates[cells == 4] = False  # a size that occurs, but not among the candidates
-    fast = boundary._size_groups_compiled(cells, candidates)
-    slow = boundary._size_groups(cells, candidates)
-    assert [size for size, _, _ in fast] == [size for size, _, _ in slow] == [1, 2, 3, 5]
-    for (_, rows, cols), (_, slow_rows, slow_cols) in zip(fast, slow, strict=True):
-        assert_same((rows, cols), (slow_rows, slow_cols))
-    assert boundary._size_groups_compiled(cells, np.zeros(cells.shape, dtype=bool)) == []
-
-
 def test_view_samples_compiled_are_numpy():
     rng = np.random.default_rng(0)
     z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
@@ -183,21 +114,6 @@ def test_view_samples_compiled_are_numpy():
     for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1)):  # the shifted rows' ends
         assert_same(view._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
                     view._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_organised_cloud_compiled_is_numpy(dtype):
-    rng = np.random.default_rng(7)
-    depth = rng.uniform(0.4, 1.2, (61, 83)).astype(dtype)
-    depth[rng.random(depth.shape) < 0.1] = 0  # missing
-    depth[rng.random(depth.shape) < 0.05] = np.nan
-    depth[rng.random(depth.shape) < 0.05] = -0.5  # not a measurement
-    camera = CameraIntrinsics(width=83, height=61, fx=71.3, fy=69.9, cx=40.7, cy=-3.25)
-    for stride in (1, 3, 4):
-        fast, slow = both(organised_cloud, depth, camera, stride=stride)
-        assert_same(fast, slow)
-        assert fast[0].shape == (-(-61 // stride), -(-83 // stride), 3)
-        assert np.isnan(fast[0][..., 2]).any() and np.isfinite(fast[0][..., 2]).any()
 
 
 def test_support_counts_compiled_are_numpy():
@@ -315,37 +231,6 @@ def test_support_hypotheses_compiled_are_numpy():
     assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
 
 
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_flagged_medians_compiled_are_numpy(dtype):
-    rng = np.random.default_rng(0)
-    for shape in [(1, 1), (1, 2), (7, 9), (60, 80), (61, 81)]:  # odd and even counts
-        values = rng.standard_normal(shape).astype(dtype)
-        values[:, :1] = np.round(values[:, :1], 1)  # ties
-        for flags in (rng.random(shape) < 0.6, np.ones(shape, bool), np.zeros(shape, bool)):
-            for deviations in (False, True):
-                fast, slow = both(medians.flagged_median, values, flags,
-                                  of_deviations=deviations)
-                assert fast == slow or (np.isnan(fast) and np.isnan(slow) and not flags.any())
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_valid_medians_compiled_are_numpy(dtype):
-    rng = np.random.default_rng(1)
-    for shape in [(1, 1), (2, 3), (60, 80), (61, 81)]:
-        values = rng.uniform(0.2, 3.0, shape).astype(dtype)
-        values[rng.random(shape) < 0.2] = 0.0
-        values[rng.random(shape) < 0.1] = np.nan
-        values[rng.random(shape) < 0.05] = -1.0
-        values[rng.random(shape) < 0.02] = np.inf
-        fast, slow = both(medians.valid_median, values)
-        assert fast == slow and fast[0] == np.count_nonzero(np.isfinite(values) & (values > 0))
-    for empty in (np.zeros((3, 4), dtype), np.full((2, 2), np.nan, dtype)):
-        fast, slow = both(medians.valid_median, empty)
-        assert fast[0] == slow[0] == 0 and np.isnan(fast[1]) and np.isnan(slow[1])
-    even = np.array([[1.0, 2.0], [0.0, np.nan]], dtype)  # the mean of the two middle ones
-    assert both(medians.valid_median, even) == ((2, 1.5), (2, 1.5))
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_sparse_spacing_compiled_is_numpy(seed):
     rng = np.random.default_rng(seed)
@@ -398,20 +283,6 @@ def test_view_fill_compiled_is_numpy(seed):
     assert fast[2].any() and not fast[2][7:13, 7:13].any() and fast[1][8:12, 8:12].all()
 
 
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_depth_counts_compiled_are_numpy(dtype):
-    from skelgrasp import cloud
-    rng = np.random.default_rng(0)
-    depth = rng.uniform(-1.0, 40.0, (120, 160)).astype(dtype)
-    depth[rng.random(depth.shape) < 0.1] = np.nan
-    depth[0, :4] = (np.inf, 0.0, 20.0, -np.inf)  # 20 is not beyond 20
-    bound = depth.dtype.type(cloud.MAX_PLAUSIBLE_DEPTH_M)
-    for step in (1, 4):
-        counts = (cloud._depth_counts_loop(depth, step, bound),
-                  cloud._depth_counts(depth, step, bound))
-        assert counts[0] == counts[1] and 0 < counts[0][1] < counts[0][0]
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
     rng = np.random.default_rng(seed)
@@ -427,25 +298,6 @@ def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
     with compiled.using():
         xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
         assert view._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_boundary_windows_and_judged_points_compiled_are_numpy(seed):
-    from skelgrasp.steps.boundary import judged, window_cells
-    rng = np.random.default_rng(seed)
-    z = rng.uniform(0.2, 3.0, (40, 50))
-    z[rng.random(z.shape) < 0.1] = np.nan
-    x = (np.arange(50)[None] - 25.0) * z / 500
-    y = (np.arange(40)[:, None] - 20.0) * z / 500
-    points = np.stack([x, y, z], axis=-1)
-    pixels = 2 * np.stack(np.broadcast_arrays(np.arange(50)[None], np.arange(40)[:, None]),
-                          axis=-1)
-    cells = both(window_cells, points, radius_m=0.02, focal_px=525.0, stride=2)
-    assert_same(*cells)
-    assert (cells[0] == 0).any() and (cells[0] > 1).any()
-    inside = both(judged, points, pixels, image_shape=(80, 100), radius_m=0.02, focal_px=525.0)
-    assert_same(*inside)
-    assert inside[0].any() and not inside[0].all()
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -571,39 +423,6 @@ def test_palm_free_compiled_is_numpy(dtype):
     assert not fingers._palm_free(top, centres, 30.0, 0.3)  # the cell at 0.3 is near
 
 
-def test_line_angles_compiled_are_numpy():
-    # Skeleton-like whole pixels (the compiled pair sums), with a centroid off the grid and
-    # every pixel in reach; points off the grid take NumPy's product in both.
-    rng = np.random.default_rng(9)
-    points = np.unique(rng.integers(0, 120, (200, 2)), axis=0).astype(float)
-    for centres, radius in ((points, 10.0), (points[:40], 3.0),
-                            (np.array([[57.3, 61.8]]), math.inf)):
-        fast, slow = both(rectangles.line_angles, points, centres, radius_px=radius)
-        assert_same(fast, slow)
-        assert np.isfinite(fast).all() and (len(fast) == 1 or len(np.unique(fast)) > 2)
-    assert_same(*both(rectangles.line_angles, points + 0.25, points, radius_px=10.0))
-    # The fold at its edges (twice the angle: +-pi folds to pi/2), NaN, and tiny scatter.
-    theta2 = np.concatenate([[math.pi, -math.pi, 0.0, np.nan, 3.0, -2 * math.pi],
-                             rng.uniform(-math.pi, math.pi, 500)])
-    tiny = np.zeros(theta2.size, dtype=bool)
-    tiny[4] = True
-    fast = rectangles._direction_loop(theta2, tiny)
-    assert_same(fast, rectangles.fold_angle(np.where(tiny, 0.0, 0.5 * theta2)))
-    assert fast[0] == fast[1] == math.pi / 2 and fast[4] == 0.0 and np.isnan(fast[3])
-
-
-def test_centroid_compiled_is_opencvs_moments():
-    from skelgrasp.steps.skeleton import centroid
-    rng = np.random.default_rng(4)
-    for share in (0.001, 0.3, 1.0):
-        mask = rng.random((70, 90)) < share
-        mask[rng.integers(70), rng.integers(90)] = True
-        for cells in (mask, mask[5:60, 3:80:2]):  # contiguous, and a view with steps
-            if cells.any():
-                fast, slow = both(centroid, cells)
-                assert fast == slow and all(isinstance(v, float) for v in fast)
-
-
 @pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])
 def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
     from skelgrasp import detector
@@ -708,47 +527,6 @@ def test_region_surface_compiled_is_numpy():
                     region._surface(z[:rows, :cols], near[:rows, :cols], np.float32(0.75)))
 
 
-def ring_band(rng, shift=0.0, radius=0.045, gap=False):
-    """Grid points (3 mm apart) in a band 8 mm wide around a ring, as boundary points are;
-    ``gap``: a third of it missing."""
-    grid = np.arange(-0.06, 0.06, 0.003)
-    x, y = (a.ravel() for a in np.meshgrid(grid, grid))
-    band = (np.abs(np.hypot(x, y) - radius) < 0.004) & ~(gap & (x > 0.02))
-    return np.stack([x[band] + shift, y[band], 0.6 + rng.normal(0, 0.001, band.sum())], axis=1)
-
-
-def walk_all(points, available, rng):
-    """Every walk until no point is left, compiled and with NumPy: the same loops and visits;
-    how many loops closed."""
-    neighbours = link_neighbours(points, link_radius_m=0.005)
-    loops = 0
-    while available.any():
-        fast, slow = both(closed_contour, points, neighbours, available, link_radius_m=0.005,
-                          min_points=10, min_extent_m=0.02,
-                          min_width_m=float(rng.uniform(0, 0.02)),
-                          min_start_links=int(rng.integers(0, 4)))
-        assert_same(fast[1], slow[1])
-        assert (fast[0] is None) == (slow[0] is None)
-        if fast[0] is not None:
-            assert_same(fast[0], slow[0])
-            loops += 1
-        available = available & ~fast[1]
-    return loops
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_link_neighbours_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    # Grid points (equal distances everywhere, rows cut among them) and random ones.
-    grid = np.stack(np.meshgrid(np.arange(15), np.arange(15)), -1).reshape(-1, 2) * 0.006
-    points = (np.concatenate([grid, np.full((len(grid), 1), 0.5)], axis=1) if seed % 2
-              else rng.random((int(rng.integers(2, 400)), 3)) * 0.1)
-    k = int(rng.integers(3, 30))
-    fast, slow = both(link_neighbours, points, link_radius_m=float(rng.choice([0.012, 0.02])),
-                      k=k)
-    assert_same(fast, slow)
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_in_hull_compiled_is_numpy(seed):
     rng = np.random.default_rng(seed)
@@ -803,22 +581,6 @@ def test_sample_code_compiled_is_numpy(dtype):
         assert set(np.unique(code[0])) == set(range(8))
 
 
-@pytest.mark.parametrize("seed", range(3))
-def test_packed_closing_is_opencvs(seed):
-    rng = np.random.default_rng(seed)
-    for _ in range(120):
-        # Rows of one word and of several, ending mid-word; masks sparse to full; views.
-        shape = (int(rng.integers(1, 70)), int(rng.choice([1, 5, 63, 64, 65, 130, 257])))
-        size = int(rng.choice([7, 9, 13, 27, 41]))
-        mask = rng.random((shape[0] + 3, shape[1] + 5)) < rng.random()
-        mask = mask[1:1 + shape[0], 2:2 + shape[1]]
-        fast, slow = both(morphology.close_ellipse, mask, size)
-        assert_same(fast, slow)
-        assert_same(fast, cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE,
-                                           cv2.getStructuringElement(cv2.MORPH_ELLIPSE,
-                                                                     (size, size))))
-
-
 @pytest.mark.parametrize("block", [1, 2, 3, 4])
 def test_view_repeat_compiled_is_opencv(block):
     rng = np.random.default_rng(block)
@@ -837,35 +599,6 @@ def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
     for stride in (1, 2, 3):
         assert_same(view._samples_loop(depth, stride), view._samples(depth, stride))
-
-
-def test_walk_start_compiled_is_numpy():
-    rng = np.random.default_rng(3)
-    points = rng.uniform([-0.1, -0.1, 0.6], [0.1, 0.1, 0.7], (300, 3))
-    points[::7, 2] = 0.6  # ties for the nearest: the first wins
-    neighbours = link_neighbours(points, link_radius_m=0.02)
-    for links in (0, 1, 3, 24):
-        for share in (0.0, 0.3, 1.0):
-            available = rng.random(len(points)) < share
-            fast = contour._start_loop(points, neighbours, available, links, 0.03, 0.01)
-            slow = contour._start(points, neighbours, available, links, 0.03, 0.01)
-            assert fast[0] == slow[0] and (fast[0] >= 0) == (share > 0 and links < 24)
-            assert_same(fast[1:], slow[1:])
-
-
-def test_closed_contour_compiled_is_numpy_on_a_ring():
-    rng = np.random.default_rng(0)
-    points = ring_band(rng)
-    assert walk_all(points, np.ones(len(points), dtype=bool), rng) == 1
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_closed_contour_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    # Two rings, one with a gap, and scattered points below them, some not available.
-    points = np.concatenate([ring_band(rng), ring_band(rng, 0.15, 0.03, gap=True),
-                             rng.uniform([-0.1, -0.1, 0.55], [0.2, 0.1, 0.7], (80, 3))])
-    walk_all(points, rng.random(len(points)) < 0.95, rng)
 
 
 def detections(depth, camera, config=None):

@@ -1,0 +1,426 @@
+"""The compiled kernels (``src/skelgrasp/**/_*.pyx``) give what their NumPy references
+(``tests/reference``) or OpenCV give, bit for bit: on cases that reach each kernel's every
+branch (off the image, missing depth, ties, empty inputs) and on hypothesis's inputs."""
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import cv2
+import numpy as np
+import pytest
+from helpers.optional import require
+
+require("hypothesis", "needs the dev extra's hypothesis")
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
+from reference import boundary as reference_boundary  # noqa: E402
+from reference import cloud as reference_cloud  # noqa: E402
+from reference import contour as reference_contour  # noqa: E402
+from reference import medians as reference_medians  # noqa: E402
+from reference import rectangles as reference_rectangles  # noqa: E402
+
+from skelgrasp import _cloud, medians, morphology  # noqa: E402
+from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
+from skelgrasp.steps import _boundary, _contour, _rectangles, boundary, rectangles  # noqa: E402
+from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
+from skelgrasp.steps.skeleton import centroid  # noqa: E402
+from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
+from skelgrasp.types import CameraIntrinsics  # noqa: E402
+
+
+def assert_same(fast, slow):
+    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples."""
+    if isinstance(fast, tuple):
+        assert isinstance(slow, tuple) and len(fast) == len(slow)
+        for a, b in zip(fast, slow, strict=True):
+            assert_same(a, b)
+        return
+    fast, slow = np.asarray(fast), np.asarray(slow)
+    assert fast.dtype == slow.dtype and fast.shape == slow.shape
+    assert np.array_equal(fast, slow, equal_nan=True)
+
+
+def floats(dtype, shape, **bounds):
+    """Hypothesis arrays of ``dtype`` and ``shape`` (a strategy), finite within bounds."""
+    return hnp.arrays(dtype, shape, elements=st.floats(width=np.dtype(dtype).itemsize * 8,
+                                                       allow_nan=False, **bounds))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_flagged_medians_are_numpys(dtype):
+    rng = np.random.default_rng(0)
+    for shape in [(1, 1), (1, 2), (7, 9), (60, 80), (61, 81)]:  # odd and even counts
+        values = rng.standard_normal(shape).astype(dtype)
+        values[:, :1] = np.round(values[:, :1], 1)  # ties
+        for flags in (rng.random(shape) < 0.6, np.ones(shape, bool), np.zeros(shape, bool)):
+            for window in ((slice(None), slice(None)), (slice(None, None, 2), slice(1, None))):
+                for deviations in (False, True):
+                    assert_same(
+                        medians.flagged_median(values[window], flags[window],
+                                               of_deviations=deviations),
+                        reference_medians.flagged_median(values[window], flags[window],
+                                                         of_deviations=deviations))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from([np.float32, np.float64]).flatmap(
+    lambda dtype: floats(dtype, hnp.array_shapes(min_dims=2, max_dims=2, max_side=12),
+                         min_value=-1e6, max_value=1e6)),
+       st.integers(0, 2**32 - 1), st.booleans())
+def test_flagged_medians_are_numpys_on_any_values(values, seed, deviations):
+    flags = np.random.default_rng(seed).random(values.shape) < 0.5
+    assert_same(medians.flagged_median(values, flags, of_deviations=deviations),
+                reference_medians.flagged_median(values, flags, of_deviations=deviations))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_valid_medians_are_numpys(dtype):
+    rng = np.random.default_rng(1)
+    for shape in [(1, 1), (2, 3), (60, 80), (61, 81)]:
+        values = rng.uniform(0.2, 3.0, shape).astype(dtype)
+        values[rng.random(shape) < 0.2] = 0.0
+        values[rng.random(shape) < 0.1] = np.nan
+        values[rng.random(shape) < 0.05] = -1.0
+        values[rng.random(shape) < 0.02] = np.inf
+        fast = medians.valid_median(values)
+        assert fast == reference_medians.valid_median(values)
+        assert fast[0] == np.count_nonzero(np.isfinite(values) & (values > 0))
+    for empty in (np.zeros((3, 4), dtype), np.full((2, 2), np.nan, dtype)):
+        assert_same(medians.valid_median(empty), (0, np.nan))
+    even = np.array([[1.0, 2.0], [0.0, np.nan]], dtype)  # the mean of the two middle ones
+    assert medians.valid_median(even) == reference_medians.valid_median(even) == (2, 1.5)
+
+
+def opencv_closing(mask, size):
+    return cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE,
+                            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_packed_closing_is_opencvs(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(120):
+        # Rows of one word and of several, ending mid-word; masks sparse to full; views.
+        shape = (int(rng.integers(1, 70)), int(rng.choice([1, 5, 63, 64, 65, 130, 257])))
+        size = int(rng.choice([7, 9, 13, 27, 41]))
+        mask = rng.random((shape[0] + 3, shape[1] + 5)) < rng.random()
+        mask = mask[1:1 + shape[0], 2:2 + shape[1]]
+        assert_same(morphology.close_ellipse(mask, size), opencv_closing(mask, size))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.bool_, hnp.array_shapes(min_dims=2, max_dims=2, max_side=140)),
+       st.sampled_from([3, 5, 7, 9, 11, 13, 21, 41]))
+def test_closing_is_opencvs_on_any_mask(mask, size):
+    assert_same(morphology.close_ellipse(mask, size), opencv_closing(mask, size))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_organised_cloud_is_numpys(dtype):
+    rng = np.random.default_rng(7)
+    depth = rng.uniform(0.4, 1.2, (61, 83)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = 0  # missing
+    depth[rng.random(depth.shape) < 0.05] = np.nan
+    depth[rng.random(depth.shape) < 0.05] = -0.5  # not a measurement
+    depth[0, :2] = (np.inf, -np.inf)
+    camera = CameraIntrinsics(width=83, height=61, fx=71.3, fy=69.9, cx=40.7, cy=-3.25)
+    for stride in (1, 3, 4):
+        for image in (depth, depth[::-1]):  # and a view, its rows backwards
+            fast = organised_cloud(image, camera, stride=stride)
+            assert_same(fast, reference_cloud.organised_cloud(image, camera, stride=stride))
+            assert fast[0].shape == (-(-61 // stride), -(-83 // stride), 3)
+            assert np.isnan(fast[0][..., 2]).any() and np.isfinite(fast[0][..., 2]).any()
+    integers = (np.nan_to_num(depth, posinf=0, neginf=0).clip(0) * 1000).astype(np.uint16)
+    assert_same(organised_cloud(integers, camera),
+                reference_cloud.organised_cloud(integers, camera))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_depth_counts_are_numpys(dtype):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(-1.0, 40.0, (120, 160)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :4] = (np.inf, 0.0, 20.0, -np.inf)  # 20 is not beyond 20
+    for step in (1, 4):
+        counts = _cloud.depth_counts(depth, step, MAX_PLAUSIBLE_DEPTH_M)
+        assert counts == reference_cloud.depth_counts(depth, step, MAX_PLAUSIBLE_DEPTH_M)
+        assert 0 < counts[1] < counts[0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from([np.float32, np.float64]).flatmap(
+    lambda dtype: hnp.arrays(dtype, hnp.array_shapes(min_dims=2, max_dims=2, max_side=30))),
+       st.integers(1, 5), st.floats(-10, 10))
+def test_depth_kernels_are_numpys_on_any_depth(depth, stride, limit):
+    camera = CameraIntrinsics(width=depth.shape[1], height=depth.shape[0], fx=500.0, fy=510.0,
+                              cx=depth.shape[1] / 2, cy=depth.shape[0] / 2)
+    with np.errstate(all="ignore"):  # huge depths overflow to inf in both
+        assert_same(organised_cloud(depth, camera, stride=stride),
+                    reference_cloud.organised_cloud(depth, camera, stride=stride))
+    assert (_cloud.depth_counts(depth, stride, limit)
+            == reference_cloud.depth_counts(depth, stride, limit))
+
+
+def opencv_centroid(mask):
+    moments = cv2.moments(mask.view(np.uint8), binaryImage=True)
+    return moments["m10"] / moments["m00"], moments["m01"] / moments["m00"]
+
+
+def test_centroid_is_opencvs_moments():
+    rng = np.random.default_rng(4)
+    for share in (0.001, 0.3, 1.0):
+        mask = rng.random((70, 90)) < share
+        mask[rng.integers(70), rng.integers(90)] = True
+        for cells in (mask, mask[5:60, 3:80:2]):  # contiguous, and a view with steps
+            if cells.any():
+                fast = centroid(cells)
+                assert fast == opencv_centroid(cells)
+                assert all(isinstance(v, float) for v in fast)
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.bool_, hnp.array_shapes(min_dims=2, max_dims=2, max_side=200)))
+def test_centroid_is_opencvs_moments_on_any_mask(mask):
+    if mask.any():
+        assert centroid(mask) == opencv_centroid(mask)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_link_neighbours_are_the_k_d_trees(seed):
+    rng = np.random.default_rng(seed)
+    # Grid points (equal distances everywhere, rows cut among them) and random ones.
+    grid = np.stack(np.meshgrid(np.arange(15), np.arange(15)), -1).reshape(-1, 2) * 0.006
+    points = (np.concatenate([grid, np.full((len(grid), 1), 0.5)], axis=1) if seed % 2
+              else rng.random((int(rng.integers(2, 400)), 3)) * 0.1)
+    k = int(rng.integers(3, 30))
+    radius = float(rng.choice([0.012, 0.02]))
+    assert_same(link_neighbours(points, link_radius_m=radius, k=k),
+                reference_contour.link_neighbours(points, link_radius_m=radius, k=k))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(0, 60), st.just(3)),
+                  elements=st.integers(0, 6).map(lambda v: v * 0.004)),
+       st.integers(1, 12), st.sampled_from([0.004, 0.0075, 0.012]))
+def test_link_neighbours_are_the_k_d_trees_on_any_points(points, k, radius):
+    # Points on a coarse grid: repeated points and equal distances everywhere.
+    assert_same(link_neighbours(points, link_radius_m=radius, k=k),
+                reference_contour.link_neighbours(points, link_radius_m=radius, k=k))
+
+
+def test_walk_start_is_numpys():
+    rng = np.random.default_rng(3)
+    points = rng.uniform([-0.1, -0.1, 0.6], [0.1, 0.1, 0.7], (300, 3))
+    points[::7, 2] = 0.6  # ties for the nearest: the first wins
+    neighbours = link_neighbours(points, link_radius_m=0.02)
+    for links in (0, 1, 3, 24):
+        for share in (0.0, 0.3, 1.0):
+            available = rng.random(len(points)) < share
+            fast = _contour.walk_start(points, neighbours, available.view(np.uint8), links,
+                                       0.03, 0.01)
+            slow = reference_contour.walk_start(points, neighbours, available, links, 0.03,
+                                                0.01)
+            assert fast[0] == slow[0] and (fast[0] >= 0) == (share > 0 and links < 24)
+            if fast[0] >= 0:
+                assert_same(fast[1].view(bool), np.stack(slow[1:]))
+
+
+def ring_band(rng, shift=0.0, radius=0.045, gap=False):
+    """Grid points (3 mm apart) in a band 8 mm wide around a ring, as boundary points are;
+    ``gap``: a third of it missing."""
+    grid = np.arange(-0.06, 0.06, 0.003)
+    x, y = (a.ravel() for a in np.meshgrid(grid, grid))
+    band = (np.abs(np.hypot(x, y) - radius) < 0.004) & ~(gap & (x > 0.02))
+    return np.stack([x[band] + shift, y[band], 0.6 + rng.normal(0, 0.001, band.sum())], axis=1)
+
+
+def walk_all(points, available, rng):
+    """Every walk until no point is left, by the kernels and by the reference: the same
+    loops and visits; how many loops closed."""
+    neighbours = link_neighbours(points, link_radius_m=0.005)
+    loops = 0
+    while available.any():
+        options = dict(link_radius_m=0.005, min_points=10, min_extent_m=0.02,
+                       min_width_m=float(rng.uniform(0, 0.02)),
+                       min_start_links=int(rng.integers(0, 4)))
+        fast = closed_contour(points, neighbours, available, **options)
+        slow = reference_contour.closed_contour(points, neighbours, available, **options)
+        assert_same(fast[1], slow[1])
+        assert (fast[0] is None) == (slow[0] is None)
+        if fast[0] is not None:
+            assert_same(fast[0], slow[0])
+            loops += 1
+        available = available & ~fast[1]
+    return loops
+
+
+def test_closed_contour_is_the_python_walk_on_a_ring():
+    rng = np.random.default_rng(0)
+    points = ring_band(rng)
+    assert walk_all(points, np.ones(len(points), dtype=bool), rng) == 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_closed_contour_is_the_python_walk(seed):
+    rng = np.random.default_rng(seed)
+    # Two rings, one with a gap, and scattered points below them, some not available.
+    points = np.concatenate([ring_band(rng), ring_band(rng, 0.15, 0.03, gap=True),
+                             rng.uniform([-0.1, -0.1, 0.55], [0.2, 0.1, 0.7], (80, 3))])
+    walk_all(points, rng.random(len(points)) < 0.95, rng)
+
+
+def test_line_angles_are_numpys():
+    # Skeleton-like whole pixels, with a centroid off the grid and every pixel in reach;
+    # few pairs (summed pair by pair) and many (the disc's runs).
+    rng = np.random.default_rng(9)
+    points = np.unique(rng.integers(0, 120, (200, 2)), axis=0).astype(float)
+    many = np.unique(rng.integers(0, 400, (900, 2)), axis=0).astype(float)
+    for pixels, centres, radius in ((points, points, 10.0), (points, points[:40], 3.0),
+                                    (points, np.array([[57.3, 61.8]]), math.inf),
+                                    (many, many, 12.0)):
+        fast = rectangles.line_angles(pixels, centres, radius_px=radius)
+        assert_same(fast, reference_rectangles.line_angles(pixels, centres, radius_px=radius))
+        assert np.isfinite(fast).all() and (len(fast) == 1 or len(np.unique(fast)) > 2)
+    # Off the grid the pairs are summed in another order than the matrix product's.
+    off = rectangles.line_angles(points + 0.25, points, radius_px=10.0)
+    assert np.allclose(off, reference_rectangles.line_angles(points + 0.25, points,
+                                                             radius_px=10.0), atol=1e-9)
+
+
+def test_directions_fold_as_numpy():
+    # The fold at its edges (twice the angle: +-pi folds to pi/2), NaN, and tiny scatter.
+    rng = np.random.default_rng(9)
+    theta2 = np.concatenate([[math.pi, -math.pi, 0.0, np.nan, 3.0, -2 * math.pi, -0.0],
+                             rng.uniform(-math.pi, math.pi, 500),
+                             rng.uniform(-1e3, 1e3, 50)])
+    tiny = np.zeros(theta2.size, dtype=bool)
+    tiny[4] = True
+    fast = _rectangles.directions(theta2, tiny.view(np.uint8))
+    assert_same(fast, reference_rectangles.directions(theta2, tiny))
+    assert fast[0] == fast[1] == math.pi / 2 and fast[4] == 0.0 and np.isnan(fast[3])
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(1, 30), st.just(6)),
+                  elements=st.floats(-1e6, 1e6)))
+def test_scatter_terms_are_numpys_on_any_sums(sums):
+    with np.errstate(all="ignore"):
+        assert_same(_rectangles.scatter_terms(sums), reference_rectangles.scatter_terms(sums))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_boundary_score_is_numpys(seed):
+    rng = np.random.default_rng(seed)
+    frame = add_noise(clutter_scene(seed), seed=seed)
+    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=4)
+    candidates = rng.random(points.shape[:2]) < 0.3
+    for cells in (2, 5):
+        fast = boundary.boundary_score(points, cells=cells, radius_m=0.02, min_neighbors=5,
+                                       candidates=candidates)
+        assert_same(fast, reference_boundary.boundary_score(
+            points, cells=cells, radius_m=0.02, min_neighbors=5, candidates=candidates))
+        assert (fast > 0.35).any() and (fast == 0).any()
+    # The kernel scores runs of points along rows: runs with gaps wider than it bridges,
+    # whole rows, points out of order and twice over.
+    for share in (0.02, 1.0):
+        chosen = rng.random(points.shape[:2]) < share
+        assert_same(boundary.boundary_score(points, cells=3, radius_m=0.02, min_neighbors=5,
+                                            candidates=chosen),
+                    reference_boundary.boundary_score(points, cells=3, radius_m=0.02,
+                                                      min_neighbors=5, candidates=chosen))
+    rows, cols = np.nonzero(candidates)
+    order = np.concatenate([rng.permutation(rows.size), [0, 0]])
+    options = dict(cells=3, pad=3, radius_m=0.02, min_neighbors=5)
+    assert_same(boundary._scores(boundary._planes(points, 3), rows[order], cols[order],
+                                 **options),
+                reference_boundary.scores(reference_boundary.planes(points, 3), rows[order],
+                                          cols[order], **options))
+    points[candidates] = np.nan  # missing points sit far away in the planes
+    for pad in (0, 3):
+        fast, width = boundary._planes(points, pad)
+        slow, slow_width = reference_boundary.planes(points, pad)
+        assert width == slow_width == points.shape[1] + 2 * pad
+        assert_same(tuple(fast), tuple(slow))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_discontinuities_are_numpys(seed):
+    frame = add_noise(clutter_scene(seed), seed=seed)
+    points, _ = organised_cloud(frame.depth, frame.intrinsics, stride=2)
+    rng = np.random.default_rng(seed)
+    points[rng.random(points.shape[:2]) < 0.02] = np.nan  # dropouts
+    points[:2, :2, 2] = (-np.inf, np.inf)  # infinite: no depth
+    for cells in (1, 4):
+        fast = boundary.discontinuities(points, cells=cells, radius_m=0.02)
+        assert_same(fast, reference_boundary.discontinuities(points, cells=cells,
+                                                             radius_m=0.02))
+        assert fast.any() and not fast.all()
+    # Ranges of none, exactly the step (not over it) and over it, in float32.
+    step = np.float32(0.005)
+    high = np.array([[0.5, 0.505, 0.5, 0.5]], dtype=np.float32)
+    low = np.array([[0.5, 0.505 - step, 0.494, 0.5]], dtype=np.float32)
+    valid = np.array([[True, True, True, False]])
+    missing = np.array([[0, 0, 0, 1]], dtype=np.uint8)
+    fast = _boundary.stepped(valid.view(np.uint8), high, low, missing, step)
+    assert_same(fast, reference_boundary.stepped(valid, high, low, missing, step))
+    assert fast.tolist() == [[False, high[0, 1] - low[0, 1] > step, True, False]]
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, st.tuples(st.integers(1, 20), st.integers(1, 20)),
+                  elements=st.floats(-10, 10, width=32)),
+       st.integers(0, 2**32 - 1))
+def test_prefilter_levels_are_numpys_on_any_depth(sums, seed):
+    weight = np.random.default_rng(seed).integers(0, 10, sums.shape).astype(np.float32)
+    assert_same(_boundary.levels(sums, weight), reference_boundary.levels(sums, weight))
+
+
+def test_candidates_grouped_by_window_size_are_numpys():
+    rng = np.random.default_rng(3)
+    cells = rng.integers(0, 6, (30, 40))
+    candidates = (rng.random(cells.shape) < 0.4) & (cells > 0)
+    candidates[cells == 4] = False  # a size that occurs, but not among the candidates
+    fast = boundary._size_groups(cells, candidates)
+    slow = reference_boundary.size_groups(cells, candidates)
+    assert [size for size, _, _ in fast] == [size for size, _, _ in slow] == [1, 2, 3, 5]
+    for (_, rows, cols), (_, slow_rows, slow_cols) in zip(fast, slow, strict=True):
+        assert_same((rows, cols), (slow_rows, slow_cols))
+    assert boundary._size_groups(cells, np.zeros(cells.shape, dtype=bool)) == []
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_boundary_windows_and_judged_points_are_numpys(seed):
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.2, 3.0, (40, 50))
+    z[rng.random(z.shape) < 0.1] = np.nan
+    z[0, :2] = 0.019, 0.02  # nearer than the radius: a quarter of the depth, the least
+    x = (np.arange(50)[None] - 25.0) * z / 500
+    y = (np.arange(40)[:, None] - 20.0) * z / 500
+    points = np.stack([x, y, z], axis=-1)
+    pixels = 2 * np.stack(np.broadcast_arrays(np.arange(50)[None], np.arange(40)[:, None]),
+                          axis=-1)
+    options = dict(radius_m=0.02, focal_px=525.0)
+    cells = boundary.window_cells(points, stride=2, **options)
+    assert_same(cells, reference_boundary.window_cells(points, stride=2, **options))
+    assert (cells == 0).any() and (cells > 1).any()
+    inside = boundary.judged(points, pixels, image_shape=(80, 100), **options)
+    assert_same(inside, reference_boundary.judged(points, pixels, image_shape=(80, 100),
+                                                  **options))
+    assert inside.any() and not inside.all()
+
+
+def test_kernels_run_side_by_side_in_threads():
+    # The kernels release the GIL and keep nothing between calls: threads scoring frames
+    # at once get what one thread gets.
+    frames = [add_noise(clutter_scene(seed), seed=seed) for seed in range(2)]
+    clouds = [organised_cloud(f.depth, f.intrinsics, stride=2)[0] for f in frames]
+
+    def score(index):
+        return boundary.boundary_score(clouds[index % 2], cells=4, radius_m=0.02)
+
+    alone = [score(i) for i in range(2)]
+    with ThreadPoolExecutor(4) as pool:
+        for i, result in enumerate(pool.map(score, range(16))):
+            assert_same(result, alone[i % 2])

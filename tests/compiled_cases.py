@@ -28,11 +28,11 @@ from skelgrasp import (  # noqa: E402
     view,
 )
 from skelgrasp.cloud import organised_cloud  # noqa: E402
+from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import boundary, contour, fingers, rectangles, region  # noqa: E402
 from skelgrasp.steps.boundary import boundary_score  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
-from skelgrasp.steps.region import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 

@@ -4,14 +4,10 @@ import cv2
 import numpy as np
 import pytest
 
+from skelgrasp.masks import bounding_rect, box_of, dilated, largest_part, padded
 from skelgrasp.steps.region import (
-    bounding_rect,
-    box_of,
-    dilated,
     grow_to_surface,
-    largest_part,
     object_region,
-    padded,
     smooth,
     split_at_steps,
     step_parts,

@@ -16,6 +16,16 @@ from skelgrasp import compiled
 from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud, valid_depth
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
+from skelgrasp.masks import (
+    Box,
+    bounding_rect,
+    box_of,
+    dilated,
+    largest_part,
+    part_areas,
+    part_extents,
+    part_summary,
+)
 from skelgrasp.medians import flagged_median
 from skelgrasp.morphology import close_ellipse, ellipse
 from skelgrasp.steps.boundary import boundary_points
@@ -29,20 +39,7 @@ from skelgrasp.steps.fingers import (
 )
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
-from skelgrasp.steps.region import (
-    Box,
-    bounding_rect,
-    box_of,
-    dilated,
-    largest_part,
-    object_region,
-    part_areas,
-    part_extents,
-    part_summary,
-    smooth,
-    split_at_steps,
-    step_parts,
-)
+from skelgrasp.steps.region import object_region, smooth, split_at_steps, step_parts
 from skelgrasp.steps.selection import (
     Judgement,
     judge_rectangles,

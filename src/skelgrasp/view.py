@@ -44,9 +44,7 @@ from scipy import ndimage
 
 from skelgrasp import compiled
 from skelgrasp.errors import InputError
-from skelgrasp.medians import flagged_median, valid_median
-from skelgrasp.morphology import close_ellipse, ellipse
-from skelgrasp.steps.region import (
+from skelgrasp.masks import (
     box_of,
     dilated,
     filled_from,
@@ -54,6 +52,8 @@ from skelgrasp.steps.region import (
     padded,
     part_areas,
 )
+from skelgrasp.medians import flagged_median, valid_median
+from skelgrasp.morphology import close_ellipse, ellipse
 from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,

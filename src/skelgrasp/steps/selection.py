@@ -8,8 +8,8 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
+from skelgrasp.masks import dilated
 from skelgrasp.morphology import ellipse
-from skelgrasp.steps.region import dilated
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.types import VERDICTS
 

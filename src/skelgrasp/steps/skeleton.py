@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 
 from skelgrasp import compiled
+from skelgrasp.masks import as_cells, bounding_rect, padded
 from skelgrasp.medians import flagged_median
-from skelgrasp.steps.region import as_cells, bounding_rect, padded
 
 
 def centroid(mask: np.ndarray) -> tuple[float, float]:

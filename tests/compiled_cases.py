@@ -24,8 +24,6 @@ from skelgrasp import (  # noqa: E402
     compiled,
     medians,
     morphology,
-    support,
-    view,
 )
 from skelgrasp.cloud import organised_cloud  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
@@ -35,6 +33,8 @@ from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
+from skelgrasp.view import builder as view  # noqa: E402
+from skelgrasp.view import support  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

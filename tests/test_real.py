@@ -95,7 +95,7 @@ def support(name: str):
 def test_support_is_the_tote_floor_with_or_without_objects(camera):
     # The empty tote has nothing to grasp, so its view is never built: fit the plane of a
     # frame with objects and check the empty frame against it.
-    from skelgrasp.support import fit_support
+    from skelgrasp.view.support import fit_support
 
     frame = read(f"arc-bin/background-{camera}")
     ok = frame.depth_m > 0

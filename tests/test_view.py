@@ -17,7 +17,6 @@ from skelgrasp.errors import InputError
 from skelgrasp.io import write_frame
 from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
-from skelgrasp.support import fit_support
 from skelgrasp.synthetic import (
     Box,
     Cylinder,
@@ -33,7 +32,7 @@ from skelgrasp.synthetic import (
     tote,
 )
 from skelgrasp.types import CameraIntrinsics, SupportPlane
-from skelgrasp.view import (
+from skelgrasp.view.builder import (
     _closed,
     _container_inside,
     _intruders,
@@ -42,7 +41,8 @@ from skelgrasp.view import (
     object_height,
     sampling,
 )
-from skelgrasp.workspace import Workspace, parse_workspace
+from skelgrasp.view.support import fit_support
+from skelgrasp.view.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
 
@@ -494,7 +494,7 @@ def test_a_thin_walled_tube_is_grasped_by_its_wall(seed):
 
 
 def test_distinct_pairs_by_table_and_by_sorting(monkeypatch):
-    from skelgrasp import view
+    from skelgrasp.view import builder as view
 
     holes = np.array([1, 1, 1, 2, 2, 0, 3, 3])
     parts = np.array([1, 1, 2, 0, 0, 4, 4, 2])

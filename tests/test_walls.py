@@ -9,9 +9,9 @@ import pytest
 from skelgrasp import DetectorConfig, GraspDetector
 from skelgrasp.cli import main
 from skelgrasp.io import write_frame
-from skelgrasp.support import fit_support
 from skelgrasp.synthetic import Box, Cylinder, render_posed, tilted_camera, tote
-from skelgrasp.walls import find_walls
+from skelgrasp.view.support import fit_support
+from skelgrasp.view.walls import find_walls
 
 
 def _plane(rng, n, z, half_x, half_y, x0=0.0, y0=0.0):

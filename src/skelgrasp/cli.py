@@ -44,7 +44,7 @@ from skelgrasp.types import Detection, GripperSpec, SupportPlane
 
 if TYPE_CHECKING:
     from skelgrasp.liveview import LiveView
-from skelgrasp.workspace import Workspace, parse_workspace
+from skelgrasp.view.workspace import Workspace, parse_workspace
 
 EXIT_OK = 0
 EXIT_INPUT = 2

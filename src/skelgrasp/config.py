@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 from skelgrasp.errors import InputError
 from skelgrasp.types import WSG50, GripperSpec, SupportPlane
-from skelgrasp.workspace import Workspace, workspace_from_table
+from skelgrasp.view.workspace import Workspace, workspace_from_table
 
 
 @dataclass(frozen=True)
@@ -363,7 +363,7 @@ def load_cell(path: str | Path | None = None, camera_pose: Any = None
     """The cell's workspace and calibrated support plane from a TOML file, if it has them.
 
     ``[workspace]`` takes ``polygon_px``, ``mask`` (a path, relative to the file) and
-    ``box_m`` (:mod:`skelgrasp.workspace`). ``[support]`` takes either ``plane = [a, b, c,
+    ``box_m`` (:mod:`skelgrasp.view.workspace`). ``[support]`` takes either ``plane = [a, b, c,
     d]``, the support as ``a x + b y + c z + d = 0`` in the camera frame (metres), or
     ``height_base_m``, the table's height in the robot's base frame: with ``camera_pose``
     (a :class:`~skelgrasp.robot_frame.CameraPose`, ``T_base_camera``) that is the plane

@@ -65,8 +65,8 @@ from skelgrasp.types import (
     SupportPlane,
     TopDownView,
 )
-from skelgrasp.view import NoView, view_builder
-from skelgrasp.workspace import Workspace
+from skelgrasp.view.builder import NoView, view_builder
+from skelgrasp.view.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
 """Centres (nearest the centroid) tried at the other orientations when none fits."""

@@ -54,7 +54,7 @@ from skelgrasp.records import detection_record
 from skelgrasp.robot_frame import CameraPose
 from skelgrasp.ros import outputs
 from skelgrasp.types import CameraIntrinsics, GripperSpec, SupportPlane
-from skelgrasp.workspace import Workspace
+from skelgrasp.view.workspace import Workspace
 
 if TYPE_CHECKING:
     from skelgrasp.liveview import LiveView

@@ -54,7 +54,6 @@ from skelgrasp.masks import (
 )
 from skelgrasp.medians import flagged_median, valid_median
 from skelgrasp.morphology import close_ellipse, ellipse
-from skelgrasp.support import fit_support
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
     CameraIntrinsics,
@@ -62,8 +61,9 @@ from skelgrasp.types import (
     TopDownView,
     support_points_to_camera,
 )
-from skelgrasp.walls import Walls, find_walls
-from skelgrasp.workspace import Workspace
+from skelgrasp.view.support import fit_support
+from skelgrasp.view.walls import Walls, find_walls
+from skelgrasp.view.workspace import Workspace
 
 
 class NoView(Exception):
@@ -206,7 +206,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         A calibrated support plane, or None to fit one to this frame.
     support_tolerance_m, support_iterations, support_behind_m
         The fit's inlier distance, hypotheses and how far behind a hypothesis points count
-        against it (:func:`skelgrasp.support.fit_support`).
+        against it (:func:`skelgrasp.view.support.fit_support`).
     min_object_height_m, support_noise_sigmas, noisy_object_height_m
         Cells lower than the frame's object height above the support are support, not
         object (:func:`object_height`).
@@ -1120,7 +1120,7 @@ def _on_support(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray, support: Su
 
 def _tote_walls(frame: _SupportFrame, edge: np.ndarray, *, tolerance_m: float
                 ) -> Walls | None:
-    """The walls of a tote the camera looks into (:func:`skelgrasp.walls.find_walls`), or
+    """The walls of a tote the camera looks into (:func:`skelgrasp.view.walls.find_walls`), or
     None. Looked for only where something raised reaches the view's ``edge``: a tote's
     walls always do, a table's objects seldom (and the search costs a few milliseconds)."""
     if not (frame.raised & edge).any():

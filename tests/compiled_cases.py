@@ -34,7 +34,10 @@ from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E40
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import builder as view  # noqa: E402
-from skelgrasp.view import support  # noqa: E402
+from skelgrasp.view import (
+    sampling,  # noqa: E402
+    support,  # noqa: E402
+)
 
 
 @pytest.fixture(autouse=True)
@@ -174,8 +177,8 @@ def test_view_samples_compiled_are_numpy():
             rng.uniform(-0.5, 0.5, 60).astype(np.float32))
     rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
     shift = rng.standard_normal(3).astype(np.float32)
-    assert_same(view._support_coordinates_loop(z, *rays, rotation, shift),
-                view._support_coordinates(z, *rays, rotation, shift))
+    assert_same(sampling._support_coordinates_loop(z, *rays, rotation, shift),
+                sampling._support_coordinates(z, *rays, rotation, shift))
     jumps = (view._jumps_loop(z, np.float32(view.DEPTH_JUMP)),
              view._jumps(z, np.float32(view.DEPTH_JUMP)))
     assert_same(*jumps)
@@ -250,8 +253,8 @@ def test_view_camera_points_compiled_are_numpy():
     z[~ok] = np.nan
     rays = (rng.uniform(-0.6, 0.6, 40).astype(np.float32),
             rng.uniform(-0.5, 0.5, 30).astype(np.float32))
-    fast = view._camera_points_loop(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
-    assert_same(fast, view._camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3],
+    fast = sampling._camera_points_loop(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
+    assert_same(fast, sampling._camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3],
                                           rays[1][::2]))
     assert fast.shape == (int(ok[::2, ::3].sum()), 3) and np.isfinite(fast).all()
 
@@ -358,7 +361,7 @@ def test_sparse_spacing_compiled_is_numpy(seed):
         flags = np.zeros(z.shape, bool)
         flags.ravel()[rng.choice(z.size, count, replace=False)] = True
         for n in (normal, grazing):
-            fast, slow = both(view._sparse_spacing_m, z, *rays, flags, n, stride=3,
+            fast, slow = both(sampling._sparse_spacing_m, z, *rays, flags, n, stride=3,
                               focal_px=525.0)
             assert fast == slow
 
@@ -836,7 +839,7 @@ def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     depth[rng.random(depth.shape) < 0.1] = np.nan
     depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
     for stride in (1, 2, 3):
-        assert_same(view._samples_loop(depth, stride), view._samples(depth, stride))
+        assert_same(sampling._samples_loop(depth, stride), sampling._samples(depth, stride))
 
 
 def test_walk_start_compiled_is_numpy():
@@ -914,7 +917,7 @@ def test_detections_compiled_are_numpy_on_larger_frames(scale):
     k = frame.intrinsics
     camera = CameraIntrinsics(width=depth.shape[1], height=depth.shape[0], fx=k.fx * scale,
                               fy=k.fy * scale, cx=k.cx * scale, cy=k.cy * scale)
-    assert view.sampling(depth, camera, DetectorConfig().view_resolution_m)[0] == 2 * scale
+    assert sampling.sampling(depth, camera, DetectorConfig().view_resolution_m)[0] == 2 * scale
     fast, slow = detections(depth, camera, DetectorConfig(top_k=3))
     assert fast.grasp is not None
     assert_same_detection(fast, slow)

@@ -39,8 +39,8 @@ from skelgrasp.view.builder import (
     _outside,
     _view_edge,
     object_height,
-    sampling,
 )
+from skelgrasp.view.sampling import sampling
 from skelgrasp.view.support import fit_support
 from skelgrasp.view.workspace import Workspace, parse_workspace
 

@@ -37,6 +37,7 @@ from skelgrasp.view import builder as view  # noqa: E402
 from skelgrasp.view import (
     sampling,  # noqa: E402
     support,  # noqa: E402
+    support_frame,  # noqa: E402
 )
 
 
@@ -478,8 +479,8 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
                                   np.ones((3, 3), np.uint8))
         rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
         for least in (1, 3, 4):
-            fast = view._raised_loop(above, rim, opened, least)
-            assert_same(fast, view._raised(above, rim, opened, least))
+            fast = support_frame._raised_loop(above, rim, opened, least)
+            assert_same(fast, support_frame._raised(above, rim, opened, least))
             if least == 1:  # every speck beyond the rim is a piece of one at least
                 assert_same(fast, opened.view(bool) | (above & ~rim))
 

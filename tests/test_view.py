@@ -38,10 +38,10 @@ from skelgrasp.view.builder import (
     _intruders,
     _outside,
     _view_edge,
-    object_height,
 )
 from skelgrasp.view.sampling import sampling
 from skelgrasp.view.support import fit_support
+from skelgrasp.view.support_frame import object_height
 from skelgrasp.view.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}

@@ -1,0 +1,175 @@
+"""The camera samples in the support's frame: where each lies, which are on the support, and
+which stand higher than this frame's object height.
+
+The object height is the least height of an object above the support: a floor, raised to
+some multiple of the support's own height spread where the sensor is noisy there
+(:func:`object_height`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+
+from skelgrasp import compiled
+from skelgrasp.masks import part_areas
+from skelgrasp.medians import flagged_median
+from skelgrasp.types import SupportPlane
+from skelgrasp.view.sampling import support_coordinates
+
+NOISE_SAMPLE_STEP = 4
+"""The support's height spread is taken over every this many camera samples along each axis
+(thousands of support samples estimate it as well as all of them)."""
+
+
+def support_spread(h: np.ndarray, on_support: np.ndarray) -> float:
+    """The support's own height spread in this frame, the sensor's noise there (metres):
+    the robust standard deviation, 1.4826 times the median absolute deviation, of the
+    heights ``h`` of the samples ``on_support``; 0 without any."""
+    deviation = flagged_median(h[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP],
+                               on_support[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP],
+                               of_deviations=True)
+    return 1.4826 * deviation if math.isfinite(deviation) else 0.0
+
+
+def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigmas: float,
+                  most_m: float) -> float:
+    """The least height above the support of what is an object in this frame:
+    ``least_m``, or ``sigmas`` times the support's own height spread
+    (:func:`support_spread`) where that is more, at most ``most_m``."""
+    return min(most_m, max(least_m, sigmas * support_spread(h, on_support)))
+
+
+THIN_PIECE_SAMPLES = 3
+"""Raised camera samples joined (8-connected) in at least this many, none of them inside a
+3 x 3 block of raised samples, are a thin wall's piece, not a speck of depth noise."""
+
+
+def _raised(above: np.ndarray, rim: np.ndarray, opened: np.ndarray, least: int
+            ) -> np.ndarray:
+    """The raised samples (``above``) that the opening left (``opened``, 0 or 1), or that
+    lie beyond its ``rim`` in a piece (8-connected) of at least ``least`` of them."""
+    count, labels = cv2.connectedComponents((above & ~rim).view(np.uint8), connectivity=8)
+    thin = part_areas(labels, count) >= least
+    thin[0] = False
+    return opened.astype(bool) | np.take(thin, labels)
+
+
+@compiled.kernel
+def _raised_loop(above: np.ndarray, rim: np.ndarray, opened: np.ndarray, least: int
+                 ) -> np.ndarray:
+    """:func:`_raised` in a pass over the samples and a search through the few beyond the
+    rim (:mod:`skelgrasp.compiled`: a few dozen of them, where a labelling of every sample
+    costs some eighty microseconds)."""
+    rows, cols = above.shape
+    out = np.empty((rows, cols), dtype=np.bool_)
+    per_row = np.zeros(rows, dtype=np.int64)
+    for r in range(rows):  # (over row views: loops the compiler vectorises)
+        row_above, row_rim, row_opened, row_out = above[r], rim[r], opened[r], out[r]
+        count = 0
+        for c in range(cols):
+            row_out[c] = row_opened[c] != 0
+            count += row_above[c] & ~row_rim[c]
+        per_row[r] = count
+    n = per_row.sum()
+    if n == 0:
+        return out
+    at = np.empty(n, dtype=np.int64)
+    k = 0
+    for r in range(rows):
+        if per_row[r] == 0:
+            continue
+        row_above, row_rim = above[r], rim[r]
+        for c in range(cols):
+            if row_above[c] and not row_rim[c]:
+                at[k] = r * cols + c
+                k += 1
+    # Each piece found from its first sample, its samples gathered into ``piece``.
+    taken = np.zeros((rows, cols), dtype=np.bool_)
+    piece = np.empty(n, dtype=np.int64)
+    for first in at:
+        if taken[first // cols, first % cols]:
+            continue
+        taken[first // cols, first % cols] = True
+        piece[0], size, done = first, 1, 0
+        while done < size:
+            r, c = piece[done] // cols, piece[done] % cols
+            done += 1
+            for i in range(max(r - 1, 0), min(r + 2, rows)):
+                for j in range(max(c - 1, 0), min(c + 2, cols)):
+                    if above[i, j] and not rim[i, j] and not taken[i, j]:
+                        taken[i, j] = True
+                        piece[size] = i * cols + j
+                        size += 1
+        if size >= least:
+            for m in range(size):
+                out[piece[m] // cols, piece[m] % cols] = True
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class SupportFrame:
+    """The camera samples in the support's frame: where each lies (``x``, ``y`` on the
+    support, ``h`` above it; metres, NaN without depth), which are on the support, its
+    height spread (:func:`support_spread`), this frame's object height
+    (:func:`object_height`) and which samples are raised above it."""
+
+    pose: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    h: np.ndarray
+    on_support: np.ndarray
+    spread_m: float
+    object_height_m: float
+    raised: np.ndarray
+
+
+def to_support_frame(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
+                     support: SupportPlane, *, tolerance_m: float, min_object_height_m: float,
+                     support_noise_sigmas: float, noisy_object_height_m: float
+                     ) -> SupportFrame:
+    """The samples in ``support``'s frame.
+
+    Parameters
+    ----------
+    z
+        ``h x w`` float32 sample depth, metres (NaN where missing).
+    ray_x, ray_y
+        ``1 x w`` and ``h x 1`` float32, the samples' rays (:func:`.sampling.rays`).
+    support
+        The support plane (camera frame).
+    tolerance_m
+        Samples within this of the plane (metres) are on the support.
+    min_object_height_m, support_noise_sigmas, noisy_object_height_m
+        The frame's object height, as :func:`object_height` takes them (metres, a count
+        of standard deviations, metres).
+
+    Returns
+    -------
+    :class:`SupportFrame`, its arrays ``h x w``.
+    """
+    pose = support.frame()
+    rotation = pose[:3, :3].astype(np.float32)
+    shift = pose[:3, 3] @ pose[:3, :3]
+    lx, ly, h = support_coordinates(
+        z, ray_x[0], ray_y[:, 0], rotation, shift.astype(np.float32))
+    with np.errstate(invalid="ignore"):
+        on_support = np.abs(h) <= tolerance_m
+        spread = support_spread(h, on_support)
+        object_h = min(noisy_object_height_m,
+                       max(min_object_height_m, support_noise_sigmas * spread))
+        above = h > object_h
+    # Depth noise far from the camera lifts lone samples above the support: an object is
+    # more than a speck in the image. The opening that takes specks off (and the ragged
+    # rims of wider parts) would also erase a wall thinner than three samples, such as a
+    # tube's, broken into pieces by dropouts: pieces of the raised samples it takes off,
+    # away from what it keeps, stay from THIN_PIECE_SAMPLES up.
+    opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
+    raised = (_raised_loop if compiled.enabled() else _raised)(above, rim, opened,
+                                                                THIN_PIECE_SAMPLES)
+    return SupportFrame(pose=pose, x=lx, y=ly, h=h, on_support=on_support,
+                         spread_m=spread, object_height_m=object_h, raised=raised)

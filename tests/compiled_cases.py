@@ -35,6 +35,7 @@ from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import builder as view  # noqa: E402
 from skelgrasp.view import (
+    intruders,  # noqa: E402
     sampling,  # noqa: E402
     support,  # noqa: E402
     support_frame,  # noqa: E402
@@ -180,13 +181,13 @@ def test_view_samples_compiled_are_numpy():
     shift = rng.standard_normal(3).astype(np.float32)
     assert_same(sampling._support_coordinates_loop(z, *rays, rotation, shift),
                 sampling._support_coordinates(z, *rays, rotation, shift))
-    jumps = (view._jumps_loop(z, np.float32(view.DEPTH_JUMP)),
-             view._jumps(z, np.float32(view.DEPTH_JUMP)))
+    jumps = (intruders._jumps_loop(z, np.float32(intruders.DEPTH_JUMP)),
+             intruders._jumps(z, np.float32(intruders.DEPTH_JUMP)))
     assert_same(*jumps)
     assert jumps[0].any() and not jumps[0].all()
     for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1)):  # the shifted rows' ends
-        assert_same(view._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
-                    view._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
+        assert_same(intruders._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
+                    intruders._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -279,11 +280,11 @@ def test_view_parts_touching_compiled_are_numpy(density):
     seeds = np.zeros_like(mask)
     seeds[0], seeds[:, -1] = True, True  # the view's edge
     seeds[rng.random(mask.shape) < 0.002] = True
-    fast = view._parts_touching_loop(mask, seeds)
-    assert_same(fast, view._parts_touching(mask, seeds))
+    fast = intruders._parts_touching_loop(mask, seeds)
+    assert_same(fast, intruders._parts_touching(mask, seeds))
     assert fast.any() and not (fast & ~mask).any()
     assert fast[mask].all() == (density > 0.6)  # beyond percolation: one part
-    assert not view._parts_touching_loop(mask, np.zeros_like(mask)).any()
+    assert not intruders._parts_touching_loop(mask, np.zeros_like(mask)).any()
 
 
 def test_view_parts_touching_flood_runs_round_every_shape():
@@ -305,7 +306,8 @@ def test_view_parts_touching_flood_runs_round_every_shape():
         cases.append((rng.random(shape) < rng.uniform(0.2, 0.9),
                       rng.random(shape) < rng.uniform(0.0, 0.1)))
     for mask, seeds in cases:
-        assert_same(view._parts_touching_loop(mask, seeds), view._parts_touching(mask, seeds))
+        assert_same(intruders._parts_touching_loop(mask, seeds),
+                    intruders._parts_touching(mask, seeds))
 
 
 def test_support_hypotheses_compiled_are_numpy():

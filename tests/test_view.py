@@ -35,10 +35,8 @@ from skelgrasp.types import CameraIntrinsics, SupportPlane
 from skelgrasp.view.builder import (
     _closed,
     _container_inside,
-    _intruders,
-    _outside,
-    _view_edge,
 )
+from skelgrasp.view.intruders import _outside, intruders, view_edge
 from skelgrasp.view.sampling import sampling
 from skelgrasp.view.support import fit_support
 from skelgrasp.view.support_frame import object_height
@@ -560,9 +558,9 @@ def test_only_what_reaches_the_view_edge_intrudes():
     z = np.full((40, 40), 1.0, dtype=np.float32)
     raised = np.zeros((40, 40), dtype=bool)
     raised[10:20, 10:20] = True  # an object inside the view
-    assert not _intruders(raised, z, _view_edge(z)).any()
+    assert not intruders(raised, z, view_edge(z)).any()
     raised[25:30, 0:15] = True  # an arm from the left border
-    out = _intruders(raised, z, _view_edge(z))
+    out = intruders(raised, z, view_edge(z))
     assert out[25:30, 0:15].all() and not out[10:20, 10:20].any()
 
 

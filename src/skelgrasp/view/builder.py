@@ -70,8 +70,8 @@ from skelgrasp.view.sampling import (
     sparse_spacing_cells,
 )
 from skelgrasp.view.support import fit_support
-from skelgrasp.view.support_frame import SupportFrame, to_support_frame
-from skelgrasp.view.walls import Walls, find_walls
+from skelgrasp.view.support_frame import to_support_frame
+from skelgrasp.view.walls import ABOVE_WALLS_M, WALL_FOOT_M, tote_walls
 from skelgrasp.view.workspace import Workspace
 
 
@@ -174,7 +174,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     hull = None
     enclosed = None
     if workspace is None:
-        walls = _tote_walls(frame, edge, tolerance_m=support_tolerance_m)
+        walls = tote_walls(frame, edge, tolerance_m=support_tolerance_m)
         on_floor = on_support
         if walls is not None:
             # Inside the walls and below their top: an arm reaching in from above is not.
@@ -812,25 +812,6 @@ def _in_raster_loop(raster: np.ndarray, x: np.ndarray, y: np.ndarray, low_x: np.
     return out
 
 
-MIN_WALL_HEIGHT_M, MIN_WALL_LENGTH_M = 0.06, 0.2
-"""The least a tote's wall shows above the pile, and runs along it (the smallest common
-totes, such as a 300 x 200 x 147 mm KLT, stand higher and run longer)."""
-
-ABOVE_WALLS_M = 0.05
-"""What stands higher than this above a tote's walls is not in the tote (an arm over it)."""
-
-WALL_FOOT_M = 0.03
-"""A tote's wall curves into its floor over a few centimetres: the inside starts this far
-in from a wall's plane (the foot of the far wall would be an object in an empty tote)."""
-
-WALL_TOLERANCE = 1.5
-"""A wall's samples lie within this many support tolerances of its plane (its ribs and its
-rounded rim)."""
-
-WALL_ITERATIONS = 200
-"""RANSAC hypotheses per wall."""
-
-
 def _view_cells(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, flags: np.ndarray,
                 camera: CameraIntrinsics, shape: tuple[int, int]) -> np.ndarray:
     """Bool view cells (``shape``) where the ``flags`` samples (support coordinates ``lx``,
@@ -842,19 +823,6 @@ def _view_cells(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, flags: np.ndarray
     inside = (u >= 0) & (u < shape[1]) & (v >= 0) & (v < shape[0])
     out[v[inside], u[inside]] = True
     return out
-
-
-def _tote_walls(frame: SupportFrame, edge: np.ndarray, *, tolerance_m: float
-                ) -> Walls | None:
-    """The walls of a tote the camera looks into (:func:`skelgrasp.view.walls.find_walls`), or
-    None. Looked for only where something raised reaches the view's ``edge``: a tote's
-    walls always do, a table's objects seldom (and the search costs a few milliseconds)."""
-    if not (frame.raised & edge).any():
-        return None
-    return find_walls(frame.x, frame.y, frame.h, frame.raised,
-                      tolerance_m=WALL_TOLERANCE * tolerance_m,
-                      min_height_m=MIN_WALL_HEIGHT_M, min_length_m=MIN_WALL_LENGTH_M,
-                      iterations=WALL_ITERATIONS)
 
 
 def _render(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, ok: np.ndarray,

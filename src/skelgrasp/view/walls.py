@@ -15,6 +15,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from skelgrasp.view.support_frame import SupportFrame
+
 SEED = 1
 """The hypotheses' seed: the same frame always gives the same walls."""
 
@@ -41,6 +43,29 @@ a plane leaning over the inside is a package in the pile."""
 
 MAX_SQUARE_RAD = np.radians(15.0)
 """A tote is a box: each wall is parallel or square to the first one found, within this."""
+
+
+MIN_WALL_HEIGHT_M, MIN_WALL_LENGTH_M = 0.06, 0.2
+"""The least a tote's wall shows above the pile, and runs along it (the smallest common
+totes, such as a 300 x 200 x 147 mm KLT, stand higher and run longer)."""
+
+
+ABOVE_WALLS_M = 0.05
+"""What stands higher than this above a tote's walls is not in the tote (an arm over it)."""
+
+
+WALL_FOOT_M = 0.03
+"""A tote's wall curves into its floor over a few centimetres: the inside starts this far
+in from a wall's plane (the foot of the far wall would be an object in an empty tote)."""
+
+
+WALL_TOLERANCE = 1.5
+"""A wall's samples lie within this many support tolerances of its plane (its ribs and its
+rounded rim)."""
+
+
+WALL_ITERATIONS = 200
+"""RANSAC hypotheses per wall."""
 
 
 @dataclass(frozen=True)
@@ -240,3 +265,28 @@ def _triples(n: int, iterations: int) -> np.ndarray:
     triples = np.random.default_rng(SEED).integers(0, n, size=(iterations, 3))
     triples.flags.writeable = False
     return triples
+
+
+def tote_walls(frame: SupportFrame, edge: np.ndarray, *, tolerance_m: float) -> Walls | None:
+    """The walls of a tote the camera looks into (:func:`find_walls`), or None.
+
+    Looked for only where something raised reaches the view's ``edge``: a tote's walls
+    always do, a table's objects seldom (and the search costs a few milliseconds).
+
+    Parameters
+    ----------
+    frame
+        The camera samples in the support's frame (``h x w`` arrays, metres).
+    edge
+        ``h x w`` bool, the view's edge and the samples beside it
+        (:func:`skelgrasp.view.intruders.view_edge`).
+    tolerance_m
+        The support fit's inlier distance (metres); a wall's samples lie within
+        :data:`WALL_TOLERANCE` times this of its plane.
+    """
+    if not (frame.raised & edge).any():
+        return None
+    return find_walls(frame.x, frame.y, frame.h, frame.raised,
+                      tolerance_m=WALL_TOLERANCE * tolerance_m,
+                      min_height_m=MIN_WALL_HEIGHT_M, min_length_m=MIN_WALL_LENGTH_M,
+                      iterations=WALL_ITERATIONS)

@@ -36,6 +36,7 @@ from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import builder as view  # noqa: E402
 from skelgrasp.view import (
     intruders,  # noqa: E402
+    ring,  # noqa: E402
     sampling,  # noqa: E402
     support,  # noqa: E402
     support_frame,  # noqa: E402
@@ -268,7 +269,7 @@ def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
     count, labels = cv2.connectedComponents(mask, connectivity=8)
     stats = cv2.connectedComponentsWithStats(mask, connectivity=8)[2]
     boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
-    assert view._box_cells_loop(labels, count) == view._box_cells(labels, count) == boxes
+    assert ring._box_cells_loop(labels, count) == ring._box_cells(labels, count) == boxes
     assert (boxes > 0) == (density > 0)
 
 

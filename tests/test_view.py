@@ -34,9 +34,9 @@ from skelgrasp.synthetic import (
 from skelgrasp.types import CameraIntrinsics, SupportPlane
 from skelgrasp.view.builder import (
     _closed,
-    _container_inside,
 )
 from skelgrasp.view.intruders import _outside, intruders, view_edge
+from skelgrasp.view.ring import container_inside
 from skelgrasp.view.sampling import sampling
 from skelgrasp.view.support import fit_support
 from skelgrasp.view.support_frame import object_height
@@ -535,13 +535,13 @@ def ring_around_a_box(moat: int) -> np.ndarray:
 def test_a_ring_around_an_object_that_nearly_fills_it_is_a_container():
     # 92 x 92 cells inside the walls, of which the moat holds 2624: fewer than the 6400
     # asked for, but the ring encloses the box as well.
-    inside = _container_inside(ring_around_a_box(8), 6400)
+    inside = container_inside(ring_around_a_box(8), 6400)
     assert inside is not None
     assert inside[60, 60] and inside[12, 12] and not inside[5, 5]
     # Asked to enclose more than the 8464 cells inside the walls, it is none.
-    assert _container_inside(ring_around_a_box(8), 8465) is None
+    assert container_inside(ring_around_a_box(8), 8465) is None
     # A moat the closing seals: no empty cell enclosed, no container.
-    assert _container_inside(ring_around_a_box(2), 6400) is None
+    assert container_inside(ring_around_a_box(2), 6400) is None
 
 
 def test_gaps_in_a_pile_make_no_container():
@@ -550,8 +550,8 @@ def test_gaps_in_a_pile_make_no_container():
     cells = np.zeros((120, 120), dtype=bool)
     cells[10:110, 10:110] = True
     cells[54:66, 54:66] = False
-    assert _container_inside(cells, 145) is None
-    assert _container_inside(cells, 100) is not None
+    assert container_inside(cells, 145) is None
+    assert container_inside(cells, 100) is not None
 
 
 def test_only_what_reaches_the_view_edge_intrudes():

@@ -40,6 +40,7 @@ from skelgrasp.view import (
     sampling,  # noqa: E402
     support,  # noqa: E402
     support_frame,  # noqa: E402
+    workspace,  # noqa: E402
 )
 
 
@@ -427,13 +428,13 @@ def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
     line = np.repeat(np.linspace(0, 1, 50, dtype=np.float32)[None, None], 2, axis=0)
     for x, y in (grid, cloud, line, np.full((2, 1, 5), 0.25, dtype=np.float32)):
         for flags in (rng.random(x.shape) < 0.7, np.ones(x.shape, bool)):
-            assert_same(*both(view.convex_hull, x, y, flags))
+            assert_same(*both(workspace.convex_hull, x, y, flags))
     flags = np.zeros(cloud[0].shape, bool)
     flags[0, :2] = True
-    assert both(view.convex_hull, *cloud, flags) == (None, None)  # fewer than 3 points
+    assert both(workspace.convex_hull, *cloud, flags) == (None, None)  # fewer than 3 points
     with compiled.using():
         xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
-        assert view._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
+        assert workspace._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -766,7 +767,7 @@ def test_in_hull_compiled_is_numpy(seed):
     x = np.where(rng.random((40, 30)) < 0.5, half, rng.uniform(-1, 4, (40, 30)))
     y = rng.uniform(-1, 3.5, (40, 30))
     x[rng.random((40, 30)) < 0.05] = np.nan
-    fast, slow = both(view._in_hull, x.astype(np.float32), y.astype(np.float32), hull,
+    fast, slow = both(workspace.in_hull, x.astype(np.float32), y.astype(np.float32), hull,
                       float(rng.choice([0.0, 0.5])), 0.25)
     assert_same(fast, slow)
     assert fast.any() and not fast.all()

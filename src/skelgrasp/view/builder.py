@@ -70,7 +70,7 @@ from skelgrasp.view.sampling import (
 from skelgrasp.view.support import fit_support
 from skelgrasp.view.support_frame import to_support_frame
 from skelgrasp.view.walls import ABOVE_WALLS_M, WALL_FOOT_M, tote_walls
-from skelgrasp.view.workspace import Workspace
+from skelgrasp.view.workspace import Workspace, convex_hull, hull_cells, in_hull
 
 
 class NoView(Exception):
@@ -192,7 +192,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         if hull is None:
             raise NoView("no support plane found")
         in_space = (enclosed if enclosed is not None else
-                    _in_hull(lx, ly, hull, workspace_margin_m,
+                    in_hull(lx, ly, hull, workspace_margin_m,
                              max(resolution_m, workspace_margin_m / 3)))
     else:
         in_space = workspace.in_box(np.stack([lx, ly, h], axis=-1))
@@ -224,7 +224,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         lx, ly, h, ok, candidates, raised & ~candidates, in_space, np.float64(view_camera.cx),
         np.float64(view_camera.cy), np.float32(focal), block, coarse_h, coarse_w,
         np.float32(object_h))
-    area = _hull_cells(hull, view_camera, resolution_m * block, coarse, block)
+    area = hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
     def shadow_top(rows: np.ndarray, cols: np.ndarray, top_m: np.ndarray) -> np.ndarray:
         """Per render cell, the top of the space hidden from the camera there: the highest
@@ -588,73 +588,6 @@ def _densest_loop(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, least_x: fl
     return low_x, low_y, high_x, high_y
 
 
-def convex_hull(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray | None:
-    """OpenCV's convex hull (``(k, 2)`` float64) of the flagged points ``(x, y)`` (float32),
-    None for fewer than 3. With the compiled loops, it is taken of the points not strictly
-    inside the octagon of their extremes along x, y and the diagonals (Akl and Toussaint's
-    filter): the same hull, of a few per cent of the points."""
-    if compiled.enabled():
-        xy = _gathered_loop(x, y, flags)
-        if len(xy) >= 3:
-            xy = np.ascontiguousarray(xy[_outside_octagon_loop(xy)])
-    else:
-        xy = np.stack([x[flags], y[flags]], axis=1)
-    if len(xy) < 3:
-        return None
-    return cv2.convexHull(xy).reshape(-1, 2).astype(np.float64)
-
-
-@compiled.kernel
-def _gathered_loop(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray:
-    """The flagged ``(x, y)`` as ``(n, 2)`` rows, in row order (:mod:`skelgrasp.compiled`)."""
-    out = np.empty((flags.size, 2), dtype=x.dtype)
-    n = 0
-    for r in range(flags.shape[0]):
-        for c in range(flags.shape[1]):
-            if flags[r, c]:
-                out[n, 0], out[n, 1] = x[r, c], y[r, c]
-                n += 1
-    return out[:n]
-
-
-@compiled.kernel
-def _outside_octagon_loop(xy: np.ndarray) -> np.ndarray:
-    """Which points lie on or outside the octagon through the extreme points along x, y
-    and the diagonals (all of them where that has fewer than 3 corners). The signs of the
-    cross products are exact: float32 coordinates, their differences and products in
-    float64."""
-    n = xy.shape[0]
-    corners = np.zeros(8, dtype=np.int64)
-    best = np.full(8, -np.inf)
-    for i in range(n):
-        x, y = np.float64(xy[i, 0]), np.float64(xy[i, 1])
-        # Counterclockwise: the inside lies left of each edge.
-        for k, v in enumerate((x, x + y, y, y - x, -x, -x - y, -y, x - y)):
-            if v > best[k]:
-                best[k], corners[k] = v, i
-    edges = np.empty((8, 4))
-    n_edges = 0
-    for k in range(8):
-        a, b = corners[k], corners[(k + 1) % 8]
-        ax, ay = np.float64(xy[a, 0]), np.float64(xy[a, 1])
-        bx, by = np.float64(xy[b, 0]), np.float64(xy[b, 1])
-        if ax != bx or ay != by:
-            edges[n_edges] = (ax, ay, bx - ax, by - ay)
-            n_edges += 1
-    keep = np.ones(n, dtype=np.bool_)
-    if n_edges < 3:
-        return keep
-    for i in range(n):
-        x, y = np.float64(xy[i, 0]), np.float64(xy[i, 1])
-        inside = True
-        for k in range(n_edges):
-            if not edges[k, 2] * (y - edges[k, 1]) - edges[k, 3] * (x - edges[k, 0]) > 0:
-                inside = False
-                break
-        keep[i] = not inside
-    return keep
-
-
 def _bounds(x: np.ndarray, y: np.ndarray, flags: np.ndarray
             ) -> tuple[float, float, float, float]:
     """The least and most flagged ``x`` and ``y`` (float32, no NaN where flagged; at least
@@ -675,52 +608,6 @@ def _bounds_loop(x: np.ndarray, y: np.ndarray, flags: np.ndarray
                 least_x, most_x = min(least_x, x[r, c]), max(most_x, x[r, c])
                 least_y, most_y = min(least_y, y[r, c]), max(most_y, y[r, c])
     return least_x, least_y, most_x, most_y
-
-
-def _in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float
-             ) -> np.ndarray:
-    """Bool, the shape of ``x``: support points ``(x, y)`` (metres, NaN for none) inside the
-    convex ``hull`` by ``margin_m``, looked up in a raster of the shrunk hull with cells of
-    ``cell_m``."""
-    low = hull.min(axis=0)
-    size = np.ceil((hull.max(axis=0) - low) / cell_m).astype(int) + 1
-    raster = np.zeros((size[1] + 2, size[0] + 2), dtype=np.uint8)
-    polygon = np.rint((hull - low) / cell_m + 1).astype(np.int32).reshape(-1, 1, 2)
-    cv2.fillConvexPoly(raster, polygon, 1)
-    radius = int(round(margin_m / cell_m))
-    if radius > 0:
-        raster = cv2.erode(raster, ellipse(2 * radius + 1), borderValue=0)
-    # One lookup per point in C; beyond the raster (and NaN) is outside.
-    scale = np.float32(1.0 / cell_m)
-    if compiled.enabled():
-        return _in_raster_loop(raster, x, y, np.float32(low[0]), np.float32(low[1]), scale)
-    i = (x - np.float32(low[0])) * scale + np.float32(1.0)
-    j = (y - np.float32(low[1])) * scale + np.float32(1.0)
-    return cv2.remap(raster, i, j, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
-                     borderValue=0).astype(bool)
-
-
-@compiled.kernel
-def _in_raster_loop(raster: np.ndarray, x: np.ndarray, y: np.ndarray, low_x: np.float32,
-                    low_y: np.float32, scale: np.float32) -> np.ndarray:
-    """:func:`_in_hull`'s lookup one point at a time (:mod:`skelgrasp.compiled`): the
-    raster cell nearest each point, rounded half to even as OpenCV's ``remap`` rounds."""
-    rows, cols = raster.shape
-    out = np.zeros(x.shape, dtype=np.bool_)
-    one = np.float32(1.0)
-    # A row's raster coordinates first (a loop the compiler vectorises), then its lookups.
-    across, down = np.empty(x.shape[1], np.float32), np.empty(x.shape[1], np.float32)
-    for r in range(x.shape[0]):
-        x_row, y_row = x[r], y[r]
-        for c in range(x.shape[1]):
-            across[c] = np.rint((x_row[c] - low_x) * scale + one)
-            down[c] = np.rint((y_row[c] - low_y) * scale + one)
-        out_row = out[r]
-        for c in range(x.shape[1]):
-            i, j = across[c], down[c]
-            if 0 <= i < cols and 0 <= j < rows:
-                out_row[c] = raster[int(j), int(i)] != 0
-    return out
 
 
 def _view_cells(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, flags: np.ndarray,
@@ -858,21 +745,6 @@ def _repeat_loop(array: np.ndarray, block: int) -> np.ndarray:
         for k in range(r + 1, r + block):
             out[k] = out[r]
     return out
-
-
-def _hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float,
-                shape: tuple[int, int], block: int) -> np.ndarray:
-    """Render cells (of ``cell_m``, ``block`` view cells of ``camera``) over the support's
-    convex hull, where holes are shadows to fill (every cell when the user stated the
-    workspace and no hull was taken)."""
-    if hull is None:
-        return np.ones(shape, dtype=bool)
-    u = (camera.cx / block) + hull[:, 0] / cell_m
-    v = (camera.cy / block) - hull[:, 1] / cell_m
-    polygon = np.rint(np.stack([u, v], axis=1)).astype(np.int32).reshape(-1, 1, 2)
-    mask = np.zeros(shape, dtype=np.uint8)
-    cv2.fillConvexPoly(mask, polygon, 1)
-    return mask.view(bool)
 
 
 def _fill(heights: np.ndarray, area: np.ndarray,

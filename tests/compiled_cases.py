@@ -35,6 +35,7 @@ from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import builder as view  # noqa: E402
 from skelgrasp.view import (
+    extent,  # noqa: E402
     intruders,  # noqa: E402
     ring,  # noqa: E402
     sampling,  # noqa: E402
@@ -463,7 +464,7 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
     ly = (rng.standard_normal((50, 60)) * 0.3).astype(np.float32)
     for flags, size_m in ((rng.random(lx.shape) < 0.05, 1.2), (rng.random(lx.shape) < 0.5, 0.6)):
         # The objects' box, and the densest square where that exceeds the view's size.
-        assert_same(*both(view._extent, lx, ly, flags, size_m, 0.12))
+        assert_same(*both(extent.extent, lx, ly, flags, size_m, 0.12))
     # Samples on the grid's lines, squares often tied: the first in row order wins in both.
     grid = np.round(lx / 0.06) * np.float32(0.06), np.round(ly / 0.06) * np.float32(0.06)
     flags = rng.random(lx.shape) < 0.3
@@ -472,8 +473,8 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
         most = float(grid[0][flags].max()), float(grid[1][flags].max())
         cells = (int(np.floor((most[1] - least[1]) / 0.06)) + 1,
                  int(np.floor((most[0] - least[0]) / 0.06)) + 1)
-        fast = view._densest_loop(*grid, flags, *least, 0.06, cells, side)
-        assert fast == view._densest(*grid, flags, *least, 0.06, cells, side)
+        fast = extent._densest_loop(*grid, flags, *least, 0.06, cells, side)
+        assert fast == extent._densest(*grid, flags, *least, 0.06, cells, side)
     # Raised samples, the opening's and its rim, and specks beyond it: alone, in pairs, in
     # threes and more, at the grid's edges too.
     for share in (0.0, 0.02, 0.1, 0.3):

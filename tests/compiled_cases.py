@@ -37,6 +37,7 @@ from skelgrasp.view import builder as view  # noqa: E402
 from skelgrasp.view import (
     extent,  # noqa: E402
     intruders,  # noqa: E402
+    render,  # noqa: E402
     ring,  # noqa: E402
     sampling,  # noqa: E402
     support,  # noqa: E402
@@ -382,7 +383,7 @@ def fill_case(rng, shape):
     unseen = rng.random(shape) < rng.uniform(0.05, 0.4)
     unseen[7:13, 7:13] = True
     unseen[16:19, 4:10] = True  # a dropout on the support, within reach
-    heights[unseen] = view._LOW
+    heights[unseen] = render.UNSEEN_M
     area = np.ones(shape, bool)
     area[:, :3] = False  # beyond the support's hull: left unknown
     reach = rng.random(shape) < 0.8
@@ -778,11 +779,11 @@ def test_in_hull_compiled_is_numpy(seed):
 def test_view_layers_compiled_are_numpy(block):
     rng = np.random.default_rng(block)
     heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
-    heights[rng.random(heights.shape) < 0.2] = view._LOW  # unseen render cells
+    heights[rng.random(heights.shape) < 0.2] = render.UNSEEN_M  # unseen render cells
     heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
     flags = rng.random(heights.shape) < 0.3, rng.random(heights.shape) < 0.3
-    fast, slow = (view._layers_loop(heights, *flags, block, np.float32(0.05)),
-                  view._layers(heights, *flags, block, np.float32(0.05)))
+    fast, slow = (render._layers_loop(heights, *flags, block, np.float32(0.05)),
+                  render._layers(heights, *flags, block, np.float32(0.05)))
     for a, b in zip(fast, slow, strict=True):
         assert_same(a, b)
     assert fast[2].any() and not fast[2].all()
@@ -791,7 +792,7 @@ def test_view_layers_compiled_are_numpy(block):
 def test_view_gaps_compiled_are_numpy():
     rng = np.random.default_rng(0)
     heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)
-    heights[rng.random(heights.shape) < 0.35] = view._LOW  # unseen render cells
+    heights[rng.random(heights.shape) < 0.35] = render.UNSEEN_M  # unseen render cells
     area = rng.random(heights.shape) < 0.8
     for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
         fast = view._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
@@ -832,7 +833,7 @@ def test_packed_closing_is_opencvs(seed):
 def test_view_repeat_compiled_is_opencv(block):
     rng = np.random.default_rng(block)
     mask = rng.random((19, 27)) < 0.4  # odd sides: the pairs' writes end mid-row
-    fast, slow = both(view._repeat, mask, block)
+    fast, slow = both(render.repeat, mask, block)
     assert_same(fast, slow)
     assert_same(fast, np.repeat(np.repeat(mask, block, axis=0), block, axis=1))
 

@@ -32,10 +32,8 @@ from skelgrasp.synthetic import (
     tote,
 )
 from skelgrasp.types import CameraIntrinsics, SupportPlane
-from skelgrasp.view.builder import (
-    _closed,
-)
 from skelgrasp.view.intruders import _outside, intruders, view_edge
+from skelgrasp.view.render import closed
 from skelgrasp.view.ring import container_inside
 from skelgrasp.view.sampling import sampling
 from skelgrasp.view.support import fit_support
@@ -580,8 +578,8 @@ def test_the_closing_on_the_masks_box_is_the_closing_of_the_whole_view(seed):
     size = int(rng.choice([3, 5, 9, 15]))
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     whole = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
-    np.testing.assert_array_equal(_closed(mask, size), whole)
-    assert not _closed(np.zeros((5, 5), dtype=bool), 3).any()
+    np.testing.assert_array_equal(closed(mask, size), whole)
+    assert not closed(np.zeros((5, 5), dtype=bool), 3).any()
     # Within render cells of 2 and 3 view cells, the box's start and end on any cell.
     for block in (2, 3):
         shape = (-(-60 // block), -(-80 // block))
@@ -590,4 +588,4 @@ def test_the_closing_on_the_masks_box_is_the_closing_of_the_whole_view(seed):
         big[:60, :80] = mask
         grown = cv2.morphologyEx(big.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
         expected = grown & np.repeat(np.repeat(cells, block, axis=0), block, axis=1)
-        np.testing.assert_array_equal(_closed(big, size, within=cells, block=block), expected)
+        np.testing.assert_array_equal(closed(big, size, within=cells, block=block), expected)

@@ -76,6 +76,7 @@ from skelgrasp.view.sampling import (
     sampling,
     sparse_spacing_cells,
 )
+from skelgrasp.view.shadows import Sightlines
 from skelgrasp.view.support import fit_support
 from skelgrasp.view.support_frame import to_support_frame
 from skelgrasp.view.walls import ABOVE_WALLS_M, WALL_FOOT_M, tote_walls
@@ -88,11 +89,6 @@ class NoView(Exception):
     def __init__(self, reason: str) -> None:
         super().__init__(reason)
         self.reason = reason
-
-
-SHADOW_STEP_M = 0.01
-"""The levels of the space hidden in a shadow are tried every this much: a ramp exact to a
-centimetre, at a cost that grows with its levels."""
 
 
 def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
@@ -216,7 +212,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
     low, high = extent(lx, ly, candidates, max_size_m, margin_m)
     view_camera, (coarse_h, coarse_w) = view_grid(low, high, resolution_m=resolution_m,
                                                   block=block)
-    view_w, view_h, focal = view_camera.width, view_camera.height, view_camera.fx
+    view_w, view_h = view_camera.width, view_camera.height
 
     cut_off = None if enclosed is None else view_cells(
         lx, ly, h, candidates & edge, view_camera, (view_h, view_w))
@@ -226,50 +222,9 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         RenderGrid.of(view_camera, block), np.float32(object_h))
     area = hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
-    def shadow_top(rows: np.ndarray, cols: np.ndarray, top_m: np.ndarray) -> np.ndarray:
-        """Per render cell, the top of the space hidden from the camera there: the highest
-        of its levels (every :data:`SHADOW_STEP_M` from the support up to ``top_m``) at
-        which the camera saw something in front of the point, plus a step; 0 where none."""
-        step_m = SHADOW_STEP_M
-        rotation, shift = pose[:3, :3], pose[:3, 3]
-        if compiled.enabled():
-            reached = top_m + 1e-9
-            return _shadow_top_loop(
-                rows, cols, reached, np.arange(0.0, float(reached.max()) + step_m, step_m),
-                block, (block - 1) / 2, view_camera.cx, view_camera.cy, focal, rotation,
-                shift, camera.fx, camera.fy, camera.cx, camera.cy, stride, z,
-                support_tolerance_m)
-        order = np.argsort(-top_m, kind="stable")  # the cells asked at a level: a prefix
-        reached = top_m[order] + 1e-9
-        # A cell's point at level L in the camera frame is linear in L: (V - L) q + L r_z + t.
-        across = (cols[order] * block + (block - 1) / 2 - view_camera.cx) / focal
-        down = -(rows[order] * block + (block - 1) / 2 - view_camera.cy) / focal
-        # One contiguous row per camera axis (NumPy is slow on the columns of (n, 3)), and
-        # each level's three coordinates in one operation.
-        q = np.stack([across * rotation[k, 0] + down * rotation[k, 1] for k in range(3)])
-        neg_reached = -reached  # ascending, for the prefix's length
-        z_flat, (z_rows, z_cols) = z.ravel(), z.shape
-        highest = np.zeros(rows.size)
-        for level in np.arange(0.0, float(reached[0]) + step_m, step_m):
-            asked = int(np.searchsorted(neg_reached, -level, side="right"))
-            if asked == 0:
-                break
-            x, y, depth_m = ((VIRTUAL_HEIGHT_M - level) * q[:, :asked]
-                             + (level * rotation[:, 2] + shift)[:, None])
-            with np.errstate(invalid="ignore", divide="ignore"):
-                col = np.rint((camera.fx * x / depth_m + camera.cx) / stride)
-                row = np.rint((camera.fy * y / depth_m + camera.cy) / stride)
-                seen_px = ((depth_m > 0) & (col >= 0) & (col < z_cols) & (row >= 0)
-                           & (row < z_rows))
-                # Off the image the index is anything; it is clipped into the image and
-                # the answer masked. NaN depth there: not blocked.
-                at = (row * z_cols + col).astype(np.intp)
-                blocked = seen_px & (z_flat.take(at, mode="clip")
-                                     < depth_m - support_tolerance_m)
-            highest[:asked][blocked] = level + step_m
-        out = np.empty_like(highest)
-        out[order] = highest
-        return out
+    sightlines = Sightlines(z=z, stride=stride, camera=camera, support_to_camera=pose,
+                            view_camera=view_camera, block=block,
+                            tolerance_m=support_tolerance_m)
 
     # Only shadows within a gripper's reach of an object can meet a finger or the palm.
     reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
@@ -292,7 +247,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
 
     def finish(shadows_hide: bool) -> TopDownView:
         filled_heights, filled_coarse, shadowed = _fill(
-            heights, area, shadow_top if shadows_hide else None, object_height_m=object_h,
+            heights, area, sightlines.top if shadows_hide else None, object_height_m=object_h,
             reach=near_objects)
         depth_m, height_m, raised, filled, shadowed = layers(
             filled_heights, filled_coarse, shadowed, block, np.float32(object_h))
@@ -323,54 +278,6 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: f
         return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
 
     return finish
-
-
-@compiled.kernel
-def _shadow_top_loop(rows: np.ndarray, cols: np.ndarray, reached: np.ndarray,
-                     levels: np.ndarray, block: int, half_block: float, view_cx: float,
-                     view_cy: float, focal: float, rotation: np.ndarray, shift: np.ndarray,
-                     fx: float, fy: float, cx: float, cy: float, stride: int, z: np.ndarray,
-                     tolerance_m: float) -> np.ndarray:
-    """The shadow levels of :func:`view_builder` one cell at a time
-    (:mod:`skelgrasp.compiled`): each cell's ``levels`` up to ``reached``, computed as the
-    NumPy code does, from the top down to the first that is blocked (the highest, which
-    the NumPy code keeps of all it tries)."""
-    z_rows, z_cols = z.shape
-    highest = np.zeros(rows.shape[0])
-    q = np.empty(3)
-    # A power of two divides exactly as its reciprocal multiplies, at a fraction of the
-    # cost (the sample step is 2 on a 640 x 480 frame, 4 on a 1280 x 720 one).
-    halving = stride & (stride - 1) == 0
-    inverse = 1.0 / stride
-    # What a level adds to every cell's point, once per level.
-    lifts = VIRTUAL_HEIGHT_M - levels
-    offsets = np.empty((levels.shape[0], 3))
-    for index in range(levels.shape[0]):
-        for k in range(3):
-            offsets[index, k] = levels[index] * rotation[k, 2] + shift[k]
-    for i in range(rows.shape[0]):
-        across = (cols[i] * block + half_block - view_cx) / focal
-        down = -(rows[i] * block + half_block - view_cy) / focal
-        for k in range(3):
-            q[k] = across * rotation[k, 0] + down * rotation[k, 1]
-        for index in range(levels.shape[0] - 1, -1, -1):
-            level = levels[index]
-            if not reached[i] >= level:
-                continue
-            lift = lifts[index]
-            x = lift * q[0] + offsets[index, 0]
-            y = lift * q[1] + offsets[index, 1]
-            depth_m = lift * q[2] + offsets[index, 2]
-            u, v = fx * x / depth_m + cx, fy * y / depth_m + cy
-            if halving:
-                col, row = np.rint(u * inverse), np.rint(v * inverse)
-            else:
-                col, row = np.rint(u / stride), np.rint(v / stride)
-            if (depth_m > 0 and 0 <= col < z_cols and 0 <= row < z_rows
-                    and z[int(row), int(col)] < depth_m - tolerance_m):
-                highest[i] = level + SHADOW_STEP_M
-                break
-    return highest
 
 
 def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,

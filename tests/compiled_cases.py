@@ -33,9 +33,9 @@ from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
-from skelgrasp.view import builder as view  # noqa: E402
 from skelgrasp.view import (
     extent,  # noqa: E402
+    fill,  # noqa: E402
     intruders,  # noqa: E402
     render,  # noqa: E402
     ring,  # noqa: E402
@@ -400,7 +400,7 @@ def test_view_fill_compiled_is_numpy(seed):
         return np.where((rows + cols) % 3 == 0, top * 0.5 + 0.01, 0.0)
 
     for shadows in (None, shadow_top):
-        fast, slow = both(view._fill, heights.copy(), area, shadows, object_height_m=0.005,
+        fast, slow = both(fill.fill, heights.copy(), area, shadows, object_height_m=0.005,
                           reach=reach)
         assert_same(fast, slow)
         assert fast[1].any() and not fast[1].all()
@@ -795,9 +795,9 @@ def test_view_gaps_compiled_are_numpy():
     heights[rng.random(heights.shape) < 0.35] = render.UNSEEN_M  # unseen render cells
     area = rng.random(heights.shape) < 0.8
     for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
-        fast = view._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
-        assert_same(fast, view._gaps(heights[:rows, :cols], area[:rows, :cols]))
-    assert view._gaps_loop(heights, area)[2].any()  # some gaps were filled
+        fast = fill._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
+        assert_same(fast, fill._gaps(heights[:rows, :cols], area[:rows, :cols]))
+    assert fill._gaps_loop(heights, area)[2].any()  # some gaps were filled
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

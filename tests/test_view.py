@@ -490,7 +490,7 @@ def test_a_thin_walled_tube_is_grasped_by_its_wall(seed):
 
 
 def test_distinct_pairs_by_table_and_by_sorting(monkeypatch):
-    from skelgrasp.view import builder as view
+    from skelgrasp.view import fill as view
 
     holes = np.array([1, 1, 1, 2, 2, 0, 3, 3])
     parts = np.array([1, 1, 2, 0, 0, 4, 4, 2])

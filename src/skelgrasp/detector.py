@@ -65,7 +65,7 @@ from skelgrasp.types import (
     SupportPlane,
     TopDownView,
 )
-from skelgrasp.view.builder import NoView, view_builder
+from skelgrasp.view.builder import NoView, ViewParams, view_builder
 from skelgrasp.view.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
@@ -192,18 +192,11 @@ class GraspDetector:
                              boundary_px, clock.finish(), grasps=tuple(grasps))
         try:
             with clock.step("view"):
-                finish = view_builder(
-                    depth, self.camera, resolution_m=cfg.view_resolution_m,
-                    max_size_m=cfg.view_max_size_m,
-                    margin_m=self.gripper.max_opening_m + cfg.radius_m,
-                    support=self.support, support_tolerance_m=cfg.support_tolerance_m,
-                    support_iterations=cfg.support_iterations,
-                    support_behind_m=cfg.support_behind_m,
-                    min_object_height_m=cfg.min_object_height_m,
-                    support_noise_sigmas=cfg.support_noise_sigmas,
-                    noisy_object_height_m=cfg.noisy_object_height_m,
-                    workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace,
-                    reach_m=self._reach_m(), object_mask=object_mask)
+                unfilled = view_builder(
+                    depth, self.camera,
+                    ViewParams.from_config(cfg, margin_m=self.gripper.max_opening_m + cfg.radius_m,
+                                           reach_m=self._reach_m()),
+                    support=self.support, workspace=self.workspace, object_mask=object_mask)
         except NoView as none:
             return Detection(self.strategy_name, None, none.reason, (),
                              np.zeros((0, 2), dtype=int), clock.finish())
@@ -211,7 +204,7 @@ class GraspDetector:
         # the config allows it, as the support around them (the grasp's reason says so).
         for hide in (True, False) if cfg.shadows == "auto" else (cfg.shadows == "hidden",):
             with clock.step("view"):
-                view = finish(hide)
+                view = unfilled.filled(hide)
             grasps, objects, boundary_px, reason = self._search(view.depth_m, view.camera,
                                                                 view, clock)
             if grasps or not objects:

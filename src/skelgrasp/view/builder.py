@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -76,9 +76,12 @@ from skelgrasp.view.sampling import (
 )
 from skelgrasp.view.shadows import Sightlines
 from skelgrasp.view.support import fit_support
-from skelgrasp.view.support_frame import to_support_frame
+from skelgrasp.view.support_frame import SupportFrame, to_support_frame
 from skelgrasp.view.walls import ABOVE_WALLS_M, WALL_FOOT_M, tote_walls
 from skelgrasp.view.workspace import Workspace, convex_hull, hull_cells, in_hull
+
+if TYPE_CHECKING:
+    from skelgrasp.config import DetectorConfig
 
 
 class NoView(Exception):
@@ -89,193 +92,350 @@ class NoView(Exception):
         self.reason = reason
 
 
-def view_builder(depth: np.ndarray, camera: CameraIntrinsics, *, resolution_m: float,
-                 max_size_m: float, margin_m: float, support: SupportPlane | None,
-                 support_tolerance_m: float, support_iterations: int,
-                 support_behind_m: float, min_object_height_m: float, support_noise_sigmas: float,
-                 noisy_object_height_m: float, workspace_margin_m: float,
-                 reach_m: float, workspace: Workspace | None = None,
-                 object_mask: np.ndarray | None = None
-                 ) -> Callable[[bool], TopDownView]:
-    """What the :class:`TopDownView` of a checked depth frame needs before its shadows are
-    filled: a function of ``shadows_hide`` giving the view (each fill costs a fraction of
-    the whole, so a second way of filling them is cheap), or a reason why there is none.
+@dataclasses.dataclass(frozen=True)
+class ViewParams:
+    """The view's parameters (:meth:`from_config` takes them from a detector's config)."""
+
+    resolution_m: float
+    """Size of a view cell on the support (metres)."""
+    max_size_m: float
+    """The view covers at most this much of the support along each axis, centred on the
+    objects (bounds the cost on a wide table; metres)."""
+    margin_m: float
+    """How far around the objects the view reaches (a gripper's opening and more: the
+    fingers must be judged there; metres)."""
+    reach_m: float
+    """How far from an object cell the gripper's checks look (its palm's half diagonal,
+    metres): shadows farther away are filled like dropouts, at no cost."""
+    support_tolerance_m: float
+    """The support fit's inlier distance (metres, :func:`.support.fit_support`)."""
+    support_iterations: int
+    """The support fit's hypotheses."""
+    support_behind_m: float
+    """How far behind a support hypothesis points count against it (metres)."""
+    min_object_height_m: float
+    """The least object height (metres, :func:`.support_frame.object_height`)."""
+    support_noise_sigmas: float
+    """The object height in standard deviations of the support's heights."""
+    noisy_object_height_m: float
+    """The most object height (metres)."""
+    workspace_margin_m: float
+    """The default workspace (the support's convex hull) shrinks by this, so the foot of a
+    wall is not an object (metres)."""
+
+    @classmethod
+    def from_config(cls, config: DetectorConfig, *, margin_m: float, reach_m: float
+                    ) -> ViewParams:
+        """The view's parameters from a detector's ``config``, with the margin and the
+        reach (metres) that the gripper gives."""
+        return cls(resolution_m=config.view_resolution_m, max_size_m=config.view_max_size_m,
+                   margin_m=margin_m, reach_m=reach_m,
+                   support_tolerance_m=config.support_tolerance_m,
+                   support_iterations=config.support_iterations,
+                   support_behind_m=config.support_behind_m,
+                   min_object_height_m=config.min_object_height_m,
+                   support_noise_sigmas=config.support_noise_sigmas,
+                   noisy_object_height_m=config.noisy_object_height_m,
+                   workspace_margin_m=config.workspace_margin_m)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Samples:
+    """The camera samples (:mod:`.sampling`): ``h x w`` depth ``z`` (float32 metres, NaN
+    missing) and where it holds one (``ok``), the rays of their columns and rows, the pixel
+    step and the render block."""
+
+    z: np.ndarray
+    ok: np.ndarray
+    ray_x: np.ndarray
+    ray_y: np.ndarray
+    stride: int
+    block: int
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Space:
+    """Per sample, which lie in the workspace (``in_space``) and which are raised and not a
+    tote's walls; the support's hull (None for a user's workspace) and the inside of a
+    tote's walls (None without them)."""
+
+    in_space: np.ndarray
+    raised: np.ndarray
+    hull: np.ndarray | None
+    enclosed: np.ndarray | None
+
+
+def view_builder(depth: np.ndarray, camera: CameraIntrinsics, params: ViewParams, *,
+                 support: SupportPlane | None = None, workspace: Workspace | None = None,
+                 object_mask: np.ndarray | None = None) -> UnfilledView:
+    """The :class:`TopDownView` of a checked depth frame, all but its shadows' fill.
+
+    Each fill costs a fraction of the whole, so a second way of filling them is cheap
+    (:meth:`UnfilledView.filled`).
 
     Parameters
     ----------
-    depth, camera
-        The frame (``H x W`` metres, 0 or NaN missing) and its intrinsics.
-    resolution_m
-        Size of a view cell on the support (metres).
-    max_size_m
-        The view covers at most this much of the support along each axis, centred on the
-        objects (bounds the cost on a wide table).
-    margin_m
-        How far around the objects the view reaches (a gripper's opening and more: the
-        fingers must be judged there).
+    depth
+        ``H x W`` depth, metres (0 or NaN missing).
+    camera
+        Its intrinsics (pixels).
+    params
+        The view's parameters.
     support
-        A calibrated support plane, or None to fit one to this frame.
-    support_tolerance_m, support_iterations, support_behind_m
-        The fit's inlier distance, hypotheses and how far behind a hypothesis points count
-        against it (:func:`skelgrasp.view.support.fit_support`).
-    min_object_height_m, support_noise_sigmas, noisy_object_height_m
-        Cells lower than the frame's object height above the support are support, not
-        object (:func:`object_height`).
-    workspace_margin_m
-        The default workspace (the support's convex hull) shrinks by this, so the foot of
-        a wall is not an object.
+        A calibrated support plane (camera frame), or None to fit one to this frame.
     workspace
         The user's workspace, replacing the default one.
-    reach_m
-        How far from an object cell the gripper's checks look (its palm's half diagonal):
-        shadows farther away are filled like dropouts, at no cost.
     object_mask
         Where the objects are, when that is known (``H x W`` bool, camera pixels: a
         simulator's segmentation): it replaces the estimated objects
         (:func:`with_objects`), and the view covers them.
 
-    Raises :class:`NoView` (``"no support plane found"``, ``"nothing in the workspace"``)
-    when there is no view to run the steps on: a normal result, not bad input. The
-    function's ``shadows_hide``: fill occlusion shadows with what could hide in them
-    (True), or with the support around them, like dropouts (False).
+    Returns
+    -------
+    The view but for its shadows' fill.
+
+    Raises
+    ------
+    NoView
+        ``"no support plane found"``, ``"nothing in the workspace"``: there is no view to
+        run the steps on (a normal result, not bad input).
+    InputError
+        ``object_mask`` is not the depth's shape.
     """
-    height, width = depth.shape
     if object_mask is not None and np.shape(object_mask) != depth.shape:
         raise InputError(f"object_mask is {np.shape(object_mask)} but depth is {depth.shape}")
+    found = _camera_samples(depth, camera, params.resolution_m)
+    estimated = support is None
+    if support is None:
+        support = _fitted_support(found, params)
+    edge = view_edge(found.z)
+    frame = to_support_frame(found.z, found.ray_x, found.ray_y, support,
+                             tolerance_m=params.support_tolerance_m,
+                             min_object_height_m=params.min_object_height_m,
+                             support_noise_sigmas=params.support_noise_sigmas,
+                             noisy_object_height_m=params.noisy_object_height_m)
+    if workspace is None:
+        space = _default_space(frame, edge, params)
+    else:
+        space = _user_space(frame, workspace, depth.shape, found.stride)
+    candidates = _candidates(found, space, edge, object_mask)
+    low, high = extent(frame.x, frame.y, candidates, params.max_size_m, params.margin_m)
+    block, resolution_m = found.block, params.resolution_m
+    view_camera, coarse = view_grid(low, high, resolution_m=resolution_m, block=block)
+    heights, objects, cells, fine = render(
+        (frame.x, frame.y, frame.h),
+        (found.ok, candidates, space.raised & ~candidates, space.in_space),
+        RenderGrid.of(view_camera, block), np.float32(frame.object_height_m))
+    # Only shadows within a gripper's reach of an object can meet a finger or the palm.
+    reach = 2 * int(math.ceil(params.reach_m / (resolution_m * block))) + 1
+    return UnfilledView(
+        params=params, support=support, support_estimated=estimated, frame=frame,
+        camera=camera, view_camera=view_camera, origin_m=(float(low[0]), float(high[1])),
+        block=block, depth=depth, object_mask=object_mask,
+        cut_off=None if space.enclosed is None else view_cells(
+            frame.x, frame.y, frame.h, candidates & edge, view_camera, view_camera.shape),
+        heights=heights,
+        area=hull_cells(space.hull, view_camera, resolution_m * block, coarse, block),
+        sightlines=Sightlines(z=found.z, stride=found.stride, camera=camera,
+                              support_to_camera=frame.pose, view_camera=view_camera,
+                              block=block, tolerance_m=params.support_tolerance_m),
+        near_objects=dilated(objects, np.ones((reach, reach), np.uint8)),
+        objects=_view_objects(found, frame, candidates, (objects, fine), camera,
+                              resolution_m),
+        in_space_cells=repeat(cells, block))
+
+
+def _camera_samples(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
+                    ) -> _Samples:
+    """The frame's camera samples for a view of cells of ``resolution_m``."""
     stride, block = sampling(depth, camera, resolution_m)
     z, ok = samples(depth, stride)
     ray_x, ray_y = rays(camera, depth.shape, stride)
-    estimated = support is None
-    if support is None:
-        coarse = max(1, SUPPORT_STRIDE_PX // stride)
-        fitted = fit_support(
-            camera_points(z[::coarse, ::coarse], ok[::coarse, ::coarse], ray_x[0, ::coarse],
-                          ray_y[::coarse, 0]),
-            tolerance_m=support_tolerance_m, iterations=support_iterations,
-            behind_m=support_behind_m)
-        if fitted is None:
-            raise NoView("no support plane found")
-        support = fitted[0]
-    edge = view_edge(z)
-    frame = to_support_frame(z, ray_x, ray_y, support, tolerance_m=support_tolerance_m,
-                             min_object_height_m=min_object_height_m,
-                             support_noise_sigmas=support_noise_sigmas,
-                             noisy_object_height_m=noisy_object_height_m)
-    pose, lx, ly, h = frame.pose, frame.x, frame.y, frame.h
-    on_support, object_h, raised = frame.on_support, frame.object_height_m, frame.raised
-    rotation = pose[:3, :3].astype(np.float32)
+    return _Samples(z=z, ok=ok, ray_x=ray_x, ray_y=ray_y, stride=stride, block=block)
 
-    # The default workspace: inside a tote's walls, where the camera looks into one (the
-    # pile may hide its floor and run on past the image's border); else the support's
-    # convex hull. Shrunk by the margin either way.
-    hull = None
-    enclosed = None
-    if workspace is None:
-        walls = tote_walls(frame, edge, tolerance_m=support_tolerance_m)
-        on_floor = on_support
-        if walls is not None:
-            # Inside the walls and below their top: an arm reaching in from above is not.
-            foot_m = max(workspace_margin_m, WALL_FOOT_M)
-            with np.errstate(invalid="ignore"):
-                enclosed = (walls.inside(lx, ly, h, margin_m=foot_m)
-                            & (h <= walls.top_m + ABOVE_WALLS_M))
-            on_floor = on_support & enclosed
-            # The walls and their feet are not objects, nor what joins a pile to them.
-            raised = raised & ~walls.near(lx, ly, h, inner_m=foot_m)
-        # A few thousand points outline the support as well as all of them.
-        step = max(1, int(math.sqrt(on_floor.sum() / 3000)))
-        # Its largest connected piece: other surfaces that happen to lie in the plane (a
-        # shelf beside the tote, the floor beyond a table) do not widen the workspace.
-        hull = convex_hull(lx[::step, ::step], ly[::step, ::step],
-                           largest_part(on_floor[::step, ::step]))
-        if hull is None:
-            raise NoView("no support plane found")
-        in_space = (enclosed if enclosed is not None else
-                    in_hull(lx, ly, hull, workspace_margin_m,
-                             max(resolution_m, workspace_margin_m / 3)))
-    else:
-        in_space = workspace.in_box(np.stack([lx, ly, h], axis=-1))
-        image = workspace.image_mask((height, width))
-        if image is not None:
-            in_space &= image[::stride, ::stride]
-    # Intruders are judged on everything raised, in the workspace or not: the foot of a
-    # room's wall lies in the support's area, but the wall runs on to the image border.
+
+def _fitted_support(found: _Samples, params: ViewParams) -> SupportPlane:
+    """The support plane fitted to a sparse grid of the samples (every
+    :data:`.sampling.SUPPORT_STRIDE_PX` pixels); :class:`NoView` without one."""
+    coarse = max(1, SUPPORT_STRIDE_PX // found.stride)
+    fitted = fit_support(
+        camera_points(found.z[::coarse, ::coarse], found.ok[::coarse, ::coarse],
+                      found.ray_x[0, ::coarse], found.ray_y[::coarse, 0]),
+        tolerance_m=params.support_tolerance_m, iterations=params.support_iterations,
+        behind_m=params.support_behind_m)
+    if fitted is None:
+        raise NoView("no support plane found")
+    return fitted[0]
+
+
+def _default_space(frame: SupportFrame, edge: np.ndarray, params: ViewParams) -> _Space:
+    """The default workspace: inside a tote's walls, where the camera looks into one (the
+    pile may hide its floor and run on past the image's border); else the support's convex
+    hull. Shrunk by the margin either way. :class:`NoView` where the support has no hull."""
+    lx, ly, h = frame.x, frame.y, frame.h
+    margin_m = params.workspace_margin_m
+    raised, enclosed = frame.raised, None
+    walls = tote_walls(frame, edge, tolerance_m=params.support_tolerance_m)
+    on_floor = frame.on_support
+    if walls is not None:
+        # Inside the walls and below their top: an arm reaching in from above is not.
+        foot_m = max(margin_m, WALL_FOOT_M)
+        with np.errstate(invalid="ignore"):
+            enclosed = (walls.inside(lx, ly, h, margin_m=foot_m)
+                        & (h <= walls.top_m + ABOVE_WALLS_M))
+        on_floor = on_floor & enclosed
+        # The walls and their feet are not objects, nor what joins a pile to them.
+        raised = raised & ~walls.near(lx, ly, h, inner_m=foot_m)
+    # A few thousand points outline the support as well as all of them.
+    step = max(1, int(math.sqrt(on_floor.sum() / 3000)))
+    # Its largest connected piece: other surfaces that happen to lie in the plane (a shelf
+    # beside the tote, the floor beyond a table) do not widen the workspace.
+    hull = convex_hull(lx[::step, ::step], ly[::step, ::step],
+                       largest_part(on_floor[::step, ::step]))
+    if hull is None:
+        raise NoView("no support plane found")
+    in_space = (enclosed if enclosed is not None else
+                in_hull(lx, ly, hull, margin_m, max(params.resolution_m, margin_m / 3)))
+    return _Space(in_space=in_space, raised=raised, hull=hull, enclosed=enclosed)
+
+
+def _user_space(frame: SupportFrame, workspace: Workspace, shape: tuple[int, int],
+                stride: int) -> _Space:
+    """The user's ``workspace`` at the samples (``shape``: the frame's pixels)."""
+    in_space = workspace.in_box(np.stack([frame.x, frame.y, frame.h], axis=-1))
+    image = workspace.image_mask(shape)
+    if image is not None:
+        in_space &= image[::stride, ::stride]
+    return _Space(in_space=in_space, raised=frame.raised, hull=None, enclosed=None)
+
+
+def _candidates(found: _Samples, space: _Space, edge: np.ndarray,
+                object_mask: np.ndarray | None) -> np.ndarray:
+    """The object samples: raised, in the workspace and not intruders, or where the known
+    ``object_mask`` is; :class:`NoView` for none."""
     if object_mask is None:
-        candidates = raised & in_space & ~intruders(
-            raised, z, edge if enclosed is None else edge & ~enclosed)
+        # Intruders are judged on everything raised, in the workspace or not: the foot of
+        # a room's wall lies in the support's area, but the wall runs on to the image
+        # border.
+        raised = space.raised
+        candidates = raised & space.in_space & ~intruders(
+            raised, found.z, edge if space.enclosed is None else edge & ~space.enclosed)
     else:
-        candidates = np.asarray(object_mask, dtype=bool)[::stride, ::stride] & ok
+        candidates = np.asarray(object_mask, dtype=bool)[::found.stride, ::found.stride] \
+            & found.ok
     if not candidates.any():
         raise NoView("nothing in the workspace")
-    low, high = extent(lx, ly, candidates, max_size_m, margin_m)
-    view_camera, (coarse_h, coarse_w) = view_grid(low, high, resolution_m=resolution_m,
-                                                  block=block)
-    view_w, view_h = view_camera.width, view_camera.height
+    return candidates
 
-    cut_off = None if enclosed is None else view_cells(
-        lx, ly, h, candidates & edge, view_camera, (view_h, view_w))
-    coarse = (coarse_h, coarse_w)
-    heights, objects, cells, fine = render(
-        (lx, ly, h), (ok, candidates, raised & ~candidates, in_space),
-        RenderGrid.of(view_camera, block), np.float32(object_h))
-    area = hull_cells(hull, view_camera, resolution_m * block, coarse, block)
 
-    sightlines = Sightlines(z=z, stride=stride, camera=camera, support_to_camera=pose,
-                            view_camera=view_camera, block=block,
-                            tolerance_m=support_tolerance_m)
+def _view_objects(found: _Samples, frame: SupportFrame, candidates: np.ndarray,
+                  rendered: tuple[np.ndarray, np.ndarray], camera: CameraIntrinsics,
+                  resolution_m: float) -> np.ndarray:
+    """The objects at the view's cells, from the render cells' and the view cells' object
+    flags (``rendered``, :func:`.render.render`)."""
+    objects, fine = rendered
+    block = found.block
+    if block == 1:
+        return objects
+    # A render cell is as high as its highest sample, so objects would grow by up to a
+    # block at their rims, and a staircase rim grows a skeleton spur at every stair: the
+    # objects' extent comes from the samples themselves at the view's cells, closed over
+    # the gaps between samples.
+    # Where the camera sees the support at a slant (a tilted camera, the far side of a
+    # tote), its samples lie farther apart there than at the median depth the block was
+    # made for: the closing spans the gaps where the object samples are sparsest.
+    rotation = frame.pose[:3, :3].astype(np.float32)
+    size = 2 * max(block, sparse_spacing_cells(
+        found.z, found.ray_x, found.ray_y, candidates, rotation[:, 2], stride=found.stride,
+        focal_px=0.5 * (camera.fx + camera.fy), resolution_m=resolution_m)) + 1
+    return closed(fine, size, within=objects, block=block)
 
-    # Only shadows within a gripper's reach of an object can meet a finger or the palm.
-    reach = 2 * int(math.ceil(reach_m / (resolution_m * block))) + 1
-    near_objects = dilated(objects, np.ones((reach, reach), np.uint8))
-    if block > 1:
-        # A render cell is as high as its highest sample, so objects would grow by up to a
-        # block at their rims, and a staircase rim grows a skeleton spur at every stair:
-        # the objects' extent comes from the samples themselves at the view's cells, closed
-        # over the gaps between samples.
-        # Where the camera sees the support at a slant (a tilted camera, the far side of a
-        # tote), its samples lie farther apart there than at the median depth the block was
-        # made for: the closing spans the gaps where the object samples are sparsest.
-        size = 2 * max(block, sparse_spacing_cells(
-            z, ray_x, ray_y, candidates, rotation[:, 2], stride=stride,
-            focal_px=0.5 * (camera.fx + camera.fy), resolution_m=resolution_m)) + 1
-        view_objects = closed(fine, size, within=objects, block=block)
-    else:
-        view_objects = objects
-    in_space_cells = repeat(cells, block)
 
-    def finish(shadows_hide: bool) -> TopDownView:
+@dataclasses.dataclass(frozen=True, eq=False)
+class UnfilledView:
+    """A frame's top-down view before its shadows are filled (:func:`view_builder`)."""
+
+    params: ViewParams
+    support: SupportPlane
+    """The support plane (camera frame)."""
+    support_estimated: bool
+    """Whether it was fitted to this frame."""
+    frame: SupportFrame
+    """The camera samples in the support's frame."""
+    camera: CameraIntrinsics
+    """The depth camera."""
+    view_camera: CameraIntrinsics
+    """The view's virtual camera."""
+    origin_m: tuple[float, float]
+    """The support ``(x, y)`` of the view's top left corner (metres)."""
+    block: int
+    """View cells per side of a render cell."""
+    depth: np.ndarray
+    """The frame's ``H x W`` depth (metres)."""
+    object_mask: np.ndarray | None
+    """The known objects (``H x W`` bool, camera pixels), or None."""
+    cut_off: np.ndarray | None
+    """View cells of objects the view's edge cuts off (inside a tote's walls), or None."""
+    heights: np.ndarray
+    """``rows x cols`` float32 render cells, metres (:data:`.render.UNSEEN_M` unseen)."""
+    area: np.ndarray
+    """``rows x cols`` bool render cells over the support's hull: holes there are filled."""
+    sightlines: Sightlines
+    """What the shadows are judged from."""
+    near_objects: np.ndarray
+    """``rows x cols`` bool render cells within the gripper's reach of an object."""
+    objects: np.ndarray
+    """View cells of objects, bool."""
+    in_space_cells: np.ndarray
+    """View cells a workspace sample fell in, bool."""
+
+    def filled(self, shadows_hide: bool) -> TopDownView:
+        """The view with its unseen cells filled.
+
+        Parameters
+        ----------
+        shadows_hide
+            Fill occlusion shadows with what could hide in them (True), or with the support
+            around them, like dropouts (False).
+
+        Returns
+        -------
+        The top-down view.
+        """
+        params, block = self.params, self.block
+        object_h = self.frame.object_height_m
         filled_heights, filled_coarse, shadowed = fill(
-            heights, area, sightlines.top if shadows_hide else None, object_height_m=object_h,
-            reach=near_objects)
+            self.heights, self.area, self.sightlines.top if shadows_hide else None,
+            object_height_m=object_h, reach=self.near_objects)
         depth_m, height_m, raised, filled, shadowed = layers(
             filled_heights, filled_coarse, shadowed, block, np.float32(object_h))
-        found = view_objects & raised
+        found = self.objects & raised
         # A gap that was filled inside an object is object too.
         found |= filled & raised & _near(found)
-        space = in_space_cells | (filled & _near(in_space_cells))
+        space = self.in_space_cells | (filled & _near(self.in_space_cells))
         # The ring is looked for in everything seen raised, not only objects: where an arm
         # hides part of a wall, the arm closes the ring. (Not in the shadows filled around
         # the walls, which would move the ring's outer face out.)
         pick_area = container_inside(found | (raised & ~filled),
-                                      int((margin_m / resolution_m) ** 2))
+                                     int((params.margin_m / params.resolution_m) ** 2))
         if pick_area is not None:
             # Walls around a floor (a tote standing on the table): the pick area is inside
             # them, a wall's thickness (up to a margin) and the margin in from their outer
             # face.
-            radius = max(1, int(round(2 * workspace_margin_m / resolution_m)))
+            radius = max(1, int(round(2 * params.workspace_margin_m / params.resolution_m)))
             space &= cv2.erode(pick_area.view(np.uint8), ellipse(2 * radius + 1)).view(bool)
             found &= space
         view = TopDownView(
-            depth_m=depth_m, height_m=height_m, camera=view_camera,
-            resolution_m=resolution_m, support=support, support_to_camera=pose,
-            objects=found, workspace=space, filled=filled, shadowed=shadowed,
-            origin_m=(float(low[0]), float(high[1])), support_estimated=estimated,
-            object_height_m=object_h, support_spread_m=frame.spread_m, cut_off=cut_off)
-        if object_mask is None:
+            depth_m=depth_m, height_m=height_m, camera=self.view_camera,
+            resolution_m=params.resolution_m, support=self.support,
+            support_to_camera=self.frame.pose, objects=found, workspace=space, filled=filled,
+            shadowed=shadowed, origin_m=self.origin_m, support_estimated=self.support_estimated,
+            object_height_m=object_h, support_spread_m=self.frame.spread_m,
+            cut_off=self.cut_off)
+        if self.object_mask is None:
             return view
-        return with_objects(view, object_mask, depth, camera, tolerance_m=support_tolerance_m)
-
-    return finish
+        return with_objects(view, self.object_mask, self.depth, self.camera,
+                            tolerance_m=params.support_tolerance_m)
 
 
 def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,

@@ -69,8 +69,26 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
     points = np.asarray(points, dtype=float)
     if len(points) < 3:
         return None
-    step = max(1, len(points) // max_points)
-    sample = points[::step]
+    best = _best_hypothesis(points[::max(1, len(points) // max_points)], iterations=iterations,
+                            tolerance_m=tolerance_m, behind_m=behind_m)
+    if best is None:
+        return None
+    # The refinement needs far fewer points than the frame holds.
+    refined = _refined(points[:: max(1, len(points) // (8 * max_points))], *best,
+                       tolerance_m=tolerance_m)
+    if refined is None:
+        return None
+    plane = SupportPlane.from_coefficients(*refined[0], refined[1], source="fitted")
+    near = np.abs(plane.height_m(points)) <= tolerance_m
+    if near.sum() < MIN_INLIER_SHARE * len(points):
+        return None
+    return plane, near
+
+
+def _best_hypothesis(sample: np.ndarray, *, iterations: int, tolerance_m: float,
+                     behind_m: float) -> tuple[np.ndarray, float] | None:
+    """:func:`fit_support`'s best hypothesis for the ``(n, 3)`` ``sample`` points: its unit
+    normal and offset, or None when none scores above 0."""
     # One row per coordinate: the compiled count runs along contiguous rows in SIMD lanes.
     planes = np.ascontiguousarray(sample.T, dtype=np.float32)
     triples = _triples(len(sample), iterations)
@@ -97,22 +115,20 @@ def fit_support(points: np.ndarray, *, tolerance_m: float, iterations: int,
         tried = start + BATCH
         if share > 0 and (1 - share ** 3) ** tried < 1 - CONFIDENCE:
             break
-    if best_plane is None:
-        return None
-    normal, offset = best_plane
-    # The refinement needs far fewer points than the frame holds.
-    fit = points[:: max(1, len(points) // (8 * max_points))]
+    return best_plane
+
+
+def _refined(fit: np.ndarray, normal: np.ndarray, offset: float, *, tolerance_m: float
+             ) -> tuple[np.ndarray, float] | None:
+    """The plane ``normal``, ``offset`` refined twice by a total least-squares fit to its
+    inliers among the ``(n, 3)`` points ``fit``; None when fewer than 3 are left."""
     within = _within_loop if compiled.enabled() else _within
     for _ in range(2):
         near = within(fit, fit @ normal, offset, tolerance_m)
         if len(near) < 3:
             return None
         normal, offset = _refine(near)
-    plane = SupportPlane.from_coefficients(*normal, offset, source="fitted")
-    near = np.abs(plane.height_m(points)) <= tolerance_m
-    if near.sum() < MIN_INLIER_SHARE * len(points):
-        return None
-    return plane, near
+    return normal, offset
 
 
 def _hypotheses(sample: np.ndarray, triples: np.ndarray

@@ -33,16 +33,16 @@ from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
-from skelgrasp.view import (
-    extent,  # noqa: E402
-    fill,  # noqa: E402
-    intruders,  # noqa: E402
-    render,  # noqa: E402
-    ring,  # noqa: E402
-    sampling,  # noqa: E402
-    support,  # noqa: E402
-    support_frame,  # noqa: E402
-    workspace,  # noqa: E402
+from skelgrasp.view import (  # noqa: E402
+    extent,
+    fill,
+    intruders,
+    render,
+    ring,
+    sampling,
+    support,
+    support_frame,
+    workspace,
 )
 
 

@@ -25,7 +25,7 @@ def fill(heights: np.ndarray, area: np.ndarray,
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
     A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
-    filled with the highest of its heights (every :data:`SHADOW_STEP_M` up to the highest
+    filled with the highest of its heights (every :data:`.shadows.SHADOW_STEP_M` up to the highest
     seen) at which the camera's view is blocked (``shadow_top``), plus a step. Behind an
     object that is a ramp from its top down to the support. (Filling shadows with the
     support instead lands fingers on hidden neighbours and on the far side of round objects:

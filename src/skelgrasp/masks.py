@@ -15,8 +15,18 @@ from skelgrasp import compiled
 
 
 def as_cells(mask: np.ndarray) -> np.ndarray:
-    """A mask as OpenCV's 0/1 ``uint8`` cells: a bool mask read in place (no copy), any
-    other one's nonzero cells as 1."""
+    """A mask as OpenCV's 0/1 cells.
+
+    Parameters
+    ----------
+    mask
+        ``H x W`` mask, bool or any other dtype.
+
+    Returns
+    -------
+    ``H x W`` uint8, 1 where ``mask`` is set: a bool mask read in place (no copy), any other
+    one's nonzero cells as 1.
+    """
     return np.asarray(mask, dtype=bool).view(np.uint8)
 
 
@@ -26,9 +36,20 @@ Box = tuple[slice, slice]
 
 def bounding_rect(mask: np.ndarray, *, within: Box | None = None
                   ) -> tuple[int, int, int, int]:
-    """OpenCV's bounding rectangle ``(x, y, w, h)`` of the mask's set cells (all 0 for none).
-    ``within``: a box known to hold all of them, the only part scanned (a fraction of the
-    cost where the mask covers a sliver of the view)."""
+    """OpenCV's bounding rectangle of the mask's set cells.
+
+    Parameters
+    ----------
+    mask
+        ``H x W`` bool.
+    within
+        A box known to hold all the set cells, the only part scanned (a fraction of the cost
+        where the mask covers a sliver of the view).
+
+    Returns
+    -------
+    ``(x, y, w, h)`` cells (all 0 for an empty mask).
+    """
     if within is None:
         return cv2.boundingRect(as_cells(mask))
     x, y, w, h = cv2.boundingRect(as_cells(mask[within]))
@@ -37,11 +58,24 @@ def bounding_rect(mask: np.ndarray, *, within: Box | None = None
 
 def box_of(mask: np.ndarray, pad: int, *, even: bool = False, within: Box | None = None
            ) -> Box | None:
-    """The mask's bounding box grown by ``pad`` pixels (clipped), None for an empty mask.
+    """The mask's bounding box grown by ``pad`` cells (clipped to the mask).
 
-    ``even``: the box starts on an even row and column. OpenCV labels parts in the order
-    its 2 x 2 block scan meets them, so on such a box a labelling numbers the parts as on
-    the whole image. ``within``: as in :func:`bounding_rect`.
+    Parameters
+    ----------
+    mask
+        ``H x W`` bool.
+    pad
+        Cells added on every side.
+    even
+        The box starts on an even row and column. OpenCV labels parts in the order its
+        2 x 2 block scan meets them, so on such a box a labelling numbers the parts as on the
+        whole image.
+    within
+        As in :func:`bounding_rect`.
+
+    Returns
+    -------
+    The box's rows and columns (:data:`Box`), or None for an empty mask.
     """
     x, y, w, h = bounding_rect(mask, within=within)
     if w == 0:
@@ -55,10 +89,24 @@ def box_of(mask: np.ndarray, pad: int, *, even: bool = False, within: Box | None
 
 def dilated(mask: np.ndarray, kernel: np.ndarray, *, within: Box | None = None
             ) -> np.ndarray:
-    """The bool ``mask`` dilated by ``kernel`` (a structuring element of odd size, centred),
-    computed on the mask's box grown by half the kernel: the dilation reaches no farther,
-    and the view's edge is the same edge (a fraction of the cost where the mask is a small
-    part). ``within``: as in :func:`bounding_rect`."""
+    """The mask dilated by ``kernel``, computed on the mask's box grown by half the kernel.
+
+    The dilation reaches no farther, and the image's edge is the same edge: a fraction of the
+    cost where the mask is a small part.
+
+    Parameters
+    ----------
+    mask
+        ``H x W`` bool.
+    kernel
+        A structuring element of odd size (uint8, centred).
+    within
+        As in :func:`bounding_rect`.
+
+    Returns
+    -------
+    ``H x W`` bool.
+    """
     out = np.zeros(mask.shape, dtype=bool)
     box = box_of(mask, max(kernel.shape) // 2, within=within)
     if box is not None:
@@ -67,9 +115,22 @@ def dilated(mask: np.ndarray, kernel: np.ndarray, *, within: Box | None = None
 
 
 def padded(image: np.ndarray, width: int = 1, value: float = 0) -> np.ndarray:
-    """A 2-D image (bool, uint8, int32 or float) with a border ``width`` cells wide of
-    ``value``: ``np.pad`` with a constant, through OpenCV (a tenth of its cost on the
-    small images of the steps)."""
+    """A 2-D image with a border of ``value``: ``np.pad`` with a constant, through OpenCV (a
+    tenth of its cost on the small images of the steps).
+
+    Parameters
+    ----------
+    image
+        ``H x W``, bool, uint8, int32 or float.
+    width
+        The border's width, cells.
+    value
+        The border's value.
+
+    Returns
+    -------
+    ``(H + 2 width) x (W + 2 width)``, the image's dtype.
+    """
     if image.dtype == bool:
         return padded(image.view(np.uint8), width, value).view(bool)
     return cv2.copyMakeBorder(image, width, width, width, width, cv2.BORDER_CONSTANT,
@@ -77,8 +138,20 @@ def padded(image: np.ndarray, width: int = 1, value: float = 0) -> np.ndarray:
 
 
 def largest_part(mask: np.ndarray, *, within: Box | None = None) -> np.ndarray:
-    """The largest 8-connected component of the mask (ties: the lowest label, numbered as
-    on the whole image). ``within``: as in :func:`bounding_rect`."""
+    """The largest 8-connected part of the mask (ties: the lowest label, numbered as on the
+    whole image).
+
+    Parameters
+    ----------
+    mask
+        ``H x W`` bool.
+    within
+        As in :func:`bounding_rect`.
+
+    Returns
+    -------
+    ``H x W`` bool (the mask itself where it has at most one part).
+    """
     box = box_of(mask, 0, even=True, within=within)
     if box is None:
         return mask
@@ -92,10 +165,21 @@ def largest_part(mask: np.ndarray, *, within: Box | None = None) -> np.ndarray:
 
 
 def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
-    """Cells per label of a labelling from ``cv2.connectedComponents`` (``count`` labels).
+    """Cells per label of a labelling.
 
     OpenCV's ``connectedComponentsWithStats`` costs several times the labelling itself; a
     count is all most callers need.
+
+    Parameters
+    ----------
+    labels
+        ``H x W`` int32 labels from ``cv2.connectedComponents``.
+    count
+        The labels' count, with the background.
+
+    Returns
+    -------
+    ``(count,)`` int64 cells per label (more where ``labels`` holds larger ones).
     """
     if compiled.enabled():
         return _part_areas_loop(labels, count)
@@ -120,9 +204,25 @@ def _part_areas_loop(labels: np.ndarray, count: int) -> np.ndarray:
 
 def part_summary(labels: np.ndarray, count: int, covered: np.ndarray, objects: np.ndarray,
                  heights_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per label of a labelling (``count`` labels with the background): its cells, those of
-    them ``covered``, and the highest of the float32 ``heights_m`` over those in
-    ``objects`` (finite there; -inf for none)."""
+    """Per label of a labelling, its cells, those of them covered, and its highest object
+    height.
+
+    Parameters
+    ----------
+    labels
+        ``H x W`` int32 labels (``cv2.connectedComponents``).
+    count
+        The labels' count, with the background.
+    covered, objects
+        ``H x W`` bool.
+    heights_m
+        ``H x W`` float32 metres, finite where ``objects``.
+
+    Returns
+    -------
+    ``(count,)`` int64 cells, ``(count,)`` int64 cells ``covered``, and ``(count,)`` float32
+    the highest of ``heights_m`` over the label's ``objects`` cells (metres; -inf for none).
+    """
     if compiled.enabled():
         return _part_summary_loop(labels, count, covered, objects, heights_m)
     top = np.full(count, -np.inf, dtype=np.float32)
@@ -152,8 +252,22 @@ def _part_summary_loop(labels: np.ndarray, count: int, covered: np.ndarray,
 
 def part_extents(labels: np.ndarray, count: int, wanted: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Per label of a labelling (``count`` labels), the rows and the columns its cells span
-    (int64; 0 for a label not ``wanted``, ``(count,)`` bool, or without cells)."""
+    """Per label of a labelling, the rows and the columns its cells span.
+
+    Parameters
+    ----------
+    labels
+        ``H x W`` int32 labels (``cv2.connectedComponents``).
+    count
+        The labels' count, with the background.
+    wanted
+        ``(count,)`` bool, the labels to measure.
+
+    Returns
+    -------
+    ``(count,)`` int64 rows and ``(count,)`` int64 columns, cells (0 for a label not wanted
+    or without cells).
+    """
     if compiled.enabled():
         return _part_extents_loop(labels, count, wanted)
     cols, rows = cv2.findNonZero(np.take(wanted, labels).view(np.uint8)).reshape(-1, 2).T
@@ -189,8 +303,20 @@ def _part_extents_loop(labels: np.ndarray, count: int, wanted: np.ndarray
 
 
 def filled_from(mask: np.ndarray, seed: tuple[int, int]) -> np.ndarray:
-    """The cells of the bool ``mask`` 4-connected to its cell ``seed`` (row, column), which
-    is set: a flood fill, which costs a fraction of labelling every part."""
+    """The cells of the mask 4-connected to its cell ``seed``: a flood fill, which costs a
+    fraction of labelling every part.
+
+    Parameters
+    ----------
+    mask
+        ``H x W`` bool.
+    seed
+        ``(row, column)`` of a set cell.
+
+    Returns
+    -------
+    ``H x W`` bool.
+    """
     flood = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), dtype=np.uint8)
     cv2.floodFill(mask.view(np.uint8), flood, (seed[1], seed[0]), 1, 0, 0,
                   flags=4 | (1 << 8) | cv2.FLOODFILL_MASK_ONLY)

@@ -101,8 +101,21 @@ class ViewParams:
     @classmethod
     def from_config(cls, config: DetectorConfig, *, margin_m: float, reach_m: float
                     ) -> ViewParams:
-        """The view's parameters from a detector's ``config``, with the margin and the
-        reach (metres) that the gripper gives."""
+        """The view's parameters from a detector's config.
+
+        Parameters
+        ----------
+        config
+            The detector's config (its fields of the same names; ``view_resolution_m`` and
+            ``view_max_size_m`` give ``resolution_m`` and ``max_size_m``).
+        margin_m, reach_m
+            What the gripper gives: how far around the objects the view reaches, and how far from
+            an object the gripper's checks look (metres).
+
+        Returns
+        -------
+        The parameters.
+        """
         return cls(resolution_m=config.view_resolution_m, max_size_m=config.view_max_size_m,
                    margin_m=margin_m, reach_m=reach_m,
                    support_tolerance_m=config.support_tolerance_m,
@@ -415,12 +428,30 @@ class UnfilledView:
 
 def with_objects(view: TopDownView, object_mask: np.ndarray, depth: np.ndarray,
                  camera: CameraIntrinsics, *, tolerance_m: float) -> TopDownView:
-    """``view`` with its object cells taken from a known per-pixel object mask (``H x W``
-    bool, camera pixels) instead of estimated: a cell is object when the camera pixel it
-    projects to has depth within ``tolerance_m`` of the cell's top (the camera saw that very
-    point, not something in front of it) and the mask is set there.
+    """``view`` with its object cells taken from a known per-pixel object mask instead of
+    estimated.
 
-    Each cell asks the camera for its pixel, so no cell is left out between samples.
+    A cell is object when the camera pixel it projects to has depth within ``tolerance_m`` of
+    the cell's top (the camera saw that very point, not something in front of it) and the mask
+    is set there. Each cell asks the camera for its pixel, so no cell is left out between
+    samples.
+
+    Parameters
+    ----------
+    view
+        The view.
+    object_mask
+        ``H x W`` bool, camera pixels.
+    depth
+        ``H x W`` depth, metres (0 or NaN missing).
+    camera
+        The depth camera's intrinsics (pixels).
+    tolerance_m
+        How near the pixel's depth must be to the cell's top (metres).
+
+    Returns
+    -------
+    The view with the new object cells.
     """
     mask = np.asarray(object_mask, dtype=bool)
     rows, cols = np.nonzero(np.isfinite(view.height_m))

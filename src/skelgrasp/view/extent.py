@@ -14,11 +14,28 @@ from skelgrasp.types import VIRTUAL_HEIGHT_M, CameraIntrinsics
 
 def extent(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, max_size_m: float,
             margin_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """The view's corners (support ``(x, y)`` metres, from the flagged object samples'
-    ``lx`` and ``ly``, float32, at least one): the objects' box with the margin, or, when
-    that exceeds ``max_size_m``, the ``max_size_m`` square holding most object samples
-    (first in row order on a tie), shrunk to the objects in it. (Coordinates as two arrays:
-    NumPy reduces the columns of an ``(n, 2)`` array several times slower.)"""
+    """The view's corners on the support.
+
+    The objects' box with the margin, or, when that exceeds ``max_size_m``, the
+    ``max_size_m`` square holding most object samples (first in row order on a tie), shrunk
+    to the objects in it. (Coordinates as two arrays: NumPy reduces the columns of an
+    ``(n, 2)`` array several times slower.)
+
+    Parameters
+    ----------
+    lx, ly
+        ``h x w`` float32 support coordinates of the samples, metres.
+    flags
+        ``h x w`` bool, the object samples (at least one).
+    max_size_m
+        The view's largest side, metres.
+    margin_m
+        How far around the objects the view reaches, metres.
+
+    Returns
+    -------
+    ``(2,)`` float64 least and ``(2,)`` float64 most support ``(x, y)``, metres.
+    """
     least_x, least_y, most_x, most_y = (_bounds_loop if compiled.enabled() else _bounds)(
         lx, ly, flags)
     least = np.array([least_x, least_y])

@@ -24,16 +24,36 @@ def fill(heights: np.ndarray, area: np.ndarray,
           object_height_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
 
-    A hole cell in an occlusion shadow may hide anything up to the line of sight: it is
-    filled with the highest of its heights (every :data:`.shadows.SHADOW_STEP_M` up to the highest
+    A hole cell in an occlusion shadow may hide anything up to the line of sight: it is filled
+    with the highest of its heights (every :data:`.shadows.SHADOW_STEP_M` up to the highest
     seen) at which the camera's view is blocked (``shadow_top``), plus a step. Behind an
-    object that is a ramp from its top down to the support. (Filling shadows with the
-    support instead lands fingers on hidden neighbours and on the far side of round objects:
-    in the simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the
-    camera sees down to the support is a dropout, and a hole ringed by one object alone is
-    its cavity: both take their rim's lowest height. Returns the heights, the cells filled
-    either way, and those filled as shadows. Without ``shadow_top``, shadows are filled like
-    dropouts, and so are those beyond ``reach`` (where no finger or palm can come).
+    object that is a ramp from its top down to the support. (Filling shadows with the support
+    instead lands fingers on hidden neighbours and on the far side of round objects: in the
+    simulator, tilted 30 degrees, clutter success fell from 91 to 84 %.) A hole the camera
+    sees down to the support is a dropout, and a hole ringed by one object alone is its
+    cavity: both take their rim's lowest height.
+
+    Parameters
+    ----------
+    heights
+        ``rows x cols`` float32 render cells, metres above the support
+        (:data:`.render.UNSEEN_M` where unseen).
+    area
+        ``rows x cols`` bool, the render cells over the support's area: holes elsewhere stay
+        unseen.
+    shadow_top
+        The top of the hidden space at render cells (rows, columns, the highest level to try;
+        :meth:`.shadows.Sightlines.top`), or None to fill shadows like dropouts.
+    object_height_m
+        The frame's object height, metres.
+    reach
+        ``rows x cols`` bool, the render cells within a gripper's reach of an object: shadows
+        beyond it (where no finger or palm can come) are filled like dropouts.
+
+    Returns
+    -------
+    The ``rows x cols`` float32 heights (metres), the cells filled either way, and those filled
+    as shadows (bool).
     """
     out, seen, gap, hole = (_gaps_loop if compiled.enabled() else _gaps)(heights, area)
     filled = gap.copy()

@@ -41,19 +41,43 @@ def _outside(missing: np.ndarray) -> np.ndarray:
 
 
 def view_edge(z: np.ndarray) -> np.ndarray:
-    """Bool, the samples' shape: the view's edge and the samples beside it
-    (:func:`intruders`)."""
+    """The view's edge and the samples beside it (:func:`intruders`).
+
+    Parameters
+    ----------
+    z
+        ``h x w`` float32 sample depth, metres (NaN where missing).
+
+    Returns
+    -------
+    ``h x w`` bool.
+    """
     return cv2.dilate(_outside(~np.isfinite(z)).view(np.uint8), np.ones((3, 3), np.uint8),
                       borderType=cv2.BORDER_CONSTANT, borderValue=1).view(bool)
 
 
 def intruders(mask: np.ndarray, z: np.ndarray, edge: np.ndarray) -> np.ndarray:
-    """Samples of ``mask`` whose surface (8-connected, not across a depth jump) touches the
-    ``edge`` of the view (:func:`view_edge`): an arm, a cable or a person entering it, or
-    an object cut off by it, which cannot be judged whole. (Inside a tote's walls nothing
-    enters but over them, and a pile that runs on past the image's border is one surface:
-    there the edge is left out, and the objects it cuts off are told in the view,
-    :attr:`TopDownView.cut_off`.)"""
+    """Samples of ``mask`` whose surface (8-connected, not across a depth jump) touches the edge
+    of the view: an arm, a cable or a person entering it, or an object cut off by it, which
+    cannot be judged whole.
+
+    (Inside a tote's walls nothing enters but over them, and a pile that runs on past the
+    image's border is one surface: there the edge is left out, and the objects it cuts off are
+    told in the view, :attr:`skelgrasp.types.TopDownView.cut_off`.)
+
+    Parameters
+    ----------
+    mask
+        ``h x w`` bool, the raised samples.
+    z
+        ``h x w`` float32 sample depth, metres (NaN where missing).
+    edge
+        ``h x w`` bool, the view's edge (:func:`view_edge`).
+
+    Returns
+    -------
+    ``h x w`` bool.
+    """
     if not mask.any():
         return mask
     if not (mask & edge).any():

@@ -45,7 +45,19 @@ class RenderGrid(NamedTuple):
 
     @classmethod
     def of(cls, camera: CameraIntrinsics, block: int) -> RenderGrid:
-        """The grid of the view's ``camera`` (its width and height multiples of ``block``)."""
+        """The grid of the view's camera.
+
+        Parameters
+        ----------
+        camera
+            The view's virtual camera, its width and height multiples of ``block``.
+        block
+            View cells per side of a render cell.
+
+        Returns
+        -------
+        The grid.
+        """
         return cls(np.float64(camera.cx), np.float64(camera.cy), np.float32(camera.fx), block,
                    camera.height // block, camera.width // block)
 
@@ -153,14 +165,29 @@ def _layers_loop(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, 
 
 def closed(mask: np.ndarray, size: int, *, within: np.ndarray | None = None,
             block: int = 1) -> np.ndarray:
-    """``mask`` (bool) closed by an ellipse ``size`` cells across, and with ``within``
-    (bool render cells of ``block x block`` of the mask's cells) only in those cells.
+    """The mask closed by an ellipse ``size`` cells across, and, with ``within``, only in those
+    render cells.
 
-    Computed on the mask's box grown by twice the radius: the dilation reaches a radius
-    beyond the mask, and the erosion of a cell within that reach looks no farther than
-    another radius, so the box gives the closing exactly (the view's own edge is the same
-    edge) at a fraction of the cost on a view that is mostly the margin around its objects.
-    Only the box's render cells are repeated onto view cells.
+    Computed on the mask's box grown by twice the radius: the dilation reaches a radius beyond
+    the mask, and the erosion of a cell within that reach looks no farther than another
+    radius, so the box gives the closing exactly (the view's own edge is the same edge) at a
+    fraction of the cost on a view that is mostly the margin around its objects. Only the
+    box's render cells are repeated onto view cells.
+
+    Parameters
+    ----------
+    mask
+        ``H x W`` bool view cells.
+    size
+        The ellipse's size, cells (odd).
+    within
+        ``(H / block) x (W / block)`` bool render cells, or None.
+    block
+        View cells per side of a render cell.
+
+    Returns
+    -------
+    ``H x W`` bool.
     """
     out = np.zeros(mask.shape, dtype=bool)
     box = box_of(mask, 2 * (size // 2))
@@ -180,8 +207,24 @@ def closed(mask: np.ndarray, size: int, *, within: np.ndarray | None = None,
 
 def view_cells(lx: np.ndarray, ly: np.ndarray, h: np.ndarray, flags: np.ndarray,
                 camera: CameraIntrinsics, shape: tuple[int, int]) -> np.ndarray:
-    """Bool view cells (``shape``) where the ``flags`` samples (support coordinates ``lx``,
-    ``ly``, ``h``) fall, projected by the view's ``camera`` as :func:`_render` does."""
+    """The view cells where the flagged samples fall, projected by the view's camera as
+    :func:`render` does.
+
+    Parameters
+    ----------
+    lx, ly, h
+        ``h x w`` float32 support coordinates of the samples, metres.
+    flags
+        ``h x w`` bool.
+    camera
+        The view's virtual camera.
+    shape
+        The view's ``(H, W)``, cells.
+
+    Returns
+    -------
+    ``H x W`` bool.
+    """
     out = np.zeros(shape, dtype=bool)
     distance = np.float32(VIRTUAL_HEIGHT_M) - h[flags]
     u = np.rint(camera.cx + np.float32(camera.fx) * lx[flags] / distance).astype(np.int64)
@@ -309,9 +352,20 @@ def _cells(flat: np.ndarray, flags: np.ndarray, shape: tuple[int, int]) -> np.nd
 
 
 def repeat(array: np.ndarray, block: int) -> np.ndarray:
-    """Each render cell onto its ``block x block`` view cells (bool or float32: OpenCV's
-    nearest-neighbour resize by a whole factor, which is np.repeat on both axes in one
-    pass)."""
+    """Each render cell onto its ``block x block`` view cells (OpenCV's nearest-neighbour resize
+    by a whole factor, which is np.repeat on both axes in one pass).
+
+    Parameters
+    ----------
+    array
+        ``rows x cols`` render cells, bool or float32.
+    block
+        View cells per side of a render cell.
+
+    Returns
+    -------
+    ``(rows * block) x (cols * block)``, the array's dtype.
+    """
     if block == 1:
         return array
     if array.dtype == bool:

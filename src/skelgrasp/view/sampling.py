@@ -150,11 +150,23 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
              ) -> tuple[int, int]:
     """The camera pixel step and the render block (view cells per side of a render cell).
 
-    The step keeps the samples within :data:`SAMPLE_BUDGET`; the block is how many view
-    cells a sample's footprint at the median depth covers (rounded, and 2 at least where it
-    exceeds one cell), so that every render cell gets a sample on a surface facing the
-    camera. The heights are rendered at ``block`` times the view's cell and repeated onto
-    the view's cells.
+    The step keeps the samples within :data:`SAMPLE_BUDGET`; the block is how many view cells
+    a sample's footprint at the median depth covers (rounded, and 2 at least where it exceeds
+    one cell), so that every render cell gets a sample on a surface facing the camera. The
+    heights are rendered at ``block`` times the view's cell and repeated onto the view's cells.
+
+    Parameters
+    ----------
+    depth
+        ``H x W`` depth, metres (0 or NaN missing).
+    camera
+        Its intrinsics (pixels).
+    resolution_m
+        Size of a view cell on the support (metres).
+
+    Returns
+    -------
+    ``(stride, block)``: pixels, and view cells (1 and 1 for a frame without depth).
     """
     height, width = depth.shape
     sample = depth[::8, ::8]
@@ -228,11 +240,35 @@ def sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
                           flags: np.ndarray, normal: np.ndarray, *, stride: int,
                           focal_px: float, resolution_m: float) -> int:
     """View cells between neighbouring flagged camera samples on the support where they lie
-    sparsest (:data:`SPARSE_PERCENTILE`), rounded: a sample ``stride`` pixels from the next,
-    at depth ``z`` along the ray ``r = (x, y, 1)``, lands at most ``stride z |r|^2 /
-    (f |n . r|)`` farther along the support, ``n`` its normal (camera frame). The bound is
-    exact along the slant on the optical axis and at most ``|r|^2`` too large off it (1.3 in
-    a Kinect image's corners), so a camera straight down keeps its block."""
+    sparsest (:data:`SPARSE_PERCENTILE`), rounded.
+
+    A sample ``stride`` pixels from the next, at depth ``z`` along the ray ``r = (x, y, 1)``,
+    lands at most ``stride z |r|^2 / (f |n . r|)`` farther along the support, ``n`` its normal
+    (camera frame). The bound is exact along the slant on the optical axis and at most
+    ``|r|^2`` too large off it (1.3 in a Kinect image's corners), so a camera straight down
+    keeps its block.
+
+    Parameters
+    ----------
+    z
+        ``h x w`` float32 sample depth, metres.
+    ray_x, ray_y
+        ``1 x w`` and ``h x 1`` float32, the samples' rays (:func:`rays`).
+    flags
+        ``h x w`` bool, the samples measured (with depth there).
+    normal
+        ``(3,)`` float32, the support's normal in the camera frame.
+    stride
+        The samples' pixel step.
+    focal_px
+        The camera's focal length, pixels.
+    resolution_m
+        Size of a view cell (metres).
+
+    Returns
+    -------
+    View cells.
+    """
     spacing_m = _sparse_spacing_m(z, ray_x, ray_y, flags, normal, stride=stride,
                                   focal_px=focal_px)
     return int(round(spacing_m / resolution_m))

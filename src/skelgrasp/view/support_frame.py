@@ -26,9 +26,22 @@ NOISE_SAMPLE_STEP = 4
 
 
 def support_spread(h: np.ndarray, on_support: np.ndarray) -> float:
-    """The support's own height spread in this frame, the sensor's noise there (metres):
-    the robust standard deviation, 1.4826 times the median absolute deviation, of the
-    heights ``h`` of the samples ``on_support``; 0 without any."""
+    """The support's own height spread in this frame, the sensor's noise there.
+
+    The robust standard deviation, 1.4826 times the median absolute deviation, of the heights
+    of the samples on the support (every :data:`NOISE_SAMPLE_STEP`-th along each axis).
+
+    Parameters
+    ----------
+    h
+        ``h x w`` heights above the support, metres.
+    on_support
+        ``h x w`` bool, the samples on the support.
+
+    Returns
+    -------
+    Metres; 0 without any sample on the support.
+    """
     deviation = flagged_median(h[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP],
                                on_support[::NOISE_SAMPLE_STEP, ::NOISE_SAMPLE_STEP],
                                of_deviations=True)
@@ -37,9 +50,26 @@ def support_spread(h: np.ndarray, on_support: np.ndarray) -> float:
 
 def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigmas: float,
                   most_m: float) -> float:
-    """The least height above the support of what is an object in this frame:
-    ``least_m``, or ``sigmas`` times the support's own height spread
-    (:func:`support_spread`) where that is more, at most ``most_m``."""
+    """The least height above the support of what is an object in this frame.
+
+    Parameters
+    ----------
+    h
+        ``h x w`` heights above the support, metres.
+    on_support
+        ``h x w`` bool, the samples on the support.
+    least_m
+        The least object height (metres).
+    sigmas
+        The object height in standard deviations of the support's heights
+        (:func:`support_spread`), where that is more than ``least_m``.
+    most_m
+        The most object height (metres).
+
+    Returns
+    -------
+    Metres.
+    """
     return min(most_m, max(least_m, sigmas * support_spread(h, on_support)))
 
 

@@ -77,7 +77,17 @@ class Wall:
     offset_m: float
 
     def inside_m(self, x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """How far inside the wall (metres, negative beyond it) support-frame points are."""
+        """How far inside the wall support-frame points are.
+
+        Parameters
+        ----------
+        x, y, h
+            float32 support-frame coordinates, metres, of any one shape.
+
+        Returns
+        -------
+        float32 metres, the shape of ``x`` (negative beyond the wall).
+        """
         a, b, c = (np.float32(v) for v in self.normal)
         return a * x + b * y + c * h + np.float32(self.offset_m)
 
@@ -96,8 +106,21 @@ class Walls:
 
     def near(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, *, inner_m: float
              ) -> np.ndarray:
-        """Bool: support-frame points on a wall's samples or on its inner side within
-        ``inner_m`` of its plane (its foot), and not beyond any wall's tolerance."""
+        """Which support-frame points are on a wall's samples or on its inner side within
+        ``inner_m`` of its plane (its foot), and not beyond any wall's tolerance.
+
+        Parameters
+        ----------
+        x, y, h
+            The samples' float32 support-frame coordinates, metres, the shape of
+            :attr:`samples`.
+        inner_m
+            How far in from a wall's plane its foot reaches (metres).
+
+        Returns
+        -------
+        Bool, the shape of ``x``.
+        """
         foot = np.zeros(x.shape, dtype=bool)
         beyond = np.zeros(x.shape, dtype=bool)
         with np.errstate(invalid="ignore"):
@@ -109,7 +132,19 @@ class Walls:
 
     def inside(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, *, margin_m: float
                ) -> np.ndarray:
-        """Bool: support-frame points at least ``margin_m`` inside every wall (NaN: not)."""
+        """Which support-frame points lie at least ``margin_m`` inside every wall.
+
+        Parameters
+        ----------
+        x, y, h
+            float32 support-frame coordinates, metres, of any one shape (NaN: not inside).
+        margin_m
+            Metres.
+
+        Returns
+        -------
+        Bool, the shape of ``x``.
+        """
         out = np.isfinite(x)
         with np.errstate(invalid="ignore"):
             for wall in self.walls:

@@ -61,8 +61,17 @@ class Workspace:
                                  "below its max)")
 
     def image_mask(self, shape: tuple[int, int]) -> np.ndarray | None:
-        """``H x W`` bool of the camera pixels inside the pixel polygon and the mask, or None
-        when the workspace is a box only."""
+        """The camera pixels inside the pixel polygon and the mask.
+
+        Parameters
+        ----------
+        shape
+            The camera image's ``(H, W)``, pixels.
+
+        Returns
+        -------
+        ``H x W`` bool, or None when the workspace is a box only.
+        """
         if self.polygon_px is None and self.mask is None:
             return None
         inside = np.ones(shape, dtype=bool)
@@ -80,7 +89,17 @@ class Workspace:
         return inside
 
     def in_box(self, points_support: np.ndarray) -> np.ndarray:
-        """``(...)`` bool: support-frame points inside the box (all True without a box)."""
+        """Which support-frame points lie inside the box.
+
+        Parameters
+        ----------
+        points_support
+            ``(..., 3)`` support-frame points, metres (NaN: not inside).
+
+        Returns
+        -------
+        ``(...)`` bool (all True without a box).
+        """
         p = np.asarray(points_support)
         if self.box_m is None:
             return np.ones(p.shape[:-1], dtype=bool)
@@ -91,7 +110,17 @@ class Workspace:
 
 
 def read_mask(path: str | Path) -> np.ndarray:
-    """A workspace mask image: any image OpenCV reads, non-zero inside."""
+    """A workspace mask image: any image OpenCV reads, non-zero inside.
+
+    Parameters
+    ----------
+    path
+        The image file.
+
+    Returns
+    -------
+    ``H x W`` bool.
+    """
     # Checked first: OpenCV prints a warning of its own for a missing file.
     if not Path(path).is_file():
         raise InputError(f"workspace mask not found: {path}")
@@ -105,8 +134,22 @@ def read_mask(path: str | Path) -> np.ndarray:
 
 def workspace_from_table(table: dict[str, Any], source: str, base: Path | None = None
                          ) -> Workspace:
-    """A :class:`Workspace` from a ``[workspace]`` TOML table (``polygon_px``, ``mask``,
-    ``box_m``); a relative mask path is taken from ``base``. Errors name ``source``."""
+    """A :class:`Workspace` from a ``[workspace]`` TOML table.
+
+    Parameters
+    ----------
+    table
+        ``polygon_px`` (camera pixels), ``mask`` (an image path) and ``box_m`` (metres,
+        support frame), any of them.
+    source
+        What errors name (the TOML file).
+    base
+        The directory a relative mask path is taken from.
+
+    Returns
+    -------
+    The workspace.
+    """
     unknown = sorted(set(table) - {"polygon_px", "mask", "box_m"})
     if unknown:
         raise InputError(f"{source}: unknown [workspace] key(s) {', '.join(unknown)}; known: "
@@ -129,8 +172,18 @@ def workspace_from_table(table: dict[str, Any], source: str, base: Path | None =
 
 
 def parse_workspace(spec: str) -> Workspace:
-    """The ``--workspace`` argument: an image file (a mask), ``box:X0,Y0,Z0,X1,Y1,Z1``
-    (metres, support frame) or ``x,y,x,y,x,y,...`` (a polygon in camera pixels)."""
+    """The ``--workspace`` argument.
+
+    Parameters
+    ----------
+    spec
+        An image file (a mask), ``box:X0,Y0,Z0,X1,Y1,Z1`` (metres, support frame) or
+        ``x,y,x,y,x,y,...`` (a polygon in camera pixels).
+
+    Returns
+    -------
+    The workspace.
+    """
     text = spec.strip()
     if text.startswith("box:"):
         try:
@@ -149,10 +202,23 @@ def parse_workspace(spec: str) -> Workspace:
 
 
 def convex_hull(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray | None:
-    """OpenCV's convex hull (``(k, 2)`` float64) of the flagged points ``(x, y)`` (float32),
-    None for fewer than 3. With the compiled loops, it is taken of the points not strictly
-    inside the octagon of their extremes along x, y and the diagonals (Akl and Toussaint's
-    filter): the same hull, of a few per cent of the points."""
+    """OpenCV's convex hull of the flagged points.
+
+    With the compiled loops, it is taken of the points not strictly inside the octagon of their
+    extremes along x, y and the diagonals (Akl and Toussaint's filter): the same hull, of a
+    few per cent of the points.
+
+    Parameters
+    ----------
+    x, y
+        ``h x w`` float32 support coordinates, metres.
+    flags
+        ``h x w`` bool, the points to take.
+
+    Returns
+    -------
+    ``(k, 2)`` float64 hull corners, metres; None for fewer than 3 points.
+    """
     if compiled.enabled():
         xy = _gathered_loop(x, y, flags)
         if len(xy) >= 3:
@@ -217,9 +283,24 @@ def _outside_octagon_loop(xy: np.ndarray) -> np.ndarray:
 
 def in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float
              ) -> np.ndarray:
-    """Bool, the shape of ``x``: support points ``(x, y)`` (metres, NaN for none) inside the
-    convex ``hull`` by ``margin_m``, looked up in a raster of the shrunk hull with cells of
-    ``cell_m``."""
+    """Which support points lie inside the convex ``hull`` by ``margin_m``, looked up in a raster
+    of the shrunk hull.
+
+    Parameters
+    ----------
+    x, y
+        float32 support coordinates, metres (NaN for none), any 2-D shape.
+    hull
+        ``(k, 2)`` float64 convex hull corners, metres (:func:`convex_hull`).
+    margin_m
+        How far inside (metres).
+    cell_m
+        The raster's cell (metres).
+
+    Returns
+    -------
+    Bool, the shape of ``x``.
+    """
     low = hull.min(axis=0)
     size = np.ceil((hull.max(axis=0) - low) / cell_m).astype(int) + 1
     raster = np.zeros((size[1] + 2, size[0] + 2), dtype=np.uint8)
@@ -263,9 +344,26 @@ def _in_raster_loop(raster: np.ndarray, x: np.ndarray, y: np.ndarray, low_x: np.
 
 def hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float,
                 shape: tuple[int, int], block: int) -> np.ndarray:
-    """Render cells (of ``cell_m``, ``block`` view cells of ``camera``) over the support's
-    convex hull, where holes are shadows to fill (every cell when the user stated the
-    workspace and no hull was taken)."""
+    """The render cells over the support's convex hull, where holes are shadows to fill.
+
+    Parameters
+    ----------
+    hull
+        ``(k, 2)`` float64 hull corners (metres), or None where the user stated the workspace
+        and no hull was taken: every cell then.
+    camera
+        The view's virtual camera.
+    cell_m
+        A render cell's size on the support (metres).
+    shape
+        The render cells, ``(rows, columns)``.
+    block
+        View cells per side of a render cell.
+
+    Returns
+    -------
+    ``rows x columns`` bool.
+    """
     if hull is None:
         return np.ones(shape, dtype=bool)
     u = (camera.cx / block) + hull[:, 0] / cell_m

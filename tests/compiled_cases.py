@@ -21,14 +21,23 @@ from skelgrasp import (  # noqa: E402
     DetectorConfig,
     GraspDetector,
     compiled,
-    support,
-    view,
 )
+from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import fingers, region  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
-from skelgrasp.steps.region import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
+from skelgrasp.view import (  # noqa: E402
+    extent,
+    fill,
+    intruders,
+    render,
+    ring,
+    sampling,
+    support,
+    support_frame,
+    workspace,
+)
 
 
 @pytest.fixture(autouse=True)
@@ -105,15 +114,15 @@ def test_view_samples_compiled_are_numpy():
             rng.uniform(-0.5, 0.5, 60).astype(np.float32))
     rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
     shift = rng.standard_normal(3).astype(np.float32)
-    assert_same(view._support_coordinates_loop(z, *rays, rotation, shift),
-                view._support_coordinates(z, *rays, rotation, shift))
-    jumps = (view._jumps_loop(z, np.float32(view.DEPTH_JUMP)),
-             view._jumps(z, np.float32(view.DEPTH_JUMP)))
+    assert_same(sampling._support_coordinates_loop(z, *rays, rotation, shift),
+                sampling._support_coordinates(z, *rays, rotation, shift))
+    jumps = (intruders._jumps_loop(z, np.float32(intruders.DEPTH_JUMP)),
+             intruders._jumps(z, np.float32(intruders.DEPTH_JUMP)))
     assert_same(*jumps)
     assert jumps[0].any() and not jumps[0].all()
     for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1)):  # the shifted rows' ends
-        assert_same(view._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
-                    view._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
+        assert_same(intruders._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
+                    intruders._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
 
 
 def test_support_counts_compiled_are_numpy():
@@ -166,8 +175,8 @@ def test_view_camera_points_compiled_are_numpy():
     z[~ok] = np.nan
     rays = (rng.uniform(-0.6, 0.6, 40).astype(np.float32),
             rng.uniform(-0.5, 0.5, 30).astype(np.float32))
-    fast = view._camera_points_loop(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
-    assert_same(fast, view._camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3],
+    fast = sampling._camera_points_loop(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
+    assert_same(fast, sampling._camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3],
                                           rays[1][::2]))
     assert fast.shape == (int(ok[::2, ::3].sum()), 3) and np.isfinite(fast).all()
 
@@ -179,7 +188,7 @@ def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
     count, labels = cv2.connectedComponents(mask, connectivity=8)
     stats = cv2.connectedComponentsWithStats(mask, connectivity=8)[2]
     boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
-    assert view._box_cells_loop(labels, count) == view._box_cells(labels, count) == boxes
+    assert ring._box_cells_loop(labels, count) == ring._box_cells(labels, count) == boxes
     assert (boxes > 0) == (density > 0)
 
 
@@ -191,11 +200,11 @@ def test_view_parts_touching_compiled_are_numpy(density):
     seeds = np.zeros_like(mask)
     seeds[0], seeds[:, -1] = True, True  # the view's edge
     seeds[rng.random(mask.shape) < 0.002] = True
-    fast = view._parts_touching_loop(mask, seeds)
-    assert_same(fast, view._parts_touching(mask, seeds))
+    fast = intruders._parts_touching_loop(mask, seeds)
+    assert_same(fast, intruders._parts_touching(mask, seeds))
     assert fast.any() and not (fast & ~mask).any()
     assert fast[mask].all() == (density > 0.6)  # beyond percolation: one part
-    assert not view._parts_touching_loop(mask, np.zeros_like(mask)).any()
+    assert not intruders._parts_touching_loop(mask, np.zeros_like(mask)).any()
 
 
 def test_view_parts_touching_flood_runs_round_every_shape():
@@ -217,7 +226,8 @@ def test_view_parts_touching_flood_runs_round_every_shape():
         cases.append((rng.random(shape) < rng.uniform(0.2, 0.9),
                       rng.random(shape) < rng.uniform(0.0, 0.1)))
     for mask, seeds in cases:
-        assert_same(view._parts_touching_loop(mask, seeds), view._parts_touching(mask, seeds))
+        assert_same(intruders._parts_touching_loop(mask, seeds),
+                    intruders._parts_touching(mask, seeds))
 
 
 def test_support_hypotheses_compiled_are_numpy():
@@ -243,7 +253,7 @@ def test_sparse_spacing_compiled_is_numpy(seed):
         flags = np.zeros(z.shape, bool)
         flags.ravel()[rng.choice(z.size, count, replace=False)] = True
         for n in (normal, grazing):
-            fast, slow = both(view._sparse_spacing_m, z, *rays, flags, n, stride=3,
+            fast, slow = both(sampling._sparse_spacing_m, z, *rays, flags, n, stride=3,
                               focal_px=525.0)
             assert fast == slow
 
@@ -258,7 +268,7 @@ def fill_case(rng, shape):
     unseen = rng.random(shape) < rng.uniform(0.05, 0.4)
     unseen[7:13, 7:13] = True
     unseen[16:19, 4:10] = True  # a dropout on the support, within reach
-    heights[unseen] = view._LOW
+    heights[unseen] = render.UNSEEN_M
     area = np.ones(shape, bool)
     area[:, :3] = False  # beyond the support's hull: left unknown
     reach = rng.random(shape) < 0.8
@@ -275,7 +285,7 @@ def test_view_fill_compiled_is_numpy(seed):
         return np.where((rows + cols) % 3 == 0, top * 0.5 + 0.01, 0.0)
 
     for shadows in (None, shadow_top):
-        fast, slow = both(view._fill, heights.copy(), area, shadows, object_height_m=0.005,
+        fast, slow = both(fill.fill, heights.copy(), area, shadows, object_height_m=0.005,
                           reach=reach)
         assert_same(fast, slow)
         assert fast[1].any() and not fast[1].all()
@@ -291,13 +301,13 @@ def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
     line = np.repeat(np.linspace(0, 1, 50, dtype=np.float32)[None, None], 2, axis=0)
     for x, y in (grid, cloud, line, np.full((2, 1, 5), 0.25, dtype=np.float32)):
         for flags in (rng.random(x.shape) < 0.7, np.ones(x.shape, bool)):
-            assert_same(*both(view.convex_hull, x, y, flags))
+            assert_same(*both(workspace.convex_hull, x, y, flags))
     flags = np.zeros(cloud[0].shape, bool)
     flags[0, :2] = True
-    assert both(view.convex_hull, *cloud, flags) == (None, None)  # fewer than 3 points
+    assert both(workspace.convex_hull, *cloud, flags) == (None, None)  # fewer than 3 points
     with compiled.using():
         xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
-        assert view._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
+        assert workspace._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -307,7 +317,7 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
     ly = (rng.standard_normal((50, 60)) * 0.3).astype(np.float32)
     for flags, size_m in ((rng.random(lx.shape) < 0.05, 1.2), (rng.random(lx.shape) < 0.5, 0.6)):
         # The objects' box, and the densest square where that exceeds the view's size.
-        assert_same(*both(view._extent, lx, ly, flags, size_m, 0.12))
+        assert_same(*both(extent.extent, lx, ly, flags, size_m, 0.12))
     # Samples on the grid's lines, squares often tied: the first in row order wins in both.
     grid = np.round(lx / 0.06) * np.float32(0.06), np.round(ly / 0.06) * np.float32(0.06)
     flags = rng.random(lx.shape) < 0.3
@@ -316,8 +326,8 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
         most = float(grid[0][flags].max()), float(grid[1][flags].max())
         cells = (int(np.floor((most[1] - least[1]) / 0.06)) + 1,
                  int(np.floor((most[0] - least[0]) / 0.06)) + 1)
-        fast = view._densest_loop(*grid, flags, *least, 0.06, cells, side)
-        assert fast == view._densest(*grid, flags, *least, 0.06, cells, side)
+        fast = extent._densest_loop(*grid, flags, *least, 0.06, cells, side)
+        assert fast == extent._densest(*grid, flags, *least, 0.06, cells, side)
     # Raised samples, the opening's and its rim, and specks beyond it: alone, in pairs, in
     # threes and more, at the grid's edges too.
     for share in (0.0, 0.02, 0.1, 0.3):
@@ -327,8 +337,8 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
                                   np.ones((3, 3), np.uint8))
         rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
         for least in (1, 3, 4):
-            fast = view._raised_loop(above, rim, opened, least)
-            assert_same(fast, view._raised(above, rim, opened, least))
+            fast = support_frame._raised_loop(above, rim, opened, least)
+            assert_same(fast, support_frame._raised(above, rim, opened, least))
             if least == 1:  # every speck beyond the rim is a piece of one at least
                 assert_same(fast, opened.view(bool) | (above & ~rim))
 
@@ -537,7 +547,7 @@ def test_in_hull_compiled_is_numpy(seed):
     x = np.where(rng.random((40, 30)) < 0.5, half, rng.uniform(-1, 4, (40, 30)))
     y = rng.uniform(-1, 3.5, (40, 30))
     x[rng.random((40, 30)) < 0.05] = np.nan
-    fast, slow = both(view._in_hull, x.astype(np.float32), y.astype(np.float32), hull,
+    fast, slow = both(workspace.in_hull, x.astype(np.float32), y.astype(np.float32), hull,
                       float(rng.choice([0.0, 0.5])), 0.25)
     assert_same(fast, slow)
     assert fast.any() and not fast.all()
@@ -547,11 +557,11 @@ def test_in_hull_compiled_is_numpy(seed):
 def test_view_layers_compiled_are_numpy(block):
     rng = np.random.default_rng(block)
     heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
-    heights[rng.random(heights.shape) < 0.2] = view._LOW  # unseen render cells
+    heights[rng.random(heights.shape) < 0.2] = render.UNSEEN_M  # unseen render cells
     heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
     flags = rng.random(heights.shape) < 0.3, rng.random(heights.shape) < 0.3
-    fast, slow = (view._layers_loop(heights, *flags, block, np.float32(0.05)),
-                  view._layers(heights, *flags, block, np.float32(0.05)))
+    fast, slow = (render._layers_loop(heights, *flags, block, np.float32(0.05)),
+                  render._layers(heights, *flags, block, np.float32(0.05)))
     for a, b in zip(fast, slow, strict=True):
         assert_same(a, b)
     assert fast[2].any() and not fast[2].all()
@@ -560,12 +570,12 @@ def test_view_layers_compiled_are_numpy(block):
 def test_view_gaps_compiled_are_numpy():
     rng = np.random.default_rng(0)
     heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)
-    heights[rng.random(heights.shape) < 0.35] = view._LOW  # unseen render cells
+    heights[rng.random(heights.shape) < 0.35] = render.UNSEEN_M  # unseen render cells
     area = rng.random(heights.shape) < 0.8
     for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
-        fast = view._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
-        assert_same(fast, view._gaps(heights[:rows, :cols], area[:rows, :cols]))
-    assert view._gaps_loop(heights, area)[2].any()  # some gaps were filled
+        fast = fill._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
+        assert_same(fast, fill._gaps(heights[:rows, :cols], area[:rows, :cols]))
+    assert fill._gaps_loop(heights, area)[2].any()  # some gaps were filled
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -585,7 +595,7 @@ def test_sample_code_compiled_is_numpy(dtype):
 def test_view_repeat_compiled_is_opencv(block):
     rng = np.random.default_rng(block)
     mask = rng.random((19, 27)) < 0.4  # odd sides: the pairs' writes end mid-row
-    fast, slow = both(view._repeat, mask, block)
+    fast, slow = both(render.repeat, mask, block)
     assert_same(fast, slow)
     assert_same(fast, np.repeat(np.repeat(mask, block, axis=0), block, axis=1))
 
@@ -598,7 +608,7 @@ def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
     depth[rng.random(depth.shape) < 0.1] = np.nan
     depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
     for stride in (1, 2, 3):
-        assert_same(view._samples_loop(depth, stride), view._samples(depth, stride))
+        assert_same(sampling._samples_loop(depth, stride), sampling._samples(depth, stride))
 
 
 def detections(depth, camera, config=None):
@@ -647,7 +657,7 @@ def test_detections_compiled_are_numpy_on_larger_frames(scale):
     k = frame.intrinsics
     camera = CameraIntrinsics(width=depth.shape[1], height=depth.shape[0], fx=k.fx * scale,
                               fy=k.fy * scale, cx=k.cx * scale, cy=k.cy * scale)
-    assert view.sampling(depth, camera, DetectorConfig().view_resolution_m)[0] == 2 * scale
+    assert sampling.sampling(depth, camera, DetectorConfig().view_resolution_m)[0] == 2 * scale
     fast, slow = detections(depth, camera, DetectorConfig(top_k=3))
     assert fast.grasp is not None
     assert_same_detection(fast, slow)

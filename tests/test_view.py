@@ -17,7 +17,6 @@ from skelgrasp.errors import InputError
 from skelgrasp.io import write_frame
 from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
-from skelgrasp.support import fit_support
 from skelgrasp.synthetic import (
     Box,
     Cylinder,
@@ -33,16 +32,13 @@ from skelgrasp.synthetic import (
     tote,
 )
 from skelgrasp.types import CameraIntrinsics, SupportPlane
-from skelgrasp.view import (
-    _closed,
-    _container_inside,
-    _intruders,
-    _outside,
-    _view_edge,
-    object_height,
-    sampling,
-)
-from skelgrasp.workspace import Workspace, parse_workspace
+from skelgrasp.view.intruders import _outside, intruders, view_edge
+from skelgrasp.view.render import closed
+from skelgrasp.view.ring import container_inside
+from skelgrasp.view.sampling import sampling
+from skelgrasp.view.support import fit_support
+from skelgrasp.view.support_frame import object_height
+from skelgrasp.view.workspace import Workspace, parse_workspace
 
 SCENES = {"box": box_scene, "cylinder": cylinder_scene, "l_shape": l_shape_scene}
 
@@ -494,7 +490,7 @@ def test_a_thin_walled_tube_is_grasped_by_its_wall(seed):
 
 
 def test_distinct_pairs_by_table_and_by_sorting(monkeypatch):
-    from skelgrasp import view
+    from skelgrasp.view import fill as view
 
     holes = np.array([1, 1, 1, 2, 2, 0, 3, 3])
     parts = np.array([1, 1, 2, 0, 0, 4, 4, 2])
@@ -537,13 +533,13 @@ def ring_around_a_box(moat: int) -> np.ndarray:
 def test_a_ring_around_an_object_that_nearly_fills_it_is_a_container():
     # 92 x 92 cells inside the walls, of which the moat holds 2624: fewer than the 6400
     # asked for, but the ring encloses the box as well.
-    inside = _container_inside(ring_around_a_box(8), 6400)
+    inside = container_inside(ring_around_a_box(8), 6400)
     assert inside is not None
     assert inside[60, 60] and inside[12, 12] and not inside[5, 5]
     # Asked to enclose more than the 8464 cells inside the walls, it is none.
-    assert _container_inside(ring_around_a_box(8), 8465) is None
+    assert container_inside(ring_around_a_box(8), 8465) is None
     # A moat the closing seals: no empty cell enclosed, no container.
-    assert _container_inside(ring_around_a_box(2), 6400) is None
+    assert container_inside(ring_around_a_box(2), 6400) is None
 
 
 def test_gaps_in_a_pile_make_no_container():
@@ -552,17 +548,17 @@ def test_gaps_in_a_pile_make_no_container():
     cells = np.zeros((120, 120), dtype=bool)
     cells[10:110, 10:110] = True
     cells[54:66, 54:66] = False
-    assert _container_inside(cells, 145) is None
-    assert _container_inside(cells, 100) is not None
+    assert container_inside(cells, 145) is None
+    assert container_inside(cells, 100) is not None
 
 
 def test_only_what_reaches_the_view_edge_intrudes():
     z = np.full((40, 40), 1.0, dtype=np.float32)
     raised = np.zeros((40, 40), dtype=bool)
     raised[10:20, 10:20] = True  # an object inside the view
-    assert not _intruders(raised, z, _view_edge(z)).any()
+    assert not intruders(raised, z, view_edge(z)).any()
     raised[25:30, 0:15] = True  # an arm from the left border
-    out = _intruders(raised, z, _view_edge(z))
+    out = intruders(raised, z, view_edge(z))
     assert out[25:30, 0:15].all() and not out[10:20, 10:20].any()
 
 
@@ -582,8 +578,8 @@ def test_the_closing_on_the_masks_box_is_the_closing_of_the_whole_view(seed):
     size = int(rng.choice([3, 5, 9, 15]))
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     whole = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
-    np.testing.assert_array_equal(_closed(mask, size), whole)
-    assert not _closed(np.zeros((5, 5), dtype=bool), 3).any()
+    np.testing.assert_array_equal(closed(mask, size), whole)
+    assert not closed(np.zeros((5, 5), dtype=bool), 3).any()
     # Within render cells of 2 and 3 view cells, the box's start and end on any cell.
     for block in (2, 3):
         shape = (-(-60 // block), -(-80 // block))
@@ -592,4 +588,4 @@ def test_the_closing_on_the_masks_box_is_the_closing_of_the_whole_view(seed):
         big[:60, :80] = mask
         grown = cv2.morphologyEx(big.view(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
         expected = grown & np.repeat(np.repeat(cells, block, axis=0), block, axis=1)
-        np.testing.assert_array_equal(_closed(big, size, within=cells, block=block), expected)
+        np.testing.assert_array_equal(closed(big, size, within=cells, block=block), expected)

@@ -16,6 +16,16 @@ from skelgrasp import compiled
 from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud, valid_depth
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
+from skelgrasp.masks import (
+    Box,
+    bounding_rect,
+    box_of,
+    dilated,
+    largest_part,
+    part_areas,
+    part_extents,
+    part_summary,
+)
 from skelgrasp.medians import flagged_median
 from skelgrasp.morphology import close_ellipse, ellipse
 from skelgrasp.steps.boundary import boundary_points
@@ -29,19 +39,7 @@ from skelgrasp.steps.fingers import (
 )
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
-from skelgrasp.steps.region import (
-    Box,
-    bounding_rect,
-    box_of,
-    dilated,
-    largest_part,
-    object_region,
-    part_areas,
-    part_extents,
-    part_summary,
-    smooth,
-    split_at_steps,
-)
+from skelgrasp.steps.region import object_region, smooth, split_at_steps
 from skelgrasp.steps.selection import (
     Judgement,
     judge_rectangles,
@@ -68,8 +66,8 @@ from skelgrasp.types import (
     SupportPlane,
     TopDownView,
 )
-from skelgrasp.view import NoView, view_builder
-from skelgrasp.workspace import Workspace
+from skelgrasp.view.builder import NoView, ViewParams, view_builder
+from skelgrasp.view.workspace import Workspace
 
 MAX_TURNED_CENTRES = 64
 """Centres (nearest the centroid) tried at the other orientations when none fits."""
@@ -199,18 +197,11 @@ class GraspDetector:
                              boundary_px, clock.finish(), grasps=tuple(grasps))
         try:
             with clock.step("view"):
-                finish = view_builder(
-                    depth, self.camera, resolution_m=cfg.view_resolution_m,
-                    max_size_m=cfg.view_max_size_m,
-                    margin_m=self.gripper.max_opening_m + cfg.radius_m,
-                    support=self.support, support_tolerance_m=cfg.support_tolerance_m,
-                    support_iterations=cfg.support_iterations,
-                    support_behind_m=cfg.support_behind_m,
-                    min_object_height_m=cfg.min_object_height_m,
-                    support_noise_sigmas=cfg.support_noise_sigmas,
-                    noisy_object_height_m=cfg.noisy_object_height_m,
-                    workspace_margin_m=cfg.workspace_margin_m, workspace=self.workspace,
-                    reach_m=self._reach_m(), object_mask=object_mask)
+                unfilled = view_builder(
+                    depth, self.camera,
+                    ViewParams.from_config(cfg, margin_m=self.gripper.max_opening_m + cfg.radius_m,
+                                           reach_m=self._reach_m()),
+                    support=self.support, workspace=self.workspace, object_mask=object_mask)
         except NoView as none:
             return Detection(self.strategy_name, None, none.reason, (),
                              np.zeros((0, 2), dtype=int), clock.finish())
@@ -218,7 +209,7 @@ class GraspDetector:
         # the config allows it, as the support around them (the grasp's reason says so).
         for hide in (True, False) if cfg.shadows == "auto" else (cfg.shadows == "hidden",):
             with clock.step("view"):
-                view = finish(hide)
+                view = unfilled.filled(hide)
             grasps, objects, boundary_px, reason = self._search(view.depth_m, view.camera,
                                                                 view, clock)
             if grasps or not objects:

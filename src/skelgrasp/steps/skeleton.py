@@ -5,9 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from skelgrasp.masks import as_cells, bounding_rect, padded
 from skelgrasp.medians import flagged_median
 from skelgrasp.steps import _skeleton
-from skelgrasp.steps.region import as_cells, bounding_rect, padded
 
 
 def centroid(mask: np.ndarray) -> tuple[float, float]:

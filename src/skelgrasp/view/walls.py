@@ -16,6 +16,8 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from skelgrasp.view.support_frame import SupportFrame
+
 SEED = 1
 """The hypotheses' seed: the same frame always gives the same walls."""
 
@@ -61,6 +63,29 @@ MAX_SQUARE_RAD = np.radians(15.0)
 """A tote is a box: each wall is parallel or square to the first one found, within this."""
 
 
+MIN_WALL_HEIGHT_M, MIN_WALL_LENGTH_M = 0.06, 0.2
+"""The least a tote's wall shows above the pile, and runs along it (the smallest common
+totes, such as a 300 x 200 x 147 mm KLT, stand higher and run longer)."""
+
+
+ABOVE_WALLS_M = 0.05
+"""What stands higher than this above a tote's walls is not in the tote (an arm over it)."""
+
+
+WALL_FOOT_M = 0.03
+"""A tote's wall curves into its floor over a few centimetres: the inside starts this far
+in from a wall's plane (the foot of the far wall would be an object in an empty tote)."""
+
+
+WALL_TOLERANCE = 1.5
+"""A wall's samples lie within this many support tolerances of its plane (its ribs and its
+rounded rim)."""
+
+
+WALL_ITERATIONS = 200
+"""RANSAC hypotheses per wall."""
+
+
 @dataclass(frozen=True)
 class Wall:
     """A wall as the plane ``normal . (x, y, h) + offset_m = 0`` in the support frame, its
@@ -73,7 +98,17 @@ class Wall:
     heights along its length (a neighbouring tote's taller wall beyond it is not its)."""
 
     def inside_m(self, x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """How far inside the wall (metres, negative beyond it) support-frame points are."""
+        """How far inside the wall support-frame points are.
+
+        Parameters
+        ----------
+        x, y, h
+            float32 support-frame coordinates, metres, of any one shape.
+
+        Returns
+        -------
+        float32 metres, the shape of ``x`` (negative beyond the wall).
+        """
         a, b, c = (np.float32(v) for v in self.normal)
         return a * x + b * y + c * h + np.float32(self.offset_m)
 
@@ -92,11 +127,25 @@ class Walls:
 
     def near(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, *, inner_m: float
              ) -> np.ndarray:
-        """Bool: support-frame points on a wall's samples, or within its tolerance of its
-        plane or on its inner side up to ``inner_m`` from it, where the wall curves into the
-        floor (below ``inner_m``) or into its rim (within :data:`RIM_M` of its top),
-        or within :data:`CORNER_M` of two walls (a corner's curve), and not beyond any
-        wall's tolerance. Elsewhere what stands against a wall is the pile leaning on it."""
+        """Which support-frame points are a wall's: on its samples, or within its
+        tolerance of its plane or on its inner side up to ``inner_m`` from it where the wall
+        curves into the floor (below ``inner_m``) or into its rim (within :data:`RIM_M` of
+        its top), or within :data:`CORNER_M` of two walls (a corner's curve); and not
+        beyond any wall's tolerance. Elsewhere what stands against a wall is the pile
+        leaning on it.
+
+        Parameters
+        ----------
+        x, y, h
+            The samples' float32 support-frame coordinates, metres, the shape of
+            :attr:`samples`.
+        inner_m
+            How far in from a wall's plane its foot reaches (metres).
+
+        Returns
+        -------
+        Bool, the shape of ``x``.
+        """
         foot = np.zeros(x.shape, dtype=bool)
         beyond = np.zeros(x.shape, dtype=bool)
         corner = np.zeros(x.shape, dtype=np.uint8)
@@ -113,7 +162,19 @@ class Walls:
 
     def inside(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, *, margin_m: float
                ) -> np.ndarray:
-        """Bool: support-frame points at least ``margin_m`` inside every wall (NaN: not)."""
+        """Which support-frame points lie at least ``margin_m`` inside every wall.
+
+        Parameters
+        ----------
+        x, y, h
+            float32 support-frame coordinates, metres, of any one shape (NaN: not inside).
+        margin_m
+            Metres.
+
+        Returns
+        -------
+        Bool, the shape of ``x``.
+        """
         out = np.isfinite(x)
         with np.errstate(invalid="ignore"):
             for wall in self.walls:
@@ -328,3 +389,28 @@ def _triples(n: int, iterations: int) -> np.ndarray:
     triples = np.random.default_rng(SEED).integers(0, n, size=(iterations, 3))
     triples.flags.writeable = False
     return triples
+
+
+def tote_walls(frame: SupportFrame, edge: np.ndarray, *, tolerance_m: float) -> Walls | None:
+    """The walls of a tote the camera looks into (:func:`find_walls`), or None.
+
+    Looked for only where something raised reaches the view's ``edge``: a tote's walls
+    always do, a table's objects seldom (and the search costs a few milliseconds).
+
+    Parameters
+    ----------
+    frame
+        The camera samples in the support's frame (``h x w`` arrays, metres).
+    edge
+        ``h x w`` bool, the view's edge and the samples beside it
+        (:func:`skelgrasp.view.intruders.view_edge`).
+    tolerance_m
+        The support fit's inlier distance (metres); a wall's samples lie within
+        :data:`WALL_TOLERANCE` times this of its plane.
+    """
+    if not (frame.raised & edge).any():
+        return None
+    return find_walls(frame.x, frame.y, frame.h, frame.raised,
+                      tolerance_m=WALL_TOLERANCE * tolerance_m,
+                      min_height_m=MIN_WALL_HEIGHT_M, min_length_m=MIN_WALL_LENGTH_M,
+                      iterations=WALL_ITERATIONS)

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from skelgrasp.steps.region import Box, box_of
+from skelgrasp.masks import Box, box_of
 
 NORMAL_SIGMA_M = 0.00225
 """The heights are smoothed by a Gaussian this wide before their normals are taken (a
@@ -57,7 +57,7 @@ def surface_parts(mask: np.ndarray, heights_m: np.ndarray, *, resolution_m: floa
         cores, the piece is cut between them, each cell to its nearest core (0: no necks
         cut). Limbs narrower than twice this (a bar, an L's arms, a ring) leave no core.
     within
-        A box that holds the region (as in :func:`skelgrasp.steps.region.bounding_rect`).
+        A box that holds the region (as in :func:`skelgrasp.masks.bounding_rect`).
 
     Returns
     -------

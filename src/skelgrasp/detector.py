@@ -48,7 +48,7 @@ from skelgrasp.steps.selection import (
     sample_code,
 )
 from skelgrasp.steps.skeleton import centroid, core, pixels_of, skeleton
-from skelgrasp.steps.surfaces import surface_parts
+from skelgrasp.steps.surfaces import parts_of, surface_labels
 from skelgrasp.strategies import get_strategy
 from skelgrasp.types import (
     VERDICTS,
@@ -128,6 +128,9 @@ class _Found:
     objects: list[ObjectRegion] = dataclasses.field(default_factory=list)
     grasps: list[Grasp] = dataclasses.field(default_factory=list)
     parts: int = 0
+    surfaces: np.ndarray | None = None
+    """The view's object cells numbered by surface (:func:`surface_labels`), made for the
+    first region that is cut and shared by the others."""
 
     @property
     def tried(self) -> int:
@@ -380,7 +383,8 @@ class GraspDetector:
     def _split(self, depth: np.ndarray, view: TopDownView, mask: np.ndarray,
                found: _Found, clock: _Clock) -> None:
         """A region without a valid grasp (or cut off by the view), cut at its steps
-        (``split_failed_step_m``): its parts as objects of their own (into ``found``),
+        (``split_failed_step_m``), folds and necks (``split_fold_deg``, ``split_neck_m``;
+        :mod:`skelgrasp.steps.surfaces`): its parts as objects of their own (into ``found``),
         highest first, while more grasps are wanted. The parts do not count against
         ``max_objects``: a pile's parts must not use up the objects that the next walks
         would find."""
@@ -390,11 +394,13 @@ class GraspDetector:
         with clock.step("region"):
             # A step the frame's noise could make cuts nothing (the view's object height
             # follows that noise).
-            parts = [part for part in surface_parts(
-                mask, view.height_m, resolution_m=view.resolution_m,
-                step_m=max(cfg.split_failed_step_m, view.object_height_m),
-                fold_rad=math.radians(cfg.split_fold_deg), neck_m=cfg.split_neck_m)
-                if holdable_cells(part, view.resolution_m, cfg)]
+            if found.surfaces is None:
+                found.surfaces = surface_labels(
+                    view.objects, view.height_m, resolution_m=view.resolution_m,
+                    step_m=max(cfg.split_failed_step_m, view.object_height_m),
+                    fold_rad=math.radians(cfg.split_fold_deg), neck_m=cfg.split_neck_m)
+            parts = [part for part in parts_of(found.surfaces, mask, view.height_m)
+                     if holdable_cells(part, view.resolution_m, cfg)]
         # Cut into one object and fragments: the same object, already judged.
         if len(parts) < 2:
             return

@@ -35,12 +35,23 @@ GROW_BACK_M = 0.01
 def surface_parts(mask: np.ndarray, heights_m: np.ndarray, *, resolution_m: float,
                   step_m: float, fold_rad: float, neck_m: float,
                   within: Box | None = None) -> list[np.ndarray]:
-    """The surfaces of the objects in a region of the view, each a mask, highest first.
+    """The surfaces of the objects in a region of the view, each a mask, highest first:
+    :func:`parts_of` the region by its :func:`surface_labels` (the parameters are theirs).
+    """
+    labels = surface_labels(mask, heights_m, resolution_m=resolution_m, step_m=step_m,
+                            fold_rad=fold_rad, neck_m=neck_m, within=within)
+    return parts_of(labels, mask, heights_m)
+
+
+def surface_labels(mask: np.ndarray, heights_m: np.ndarray, *, resolution_m: float,
+                   step_m: float, fold_rad: float, neck_m: float,
+                   within: Box | None = None) -> np.ndarray:
+    """The cells of a region of the view numbered by the object surface they lie on.
 
     Parameters
     ----------
     mask
-        ``H x W`` bool, the region's cells.
+        ``H x W`` bool, the region's cells (a view's object cells: every object at once).
     heights_m
         ``H x W`` float heights above the support, metres (NaN where nothing was seen).
     resolution_m
@@ -61,12 +72,13 @@ def surface_parts(mask: np.ndarray, heights_m: np.ndarray, *, resolution_m: floa
 
     Returns
     -------
-    The parts as ``H x W`` bool masks, ordered by their highest cell (ties: the first in row
-    order); ``[mask]`` where nothing cuts it, ``[]`` for an empty region.
+    ``H x W`` int32: each cell's surface, numbered from 1; 0 outside the region and on the
+    cut cells no surface grew back over.
     """
+    labels = np.zeros(mask.shape, dtype=np.int32)
     box = box_of(mask, 1, within=within)
     if box is None:
-        return []
+        return labels
     inside = mask[box] & np.isfinite(heights_m[box])
     h = np.where(inside, heights_m[box], np.nan).astype(np.float32)
     cut = np.zeros(inside.shape, dtype=bool)
@@ -80,12 +92,34 @@ def surface_parts(mask: np.ndarray, heights_m: np.ndarray, *, resolution_m: floa
                               min_width_cells=_span_cells(resolution_m) / 2)
     if neck_m > 0:
         pieces = _necks_cut(pieces, radius_cells=neck_m / resolution_m)
-    pieces = _grown_back(pieces, h, inside, reach_cells=GROW_BACK_M / resolution_m,
-                         step_m=step_m)
-    count = int(pieces.max())
-    if count <= 1:
+    labels[box] = _grown_back(pieces, h, inside, reach_cells=GROW_BACK_M / resolution_m,
+                              step_m=step_m)
+    return labels
+
+
+def parts_of(labels: np.ndarray, mask: np.ndarray, heights_m: np.ndarray
+             ) -> list[np.ndarray]:
+    """A region's parts by ``labels`` (:func:`surface_labels`, made for it or for cells that
+    hold it), each an ``H x W`` bool mask, ordered by their highest cell (ties: the first in
+    row order); ``[mask]`` where it holds one surface or none, ``[]`` for an empty one."""
+    box = box_of(mask, 0)
+    if box is None:
+        return []
+    inside = mask[box]
+    pieces = np.where(inside, labels[box], 0)
+    cells = np.flatnonzero(pieces.ravel())
+    numbers = pieces.ravel()[cells]
+    if numbers.size == 0 or numbers.min() == numbers.max():
         return [mask]
-    return _highest_first(pieces, count, h, mask.shape, box)
+    heights = np.nan_to_num(heights_m[box].ravel()[cells], nan=-np.inf)
+    by_height = numbers[np.lexsort((cells, -heights))]
+    firsts = np.unique(by_height, return_index=True)[1]
+    parts = []
+    for label in by_height[np.sort(firsts)]:
+        part = np.zeros(mask.shape, dtype=bool)
+        part[box] = pieces == label
+        parts.append(part)
+    return parts
 
 
 def _span_cells(resolution_m: float) -> int:
@@ -218,19 +252,3 @@ def _renumbered(labels: np.ndarray) -> np.ndarray:
     values, inverse = np.unique(labels, return_inverse=True)
     new = np.arange(len(values)) + int(values[0] != 0)
     return new[inverse].reshape(labels.shape).astype(np.int32)
-
-
-def _highest_first(pieces: np.ndarray, count: int, h: np.ndarray, shape: tuple[int, int],
-                   box: tuple[slice, slice]) -> list[np.ndarray]:
-    """The pieces as full-size masks, by their highest cell (ties in row order)."""
-    labelled = pieces.ravel() > 0
-    cells = np.flatnonzero(labelled)
-    heights = np.nan_to_num(h.ravel()[cells], nan=-np.inf)
-    by_height = pieces.ravel()[cells][np.lexsort((cells, -heights))]
-    firsts = np.unique(by_height, return_index=True)[1]
-    parts = []
-    for label in by_height[np.sort(firsts)]:
-        part = np.zeros(shape, dtype=bool)
-        part[box] = pieces == label
-        parts.append(part)
-    return parts

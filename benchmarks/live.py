@@ -1,6 +1,6 @@
 """The live view's cost per frame and the live loop's rate on a RealSense playback.
 
-1. **Publish cost** (:class:`skelgrasp.liveview.LiveView`): for each embedded sample frame
+1. **Publish cost** (:class:`skelgrasp.outputs.liveview.LiveView`): for each embedded sample frame
    (640 x 480), the median over ``--runs`` calls of ``publish`` with nobody connected and
    with one Foxglove WebSocket client subscribed to every topic (in a process of its own,
    reading every message, as Foxglove would): the call alone (the overlay is drawn on the
@@ -47,8 +47,8 @@ import cv2  # noqa: E402
 from skelgrasp.cli import sample_frames  # noqa: E402
 from skelgrasp.detector import GraspDetector  # noqa: E402
 from skelgrasp.io import read_frame  # noqa: E402
-from skelgrasp.liveview import BACKGROUND, TOPICS, LiveView  # noqa: E402
-from skelgrasp.realsense import RealSense, write_recording  # noqa: E402
+from skelgrasp.outputs.liveview import BACKGROUND, TOPICS, LiveView  # noqa: E402
+from skelgrasp.sensors.realsense import RealSense, write_recording  # noqa: E402
 
 cv2.setNumThreads(1)
 ROOT = Path(__file__).resolve().parents[1]

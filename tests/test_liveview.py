@@ -25,8 +25,8 @@ from skelgrasp.config import DetectorConfig  # noqa: E402
 from skelgrasp.detector import GraspDetector  # noqa: E402
 from skelgrasp.errors import InputError  # noqa: E402
 from skelgrasp.io import Frame, read_frame, write_frame  # noqa: E402
-from skelgrasp.liveview import SUBPROTOCOL, TOPICS, LiveView  # noqa: E402
-from skelgrasp.records import detection_record  # noqa: E402
+from skelgrasp.outputs.liveview import SUBPROTOCOL, TOPICS, LiveView  # noqa: E402
+from skelgrasp.outputs.records import detection_record  # noqa: E402
 from skelgrasp.synthetic import box_scene, render  # noqa: E402
 from skelgrasp.types import WSG50, GripperSpec  # noqa: E402
 from skelgrasp.viz import overlay  # noqa: E402

@@ -617,7 +617,7 @@ def test_the_node_serves_the_live_view(ros, tmp_path):
     require("websockets", "needs the dev extra's websockets")
     from helpers.foxglove_client import FoxgloveClient
 
-    from skelgrasp.liveview import TOPICS
+    from skelgrasp.outputs.liveview import TOPICS
     from skelgrasp.ros import launch
 
     port = free_port()

@@ -11,7 +11,7 @@ from helpers.ros import require_rosbags
 
 from skelgrasp.errors import InputError
 from skelgrasp.io import Frame
-from skelgrasp.messages import COLOUR_ENCODINGS, DEPTH_ENCODINGS, frame_from_messages
+from skelgrasp.sensors.messages import COLOUR_ENCODINGS, DEPTH_ENCODINGS, frame_from_messages
 from skelgrasp.types import CameraIntrinsics
 
 pytest.importorskip("hypothesis", reason="needs hypothesis (the dev extra)")
@@ -143,7 +143,7 @@ def test_any_camera_pose_file_is_rigid_or_one_line(tmp_path_factory, text, name)
 def tiny_bags(tmp_path_factory):
     """Two small frames as a ROS 1 .bag and a ROS 2 .mcap, as bytes."""
     require_rosbags()
-    from skelgrasp.bags import write_frames_bag
+    from skelgrasp.sensors.bags import write_frames_bag
 
     camera = CameraIntrinsics(width=6, height=4, fx=5.0, fy=5.0, cx=2.5, cy=1.5)
     depth = np.full((4, 6), 0.7, np.float32)
@@ -171,7 +171,7 @@ def damage(draw, size):
 @pytest.mark.parametrize("suffix", [".bag", ".mcap"])
 def test_any_damaged_bag_reads_as_frames_or_one_line(tiny_bags, tmp_path_factory, suffix,
                                                       data):
-    from skelgrasp.bags import bag_frames
+    from skelgrasp.sensors.bags import bag_frames
 
     original = tiny_bags[suffix]
     cut, flips = data.draw(damage(len(original)))

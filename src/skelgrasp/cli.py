@@ -35,15 +35,15 @@ from skelgrasp.io import (
     require_cloud_support,
     write_rgb_png,
 )
-from skelgrasp.output_paths import OutputPaths
-from skelgrasp.records import detection_record
+from skelgrasp.outputs.paths import OutputPaths
+from skelgrasp.outputs.records import detection_record
 from skelgrasp.robot_frame import CameraPose, read_camera_pose
 from skelgrasp.samples import sample_frames
 from skelgrasp.strategies import STRATEGIES
 from skelgrasp.types import Detection, GripperSpec, SupportPlane
 
 if TYPE_CHECKING:
-    from skelgrasp.liveview import LiveView
+    from skelgrasp.outputs.liveview import LiveView
 from skelgrasp.workspace import Workspace, parse_workspace
 
 EXIT_OK = 0
@@ -494,7 +494,7 @@ def _open_view(args: argparse.Namespace, config: DetectorConfig, gripper: Grippe
     port = _view_port(args)
     if port is None:
         return None
-    from skelgrasp.liveview import LiveView
+    from skelgrasp.outputs.liveview import LiveView
 
     view = LiveView(port=port, gripper=gripper, config=config)
     print(f"skelgrasp: live view on {view.url} (in Foxglove: Open connection, Foxglove "
@@ -544,8 +544,8 @@ def _hold(view: LiveView) -> None:
 
 
 def _live(args: argparse.Namespace) -> int:
-    from skelgrasp.rate import RateLine
-    from skelgrasp.realsense import RealSense
+    from skelgrasp.outputs.rate import RateLine
+    from skelgrasp.sensors.realsense import RealSense
 
     if args.max_frames is not None and args.max_frames < 1:
         raise InputError(f"--max-frames must be at least 1, got {args.max_frames}")
@@ -609,7 +609,7 @@ def _bag_sources(args: argparse.Namespace, sources: Iterable[Any], gripper: Grip
     hook that fills it (None, None without ``--out-bag``)."""
     import itertools
 
-    from skelgrasp.bags import BagFrame, ResultBag, bag_frames
+    from skelgrasp.sensors.bags import BagFrame, ResultBag, bag_frames
 
     topics: list[Any] = []
     frames = bag_frames(args.bag, depth_topic=args.depth_topic, info_topic=args.info_topic,

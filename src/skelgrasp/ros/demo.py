@@ -40,10 +40,10 @@ def _waiting_for_the_node(log: Path) -> Callable[[float], None]:
 
 def run() -> int:
     """The demo; its exit status (1 where a frame got no GraspArray)."""
-    from skelgrasp.bags import write_frames_bag
     from skelgrasp.io import read_frame
     from skelgrasp.ros import launch
     from skelgrasp.samples import sample_frames
+    from skelgrasp.sensors.bags import write_frames_bag
 
     frames = [read_frame(p) for p in sample_frames()]
     names = [p.name for p in sample_frames()]

@@ -22,7 +22,7 @@ disagrees with its ``CameraInfo``, no valid depth, ...) gets one warning line an
 goes on; so does anything else that goes wrong in a callback (a publisher closed under it,
 a failed detection), and a frame caught by a shutdown is one information line: nothing a
 callback does reaches rospy, whose handler would log a traceback. With ``--view`` the node
-also serves the live view for Foxglove (:mod:`skelgrasp.liveview`), every frame in its depth
+also serves the live view for Foxglove (:mod:`skelgrasp.outputs.liveview`), every frame in its depth
 image's frame and stamp.
 
 Before it subscribes, the node detects on the sample frames once (:func:`warm_up`): on a
@@ -49,15 +49,15 @@ from skelgrasp.config import DetectorConfig
 from skelgrasp.detector import GraspDetector
 from skelgrasp.errors import InputError
 from skelgrasp.io import Frame
-from skelgrasp.messages import frame_from_messages, stamp_ns, stamp_text
-from skelgrasp.records import detection_record
+from skelgrasp.outputs.records import detection_record
 from skelgrasp.robot_frame import CameraPose
 from skelgrasp.ros import outputs
+from skelgrasp.sensors.messages import frame_from_messages, stamp_ns, stamp_text
 from skelgrasp.types import CameraIntrinsics, GripperSpec, SupportPlane
 from skelgrasp.workspace import Workspace
 
 if TYPE_CHECKING:
-    from skelgrasp.liveview import LiveView
+    from skelgrasp.outputs.liveview import LiveView
 
 ROS_HINT = ("the ROS node needs Debian's ROS 1 (apt-get install python3-rospy python3-rosmaster "
             "rosout python3-sensor-msgs python3-std-srvs python3-geometry-msgs "
@@ -97,7 +97,7 @@ class NodeSettings:
     camera_pose: CameraPose | None = None
     queue_size: int = 2
     view_port: int | None = None
-    """Serve the live view (:mod:`skelgrasp.liveview`) on this loopback port; None: none."""
+    """Serve the live view (:mod:`skelgrasp.outputs.liveview`) on this loopback port; None: none."""
 
 
 def _guarded(callback: Callable[[GraspNode, Any], None]) -> Callable[[GraspNode, Any], None]:
@@ -387,7 +387,7 @@ def run_node(base: NodeSettings, ros_args: list[str]) -> int:
     get_strategy(settings.strategy)
     view = None
     if settings.view_port is not None:
-        from skelgrasp.liveview import LiveView
+        from skelgrasp.outputs.liveview import LiveView
 
         view = LiveView(port=settings.view_port, gripper=settings.gripper,
                         config=settings.config)

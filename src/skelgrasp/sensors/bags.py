@@ -27,7 +27,8 @@ from typing import Any
 
 from skelgrasp.errors import InputError
 from skelgrasp.io import Frame
-from skelgrasp.messages import (
+from skelgrasp.robot_frame import CameraPose
+from skelgrasp.sensors.messages import (
     COLOUR_ENCODINGS,
     DEPTH_ENCODINGS,
     describe,
@@ -35,7 +36,6 @@ from skelgrasp.messages import (
     stamp_ns,
     stamp_text,
 )
-from skelgrasp.robot_frame import CameraPose
 from skelgrasp.types import Detection, GripperSpec
 
 ROS_EXTRA_HINT = "pip install 'skelgrasp[ros]'"

@@ -44,10 +44,10 @@ from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
 
-from skelgrasp.cli import sample_frames  # noqa: E402
 from skelgrasp.detector import GraspDetector  # noqa: E402
 from skelgrasp.io import read_frame  # noqa: E402
 from skelgrasp.outputs.liveview import BACKGROUND, TOPICS, LiveView  # noqa: E402
+from skelgrasp.samples import sample_frames  # noqa: E402
 from skelgrasp.sensors.realsense import RealSense, write_recording  # noqa: E402
 
 cv2.setNumThreads(1)

@@ -38,9 +38,9 @@ def _quantile(values: list[float], q: float) -> float:
 
 
 def measure(runs: int) -> dict:
-    from skelgrasp.cli import sample_frames
     from skelgrasp.io import read_frame
     from skelgrasp.ros import launch
+    from skelgrasp.samples import sample_frames
 
     frames = [(p.name, read_frame(p)) for p in sample_frames()]
     with tempfile.TemporaryDirectory() as tmp, launch.master() as uri:

@@ -73,9 +73,9 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
-from skelgrasp.cli import sample_frames  # noqa: E402
 from skelgrasp.detector import STEPS  # noqa: E402
 from skelgrasp.io import Frame, read_frame, read_frame_files  # noqa: E402
+from skelgrasp.samples import sample_frames  # noqa: E402
 from skelgrasp.steps.rectangles import fold_angle  # noqa: E402
 from skelgrasp.strategies import STRATEGIES  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, Detection, Grasp  # noqa: E402

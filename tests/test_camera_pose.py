@@ -8,9 +8,10 @@ import pytest
 from helpers.ros import detect_lines, folder_lines
 from scipy.spatial.transform import Rotation
 
-from skelgrasp.cli import main, sample_frames
+from skelgrasp.cli import main
 from skelgrasp.errors import InputError
 from skelgrasp.robot_frame import read_camera_pose
+from skelgrasp.samples import sample_frames
 from skelgrasp.types import GraspPose
 
 # A camera 1 m above the base, 0.5 m along its x, looking straight down (a half turn about x).

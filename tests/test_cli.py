@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from skelgrasp import WSG50, DetectorConfig
-from skelgrasp.cli import main, sample_frames
+from skelgrasp.cli import main
 from skelgrasp.io import write_frame, write_intrinsics
+from skelgrasp.samples import sample_frames
 from skelgrasp.synthetic import (
     PHOXI,
     Box,
@@ -349,31 +350,31 @@ def test_help_says_what_happens_to_a_bad_frame(capsys):
 
 
 def test_ctrl_c_ends_a_run_at_the_next_frame_even_where_it_was_swallowed(tmp_path):
-    from skelgrasp import cli
+    from skelgrasp import runner
 
-    frames = [cli.FrameSource(label=str(p), folder=p) for p in sample_frames()]
+    frames = [runner.FrameSource(label=str(p), folder=p) for p in sample_frames()]
     out = tmp_path / "out.jsonl"
     seen = []
 
     def swallowed(source, frame, detection, record):
         # As if the KeyboardInterrupt had been lost in a library's callback: only the flag.
         seen.append(source.label)
-        cli._INTERRUPTED.set()
+        runner.INTERRUPTED.set()
 
     try:
         with pytest.raises(KeyboardInterrupt):
-            for _ in cli.run_detect(frames, "skeleton", DetectorConfig(), WSG50, out, None, 1,
-                                    on_result=swallowed):
+            run = runner.DetectRun("skeleton", DetectorConfig(), WSG50, out)
+            for _ in runner.run_detect(frames, run, on_result=swallowed):
                 pass
     finally:
-        cli._INTERRUPTED.clear()
+        runner.INTERRUPTED.clear()
     assert seen == [frames[0].label]
     # The frame done before Ctrl-C keeps its line.
     assert [json.loads(line)["frame"] for line in out.read_text().splitlines()] == seen
     with pytest.raises(KeyboardInterrupt):
-        cli._on_ctrl_c(signal.SIGINT, None)
-    assert cli._INTERRUPTED.is_set()
-    cli._INTERRUPTED.clear()
+        runner.on_ctrl_c(signal.SIGINT, None)
+    assert runner.INTERRUPTED.is_set()
+    runner.INTERRUPTED.clear()
 
 
 # ---------------------------------------------------------------- a newcomer's first hour

@@ -20,13 +20,13 @@ require("google.protobuf", "needs the dev extra's protobuf")
 from helpers.foreground import COMPILED, as_in_a_terminal  # noqa: E402
 from helpers.foxglove_client import FoxgloveClient  # noqa: E402
 
-from skelgrasp.cli import sample_frames  # noqa: E402
 from skelgrasp.config import DetectorConfig  # noqa: E402
 from skelgrasp.detector import GraspDetector  # noqa: E402
 from skelgrasp.errors import InputError  # noqa: E402
 from skelgrasp.io import Frame, read_frame, write_frame  # noqa: E402
 from skelgrasp.outputs.liveview import SUBPROTOCOL, TOPICS, LiveView  # noqa: E402
 from skelgrasp.outputs.records import detection_record  # noqa: E402
+from skelgrasp.samples import sample_frames  # noqa: E402
 from skelgrasp.synthetic import box_scene, render  # noqa: E402
 from skelgrasp.types import WSG50, GripperSpec  # noqa: E402
 from skelgrasp.viz import overlay  # noqa: E402

@@ -20,10 +20,11 @@ require("pyrealsense2", "needs the realsense extra (pip install 'skelgrasp[reals
 
 from helpers.foreground import COMPILED, as_in_a_terminal  # noqa: E402
 
-from skelgrasp.cli import main, sample_frames  # noqa: E402
+from skelgrasp.cli import main  # noqa: E402
 from skelgrasp.errors import InputError  # noqa: E402
 from skelgrasp.io import read_frame, write_frame  # noqa: E402
 from skelgrasp.outputs.rate import RateLine  # noqa: E402
+from skelgrasp.samples import sample_frames  # noqa: E402
 from skelgrasp.sensors.realsense import RealSense, depth_units_per_metre, write_recording  # noqa: E402
 from skelgrasp.synthetic import box_scene  # noqa: E402
 

@@ -205,7 +205,7 @@ def test_remapped_names_parameters_and_the_base_frame(ros, tmp_path):
 def _detect_with(tmp_path, argv):
     from helpers.ros import detect_lines
 
-    from skelgrasp.cli import sample_frames
+    from skelgrasp.samples import sample_frames
 
     code, lines = detect_lines([*sample_frames(), *argv], tmp_path, "with.jsonl")
     assert code == 0

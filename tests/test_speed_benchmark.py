@@ -10,8 +10,8 @@ from pathlib import Path
 from helpers.optional import require
 
 from skelgrasp import compiled
-from skelgrasp.cli import sample_frames
 from skelgrasp.detector import STEPS
+from skelgrasp.samples import sample_frames
 
 require("tqdm", "the benchmarks need the dev extra's tqdm")
 

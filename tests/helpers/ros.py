@@ -6,8 +6,9 @@ import json
 from pathlib import Path
 
 from helpers.optional import require
-from skelgrasp.cli import main, sample_frames
+from skelgrasp.cli import main
 from skelgrasp.io import read_frame
+from skelgrasp.samples import sample_frames
 
 VOLATILE = ("frame", "timings_ms")
 """The fields of a JSON line that name where a frame came from or how long it took."""

@@ -28,7 +28,7 @@ def test_dotted_and_bare_keys_reach_the_detector_and_the_gripper():
     ("gripper.nope=1", "gripper: unknown parameter(s) nope"),
     ("gripper.max_opening_m=wide", "gripper: max_opening_m must be a number"),
     ("gripper.max_opening_m=0.2", "palm_length_m"),  # the palm must hold the open fingers
-    ("detector.stride_px=1.5", "stride_px must be a number"),
+    ("detector.stride_px=1.5", "stride_px must be an integer, got 1.5"),
 ])
 def test_bad_overrides_name_the_problem(pair, words):
     with pytest.raises(InputError) as err:

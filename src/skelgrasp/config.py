@@ -3,18 +3,92 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import AfterValidator, ConfigDict, ValidationError, model_validator
+from pydantic.dataclasses import dataclass
+from pydantic_core import PydanticCustomError
 
 from skelgrasp.errors import InputError
 from skelgrasp.types import WSG50, GripperSpec, SupportPlane
 from skelgrasp.workspace import Workspace, workspace_from_table
 
+# The checks of a parameter, by kind: the schema library (pydantic) runs them on every new
+# config, and its errors become one line naming the field (:func:`_one_line`).
 
-@dataclass(frozen=True)
+
+def _check(ok: Any, problem: str) -> Any:
+    """An ``AfterValidator`` refusing a value for which ``ok(value)`` is false, saying that
+    the field ``problem`` (e.g. "must be positive") and what it got."""
+
+    def check(value: Any) -> Any:
+        if not ok(value):
+            raise PydanticCustomError("skelgrasp", problem + ", got {value}",
+                                      {"value": value})
+        return value
+
+    return AfterValidator(check)
+
+
+Positive = Annotated[float, _check(lambda v: v > 0, "must be positive")]
+NonNegative = Annotated[float, _check(lambda v: v >= 0, "must be >= 0")]
+Count = Annotated[int, _check(lambda v: v >= 1, "must be an integer >= 1")]
+"""An integer of at least 1 (samples, tries, grasps)."""
+Pixels = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0")]
+"""A whole number of pixels, 0 allowed."""
+
+_TYPE_PROBLEMS = {
+    "int_parsing": "must be an integer",
+    "int_from_float": "must be an integer",
+    "int_type": "must be an integer",
+    "float_parsing": "must be a number",
+    "float_type": "must be a number",
+    "finite_number": "must be a finite number",
+}
+"""pydantic's error types, as this project words them."""
+
+
+def _one_line(err: ValidationError) -> str:
+    """A config's validation errors as one line: ``config: NAME PROBLEM, got VALUE``."""
+    parts = []
+    for error in err.errors(include_url=False):
+        name = ".".join(str(part) for part in error["loc"])
+        if error["type"] == "skelgrasp":
+            problem = error["msg"]
+        elif error["type"] == "literal_error":
+            problem = f"must be {error['ctx']['expected']}, got {error['input']!r}"
+        elif error["type"] in _TYPE_PROBLEMS:
+            problem = f"{_TYPE_PROBLEMS[error['type']]}, got {error['input']!r}"
+        else:
+            problem = error["msg"]
+        parts.append(f"{name} {problem}" if name else problem)
+    return "config: " + "; ".join(parts)
+
+
+def _input_errors(cls: type) -> type:
+    """``cls`` (a pydantic dataclass) whose construction raises :class:`InputError` with
+    :func:`_one_line`'s message, not pydantic's many-line ``ValidationError``: bad input is
+    one clear line in this project, wherever a config is made."""
+    validated_init = cls.__init__
+
+    @functools.wraps(validated_init)
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        try:
+            validated_init(self, *args, **kwargs)
+        except ValidationError as err:
+            raise InputError(_one_line(err)) from None
+
+    cls.__init__ = __init__  # type: ignore[method-assign]
+    return cls
+
+
+@_input_errors
+@dataclass(frozen=True, config=ConfigDict(extra="forbid"))
 class DetectorConfig:
     """Parameters of the four steps. Lengths in metres unless the name says ``_px``."""
 
@@ -23,42 +97,42 @@ class DetectorConfig:
     """``support``: the steps run on a virtual top-down view of the support (any camera pose,
     a workspace, shadows filled; :mod:`skelgrasp.view`). ``camera``: on the camera's own
     image, as the paper does (a camera straight above a clean table)."""
-    view_resolution_m: float = 0.0015
+    view_resolution_m: Positive = 0.0015
     """Size of a view cell on the support: a Kinect's pixel at the paper's 0.8 m, so every
     ``_px`` parameter below means in the view what the paper meant in its image."""
-    view_max_size_m: float = 1.2
+    view_max_size_m: Positive = 1.2
     """The view covers at most this much of the support along each axis."""
-    support_tolerance_m: float = 0.01
+    support_tolerance_m: Positive = 0.01
     """Points within this of the support plane are support (the fit's inlier distance)."""
-    support_iterations: int = 200
+    support_iterations: Count = 200
     """RANSAC hypotheses for the support plane."""
-    support_behind_m: float = 0.35
+    support_behind_m: Positive = 0.35
     """Points up to this far behind a support hypothesis count against it: the support is
     the surface with nothing behind it (a bin's floor, not the top of a package lying on
     the pile). The deepest pile or bin; what lies deeper (the room's floor beyond a table's
     edge, half a metre down in the PCL mug frame) is another surface."""
-    min_object_height_m: float = 0.006
+    min_object_height_m: Positive = 0.006
     """Anything lower than this above the support is support, not an object (on a clean
     sensor: see ``support_noise_sigmas``). In the simulator, a stool lying on its 8 mm
     seat, legs up, got no grasp in 2 of 4 rounds with 1 cm here (its legs alone were
     fragments) and none was missed with 6 mm."""
-    support_noise_sigmas: float = 4.0
+    support_noise_sigmas: NonNegative = 4.0
     """An object must also rise this many of the support's own height spreads (a robust
     standard deviation over the frame's support samples) above it: the noise of a far or
     structured-light sensor is not an object. With 3, a Kinect floor frame turned upside
     down got a grasp on noise at the image's corner."""
-    noisy_object_height_m: float = 0.01
+    noisy_object_height_m: Positive = 0.01
     """... but never more than this is asked of an object: the spread of a warped bin floor
     is not all noise, and must not hide thin objects (the SR300 tote frames spread 3 to
     5 mm, and 1 cm found their objects)."""
-    min_object_area_m2: float = 0.0003
+    min_object_area_m2: Positive = 0.0003
     """Regions smaller than this (on the support) are fragments, not objects to grasp,
     unless they are long (``min_object_length_m``)."""
-    min_object_length_m: float = 0.03
+    min_object_length_m: Positive = 0.03
     """A region under ``min_object_area_m2`` is still an object when its box's diagonal on
     the support is at least this: a thin wall (a bracket, a channel's side) is long, a
     fragment is short as well as small."""
-    workspace_margin_m: float = 0.015
+    workspace_margin_m: NonNegative = 0.015
     """The default workspace, the support's convex hull, shrinks by this (a wall's foot)."""
     shadows: Literal["hidden", "support", "auto"] = "auto"
     """What fills an occlusion shadow in the view: ``hidden``, the top of what could hide
@@ -66,21 +140,21 @@ class DetectorConfig:
     be); ``support``, the support around it (as Dex-Net inpaints); ``auto``, ``hidden``,
     and ``support`` only for a frame that has objects but no grasp otherwise (its reason
     then says "a finger in a shadow")."""
-    finger_clearance_m: float = 0.005
+    finger_clearance_m: NonNegative = 0.005
     """In the view, the fingers stop this far above the support and above anything under
     them, and the palm this far above anything under it: an object lower than th is judged
     to its height less this."""
-    finger_noise_sigmas: float = 2.0
+    finger_noise_sigmas: NonNegative = 2.0
     """A finger clears its neighbours by at least this many of the support's own height
     spreads (the sensor's noise in this frame) when that is more than
     ``finger_clearance_m``: in a structured-light sensor's frame of a bin (5 mm spread on
     the shared SR300 frames), a pad 5 mm over a neighbour may be standing on it. 0: the
     clearance alone."""
-    preshape_clearance_m: float = 0.03
+    preshape_clearance_m: NonNegative = 0.03
     """In the view, the jaws open to the object's width plus this a side (never beyond the
     stroke; :mod:`skelgrasp.steps.fingers`). On 6 clutter rounds of the simulator, 1.5 cm
     gave 91.1 % (41/45) and 3 cm 98.0 % (48/49)."""
-    grip_depth_m: float = 0.03
+    grip_depth_m: NonNegative = 0.03
     """In the view, how deep below the object's top the fingertips aim (th where th is
     larger; at most the finger length less ``finger_clearance_m``): less where the object
     is lower or something under the fingers or the palm is higher. On 6 clutter rounds of
@@ -95,13 +169,13 @@ class DetectorConfig:
     rejects the pads meeting a round object above its widest part. In the ``bin`` scenario,
     seeds 3 and 4, 3 cm gave 80.3 % (118/147) and 82.6 % (109/132), 2 cm 81.4 % (136/167) and
     85.6 % (137/160), clearing 275 of 399 objects instead of 229."""
-    friction_coefficient: float = 0.5
+    friction_coefficient: Positive = 0.5
     """mu between pad and object: a contact whose normal lies more than atan(mu), 26.6
     degrees, off the closing axis slips (rubber on plastic, metal or cardboard is 0.5 to 1;
     the lower end, so that a grasp judged to hold does)."""
-    contact_rise_m: float = 0.005
+    contact_rise_m: Positive = 0.005
     """A contact's slope is measured over this rise above the fingertips."""
-    split_step_m: float = 0.0
+    split_step_m: NonNegative = 0.0
     """In the view, a region is cut at steps of more than this between its cells, and the
     part on top is the object: a contour that wraps touching objects (their tops within the
     link radius of each other) grasps one of them (0, the default: no cut; 0.005 separates
@@ -109,147 +183,106 @@ class DetectorConfig:
     objects of several heights (a hammer's head, a drill's body) and grasps on the top part
     alone, far from the whole object's centre of mass, fell (isolated: 91.9 % with a 5 mm
     cut, 100 % without, same scenes)."""
-    split_failed_step_m: float = 0.005
+    split_failed_step_m: NonNegative = 0.005
     """In the view, a region that has no valid grasp as a whole is cut at steps of more
     than this, or of the frame's object height where that is more (its noise makes
     smaller steps), as ``split_step_m`` cuts; where that leaves two or more parts an
     object could be, they are tried as objects of their own, highest first, not counted
     against ``max_objects`` (0: never cut). A pile in a bin is often one region, too wide
     for the jaws everywhere; a single object, grasped whole, is never cut."""
-    top_k: int = 1
+    top_k: Count = 1
     """Grasps returned, best first. Above 1, every object (up to ``max_objects``) is
     evaluated; at 1 the search stops at the first object with a grasp, which ranks first."""
 
     # Step 1a, boundary points (paper Parameters i).
-    radius_m: float = 0.02
+    radius_m: Positive = 0.02
     """r_s: radius of the neighbourhood sphere."""
     threshold: float = 0.35
     """t_h: a point is a boundary point when its score exceeds this."""
-    min_neighbors: int = 5
+    min_neighbors: Count = 5
     """Fewer neighbours than this: too isolated to judge, not a boundary point."""
-    stride_px: int = 4
+    stride_px: Count = 4
     """Grid step of the organised cloud the boundary score is computed on (1 = every pixel)."""
     neighbour_search: Literal["grid", "kdtree"] = "grid"
     """Radius search on the organised image grid (fast), or the paper's k-d tree."""
 
     # Step 1b, closed contour walk.
-    link_radius_m: float = 0.02
+    link_radius_m: Positive = 0.02
     """The walk's next point must lie within this distance (3D) of the current one."""
-    min_start_links: int = 3
+    min_start_links: Count = 3
     """The walk starts only at a point with this many boundary points within the link radius."""
-    min_loop_points: int = 12
+    min_loop_points: Count = 12
     """A loop closes only after at least this many points."""
-    min_loop_extent_m: float = 0.03
+    min_loop_extent_m: Positive = 0.03
     """... and only after the walk has gone at least this far (3D) from its start ..."""
-    min_loop_width_m: float = 0.01
+    min_loop_width_m: Positive = 0.01
     """... and only when the loop's mean width (area over extent) is at least this."""
 
     # Step 1c, object region.
     fill: Literal["flood", "polygon"] = "flood"
     """Flood fill from the loop's mean pixel with the inversion rule (paper), or polygon fill."""
-    hole_depth_m: float = 0.03
+    hole_depth_m: NonNegative = 0.03
     """Pixels inside the loop deeper than the loop's deepest point by this are holes."""
-    grow_step_m: float = 0.006
+    grow_step_m: NonNegative = 0.006
     """Largest depth step between neighbouring pixels of one surface, for growing the region
     over its object's smooth surface (0: no growing, the paper's region)."""
-    grow_depth_m: float = 0.01
+    grow_depth_m: NonNegative = 0.01
     """How far below the contour's deepest point the region may grow."""
-    region_reach_px: int = 80
+    region_reach_px: Pixels = 80
     """The object region stays within this many pixels of the contour's bounding box."""
-    smooth_px: int = 2
+    smooth_px: Pixels = 2
     """Radius of the opening that removes noise spurs from the mask (0: none)."""
 
     # Step 3, rectangles.
-    skeleton_radius_px: float = 10.0
+    skeleton_radius_px: Positive = 10.0
     """Radius of the circle of local skeleton pixels fitted by orthogonal regression."""
     rect_size: Literal["metric", "fixed"] = "metric"
     """``metric``: rectangle from the gripper's size and the depth; ``fixed``: the paper's px."""
-    fixed_length_px: float = 80.0
-    fixed_width_px: float = 20.0
+    fixed_length_px: Positive = 80.0
+    fixed_width_px: Positive = 20.0
 
     # Step 4, selection.
-    depth_threshold_m: float = 0.03
+    depth_threshold_m: NonNegative = 0.03
     """th: every finger point must lie this much deeper than the object's top."""
-    mask_margin_m: float = 0.008
+    mask_margin_m: NonNegative = 0.008
     """Band around the mask that counts as object, not finger region (the contour runs inside
     the object's rim by up to about 0.4 r_s)."""
     min_finger_valid: float = 0.5
     """Share of a finger region's pixels that must have depth; missing ones are then ignored."""
-    sample_step_px: float = 2.0
+    sample_step_px: Positive = 2.0
     """Spacing of the depth samples in the rectangle, along and across."""
 
     # Beyond the paper: several objects per frame.
-    max_objects: int = 10
+    max_objects: Count = 10
     """Closed contours tried, highest object first, before giving up on the frame. In a bin
     of 10 objects the top five can all be against the walls, out of the palm's reach:
     with 10 the simulator's bin scenario reached 85.8 % against 84.8 % with 5, and the
     paper protocol's figures were the same (the ``paper`` preset keeps 5)."""
 
     # Baselines.
-    centroid_angles: int = 12
+    centroid_angles: Count = 12
     """Orientations tried by the ``centroid`` strategy, evenly over a half turn."""
-    major_axis_step_px: float = 4.0
+    major_axis_step_px: Positive = 4.0
     """Spacing of the ``major_axis`` strategy's rectangles along the axis."""
 
-    def __post_init__(self) -> None:
-        positive = (
-            "radius_m", "link_radius_m", "min_loop_extent_m", "min_loop_width_m",
-            "skeleton_radius_px",
-            "fixed_length_px", "fixed_width_px", "sample_step_px", "major_axis_step_px",
-            "view_resolution_m", "view_max_size_m", "support_tolerance_m",
-            "min_object_height_m", "noisy_object_height_m", "min_object_area_m2",
-            "min_object_length_m", "friction_coefficient",
-            "contact_rise_m", "support_behind_m",
-        )
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise InputError(f"config: {name} must be positive, got {getattr(self, name)}")
-        for name in ("smooth_px", "region_reach_px"):
-            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 0):
-                raise InputError(f"config: {name} must be an integer >= 0, got "
-                                 f"{getattr(self, name)!r}")
-        for name in ("stride_px", "min_neighbors", "min_start_links", "min_loop_points",
-                     "max_objects", "support_iterations", "top_k",
-                     "centroid_angles"):
-            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
-                raise InputError(f"config: {name} must be an integer >= 1, got "
-                                 f"{getattr(self, name)!r}")
+    @model_validator(mode="after")
+    def _consistent(self) -> DetectorConfig:
+        """The checks that span fields or ranges no kind above has."""
+        problem = None
         if not 0 < self.threshold < 1:
-            raise InputError(f"config: threshold must lie in (0, 1), got {self.threshold}")
-        if not 0 <= self.min_finger_valid <= 1:
-            raise InputError(f"config: min_finger_valid must lie in [0, 1], got "
-                             f"{self.min_finger_valid}")
-        if self.neighbour_search not in ("grid", "kdtree"):
-            raise InputError(f"config: neighbour_search must be 'grid' or 'kdtree', got "
-                             f"{self.neighbour_search!r}")
-        if self.view not in ("support", "camera"):
-            raise InputError(f"config: view must be 'support' or 'camera', got {self.view!r}")
-        if not self.support_noise_sigmas >= 0:
-            raise InputError(f"config: support_noise_sigmas must be >= 0, got "
-                             f"{self.support_noise_sigmas}")
-        if self.noisy_object_height_m < self.min_object_height_m:
-            raise InputError("config: noisy_object_height_m must be at least "
-                             "min_object_height_m")
-        if self.view_max_size_m < 10 * self.view_resolution_m:
-            raise InputError("config: view_max_size_m must span at least 10 view cells")
-        if self.shadows not in ("hidden", "support", "auto"):
-            raise InputError(f"config: shadows must be 'hidden', 'support' or 'auto', got "
-                             f"{self.shadows!r}")
-        if self.fill not in ("flood", "polygon"):
-            raise InputError(f"config: fill must be 'flood' or 'polygon', got {self.fill!r}")
-        if self.rect_size not in ("metric", "fixed"):
-            raise InputError(f"config: rect_size must be 'metric' or 'fixed', got "
-                             f"{self.rect_size!r}")
-        for name in ("depth_threshold_m", "grip_depth_m", "mask_margin_m", "hole_depth_m",
-                     "grow_step_m",
-                     "grow_depth_m", "workspace_margin_m", "finger_clearance_m",
-                     "preshape_clearance_m", "split_step_m", "split_failed_step_m",
-                     "finger_noise_sigmas"):
-            if getattr(self, name) < 0:
-                raise InputError(f"config: {name} must not be negative")
-        if not 0 < self.min_grip_depth_m <= self.grip_depth_m:
-            raise InputError(f"config: min_grip_depth_m must be above 0 and at most "
-                             f"grip_depth_m ({self.grip_depth_m}), got {self.min_grip_depth_m}")
+            problem = f"threshold must lie in (0, 1), got {self.threshold}"
+        elif not 0 <= self.min_finger_valid <= 1:
+            problem = f"min_finger_valid must lie in [0, 1], got {self.min_finger_valid}"
+        elif self.noisy_object_height_m < self.min_object_height_m:
+            problem = "noisy_object_height_m must be at least min_object_height_m"
+        elif self.view_max_size_m < 10 * self.view_resolution_m:
+            problem = "view_max_size_m must span at least 10 view cells"
+        elif not 0 < self.min_grip_depth_m <= self.grip_depth_m:
+            problem = (f"min_grip_depth_m must be above 0 and at most grip_depth_m "
+                       f"({self.grip_depth_m}), got {self.min_grip_depth_m}")
+        if problem is not None:
+            raise PydanticCustomError("skelgrasp", problem)
+        return self
 
     @property
     def min_image_side_px(self) -> int:
@@ -260,13 +293,12 @@ class DetectorConfig:
 
     def replace(self, **changes: Any) -> DetectorConfig:
         """A copy with some fields changed; unknown names are an :class:`InputError`."""
-        known = {f.name: f for f in dataclasses.fields(self)}
+        known = [f.name for f in dataclasses.fields(self)]
         unknown = sorted(set(changes) - set(known))
         if unknown:
             raise InputError(f"config: unknown parameter(s) {', '.join(unknown)}; known: "
                              f"{', '.join(known)}")
-        typed = {name: _coerce(known[name], value) for name, value in changes.items()}
-        return dataclasses.replace(self, **typed)
+        return dataclasses.replace(self, **changes)
 
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -284,23 +316,6 @@ def preset_config(name: str) -> DetectorConfig:
     if name not in PRESETS:
         raise InputError(f"unknown preset {name!r}; choose from {', '.join(PRESETS)}")
     return DetectorConfig().replace(**PRESETS[name])
-
-
-def _coerce(spec: dataclasses.Field, value: Any) -> Any:
-    """Ints where the field is an int, floats where it is a float; strings stay strings."""
-    default = spec.default
-    try:
-        if isinstance(default, bool):
-            raise TypeError
-        if isinstance(default, int):
-            if isinstance(value, float) and not value.is_integer():
-                raise ValueError
-            return int(value)
-        if isinstance(default, float):
-            return float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"config: {spec.name} must be a number, got {value!r}") from None
-    return value
 
 
 TABLES = ("detector", "gripper", "workspace", "support")
@@ -337,7 +352,10 @@ def load_settings(path: str | Path | None = None, *, preset: str | None = None
         raise InputError(f"config file {path}: [detector] and [gripper] must be tables")
     table = dict(table)
     named = str(table.pop("preset", "default"))
-    config = preset_config(preset or named).replace(**table)
+    try:
+        config = preset_config(preset or named).replace(**table)
+    except InputError as err:  # the file's name, not "config", says where the problem is
+        raise InputError(f"config file {path}: {str(err).removeprefix('config: ')}") from None
     try:
         gripper = dataclasses.replace(WSG50, **{k: float(v) for k, v in gripper_table.items()})
     except (TypeError, ValueError) as err:
@@ -483,17 +501,8 @@ def settings_toml(config: DetectorConfig, gripper: GripperSpec, preset: str = "d
     """A TOML file that :func:`load_settings` reads back as ``(config, gripper)``: the preset
     and the detector parameters that differ from it, and the whole gripper."""
     base = preset_config(preset)
-    lines = ["[detector]", f"preset = {_toml_value(preset)}"]
-    lines += [f"{f.name} = {_toml_value(getattr(config, f.name))}"
-              for f in dataclasses.fields(config)
-              if getattr(config, f.name) != getattr(base, f.name)]
-    lines += ["", "[gripper]"]
-    lines += [f"{f.name} = {_toml_value(getattr(gripper, f.name))}"
-              for f in dataclasses.fields(gripper)]
-    return "\n".join(lines) + "\n"
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    return repr(value)
+    detector: dict[str, Any] = {"preset": preset}
+    detector.update({f.name: getattr(config, f.name) for f in dataclasses.fields(config)
+                     if getattr(config, f.name) != getattr(base, f.name)})
+    grip = {f.name: getattr(gripper, f.name) for f in dataclasses.fields(gripper)}
+    return tomli_w.dumps({"detector": detector, "gripper": grip})

@@ -16,7 +16,8 @@ import trimesh  # noqa: E402
 from skelgrasp.sim.camera import Camera  # noqa: E402
 from skelgrasp.sim.episode import project_px  # noqa: E402
 from skelgrasp.sim.objects import MeshPart, make_object  # noqa: E402
-from skelgrasp.sim.world import build_world, yaw_quat  # noqa: E402
+from skelgrasp.sim.world import build_world  # noqa: E402
+from skelgrasp.transforms import yaw_quaternion  # noqa: E402
 from skelgrasp.types import KINECT_V1, CameraIntrinsics  # noqa: E402
 
 
@@ -26,8 +27,8 @@ def _scene(camera: CameraIntrinsics = KINECT_V1):
     objects = [make_object(name, [MeshPart(np.asarray(m.vertices), np.asarray(m.faces))], 0.1, k)
                for k, (name, m) in enumerate((("box", box), ("ball", ball)))]
     world = build_world(objects, camera=camera)
-    world.set_object_pose(0, np.array([0.10, 0.05, 0.025]), yaw_quat(0.3))
-    world.set_object_pose(1, np.array([-0.15, -0.10, 0.035]), yaw_quat(0.0))
+    world.set_object_pose(0, np.array([0.10, 0.05, 0.025]), yaw_quaternion(0.3))
+    world.set_object_pose(1, np.array([-0.15, -0.10, 0.035]), yaw_quaternion(0.0))
     import mujoco
 
     mujoco.mj_forward(world.model, world.data)

@@ -17,7 +17,8 @@ import trimesh  # noqa: E402
 from skelgrasp.sim.camera import Camera  # noqa: E402
 from skelgrasp.sim.episode import Episode, MotionParams, world_grasp_pose  # noqa: E402
 from skelgrasp.sim.objects import MeshPart, make_object  # noqa: E402
-from skelgrasp.sim.world import build_world, yaw_quat  # noqa: E402
+from skelgrasp.sim.world import build_world  # noqa: E402
+from skelgrasp.transforms import yaw_quaternion  # noqa: E402
 
 BOX_SIZE = (0.05, 0.12, 0.06)  # short side along world x
 BOX_XY = np.array([0.1, 0.05])
@@ -27,7 +28,7 @@ def _box_world(mass_kg: float = 0.2):
     box = trimesh.creation.box(BOX_SIZE)
     obj = make_object("box", [MeshPart(np.asarray(box.vertices), np.asarray(box.faces))], mass_kg)
     world = build_world([obj])
-    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quat(0.0))
+    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quaternion(0.0))
     return world
 
 
@@ -58,7 +59,7 @@ def test_the_gripper_lets_go_just_above_the_tote_walls():
     # The box turned by -1 rad and grasped across it: the jaws go to the diagonal on
     # their side, -45 degrees.
     world = _box_world()
-    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quat(-1.0))
+    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quaternion(-1.0))
     released = []
     episode = Episode(world, lambda depth, rgb, camera: world_grasp_pose(
         np.array([*BOX_XY, BOX_SIZE[2]]), -1.0, 0.09, world.layout.T_world_camera),
@@ -90,7 +91,7 @@ def test_an_object_longer_than_the_tote_lies_along_its_diagonal():
         bar = trimesh.creation.box(size)
         world = build_world([make_object(
             "bar", [MeshPart(np.asarray(bar.vertices), np.asarray(bar.faces))], 0.15)])
-        world.set_object_pose(0, np.array([*BOX_XY, size[2] / 2]), yaw_quat(0.0))
+        world.set_object_pose(0, np.array([*BOX_XY, size[2] / 2]), yaw_quaternion(0.0))
         top = np.array([*BOX_XY, size[2]])
         episode = Episode(world, lambda depth, rgb, camera, w=world, t=top: world_grasp_pose(
             t, 0.0, 0.07, w.layout.T_world_camera), Camera(world, noise=False), motion)
@@ -106,8 +107,8 @@ def test_an_object_that_comes_to_rest_half_out_of_view_leaves_the_round():
     box = trimesh.creation.box(BOX_SIZE)
     part = MeshPart(np.asarray(box.vertices), np.asarray(box.faces))
     world = build_world([make_object("in", [part], 0.2), make_object("across", [part], 0.2)])
-    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quat(0.0))
-    world.set_object_pose(1, np.array([0.49, 0.0, BOX_SIZE[2] / 2]), yaw_quat(0.0))
+    world.set_object_pose(0, np.array([*BOX_XY, BOX_SIZE[2] / 2]), yaw_quaternion(0.0))
+    world.set_object_pose(1, np.array([0.49, 0.0, BOX_SIZE[2] / 2]), yaw_quaternion(0.0))
     episode = Episode(world, lambda depth, rgb, camera: None, Camera(world, noise=False))
     episode.driver.step(0.2)
     assert episode.remaining() == [0, 1]

@@ -33,7 +33,8 @@ from skelgrasp.sim.packages import PACKAGES, package_object  # noqa: E402
 from skelgrasp.sim.report import config_record, write_report  # noqa: E402
 from skelgrasp.sim.scenes import place  # noqa: E402
 from skelgrasp.sim.sensors import DEFAULT_SENSOR, SENSOR_NAMES, SENSORS  # noqa: E402
-from skelgrasp.sim.world import CellLayout, build_world, yaw_quat  # noqa: E402
+from skelgrasp.sim.world import CellLayout, build_world  # noqa: E402
+from skelgrasp.transforms import yaw_quaternion  # noqa: E402
 from skelgrasp.types import WSG50, GripperSpec  # noqa: E402
 
 PILE = ("061_foam_brick", "077_rubiks_cube", "flat_carton", "glasses_case",
@@ -214,7 +215,7 @@ def _package_frame(sensor):
     world = build_world([package_object(n) for n in names], camera=sensor.camera)
     for i, x in enumerate((-0.15, 0.0, 0.15)):
         world.set_object_pose(i, np.array([x, 0.0, PACKAGES[names[i]].size_m[2] / 2]),
-                              yaw_quat(math.pi / 2))
+                              yaw_quaternion(math.pi / 2))
     GripperDriver(world).step(0.2)
     camera = Camera(world, sensor=sensor)
     try:

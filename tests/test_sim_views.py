@@ -33,7 +33,8 @@ from skelgrasp.sim.episode import (  # noqa: E402
 from skelgrasp.sim.gripper import GripperDriver  # noqa: E402
 from skelgrasp.sim.objects import MeshPart, make_object  # noqa: E402
 from skelgrasp.sim.scenes import place  # noqa: E402
-from skelgrasp.sim.world import CellLayout, build_world, yaw_quat  # noqa: E402
+from skelgrasp.sim.world import CellLayout, build_world  # noqa: E402
+from skelgrasp.transforms import rotation_matrix, yaw_quaternion  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GraspPose  # noqa: E402
 
 # A principal point on a pixel centre, so that one pixel looks exactly along the optical axis.
@@ -75,7 +76,7 @@ def test_tilted_camera_keeps_the_table_centre_at_the_image_centre(tilt, height):
     marker = _box("marker", (0.04, 0.04, 0.002))
     layout = CellLayout(camera_tilt_deg=tilt, camera_height_m=height)
     world = build_world([marker], camera=CENTRED, layout=layout)
-    world.set_object_pose(0, np.array([0.0, 0.0, 0.001]), yaw_quat(0.0))
+    world.set_object_pose(0, np.array([0.0, 0.0, 0.001]), yaw_quaternion(0.0))
     mujoco.mj_forward(world.model, world.data)
     frame = Camera(world, noise=False).capture()
     # The pose's arithmetic: the origin projects onto the principal point, at h / cos(tilt).
@@ -157,9 +158,7 @@ def _highest_cube_planner(world, layout):
             return None
         i = max(left, key=lambda k: world.object_pose(k)[0][2])
         pos, quat = world.object_pose(i)
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, quat)
-        axes = R.reshape(3, 3).T  # the cube's axes in the world
+        axes = rotation_matrix(quat).T  # the cube's axes in the world
         flat = min(axes, key=lambda a: abs(a[2]))  # the most horizontal one
         yaw = math.atan2(flat[1], flat[0])
         top = pos + np.array([0.0, 0.0, CUBE_M / 2])
@@ -185,7 +184,7 @@ def test_a_bin_round_with_a_known_pose_lifts_every_cube(tilt):
     layout = CellLayout(camera_tilt_deg=tilt)
     world = _bin_world(len(BIN_SPOTS), layout)
     for i, ((x, y), yaw) in enumerate(BIN_SPOTS):
-        world.set_object_pose(i, np.array([x, y, CUBE_M / 2 + 0.001]), yaw_quat(yaw))
+        world.set_object_pose(i, np.array([x, y, CUBE_M / 2 + 0.001]), yaw_quaternion(yaw))
     episode = Episode(world, _highest_cube_planner(world, layout), Camera(world, noise=False))
     episode.driver.step(0.3)  # resting on the floor
     assert all(world.in_pick_bin(i) for i in range(len(BIN_SPOTS)))
@@ -233,7 +232,7 @@ def test_bin_walls_are_in_the_depth_image_above_the_objects():
 ])
 def test_a_grasp_on_the_bin_wall_fails(offset, outcomes):
     world = _bin_world(1)
-    world.set_object_pose(0, np.array([0.0, 0.0, CUBE_M / 2]), yaw_quat(0.0))
+    world.set_object_pose(0, np.array([0.0, 0.0, CUBE_M / 2]), yaw_quaternion(0.0))
     layout = world.layout
     wall_x = layout.pick_bin_inner_half_m + layout.pick_bin_wall_m / 2
     # The left finger pad lands on the wall (offset 0) or the wall lies between the fingers.

@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from skelgrasp.errors import InputError
+from skelgrasp.transforms import compose, rotation_matrix
 from skelgrasp.types import GraspPose
 
 DEFAULT_BASE_FRAME = "base_link"
@@ -50,10 +50,8 @@ class CameraPose:
         frame: the gripper frame's pose composed with the camera's."""
         rotation = self.matrix[:3, :3]
         position = rotation @ np.asarray(pose.position_m, dtype=float) + self.matrix[:3, 3]
-        quat = (Rotation.from_matrix(rotation) * Rotation.from_quat(pose.orientation_xyzw)
-                ).as_quat(canonical=True)
         return (tuple(float(v) for v in position),  # type: ignore[return-value]
-                tuple(float(v) for v in quat))
+                compose(rotation, pose.orientation_xyzw))
 
 
 def camera_pose_from_xyz_quat(position_m: Any, orientation_xyzw: Any, frame_id: str,
@@ -67,7 +65,7 @@ def camera_pose_from_xyz_quat(position_m: Any, orientation_xyzw: Any, frame_id: 
         raise InputError(f"{source}: orientation_xyzw must be a unit quaternion (x, y, z, w), "
                          f"its length is {norm:.4g}")
     matrix = np.eye(4)
-    matrix[:3, :3] = Rotation.from_quat(quat / norm).as_matrix()
+    matrix[:3, :3] = rotation_matrix(quat / norm)
     matrix[:3, 3] = xyz
     return CameraPose(matrix=matrix, frame_id=frame_id)
 

@@ -17,10 +17,10 @@ Frames and units (used everywhere in skelgrasp):
   grasp point on the object's surface under the rectangle's centre; +z is the approach
   direction (the camera's optical axis, i.e. pointing into the scene for a top-down view);
   +x is the closing direction, ``(cos angle, sin angle, 0)`` in the camera frame; +y = z x x.
-  Quaternions are ``(x, y, z, w)`` with ``w >= 0``. In the ``support`` view (the default) the
-  approach is the support's normal pointing into it (``-normal``), whatever the camera's tilt,
-  and +x is the closing direction in the support plane; in the ``camera`` view (the paper's)
-  the approach is the optical axis.
+  Quaternions are ``(x, y, z, w)`` with ``w >= 0`` (:mod:`skelgrasp.transforms`). In the
+  ``support`` view (the default) the approach is the support's normal pointing into it
+  (``-normal``), whatever the camera's tilt, and +x is the closing direction in the support
+  plane; in the ``camera`` view (the paper's) the approach is the optical axis.
 * **Support frame.** The surface the objects rest on (table, bin floor), estimated per frame
   or calibrated (:class:`SupportPlane`). Origin where the camera's optical axis meets the
   plane (the foot of the camera's perpendicular when the axis is nearly parallel to it),
@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 from typing import Literal, get_args, overload
 
 import numpy as np
+
+from skelgrasp.transforms import rotation_matrix
 
 Verdict = Literal[
     "valid",
@@ -325,14 +327,7 @@ class GraspPose:
     @property
     def rotation(self) -> np.ndarray:
         """The 3 x 3 rotation matrix whose columns are the gripper's x, y, z in the camera frame."""
-        x, y, z, w = self.orientation_xyzw
-        return np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-            ]
-        )
+        return rotation_matrix(self.orientation_xyzw)
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
 from skelgrasp.sim.planner import Planner, TruthPlanner
 from skelgrasp.sim.scenes import seen_whole, settle
 from skelgrasp.sim.world import World
+from skelgrasp.transforms import quaternion, yaw_quaternion
 from skelgrasp.types import CameraIntrinsics, GraspPose
 
 SUCCESS = "success"
@@ -131,14 +132,6 @@ def approach_tilt_deg(pose: GraspPose, T_world_camera: np.ndarray) -> float:
     return math.degrees(math.acos(float(np.clip(cos, -1.0, 1.0))))
 
 
-def _matrix_quat_xyzw(R: np.ndarray) -> tuple[float, float, float, float]:
-    """Unit quaternion ``(x, y, z, w)`` of a rotation matrix, ``w >= 0``."""
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R, dtype=float).ravel())
-    w, x, y, z = quat if quat[0] >= 0 else -quat
-    return (float(x), float(y), float(z), float(w))
-
-
 def world_grasp_pose(
     point_m: np.ndarray, yaw_rad: float, opening_m: float, T_world_camera: np.ndarray,
     object_width_m: float = 0.0,
@@ -155,13 +148,9 @@ def world_grasp_pose(
     approach = T_camera_world[:3, :3] @ np.array([0.0, 0.0, -1.0])
     if np.allclose(approach, (0.0, 0.0, 1.0), rtol=0.0, atol=1e-12):
         # Straight-down camera: a rotation about the camera's z (the historical formula).
-        angle = math.atan2(closing[1], closing[0])
-        quat = (0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2))
-        if quat[3] < 0:
-            quat = tuple(-q for q in quat)
+        quat = yaw_quaternion(math.atan2(closing[1], closing[0]))
     else:
-        quat = _matrix_quat_xyzw(np.column_stack([closing, np.cross(approach, closing),
-                                                  approach]))
+        quat = quaternion(np.column_stack([closing, np.cross(approach, closing), approach]))
     return GraspPose(tuple(float(v) for v in p[:3]), quat, opening_m, object_width_m)
 
 

@@ -15,20 +15,12 @@ from collections.abc import Callable
 import numpy as np
 
 from skelgrasp.sim.gripper import GripperDriver
+from skelgrasp.transforms import random_quaternion
 
 SCENARIOS = ("isolated", "clutter", "bin", "pile")
 """The scenarios; a new one goes at the end (a round's seed depends on its position)."""
 CLUTTER_HALF_M = 0.10
 """Half side of the square the clutter pile is dropped into (m)."""
-
-
-def _random_quat(rng: np.random.Generator) -> np.ndarray:
-    """Uniform random orientation ``(w, x, y, z)`` (Shoemake)."""
-    u1, u2, u3 = rng.random(3)
-    a, b = np.sqrt(1 - u1), np.sqrt(u1)
-    q = np.array([b * np.cos(2 * np.pi * u3), a * np.sin(2 * np.pi * u2),
-                  a * np.cos(2 * np.pi * u2), b * np.sin(2 * np.pi * u3)])
-    return q if q[0] >= 0 else -q
 
 
 def settle(driver: GripperDriver, indices: list[int], max_s: float = 2.0) -> None:
@@ -91,7 +83,7 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
             continue
         placed.append((xy, radius))
         indices.append(i)
-        world.set_object_pose(i, np.array([*xy, radius + 0.005]), _random_quat(rng))
+        world.set_object_pose(i, np.array([*xy, radius + 0.005]), random_quaternion(rng))
     settle(driver, indices)
     return _kept(world, indices, world.on_table)
 
@@ -110,7 +102,7 @@ def place_clutter(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
         radius = float(world.objects[i].extents_m.max()) / 2
         top = max([world.object_pose(j)[0][2] for j in indices[:i]] + [0.0])
         xy = rng.uniform(-CLUTTER_HALF_M, CLUTTER_HALF_M, size=2)
-        world.set_object_pose(i, np.array([*xy, top + radius + 0.08]), _random_quat(rng))
+        world.set_object_pose(i, np.array([*xy, top + radius + 0.08]), random_quaternion(rng))
         driver.step(0.25)
     settle(driver, indices, max_s=3.0)
     return _kept(world, indices, world.on_table)
@@ -165,7 +157,7 @@ def _drop_into_bin(driver: GripperDriver, rng: np.random.Generator) -> list[int]
                   + [layout.pick_bin_wall_height_m])
         half = max(layout.pick_bin_inner_half_m - radii[i], 0.01)
         xy = rng.uniform(-half, half, size=2)
-        world.set_object_pose(i, np.array([*xy, top + radii[i] + 0.02]), _random_quat(rng))
+        world.set_object_pose(i, np.array([*xy, top + radii[i] + 0.02]), random_quaternion(rng))
         driver.step(0.3)
     return indices
 

@@ -26,12 +26,14 @@ standing on the table around the origin, in view of the camera, rendered and phy
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from skelgrasp.sim.objects import ObjectModel, hull_volume
+from skelgrasp.transforms import Quaternion, from_mujoco, to_mujoco
 from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
 
 
@@ -241,16 +243,17 @@ class World:
         self.body_object = {b: i for i, b in enumerate(self.object_bodies)}
 
     # --------------------------------------------------------------------- object state
-    def object_pose(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        """Position (m) and orientation quaternion ``(w, x, y, z)`` of object ``i``."""
+    def object_pose(self, i: int) -> tuple[np.ndarray, Quaternion]:
+        """Position (``(3,)``, metres) and orientation ``(x, y, z, w)`` of object ``i``."""
         adr = self._qpos_adr[i]
-        return self.data.qpos[adr:adr + 3].copy(), self.data.qpos[adr + 3:adr + 7].copy()
+        return self.data.qpos[adr:adr + 3].copy(), from_mujoco(self.data.qpos[adr + 3:adr + 7])
 
-    def set_object_pose(self, i: int, pos: np.ndarray, quat_wxyz: np.ndarray) -> None:
-        """Teleport object ``i`` at rest (velocities zeroed)."""
+    def set_object_pose(self, i: int, pos: np.ndarray, quat: Sequence[float]) -> None:
+        """Teleport object ``i`` at rest (velocities zeroed) to ``pos`` (``(3,)``, metres) and
+        orientation ``quat`` (``(x, y, z, w)``)."""
         adr, dof = self._qpos_adr[i], self._dof_adr[i]
         self.data.qpos[adr:adr + 3] = pos
-        self.data.qpos[adr + 3:adr + 7] = quat_wxyz
+        self.data.qpos[adr + 3:adr + 7] = to_mujoco(quat)
         self.data.qvel[dof:dof + 6] = 0.0
 
     def object_speed(self, i: int) -> float:
@@ -262,7 +265,7 @@ class World:
         """Move object ``i`` out of the cell for good (after it was placed in the tote)."""
         x, y = self.layout.parking_m
         pos = np.array([x + 0.35 * i, y, self.layout.floor_z_m + 0.15])
-        self.set_object_pose(i, pos, np.array([1.0, 0, 0, 0]))
+        self.set_object_pose(i, pos, (0.0, 0.0, 0.0, 1.0))
 
     def object_points(self, i: int) -> np.ndarray:
         """``(n, 3)`` world positions (m) of the vertices of object ``i``'s visual mesh (what the
@@ -425,8 +428,3 @@ def build_world(
     world.set_gripper(np.array([*layout.home_m, 0.0]), gripper.max_opening_m)
     mujoco.mj_forward(model, data)
     return world
-
-
-def yaw_quat(yaw: float) -> np.ndarray:
-    """Quaternion ``(w, x, y, z)`` of a rotation by ``yaw`` radians about world z."""
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])

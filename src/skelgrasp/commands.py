@@ -288,13 +288,13 @@ def _bag_sources(args: argparse.Namespace, sources: Iterable[Any], gripper: Grip
                         rgb_topic=args.rgb_topic, topics_out=topics)
     if args.out_bag is None:
         return itertools.chain(sources, frames), None, None
-    result_bag = ResultBag(args.out_bag)
+    result_bag = ResultBag(args.out_bag, gripper=gripper, finger_depth_m=config.depth_threshold_m,
+                           camera_pose=camera_pose)
 
     def on_result(source: Any, frame: Frame, detection: Detection,
                   record: dict[str, Any]) -> None:
         if isinstance(source, BagFrame):
-            result_bag.add(source, topics[0], detection, record, frame.depth_m, frame.rgb,
-                           gripper, config.depth_threshold_m, camera_pose)
+            result_bag.add(source, topics[0], detection, record, frame)
 
     return itertools.chain(sources, frames), result_bag, on_result
 

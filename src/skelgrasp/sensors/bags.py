@@ -36,7 +36,7 @@ from skelgrasp.sensors.messages import (
     stamp_ns,
     stamp_text,
 )
-from skelgrasp.types import Detection, GripperSpec
+from skelgrasp.types import WSG50, Detection, GripperSpec
 
 ROS_EXTRA_HINT = "pip install 'skelgrasp[ros]'"
 IMAGE = "sensor_msgs/msg/Image"
@@ -249,9 +249,24 @@ class ResultBag:
 
     Written under a temporary name beside ``path`` and moved there by :meth:`close`, so an
     existing file is replaced only by a complete bag; :meth:`abort` removes the partial one.
+
+    Parameters
+    ----------
+    path
+        The bag to write: ``.mcap`` (ROS 2) or ``.bag`` (ROS 1).
+    gripper
+        The gripper :meth:`add` draws the finger markers of (lengths in metres).
+    finger_depth_m
+        How far below a grasp's point the markers' fingers reach, metres, where the grasp
+        states no depth of its own (the detector's ``depth_threshold_m``).
+    camera_pose
+        ``T_base_camera``: the grasps' poses also in the robot's base frame; None: none.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, gripper: GripperSpec = WSG50,
+                 finger_depth_m: float = 0.03, camera_pose: CameraPose | None = None) -> None:
+        self.gripper, self.finger_depth_m = gripper, finger_depth_m
+        self.camera_pose = camera_pose
         _rosbags()
         from rosbags.typesys import Stores, get_typestore
 
@@ -312,9 +327,21 @@ class ResultBag:
         return self.backend.build(full, fields)
 
     def add(self, frame: BagFrame, topics: Topics, detection: Detection,
-            record: dict[str, Any], depth_m: Any, rgb: Any | None, gripper: GripperSpec,
-            finger_depth_m: float, camera_pose: CameraPose | None = None) -> None:
-        """One frame's input messages and results."""
+            record: dict[str, Any], image: Frame) -> None:
+        """One frame's input messages and results.
+
+        Parameters
+        ----------
+        frame
+            The bag's messages of the frame (written again, on ``topics``).
+        topics
+            The input topics: depth, camera info and colour.
+        detection, record
+            The frame's detection and its JSON record (:mod:`skelgrasp.outputs.records`).
+        image
+            The frame as read from the messages: its depth (``H x W`` metres) and colour
+            (``H x W x 3`` uint8 or None) for the overlay.
+        """
         from skelgrasp.ros import outputs
         from skelgrasp.viz import overlay
 
@@ -329,10 +356,12 @@ class ResultBag:
         header = self.convert(frame.depth.header, "std_msgs/Header")
         results = {
             "grasps": outputs.grasp_array(b, header, detection, json.dumps(record),
-                                          camera_pose),
-            "grasp": outputs.best_pose(b, header, detection, camera_pose),
-            "markers": outputs.finger_markers(b, header, detection, gripper, finger_depth_m),
-            "overlay": outputs.rgb_image(b, header, overlay(detection, depth_m, rgb)),
+                                          self.camera_pose),
+            "grasp": outputs.best_pose(b, header, detection, self.camera_pose),
+            "markers": outputs.finger_markers(b, header, detection, self.gripper,
+                                              self.finger_depth_m),
+            "overlay": outputs.rgb_image(b, header, overlay(detection, image.depth_m,
+                                                            image.rgb)),
         }
         for key, msg in results.items():
             if msg is not None:

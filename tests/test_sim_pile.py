@@ -28,8 +28,8 @@ from skelgrasp.sim.benchmark import (  # noqa: E402
 from skelgrasp.sim.camera import Camera  # noqa: E402
 from skelgrasp.sim.episode import world_grasp_pose  # noqa: E402
 from skelgrasp.sim.gripper import GripperDriver  # noqa: E402
-from skelgrasp.sim.objects import load_object_set  # noqa: E402
-from skelgrasp.sim.packages import PACKAGES, package_object  # noqa: E402
+from skelgrasp.sim.objects import load_object_set, package_object  # noqa: E402
+from skelgrasp.sim.packages import PACKAGES  # noqa: E402
 from skelgrasp.sim.report import config_record, write_report  # noqa: E402
 from skelgrasp.sim.scenes import place  # noqa: E402
 from skelgrasp.sim.sensors import DEFAULT_SENSOR, SENSOR_NAMES, SENSORS  # noqa: E402

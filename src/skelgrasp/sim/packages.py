@@ -1,4 +1,5 @@
-"""Flat packages and thin boxes for the ``pile`` object set: generated boxes of real sizes.
+"""Flat packages and thin boxes for the ``pile`` object set: generated boxes of real sizes
+(the table; :func:`skelgrasp.sim.objects.package_object` makes each an object).
 
 What a warehouse tote holds beside rigid goods: envelopes, blister packs, cartons lying
 flat, 1 - 4 cm thick. A top-down two-finger grasp takes them across their short side, so
@@ -21,11 +22,7 @@ padded_mailer   0.180 x 0.085 x 0.015   70 g    a small padded envelope with its
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-
-import numpy as np
-
-from skelgrasp.sim.objects import MeshPart, ObjectModel, make_object
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -48,14 +45,3 @@ PACKAGES: dict[str, Package] = {
     "padded_mailer": Package((0.180, 0.085, 0.015), 0.070, (0.85, 0.75, 0.55, 1.0)),
 }
 """The packages, by name (the module's table)."""
-
-
-def package_object(name: str) -> ObjectModel:
-    """The :class:`ObjectModel` of the package called ``name`` (a key of :data:`PACKAGES`)."""
-    import trimesh
-
-    package = PACKAGES[name]
-    box = trimesh.creation.box(package.size_m)
-    part = MeshPart(np.asarray(box.vertices, dtype=float), np.asarray(box.faces, dtype=np.int32))
-    obj = make_object(name, [part], package.mass_kg)
-    return replace(obj, rgba=package.rgba, shiny=package.shiny)

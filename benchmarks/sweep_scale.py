@@ -139,7 +139,7 @@ def main() -> None:
     for name, executor in (("local", LocalExecutor(args.cpus)),
                            ("ray", RayExecutor(args.cpus))):
         t0 = time.perf_counter()
-        outcomes = dict(executor.run(tasks))
+        outcomes = dict(executor.run(run_round, tasks))
         ends[name] = time.perf_counter() - t0
         executor.close()
         assert all(not isinstance(o, str) for o in outcomes.values()), outcomes

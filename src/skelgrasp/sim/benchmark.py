@@ -10,17 +10,15 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from skelgrasp.config import DetectorConfig, preset_config
 from skelgrasp.errors import InputError
 from skelgrasp.sim.episode import Attempt, Episode, FrameRecord, MotionParams
+from skelgrasp.sim.executors import Executor, LocalExecutor
 from skelgrasp.sim.frames import save_frame
 from skelgrasp.sim.objects import ObjectModel, Skipped, list_objects, load_object_set
 from skelgrasp.sim.planner import Planner, make_planner
@@ -28,9 +26,6 @@ from skelgrasp.sim.scenes import SCENARIOS
 from skelgrasp.sim.sensors import SensorName, sensor_model
 from skelgrasp.sim.world import CellLayout
 from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
-
-if TYPE_CHECKING:  # the executors run this module's rounds
-    from skelgrasp.sim.executors import Executor
 
 
 @dataclass(frozen=True)
@@ -244,9 +239,10 @@ def run_benchmark(
     """Run every round; returns the results in job order and the meshes left out.
 
     ``planners`` maps strategy names to planners (a peer detector, say); names not in it
-    are built-in strategies. ``workers`` defaults to all cores; 1 runs in this process.
-    ``executor`` (a :class:`~skelgrasp.sim.executors.RayExecutor`, say) runs the rounds
-    instead, built-in strategies only; a round that raises there ends the run.
+    are built-in strategies. The rounds run on ``executor`` (a
+    :class:`~skelgrasp.sim.executors.RayExecutor`, say: built-in strategies only), by
+    default on this machine's pool of ``workers`` processes (default: all cores; 1: in this
+    process); a round that raises ends the run.
     """
     check_view(config)
     names, skipped = list_objects(config.object_set, config.mesh_scale,
@@ -259,27 +255,16 @@ def run_benchmark(
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     results: dict[RoundJob, RoundResult] = {}
     bar = _progress(len(jobs), progress)
-    if executor is not None:
-        if planners:
-            raise ValueError("an executor runs built-in strategies only")
-        for k, outcome in executor.run([(job, config) for job in jobs]):
-            if isinstance(outcome, str):
-                raise RuntimeError(f"{jobs[k].scenario} round {jobs[k].index} of "
-                                   f"{jobs[k].strategy}: {outcome}")
-            results[jobs[k]] = outcome
-            _advance(bar, outcome)
-    elif workers == 1:
-        for job in jobs:
-            results[job] = run_round(job, config, planners.get(job.strategy))
-            _advance(bar, results[job])
-    else:
-        # Spawned workers import the package afresh, which sets MUJOCO_GL before MuJoCo.
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(run_round, job, config, planners.get(job.strategy)): job
-                       for job in jobs}
-            for future in as_completed(futures):
-                results[futures[future]] = future.result()
-                _advance(bar, results[futures[future]])
+    if executor is not None and planners:
+        raise ValueError("an executor runs built-in strategies only")
+    pool = executor or LocalExecutor(workers, raise_errors=True)
+    tasks = [(job, config, planners.get(job.strategy)) for job in jobs]
+    for k, outcome in pool.run(run_round, tasks):
+        if isinstance(outcome, str):
+            raise RuntimeError(f"{jobs[k].scenario} round {jobs[k].index} of "
+                               f"{jobs[k].strategy}: {outcome}")
+        results[jobs[k]] = outcome
+        _advance(bar, outcome)
     if bar is not None:
         bar.close()
     return [results[job] for job in jobs], tuple(skipped)

@@ -1,33 +1,36 @@
 """Where rounds run: this machine's process pool (``local``) or Ray tasks (``ray``).
 
-An executor takes ``(job, config)`` pairs and yields ``(index, outcome)`` as rounds finish,
-in any order: the :class:`~skelgrasp.sim.benchmark.RoundResult`, or a one-line reason when
-the round raised (an exception in a planner, a worker that died). A round is a pure function
-of its pair, so the numbers do not depend on the executor or on the number of workers.
+An executor calls a function (a round: :func:`~skelgrasp.sim.benchmark.run_round`) on each
+task, a tuple of its arguments, and yields ``(index, outcome)`` as the calls finish, in any
+order: what the function returned, or a one-line reason when it raised (an exception in a
+planner, a worker that died). A round is a pure function of its arguments, so the numbers
+do not depend on the executor or on the number of workers. This is the simulator's one
+process pool: :func:`~skelgrasp.sim.benchmark.run_benchmark` and the sweeps both run here.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
-from typing import Literal, Protocol, get_args
+from typing import Any, Literal, Protocol, TypeVar, get_args
 
 from skelgrasp.errors import InputError
-from skelgrasp.sim.benchmark import BenchmarkConfig, RoundJob, RoundResult, run_round
 
 ExecutorName = Literal["local", "ray"]
 EXECUTORS: tuple[ExecutorName, ...] = get_args(ExecutorName)
-Outcome = RoundResult | str
-Task = tuple[RoundJob, BenchmarkConfig]
+Result = TypeVar("Result")
+Task = tuple[Any, ...]
+"""The arguments of one call (picklable, for a process or a Ray task)."""
 
 
 class Executor(Protocol):
     """Runs rounds: :meth:`run` yields ``(index, outcome)`` as they finish, :meth:`close`
     releases what the executor holds."""
 
-    def run(self, tasks: Sequence[Task]) -> Iterator[tuple[int, Outcome]]: ...
+    def run(self, work: Callable[..., Result], tasks: Sequence[Task]
+            ) -> Iterator[tuple[int, Result | str]]: ...
 
     def close(self) -> None: ...
 
@@ -38,31 +41,37 @@ def _reason(exc: BaseException) -> str:
 
 
 class LocalExecutor:
-    """Rounds in ``workers`` spawned processes on this machine (1: in this process)."""
+    """Rounds in ``workers`` spawned processes on this machine (1: in this process).
 
-    def __init__(self, workers: int | None = None) -> None:
+    With ``raise_errors`` a call that raises ends the run with its own exception (and
+    traceback) instead of yielding its reason: a benchmark run stops at a bug, a sweep
+    records the failed round and goes on.
+    """
+
+    def __init__(self, workers: int | None = None, *, raise_errors: bool = False) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
+        self.raise_errors = raise_errors
 
-    def run(self, tasks: Sequence[Task]) -> Iterator[tuple[int, Outcome]]:
+    def run(self, work: Callable[..., Result], tasks: Sequence[Task]
+            ) -> Iterator[tuple[int, Result | str]]:
         if self.workers == 1 or len(tasks) == 1:
-            for index, (job, config) in enumerate(tasks):
-                try:
-                    outcome: Outcome = run_round(job, config)
-                except Exception as exc:  # a failed round is recorded, the sweep goes on
-                    outcome = _reason(exc)
-                yield index, outcome
+            for index, task in enumerate(tasks):
+                yield index, self._outcome(lambda task=task: work(*task))
             return
         # Spawned workers import the package afresh, which sets MUJOCO_GL before MuJoCo.
         with ProcessPoolExecutor(min(self.workers, len(tasks)),
                                  mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(run_round, job, config): k
-                       for k, (job, config) in enumerate(tasks)}
+            futures = {pool.submit(work, *task): k for k, task in enumerate(tasks)}
             for future in as_completed(futures):
-                try:
-                    outcome = future.result()
-                except Exception as exc:  # a round that raised, or a worker that died
-                    outcome = _reason(exc)
-                yield futures[future], outcome
+                yield futures[future], self._outcome(future.result)
+
+    def _outcome(self, call: Callable[[], Result]) -> Result | str:
+        try:
+            return call()
+        except Exception as exc:  # a call that raised, or a worker that died
+            if self.raise_errors:
+                raise
+            return _reason(exc)
 
     def close(self) -> None:
         """Nothing to release: each :meth:`run` has its own pool."""
@@ -82,7 +91,8 @@ class RayExecutor:
         self._ray = ray
         self.address = address
         self.workers = workers
-        self._remote = None
+        self._started = False
+        self._remotes: dict[Callable[..., Any], Any] = {}
 
     def _start(self) -> None:
         ray = self._ray
@@ -99,20 +109,24 @@ class RayExecutor:
                 os.environ.setdefault("RAY_memory_monitor_refresh_ms", "0")
                 ray.init(num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False,
                          log_to_driver=False, object_store_memory=200 * 1024 ** 2)
-        # No retries inside Ray: a failed round is recorded and retried by the sweep.
-        self._remote = ray.remote(num_cpus=1, max_retries=0)(run_round)
+        self._started = True
 
-    def run(self, tasks: Sequence[Task]) -> Iterator[tuple[int, Outcome]]:
+    def run(self, work: Callable[..., Result], tasks: Sequence[Task]
+            ) -> Iterator[tuple[int, Result | str]]:
         ray = self._ray
-        if self._remote is None:
+        if not self._started:
             self._start()
-        pending = {self._remote.remote(job, config): k for k, (job, config) in enumerate(tasks)}
+        if work not in self._remotes:
+            # No retries inside Ray: a failed round is recorded and retried by the sweep.
+            self._remotes[work] = ray.remote(num_cpus=1, max_retries=0)(work)
+        remote = self._remotes[work]
+        pending = {remote.remote(*task): k for k, task in enumerate(tasks)}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
                 index = pending.pop(ref)
                 try:
-                    outcome: Outcome = ray.get(ref)
+                    outcome: Result | str = ray.get(ref)
                 except ray.exceptions.RayTaskError as exc:
                     outcome = _reason(exc.cause if exc.cause is not None else exc)
                 except ray.exceptions.RayError as exc:  # a worker or node that died

@@ -52,6 +52,7 @@ from skelgrasp.sim.benchmark import (
     ScenarioPlan,
     check_view,
     plan_jobs,
+    run_round,
 )
 from skelgrasp.sim.executors import Executor
 from skelgrasp.sim.objects import list_objects
@@ -336,7 +337,7 @@ def run_sweep(sweep: Sweep, tasks: list[SweepTask], store: RoundStore, executor:
                           "{rate_noinv_fmt}]")
     try:
         while todo:
-            for k, outcome in executor.run([(t.job, t.config) for t in todo]):
+            for k, outcome in executor.run(run_round, [(t.job, t.config) for t in todo]):
                 task = todo[k]
                 state = store.add(task.key, task.point, outcome)
                 if not state.done:

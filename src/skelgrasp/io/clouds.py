@@ -56,13 +56,22 @@ def write_cloud(path: PathLike, points: np.ndarray, *, binary: bool = True,
                 encoding: str | None = None, rgb: np.ndarray | None = None) -> None:
     """Write a point cloud (metres) as ``.ply`` or ``.pcd``, ``x y z`` as 32-bit floats.
 
-    ``points`` is ``(N, 3)`` (unorganised) or ``(H, W, 3)`` (organised, NaN = no point), and
-    ``rgb``, if given, the points' colours as uint8 of the same shape. PCD keeps the
-    organisation in ``WIDTH``/``HEIGHT`` and the colour as packed ``rgba`` (as PCL does); PLY
-    stores the points in row order with ``obj_info num_cols``/``num_rows`` (as PCL does) and
-    ``red green blue``. ``binary`` picks ``binary`` / ``binary_little_endian`` over
-    ``ascii``; ``encoding`` names a PCD encoding outright (one of :data:`PCD_ENCODINGS`).
-    Needs the ``clouds`` extra.
+    PCD keeps the organisation in ``WIDTH``/``HEIGHT`` and the colour as packed ``rgba`` (as
+    PCL does); PLY stores the points in row order with ``obj_info num_cols``/``num_rows`` (as
+    PCL does) and ``red green blue``. Needs the ``clouds`` extra.
+
+    Parameters
+    ----------
+    path
+        A ``.pcd`` or ``.ply`` file.
+    points
+        ``(N, 3)`` (unorganised) or ``(H, W, 3)`` (organised, NaN = no point), metres.
+    binary
+        ``binary`` (PCD) or ``binary_little_endian`` (PLY) rather than ``ascii``.
+    encoding
+        A PCD encoding outright (one of :data:`PCD_ENCODINGS`); None: as ``binary`` says.
+    rgb
+        The points' colours, uint8 of ``points``' shape; None: none.
     """
     points = np.asarray(points)
     if points.ndim not in (2, 3) or points.shape[-1] != 3:

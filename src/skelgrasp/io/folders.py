@@ -33,8 +33,21 @@ def write_frame(
 ) -> Path:
     """Write a frame folder: ``depth.png`` (16-bit mm), ``intrinsics.json``, ``rgb.png``.
 
-    ``depth_m`` is ``H x W`` metres (0 or NaN = missing), ``rgb`` ``H x W x 3`` uint8 in RGB
-    order; both must match the intrinsics' size. Creates the folder; returns its path.
+    Parameters
+    ----------
+    directory
+        The folder, created if missing.
+    depth_m
+        ``(H, W)`` metres, 0 or NaN = missing, of the intrinsics' size.
+    intrinsics
+        The camera (pixels).
+    rgb
+        ``(H, W, 3)`` uint8 in RGB order, of the intrinsics' size; None: no ``rgb.png``.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
     """
     directory = Path(directory)
     depth = np.asarray(depth_m)
@@ -89,8 +102,23 @@ def read_frame(directory: PathLike, depth_scale: float | None = None) -> Frame:
 
 def read_frame_files(depth: PathLike, intrinsics: PathLike, rgb: PathLike | None = None,
                      depth_scale: float | None = None, source: str | None = None) -> Frame:
-    """A frame from loose files: depth image, intrinsics (JSON or 3 x 3 matrix text) and
-    optional colour; the depth scale as in :func:`read_frame`."""
+    """A frame from loose files.
+
+    Parameters
+    ----------
+    depth
+        The depth image (:func:`~skelgrasp.io.images.read_depth`).
+    intrinsics
+        The camera: JSON, or a 3 x 3 matrix text whose image size is the depth's.
+    rgb
+        The colour image, scaled to the depth's size when it has its aspect ratio; None:
+        none.
+    depth_scale
+        A depth PNG's units per metre; None: the intrinsics' ``depth_scale``, else 1000
+        (millimetres).
+    source
+        The frame's :attr:`~Frame.source`; None: the depth's path.
+    """
     scale = depth_scale if depth_scale is not None else read_depth_scale(intrinsics)
     if intrinsics_json(intrinsics) is None:
         # A bare matrix: the image size is the depth's.

@@ -19,12 +19,24 @@ from skelgrasp.types import CameraIntrinsics
 
 def read_depth(path: PathLike, intrinsics: CameraIntrinsics | None = None,
                depth_scale: float | None = None, *, tabletop: bool = True) -> np.ndarray:
-    """Depth in metres (``H x W`` float32, 0 = missing) from a 16-bit PNG or a float ``.npy``.
+    """Depth in metres from a 16-bit PNG or a float ``.npy``.
 
-    A PNG holds units of 1/``depth_scale`` metres (default 1000: millimetres); a ``.npy``
-    holds metres, ``H x W`` or ``H x W x 1``, and NaN and infinite values become 0 (missing).
-    With ``intrinsics`` the image size must match the camera's. With ``tabletop`` (the
-    default) a median depth outside 0.1 to 4 m is refused, naming the likely depth scale.
+    Parameters
+    ----------
+    path
+        A ``.png`` of units of 1/``depth_scale`` metres (0 = missing), or a ``.npy`` of
+        metres, ``H x W`` or ``H x W x 1`` (NaN and infinite values become 0, missing).
+    intrinsics
+        The camera (pixels): the image must be its size. None: any size.
+    depth_scale
+        A PNG's units per metre; None: 1000 (millimetres).
+    tabletop
+        Refuse a median depth outside 0.1 to 4 m, naming the likely depth scale.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W)`` float32 metres, 0 = missing.
     """
     suffix = Path(path).suffix.lower()
     if suffix == ".png":

@@ -248,19 +248,12 @@ class Episode:
 
     # ---------------------------------------------------------------------------- attempt
     def attempt(self, index: int, rng: np.random.Generator) -> Attempt:
-        """One attempt from the view pose back to the view pose."""
+        """One attempt from the view pose back to the view pose: a frame, the planner's
+        grasp, and the pick and place it asks for."""
         world, m = self.world, self.motion
         wall0, sim0 = time.perf_counter(), world.data.time
         self._waited_s = 0.0
-        frame = self.camera.capture(rng)
-        t0 = time.perf_counter()
-        if isinstance(self.planner, TruthPlanner):
-            pose = self.planner.from_truth(frame, world.camera)
-        else:
-            pose = self.planner(frame.depth_m, frame.rgb, world.camera)
-        latency_ms = (time.perf_counter() - t0) * 1e3
-        if self.on_frame is not None:
-            self.on_frame(FrameRecord(index, frame, pose))
+        frame, pose, latency_ms = self._plan(index, rng)
 
         def record(outcome: str, name: str = "", detail: str = "", **grasp) -> Attempt:
             sim_s = world.data.time - sim0
@@ -272,19 +265,43 @@ class Episode:
                           closed_opening_m=None)
         point, yaw = pose_to_world(pose, world.layout.T_world_camera)
         target = self._target(frame, point)
-        name = world.objects[target].name if target is not None else ""
         depth = m.grasp_depth_m if pose.finger_depth_m is None else pose.finger_depth_m
         tip_z = max(point[2] - depth, m.table_clearance_m)
         # The planner's pre-shape, as the contract of GraspPose says; measured: opening any
         # less lands the pads on round objects whenever the grasp is a few mm off-centre.
         opening = float(np.clip(pose.opening_m, 0.0, world.gripper.max_opening_m))
         grasp = dict(grasp_xyz_m=tuple(float(v) for v in point), grasp_yaw_rad=float(yaw),
-                     opening_m=opening,
+                     opening_m=opening, closed_opening_m=None,
                      approach_tilt_deg=approach_tilt_deg(pose, world.layout.T_world_camera))
-        approach_z = self._approach_z
+        outcome, name, detail = self._pick(point, yaw, tip_z, target, grasp)
+        return record(outcome, name, detail, **grasp)
 
-        self.driver.set_opening(opening, speed=0.4)
-        self.driver.move((point[0], point[1], approach_z), yaw, speed=m.free_speed)
+    def _plan(self, index: int, rng: np.random.Generator
+              ) -> tuple[Frame, GraspPose | None, float]:
+        """The frame seen from the view pose, the planner's grasp on it (None: none) and how
+        long the planner took (milliseconds)."""
+        frame = self.camera.capture(rng)
+        t0 = time.perf_counter()
+        if isinstance(self.planner, TruthPlanner):
+            pose = self.planner.from_truth(frame, self.world.camera)
+        else:
+            pose = self.planner(frame.depth_m, frame.rgb, self.world.camera)
+        latency_ms = (time.perf_counter() - t0) * 1e3
+        if self.on_frame is not None:
+            self.on_frame(FrameRecord(index, frame, pose))
+        return frame, pose, latency_ms
+
+    def _pick(self, point: np.ndarray, yaw: float, tip_z: float, target: int | None,
+              grasp: dict) -> tuple[str, str, str]:
+        """Pre-shape, descend and close at the grasp (world ``point``, metres, and ``yaw``,
+        radians; the fingertips down to ``tip_z``), then lift and place what the fingers hold.
+
+        Returns the outcome, the object's name and a detail; ``grasp`` gets the opening the
+        fingers closed to (``closed_opening_m``)."""
+        world, m = self.world, self.motion
+        name = world.objects[target].name if target is not None else ""
+        self.driver.set_opening(grasp["opening_m"], speed=0.4)
+        self.driver.move((point[0], point[1], self._approach_z), yaw, speed=m.free_speed)
         hit: MoveResult = self.driver.move((point[0], point[1], tip_z), yaw,
                                            speed=m.descent_speed, watch=self._obstacles)
         if hit.blocked:
@@ -292,26 +309,31 @@ class Episode:
             what = (world.model.body(hit.blocked_by).name if other is None
                     else "itself" if other == target else world.objects[other].name)
             self._go_home()
-            return record("collision", name, f"landed on {what} ({hit.contact_force_n:.0f} N)",
-                          closed_opening_m=None, **grasp)
-
-        closed = self.driver.close()
-        grasp["closed_opening_m"] = closed
+            return "collision", name, f"landed on {what} ({hit.contact_force_n:.0f} N)"
+        grasp["closed_opening_m"] = self.driver.close()
         held = self._held()
         if not held:
             self._go_home()
-            return record("empty_close", name, **grasp)
+            return "empty_close", name, ""
         if target not in held:
             # The fingers caught another object than the one under the grasp point.
             target = min(held)
             name = world.objects[target].name
+        return self._lift_and_place(point, yaw, tip_z, target, name)
+
+    def _lift_and_place(self, point: np.ndarray, yaw: float, tip_z: float, target: int,
+                        name: str) -> tuple[str, str, str]:
+        """Lift the held ``target`` out, hold it, carry it to the tote and let go; the
+        outcome, ``name`` and a detail."""
+        world, m = self.world, self.motion
+        approach_z = self._approach_z
         lift_from = world.object_pose(target)[0][2]
         self.driver.move((point[0], point[1], approach_z), yaw, speed=m.lift_speed)
         self._wait(m.hold_s)
         lifted = world.object_pose(target)[0][2] - lift_from
         if target not in self._held() or lifted < 0.5 * (approach_z - tip_z):
             self._go_home()
-            return record("slip", name, f"lifted {lifted:.3f} m", **grasp)
+            return "slip", name, f"lifted {lifted:.3f} m"
 
         tx, ty = world.layout.tote_m
         place_yaw = math.copysign(m.place_yaw_rad, yaw)
@@ -329,9 +351,9 @@ class Episode:
         success = target in self.cleared
         self._go_home()
         if success:
-            return record(SUCCESS, name, **grasp)
-        detail = "fell on the way" if not carried else "landed outside the tote"
-        return record("dropped_transfer", name, detail, **grasp)
+            return SUCCESS, name, ""
+        return "dropped_transfer", name, ("fell on the way" if not carried
+                                          else "landed outside the tote")
 
     # ------------------------------------------------------------------------------ round
     def run(self, rng: np.random.Generator, *, max_attempts: int,

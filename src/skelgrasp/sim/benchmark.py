@@ -238,11 +238,23 @@ def run_benchmark(
 ) -> tuple[list[RoundResult], tuple[Skipped, ...]]:
     """Run every round; returns the results in job order and the meshes left out.
 
-    ``planners`` maps strategy names to planners (a peer detector, say); names not in it
-    are built-in strategies. The rounds run on ``executor`` (a
-    :class:`~skelgrasp.sim.executors.RayExecutor`, say: built-in strategies only), by
-    default on this machine's pool of ``workers`` processes (default: all cores; 1: in this
-    process); a round that raises ends the run.
+    A round that raises ends the run.
+
+    Parameters
+    ----------
+    config
+        The benchmark: scenarios, strategies, objects, camera, gripper, seed.
+    workers
+        This machine's worker processes when no ``executor`` is given (default: all cores;
+        1: in this process).
+    planners
+        Planners by strategy name (a peer detector, say); names not in it are built-in
+        strategies.
+    progress
+        Show a progress bar on stderr.
+    executor
+        Where the rounds run (a :class:`~skelgrasp.sim.executors.RayExecutor`, say: built-in
+        strategies only); None: this machine's pool of ``workers``.
     """
     check_view(config)
     names, skipped = list_objects(config.object_set, config.mesh_scale,

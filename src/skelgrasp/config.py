@@ -23,8 +23,8 @@ from skelgrasp.workspace import Workspace, workspace_from_table
 
 
 def _check(ok: Any, problem: str) -> Any:
-    """An ``AfterValidator`` refusing a value for which ``ok(value)`` is false, saying that
-    the field ``problem`` (e.g. "must be positive") and what it got."""
+    """An ``AfterValidator`` refusing a value for which ``ok(value)`` is false: the error
+    says what the field must be (``problem``, e.g. "must be positive") and what it got."""
 
     def check(value: Any) -> Any:
         if not ok(value):
@@ -36,7 +36,9 @@ def _check(ok: Any, problem: str) -> Any:
 
 
 Positive = Annotated[float, _check(lambda v: v > 0, "must be positive")]
+"""A number above 0 (NaN is refused)."""
 NonNegative = Annotated[float, _check(lambda v: v >= 0, "must be >= 0")]
+"""A number of at least 0 (NaN is refused)."""
 Count = Annotated[int, _check(lambda v: v >= 1, "must be an integer >= 1")]
 """An integer of at least 1 (samples, tries, grasps)."""
 Pixels = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0")]
@@ -48,7 +50,6 @@ _TYPE_PROBLEMS = {
     "int_type": "must be an integer",
     "float_parsing": "must be a number",
     "float_type": "must be a number",
-    "finite_number": "must be a finite number",
 }
 """pydantic's error types, as this project words them."""
 

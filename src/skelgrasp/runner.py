@@ -55,6 +55,7 @@ class FrameSource:
         return [p for p in (self.depth, self.intrinsics, self.rgb, self.cloud) if p is not None]
 
     def read(self) -> Frame:
+        """The frame, read from its files (or the one already read)."""
         if self.frame is not None:
             return self.frame
         if self.folder is not None:
@@ -72,6 +73,7 @@ def median_timings(runs: list[dict[str, float]]) -> dict[str, float]:
 
 
 def overlay_name(source: Any) -> str:
+    """The overlay PNG's name for a frame: its folder's name, else its label's stem."""
     folder = getattr(source, "folder", None)  # a bag's messages have none
     return f"{(folder.name if folder else Path(source.label).stem) or 'frame'}.png"
 

@@ -205,7 +205,7 @@ def test_remapped_names_parameters_and_the_base_frame(ros, tmp_path):
 def _detect_with(tmp_path, argv):
     from helpers.ros import detect_lines
 
-    from skelgrasp.cli import sample_frames
+    from skelgrasp.samples import sample_frames
 
     code, lines = detect_lines([*sample_frames(), *argv], tmp_path, "with.jsonl")
     assert code == 0
@@ -617,7 +617,7 @@ def test_the_node_serves_the_live_view(ros, tmp_path):
     require("websockets", "needs the dev extra's websockets")
     from helpers.foxglove_client import FoxgloveClient
 
-    from skelgrasp.liveview import TOPICS
+    from skelgrasp.outputs.liveview import TOPICS
     from skelgrasp.ros import launch
 
     port = free_port()

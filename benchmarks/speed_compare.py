@@ -16,7 +16,8 @@ within about 2 % per frame and 1.5 % on the median here.
 
 ``--numpy`` times the NumPy code of both (``SKELGRASP_COMPILED=0``). The other commit must
 have ``speed.py``'s frame readers (any commit since the real frames were added); its
-compiled loops are compiled once, into the temporary copy, before the timing starts.
+Cython kernels are built (Cython from the ``dev`` extra) and its numba loops compiled once,
+into the temporary copy, before the timing starts.
 """
 
 from __future__ import annotations
@@ -105,13 +106,23 @@ class Worker:
 
 
 def archived_src(rev: str, into: Path) -> Path:
-    """The ``src`` folder of commit ``rev``, extracted under ``into``."""
-    result = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev, "src"],
-                            capture_output=True, check=False)
+    """The ``src`` folder of commit ``rev``, extracted under ``into``, its compiled kernels
+    (``_*.pyx``, where the commit has them) built in place with its own ``setup.py``."""
+    listed = subprocess.run(["git", "-C", str(ROOT), "ls-tree", "--name-only", rev,
+                             "setup.py", "pyproject.toml"], capture_output=True, text=True,
+                            check=False).stdout.split()
+    result = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev, "src",
+                             *listed], capture_output=True, check=False)
     if result.returncode != 0:
         raise SystemExit(f"speed_compare.py: {rev}: {result.stderr.decode().strip()}")
     with tarfile.open(fileobj=BytesIO(result.stdout)) as tar:
         tar.extractall(into, filter="data")
+    if "setup.py" in listed and any((into / "src").rglob("_*.pyx")):
+        built = subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"],
+                               cwd=into, capture_output=True, text=True, check=False)
+        if built.returncode != 0:
+            raise SystemExit(f"speed_compare.py: {rev}: its kernels do not build: "
+                             f"{built.stderr.strip().splitlines()[-1:]}")
     return into / "src"
 
 

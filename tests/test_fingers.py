@@ -329,15 +329,18 @@ def test_a_box_against_a_tote_wall_is_grasped_with_the_jaws_slid_off_its_middle(
 BIN_PILE = Path(__file__).parent / "data" / "sim" / "bin-pile"
 
 
-def test_a_pile_that_is_one_region_is_grasped_by_one_of_its_parts():
+@pytest.mark.parametrize("split_failed_step_m", [0.005, 0.0])
+def test_a_pile_that_is_one_region_is_grasped_on_one_of_its_objects(split_failed_step_m):
     # Five YCB objects in the simulator's bin (data/sim/bin-pile): they touch at similar
-    # heights, the walk's contour wraps them, and as one region they are too wide for the
-    # jaws everywhere. Cut at its steps, one part is an object the jaws close on alone:
-    # along the jaws' line, every other object (the simulator's segmentation) lies below
-    # the fingertips, which pass over it.
+    # heights, the walk's contour wraps them, and with the jaws opened 3 cm a side the
+    # region is too wide everywhere. Cut at its steps, or with the jaws opened less (the
+    # room the neighbours leave), the jaws close on one object alone: along the jaws' line,
+    # every other object (the simulator's segmentation) lies below the fingertips, which
+    # pass over it.
     frame = read_frame(BIN_PILE)
     labels = cv2.imread(str(BIN_PILE / "segmentation.png"), cv2.IMREAD_UNCHANGED)
-    detection = GraspDetector(frame.intrinsics).detect(frame.depth_m)
+    detection = GraspDetector(frame.intrinsics, config=DetectorConfig(
+        split_failed_step_m=split_failed_step_m)).detect(frame.depth_m)
     grasp = detection.grasp
     assert grasp is not None
     x, y = grasp.rect.center_px
@@ -354,6 +357,3 @@ def test_a_pile_that_is_one_region_is_grasped_by_one_of_its_parts():
             continue
         point = np.array([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z])
         assert support.height_m(point) < tips_m, (labels[v, u], t)
-    whole = GraspDetector(frame.intrinsics, config=DetectorConfig(split_failed_step_m=0.0))
-    detection = whole.detect(frame.depth_m)
-    assert detection.grasp is None and detection.reason.startswith("no valid grasp")

@@ -23,11 +23,21 @@ $(BIN)/python:
 KERNELS := $(wildcard src/skelgrasp/_*.pyx src/skelgrasp/*/_*.pyx)
 BUILD := pyproject.toml setup.py $(KERNELS)
 
-$(VENV)/.core: $(BUILD) | $(BIN)/python
+# A C compiler for the kernels: Debian's gcc, installed when missing and root (CI).
+$(VENV)/.cc: | $(BIN)/python
+	@if ! command -v cc >/dev/null && ! command -v gcc >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing Debian's gcc for the compiled kernels"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	      apt-get install -y -qq --no-install-recommends gcc libc6-dev >/dev/null; \
+	  else echo "no C compiler: install gcc (Debian: sudo apt install build-essential)"; exit 1; fi; \
+	fi; touch $@
+
+$(VENV)/.core: $(BUILD) | $(BIN)/python $(VENV)/.cc
 	$(BIN)/pip install --quiet -e .
 	touch $@
 
-$(VENV)/.full: $(BUILD) | $(BIN)/python
+$(VENV)/.full: $(BUILD) | $(BIN)/python $(VENV)/.cc
 	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros,view,realsense,fast]"
 	touch $(VENV)/.core $@
 

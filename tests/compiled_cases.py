@@ -22,9 +22,10 @@ from skelgrasp import (  # noqa: E402
     GraspDetector,
     compiled,
 )
+from skelgrasp.fit import contacts, fingers  # noqa: E402
+from skelgrasp.fit.clearance import Footing, box_max  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
-from skelgrasp.steps import fingers, region  # noqa: E402
-from skelgrasp.steps.clearance import box_max  # noqa: E402
+from skelgrasp.steps import region  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
@@ -366,6 +367,15 @@ def test_judge_rectangles_compiled_is_numpy(seed, dtype):
     assert len(set(fast.verdict.tolist())) >= 3
 
 
+def fit_params(step_px):
+    """The fit's settings of these cases, ``step_px`` apart."""
+    return fingers.FitParams(preshape_clearance_m=0.01, finger_clearance_m=0.005,
+                             mask_margin_m=0.003, depth_threshold_m=0.03, grip_depth_m=0.02,
+                             min_grip_depth_m=0.01, friction_coefficient=0.5,
+                             contact_rise_m=0.01, min_object_height_m=0.006,
+                             sample_step_px=step_px)
+
+
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("dtypes", [(np.float32, np.float32), (np.float64, np.float32),
                                     (np.float32, np.float64)])
@@ -380,23 +390,17 @@ def test_fit_fingers_compiled_is_numpy(seed, dtypes):
     part_from = -rng.uniform(1, 40, n)
     part_to = rng.uniform(1, 40, n)
     tops = rng.uniform(-0.005, 0.12, n).astype(dtypes[1])
-    footing = fingers.Footing(heights_m=top, shadowed=hidden)
+    footing = Footing(heights_m=top, shadowed=hidden)
     for tall in (0.5, 0.0):
         footing.heights_m[5, 5] = tall  # a tall neighbour, or none: the palm free
-        fit = both(fingers.fit_fingers, footing, centres, angles, part_from, part_to, tops,
+        fit = both(fingers.fit_fingers, footing, centres, angles, (part_from, part_to), tops,
                    px_per_m=float(rng.uniform(300, 900)), gripper=GripperSpec(),
-                   preshape_clearance_m=0.01, finger_clearance_m=0.005, mask_margin_m=0.003,
-                   depth_threshold_m=0.03, grip_depth_m=0.02, min_grip_depth_m=0.01,
-                   friction_coefficient=0.5, contact_rise_m=0.01, min_object_height_m=0.006,
-                   step_px=float(rng.uniform(1, 3)))
+                   params=fit_params(float(rng.uniform(1, 3))))
         assert_same(*fit)
         assert len(set(fit[0].verdict.tolist())) >= 3
-    empty = both(fingers.fit_fingers, footing, centres[:0], angles[:0], part_from[:0],
-                 part_to[:0], tops[:0], px_per_m=500.0, gripper=GripperSpec(),
-                 preshape_clearance_m=0.01, finger_clearance_m=0.005, mask_margin_m=0.003,
-                 depth_threshold_m=0.03, grip_depth_m=0.02, min_grip_depth_m=0.01,
-                 friction_coefficient=0.5, contact_rise_m=0.01, min_object_height_m=0.006,
-                 step_px=2.0)
+    empty = both(fingers.fit_fingers, footing, centres[:0], angles[:0],
+                 (part_from[:0], part_to[:0]), tops[:0], px_per_m=500.0, gripper=GripperSpec(),
+                 params=fit_params(2.0))
     assert_same(*empty)
 
 
@@ -410,9 +414,10 @@ def test_contact_angles_compiled_is_numpy(seed):
     half[::7] = np.nan  # candidates not fitted
     tips = rng.uniform(0.0, 0.08, n)
     for across in (0.0, float(rng.uniform(1, 5))):
-        assert_same(*both(fingers._contact_angles, top, hidden, centres, angles, half, tips,
-                          rng.uniform(-0.005, 0.02, n), px_per_m=600.0, unseen_rad=0.3,
-                          across_px=across))
+        assert_same(*both(contacts._contact_angles, Footing(heights_m=top, shadowed=hidden),
+                          centres, (np.cos(angles), np.sin(angles)), half,
+                          (tips, rng.uniform(-0.005, 0.02, n)), px_per_m=600.0,
+                          unseen_rad=0.3, across_px=across))
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -436,7 +441,7 @@ def test_palm_free_compiled_is_numpy(dtype):
 @pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])
 def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
     from skelgrasp import detector
-    from skelgrasp.steps.fingers import FingerFit
+    from skelgrasp.fit.fingers import FingerFit
     rng = np.random.default_rng(5)
     k, n = 7, 12
     fit = FingerFit(verdict=rng.integers(0, 9, k), centre_px=rng.uniform(-3, 23, (k, 2)),

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from skelgrasp import GraspDetector
-from skelgrasp.steps.clearance import box_max
+from skelgrasp.fit.clearance import box_max
 from skelgrasp.steps.sampling import evenly
 from skelgrasp.synthetic import Box, Cylinder, render
 from skelgrasp.types import GripperSpec

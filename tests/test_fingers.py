@@ -11,8 +11,10 @@ import pytest
 
 from skelgrasp import DetectorConfig, GraspDetector
 from skelgrasp import detector as detector_module
+from skelgrasp.fit.clearance import Footing
+from skelgrasp.fit.contacts import contact_angles, crossing
+from skelgrasp.fit.fingers import FitParams, fit_fingers
 from skelgrasp.io import read_frame
-from skelgrasp.steps.fingers import Footing, contact_angles, crossing, fit_fingers
 from skelgrasp.steps.selection import VERDICTS
 from skelgrasp.synthetic import Box, Ring, Sphere, add_noise, render, tote
 from skelgrasp.types import VIRTUAL_HEIGHT_M, GripperSpec
@@ -99,12 +101,14 @@ def test_tube_wall_with_fingers_inside_the_hole_only_when_preshaped():
         fit = fit_fingers(
             Footing(heights_m=detection.view.height_m, shadowed=detection.view.shadowed),
             np.array([chosen.rect.center_px]),
-            np.array([chosen.rect.angle_rad]), np.array([-half]), np.array([half]),
+            np.array([chosen.rect.angle_rad]), (np.array([-half]), np.array([half])),
             np.array([VIRTUAL_HEIGHT_M - chosen.reference_depth_m]),
-            px_per_m=1 / 0.0015, gripper=gripper, preshape_clearance_m=clearance_m,
-            finger_clearance_m=0.005, mask_margin_m=0.008, depth_threshold_m=0.03,
-            grip_depth_m=0.03, min_grip_depth_m=0.02, friction_coefficient=0.5,
-            contact_rise_m=0.005, min_object_height_m=0.01, step_px=2.0)
+            px_per_m=1 / 0.0015, gripper=gripper,
+            params=FitParams(preshape_clearance_m=clearance_m, finger_clearance_m=0.005,
+                             mask_margin_m=0.008, depth_threshold_m=0.03, grip_depth_m=0.03,
+                             min_grip_depth_m=0.02, friction_coefficient=0.5,
+                             contact_rise_m=0.005, min_object_height_m=0.01,
+                             sample_step_px=2.0))
         return VERDICTS[fit.verdict[0]]
 
     assert verdict(0.015) == "valid"
@@ -156,8 +160,9 @@ def test_contact_angle_of_a_step_and_a_slope_exactly():
     seen = np.zeros(heights.shape, dtype=bool)
 
     def angle(shadowed):
-        return contact_angles(heights, shadowed, centres, np.zeros(1), np.array([15.0]), tips,
-                              rise, px_per_m=1000.0, unseen_rad=0.3)[0]
+        return contact_angles(Footing(heights_m=heights, shadowed=shadowed), centres,
+                              np.zeros(1), np.array([15.0]), (tips, rise), px_per_m=1000.0,
+                              unseen_rad=0.3)[0]
 
     assert angle(seen) < math.radians(2)
     # A 45 degree ramp from x = 15 to 30, 1 mm per pixel at 1000 px/m, mirrored.
@@ -244,9 +249,9 @@ def test_contact_angle_in_plan_a_corner_a_face_and_a_chord():
     ys, xs = np.mgrid[0:100, 0:100]
 
     def angle(heights, closing_rad=0.0):
-        return contact_angles(heights, seen, centres, np.array([closing_rad]),
-                              np.array([40.0]), tips, rise, px_per_m=1000.0, unseen_rad=0.3,
-                              across_px=4.0)[0]
+        return contact_angles(Footing(heights_m=heights, shadowed=seen), centres,
+                              np.array([closing_rad]), np.array([40.0]), (tips, rise),
+                              px_per_m=1000.0, unseen_rad=0.3, across_px=4.0)[0]
 
     # A 30 mm square box, square to the axis: walls met square on.
     box = np.where((abs(xs - 50) <= 15) & (abs(ys - 50) <= 15), 0.05, 0.0)
@@ -263,8 +268,9 @@ def test_contact_angle_in_plan_a_corner_a_face_and_a_chord():
     cylinder = np.where(np.hypot(xs - 50, ys - 60) <= 20, 0.05, 0.0)
     assert angle(cylinder) == pytest.approx(math.radians(30), abs=math.radians(4))
     # Without the side lines the plan's turn is not seen (the check before it).
-    assert contact_angles(diamond, seen, centres, np.zeros(1), np.array([40.0]), tips, rise,
-                          px_per_m=1000.0, unseen_rad=0.3)[0] < math.radians(2)
+    assert contact_angles(Footing(heights_m=diamond, shadowed=seen), centres, np.zeros(1),
+                          np.array([40.0]), (tips, rise), px_per_m=1000.0,
+                          unseen_rad=0.3)[0] < math.radians(2)
 
 
 def fit_box_with_post(box_h_m: float, post_x_m: float, post_h_m: float,
@@ -279,14 +285,9 @@ def fit_box_with_post(box_h_m: float, post_x_m: float, post_h_m: float,
     footing = Footing(heights_m=heights, shadowed=np.zeros(heights.shape, dtype=bool))
     half = 0.02 / cell
     return fit_fingers(
-        footing, np.array([[100.0, 100.0]]), np.array([0.0]), np.array([-half]),
-        np.array([half]), np.array([box_h_m]), px_per_m=1 / cell, gripper=WSG50,
-        preshape_clearance_m=cfg.preshape_clearance_m,
-        finger_clearance_m=cfg.finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
-        depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
-        min_grip_depth_m=cfg.min_grip_depth_m, friction_coefficient=cfg.friction_coefficient,
-        contact_rise_m=cfg.contact_rise_m, min_object_height_m=cfg.min_object_height_m,
-        step_px=cfg.sample_step_px)
+        footing, np.array([[100.0, 100.0]]), np.array([0.0]),
+        (np.array([-half]), np.array([half])), np.array([box_h_m]), px_per_m=1 / cell,
+        gripper=WSG50, params=FitParams.from_config(cfg))
 
 
 @pytest.mark.parametrize(("post_x_m", "verdict"), [(0.07, "palm_collision"), (0.10, "valid")])

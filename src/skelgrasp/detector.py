@@ -16,6 +16,9 @@ from skelgrasp import compiled
 from skelgrasp.cloud import check_depth, metres_to_pixels, organised_cloud, valid_depth
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
+from skelgrasp.fit.clearance import Footing
+from skelgrasp.fit.fingers import FingerFit, FitParams, fit_fingers
+from skelgrasp.fit.score import centre_score, grasp_scores
 from skelgrasp.masks import (
     Box,
     bounding_rect,
@@ -30,13 +33,6 @@ from skelgrasp.medians import flagged_median
 from skelgrasp.morphology import close_ellipse, ellipse
 from skelgrasp.steps.boundary import boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
-from skelgrasp.steps.fingers import (
-    FingerFit,
-    Footing,
-    centre_score,
-    fit_fingers,
-    grasp_scores,
-)
 from skelgrasp.steps.pose import grasp_pose
 from skelgrasp.steps.rectangles import fold_angle, line_angles, rectangle_size_px
 from skelgrasp.steps.region import object_region, smooth, split_at_steps
@@ -603,11 +599,12 @@ class GraspDetector:
             geometric |= verdict == VERDICTS.index(name)
         check = np.flatnonzero(geometric)
         footing = Footing(heights_m=view.height_m, shadowed=view.shadowed)
-        jaws = {"px_per_m": px_per_m, "min_object_height_m": view.object_height_m,
-                "finger_clearance_m": max(cfg.finger_clearance_m,
-                                          cfg.finger_noise_sigmas * view.support_spread_m)}
+        params = FitParams.from_config(
+            cfg, min_object_height_m=view.object_height_m,
+            finger_clearance_m=max(cfg.finger_clearance_m,
+                                   cfg.finger_noise_sigmas * view.support_spread_m))
         fit = _scatter(self._fit_jaws(footing, centres[check], angles[check], judgement, check,
-                                      preshape_clearance_m=cfg.preshape_clearance_m, **jaws),
+                                      px_per_m=px_per_m, params=params),
                        check, len(verdict))
         # Where no candidate holds and fingers met something, those candidates again with
         # the jaws opened less: in a full bin a gripper pre-shapes to the room left it.
@@ -618,29 +615,22 @@ class GraspDetector:
             if not again.size:
                 break
             fit = _merged(fit, self._fit_jaws(
-                footing, centres[again], angles[again], judgement, again,
-                preshape_clearance_m=share * cfg.preshape_clearance_m, **jaws), again)
+                footing, centres[again], angles[again], judgement, again, px_per_m=px_per_m,
+                params=dataclasses.replace(
+                    params, preshape_clearance_m=share * cfg.preshape_clearance_m)), again)
         verdict[check] = fit.verdict[check]
         return verdict, fit
 
     def _fit_jaws(self, footing: Footing, centres: np.ndarray, angles: np.ndarray,
                   judgement: Judgement, index: np.ndarray, *, px_per_m: float,
-                  preshape_clearance_m: float, finger_clearance_m: float,
-                  min_object_height_m: float) -> FingerFit:
-        """:func:`~skelgrasp.steps.fingers.fit_fingers` on the candidates ``index`` of the
+                  params: FitParams) -> FingerFit:
+        """:func:`~skelgrasp.fit.fingers.fit_fingers` on the candidates ``index`` of the
         judgement (``centres`` and ``angles`` theirs) with this pre-shape."""
-        cfg = self.config
         return fit_fingers(
-            footing, centres, angles, judgement.part_from_px[index],
-            judgement.part_to_px[index],
+            footing, centres, angles,
+            (judgement.part_from_px[index], judgement.part_to_px[index]),
             VIRTUAL_HEIGHT_M - judgement.reference_depth_m[index],
-            px_per_m=px_per_m, gripper=self.gripper,
-            preshape_clearance_m=preshape_clearance_m,
-            finger_clearance_m=finger_clearance_m, mask_margin_m=cfg.mask_margin_m,
-            depth_threshold_m=cfg.depth_threshold_m, grip_depth_m=cfg.grip_depth_m,
-            min_grip_depth_m=cfg.min_grip_depth_m,
-            friction_coefficient=cfg.friction_coefficient, contact_rise_m=cfg.contact_rise_m,
-            min_object_height_m=min_object_height_m, step_px=cfg.sample_step_px)
+            px_per_m=px_per_m, gripper=self.gripper, params=params)
 
     def _finger_depth(self, object_depth_m: float, view: TopDownView | None) -> float:
         """How far below the object's top the fingers must be free (th).

@@ -57,7 +57,7 @@ Verdict = Literal[
 """Why a candidate rectangle was accepted or rejected by the final selection (step 4).
 ``contact_oblique``: a contact square in the closing axis's vertical plane but turned from
 it in plan beyond the friction cone (a box's corner clipped); such grasps count only for an
-object with no other (:mod:`skelgrasp.steps.fingers`)."""
+object with no other (:mod:`skelgrasp.fit.fingers`)."""
 
 VERDICTS: tuple[Verdict, ...] = get_args(Verdict)
 """The verdict names, in order: arrays of verdicts hold indices into this tuple."""
@@ -347,7 +347,7 @@ class Candidate:
     object_width_px: float
     """Length of the object part between the finger parts, along the closing axis."""
     score: float = 0.0
-    """The selection's score, higher first within one object (:mod:`skelgrasp.steps.fingers`;
+    """The selection's score, higher first within one object (:mod:`skelgrasp.fit.fingers`;
     the ``paper`` preset: nearness to the centroid)."""
     opening_m: float | None = None
     """The pre-shaped opening (None: the paper's full stroke)."""

@@ -1,13 +1,27 @@
-"""The highest thing under an oriented box of the top-down view: what a pad, a finger's
-path or the palm would meet (:mod:`skelgrasp.steps.fingers` checks the gripper with it).
+"""What the gripper meets in the top-down view (:class:`Footing`), and the highest thing
+under an oriented box of it: what a pad, a finger's path or the palm would meet
+(:mod:`skelgrasp.fit.fingers` checks the gripper with it).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.steps.sampling import evenly
+
+
+@dataclass(frozen=True, eq=False)
+class Footing:
+    """What the fingers meet in a top-down view."""
+
+    heights_m: np.ndarray
+    """``H x W`` heights above the support, NaN where unknown."""
+    shadowed: np.ndarray
+    """``H x W`` bool: the cells filled as occlusion shadows (:mod:`skelgrasp.fit.fingers`):
+    nothing there for a pad's sweep, which pushes what it meets."""
 
 
 def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,
@@ -25,19 +39,25 @@ def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarra
     """
     n = len(centres_px)
     lo, hi = (_per_candidate(value, n) for value in along_px)
-    return boxes_max(heights_m, np.ascontiguousarray(centres_px[:, 0]),
-                     np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad),
-                     np.sin(angles_rad), lo, hi, across_px=across_px, step_px=step_px,
-                     mirrored=mirrored, hidden=hidden)
+    return boxes_max(heights_m, (np.ascontiguousarray(centres_px[:, 0]),
+                                 np.ascontiguousarray(centres_px[:, 1]), np.cos(angles_rad),
+                                 np.sin(angles_rad)), (lo, hi), across_px=across_px,
+                     step_px=step_px, mirrored=mirrored, hidden=hidden)
 
 
-def boxes_max(heights_m: np.ndarray, x0: np.ndarray, y0: np.ndarray, c: np.ndarray,
-              s: np.ndarray, lo: np.ndarray, hi: np.ndarray, *, across_px: float,
-              step_px: float, mirrored: bool = False, hidden: np.ndarray | None = None
-              ) -> np.ndarray:
-    """:func:`box_max` of ``n`` candidates given as arrays: centres ``(x0, y0)``, closing
-    axes ``(c, s)`` (cosine and sine of their angles) and boxes from ``lo`` to ``hi``
-    (all ``(n,)`` float64), for callers that have them at hand."""
+Axes = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""``(x0, y0, c, s)``, each ``(n,)`` float64: candidates' centres (view pixels) and the
+cosines and sines of their closing angles."""
+
+
+def boxes_max(heights_m: np.ndarray, axes: Axes, span_px: tuple[np.ndarray, np.ndarray], *,
+              across_px: float, step_px: float, mirrored: bool = False,
+              hidden: np.ndarray | None = None) -> np.ndarray:
+    """:func:`box_max` of ``n`` candidates given as arrays: centres and closing ``axes``
+    (:data:`Axes`) and boxes from ``lo`` to ``hi`` along them (``span_px``, each ``(n,)``
+    float64 pixels), for callers that have them at hand."""
+    x0, y0, c, s = axes
+    lo, hi = span_px
     if len(x0) == 0:
         return np.zeros(0)
     count = max(2, int(np.ceil(np.max(hi - lo) / step_px)) + 1)
@@ -45,8 +65,8 @@ def boxes_max(heights_m: np.ndarray, x0: np.ndarray, y0: np.ndarray, c: np.ndarr
     if compiled.enabled():
         # (The unknown and hidden cells are tested at each sample: no bordered copy of
         # the view's heights to make, which costs more than the samples' tests.)
-        return _box_max_loop(heights_m, np.zeros((0, 0), np.bool_) if hidden is None
-                             else hidden, x0, y0, c, s, lo, hi, evenly(0.0, 1.0, count),
+        return _box_max_loop((heights_m, np.zeros((0, 0), np.bool_) if hidden is None
+                              else hidden), axes, span_px, evenly(0.0, 1.0, count),
                              across, mirrored)
     along = lo[:, None] + evenly(0.0, 1.0, count)[None, :] * (hi - lo)[:, None]
     if mirrored:
@@ -72,18 +92,21 @@ def _per_candidate(value: float | np.ndarray, n: int) -> np.ndarray:
 
 
 @compiled.kernel
-def _box_max_loop(heights_m: np.ndarray, hidden: np.ndarray, x0: np.ndarray, y0: np.ndarray,
-                  c: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                  t: np.ndarray, across: np.ndarray, mirrored: bool) -> np.ndarray:
+def _box_max_loop(grid: tuple[np.ndarray, np.ndarray], axes: Axes,
+                  span_px: tuple[np.ndarray, np.ndarray], t: np.ndarray, across: np.ndarray,
+                  mirrored: bool) -> np.ndarray:
     """:func:`box_max`'s samples one by one (:mod:`skelgrasp.compiled`), each position
     computed as the NumPy code does: candidate ``i`` at ``(x0, y0)``, its axis ``(c, s)``,
-    its box from ``lo`` to ``hi`` at the shares ``t`` and ``across``; ``hidden`` empty for
-    none.
+    its box from ``lo`` to ``hi`` at the shares ``t`` and ``across``; ``grid`` is the
+    heights and the hidden cells (empty for none).
 
     A sample counts where it is higher than the highest so far: one comparison that NaN
     fails, not a test for NaN first (whose branch, on a view with gaps, costs more than the
     rest of the sample). The maximum is the same in any order.
     """
+    heights_m, hidden = grid
+    x0, y0, c, s = axes
+    lo, hi = span_px
     height, width = heights_m.shape
     masked = hidden.size > 0
     out = np.empty(x0.shape[0], dtype=heights_m.dtype)

@@ -74,7 +74,7 @@ from tqdm import tqdm  # noqa: E402
 
 from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
 from skelgrasp.cli import sample_frames  # noqa: E402
-from skelgrasp.detector import STEPS  # noqa: E402
+from skelgrasp.clock import STEPS  # noqa: E402
 from skelgrasp.io import Frame, read_frame, read_frame_files  # noqa: E402
 from skelgrasp.steps.rectangles import fold_angle  # noqa: E402
 from skelgrasp.strategies import STRATEGIES  # noqa: E402

@@ -485,7 +485,7 @@ def test_top_k_is_best_first_and_spread_over_objects_on_real_frames(capsys):
 
 
 def test_best_first_takes_each_objects_best_before_a_second_on_any():
-    from skelgrasp.detector import best_first
+    from skelgrasp.grasps import best_first
     from skelgrasp.types import Grasp, GraspPose, GraspRect
 
     def grasp(index, score):

@@ -9,8 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from skelgrasp import DetectorConfig, GraspDetector
-from skelgrasp import detector as detector_module
+from skelgrasp import DetectorConfig, GraspDetector, search
 from skelgrasp.fit.clearance import Footing
 from skelgrasp.fit.contacts import contact_angles, crossing
 from skelgrasp.fit.fingers import FitParams, fit_fingers
@@ -323,7 +322,7 @@ def test_a_box_against_a_tote_wall_is_grasped_with_the_jaws_slid_off_its_middle(
     assert highest_under_pads(scene, grasp, WSG50) < tips
     assert highest_under_palm(scene, grasp, WSG50) < tips + WSG50.finger_length_m
     assert box.y - grasp.pose.position_m[1] > 0.01  # off the box's middle, away from the wall
-    monkeypatch.setattr(detector_module, "SLIDES_M", ())
+    monkeypatch.setattr(search, "SLIDES_M", ())
     assert detect(scene).grasp is None
 
 

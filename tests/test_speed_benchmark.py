@@ -11,7 +11,7 @@ from helpers.optional import require
 
 from skelgrasp import compiled
 from skelgrasp.cli import sample_frames
-from skelgrasp.detector import STEPS
+from skelgrasp.clock import STEPS
 
 require("tqdm", "the benchmarks need the dev extra's tqdm")
 

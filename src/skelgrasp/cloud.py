@@ -8,6 +8,8 @@ import numpy as np
 
 from skelgrasp import _cloud
 from skelgrasp.errors import InputError
+from skelgrasp.masks import bounding_rect
+from skelgrasp.medians import flagged_median
 from skelgrasp.types import CameraIntrinsics
 
 
@@ -171,3 +173,34 @@ def check_tabletop_depth(depth_m: np.ndarray, source: str, scale: float | None =
     also = f" ({others[0]:g} would give {raw / others[0]:.2f} m)" if others else ""
     raise InputError(f"{head}; is the depth scale {likely:g} ({scale_name(likely)}), not "
                      f"{used:g}? {fix.format(scale=likely)}{also}")
+
+
+def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:
+    """The depth at the nearest pixel of each centre.
+
+    Parameters
+    ----------
+    depth
+        ``H x W`` metres (0 or NaN: missing).
+    centres_px
+        ``(n, 2)`` pixels, ``(x, y)``; one off the image takes the nearest border pixel.
+
+    Returns
+    -------
+    ``(n,)`` float64 metres, NaN where missing.
+    """
+    # (np.minimum and np.maximum: np.clip costs several times more on a few centres.)
+    xi = np.minimum(np.maximum(np.rint(centres_px[:, 0]).astype(int), 0), depth.shape[1] - 1)
+    yi = np.minimum(np.maximum(np.rint(centres_px[:, 1]).astype(int), 0), depth.shape[0] - 1)
+    z = depth[yi, xi].astype(float)
+    return np.where(np.isfinite(z) & (z > 0), z, np.nan)
+
+
+def median_depth_within(depth: np.ndarray, mask: np.ndarray, *, fallback_m: float) -> float:
+    """The median valid depth (metres) of the ``H x W`` ``depth`` inside the ``H x W`` bool
+    ``mask``, or ``fallback_m`` where it has none (:func:`median_depth` is the whole
+    frame's)."""
+    x, y, w, h = bounding_rect(mask)
+    values = depth[y:y + h, x:x + w]
+    median = flagged_median(values, mask[y:y + h, x:x + w] & valid_depth(values))
+    return median if math.isfinite(median) else fallback_m

@@ -1,13 +1,15 @@
 """Where to put candidate rectangles on an object: the paper's method and its two baselines.
 
 A strategy maps an object's mask, skeleton and centroid to candidate centres and closing
-angles; every strategy's candidates then pass the same final selection (step 4).
+angles; every strategy's candidates then pass the same final selection (step 4). It says
+too what the search may ask of it (:attr:`Strategy.on_skeleton`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,8 +21,26 @@ from skelgrasp.steps.skeleton import pixels_of
 Proposals = tuple[np.ndarray, np.ndarray]
 """``(centres_px (n, 2) float (x, y), closing_angles_rad (n,))``."""
 
-Strategy = Callable[[np.ndarray, np.ndarray, tuple[float, float], DetectorConfig], Proposals]
-"""``strategy(mask, skeleton, centroid_px, config) -> Proposals``."""
+Propose = Callable[[np.ndarray, np.ndarray, tuple[float, float], DetectorConfig], Proposals]
+"""``propose(mask, skeleton, centroid_px, config) -> Proposals``."""
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """Where one strategy puts its rectangles, and what the search may ask of it."""
+
+    name: str
+    propose: Propose
+    on_skeleton: bool
+    """Its rectangles lie on the skeleton it is given: an empty one gives none, and the
+    search can try the skeleton's core and its pruned branches in turn
+    (:mod:`skelgrasp.search`)."""
+
+    def __call__(self, mask: np.ndarray, skeleton: np.ndarray,
+                 centroid_px: tuple[float, float], config: DetectorConfig) -> Proposals:
+        """The rectangles on one object: its ``H x W`` bool ``mask`` and ``skeleton``, its
+        centroid (pixels ``(x, y)``)."""
+        return self.propose(mask, skeleton, centroid_px, config)
 
 
 def skeleton_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple[float, float],
@@ -59,9 +79,9 @@ def major_axis_strategy(mask: np.ndarray, skeleton: np.ndarray,
 
 
 STRATEGIES: dict[str, Strategy] = {
-    "skeleton": skeleton_strategy,
-    "centroid": centroid_strategy,
-    "major_axis": major_axis_strategy,
+    "skeleton": Strategy("skeleton", skeleton_strategy, on_skeleton=True),
+    "centroid": Strategy("centroid", centroid_strategy, on_skeleton=False),
+    "major_axis": Strategy("major_axis", major_axis_strategy, on_skeleton=False),
 }
 
 

@@ -175,8 +175,27 @@ def join(parts: list[_Arrays]) -> _Arrays:
 def ranked_region(window: ObjectWindow, tried: Tried, loop_px: np.ndarray, *,
                   gripper: GripperSpec, cfg: DetectorConfig
                   ) -> tuple[ObjectRegion, np.ndarray]:
-    """The object's :class:`~skelgrasp.types.ObjectRegion`, its candidates scored and
-    ranked (image pixels), and its ``H x W`` zone; ``loop_px`` its contour."""
+    """The object's region, its candidates scored and ranked.
+
+    Parameters
+    ----------
+    window
+        The object's window (:func:`object_window`).
+    tried
+        What the tries on it made (window pixels).
+    loop_px
+        ``(m, 2)`` its contour, image pixels ``(x, y)``.
+    gripper, cfg
+        The detector's gripper and config (the score's stroke and friction).
+
+    Returns
+    -------
+    region
+        The :class:`~skelgrasp.types.ObjectRegion`, in image pixels; its ``best`` the first
+        valid candidate, or None.
+    zone
+        ``H x W`` bool, the object's zone in the image.
+    """
     proposed, judgement, fit = tried.proposed, tried.judgement, tried.fit
     offset, px_per_m = window.offset_px, window.px_per_m
     centres = proposed.centres + offset

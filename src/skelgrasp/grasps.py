@@ -90,7 +90,8 @@ def _distinct(a: Candidate, b: Candidate, camera: CameraIntrinsics) -> bool:
 def best_first(grasps: list[Grasp], count: int) -> list[Grasp]:
     """The ``count`` best of ``grasps`` by score, best first (ties in their order): the best
     of each object before a second one on any object, so that the list spreads over as many
-    objects as it can, and is still in non-increasing score."""
+    objects as it can, and is still in non-increasing score. Returns a new list of at most
+    ``count`` of the grasps."""
     ordered = sorted(grasps, key=lambda g: -g.score)
     seen: set[int] = set()
     firsts: list[Grasp] = []
@@ -115,6 +116,20 @@ def to_camera(grasp: Grasp, view: TopDownView, camera: CameraIntrinsics) -> Gras
     The pose's position and axes go through the view's frames (:mod:`skelgrasp.types`):
     its approach becomes the support's downward normal. The camera rectangle is the jaws'
     line at the grasp point projected into the image, its breadth the finger's thickness.
+
+    Parameters
+    ----------
+    grasp
+        The grasp in the view (view pixels, the view's frame, metres).
+    view
+        The view it was found in.
+    camera
+        The camera's intrinsics.
+
+    Returns
+    -------
+    The grasp in camera pixels and the camera's frame (metres, quaternion ``xyzw``), the
+    view's rectangle kept as ``view_rect``.
     """
     pose = grasp.pose
     position = view.view_to_camera(np.asarray(pose.position_m))

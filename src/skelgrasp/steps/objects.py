@@ -30,7 +30,9 @@ def holdable(area_m2: float | np.ndarray, length_m: float | np.ndarray,
              cfg: DetectorConfig) -> bool | np.ndarray:
     """Whether a region of the view is an object rather than a fragment: at least
     ``min_object_area_m2`` on the support, or its box's diagonal at least
-    ``min_object_length_m`` (a thin wall is long, a fragment short as well as small)."""
+    ``min_object_length_m`` (a thin wall is long, a fragment short as well as small).
+    ``area_m2`` (square metres) and ``length_m`` (metres) are scalars or arrays of one
+    shape, the result alike."""
     return (area_m2 >= cfg.min_object_area_m2) | (length_m >= cfg.min_object_length_m)
 
 
@@ -46,9 +48,23 @@ def holdable_cells(mask: np.ndarray, resolution_m: float, cfg: DetectorConfig, *
 def uncovered_parts(view: TopDownView, covered: np.ndarray, cfg: DetectorConfig
                     ) -> Iterator[np.ndarray]:
     """The view's connected parts of object cells (8-connected) that are objects
-    (:func:`holdable`) and that ``covered`` leaves mostly (over half) uncovered, each as an
-    ``H x W`` bool mask, highest first (ties: the first in row order); made one by one, as
-    they are asked for."""
+    (:func:`holdable`) and that ``covered`` leaves mostly (over half) uncovered, highest
+    first (ties: the first in row order); made one by one, as they are asked for.
+
+    Parameters
+    ----------
+    view
+        The view, its ``H x W`` object cells and heights.
+    covered
+        ``H x W`` bool, the cells of the regions found so far.
+    cfg
+        The detector's config (``min_object_area_m2``, ``min_object_length_m``).
+
+    Yields
+    ------
+    ``H x W`` bool masks, one per part; a part mostly covered gives the pieces the found
+    regions leave of it, away from their rims.
+    """
     cell_m2 = view.resolution_m ** 2
     min_cells = math.ceil(cfg.min_object_area_m2 / cell_m2)
     min_length_cells = cfg.min_object_length_m / view.resolution_m

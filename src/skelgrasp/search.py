@@ -12,8 +12,9 @@ Beyond the paper, on the support's top-down view (:class:`ViewSearch`, the defau
   object is tried again: the rectangles on the skeleton's core, then the same centres at
   :data:`TURNS` orientations from the object's major axis, then the pruned branches; where
   the palm met something, the rectangles slid across their closing axis (:data:`SLIDES_M`);
-  where fingers met something, the jaws opened less (:data:`NARROWER_PRESHAPES`); where
-  nothing else holds, contacts turned in plan (:func:`oblique_as_valid`);
+  where still none holds and fingers met something, the jaws opened less
+  (:data:`NARROWER_PRESHAPES`); where nothing else holds, contacts turned in plan
+  (:func:`oblique_as_valid`);
 - a region without a valid grasp is cut at its steps, folds and necks, and its parts are
   tried (:meth:`ViewSearch._split`); the object cells no walk closed around are objects
   too, by their outlines (:meth:`ViewSearch._outlined`);
@@ -80,8 +81,10 @@ SLIDES_M = (-0.02, -0.01, 0.01, 0.02)
 whose palm did are tried again slid this far across their closing axis (either way)."""
 
 NARROWER_PRESHAPES = (0.5, 0.25)
-"""Where no candidate of a try holds and fingers met something, the jaws are fitted to
-those candidates again, opened by these shares of ``preshape_clearance_m`` a side."""
+"""Where no candidate of any try holds and fingers met something, the jaws are fitted to
+those candidates again, opened by these shares of ``preshape_clearance_m`` a side, in turn
+(a gripper in a full bin pre-shapes to the room its neighbours leave; the widest room
+first, since wide jaws hold best where there is room)."""
 
 
 def shadow_passes(shadows: str) -> tuple[bool, ...]:
@@ -319,9 +322,10 @@ class Search:
                      None if fits[0] is None else join(fits))
 
     def _judged(self, window: ObjectWindow, centres: np.ndarray, angles: np.ndarray, *,
-                th: float, code: np.ndarray) -> Tried:
+                th: float, code: np.ndarray, preshape_m: float | None = None) -> Tried:
         """Step 3's sizes and step 4 (and, where the search fits them, the jaws) on one
-        try's rectangles; ``th`` the finger depth, ``code`` step 4's samples' code."""
+        try's rectangles; ``th`` the finger depth, ``code`` step 4's samples' code,
+        ``preshape_m`` the room the jaws leave a side (None: the config's)."""
         cfg = self.config
         with self.clock.step("rectangles"):
             lengths, widths = rectangle_sizes(centres, window, cfg=cfg, gripper=self.gripper)
@@ -330,7 +334,7 @@ class Search:
                                          window.zone, window.depth, depth_threshold_m=th,
                                          min_finger_valid=cfg.min_finger_valid,
                                          sample_step_px=cfg.sample_step_px, code=code)
-            fit = self._fit(window, centres, angles, judgement)
+            fit = self._fit(window, centres, angles, judgement, preshape_m=preshape_m)
         verdict = judgement.verdict if fit is None else fit.verdict
         return Tried(Proposed(centres, angles, lengths, widths, verdict), judgement, fit)
 
@@ -353,7 +357,7 @@ class Search:
         return [Try(window.skeleton, own=True, turned=False)]
 
     def _fit(self, window: ObjectWindow, centres: np.ndarray, angles: np.ndarray,
-             judgement: Judgement) -> None:
+             judgement: Judgement, *, preshape_m: float | None) -> None:
         """The jaws on one try's rectangles: the paper's rectangle is not fitted, step 4's
         verdicts stand."""
         return None
@@ -368,6 +372,17 @@ class Search:
 
     def _after_walks(self, found: Found) -> None:
         """After the walks."""
+
+
+def _with_verdict(parts: list[Tried], name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The ``(n, 2)`` centres and ``(n,)`` angles of the rectangles of ``parts`` whose
+    verdict is ``name``."""
+    code = VERDICTS.index(name)
+    hit = [p.proposed.verdict == code for p in parts]
+    return (np.concatenate([p.proposed.centres[h] for p, h in zip(parts, hit, strict=True)]
+                           + [np.zeros((0, 2))]),
+            np.concatenate([p.proposed.angles[h] for p, h in zip(parts, hit, strict=True)]
+                           + [np.zeros(0)]))
 
 
 def _turned(centres_px: np.ndarray, centroid_px: tuple[float, float], major_rad: float
@@ -416,8 +431,6 @@ class ViewSearch(Search):
             cfg, min_object_height_m=view.object_height_m,
             finger_clearance_m=max(cfg.finger_clearance_m,
                                    cfg.finger_noise_sigmas * view.support_spread_m))
-        self.preshapes_m = (cfg.preshape_clearance_m,
-                            *(share * cfg.preshape_clearance_m for share in NARROWER_PRESHAPES))
         self.surfaces: np.ndarray | None = None
         """The view's object cells numbered by surface (:func:`surface_labels`), made for the
         first region that is cut and shared by the others."""
@@ -460,27 +473,34 @@ class ViewSearch(Search):
                 Try(skel & ~kept, own=True, turned=True)]
 
     def _fit(self, window: ObjectWindow, centres: np.ndarray, angles: np.ndarray,
-             judgement: Judgement) -> FingerFit:
+             judgement: Judgement, *, preshape_m: float | None) -> FingerFit:
         """The jaws as they are (:func:`~skelgrasp.fit.jaws.fit_jaws`), which decide the
-        verdicts of the rectangles whose geometry passed step 4."""
+        verdicts of the rectangles whose geometry passed step 4; pre-shaped with
+        ``preshape_m`` a side where given."""
         site = JawSite(footing=self.footing, mask=window.mask, offset_px=window.offset_px,
                        px_per_m=window.px_per_m)
-        return fit_jaws(site, centres, angles, judgement, params=self.fit_params,
-                        gripper=self.gripper, preshapes_m=self.preshapes_m)
+        params = (self.fit_params if preshape_m is None
+                  else dataclasses.replace(self.fit_params, preshape_clearance_m=preshape_m))
+        return fit_jaws(site, centres, angles, judgement, params=params, gripper=self.gripper)
 
     def _last_tries(self, window: ObjectWindow, parts: list[Tried], *, th: float,
                     code: np.ndarray) -> list[Tried]:
-        """Where no rectangle holds and the palm met something beside the object (a bin's
-        wall): the same jaws slid across their closing axis, away from it, still hold the
-        object off its middle if the contacts stay within the friction cone."""
-        valid, palm = VERDICTS.index("valid"), VERDICTS.index("palm_collision")
-        if any((p.proposed.verdict == valid).any() for p in parts):
-            return []
-        hit = [p.proposed.verdict == palm for p in parts]
-        centres = np.concatenate([p.proposed.centres[h] for p, h in zip(parts, hit, strict=True)]
-                                 + [np.zeros((0, 2))])
-        angles = np.concatenate([p.proposed.angles[h] for p, h in zip(parts, hit, strict=True)]
-                                + [np.zeros(0)])
+        """Where no rectangle holds: where the palm met something beside the object (a
+        bin's wall), the same jaws slid across their closing axis, away from it, still hold
+        the object off its middle if the contacts stay within the friction cone; then,
+        where the fingers met something, the jaws opened less (:data:`NARROWER_PRESHAPES`)."""
+        tried = list(parts)
+        for more in (self._slid, self._narrower):
+            if any((p.proposed.verdict == VERDICTS.index("valid")).any() for p in tried):
+                break
+            tried += more(window, tried, th=th, code=code)
+        return tried[len(parts):]
+
+    def _slid(self, window: ObjectWindow, parts: list[Tried], *, th: float,
+              code: np.ndarray) -> list[Tried]:
+        """The rectangles nearest the centroid whose palm met something, slid
+        :data:`SLIDES_M` across their closing axis."""
+        centres, angles = _with_verdict(parts, "palm_collision")
         if not len(centres):
             return []
         with self.clock.step("rectangles"):
@@ -491,6 +511,22 @@ class ViewSearch(Search):
                     + slide_px[None, :, None] * across[:, None, :]).reshape(-1, 2)
         return [self._judged(window, slid, np.repeat(angles[near], len(SLIDES_M)), th=th,
                              code=code)]
+
+    def _narrower(self, window: ObjectWindow, parts: list[Tried], *, th: float,
+                  code: np.ndarray) -> list[Tried]:
+        """The rectangles whose fingers met something, the jaws opened by each share of
+        :data:`NARROWER_PRESHAPES` in turn until one holds (those that still meet
+        something go on to the next)."""
+        tried: list[Tried] = []
+        for share in NARROWER_PRESHAPES:
+            centres, angles = _with_verdict(tried[-1:] or parts, "finger_collision")
+            if not len(centres):
+                break
+            tried.append(self._judged(window, centres, angles, th=th, code=code,
+                                      preshape_m=share * self.config.preshape_clearance_m))
+            if (tried[-1].proposed.verdict == VERDICTS.index("valid")).any():
+                break
+        return tried
 
     def _after_object(self, found: Found, region: ObjectRegion) -> None:
         """A walk's region without a valid grasp: its parts (:meth:`_split`)."""

@@ -38,8 +38,7 @@ class JawSite:
 
 
 def fit_jaws(site: JawSite, centres_px: np.ndarray, angles_rad: np.ndarray,
-             judgement: Judgement, *, params: FitParams, gripper: GripperSpec,
-             preshapes_m: tuple[float, ...]) -> FingerFit:
+             judgement: Judgement, *, params: FitParams, gripper: GripperSpec) -> FingerFit:
     """The jaws on one try's ``n`` rectangles, and the verdict of each.
 
     Parameters
@@ -52,14 +51,9 @@ def fit_jaws(site: JawSite, centres_px: np.ndarray, angles_rad: np.ndarray,
     judgement
         Step 4's judgement of the rectangles.
     params
-        The fit's settings; its ``preshape_clearance_m`` is replaced by each of
-        ``preshapes_m`` in turn.
+        The fit's settings (its ``preshape_clearance_m``: the room the jaws leave a side).
     gripper
         The fingers', pads' and palm's sizes.
-    preshapes_m
-        The room left a side as the jaws pre-shape, metres, in turn: every candidate
-        whose geometry passed is fitted at the first; while none of them holds, those
-        whose fingers met something (``finger_collision``) are fitted again at the next.
 
     Returns
     -------
@@ -69,21 +63,8 @@ def fit_jaws(site: JawSite, centres_px: np.ndarray, angles_rad: np.ndarray,
     """
     check = np.flatnonzero(_geometry_passed(judgement.verdict))
     centres = centres_px + site.offset_px
-    first, *narrower = preshapes_m
     fit = _scatter(_fit_some(site, centres, angles_rad, judgement, check, gripper=gripper,
-                             params=dataclasses.replace(params, preshape_clearance_m=first)),
-                   check, len(centres))
-    valid, collision = VERDICTS.index("valid"), VERDICTS.index("finger_collision")
-    # In a full bin a gripper pre-shapes to the room left it.
-    for preshape_m in narrower:
-        if (fit.verdict[check] == valid).any():
-            break
-        again = check[fit.verdict[check] == collision]
-        if not again.size:
-            break
-        fit = _merged(fit, _fit_some(
-            site, centres, angles_rad, judgement, again, gripper=gripper,
-            params=dataclasses.replace(params, preshape_clearance_m=preshape_m)), again)
+                             params=params), check, len(centres))
     verdict = judgement.verdict.copy()
     verdict[check] = fit.verdict[check]
     window_centres = fit.centre_px - site.offset_px
@@ -147,16 +128,6 @@ def _jaws_on_object_loop(verdict: np.ndarray, centres_px: np.ndarray, mask: np.n
         if not (0 <= col < width and 0 <= row < height and mask[row, col]):
             out[i] = off
     return out
-
-
-def _merged(fit: FingerFit, part: FingerFit, index: np.ndarray) -> FingerFit:
-    """``fit`` with the candidates ``index`` refitted: ``part``'s values there."""
-    merged = {}
-    for f in dataclasses.fields(fit):
-        values = getattr(fit, f.name).copy()
-        values[index] = getattr(part, f.name)
-        merged[f.name] = values
-    return FingerFit(**merged)
 
 
 def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:

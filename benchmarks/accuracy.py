@@ -25,8 +25,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from skelgrasp import GraspDetector  # noqa: E402
-from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone  # noqa: E402
+from skelgrasp import DetectorConfig, GraspDetector  # noqa: E402
+from skelgrasp.steps.selection import (  # noqa: E402
+    VERDICTS,
+    JudgementParams,
+    judge_rectangles,
+    object_zone,
+    sample_code,
+)
 from skelgrasp.strategies import STRATEGIES  # noqa: E402
 from skelgrasp.synthetic import (  # noqa: E402
     Box,
@@ -109,10 +115,12 @@ def correct(scene: RenderedScene, clean: RenderedScene, grasp: Grasp | None) -> 
         return False
     mask = clean.labels == label
     height_m = clean.table_z - float(clean.depth[mask].min())
+    params = JudgementParams.from_config(DetectorConfig(),
+                                         depth_threshold_m=min(TH_M, height_m - 0.005))
+    code = sample_code(mask, object_zone(mask, margin_px=1), clean.depth)
     verdict = judge_rectangles(
         np.array([rect.center_px]), np.array([rect.angle_rad]), np.array([rect.length_px]),
-        np.array([rect.width_px]), mask, object_zone(mask, margin_px=1), clean.depth,
-        depth_threshold_m=min(TH_M, height_m - 0.005)).verdict[0]
+        np.array([rect.width_px]), code, clean.depth, params=params).verdict[0]
     return VERDICTS[verdict] == "valid"
 
 

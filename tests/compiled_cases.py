@@ -26,7 +26,6 @@ from skelgrasp.fit import contacts, fingers  # noqa: E402
 from skelgrasp.fit.clearance import Footing, box_max  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import region  # noqa: E402
-from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
     extent,
@@ -344,29 +343,6 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
                 assert_same(fast, opened.view(bool) | (above & ~rim))
 
 
-@pytest.mark.parametrize("seed", range(6))
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_judge_rectangles_compiled_is_numpy(seed, dtype):
-    rng = np.random.default_rng(seed)
-    top, _ = heights(rng)
-    depth = np.where(np.isfinite(top), 0.7 - top, 0.0).astype(dtype)
-    mask = np.nan_to_num(top) > 0.004
-    zone = object_zone(mask, margin_px=int(rng.integers(0, 4)))
-    n = 60
-    centres, angles = candidates(rng, n, top.shape)
-    # Centres on the mask as well as anywhere.
-    on = np.argwhere(mask)[rng.integers(0, mask.sum(), n // 2)]
-    centres[:n // 2] = on[:, ::-1]
-    fast, slow = both(judge_rectangles, centres, angles, rng.uniform(10, 80, n),
-                      rng.uniform(4, 25, n), mask, zone, depth,
-                      depth_threshold_m=float(rng.uniform(0.0, 0.05)),
-                      min_finger_valid=float(rng.uniform(0, 1)),
-                      sample_step_px=float(rng.uniform(1, 3)))
-    assert_same(fast, slow)
-    # Every verdict is reached somewhere among the seeds; here at least three.
-    assert len(set(fast.verdict.tolist())) >= 3
-
-
 def fit_params(step_px):
     """The fit's settings of these cases, ``step_px`` apart."""
     return fingers.FitParams(preshape_clearance_m=0.01, finger_clearance_m=0.005,
@@ -581,19 +557,6 @@ def test_view_gaps_compiled_are_numpy():
         fast = fill._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
         assert_same(fast, fill._gaps(heights[:rows, :cols], area[:rows, :cols]))
     assert fill._gaps_loop(heights, area)[2].any()  # some gaps were filled
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_sample_code_compiled_is_numpy(dtype):
-    rng = np.random.default_rng(0)
-    depth = rng.uniform(0.3, 1.2, (41, 53)).astype(dtype)
-    depth[rng.random(depth.shape) < 0.1] = np.nan
-    depth[0, :4] = (0.0, -0.5, np.inf, -np.inf)
-    mask, zone = rng.random(depth.shape) < 0.4, rng.random(depth.shape) < 0.5
-    for window in ((slice(None), slice(None)), (slice(3, 30), slice(5, 41))):
-        code = both(sample_code, mask[window], zone[window], depth[window])
-        assert_same(*code)
-        assert set(np.unique(code[0])) == set(range(8))
 
 
 @pytest.mark.parametrize("block", [1, 2, 3, 4])

@@ -11,7 +11,13 @@ from skelgrasp import DetectorConfig, GraspDetector
 from skelgrasp.errors import InputError
 from skelgrasp.io import read_frame
 from skelgrasp.steps.rectangles import fold_angle
-from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
+from skelgrasp.steps.selection import (
+    VERDICTS,
+    JudgementParams,
+    judge_rectangles,
+    object_zone,
+    sample_code,
+)
 from skelgrasp.synthetic import (
     Box,
     Cylinder,
@@ -59,8 +65,8 @@ def assert_physically_valid(scene, grasp, label, th=0.025):
     rect = grasp.rect
     judgement = judge_rectangles(
         np.array([rect.center_px]), np.array([rect.angle_rad]), np.array([rect.length_px]),
-        np.array([rect.width_px]), mask, object_zone(mask, margin_px=1), clean.depth,
-        depth_threshold_m=th)
+        np.array([rect.width_px]), sample_code(mask, object_zone(mask, margin_px=1), clean.depth),
+        clean.depth, params=JudgementParams.from_config(DetectorConfig(), depth_threshold_m=th))
     assert VERDICTS[judgement.verdict[0]] == "valid"
 
 

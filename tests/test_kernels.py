@@ -2,6 +2,7 @@
 (``tests/reference``) or OpenCV give, bit for bit: on cases that reach each kernel's every
 branch (off the image, missing depth, ties, empty inputs) and on hypothesis's inputs."""
 
+import dataclasses
 import math
 from concurrent.futures import ThreadPoolExecutor
 
@@ -20,10 +21,18 @@ from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
+from reference import selection as reference_selection  # noqa: E402
 
-from skelgrasp import _cloud, medians, morphology  # noqa: E402
+from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
-from skelgrasp.steps import _boundary, _contour, _rectangles, boundary, rectangles  # noqa: E402
+from skelgrasp.steps import (  # noqa: E402
+    _boundary,
+    _contour,
+    _rectangles,
+    boundary,
+    rectangles,
+    selection,
+)
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
@@ -409,6 +418,88 @@ def test_boundary_windows_and_judged_points_are_numpys(seed):
     assert_same(inside, reference_boundary.judged(points, pixels, image_shape=(80, 100),
                                                   **options))
     assert inside.any() and not inside.all()
+
+
+def judgement_case(rng, dtype, shape=(90, 110)):
+    """Blocks of heights on a floor 0.7 m away, missing depth, the mask, its zone and
+    rectangles centred on it and anywhere (beyond the image too), at any angle."""
+    top = np.zeros(shape, dtype=np.float32)
+    for _ in range(12):
+        y, x = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        top[y:y + rng.integers(3, 30), x:x + rng.integers(3, 30)] = rng.uniform(0.005, 0.1)
+    top += rng.normal(0, 0.001, shape).astype(np.float32)
+    top[rng.random(shape) < 0.05] = np.nan
+    depth = np.where(np.isfinite(top), 0.7 - top, 0.0).astype(dtype)
+    mask = np.nan_to_num(top) > 0.004
+    zone = selection.object_zone(mask, margin_px=int(rng.integers(0, 4)))
+    n = 60
+    centres = np.stack([rng.uniform(-10, shape[1] + 10, n),
+                        rng.uniform(-10, shape[0] + 10, n)], axis=1)
+    centres[:n // 2] = np.argwhere(mask)[rng.integers(0, mask.sum(), n // 2)][:, ::-1]
+    return (centres, rng.uniform(-np.pi, np.pi, n), rng.uniform(10, 80, n),
+            rng.uniform(4, 25, n)), mask, zone, depth
+
+
+def judged_both(monkeypatch, rectangles, mask, zone, depth, params):
+    """:func:`~skelgrasp.steps.selection.judge_rectangles` with its kernels, and with
+    their NumPy references in their place."""
+    fast = selection.judge_rectangles(*rectangles, selection.sample_code(mask, zone, depth),
+                                      depth, params=params)
+    with monkeypatch.context() as patch:
+        patch.setattr(selection, "_selection", reference_selection)
+        slow = selection.judge_rectangles(*rectangles, selection.sample_code(mask, zone, depth),
+                                          depth, params=params)
+    return fast, slow
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_judge_rectangles_is_numpys(monkeypatch, seed, dtype):
+    rng = np.random.default_rng(seed)
+    rectangles, mask, zone, depth = judgement_case(rng, dtype)
+    params = selection.JudgementParams.from_config(
+        DetectorConfig(), depth_threshold_m=float(rng.uniform(0.0, 0.05)),
+        min_finger_valid=float(rng.uniform(0, 1)), sample_step_px=float(rng.uniform(1, 3)))
+    fast, slow = judged_both(monkeypatch, rectangles, mask, zone, depth, params)
+    for field in dataclasses.fields(fast):
+        assert_same(getattr(fast, field.name), getattr(slow, field.name))
+    # Every verdict is reached somewhere among the seeds; here at least three.
+    assert len(set(fast.verdict.tolist())) >= 3
+    assert fast.reference_depth_m.dtype == dtype
+
+
+@settings(max_examples=100, deadline=None)
+@given(hnp.arrays(np.float32, st.tuples(st.integers(1, 25), st.integers(1, 25)),
+                  elements=st.floats(0.0, 1.0, width=32) | st.just(np.float32(np.nan))),
+       st.integers(0, 2**32 - 1), st.floats(0.0, 0.1), st.floats(0.0, 1.0))
+def test_judge_rectangles_is_numpys_on_any_depth(depth, seed, th, share):
+    rng = np.random.default_rng(seed)
+    rows, cols = depth.shape
+    mask = rng.random(depth.shape) < 0.6
+    zone = mask | (rng.random(depth.shape) < 0.3)
+    n = 8
+    rectangles = (np.stack([rng.uniform(-2, cols + 2, n), rng.uniform(-2, rows + 2, n)], 1),
+                  rng.uniform(-np.pi, np.pi, n), rng.uniform(1, 20, n), rng.uniform(1, 8, n))
+    params = selection.JudgementParams(depth_threshold_m=th, min_finger_valid=share,
+                                       sample_step_px=float(rng.choice([1.0, 1.5, 2.0])))
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        fast, slow = judged_both(monkeypatch, rectangles, mask, zone, depth, params)
+    for field in dataclasses.fields(fast):
+        assert_same(getattr(fast, field.name), getattr(slow, field.name))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_sample_code_is_numpys(dtype):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.3, 1.2, (41, 53)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :4] = (0.0, -0.5, np.inf, -np.inf)
+    mask, zone = rng.random(depth.shape) < 0.4, rng.random(depth.shape) < 0.5
+    for window in ((slice(None), slice(None)), (slice(3, 30), slice(5, 41))):
+        code = selection.sample_code(mask[window], zone[window], depth[window])
+        assert_same(code, reference_selection.sample_code(mask[window], zone[window],
+                                                          depth[window]))
+        assert set(np.unique(code)) == set(range(8))
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -4,7 +4,15 @@ import math
 
 import numpy as np
 
-from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone, rank_by_distance
+from skelgrasp import DetectorConfig
+from skelgrasp.steps.selection import (
+    VERDICTS,
+    JudgementParams,
+    judge_rectangles,
+    object_zone,
+    rank_by_distance,
+    sample_code,
+)
 
 
 def bar_scene(neighbour=False, missing=False):
@@ -21,9 +29,10 @@ def bar_scene(neighbour=False, missing=False):
 
 
 def judge(depth, mask, centre=(100.0, 60.0), angle=0.0, length=66.0, width=16.0, margin=0):
+    code = sample_code(mask, object_zone(mask, margin_px=margin), depth)
     judgement = judge_rectangles(np.array([centre]), np.array([angle]), np.array([length]),
-                                 np.array([width]), mask, object_zone(mask, margin_px=margin),
-                                 depth)
+                                 np.array([width]), code, depth,
+                                 params=JudgementParams.from_config(DetectorConfig()))
     return VERDICTS[judgement.verdict[0]], judgement
 
 

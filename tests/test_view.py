@@ -16,7 +16,13 @@ from skelgrasp.cli import main
 from skelgrasp.errors import InputError
 from skelgrasp.io import write_frame
 from skelgrasp.steps.rectangles import fold_angle
-from skelgrasp.steps.selection import VERDICTS, judge_rectangles, object_zone
+from skelgrasp.steps.selection import (
+    VERDICTS,
+    JudgementParams,
+    judge_rectangles,
+    object_zone,
+    sample_code,
+)
 from skelgrasp.synthetic import (
     Box,
     Cylinder,
@@ -53,8 +59,8 @@ def assert_valid_on_truth(scene, rect, label, th=0.02):
     mask = scene.labels == label
     judgement = judge_rectangles(
         np.array([rect.center_px]), np.array([rect.angle_rad]), np.array([rect.length_px]),
-        np.array([rect.width_px]), mask, object_zone(mask, margin_px=1), scene.depth,
-        depth_threshold_m=th)
+        np.array([rect.width_px]), sample_code(mask, object_zone(mask, margin_px=1), scene.depth),
+        scene.depth, params=JudgementParams.from_config(DetectorConfig(), depth_threshold_m=th))
     assert VERDICTS[judgement.verdict[0]] == "valid"
 
 

@@ -54,7 +54,12 @@ from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.objects import cut_off, holdable_cells, uncovered_parts
 from skelgrasp.steps.rectangles import fold_angle, line_angles
 from skelgrasp.steps.region import object_region, smooth, split_at_steps
-from skelgrasp.steps.selection import Judgement, judge_rectangles, sample_code
+from skelgrasp.steps.selection import (
+    Judgement,
+    JudgementParams,
+    judge_rectangles,
+    sample_code,
+)
 from skelgrasp.steps.skeleton import core, pixels_of
 from skelgrasp.steps.surfaces import parts_of, surface_labels
 from skelgrasp.strategies import Proposals, Strategy
@@ -330,10 +335,9 @@ class Search:
         with self.clock.step("rectangles"):
             lengths, widths = rectangle_sizes(centres, window, cfg=cfg, gripper=self.gripper)
         with self.clock.step("selection"):
-            judgement = judge_rectangles(centres, angles, lengths, widths, window.mask,
-                                         window.zone, window.depth, depth_threshold_m=th,
-                                         min_finger_valid=cfg.min_finger_valid,
-                                         sample_step_px=cfg.sample_step_px, code=code)
+            judgement = judge_rectangles(
+                centres, angles, lengths, widths, code, window.depth,
+                params=JudgementParams.from_config(cfg, depth_threshold_m=th))
             fit = self._fit(window, centres, angles, judgement, preshape_m=preshape_m)
         verdict = judgement.verdict if fit is None else fit.verdict
         return Tried(Proposed(centres, angles, lengths, widths, verdict), judgement, fit)

@@ -23,7 +23,7 @@ from skelgrasp import (  # noqa: E402
     compiled,
 )
 from skelgrasp.fit import contacts, fingers  # noqa: E402
-from skelgrasp.fit.clearance import Footing, box_max  # noqa: E402
+from skelgrasp.fit.clearance import Footing  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import region  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
@@ -86,23 +86,6 @@ def candidates(rng, n, shape):
     centres = np.stack([rng.uniform(-10, shape[1] + 10, n), rng.uniform(-10, shape[0] + 10, n)],
                        axis=1)
     return centres, rng.uniform(-np.pi, np.pi, n)
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_box_max_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    top, hidden = heights(rng)
-    top[rng.integers(0, 90, 2), rng.integers(0, 110, 2)] = np.inf  # an obstacle, counted
-    centres, angles = candidates(rng, 40, top.shape)
-    lo = rng.uniform(-20, 10, 40)
-    for along, mirrored in (((lo, lo + rng.uniform(0, 30, 40)), True), ((-7.5, 12.0), False)):
-        for masked in (hidden, None):
-            assert_same(*both(box_max, top, centres, angles, along_px=along,
-                              across_px=float(rng.uniform(0, 6)),
-                              step_px=float(rng.uniform(0.7, 3)), mirrored=mirrored,
-                              hidden=masked))
-    assert_same(*both(box_max, top, centres[:0], angles[:0], along_px=(0, 1), across_px=1,
-                      step_px=1))
 
 
 def test_view_samples_compiled_are_numpy():

@@ -17,6 +17,7 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import boundary as reference_boundary  # noqa: E402
+from reference import clearance as reference_clearance  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
@@ -25,6 +26,7 @@ from reference import selection as reference_selection  # noqa: E402
 
 from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
+from skelgrasp.fit import clearance  # noqa: E402
 from skelgrasp.steps import (  # noqa: E402
     _boundary,
     _contour,
@@ -440,16 +442,23 @@ def judgement_case(rng, dtype, shape=(90, 110)):
             rng.uniform(4, 25, n)), mask, zone, depth
 
 
-def judged_both(monkeypatch, rectangles, mask, zone, depth, params):
-    """:func:`~skelgrasp.steps.selection.judge_rectangles` with its kernels, and with
-    their NumPy references in their place."""
-    fast = selection.judge_rectangles(*rectangles, selection.sample_code(mask, zone, depth),
-                                      depth, params=params)
+def with_references(monkeypatch, module, references, function, *args, **kwargs):
+    """``function(*args, **kwargs)`` with ``module``'s kernels (its ``_*`` extension), and
+    with their NumPy ``references`` in their place."""
+    name = "_" + references.__name__.rsplit(".", 1)[-1]
+    fast = function(*args, **kwargs)
     with monkeypatch.context() as patch:
-        patch.setattr(selection, "_selection", reference_selection)
-        slow = selection.judge_rectangles(*rectangles, selection.sample_code(mask, zone, depth),
-                                          depth, params=params)
+        patch.setattr(module, name, references)
+        slow = function(*args, **kwargs)
     return fast, slow
+
+
+def judged_both(monkeypatch, rectangles, mask, zone, depth, params):
+    """:func:`~skelgrasp.steps.selection.judge_rectangles` with its kernels and with their
+    references."""
+    return with_references(monkeypatch, selection, reference_selection,
+                           selection.judge_rectangles, *rectangles,
+                           selection.sample_code(mask, zone, depth), depth, params=params)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -500,6 +509,27 @@ def test_sample_code_is_numpys(dtype):
         assert_same(code, reference_selection.sample_code(mask[window], zone[window],
                                                           depth[window]))
         assert set(np.unique(code)) == set(range(8))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_box_max_is_numpys(monkeypatch, seed):
+    rng = np.random.default_rng(seed)
+    top = rng.uniform(0.0, 0.1, (90, 110)).astype(np.float32)
+    top[rng.random(top.shape) < 0.05] = np.nan
+    top[rng.integers(0, 90, 2), rng.integers(0, 110, 2)] = np.inf  # an obstacle, counted
+    hidden = rng.random(top.shape) < 0.2
+    centres = np.stack([rng.uniform(-10, 120, 40), rng.uniform(-10, 100, 40)], axis=1)
+    angles = rng.uniform(-np.pi, np.pi, 40)
+    lo = rng.uniform(-20, 10, 40)
+    for heights in (top, top.astype(np.float64)):
+        for along, mirrored in (((lo, lo + rng.uniform(0, 30, 40)), True), ((-7.5, 12.0), False)):
+            for masked in (hidden, None):
+                assert_same(*with_references(
+                    monkeypatch, clearance, reference_clearance, clearance.box_max, heights,
+                    centres, angles, along_px=along, across_px=float(rng.uniform(0, 6)),
+                    step_px=float(rng.uniform(0.7, 3)), mirrored=mirrored, hidden=masked))
+    assert_same(clearance.box_max(top, centres[:0], angles[:0], along_px=(0, 1), across_px=1,
+                                  step_px=1), np.zeros(0))
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -22,11 +22,11 @@ from skelgrasp import (  # noqa: E402
     GraspDetector,
     compiled,
 )
-from skelgrasp.fit import contacts, fingers  # noqa: E402
+from skelgrasp.fit import contacts  # noqa: E402
 from skelgrasp.fit.clearance import Footing  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import region  # noqa: E402
-from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
+from skelgrasp.types import CameraIntrinsics  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
     extent,
     fill,
@@ -326,43 +326,6 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
                 assert_same(fast, opened.view(bool) | (above & ~rim))
 
 
-def fit_params(step_px):
-    """The fit's settings of these cases, ``step_px`` apart."""
-    return fingers.FitParams(preshape_clearance_m=0.01, finger_clearance_m=0.005,
-                             mask_margin_m=0.003, depth_threshold_m=0.03, grip_depth_m=0.02,
-                             min_grip_depth_m=0.01, friction_coefficient=0.5,
-                             contact_rise_m=0.01, min_object_height_m=0.006,
-                             sample_step_px=step_px)
-
-
-@pytest.mark.parametrize("seed", range(6))
-@pytest.mark.parametrize("dtypes", [(np.float32, np.float32), (np.float64, np.float32),
-                                    (np.float32, np.float64)])
-def test_fit_fingers_compiled_is_numpy(seed, dtypes):
-    # Heights and tops in either precision; objects wider than the stroke, tops below the
-    # least grip, palms over tall neighbours and free, no candidate at all.
-    rng = np.random.default_rng(seed)
-    top, hidden = heights(rng)
-    top = top.astype(dtypes[0])
-    n = 60
-    centres, angles = candidates(rng, n, top.shape)
-    part_from = -rng.uniform(1, 40, n)
-    part_to = rng.uniform(1, 40, n)
-    tops = rng.uniform(-0.005, 0.12, n).astype(dtypes[1])
-    footing = Footing(heights_m=top, shadowed=hidden)
-    for tall in (0.5, 0.0):
-        footing.heights_m[5, 5] = tall  # a tall neighbour, or none: the palm free
-        fit = both(fingers.fit_fingers, footing, centres, angles, (part_from, part_to), tops,
-                   px_per_m=float(rng.uniform(300, 900)), gripper=GripperSpec(),
-                   params=fit_params(float(rng.uniform(1, 3))))
-        assert_same(*fit)
-        assert len(set(fit[0].verdict.tolist())) >= 3
-    empty = both(fingers.fit_fingers, footing, centres[:0], angles[:0],
-                 (part_from[:0], part_to[:0]), tops[:0], px_per_m=500.0, gripper=GripperSpec(),
-                 params=fit_params(2.0))
-    assert_same(*empty)
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_contact_angles_compiled_is_numpy(seed):
     rng = np.random.default_rng(seed)
@@ -377,24 +340,6 @@ def test_contact_angles_compiled_is_numpy(seed):
                           centres, (np.cos(angles), np.sin(angles)), half,
                           (tips, rng.uniform(-0.005, 0.02, n)), px_per_m=600.0,
                           unseen_rad=0.3, across_px=across))
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_palm_free_compiled_is_numpy(dtype):
-    rng = np.random.default_rng(6)
-    top = rng.uniform(0.0, 0.1, (40, 50)).astype(dtype)
-    top[rng.random(top.shape) < 0.1] = np.nan
-    top[30, 40] = dtype(0.3)
-    centres = rng.uniform(0, 20, (9, 2))
-    centres[3] = np.nan
-    for shift, reach, below in ((0.0, 5.0, 0.2), (0.0, 30.0, 0.2), (0.0, 5.0, 0.05),
-                                (-70.0, 5.0, 0.0), (-30.0, 5.0, 0.0), (100.0, 5.0, 0.0),
-                                (0.0, 5.0, 0.3),
-                                (0.0, 30.0, float(dtype(0.3)) + 1e-9)):
-        fast, slow = both(fingers._palm_free, top, centres + shift, reach, below)
-        assert fast == slow
-    assert both(fingers._palm_free, top, np.full((2, 2), np.nan), 5.0, 0.0) == (True, True)
-    assert not fingers._palm_free(top, centres, 30.0, 0.3)  # the cell at 0.3 is near
 
 
 @pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])

@@ -20,13 +20,15 @@ from reference import boundary as reference_boundary  # noqa: E402
 from reference import clearance as reference_clearance  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
+from reference import fingers as reference_fingers  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import selection as reference_selection  # noqa: E402
 
 from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
-from skelgrasp.fit import clearance  # noqa: E402
+from skelgrasp.fit import clearance, fingers  # noqa: E402
+from skelgrasp.fit.clearance import Footing  # noqa: E402
 from skelgrasp.steps import (  # noqa: E402
     _boundary,
     _contour,
@@ -38,7 +40,7 @@ from skelgrasp.steps import (  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
-from skelgrasp.types import CameraIntrinsics  # noqa: E402
+from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 
 
 def assert_same(fast, slow):
@@ -422,24 +424,34 @@ def test_boundary_windows_and_judged_points_are_numpys(seed):
     assert inside.any() and not inside.all()
 
 
-def judgement_case(rng, dtype, shape=(90, 110)):
-    """Blocks of heights on a floor 0.7 m away, missing depth, the mask, its zone and
-    rectangles centred on it and anywhere (beyond the image too), at any angle."""
+def view_heights(rng, shape=(90, 110)):
+    """Random heights (float32) with blocks and unknown cells, and shadow flags."""
     top = np.zeros(shape, dtype=np.float32)
     for _ in range(12):
         y, x = rng.integers(0, shape[0]), rng.integers(0, shape[1])
         top[y:y + rng.integers(3, 30), x:x + rng.integers(3, 30)] = rng.uniform(0.005, 0.1)
     top += rng.normal(0, 0.001, shape).astype(np.float32)
     top[rng.random(shape) < 0.05] = np.nan
+    return top, rng.random(shape) < 0.2
+
+
+def centred_anywhere(rng, n, shape):
+    """Centres over and beyond the image, any angle."""
+    return (np.stack([rng.uniform(-10, shape[1] + 10, n), rng.uniform(-10, shape[0] + 10, n)],
+                     axis=1), rng.uniform(-np.pi, np.pi, n))
+
+
+def judgement_case(rng, dtype, shape=(90, 110)):
+    """Blocks of heights on a floor 0.7 m away, missing depth, the mask, its zone and
+    rectangles centred on it and anywhere (beyond the image too), at any angle."""
+    top, _ = view_heights(rng, shape)
     depth = np.where(np.isfinite(top), 0.7 - top, 0.0).astype(dtype)
     mask = np.nan_to_num(top) > 0.004
     zone = selection.object_zone(mask, margin_px=int(rng.integers(0, 4)))
     n = 60
-    centres = np.stack([rng.uniform(-10, shape[1] + 10, n),
-                        rng.uniform(-10, shape[0] + 10, n)], axis=1)
+    centres, angles = centred_anywhere(rng, n, shape)
     centres[:n // 2] = np.argwhere(mask)[rng.integers(0, mask.sum(), n // 2)][:, ::-1]
-    return (centres, rng.uniform(-np.pi, np.pi, n), rng.uniform(10, 80, n),
-            rng.uniform(4, 25, n)), mask, zone, depth
+    return (centres, angles, rng.uniform(10, 80, n), rng.uniform(4, 25, n)), mask, zone, depth
 
 
 def with_references(monkeypatch, module, references, function, *args, **kwargs):
@@ -514,12 +526,9 @@ def test_sample_code_is_numpys(dtype):
 @pytest.mark.parametrize("seed", range(6))
 def test_box_max_is_numpys(monkeypatch, seed):
     rng = np.random.default_rng(seed)
-    top = rng.uniform(0.0, 0.1, (90, 110)).astype(np.float32)
-    top[rng.random(top.shape) < 0.05] = np.nan
+    top, hidden = view_heights(rng)
     top[rng.integers(0, 90, 2), rng.integers(0, 110, 2)] = np.inf  # an obstacle, counted
-    hidden = rng.random(top.shape) < 0.2
-    centres = np.stack([rng.uniform(-10, 120, 40), rng.uniform(-10, 100, 40)], axis=1)
-    angles = rng.uniform(-np.pi, np.pi, 40)
+    centres, angles = centred_anywhere(rng, 40, top.shape)
     lo = rng.uniform(-20, 10, 40)
     for heights in (top, top.astype(np.float64)):
         for along, mirrored in (((lo, lo + rng.uniform(0, 30, 40)), True), ((-7.5, 12.0), False)):
@@ -530,6 +539,64 @@ def test_box_max_is_numpys(monkeypatch, seed):
                     step_px=float(rng.uniform(0.7, 3)), mirrored=mirrored, hidden=masked))
     assert_same(clearance.box_max(top, centres[:0], angles[:0], along_px=(0, 1), across_px=1,
                                   step_px=1), np.zeros(0))
+
+
+def fit_params(step_px):
+    """The fit's settings of these cases, ``step_px`` apart."""
+    return fingers.FitParams(preshape_clearance_m=0.01, finger_clearance_m=0.005,
+                             mask_margin_m=0.003, depth_threshold_m=0.03, grip_depth_m=0.02,
+                             min_grip_depth_m=0.01, friction_coefficient=0.5,
+                             contact_rise_m=0.01, min_object_height_m=0.006,
+                             sample_step_px=step_px)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("dtypes", [(np.float32, np.float32), (np.float64, np.float32),
+                                    (np.float32, np.float64), (np.float64, np.float64)])
+def test_fit_fingers_is_numpys(monkeypatch, seed, dtypes):
+    # Heights and tops in either precision; objects wider than the stroke, tops below the
+    # least grip, palms over tall neighbours and free, no candidate at all.
+    rng = np.random.default_rng(seed)
+    top, hidden = view_heights(rng)
+    top = top.astype(dtypes[0])
+    n = 60
+    centres, angles = centred_anywhere(rng, n, top.shape)
+    part = -rng.uniform(1, 40, n), rng.uniform(1, 40, n)
+    tops = rng.uniform(-0.005, 0.12, n).astype(dtypes[1])
+    footing = Footing(heights_m=top, shadowed=hidden)
+    for tall in (0.5, 0.0):
+        footing.heights_m[5, 5] = tall  # a tall neighbour, or none: the palm free
+        fit = with_references(monkeypatch, fingers, reference_fingers, fingers.fit_fingers,
+                              footing, centres, angles, part, tops,
+                              px_per_m=float(rng.uniform(300, 900)), gripper=GripperSpec(),
+                              params=fit_params(float(rng.uniform(1, 3))))
+        assert_same(*(dataclasses.astuple(f) for f in fit))
+        assert len(set(fit[0].verdict.tolist())) >= 3
+    empty = with_references(monkeypatch, fingers, reference_fingers, fingers.fit_fingers,
+                            footing, centres[:0], angles[:0], (part[0][:0], part[1][:0]),
+                            tops[:0], px_per_m=500.0, gripper=GripperSpec(),
+                            params=fit_params(2.0))
+    assert_same(*(dataclasses.astuple(f) for f in empty))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_palm_free_is_numpys(monkeypatch, dtype):
+    rng = np.random.default_rng(6)
+    top = rng.uniform(0.0, 0.1, (40, 50)).astype(dtype)
+    top[rng.random(top.shape) < 0.1] = np.nan
+    top[30, 40] = dtype(0.3)
+    centres = rng.uniform(0, 20, (9, 2))
+    centres[3] = np.nan
+    for shift, reach, below in ((0.0, 5.0, 0.2), (0.0, 30.0, 0.2), (0.0, 5.0, 0.05),
+                                (-70.0, 5.0, 0.0), (-30.0, 5.0, 0.0), (100.0, 5.0, 0.0),
+                                (0.0, 5.0, 0.3),
+                                (0.0, 30.0, float(dtype(0.3)) + 1e-9)):
+        fast, slow = with_references(monkeypatch, fingers, reference_fingers,
+                                     fingers._palm_free, top, centres + shift, reach, below)
+        assert fast == slow
+    assert with_references(monkeypatch, fingers, reference_fingers, fingers._palm_free, top,
+                           np.full((2, 2), np.nan), 5.0, 0.0) == (True, True)
+    assert not fingers._palm_free(top, centres, 30.0, 0.3)  # the cell at 0.3 is near
 
 
 def test_kernels_run_side_by_side_in_threads():

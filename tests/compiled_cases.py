@@ -342,30 +342,6 @@ def test_contact_angles_compiled_is_numpy(seed):
                           unseen_rad=0.3, across_px=across))
 
 
-@pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])
-def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
-    from skelgrasp.fit import jaws
-    from skelgrasp.fit.fingers import FingerFit
-    rng = np.random.default_rng(5)
-    k, n = 7, 12
-    fit = FingerFit(verdict=rng.integers(0, 9, k), centre_px=rng.uniform(-3, 23, (k, 2)),
-                    opening_m=rng.random(k), object_width_m=rng.random(k),
-                    tips_m=rng.random(k).astype(tips_dtype), depth_share=rng.random(k),
-                    contact_angle_rad=rng.random(k))
-    index = np.sort(rng.choice(n, k, replace=False))
-    fast, slow = both(jaws._scatter, fit, index, n)
-    assert_same(fast, slow)
-    assert fast.tips_m.dtype == tips_dtype and np.isnan(fast.opening_m).sum() == n - k
-    mask = rng.random((20, 20)) < 0.5
-    centres = fast.centre_px.copy()
-    centres[0] = (19.5, 3.0)  # rounds to 20: off the image
-    centres[1] = (-0.5, 0.4)  # rounds to 0 (half to even): on the image
-    verdict = rng.integers(0, 9, n)
-    fast_v, slow_v = both(jaws._jaws_on_object, verdict, centres, mask)
-    assert_same(fast_v, slow_v)
-    assert (fast_v != verdict).any() and (fast_v == verdict).any()
-
-
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_region_holes_compiled_are_numpy(dtype):
     rng = np.random.default_rng(7)

@@ -21,13 +21,14 @@ from reference import clearance as reference_clearance  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
 from reference import fingers as reference_fingers  # noqa: E402
+from reference import jaws as reference_jaws  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import selection as reference_selection  # noqa: E402
 
 from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
-from skelgrasp.fit import clearance, fingers  # noqa: E402
+from skelgrasp.fit import clearance, fingers, jaws  # noqa: E402
 from skelgrasp.fit.clearance import Footing  # noqa: E402
 from skelgrasp.steps import (  # noqa: E402
     _boundary,
@@ -597,6 +598,28 @@ def test_palm_free_is_numpys(monkeypatch, dtype):
     assert with_references(monkeypatch, fingers, reference_fingers, fingers._palm_free, top,
                            np.full((2, 2), np.nan), 5.0, 0.0) == (True, True)
     assert not fingers._palm_free(top, centres, 30.0, 0.3)  # the cell at 0.3 is near
+
+
+@pytest.mark.parametrize("tips_dtype", [np.float32, np.float64])
+def test_jaws_on_object_is_numpys(monkeypatch, tips_dtype):
+    rng = np.random.default_rng(5)
+    k, n = 7, 12
+    fit = fingers.FingerFit(
+        verdict=rng.integers(0, 9, k), centre_px=rng.uniform(-3, 23, (k, 2)),
+        opening_m=rng.random(k), object_width_m=rng.random(k),
+        tips_m=rng.random(k).astype(tips_dtype), depth_share=rng.random(k),
+        contact_angle_rad=rng.random(k))
+    spread = jaws._scatter(fit, np.sort(rng.choice(n, k, replace=False)), n)
+    assert spread.tips_m.dtype == tips_dtype and np.isnan(spread.opening_m).sum() == n - k
+    mask = rng.random((20, 20)) < 0.5
+    centres = spread.centre_px.copy()
+    centres[0] = (19.5, 3.0)  # rounds to 20: off the image
+    centres[1] = (-0.5, 0.4)  # rounds to 0 (half to even): on the image
+    verdict = rng.integers(0, 9, n)
+    fast, slow = with_references(monkeypatch, jaws, reference_jaws, jaws._jaws_on_object,
+                                 verdict, centres, mask)
+    assert_same(fast, slow)
+    assert (fast != verdict).any() and (fast == verdict).any()
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skelgrasp import compiled
+from skelgrasp.fit import _jaws
 from skelgrasp.fit.clearance import Footing
 from skelgrasp.fit.fingers import FingerFit, FitParams, fit_fingers
 from skelgrasp.steps.selection import Judgement
@@ -100,42 +100,15 @@ def _jaws_on_object(verdict: np.ndarray, centres_px: np.ndarray, mask: np.ndarra
     rectangle's centre. The fit moves the centre to the middle of the object's extent along
     the closing axis over the pads' breadth: where the rectangle runs along the object's
     edge, the pads would squeeze a sliver of it and their centre lies beside it."""
-    if compiled.enabled():
-        return _jaws_on_object_loop(verdict, centres_px, mask, VERDICTS.index("centre_off_object"))
-    fitted = np.flatnonzero(np.isfinite(centres_px).all(axis=1))
-    at = np.rint(centres_px[fitted]).astype(np.intp)
-    height, width = mask.shape
-    inside = (at[:, 0] >= 0) & (at[:, 0] < width) & (at[:, 1] >= 0) & (at[:, 1] < height)
-    on = np.zeros(len(at), dtype=bool)
-    on[inside] = mask[at[inside, 1], at[inside, 0]]
-    out = verdict.copy()
-    out[fitted[~on]] = VERDICTS.index("centre_off_object")
-    return out
-
-
-@compiled.kernel
-def _jaws_on_object_loop(verdict: np.ndarray, centres_px: np.ndarray, mask: np.ndarray,
-                         off: int) -> np.ndarray:
-    """:func:`_jaws_on_object` one candidate at a time (:mod:`skelgrasp.compiled`), ``off``
-    the verdict ``centre_off_object``."""
-    out = verdict.copy()
-    height, width = mask.shape
-    for i in range(centres_px.shape[0]):
-        x, y = centres_px[i, 0], centres_px[i, 1]
-        if not (np.isfinite(x) and np.isfinite(y)):
-            continue
-        col, row = int(np.rint(x)), int(np.rint(y))
-        if not (0 <= col < width and 0 <= row < height and mask[row, col]):
-            out[i] = off
-    return out
+    return _jaws.jaws_on_object(np.ascontiguousarray(verdict, dtype=np.int64),
+                                np.asarray(centres_px, dtype=np.float64), mask.view(np.uint8),
+                                VERDICTS.index("centre_off_object"))
 
 
 def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:
     """The fit of candidates ``index`` spread over all ``n``: NaN for the others (0 for the
     integer verdicts, which are not read there)."""
-    if compiled.enabled():
-        fields = tuple(getattr(fit, f.name) for f in dataclasses.fields(fit))
-        return FingerFit(*_scatter_loop(index, n, fields))
+    # (NumPy's fill and scatter: a few microseconds a field.)
     spread = {}
     for f in dataclasses.fields(fit):
         values = getattr(fit, f.name)
@@ -144,26 +117,3 @@ def _scatter(fit: FingerFit, index: np.ndarray, n: int) -> FingerFit:
         full[index] = values
         spread[f.name] = full
     return FingerFit(**spread)
-
-
-@compiled.kernel
-def _scatter_loop(index: np.ndarray, n: int, fields: tuple[np.ndarray, ...]
-                  ) -> tuple[np.ndarray, ...]:
-    """:func:`_scatter` of the :class:`FingerFit` ``fields`` in their order, one candidate
-    at a time (:mod:`skelgrasp.compiled`)."""
-    (verdict, centre_px, opening_m, object_width_m, tips_m, depth_share,
-     contact_angle_rad) = fields
-    def spread(values: np.ndarray) -> np.ndarray:
-        out = np.full(n, np.nan, dtype=values.dtype)
-        for k in range(index.shape[0]):
-            out[index[k]] = values[k]
-        return out
-
-    out_verdict = np.zeros(n, dtype=verdict.dtype)
-    out_centre = np.full((n, 2), np.nan, dtype=centre_px.dtype)
-    for k in range(index.shape[0]):
-        i = index[k]
-        out_verdict[i] = verdict[k]
-        out_centre[i, 0], out_centre[i, 1] = centre_px[k, 0], centre_px[k, 1]
-    return (out_verdict, out_centre, spread(opening_m), spread(object_width_m), spread(tips_m),
-            spread(depth_share), spread(contact_angle_rad))

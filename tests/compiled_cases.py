@@ -22,8 +22,6 @@ from skelgrasp import (  # noqa: E402
     GraspDetector,
     compiled,
 )
-from skelgrasp.fit import contacts  # noqa: E402
-from skelgrasp.fit.clearance import Footing  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import region  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
@@ -324,22 +322,6 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
             assert_same(fast, support_frame._raised(above, rim, opened, least))
             if least == 1:  # every speck beyond the rim is a piece of one at least
                 assert_same(fast, opened.view(bool) | (above & ~rim))
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_contact_angles_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    top, hidden = heights(rng)
-    n = 50
-    centres, angles = candidates(rng, n, top.shape)
-    half = rng.uniform(2, 40, n)
-    half[::7] = np.nan  # candidates not fitted
-    tips = rng.uniform(0.0, 0.08, n)
-    for across in (0.0, float(rng.uniform(1, 5))):
-        assert_same(*both(contacts._contact_angles, Footing(heights_m=top, shadowed=hidden),
-                          centres, (np.cos(angles), np.sin(angles)), half,
-                          (tips, rng.uniform(-0.005, 0.02, n)), px_per_m=600.0,
-                          unseen_rad=0.3, across_px=across))
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

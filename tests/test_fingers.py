@@ -8,10 +8,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from reference.contacts import crossing
 
 from skelgrasp import DetectorConfig, GraspDetector, search
 from skelgrasp.fit.clearance import Footing
-from skelgrasp.fit.contacts import contact_angles, crossing
+from skelgrasp.fit.contacts import contact_angles
 from skelgrasp.fit.fingers import FitParams, fit_fingers
 from skelgrasp.io import read_frame
 from skelgrasp.steps.selection import VERDICTS

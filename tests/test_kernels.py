@@ -19,6 +19,7 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import boundary as reference_boundary  # noqa: E402
 from reference import clearance as reference_clearance  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
+from reference import contacts as reference_contacts  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
 from reference import fingers as reference_fingers  # noqa: E402
 from reference import jaws as reference_jaws  # noqa: E402
@@ -28,7 +29,7 @@ from reference import selection as reference_selection  # noqa: E402
 
 from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
-from skelgrasp.fit import clearance, fingers, jaws  # noqa: E402
+from skelgrasp.fit import _contacts, clearance, contacts, fingers, jaws  # noqa: E402
 from skelgrasp.fit.clearance import Footing  # noqa: E402
 from skelgrasp.steps import (  # noqa: E402
     _boundary,
@@ -620,6 +621,41 @@ def test_jaws_on_object_is_numpys(monkeypatch, tips_dtype):
                                  verdict, centres, mask)
     assert_same(fast, slow)
     assert (fast != verdict).any() and (fast == verdict).any()
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("dtypes", [(np.float32, np.float64), (np.float32, np.float32),
+                                    (np.float64, np.float64), (np.float64, np.float32)])
+def test_contact_angles_are_numpys(monkeypatch, seed, dtypes):
+    # Heights and the fingertips' levels in either precision; candidates not fitted,
+    # lines beside the axis or none, shadows.
+    rng = np.random.default_rng(seed)
+    top, hidden = view_heights(rng)
+    n = 50
+    centres, angles = centred_anywhere(rng, n, top.shape)
+    half = rng.uniform(2, 40, n)
+    half[::7] = np.nan  # candidates not fitted
+    tips = rng.uniform(0.0, 0.08, n).astype(dtypes[1])
+    rise = rng.uniform(-0.005, 0.02, n).astype(dtypes[1])
+    footing = Footing(heights_m=top.astype(dtypes[0]), shadowed=hidden)
+    for across in (0.0, float(rng.uniform(1, 5))):
+        fast, slow = with_references(monkeypatch, contacts, reference_contacts,
+                                     contacts._contact_angles, footing, centres,
+                                     (np.cos(angles), np.sin(angles)), half, (tips, rise),
+                                     px_per_m=600.0, unseen_rad=0.3, across_px=across)
+        assert_same(fast, slow)
+
+
+def test_crossings_interpolate_as_numpy():
+    # A profile reaching its level at its first sample, between samples, from an unknown
+    # one, never; read from either end.
+    heights = np.array([[0.0, 0.01, 0.03, -np.inf, 0.05, 0.05, np.nan, 0.0]], np.float32)
+    lines = np.array([[3.5], [0.0], [1.0], [0.0], [3.5]])
+    t = np.linspace(-1.0, 1.0, 8)
+    for level in (0.0, 0.02, 0.04, 0.06):
+        levels = np.full((2, 2), level, np.float32)
+        args = (heights, np.zeros(heights.shape, np.uint8), lines, t, np.zeros(1), levels)
+        assert_same(_contacts.crossings(*args), reference_contacts.crossings(*args))
 
 
 def test_kernels_run_side_by_side_in_threads():

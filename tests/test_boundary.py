@@ -5,9 +5,11 @@ import math
 import numpy as np
 import pytest
 
+from skelgrasp import DetectorConfig
 from skelgrasp.cloud import organised_cloud
 from skelgrasp.steps.boundary import (
     EDGE_MARGIN,
+    BoundaryParams,
     boundary_points,
     boundary_score,
     edge_window_fraction,
@@ -17,9 +19,11 @@ from skelgrasp.steps.boundary import (
 from skelgrasp.types import CameraIntrinsics
 
 
-def seen_by(camera: CameraIntrinsics) -> dict[str, object]:
-    """The image keywords of :func:`boundary_points` for ``camera``."""
-    return {"image_shape": camera.shape, "focal_px": camera.fx}
+def seen_by(camera: CameraIntrinsics, **fields: object) -> dict[str, object]:
+    """The keywords of :func:`boundary_points` for ``camera``: the default config's
+    parameters, ``fields`` in place of some."""
+    return {"image_shape": camera.shape, "focal_px": camera.fx,
+            "params": BoundaryParams.from_config(DetectorConfig(), **fields)}
 
 
 def flat_disc(radius_m: float = 0.05, z: float = 0.8):
@@ -48,7 +52,7 @@ def test_rim_scores_near_two_over_pi_and_interior_near_zero():
 def test_boundary_points_mark_the_rim_only():
     camera, depth, r = flat_disc()
     points, pixels = organised_cloud(depth, camera, stride=2)
-    score, boundary = boundary_points(points, pixels, **seen_by(camera), stride=2)
+    score, boundary = boundary_points(points, pixels, **seen_by(camera, stride_px=2))
     rr = r[::2, ::2]
     assert boundary.any()
     # Boundary points sit within ~0.4 r_s of the rim, never in the middle.
@@ -62,7 +66,7 @@ def test_isolated_points_are_not_boundary_points():
     depth[50, 50] = 0.8
     depth[50, 52] = 0.8
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, **seen_by(camera), stride=1)
+    _, boundary = boundary_points(points, pixels, **seen_by(camera, stride_px=1))
     assert not boundary.any()
 
 
@@ -72,7 +76,7 @@ def test_step_edge_marks_the_upper_rim_and_the_lower_side():
     depth = np.full((120, 160), 0.8)
     depth[:, :80] = 0.75
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, **seen_by(camera), stride=1)
+    _, boundary = boundary_points(points, pixels, **seen_by(camera, stride_px=1))
     cols = np.nonzero(boundary[60])[0]
     assert cols.size > 0
     assert cols.min() >= 70 and cols.max() <= 92
@@ -82,7 +86,7 @@ def test_step_edge_marks_the_upper_rim_and_the_lower_side():
 def test_points_near_the_image_border_are_not_judged():
     camera, depth, _ = flat_disc(radius_m=1.0)  # a plane filling the image
     points, pixels = organised_cloud(depth, camera)
-    _, boundary = boundary_points(points, pixels, **seen_by(camera), stride=1)
+    _, boundary = boundary_points(points, pixels, **seen_by(camera, stride_px=1))
     assert not boundary.any()
 
 
@@ -112,7 +116,8 @@ def test_prefiltered_boundary_points_match_scoring_every_point(threshold):
     # finds every boundary point the k-d tree search over all points finds.
     camera, depth, _ = flat_disc()
     points, pixels = organised_cloud(depth, camera, stride=2)
-    grid = boundary_points(points, pixels, **seen_by(camera), stride=2, threshold=threshold)[1]
-    full = boundary_points(points, pixels, **seen_by(camera), stride=2, threshold=threshold,
-                           search="kdtree")[1]
+    grid = boundary_points(points, pixels,
+                           **seen_by(camera, stride_px=2, threshold=threshold))[1]
+    full = boundary_points(points, pixels, **seen_by(camera, stride_px=2, threshold=threshold,
+                                                      neighbour_search="kdtree"))[1]
     assert grid.any() and np.array_equal(grid, full)

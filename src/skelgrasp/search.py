@@ -49,7 +49,7 @@ from skelgrasp.fit.fingers import FingerFit, FitParams
 from skelgrasp.fit.jaws import JawSite, fit_jaws
 from skelgrasp.grasps import best_first, object_grasps
 from skelgrasp.masks import Box, bounding_rect, box_of, dilated, largest_part
-from skelgrasp.steps.boundary import boundary_points
+from skelgrasp.steps.boundary import BoundaryParams, boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.objects import cut_off, holdable_cells, uncovered_parts
 from skelgrasp.steps.rectangles import fold_angle, line_angles
@@ -190,10 +190,8 @@ class Search:
         with clock.step("boundary"):
             _, is_boundary = boundary_points(
                 points, pixels, image_shape=self.camera.shape,
-                focal_px=0.5 * (self.camera.fx + self.camera.fy), stride=cfg.stride_px,
-                radius_m=cfg.radius_m, threshold=cfg.threshold,
-                min_neighbors=cfg.min_neighbors, search=cfg.neighbour_search,
-                within=self.walk_band)
+                focal_px=0.5 * (self.camera.fx + self.camera.fy),
+                params=BoundaryParams.from_config(cfg), within=self.walk_band)
         boundary_xyz, boundary_px = points[is_boundary], pixels[is_boundary]
         if len(boundary_xyz) == 0 and self.without_boundary is not None:
             return Searched([], (), boundary_px, self.without_boundary)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
 
@@ -10,6 +12,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from skelgrasp.config import DetectorConfig
 from skelgrasp.morphology import ellipse
 from skelgrasp.steps import _boundary
 
@@ -206,22 +209,56 @@ def _size_groups(cells: np.ndarray, candidates: np.ndarray
             for k in range(len(sizes))]
 
 
+@dataclass(frozen=True)
+class BoundaryParams:
+    """How the boundary points are found: the :class:`~skelgrasp.config.DetectorConfig`
+    fields of these names (:meth:`from_config`)."""
+
+    stride_px: int
+    """The organised cloud's grid step, pixels."""
+    radius_m: float
+    """The neighbourhood sphere's radius r_s."""
+    threshold: float
+    """t_h: a point scoring above it is a boundary point."""
+    min_neighbors: int
+    """Below this many neighbours a point scores 0."""
+    neighbour_search: Literal["grid", "kdtree"]
+    """``grid``: each point's image window of :func:`window_cells`, scoring only the
+    points near a depth step; ``kdtree``: the paper's."""
+
+    @classmethod
+    def from_config(cls, config: DetectorConfig, **fields: object) -> BoundaryParams:
+        """The config's fields of these names, ``fields`` in place of some."""
+        values = {f.name: getattr(config, f.name) for f in dataclasses.fields(cls)}
+        return cls(**{**values, **fields})
+
+
 def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
-                    focal_px: float, stride: int, radius_m: float = 0.02,
-                    threshold: float = 0.35, min_neighbors: int = 5,
-                    search: Literal["grid", "kdtree"] = "grid",
-                    within: np.ndarray | None = None
+                    focal_px: float, params: BoundaryParams, within: np.ndarray | None = None
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Boundary points of an organised cloud: s(p) > t_h (paper eq. 4 and Parameters i).
 
-    ``points``/``pixels`` come from :func:`skelgrasp.cloud.organised_cloud` with grid step
-    ``stride`` pixels; ``focal_px`` is the camera's focal length. ``search`` picks the
-    neighbour search: ``grid`` (each point's image window of :func:`window_cells`, scoring
-    only the points near a depth step) or ``kdtree`` (the paper's). ``within`` (``h x w``
-    bool) limits the boundary points to those it marks; the others are not scored (their
-    neighbours still count). Returns the score (``h x w`` float) and the boundary mask
-    (``h x w`` bool).
+    Parameters
+    ----------
+    points, pixels
+        ``h x w x 3`` metres (NaN missing) and ``h x w x 2`` pixels ``(x, y)``:
+        :func:`skelgrasp.cloud.organised_cloud` with grid step ``params.stride_px``.
+    image_shape
+        The image's ``(height, width)``, pixels.
+    focal_px
+        The camera's focal length, pixels.
+    params
+        The stride, r_s, t_h, the least neighbours and the neighbour search.
+    within
+        ``h x w`` bool: the boundary points are limited to those it marks; the others are
+        not scored (their neighbours still count). None: everywhere.
+
+    Returns
+    -------
+    The score (``h x w`` float) and the boundary mask (``h x w`` bool).
     """
+    radius_m, threshold, stride = params.radius_m, params.threshold, params.stride_px
+    min_neighbors = params.min_neighbors
     z = points[..., 2]
     if not np.isfinite(z).any():
         empty = np.zeros(z.shape)
@@ -230,7 +267,7 @@ def boundary_points(points: np.ndarray, pixels: np.ndarray, *, image_shape: tupl
                     focal_px=focal_px)
     if within is not None:
         inside &= within
-    if search == "kdtree":
+    if params.neighbour_search == "kdtree":
         score = boundary_score_kdtree(points, radius_m=radius_m, min_neighbors=min_neighbors)
     else:
         cells = window_cells(points, radius_m=radius_m, focal_px=focal_px, stride=stride)

@@ -4,14 +4,23 @@ import cv2
 import numpy as np
 import pytest
 
+from skelgrasp import DetectorConfig
 from skelgrasp.masks import bounding_rect, box_of, dilated, largest_part, padded
 from skelgrasp.steps.region import (
+    RegionParams,
     grow_to_surface,
     object_region,
     smooth,
     split_at_steps,
     step_parts,
 )
+
+
+def region(loop_px, depth, *, loop_depth_m, **fields):
+    """:func:`object_region` with the default config's parameters, ``fields`` in place of
+    some."""
+    return object_region(loop_px, depth, loop_depth_m=loop_depth_m,
+                         params=RegionParams.from_config(DetectorConfig(), **fields))
 
 
 def square_loop(x0, y0, x1, y1, step=4):
@@ -24,8 +33,8 @@ def square_loop(x0, y0, x1, y1, step=4):
 
 def test_flood_fill_from_an_inside_seed():
     depth = np.full((100, 120), 0.75)
-    mask = object_region(square_loop(20, 30, 60, 70), depth, loop_depth_m=0.75, smooth_px=0,
-                         grow_step_m=0)
+    mask = region(square_loop(20, 30, 60, 70), depth, loop_depth_m=0.75, smooth_px=0,
+                  grow_step_m=0)
     assert mask[50, 40] and not mask[10, 10]
     assert abs(int(mask.sum()) - 41 * 41) < 5
 
@@ -35,7 +44,7 @@ def test_smoothing_removes_spurs():
     loop = square_loop(20, 30, 60, 70)
     # A one-pixel spike out of the square and a separate speck.
     spiky = np.concatenate([loop[:3], [(30, 10)], loop[3:]])
-    mask = object_region(spiky, depth, loop_depth_m=0.75, smooth_px=2, grow_step_m=0)
+    mask = region(spiky, depth, loop_depth_m=0.75, smooth_px=2, grow_step_m=0)
     assert not mask[15, 30] and mask[50, 40]
     assert not mask[:25].any()
 
@@ -46,7 +55,7 @@ def test_seed_outside_the_object_inverts_the_mask():
                         (10, 90)])
     depth = np.full((100, 100), 0.75)
     seed = np.round(c_shape.mean(axis=0)).astype(int)
-    mask = object_region(c_shape, depth, loop_depth_m=0.75, fill="flood", grow_step_m=0)
+    mask = region(c_shape, depth, loop_depth_m=0.75, fill="flood", grow_step_m=0)
     assert not mask[seed[1], seed[0]]
     assert mask[50, 20] and mask[20, 60] and mask[80, 60]
     assert not mask[50, 60] and not mask[5, 5]
@@ -55,8 +64,8 @@ def test_seed_outside_the_object_inverts_the_mask():
 def test_polygon_fill_agrees_on_a_convex_loop():
     depth = np.full((100, 120), 0.75)
     loop = square_loop(20, 30, 60, 70)
-    flood = object_region(loop, depth, loop_depth_m=0.75, fill="flood", grow_step_m=0)
-    polygon = object_region(loop, depth, loop_depth_m=0.75, fill="polygon", grow_step_m=0)
+    flood = region(loop, depth, loop_depth_m=0.75, fill="flood", grow_step_m=0)
+    polygon = region(loop, depth, loop_depth_m=0.75, fill="polygon", grow_step_m=0)
     assert (flood ^ polygon).sum() <= 2
 
 
@@ -65,7 +74,7 @@ def test_hole_deeper_than_the_rim_is_removed():
     ys, xs = np.mgrid[0:100, 0:100]
     hole = np.hypot(xs - 50, ys - 50) < 15
     depth[hole] = 0.80  # the table seen through a ring
-    mask = object_region(square_loop(20, 20, 80, 80), depth, loop_depth_m=0.74, hole_depth_m=0.03)
+    mask = region(square_loop(20, 20, 80, 80), depth, loop_depth_m=0.74, hole_depth_m=0.03)
     assert not mask[hole].any()
     assert mask[25, 50] and mask[50, 25]
 
@@ -73,7 +82,7 @@ def test_hole_deeper_than_the_rim_is_removed():
 def test_missing_depth_inside_is_kept():
     depth = np.full((100, 100), 0.74)
     depth[45:55, 45:55] = 0.0
-    mask = object_region(square_loop(20, 20, 80, 80), depth, loop_depth_m=0.74)
+    mask = region(square_loop(20, 20, 80, 80), depth, loop_depth_m=0.74)
     assert mask[50, 50]
 
 
@@ -92,7 +101,7 @@ def test_partial_loop_grows_over_its_smooth_surface_only():
     depth[75:100, 20:120] = 0.75
     depth[40:70, 45:90] = 0.77
     loop = square_loop(24, 24, 40, 60)  # a walk that closed around part of one arm
-    mask = object_region(loop, depth, loop_depth_m=0.75)
+    mask = region(loop, depth, loop_depth_m=0.75)
     plateau = depth == 0.75
     # All but the rim pixels of the step (the surface ends where the depth jumps).
     assert (mask & plateau).sum() > 0.85 * plateau.sum()

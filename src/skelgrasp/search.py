@@ -53,7 +53,7 @@ from skelgrasp.steps.boundary import BoundaryParams, boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.objects import cut_off, holdable_cells, uncovered_parts
 from skelgrasp.steps.rectangles import fold_angle, line_angles
-from skelgrasp.steps.region import object_region, smooth, split_at_steps
+from skelgrasp.steps.region import RegionParams, object_region, smooth, split_at_steps
 from skelgrasp.steps.selection import (
     Judgement,
     JudgementParams,
@@ -248,10 +248,7 @@ class Search:
         loop_depth = float(loop_xyz[:, 2].max())
         with self.clock.step("region"):
             full_mask = object_region(loop_px, self.depth, loop_depth_m=loop_depth,
-                                      fill=cfg.fill, hole_depth_m=cfg.hole_depth_m,
-                                      smooth_px=cfg.smooth_px, grow_step_m=cfg.grow_step_m,
-                                      grow_depth_m=cfg.grow_depth_m,
-                                      reach_px=cfg.region_reach_px)
+                                      params=RegionParams.from_config(cfg))
             full_mask = self._own_cells(full_mask)
         return self._judge(full_mask, loop_px, loop_depth, within=self.objects_box)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 from typing import Literal
 
 import cv2
@@ -9,36 +11,64 @@ import numpy as np
 
 from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
+from skelgrasp.config import DetectorConfig
 from skelgrasp.masks import Box, as_cells, box_of, filled_from, largest_part, part_areas
 from skelgrasp.morphology import ellipse
 
 
+@dataclass(frozen=True)
+class RegionParams:
+    """How the region is filled, grown and smoothed: the
+    :class:`~skelgrasp.config.DetectorConfig` fields of these names (:meth:`from_config`)."""
+
+    fill: Literal["flood", "polygon"]
+    """Flood fill from the loop's mean pixel with the inversion rule (the paper), or a
+    direct even-odd fill of the loop."""
+    hole_depth_m: float
+    """How far beyond the loop's deepest point a pixel sees through the object."""
+    smooth_px: int
+    """The radius of the opening that removes the rim's spurs."""
+    grow_step_m: float
+    """The largest depth step of the surface the region grows over (0: no growing)."""
+    grow_depth_m: float
+    """How far below the loop's deepest point the region grows."""
+    region_reach_px: int
+    """How far beyond the loop's bounding box the object may reach."""
+
+    @classmethod
+    def from_config(cls, config: DetectorConfig, **fields: object) -> RegionParams:
+        """The config's fields of these names, ``fields`` in place of some."""
+        values = {f.name: getattr(config, f.name) for f in dataclasses.fields(cls)}
+        return cls(**{**values, **fields})
+
+
 def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float,
-                  fill: Literal["flood", "polygon"] = "flood", hole_depth_m: float = 0.03,
-                  smooth_px: int = 2, grow_step_m: float = 0.006,
-                  grow_depth_m: float = 0.01, reach_px: int = 80) -> np.ndarray:
+                  params: RegionParams) -> np.ndarray:
     """The ``H x W`` bool mask of the object enclosed by the loop (paper Section III-A-3).
 
     ``loop_px`` is the ``(n, 2)`` int ``(x, y)`` pixels of the contour in walk order.
-    ``flood`` (the paper, Parameters ii): draw the loop as a closed polyline and flood-fill
-    from the seed = the loop's mean pixel; if the fill covers more than half the image the
-    seed was outside the object, so the mask is inverted. A seed that lands on the line
-    itself falls back to ``polygon``, a direct even-odd fill of the loop.
+    With ``params.fill`` ``flood`` (the paper, Parameters ii): draw the loop as a closed
+    polyline and flood-fill from the seed = the loop's mean pixel; if the fill covers more
+    than half the image the seed was outside the object, so the mask is inverted. A seed
+    that lands on the line itself falls back to ``polygon``, a direct even-odd fill of the
+    loop.
 
-    Holes: pixels inside the loop whose depth is more than ``hole_depth_m`` beyond
+    Holes: pixels inside the loop whose depth is more than ``params.hole_depth_m`` beyond
     ``loop_depth_m`` (the deepest contour point, metres) see through the object (a ring,
     a mug's opening) and are removed with the missing depth around them (:func:`holes`),
     so a seed in a hole still yields the object.
 
-    Then, unless ``grow_step_m`` is 0, the region grows over the smooth surface it lies on
-    (:func:`grow_to_surface`) down to ``grow_depth_m`` below the loop's deepest point.
-    Last, an opening with a disc of radius ``smooth_px`` removes the one-pixel spurs that
-    sensor noise leaves along the rim (each would grow a skeleton branch), and only the
-    largest connected part is kept. The object is taken to lie within ``reach_px`` of the
-    loop's bounding box (a gripper's length and more): the region stays inside that
-    window, where all the work is done, so the cost does not grow with the image (the
-    half-image rule counts the image beyond the window).
+    Then, unless ``params.grow_step_m`` is 0, the region grows over the smooth surface it
+    lies on (:func:`grow_to_surface`) down to ``params.grow_depth_m`` below the loop's
+    deepest point. Last, an opening with a disc of radius ``params.smooth_px`` removes the
+    one-pixel spurs that sensor noise leaves along the rim (each would grow a skeleton
+    branch), and only the largest connected part is kept. The object is taken to lie
+    within ``params.region_reach_px`` of the loop's bounding box (a gripper's length and
+    more): the region stays inside that window, where all the work is done, so the cost
+    does not grow with the image (the half-image rule counts the image beyond the window).
     """
+    p = params
+    reach_px = p.region_reach_px
     height, width = depth.shape
     (x0, y0), (x1, y1) = loop_px.min(axis=0) - reach_px, loop_px.max(axis=0) + reach_px + 1
     window = (slice(max(y0, 0), min(y1, height)), slice(max(x0, 0), min(x1, width)))
@@ -52,7 +82,7 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
     sum_x, sum_y = loop_px.sum(axis=0).tolist()
     seed_x = round(sum_x / len(loop_px)) - int(origin[0])
     seed_y = round(sum_y / len(loop_px)) - int(origin[1])
-    if fill == "flood" and not line[seed_y, seed_x]:
+    if p.fill == "flood" and not line[seed_y, seed_x]:
         flood = np.zeros((shape[0] + 2, shape[1] + 2), dtype=np.uint8)
         cv2.floodFill(line.copy(), flood, (seed_x, seed_y), 2, flags=4 | (1 << 8)
                       | cv2.FLOODFILL_MASK_ONLY)
@@ -69,12 +99,12 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
         part = inside.view(bool) | line.view(bool)
     # (A copy: the compiled loops below run several times faster on contiguous rows.)
     z = np.ascontiguousarray(depth[window])
-    part &= ~holes(part, z, floor_m=loop_depth_m + hole_depth_m)
-    if grow_step_m > 0 and part.any():
-        part = grow_to_surface(part, z, deepest_m=loop_depth_m + grow_depth_m,
-                               step_m=grow_step_m)
+    part &= ~holes(part, z, floor_m=loop_depth_m + p.hole_depth_m)
+    if p.grow_step_m > 0 and part.any():
+        part = grow_to_surface(part, z, deepest_m=loop_depth_m + p.grow_depth_m,
+                               step_m=p.grow_step_m)
     region = np.zeros(depth.shape, dtype=bool)
-    region[window] = largest_part(smooth(part, radius_px=smooth_px))
+    region[window] = largest_part(smooth(part, radius_px=p.smooth_px))
     return region
 
 

@@ -149,13 +149,15 @@ def fit_fingers(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndarray
     """
     g, p = gripper, params
     axes = np.cos(angles_rad), np.sin(angles_rad)
+    # The pre-shape's sizes: pixels per metre, the stroke, the room it leaves, the widest
+    # object that leaves the fingers their clearance, the margin and the pad (pixels).
+    sizes = np.array([px_per_m, g.max_opening_m, 2 * p.preshape_clearance_m,
+                      g.max_opening_m - 2 * p.finger_clearance_m, p.mask_margin_m * px_per_m,
+                      g.pad_thickness_m * px_per_m])
     (x, y, width_m, opening_m, rim_px, inner_px, reach_px, outer_px), too_wide = (
         _fingers.preshape(np.asarray(centres_px, dtype=np.float64),
                           np.stack(axes, dtype=np.float64),
-                          np.stack(part_px, dtype=np.float64), np.array(
-                              [px_per_m, g.max_opening_m, 2 * p.preshape_clearance_m,
-                               g.max_opening_m - 2 * p.finger_clearance_m,
-                               p.mask_margin_m * px_per_m, g.pad_thickness_m * px_per_m])))
+                          np.stack(part_px, dtype=np.float64), sizes))
     centres = np.stack([x, y], axis=1)
     lines = (x, y, *axes)
 

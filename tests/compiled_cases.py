@@ -22,7 +22,6 @@ from skelgrasp import (  # noqa: E402
     GraspDetector,
     compiled,
 )
-from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import fingers, region  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
@@ -472,41 +471,6 @@ def test_region_holes_compiled_are_numpy(dtype):
         fast, slow = both(region.holes, mask, z, floor_m=floor)
         assert_same(fast, slow)
         assert fast.any() == (deep_value == 0.8)
-
-
-def test_part_areas_compiled_is_numpy():
-    rng = np.random.default_rng(0)
-    labels = rng.integers(0, 7, (40, 50)).astype(np.int32)
-    for count in (7, 9):
-        assert_same(*both(part_areas, labels, count))
-    assert_same(*both(part_areas, labels[::2, 1::3], 7))  # a view, not contiguous
-    assert_same(*both(part_areas, np.zeros((0, 4), dtype=np.int32), 1))
-
-
-def test_part_summary_compiled_is_numpy():
-    rng = np.random.default_rng(1)
-    labels = rng.integers(0, 6, (40, 50)).astype(np.int32)
-    covered, objects = rng.random((40, 50)) < 0.3, rng.random((40, 50)) < 0.8
-    heights = rng.uniform(0.0, 0.2, (60, 70)).astype(np.float32)[5:45, 10:60]  # a view
-    objects[labels == 5] = False  # a part with no object cell: its top stays -inf
-    fast, slow = both(part_summary, labels, 7, covered, objects, heights)
-    assert_same(fast, slow)
-    assert fast[2][5] == fast[2][6] == -np.inf and np.isfinite(fast[2][:5]).all()
-    assert fast[0].sum() == labels.size and fast[1].sum() == covered.sum()
-
-
-def test_part_extents_compiled_are_numpy():
-    rng = np.random.default_rng(2)
-    labels = np.zeros((40, 50), dtype=np.int32)
-    for label in range(1, 7):  # scattered boxes, overlapping, the later on top
-        r, c = rng.integers(0, 35), rng.integers(0, 45)
-        labels[r:r + rng.integers(1, 6), c:c + rng.integers(1, 6)] = label
-    labels[39, 49] = 7  # one cell in the last row and column
-    wanted = np.array([False, True, True, False, True, True, True, True, False])
-    fast, slow = both(part_extents, labels, 9, wanted)  # label 8 has no cell
-    assert_same(fast, slow)
-    assert fast[0][7] == fast[1][7] == 1 and fast[0][3] == fast[0][8] == fast[0][0] == 0
-    assert (fast[0][[1, 2, 4, 5, 6]] > 0).all()
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

@@ -18,11 +18,13 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import boundary as reference_boundary  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
+from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
+from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import _boundary, _contour, _rectangles, boundary, rectangles  # noqa: E402
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
@@ -409,6 +411,52 @@ def test_boundary_windows_and_judged_points_are_numpys(seed):
     assert_same(inside, reference_boundary.judged(points, pixels, image_shape=(80, 100),
                                                   **options))
     assert inside.any() and not inside.all()
+
+
+def test_part_areas_are_numpys():
+    rng = np.random.default_rng(0)
+    labels = rng.integers(0, 7, (40, 50)).astype(np.int32)
+    for count in (7, 9):
+        assert_same(part_areas(labels, count), reference_masks.part_areas(labels, count))
+    assert_same(part_areas(labels[::2, 1::3], 7),  # a view, not contiguous
+                reference_masks.part_areas(labels[::2, 1::3], 7))
+    assert_same(part_areas(labels, 3), reference_masks.part_areas(labels, 3))  # larger labels
+    empty = np.zeros((0, 4), dtype=np.int32)
+    assert_same(part_areas(empty, 1), reference_masks.part_areas(empty, 1))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.int32, hnp.array_shapes(min_dims=2, max_dims=2, min_side=0, max_side=30),
+                  elements=st.integers(0, 9)),
+       st.integers(0, 12))
+def test_part_areas_are_numpys_on_any_labels(labels, count):
+    assert_same(part_areas(labels, count), reference_masks.part_areas(labels, count))
+
+
+def test_part_summary_is_numpys():
+    rng = np.random.default_rng(1)
+    labels = rng.integers(0, 6, (40, 50)).astype(np.int32)
+    covered, objects = rng.random((40, 50)) < 0.3, rng.random((40, 50)) < 0.8
+    heights = rng.uniform(0.0, 0.2, (60, 70)).astype(np.float32)[5:45, 10:60]  # a view
+    objects[labels == 5] = False  # a part with no object cell: its top stays -inf
+    fast = part_summary(labels, 7, covered, objects, heights)
+    assert_same(fast, reference_masks.part_summary(labels, 7, covered, objects, heights))
+    assert fast[2][5] == fast[2][6] == -np.inf and np.isfinite(fast[2][:5]).all()
+    assert fast[0].sum() == labels.size and fast[1].sum() == covered.sum()
+
+
+def test_part_extents_are_numpys():
+    rng = np.random.default_rng(2)
+    labels = np.zeros((40, 50), dtype=np.int32)
+    for label in range(1, 7):  # scattered boxes, overlapping, the later on top
+        r, c = rng.integers(0, 35), rng.integers(0, 45)
+        labels[r:r + rng.integers(1, 6), c:c + rng.integers(1, 6)] = label
+    labels[39, 49] = 7  # one cell in the last row and column
+    wanted = np.array([False, True, True, False, True, True, True, True, False])
+    fast = part_extents(labels, 9, wanted)  # label 8 has no cell
+    assert_same(fast, reference_masks.part_extents(labels, 9, wanted))
+    assert fast[0][7] == fast[1][7] == 1 and fast[0][3] == fast[0][8] == fast[0][0] == 0
+    assert (fast[0][[1, 2, 4, 5, 6]] > 0).all()
 
 
 def test_kernels_run_side_by_side_in_threads():

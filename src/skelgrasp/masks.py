@@ -2,8 +2,7 @@
 
 The view and the steps share these; none of them knows what a mask stands for. Each works on
 the mask's bounding box where it can (the masks are mostly a small part of their image), and
-the per-label tallies run as one compiled pass where numba is installed
-(:mod:`skelgrasp.compiled`).
+the per-label tallies are one compiled pass each (``_masks.pyx``).
 """
 
 from __future__ import annotations
@@ -11,7 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from skelgrasp import compiled
+from skelgrasp import _masks
 
 
 def as_cells(mask: np.ndarray) -> np.ndarray:
@@ -181,25 +180,7 @@ def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
     -------
     ``(count,)`` int64 cells per label (more where ``labels`` holds larger ones).
     """
-    if compiled.enabled():
-        return _part_areas_loop(labels, count)
-    return np.bincount(labels.ravel(), minlength=count)
-
-
-@compiled.kernel
-def _part_areas_loop(labels: np.ndarray, count: int) -> np.ndarray:
-    """:func:`part_areas` in one pass over the labels (:mod:`skelgrasp.compiled`; NumPy's
-    bincount first copies them to 64 bits). The background, most of an image, is counted
-    in a register: one count in memory for a run of a label waits for the one before."""
-    areas = np.zeros(max(count, labels.max() + 1 if labels.size else 0), dtype=np.int64)
-    background = 0
-    for label in labels.ravel():
-        if label == 0:
-            background += 1
-        else:
-            areas[label] += 1
-    areas[0] += background
-    return areas
+    return _masks.part_areas(labels, count)
 
 
 def part_summary(labels: np.ndarray, count: int, covered: np.ndarray, objects: np.ndarray,
@@ -223,31 +204,7 @@ def part_summary(labels: np.ndarray, count: int, covered: np.ndarray, objects: n
     ``(count,)`` int64 cells, ``(count,)`` int64 cells ``covered``, and ``(count,)`` float32
     the highest of ``heights_m`` over the label's ``objects`` cells (metres; -inf for none).
     """
-    if compiled.enabled():
-        return _part_summary_loop(labels, count, covered, objects, heights_m)
-    top = np.full(count, -np.inf, dtype=np.float32)
-    # Finite heights: maximum.at is fmax.at's equal at a fraction of its cost.
-    np.maximum.at(top, labels[objects], heights_m[objects])
-    return part_areas(labels, count), np.bincount(labels[covered], minlength=count), top
-
-
-@compiled.kernel
-def _part_summary_loop(labels: np.ndarray, count: int, covered: np.ndarray,
-                       objects: np.ndarray, heights_m: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`part_summary` in one pass over the labels (:mod:`skelgrasp.compiled`)."""
-    areas = np.zeros(count, dtype=np.int64)
-    seen = np.zeros(count, dtype=np.int64)
-    top = np.full(count, -np.inf, dtype=np.float32)
-    for r in range(labels.shape[0]):
-        for c in range(labels.shape[1]):
-            label = labels[r, c]
-            areas[label] += 1
-            if covered[r, c]:
-                seen[label] += 1
-            if objects[r, c] and heights_m[r, c] > top[label]:
-                top[label] = heights_m[r, c]
-    return areas, seen, top
+    return _masks.part_summary(labels, count, as_cells(covered), as_cells(objects), heights_m)
 
 
 def part_extents(labels: np.ndarray, count: int, wanted: np.ndarray
@@ -268,38 +225,7 @@ def part_extents(labels: np.ndarray, count: int, wanted: np.ndarray
     ``(count,)`` int64 rows and ``(count,)`` int64 columns, cells (0 for a label not wanted
     or without cells).
     """
-    if compiled.enabled():
-        return _part_extents_loop(labels, count, wanted)
-    cols, rows = cv2.findNonZero(np.take(wanted, labels).view(np.uint8)).reshape(-1, 2).T
-    which = labels[rows, cols]
-    extent = []
-    for coords in (rows, cols):
-        low = np.full(count, np.iinfo(np.int64).max)
-        high = np.full(count, -1)
-        np.minimum.at(low, which, coords)
-        np.maximum.at(high, which, coords)
-        extent.append(np.maximum(high - low + 1, 0))
-    return extent[0], extent[1]
-
-
-@compiled.kernel
-def _part_extents_loop(labels: np.ndarray, count: int, wanted: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`part_extents` in one pass over the labels (:mod:`skelgrasp.compiled`; the
-    NumPy code makes a list of the wanted cells first)."""
-    top = np.full(count, labels.shape[0], dtype=np.int64)
-    bottom = np.full(count, -1, dtype=np.int64)
-    left = np.full(count, labels.shape[1], dtype=np.int64)
-    right = np.full(count, -1, dtype=np.int64)
-    for r in range(labels.shape[0]):
-        for c in range(labels.shape[1]):
-            label = labels[r, c]
-            if wanted[label]:
-                top[label] = min(top[label], r)
-                bottom[label] = max(bottom[label], r)
-                left[label] = min(left[label], c)
-                right[label] = max(right[label], c)
-    return np.maximum(bottom - top + 1, 0), np.maximum(right - left + 1, 0)
+    return _masks.part_extents(labels, count, as_cells(wanted))
 
 
 def filled_from(mask: np.ndarray, seed: tuple[int, int]) -> np.ndarray:

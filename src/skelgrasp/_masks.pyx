@@ -1,0 +1,82 @@
+"""The per-label tallies of a labelling, one pass over its labels each
+(:mod:`skelgrasp.masks`)."""
+
+import numpy as np
+
+from libc.stdint cimport int64_t
+
+
+def part_areas(const int[:, :] labels, Py_ssize_t count):
+    """Cells per label (int64, ``max(count, largest label + 1)`` of them; NumPy's
+    bincount first copies the labels to 64 bits). The background, most of an image, is
+    counted in a register: one count in memory for a run of a label waits for the one
+    before."""
+    cdef Py_ssize_t rows = labels.shape[0], cols = labels.shape[1], r, c, background = 0
+    cdef int largest = -1, label
+    with nogil:
+        for r in range(rows):
+            for c in range(cols):
+                largest = max(largest, labels[r, c])
+    areas_array = np.zeros(max(count, largest + 1), dtype=np.int64)
+    cdef int64_t[::1] areas = areas_array
+    with nogil:
+        for r in range(rows):
+            for c in range(cols):
+                label = labels[r, c]
+                if label == 0:
+                    background += 1
+                else:
+                    areas[label] += 1
+        if areas.shape[0]:
+            areas[0] += background
+    return areas_array
+
+
+def part_summary(const int[:, :] labels, Py_ssize_t count, const unsigned char[:, :] covered,
+                 const unsigned char[:, :] objects, const float[:, :] heights):
+    """Per label (all below ``count``): its cells, its ``covered`` cells (int64) and the
+    highest of the ``heights`` on its ``objects`` cells (float32, -inf for none)."""
+    areas_array = np.zeros(count, dtype=np.int64)
+    seen_array = np.zeros(count, dtype=np.int64)
+    top_array = np.full(count, -np.inf, dtype=np.float32)
+    cdef int64_t[::1] areas = areas_array, seen = seen_array
+    cdef float[::1] top = top_array
+    cdef Py_ssize_t r, c
+    cdef int label
+    with nogil:
+        for r in range(labels.shape[0]):
+            for c in range(labels.shape[1]):
+                label = labels[r, c]
+                areas[label] += 1
+                if covered[r, c]:
+                    seen[label] += 1
+                if objects[r, c] and heights[r, c] > top[label]:
+                    top[label] = heights[r, c]
+    return areas_array, seen_array, top_array
+
+
+def part_extents(const int[:, :] labels, Py_ssize_t count, const unsigned char[::1] wanted):
+    """Per label (all below ``count``), the rows and the columns its cells span (int64;
+    0 for a label not ``wanted`` or without cells)."""
+    cdef Py_ssize_t rows = labels.shape[0], cols = labels.shape[1], r, c, k
+    cdef int64_t[::1] top = np.full(count, rows, dtype=np.int64)
+    cdef int64_t[::1] bottom = np.full(count, -1, dtype=np.int64)
+    cdef int64_t[::1] left = np.full(count, cols, dtype=np.int64)
+    cdef int64_t[::1] right = np.full(count, -1, dtype=np.int64)
+    tall_array = np.empty(count, dtype=np.int64)
+    wide_array = np.empty(count, dtype=np.int64)
+    cdef int64_t[::1] tall = tall_array, wide = wide_array
+    cdef int label
+    with nogil:
+        for r in range(rows):
+            for c in range(cols):
+                label = labels[r, c]
+                if wanted[label]:
+                    top[label] = min(top[label], r)
+                    bottom[label] = max(bottom[label], r)
+                    left[label] = min(left[label], c)
+                    right[label] = max(right[label], c)
+        for k in range(count):
+            tall[k] = max(bottom[k] - top[k] + 1, 0)
+            wide[k] = max(right[k] - left[k] + 1, 0)
+    return tall_array, wide_array

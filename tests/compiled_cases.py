@@ -22,7 +22,7 @@ from skelgrasp import (  # noqa: E402
     GraspDetector,
     compiled,
 )
-from skelgrasp.steps import fingers, region  # noqa: E402
+from skelgrasp.steps import fingers  # noqa: E402
 from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
@@ -454,51 +454,6 @@ def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
     fast_v, slow_v = both(detector._jaws_on_object, verdict, centres, mask)
     assert_same(fast_v, slow_v)
     assert (fast_v != verdict).any() and (fast_v == verdict).any()
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_region_holes_compiled_are_numpy(dtype):
-    rng = np.random.default_rng(7)
-    depth = rng.uniform(0.70, 0.74, (40, 50)).astype(dtype)
-    depth[rng.random(depth.shape) < 0.05] = np.nan
-    mask = np.zeros(depth.shape, dtype=bool)
-    mask[5:35, 5:45] = True
-    floor = 0.75
-    for deep_value in (None, floor, np.inf, 0.8):  # none, at the floor, infinite, deeper
-        z = depth.copy()
-        if deep_value is not None:
-            z[15:20, 15:25] = deep_value
-        fast, slow = both(region.holes, mask, z, floor_m=floor)
-        assert_same(fast, slow)
-        assert fast.any() == (deep_value == 0.8)
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_region_near_surface_compiled_is_numpy(dtype):
-    rng = np.random.default_rng(8)
-    depth = rng.choice(np.array([0.0, 0.1, 0.1 + 1e-9, 0.7, np.nan, -1.0], dtype=dtype),
-                       (30, 40))
-    bound = depth.dtype.type(0.1)  # 0.1 as the depth's precision rounds it
-    fast = region._near_surface_loop(depth, bound)
-    assert_same(fast, region._near_surface(depth, bound))
-    assert fast[1].any() and not fast[1][depth == dtype(0.7)].any()
-    assert not fast[0][~(depth > 0)].any()
-
-
-def test_region_surface_compiled_is_numpy():
-    # Depths half a step apart: many differences fall exactly on the step.
-    rng = np.random.default_rng(2)
-    z = (1.0 + rng.integers(0, 3, (40, 50)) * 0.375).astype(np.float32)
-    z[rng.random(z.shape) < 0.1] = 0  # no depth
-    near = rng.random(z.shape) < 0.9
-    for step in (0.75, 1.0, 6.0):
-        fast, slow = region._surface_loop(z, near, np.float32(step)), region._surface(
-            z, near, np.float32(step))
-        assert_same(fast, slow)
-        assert fast.any() and not fast.all()
-    for rows, cols in ((1, 9), (9, 1), (1, 1)):  # the shifted rows' ends
-        assert_same(region._surface_loop(z[:rows, :cols], near[:rows, :cols], np.float32(0.75)),
-                    region._surface(z[:rows, :cols], near[:rows, :cols], np.float32(0.75)))
 
 
 @pytest.mark.parametrize("seed", range(4))

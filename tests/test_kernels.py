@@ -21,11 +21,20 @@ from reference import contour as reference_contour  # noqa: E402
 from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
+from reference import region as reference_region  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
-from skelgrasp.steps import _boundary, _contour, _rectangles, boundary, rectangles  # noqa: E402
+from skelgrasp.steps import (  # noqa: E402
+    _boundary,
+    _contour,
+    _rectangles,
+    _region,
+    boundary,
+    rectangles,
+    region,
+)
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
@@ -457,6 +466,64 @@ def test_part_extents_are_numpys():
     assert_same(fast, reference_masks.part_extents(labels, 9, wanted))
     assert fast[0][7] == fast[1][7] == 1 and fast[0][3] == fast[0][8] == fast[0][0] == 0
     assert (fast[0][[1, 2, 4, 5, 6]] > 0).all()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_region_holes_scan_for_deep_pixels_as_numpy(dtype):
+    rng = np.random.default_rng(7)
+    depth = rng.uniform(0.70, 0.74, (40, 50)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.05] = np.nan
+    mask = np.zeros(depth.shape, dtype=bool)
+    mask[5:35, 5:45] = True
+    floor = 0.75
+    for deep_value in (None, floor, np.inf, 0.8):  # none, at the floor, infinite, deeper
+        z = depth.copy()
+        if deep_value is not None:
+            z[15:20, 15:25] = deep_value
+        bound = z.dtype.type(floor)
+        assert (_region.any_deep(mask.view(np.uint8), z, bound)
+                == reference_region.any_deep(mask, z, bound) == (deep_value == 0.8))
+        assert region.holes(mask, z, floor_m=floor).any() == (deep_value == 0.8)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from([np.float32, np.float64]).flatmap(
+    lambda dtype: hnp.arrays(dtype, hnp.array_shapes(min_dims=2, max_dims=2, max_side=20))),
+       st.integers(0, 2**32 - 1), st.floats(-1, 2))
+def test_region_deep_and_near_pixels_are_numpys_on_any_depth(depth, seed, bound):
+    inside = np.random.default_rng(seed).random(depth.shape) < 0.7
+    bound = depth.dtype.type(bound)
+    assert (_region.any_deep(inside.view(np.uint8), depth, bound)
+            == reference_region.any_deep(inside, depth, bound))
+    assert_same(_region.near_surface(depth, bound), reference_region.near_surface(depth, bound))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_region_near_surface_is_numpys(dtype):
+    rng = np.random.default_rng(8)
+    depth = rng.choice(np.array([0.0, 0.1, 0.1 + 1e-9, 0.7, np.nan, -1.0], dtype=dtype),
+                       (30, 40))
+    bound = depth.dtype.type(0.1)  # 0.1 as the depth's precision rounds it
+    fast = _region.near_surface(depth, bound)
+    assert_same(fast, reference_region.near_surface(depth, bound))
+    assert fast[1].any() and not fast[1][depth == dtype(0.7)].any()
+    assert not fast[0][~(depth > 0)].any()
+
+
+def test_region_surface_is_numpys():
+    # Depths half a step apart: many differences fall exactly on the step.
+    rng = np.random.default_rng(2)
+    z = (1.0 + rng.integers(0, 3, (40, 50)) * 0.375).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = 0  # no depth
+    near = rng.random(z.shape) < 0.9
+    for step in (0.75, 1.0, 6.0):
+        fast = _region.surface(z, near.view(np.uint8), np.float32(step))
+        assert_same(fast, reference_region.surface(z, near, np.float32(step)))
+        assert fast.any() and not fast.all()
+    for rows, cols in ((1, 9), (9, 1), (1, 1), (0, 3)):  # the shifted rows' ends
+        part, flags = z[:rows, :cols], near[:rows, :cols]
+        assert_same(_region.surface(part, flags.view(np.uint8), np.float32(0.75)),
+                    reference_region.surface(part, flags, np.float32(0.75)))
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -7,10 +7,10 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from skelgrasp import compiled
 from skelgrasp.cloud import valid_depth
 from skelgrasp.masks import Box, as_cells, box_of, filled_from, largest_part, part_areas
 from skelgrasp.morphology import ellipse
+from skelgrasp.steps import _region
 
 
 def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float,
@@ -67,7 +67,7 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
         inside = np.zeros(shape, dtype=np.uint8)
         cv2.fillPoly(inside, [local], color=1)
         part = inside.view(bool) | line.view(bool)
-    # (A copy: the compiled loops below run several times faster on contiguous rows.)
+    # (A copy: the kernels below run several times faster on contiguous rows.)
     z = np.ascontiguousarray(depth[window])
     part &= ~holes(part, z, floor_m=loop_depth_m + hole_depth_m)
     if grow_step_m > 0 and part.any():
@@ -123,7 +123,7 @@ def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
         return out
     inside, z = mask[box], depth[box]
     # (The floor in the depth's precision, as NumPy compares the depth with it.)
-    if compiled.enabled() and not _any_deep_loop(inside, z, z.dtype.type(floor_m)):
+    if not _region.any_deep(as_cells(inside), z, z.dtype.type(floor_m)):
         return out  # (most regions: a scan that stops at the first deep pixel)
     ok = valid_depth(z)
     with np.errstate(invalid="ignore"):
@@ -139,18 +139,6 @@ def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     return out
 
 
-@compiled.kernel
-def _any_deep_loop(inside: np.ndarray, depth: np.ndarray, floor: np.floating) -> bool:
-    """Whether a pixel ``inside`` has depth (finite, above 0) deeper than ``floor``, as
-    :func:`holes` asks first (:mod:`skelgrasp.compiled`)."""
-    for r in range(depth.shape[0]):
-        for c in range(depth.shape[1]):
-            z = depth[r, c]
-            if inside[r, c] and z > floor and z > 0 and z < np.inf:
-                return True
-    return False
-
-
 def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
                     step_m: float = 0.006) -> np.ndarray:
     """The smooth surface the contour's region lies on: ``mask`` grown to its object's rim.
@@ -163,8 +151,7 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     the surface). Of these sets, the one that overlaps the mask most is the object.
     """
     # Nothing else can be surface. (The bound in the depth's precision, as NumPy compares.)
-    ok, near = (_near_surface_loop if compiled.enabled() else _near_surface)(
-        depth, depth.dtype.type(deepest_m))
+    ok, near = _region.near_surface(depth, depth.dtype.type(deepest_m))
     # The surface lies in the box of those pixels; their steps need the median one pixel
     # beyond it, and the median there the depth two beyond that (the 5 x 5 window; at the
     # image's edge, replicated as on the whole image). On an even box the parts are
@@ -175,8 +162,7 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     ok, near, inside = ok[box], near[box], mask[box]
     z = np.where(ok, depth[box], 0.0).astype(np.float32, copy=False)
     # (The step in the depth's precision, as NumPy compares a float32 array with it.)
-    surface = (_surface_loop if compiled.enabled() else _surface)(
-        cv2.medianBlur(z, 5), near, np.float32(step_m))
+    surface = _region.surface(cv2.medianBlur(z, 5), as_cells(near), np.float32(step_m))
     seeds = inside & surface
     first = int(np.argmax(seeds))
     if not seeds.flat[first]:
@@ -192,71 +178,6 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     out = mask.copy()
     out[box] |= part
     return out
-
-
-def _near_surface(depth: np.ndarray, deepest_m: np.floating) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`grow_to_surface`'s pixels with depth, and those no deeper than ``deepest_m``
-    (of the depth's dtype)."""
-    ok = valid_depth(depth)
-    with np.errstate(invalid="ignore"):
-        return ok, ok & (depth <= deepest_m)
-
-
-@compiled.kernel
-def _near_surface_loop(depth: np.ndarray, deepest_m: np.floating
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_near_surface` in one pass (:mod:`skelgrasp.compiled`)."""
-    ok = np.empty(depth.shape, dtype=np.bool_)
-    near = np.empty(depth.shape, dtype=np.bool_)
-    for r in range(depth.shape[0]):
-        for c in range(depth.shape[1]):
-            z = depth[r, c]
-            ok[r, c] = np.isfinite(z) and z > 0
-            near[r, c] = ok[r, c] and z <= deepest_m
-    return ok, near
-
-
-def _surface(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:
-    """:func:`grow_to_surface`'s surface pixels: ``near``, with a smoothed depth
-    ``smooth_z`` (float32, 0 for none) less than ``step_m`` from each 4-neighbour's."""
-    jump = np.zeros(smooth_z.shape, dtype=bool)
-    across = np.abs(np.diff(smooth_z, axis=1)) >= step_m
-    down = np.abs(np.diff(smooth_z, axis=0)) >= step_m
-    jump[:, 1:] |= across
-    jump[:, :-1] |= across
-    jump[1:, :] |= down
-    jump[:-1, :] |= down
-    return near & (smooth_z > 0) & ~jump
-
-
-@compiled.kernel
-def _surface_loop(smooth_z: np.ndarray, near: np.ndarray, step_m: np.float32) -> np.ndarray:
-    """:func:`_surface` in three passes (:mod:`skelgrasp.compiled`): the steps along and
-    down the rows a row of flags at a time, taken off both cells, over shifted views of the
-    rows (loops the compiler vectorises)."""
-    rows, cols = smooth_z.shape
-    surface = np.empty((rows, cols), dtype=np.bool_)
-    for r in range(rows):
-        for c in range(cols):
-            surface[r, c] = near[r, c] & (smooth_z[r, c] > 0)
-    step = np.empty(cols, dtype=np.bool_)
-    for r in range(rows):
-        z, out = smooth_z[r], surface[r]
-        left, right = z[:cols - 1], z[1:]
-        for c in range(cols - 1):
-            step[c] = abs(right[c] - left[c]) >= step_m
-        out_left, out_right = out[:cols - 1], out[1:]
-        for c in range(cols - 1):
-            out_left[c] &= ~step[c]
-        for c in range(cols - 1):
-            out_right[c] &= ~step[c]
-    for r in range(rows - 1):
-        for c in range(cols):
-            step[c] = abs(smooth_z[r + 1, c] - smooth_z[r, c]) >= step_m
-        for c in range(cols):
-            surface[r, c] &= ~step[c]
-            surface[r + 1, c] &= ~step[c]
-    return surface
 
 
 def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float,

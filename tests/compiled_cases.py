@@ -33,7 +33,6 @@ from skelgrasp.view import (  # noqa: E402
     render,
     ring,
     sampling,
-    support,
     support_frame,
     workspace,
 )
@@ -124,49 +123,6 @@ def test_view_samples_compiled_are_numpy():
                     intruders._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
 
 
-def test_support_counts_compiled_are_numpy():
-    rng = np.random.default_rng(1)
-    points = rng.standard_normal((500, 3)).astype(np.float32)
-    points[:300, 2] = 0.8 + rng.normal(0, 0.003, 300)  # a plane, most of them
-    normals = rng.standard_normal((25, 3)).astype(np.float32)
-    offsets = rng.standard_normal(25).astype(np.float32)
-    normals[0], offsets[0] = (0, 0, 1), -0.8
-    planes = np.ascontiguousarray(points.T)
-    behind = np.float32(0.35)
-    fast = support._counts_loop(planes, normals, offsets, np.float32(0.005), behind)
-    slow = support._counts(planes, normals, offsets, np.float32(0.005), behind)
-    assert_same(fast[0], slow[0])
-    assert_same(fast[1], slow[1])
-    assert fast[0][0] >= 250 and fast[0].min() < 250 and fast[1].max() > 0
-    # Points exactly at the tolerance count, in both; a point behind the band counts
-    # against the plane down to behind_m beyond it, and not at all deeper.
-    at = np.array([[0.0], [0.0], [0.805]], dtype=np.float32)
-    edge = np.float32(abs(np.float32(0.805) - np.float32(0.8)))
-    deep = np.array([[0.0, 0.0], [0.0, 0.0], [0.6, 0.2]], dtype=np.float32)  # 0.2, 0.6 behind
-    for count in (support._counts_loop, support._counts):
-        assert count(at, normals[:1], offsets[:1], edge, behind)[0][0] == 1
-        assert count(at, normals[:1], offsets[:1], np.nextafter(edge, np.float32(0)),
-                     behind)[0][0] == 0
-        assert [c[0] for c in count(deep, normals[:1], offsets[:1], edge, behind)] == [0, 1]
-
-
-def test_support_refinement_compiled_is_numpy():
-    rng = np.random.default_rng(3)
-    points = rng.standard_normal((3000, 3)) * 0.3 + (0.0, 0.0, 1.0)
-    points[:2000, 2] = 0.8 + 0.1 * points[:2000, 0] + rng.normal(0, 0.002, 2000)  # a plane
-    products = points @ np.array([-0.1, 0.0, 1.0]) / np.hypot(0.1, 1.0)
-    near = support._within_loop(points[::3], products[::3], -0.79, 0.004)
-    assert_same(near, support._within(points[::3], products[::3], -0.79, 0.004))
-    assert 0 < len(near) < 1000
-    assert len(support._within_loop(points, products, 5.0, 0.004)) == 0  # none near
-    assert_same(support._centred_loop(near, near.mean(axis=0)),
-                np.subtract(near, near.mean(axis=0)))
-    fast, slow = both(support.fit_support, points, tolerance_m=0.005, iterations=200,
-                      behind_m=0.35)
-    assert_same(fast[1], slow[1])
-    assert fast[0] == slow[0] and abs(fast[0].normal[2]) > 0.99
-
-
 def test_view_camera_points_compiled_are_numpy():
     rng = np.random.default_rng(4)
     z = rng.uniform(0.5, 1.5, (30, 40)).astype(np.float32)
@@ -227,17 +183,6 @@ def test_view_parts_touching_flood_runs_round_every_shape():
     for mask, seeds in cases:
         assert_same(intruders._parts_touching_loop(mask, seeds),
                     intruders._parts_touching(mask, seeds))
-
-
-def test_support_hypotheses_compiled_are_numpy():
-    rng = np.random.default_rng(2)
-    sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)
-    sample[:100] = sample[0]  # repeated points: degenerate triples, NaN normals
-    triples = support._triples(len(sample), 200)
-    fast, slow = (support._hypotheses_loop(sample, triples),
-                  support._hypotheses(sample, triples))
-    assert_same(fast, slow)
-    assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -22,6 +22,7 @@ from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import region as reference_region  # noqa: E402
+from reference import support as reference_support  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
@@ -39,6 +40,7 @@ from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E40
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
+from skelgrasp.view import _support, support  # noqa: E402
 
 
 def assert_same(fast, slow):
@@ -524,6 +526,63 @@ def test_region_surface_is_numpys():
         part, flags = z[:rows, :cols], near[:rows, :cols]
         assert_same(_region.surface(part, flags.view(np.uint8), np.float32(0.75)),
                     reference_region.surface(part, flags, np.float32(0.75)))
+
+
+def test_support_hypotheses_are_numpys():
+    rng = np.random.default_rng(2)
+    sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)
+    sample[:100] = sample[0]  # repeated points: degenerate triples, NaN normals
+    triples = support._triples(len(sample), 200)
+    with np.errstate(all="ignore"):
+        fast = _support.hypotheses(sample, triples)
+        assert_same(fast, reference_support.hypotheses(sample, triples))
+        assert_same(_support.hypotheses(sample[::2], triples // 2),  # a view
+                    reference_support.hypotheses(sample[::2], triples // 2))
+    assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
+
+
+def test_support_counts_are_numpys():
+    rng = np.random.default_rng(1)
+    points = rng.standard_normal((500, 3)).astype(np.float32)
+    points[:300, 2] = 0.8 + rng.normal(0, 0.003, 300)  # a plane, most of them
+    normals = rng.standard_normal((25, 3)).astype(np.float32)
+    offsets = rng.standard_normal(25).astype(np.float32)
+    normals[0], offsets[0] = (0, 0, 1), -0.8
+    planes = np.ascontiguousarray(points.T)
+    behind = np.float32(0.35)
+    fast = _support.counts(planes, normals, offsets, np.float32(0.005), behind)
+    assert_same(fast, reference_support.counts(planes, normals, offsets, np.float32(0.005),
+                                               behind))
+    assert fast[0][0] >= 250 and fast[0].min() < 250 and fast[1].max() > 0
+    # Points exactly at the tolerance count, in both; a point behind the band counts
+    # against the plane down to behind_m beyond it, and not at all deeper.
+    at = np.array([[0.0], [0.0], [0.805]], dtype=np.float32)
+    edge = np.float32(abs(np.float32(0.805) - np.float32(0.8)))
+    deep = np.array([[0.0, 0.0], [0.0, 0.0], [0.6, 0.2]], dtype=np.float32)  # 0.2, 0.6 behind
+    for count in (_support.counts, reference_support.counts):
+        assert count(at, normals[:1], offsets[:1], edge, behind)[0][0] == 1
+        assert count(at, normals[:1], offsets[:1], np.nextafter(edge, np.float32(0)),
+                     behind)[0][0] == 0
+        assert [c[0] for c in count(deep, normals[:1], offsets[:1], edge, behind)] == [0, 1]
+    empty = np.zeros((3, 0), dtype=np.float32)
+    assert_same(_support.counts(empty, normals, offsets, edge, behind),
+                reference_support.counts(empty, normals, offsets, edge, behind))
+
+
+def test_support_refinement_is_numpys():
+    rng = np.random.default_rng(3)
+    points = rng.standard_normal((3000, 3)) * 0.3 + (0.0, 0.0, 1.0)
+    points[:2000, 2] = 0.8 + 0.1 * points[:2000, 0] + rng.normal(0, 0.002, 2000)  # a plane
+    products = points @ np.array([-0.1, 0.0, 1.0]) / np.hypot(0.1, 1.0)
+    near = _support.within(points[::3], products[::3].copy(), -0.79, 0.004)
+    assert_same(near, reference_support.within(points[::3], products[::3], -0.79, 0.004))
+    assert 0 < len(near) < 1000
+    assert len(_support.within(points, products, 5.0, 0.004)) == 0  # none near
+    assert_same(_support.centred(near, near.mean(axis=0)),
+                reference_support.centred(near, near.mean(axis=0)))
+    plane, inliers = support.fit_support(points, tolerance_m=0.005, iterations=200,
+                                         behind_m=0.35)
+    assert abs(plane.normal[2]) > 0.99 and 1900 < inliers.sum() < 2100
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -20,7 +20,8 @@ $(BIN)/python:
 
 # Reinstall when the project's dependencies or its compiled kernels change: the install
 # compiles the kernels (the .pyx beside their modules) with the system's C compiler.
-KERNELS := $(wildcard src/skelgrasp/_*.pyx src/skelgrasp/*/_*.pyx)
+KERNELS := $(wildcard src/skelgrasp/_*.pyx src/skelgrasp/*/_*.pyx src/skelgrasp/_*.pxd \
+	src/skelgrasp/*/_*.pxd)
 BUILD := pyproject.toml setup.py $(KERNELS)
 
 $(VENV)/.core: $(BUILD) | $(BIN)/python

@@ -25,8 +25,11 @@ DIRECTIVES = {
 }
 
 SOURCES = sorted(Path("src").glob("skelgrasp/**/_*.pyx"))
+# Declarations the kernels share (cimported, ``_*.pxd``): a kernel is rebuilt when one
+# changes.
+SHARED = [str(path) for path in sorted(Path("src").glob("skelgrasp/**/_*.pxd"))]
 
 setup(ext_modules=cythonize(
     [Extension(".".join(path.relative_to("src").with_suffix("").parts), [str(path)],
-               extra_compile_args=FLAGS) for path in SOURCES],
+               depends=SHARED, extra_compile_args=FLAGS) for path in SOURCES],
     compiler_directives=DIRECTIVES))

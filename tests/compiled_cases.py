@@ -108,12 +108,6 @@ def test_view_samples_compiled_are_numpy():
     z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
     z[rng.random(z.shape) < 0.1] = np.nan
     z[20:30, 30:50] *= np.float32(0.9)  # depth steps
-    rays = (rng.uniform(-0.6, 0.6, 80).astype(np.float32),
-            rng.uniform(-0.5, 0.5, 60).astype(np.float32))
-    rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
-    shift = rng.standard_normal(3).astype(np.float32)
-    assert_same(sampling._support_coordinates_loop(z, *rays, rotation, shift),
-                sampling._support_coordinates(z, *rays, rotation, shift))
     jumps = (intruders._jumps_loop(z, np.float32(intruders.DEPTH_JUMP)),
              intruders._jumps(z, np.float32(intruders.DEPTH_JUMP)))
     assert_same(*jumps)
@@ -121,19 +115,6 @@ def test_view_samples_compiled_are_numpy():
     for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1)):  # the shifted rows' ends
         assert_same(intruders._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
                     intruders._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
-
-
-def test_view_camera_points_compiled_are_numpy():
-    rng = np.random.default_rng(4)
-    z = rng.uniform(0.5, 1.5, (30, 40)).astype(np.float32)
-    ok = rng.random(z.shape) > 0.2
-    z[~ok] = np.nan
-    rays = (rng.uniform(-0.6, 0.6, 40).astype(np.float32),
-            rng.uniform(-0.5, 0.5, 30).astype(np.float32))
-    fast = sampling._camera_points_loop(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
-    assert_same(fast, sampling._camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3],
-                                          rays[1][::2]))
-    assert fast.shape == (int(ok[::2, ::3].sum()), 3) and np.isfinite(fast).all()
 
 
 @pytest.mark.parametrize("density", [0.0, 0.002, 0.05, 0.6])
@@ -183,23 +164,6 @@ def test_view_parts_touching_flood_runs_round_every_shape():
     for mask, seeds in cases:
         assert_same(intruders._parts_touching_loop(mask, seeds),
                     intruders._parts_touching(mask, seeds))
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_sparse_spacing_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    z = rng.uniform(0.3, 2.5, (48, 64)).astype(np.float32)
-    rays = (rng.uniform(-0.6, 0.6, 64).astype(np.float32)[None],
-            rng.uniform(-0.5, 0.5, 48).astype(np.float32)[:, None])
-    normal = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)[:, 2]
-    grazing = np.array([0.0, 0.999, 0.04], dtype=np.float32)  # steps bounded at 3 degrees
-    for count in (1, 2, 3, 11, 1000):  # the percentile on a sample, between two, above all
-        flags = np.zeros(z.shape, bool)
-        flags.ravel()[rng.choice(z.size, count, replace=False)] = True
-        for n in (normal, grazing):
-            fast, slow = both(sampling._sparse_spacing_m, z, *rays, flags, n, stride=3,
-                              focal_px=525.0)
-            assert fast == slow
 
 
 def fill_case(rng, shape):
@@ -462,17 +426,6 @@ def test_view_repeat_compiled_is_opencv(block):
     fast, slow = both(render.repeat, mask, block)
     assert_same(fast, slow)
     assert_same(fast, np.repeat(np.repeat(mask, block, axis=0), block, axis=1))
-
-
-@pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_view_samples_of_the_depth_compiled_are_numpy(dtype):
-    rng = np.random.default_rng(0)
-    depth = rng.uniform(0.3, 2.0, (47, 61)).astype(dtype)
-    depth[rng.random(depth.shape) < 0.1] = 0.0
-    depth[rng.random(depth.shape) < 0.1] = np.nan
-    depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
-    for stride in (1, 2, 3):
-        assert_same(sampling._samples_loop(depth, stride), sampling._samples(depth, stride))
 
 
 def detections(depth, camera, config=None):

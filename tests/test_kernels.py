@@ -22,6 +22,7 @@ from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import region as reference_region  # noqa: E402
+from reference import sampling as reference_sampling  # noqa: E402
 from reference import support as reference_support  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
@@ -40,7 +41,7 @@ from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E40
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
-from skelgrasp.view import _support, support  # noqa: E402
+from skelgrasp.view import _sampling, _support, sampling, support  # noqa: E402
 
 
 def assert_same(fast, slow):
@@ -583,6 +584,80 @@ def test_support_refinement_is_numpys():
     plane, inliers = support.fit_support(points, tolerance_m=0.005, iterations=200,
                                          behind_m=0.35)
     assert abs(plane.normal[2]) > 0.99 and 1900 < inliers.sum() < 2100
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_view_samples_of_the_depth_are_numpys(dtype):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.3, 2.0, (47, 61)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = 0.0
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
+    for stride in (1, 2, 3):
+        assert_same(sampling.samples(depth, stride), reference_sampling.samples(depth, stride))
+    assert_same(sampling.samples(depth[:0], 2), reference_sampling.samples(depth[:0], 2))
+
+
+def test_view_camera_points_are_numpys():
+    rng = np.random.default_rng(4)
+    z = rng.uniform(0.5, 1.5, (30, 40)).astype(np.float32)
+    ok = rng.random(z.shape) > 0.2
+    z[~ok] = np.nan
+    rays = (rng.uniform(-0.6, 0.6, 40).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 30).astype(np.float32))
+    fast = sampling.camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
+    assert_same(fast, reference_sampling.camera_points(z[::2, ::3], ok[::2, ::3],
+                                                       rays[0][::3], rays[1][::2]))
+    assert fast.shape == (int(ok[::2, ::3].sum()), 3) and np.isfinite(fast).all()
+
+
+def test_view_support_coordinates_are_numpys():
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = np.nan
+    rays = (rng.uniform(-0.6, 0.6, 80).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 60).astype(np.float32))
+    rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
+    shift = rng.standard_normal(3).astype(np.float32)
+    assert_same(sampling.support_coordinates(z, *rays, rotation, shift),
+                reference_sampling.support_coordinates(z, *rays, rotation, shift))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sparse_spacing_is_numpys_percentile(seed):
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.3, 2.5, (48, 64)).astype(np.float32)
+    rays = (rng.uniform(-0.6, 0.6, 64).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 48).astype(np.float32))
+    normal = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)[:, 2]
+    grazing = np.array([0.0, 0.999, 0.04], dtype=np.float32)  # steps bounded at 3 degrees
+    options = (np.float32(3), np.float32(525.0))
+    for count in (1, 2, 3, 11, 1000):  # the percentile on a sample, between two, above all
+        flags = np.zeros(z.shape, bool)
+        flags.ravel()[rng.choice(z.size, count, replace=False)] = True
+        for n in (normal, grazing):
+            fast = _sampling.sparse_spacing(z, *rays, flags.view(np.uint8), n, *options,
+                                            np.true_divide(sampling.SPARSE_PERCENTILE, 100))
+            slow = reference_sampling.sparse_spacing(z, *rays, flags, n, *options,
+                                                     sampling.SPARSE_PERCENTILE)
+            assert fast == slow
+    z[5, 5] = np.nan  # a step of NaN: NaN, as NumPy's
+    flags[5, 5] = True
+    assert math.isnan(_sampling.sparse_spacing(z, *rays, flags.view(np.uint8), normal,
+                                               *options, 0.9))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, st.integers(1, 300), elements=st.floats(0.125, 4, width=32)),
+       st.integers(0, 100))
+def test_sparse_spacing_percentile_is_numpys_on_any_steps(steps, percentile):
+    # One row of samples on the optical axis, facing the camera: the steps are z.
+    ones = np.ones(len(steps), dtype=np.float32)
+    args = (steps[None], ones * 0, np.zeros(1, np.float32), ones[None].astype(np.uint8),
+            np.array([0, 0, 1], np.float32), np.float32(1), np.float32(1))
+    assert (_sampling.sparse_spacing(*args, np.true_divide(percentile, 100))
+            == reference_sampling.sparse_spacing(*args[:3], args[3].view(bool), *args[4:],
+                                                 percentile))
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -12,9 +12,10 @@ import math
 
 import numpy as np
 
-from skelgrasp import compiled
+from skelgrasp.masks import as_cells
 from skelgrasp.medians import valid_median
 from skelgrasp.types import CameraIntrinsics
+from skelgrasp.view import _sampling
 
 SUPPORT_STRIDE_PX = 8
 """Pixel step of the camera samples the support plane is fitted to."""
@@ -37,7 +38,7 @@ def samples(depth: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
     ok
         The same shape, bool: where a sample holds a measurement.
     """
-    return (_samples_loop if compiled.enabled() else _samples)(depth, stride)
+    return _sampling.samples(depth, stride)
 
 
 def rays(camera: CameraIntrinsics, shape: tuple[int, int], stride: int
@@ -82,7 +83,7 @@ def camera_points(z: np.ndarray, ok: np.ndarray, ray_x: np.ndarray, ray_y: np.nd
     -------
     ``(n, 3)`` float64 camera-frame points (metres) of the ``ok`` samples, in row order.
     """
-    return (_camera_points_loop if compiled.enabled() else _camera_points)(z, ok, ray_x, ray_y)
+    return _sampling.camera_points(z, as_cells(ok), ray_x, ray_y)
 
 
 def support_coordinates(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
@@ -106,39 +107,7 @@ def support_coordinates(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     ``x``, ``y`` and height above the support, each ``h x w`` float32 metres (NaN where
     ``z`` is).
     """
-    return (_support_coordinates_loop if compiled.enabled() else _support_coordinates)(
-        z, ray_x, ray_y, rotation, shift)
-
-
-def _samples(depth: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
-    """Every ``stride``-th pixel's depth as float32 (NaN where missing) and where it holds
-    a measurement."""
-    z = depth[::stride, ::stride].astype(np.float32)
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(z) & (z > 0)
-    return np.where(ok, z, np.float32(np.nan)), ok
-
-
-@compiled.kernel
-def _samples_loop(depth: np.ndarray, stride: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_samples` one sample at a time (:mod:`skelgrasp.compiled`).
-
-    The samples are read through a strided view by the loop's own indices, without a
-    branch: the compiler vectorises that loop, not one indexing ``depth[r * stride, ...]``
-    (an index it cannot prove non-negative is wrapped around first, sample by sample)."""
-    sub = depth[::stride, ::stride]
-    rows, cols = sub.shape
-    z = np.empty((rows, cols), dtype=np.float32)
-    ok = np.empty((rows, cols), dtype=np.bool_)
-    nan = np.float32(np.nan)
-    for r in range(rows):
-        line, z_row, ok_row = sub[r], z[r], ok[r]
-        for c in range(cols):
-            value = np.float32(line[c])
-            good = (value > 0) & (value < np.inf)  # neither NaN nor infinite, as isfinite
-            z_row[c] = value if good else nan
-            ok_row[c] = good
-    return z, ok
+    return _sampling.support_coordinates(z, ray_x, ray_y, rotation, shift)
 
 
 SAMPLE_BUDGET = 80_000
@@ -182,56 +151,6 @@ def sampling(depth: np.ndarray, camera: CameraIntrinsics, resolution_m: float
     return stride, 1 if cells <= 1 else max(2, int(round(cells)))
 
 
-def _camera_points(z: np.ndarray, ok: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray
-                   ) -> np.ndarray:
-    """The ``(n, 3)`` camera-frame points (float64, of float32 products) of the samples
-    flagged ``ok``: depth ``z`` on the rays ``(ray_x, ray_y, 1)`` of their columns and rows."""
-    x = np.broadcast_to(ray_x[None], z.shape)[ok] * z[ok]
-    y = np.broadcast_to(ray_y[:, None], z.shape)[ok] * z[ok]
-    return np.stack([x, y, z[ok]], axis=1).astype(np.float64)
-
-
-@compiled.kernel
-def _camera_points_loop(z: np.ndarray, ok: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray
-                        ) -> np.ndarray:
-    """:func:`_camera_points` one sample at a time (:mod:`skelgrasp.compiled`)."""
-    out = np.empty((np.count_nonzero(ok), 3))
-    k = 0
-    for row in range(z.shape[0]):
-        for col in range(z.shape[1]):
-            if ok[row, col]:
-                out[k, 0] = ray_x[col] * z[row, col]
-                out[k, 1] = ray_y[row] * z[row, col]
-                out[k, 2] = z[row, col]
-                k += 1
-    return out
-
-
-def _support_coordinates(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
-                         rotation: np.ndarray, shift: np.ndarray
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The camera samples (depth ``z`` on the rays ``(ray_x, ray_y, 1)`` of their columns and
-    rows) in the support's frame, ``x``, ``y`` and height: ``z`` times a combination of the
-    ray, less the camera's position there (float32 ``rotation`` columns and ``shift``)."""
-    return tuple(z * (rotation[0, k] * ray_x[None] + rotation[1, k] * ray_y[:, None]
-                      + rotation[2, k]) - shift[k] for k in range(3))
-
-
-@compiled.kernel
-def _support_coordinates_loop(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
-                              rotation: np.ndarray, shift: np.ndarray
-                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_support_coordinates` one sample at a time (:mod:`skelgrasp.compiled`)."""
-    out = np.empty((3, z.shape[0], z.shape[1]), dtype=np.float32)
-    for k in range(3):
-        for row in range(z.shape[0]):
-            for col in range(z.shape[1]):
-                out[k, row, col] = z[row, col] * (rotation[0, k] * ray_x[col]
-                                                  + rotation[1, k] * ray_y[row]
-                                                  + rotation[2, k]) - shift[k]
-    return out[0], out[1], out[2]
-
-
 SPARSE_PERCENTILE = 90
 """The closing of the object samples spans the spacing of this percentile of them."""
 
@@ -269,62 +188,7 @@ def sparse_spacing_cells(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     -------
     View cells.
     """
-    spacing_m = _sparse_spacing_m(z, ray_x, ray_y, flags, normal, stride=stride,
-                                  focal_px=focal_px)
-    return int(round(spacing_m / resolution_m))
-
-
-def _sparse_spacing_m(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray, flags: np.ndarray,
-                      normal: np.ndarray, *, stride: int, focal_px: float) -> float:
-    """The :data:`SPARSE_PERCENTILE` of the flagged samples' steps along the support
-    (metres; :func:`sparse_spacing_cells`)."""
-    if compiled.enabled():
-        return float(_sparse_spacing_loop(z, ray_x.ravel(), ray_y.ravel(), flags, normal,
-                                          np.float32(stride), np.float32(focal_px),
-                                          np.true_divide(SPARSE_PERCENTILE, 100)))
-    rows, cols = np.nonzero(flags)
-    x, y = ray_x.ravel()[cols], ray_y.ravel()[rows]
-    # (A ray grazing the support within 3 degrees would make the step unbounded.)
-    facing = np.abs(normal[0] * x + normal[1] * y + normal[2])
-    step_m = stride * z[rows, cols] * (x * x + y * y + 1) / (focal_px * np.maximum(facing, 0.05))
-    return float(np.percentile(step_m, SPARSE_PERCENTILE))
-
-
-@compiled.kernel
-def _sparse_spacing_loop(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
-                         flags: np.ndarray, normal: np.ndarray, stride: np.float32,
-                         focal_px: np.float32, quantile: float) -> np.float32:
-    """:func:`sparse_spacing_cells`'s percentile of the flagged samples' steps (float32,
-    as the NumPy code computes them), one sample at a time (:mod:`skelgrasp.compiled`):
-    by selection, interpolated as NumPy's linear method does."""
-    steps = np.empty(z.size, dtype=np.float32)
-    n = 0
-    least, one = np.float32(0.05), np.float32(1.0)
-    for r in range(z.shape[0]):
-        y = ray_y[r]
-        for c in range(z.shape[1]):
-            if flags[r, c]:
-                x = ray_x[c]
-                facing = abs(normal[0] * x + normal[1] * y + normal[2])
-                if facing < least:
-                    facing = least
-                steps[n] = stride * z[r, c] * (x * x + y * y + one) / (focal_px * facing)
-                n += 1
-    steps = steps[:n]
-    for i in range(n):
-        if np.isnan(steps[i]):
-            return np.float32(np.nan)
-    virtual = (n - 1) * quantile
-    below = int(np.floor(virtual))
-    if virtual >= n - 1:
-        return np.max(steps)
-    part = np.partition(steps, below + 1)
-    upper = part[below + 1]
-    lower = part[0]
-    for i in range(1, below + 1):
-        lower = max(lower, part[i])
-    gamma = virtual - below
-    diff = upper - lower
-    if gamma >= 0.5:
-        return upper - diff * np.float32(1.0 - gamma)
-    return lower + diff * np.float32(gamma)
+    spacing_m = _sampling.sparse_spacing(z, ray_x.ravel(), ray_y.ravel(), as_cells(flags),
+                                         normal, np.float32(stride), np.float32(focal_px),
+                                         np.true_divide(SPARSE_PERCENTILE, 100))
+    return int(round(float(spacing_m) / resolution_m))

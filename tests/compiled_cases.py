@@ -33,7 +33,6 @@ from skelgrasp.view import (  # noqa: E402
     render,
     ring,
     sampling,
-    support_frame,
     workspace,
 )
 
@@ -219,7 +218,7 @@ def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
+def test_view_extent_compiled_is_numpy(seed):
     rng = np.random.default_rng(seed)
     lx = (rng.standard_normal((50, 60)) * 0.4).astype(np.float32)
     ly = (rng.standard_normal((50, 60)) * 0.3).astype(np.float32)
@@ -236,19 +235,6 @@ def test_view_raised_samples_and_extent_compiled_are_numpy(seed):
                  int(np.floor((most[0] - least[0]) / 0.06)) + 1)
         fast = extent._densest_loop(*grid, flags, *least, 0.06, cells, side)
         assert fast == extent._densest(*grid, flags, *least, 0.06, cells, side)
-    # Raised samples, the opening's and its rim, and specks beyond it: alone, in pairs, in
-    # threes and more, at the grid's edges too.
-    for share in (0.0, 0.02, 0.1, 0.3):
-        above = rng.random(lx.shape) < share
-        above[0, :3] = above[-1, -2:] = above[:2, -1] = True
-        opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN,
-                                  np.ones((3, 3), np.uint8))
-        rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
-        for least in (1, 3, 4):
-            fast = support_frame._raised_loop(above, rim, opened, least)
-            assert_same(fast, support_frame._raised(above, rim, opened, least))
-            if least == 1:  # every speck beyond the rim is a piece of one at least
-                assert_same(fast, opened.view(bool) | (above & ~rim))
 
 
 @pytest.mark.parametrize("seed", range(6))

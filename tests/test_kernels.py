@@ -24,6 +24,7 @@ from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import region as reference_region  # noqa: E402
 from reference import sampling as reference_sampling  # noqa: E402
 from reference import support as reference_support  # noqa: E402
+from reference import support_frame as reference_support_frame  # noqa: E402
 
 from skelgrasp import _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
@@ -41,7 +42,7 @@ from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E40
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
-from skelgrasp.view import _sampling, _support, sampling, support  # noqa: E402
+from skelgrasp.view import _sampling, _support, _support_frame, sampling, support  # noqa: E402
 
 
 def assert_same(fast, slow):
@@ -658,6 +659,38 @@ def test_sparse_spacing_percentile_is_numpys_on_any_steps(steps, percentile):
     assert (_sampling.sparse_spacing(*args, np.true_divide(percentile, 100))
             == reference_sampling.sparse_spacing(*args[:3], args[3].view(bool), *args[4:],
                                                  percentile))
+
+
+def raised_cases(above):
+    """The opening of the raised samples ``above`` and its rim."""
+    opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    return opened, cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_view_raised_samples_are_opencvs_labelling(seed):
+    rng = np.random.default_rng(seed)
+    # Raised samples, the opening's and its rim, and specks beyond it: alone, in pairs, in
+    # threes and more, at the grid's edges too.
+    for share in (0.0, 0.02, 0.1, 0.3):
+        above = rng.random((50, 60)) < share
+        above[0, :3] = above[-1, -2:] = above[:2, -1] = True
+        opened, rim = raised_cases(above)
+        for least in (1, 3, 4):
+            fast = _support_frame.raised(above.view(np.uint8), rim.view(np.uint8), opened,
+                                         least)
+            assert_same(fast, reference_support_frame.raised(above, rim, opened, least))
+            if least == 1:  # every speck beyond the rim is a piece of one at least
+                assert_same(fast, opened.view(bool) | (above & ~rim))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.bool_, hnp.array_shapes(min_dims=2, max_dims=2, max_side=30)),
+       st.integers(1, 6))
+def test_view_raised_samples_are_opencvs_labelling_on_any_mask(above, least):
+    opened, rim = raised_cases(above)
+    assert_same(_support_frame.raised(above.view(np.uint8), rim.view(np.uint8), opened, least),
+                reference_support_frame.raised(above, rim, opened, least))
 
 
 def test_kernels_run_side_by_side_in_threads():

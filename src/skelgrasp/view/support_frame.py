@@ -14,10 +14,10 @@ import math
 import cv2
 import numpy as np
 
-from skelgrasp import compiled
-from skelgrasp.masks import part_areas
+from skelgrasp.masks import as_cells
 from skelgrasp.medians import flagged_median
 from skelgrasp.types import SupportPlane
+from skelgrasp.view import _support_frame
 from skelgrasp.view.sampling import support_coordinates
 
 NOISE_SAMPLE_STEP = 4
@@ -76,68 +76,6 @@ def object_height(h: np.ndarray, on_support: np.ndarray, *, least_m: float, sigm
 THIN_PIECE_SAMPLES = 3
 """Raised camera samples joined (8-connected) in at least this many, none of them inside a
 3 x 3 block of raised samples, are a thin wall's piece, not a speck of depth noise."""
-
-
-def _raised(above: np.ndarray, rim: np.ndarray, opened: np.ndarray, least: int
-            ) -> np.ndarray:
-    """The raised samples (``above``) that the opening left (``opened``, 0 or 1), or that
-    lie beyond its ``rim`` in a piece (8-connected) of at least ``least`` of them."""
-    count, labels = cv2.connectedComponents((above & ~rim).view(np.uint8), connectivity=8)
-    thin = part_areas(labels, count) >= least
-    thin[0] = False
-    return opened.astype(bool) | np.take(thin, labels)
-
-
-@compiled.kernel
-def _raised_loop(above: np.ndarray, rim: np.ndarray, opened: np.ndarray, least: int
-                 ) -> np.ndarray:
-    """:func:`_raised` in a pass over the samples and a search through the few beyond the
-    rim (:mod:`skelgrasp.compiled`: a few dozen of them, where a labelling of every sample
-    costs some eighty microseconds)."""
-    rows, cols = above.shape
-    out = np.empty((rows, cols), dtype=np.bool_)
-    per_row = np.zeros(rows, dtype=np.int64)
-    for r in range(rows):  # (over row views: loops the compiler vectorises)
-        row_above, row_rim, row_opened, row_out = above[r], rim[r], opened[r], out[r]
-        count = 0
-        for c in range(cols):
-            row_out[c] = row_opened[c] != 0
-            count += row_above[c] & ~row_rim[c]
-        per_row[r] = count
-    n = per_row.sum()
-    if n == 0:
-        return out
-    at = np.empty(n, dtype=np.int64)
-    k = 0
-    for r in range(rows):
-        if per_row[r] == 0:
-            continue
-        row_above, row_rim = above[r], rim[r]
-        for c in range(cols):
-            if row_above[c] and not row_rim[c]:
-                at[k] = r * cols + c
-                k += 1
-    # Each piece found from its first sample, its samples gathered into ``piece``.
-    taken = np.zeros((rows, cols), dtype=np.bool_)
-    piece = np.empty(n, dtype=np.int64)
-    for first in at:
-        if taken[first // cols, first % cols]:
-            continue
-        taken[first // cols, first % cols] = True
-        piece[0], size, done = first, 1, 0
-        while done < size:
-            r, c = piece[done] // cols, piece[done] % cols
-            done += 1
-            for i in range(max(r - 1, 0), min(r + 2, rows)):
-                for j in range(max(c - 1, 0), min(c + 2, cols)):
-                    if above[i, j] and not rim[i, j] and not taken[i, j]:
-                        taken[i, j] = True
-                        piece[size] = i * cols + j
-                        size += 1
-        if size >= least:
-            for m in range(size):
-                out[piece[m] // cols, piece[m] % cols] = True
-    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,7 +137,6 @@ def to_support_frame(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     # away from what it keeps, stay from THIN_PIECE_SAMPLES up.
     opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
-    raised = (_raised_loop if compiled.enabled() else _raised)(above, rim, opened,
-                                                                THIN_PIECE_SAMPLES)
+    raised = _support_frame.raised(as_cells(above), as_cells(rim), opened, THIN_PIECE_SAMPLES)
     return SupportFrame(pose=pose, x=lx, y=ly, h=h, on_support=on_support,
                          spread_m=spread, object_height_m=object_h, raised=raised)

@@ -29,7 +29,6 @@ from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
     extent,
     fill,
-    intruders,
     render,
     ring,
     sampling,
@@ -102,20 +101,6 @@ def test_box_max_compiled_is_numpy(seed):
                       step_px=1))
 
 
-def test_view_samples_compiled_are_numpy():
-    rng = np.random.default_rng(0)
-    z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
-    z[rng.random(z.shape) < 0.1] = np.nan
-    z[20:30, 30:50] *= np.float32(0.9)  # depth steps
-    jumps = (intruders._jumps_loop(z, np.float32(intruders.DEPTH_JUMP)),
-             intruders._jumps(z, np.float32(intruders.DEPTH_JUMP)))
-    assert_same(*jumps)
-    assert jumps[0].any() and not jumps[0].all()
-    for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1)):  # the shifted rows' ends
-        assert_same(intruders._jumps_loop(z[20:20 + rows, 29:29 + cols], np.float32(0.05)),
-                    intruders._jumps(z[20:20 + rows, 29:29 + cols], np.float32(0.05)))
-
-
 @pytest.mark.parametrize("density", [0.0, 0.002, 0.05, 0.6])
 def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
     rng = np.random.default_rng(5)
@@ -125,44 +110,6 @@ def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
     boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
     assert ring._box_cells_loop(labels, count) == ring._box_cells(labels, count) == boxes
     assert (boxes > 0) == (density > 0)
-
-
-@pytest.mark.parametrize("density", [0.2, 0.45, 0.7])
-def test_view_parts_touching_compiled_are_numpy(density):
-    # Parts that touch only diagonally, seeds on the background, none at all.
-    rng = np.random.default_rng(6)
-    mask = rng.random((60, 80)) < density
-    seeds = np.zeros_like(mask)
-    seeds[0], seeds[:, -1] = True, True  # the view's edge
-    seeds[rng.random(mask.shape) < 0.002] = True
-    fast = intruders._parts_touching_loop(mask, seeds)
-    assert_same(fast, intruders._parts_touching(mask, seeds))
-    assert fast.any() and not (fast & ~mask).any()
-    assert fast[mask].all() == (density > 0.6)  # beyond percolation: one part
-    assert not intruders._parts_touching_loop(mask, np.zeros_like(mask)).any()
-
-
-def test_view_parts_touching_flood_runs_round_every_shape():
-    # The flood fills runs: combs, spirals and U-turns make runs that meet again above and
-    # below, and random masks of any density with seeds anywhere.
-    rng = np.random.default_rng(9)
-    comb = np.zeros((30, 40), dtype=bool)
-    comb[0] = True
-    comb[:, ::3] = True  # teeth joined only along the top row
-    comb[-1, 1:] = True  # and a bar along the bottom that meets every tooth
-    spiral = np.zeros((31, 31), dtype=bool)
-    for k in range(0, 15, 2):  # nested square rings, each broken at a corner
-        spiral[k, k:31 - k] = spiral[30 - k, k:31 - k] = True
-        spiral[k:31 - k, k] = spiral[k:31 - k, 30 - k] = True
-        spiral[k + 1, k] = False
-    cases = [(comb, np.eye(30, 40, dtype=bool)), (spiral, np.eye(31, dtype=bool))]
-    for _ in range(300):
-        shape = tuple(int(v) for v in rng.integers(1, 40, 2))
-        cases.append((rng.random(shape) < rng.uniform(0.2, 0.9),
-                      rng.random(shape) < rng.uniform(0.0, 0.1)))
-    for mask, seeds in cases:
-        assert_same(intruders._parts_touching_loop(mask, seeds),
-                    intruders._parts_touching(mask, seeds))
 
 
 def fill_case(rng, shape):

@@ -18,6 +18,7 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import boundary as reference_boundary  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
+from reference import intruders as reference_intruders  # noqa: E402
 from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
@@ -42,7 +43,15 @@ from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E40
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
-from skelgrasp.view import _sampling, _support, _support_frame, sampling, support  # noqa: E402
+from skelgrasp.view import (  # noqa: E402
+    _intruders,
+    _sampling,
+    _support,
+    _support_frame,
+    intruders,
+    sampling,
+    support,
+)
 
 
 def assert_same(fast, slow):
@@ -691,6 +700,69 @@ def test_view_raised_samples_are_opencvs_labelling_on_any_mask(above, least):
     opened, rim = raised_cases(above)
     assert_same(_support_frame.raised(above.view(np.uint8), rim.view(np.uint8), opened, least),
                 reference_support_frame.raised(above, rim, opened, least))
+
+
+def test_view_depth_jumps_are_numpys():
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = np.nan
+    z[20:30, 30:50] *= np.float32(0.9)  # depth steps
+    share = np.float32(intruders.DEPTH_JUMP)
+    fast = _intruders.jumps(z, share)
+    assert_same(fast, reference_intruders.jumps(z, share))
+    assert fast.any() and not fast.all()
+    for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1), (0, 4)):  # the shifted rows' ends
+        part = z[20:20 + rows, 29:29 + cols]
+        assert_same(_intruders.jumps(part, np.float32(0.05)),
+                    reference_intruders.jumps(part, np.float32(0.05)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, hnp.array_shapes(min_dims=2, max_dims=2, max_side=20)),
+       st.floats(0, 1, width=32))
+def test_view_depth_jumps_are_numpys_on_any_depth(z, share):
+    with np.errstate(all="ignore"):
+        assert_same(_intruders.jumps(z, np.float32(share)),
+                    reference_intruders.jumps(z, np.float32(share)))
+
+
+@pytest.mark.parametrize("density", [0.2, 0.45, 0.7])
+def test_view_parts_touching_are_opencvs_labelling(density):
+    # Parts that touch only diagonally, seeds on the background, none at all.
+    rng = np.random.default_rng(6)
+    mask = rng.random((60, 80)) < density
+    seeds = np.zeros_like(mask)
+    seeds[0], seeds[:, -1] = True, True  # the view's edge
+    seeds[rng.random(mask.shape) < 0.002] = True
+    fast = _intruders.parts_touching(mask.view(np.uint8), seeds.view(np.uint8))
+    assert_same(fast, reference_intruders.parts_touching(mask, seeds))
+    assert fast.any() and not (fast & ~mask).any()
+    assert fast[mask].all() == (density > 0.6)  # beyond percolation: one part
+    assert not _intruders.parts_touching(mask.view(np.uint8),
+                                         np.zeros_like(mask).view(np.uint8)).any()
+
+
+def test_view_parts_touching_flood_runs_round_every_shape():
+    # The flood fills runs: combs, spirals and U-turns make runs that meet again above and
+    # below, and random masks of any density with seeds anywhere.
+    rng = np.random.default_rng(9)
+    comb = np.zeros((30, 40), dtype=bool)
+    comb[0] = True
+    comb[:, ::3] = True  # teeth joined only along the top row
+    comb[-1, 1:] = True  # and a bar along the bottom that meets every tooth
+    spiral = np.zeros((31, 31), dtype=bool)
+    for k in range(0, 15, 2):  # nested square rings, each broken at a corner
+        spiral[k, k:31 - k] = spiral[30 - k, k:31 - k] = True
+        spiral[k:31 - k, k] = spiral[k:31 - k, 30 - k] = True
+        spiral[k + 1, k] = False
+    cases = [(comb, np.eye(30, 40, dtype=bool)), (spiral, np.eye(31, dtype=bool))]
+    for _ in range(300):
+        shape = tuple(int(v) for v in rng.integers(1, 40, 2))
+        cases.append((rng.random(shape) < rng.uniform(0.2, 0.9),
+                      rng.random(shape) < rng.uniform(0.0, 0.1)))
+    for mask, seeds in cases:
+        assert_same(_intruders.parts_touching(mask.view(np.uint8), seeds.view(np.uint8)),
+                    reference_intruders.parts_touching(mask, seeds))
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -314,20 +314,6 @@ def test_in_hull_compiled_is_numpy(seed):
     assert fast.any() and not fast.all()
 
 
-@pytest.mark.parametrize("block", [1, 2, 3])
-def test_view_layers_compiled_are_numpy(block):
-    rng = np.random.default_rng(block)
-    heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
-    heights[rng.random(heights.shape) < 0.2] = render.UNSEEN_M  # unseen render cells
-    heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
-    flags = rng.random(heights.shape) < 0.3, rng.random(heights.shape) < 0.3
-    fast, slow = (render._layers_loop(heights, *flags, block, np.float32(0.05)),
-                  render._layers(heights, *flags, block, np.float32(0.05)))
-    for a, b in zip(fast, slow, strict=True):
-        assert_same(a, b)
-    assert fast[2].any() and not fast[2].all()
-
-
 def test_view_gaps_compiled_are_numpy():
     rng = np.random.default_rng(0)
     heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)
@@ -350,15 +336,6 @@ def test_sample_code_compiled_is_numpy(dtype):
         code = both(sample_code, mask[window], zone[window], depth[window])
         assert_same(*code)
         assert set(np.unique(code[0])) == set(range(8))
-
-
-@pytest.mark.parametrize("block", [1, 2, 3, 4])
-def test_view_repeat_compiled_is_opencv(block):
-    rng = np.random.default_rng(block)
-    mask = rng.random((19, 27)) < 0.4  # odd sides: the pairs' writes end mid-row
-    fast, slow = both(render.repeat, mask, block)
-    assert_same(fast, slow)
-    assert_same(fast, np.repeat(np.repeat(mask, block, axis=0), block, axis=1))
 
 
 def detections(depth, camera, config=None):

@@ -23,6 +23,7 @@ from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import region as reference_region  # noqa: E402
+from reference import render as reference_render  # noqa: E402
 from reference import sampling as reference_sampling  # noqa: E402
 from reference import support as reference_support  # noqa: E402
 from reference import support_frame as reference_support_frame  # noqa: E402
@@ -49,6 +50,7 @@ from skelgrasp.view import (  # noqa: E402
     _support,
     _support_frame,
     intruders,
+    render,
     sampling,
     support,
 )
@@ -763,6 +765,59 @@ def test_view_parts_touching_flood_runs_round_every_shape():
     for mask, seeds in cases:
         assert_same(_intruders.parts_touching(mask.view(np.uint8), seeds.view(np.uint8)),
                     reference_intruders.parts_touching(mask, seeds))
+
+
+@pytest.mark.parametrize("block", [1, 2, 3])
+def test_view_layers_are_numpys(block):
+    rng = np.random.default_rng(block)
+    heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
+    heights[rng.random(heights.shape) < 0.2] = render.UNSEEN_M  # unseen render cells
+    heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
+    flags = rng.random(heights.shape) < 0.3, rng.random(heights.shape) < 0.3
+    fast = render.layers(heights, *flags, block, np.float32(0.05))
+    assert_same(fast, reference_render.layers(heights, *flags, block, np.float32(0.05)))
+    assert fast[2].any() and not fast[2].all()
+
+
+@pytest.mark.parametrize("block", [1, 2, 3, 4])
+def test_view_repeat_is_numpys(block):
+    rng = np.random.default_rng(block)
+    mask = rng.random((19, 27)) < 0.4  # odd sides: the pairs' writes end mid-row
+    assert_same(render.repeat(mask, block), reference_render.repeat(mask, block))
+    assert_same(render.repeat(mask[:, :0], block), reference_render.repeat(mask[:, :0], block))
+    heights = rng.uniform(0, 1, (19, 27)).astype(np.float32)  # OpenCV's resize
+    assert_same(render.repeat(heights, block), reference_render.repeat(heights, block))
+
+
+def render_case(rng, shape=(40, 50)):
+    """Samples over the view (a focal length of 100 cells, 100 m up) and beyond it, some
+    without depth, objects and blockers among them, and some on whole metres, which the
+    projection puts on cells' halves (ties, rounded half to even)."""
+    lx = rng.uniform(-35, 40, shape).astype(np.float32)
+    ly = rng.uniform(-30, 30, shape).astype(np.float32)
+    h = rng.uniform(-0.01, 0.2, shape).astype(np.float32)
+    ties = rng.random(shape) < 0.2
+    lx[ties] = rng.integers(-30, 30, ties.sum())
+    ly[ties] = rng.integers(-20, 20, ties.sum())
+    h[ties] = 0
+    ok = rng.random(shape) < 0.9
+    h[~ok] = np.nan
+    on_object = rng.random(shape) < 0.4
+    blocking = ~on_object & (rng.random(shape) < 0.3)
+    return (lx, ly, h), (ok, on_object, blocking, rng.random(shape) < 0.7)
+
+
+@pytest.mark.parametrize("block", [1, 2, 3])
+def test_view_render_is_numpys(block):
+    rng = np.random.default_rng(block)
+    points, flags = render_case(rng)
+    for cx, cy in ((30.5, 20.5), (30.0, 21.5)):
+        grid = render.RenderGrid(np.float64(cx), np.float64(cy), np.float32(100), block,
+                                 48 // block, 66 // block)
+        for over in (np.float32(0.0), np.float32(0.05)):
+            fast = render.render(points, flags, grid, over)
+            assert_same(fast, reference_render.render(points, flags, grid, over))
+            assert fast[1].any() and not fast[1].all() and (fast[0] == render.UNSEEN_M).any()
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -25,10 +25,12 @@ from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import region as reference_region  # noqa: E402
 from reference import render as reference_render  # noqa: E402
 from reference import sampling as reference_sampling  # noqa: E402
+from reference import shadows as reference_shadows  # noqa: E402
 from reference import support as reference_support  # noqa: E402
 from reference import support_frame as reference_support_frame  # noqa: E402
+from test_real import read  # noqa: E402
 
-from skelgrasp import _cloud, medians, morphology  # noqa: E402
+from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
 from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
 from skelgrasp.steps import (  # noqa: E402
@@ -45,6 +47,7 @@ from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
+    ViewParams,
     _intruders,
     _sampling,
     _support,
@@ -53,6 +56,7 @@ from skelgrasp.view import (  # noqa: E402
     render,
     sampling,
     support,
+    view_builder,
 )
 
 
@@ -818,6 +822,32 @@ def test_view_render_is_numpys(block):
             fast = render.render(points, flags, grid, over)
             assert_same(fast, reference_render.render(points, flags, grid, over))
             assert fast[1].any() and not fast[1].all() and (fast[0] == render.UNSEEN_M).any()
+
+
+@pytest.mark.parametrize("scene", ["rendered", "real", "real at 1.5"])
+def test_view_shadow_tops_are_numpys(scene):
+    # Samples every second pixel (a power of two: its reciprocal multiplies) and every third.
+    if scene == "rendered":
+        frame = add_noise(clutter_scene(1), seed=1)
+        depth, camera = frame.depth, frame.intrinsics
+    else:
+        frame = read("arc-bin/input-0")
+        depth, camera = frame.depth_m, frame.intrinsics
+        if scene == "real at 1.5":
+            depth = cv2.resize(depth, None, fx=1.5, fy=1.5, interpolation=cv2.INTER_NEAREST)
+            camera = CameraIntrinsics(width=depth.shape[1], height=depth.shape[0],
+                                      fx=camera.fx * 1.5, fy=camera.fy * 1.5,
+                                      cx=camera.cx * 1.5, cy=camera.cy * 1.5)
+    params = ViewParams.from_config(DetectorConfig(), margin_m=0.05, reach_m=0.05)
+    sightlines = view_builder(depth, camera, params).sightlines
+    rng = np.random.default_rng(0)
+    rows = rng.integers(-5, sightlines.view_camera.height // sightlines.block + 5, 3000)
+    cols = rng.integers(-5, sightlines.view_camera.width // sightlines.block + 5, 3000)
+    top_m = rng.uniform(0, 0.3, 3000)
+    top_m[:100] = 0.0  # the support's level only
+    fast = sightlines.top(rows, cols, top_m)
+    assert_same(fast, reference_shadows.top(sightlines, rows, cols, top_m))
+    assert (fast > 0).any() and (fast == 0).any()
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -28,8 +28,6 @@ from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
     extent,
-    fill,
-    render,
     ring,
     sampling,
     workspace,
@@ -110,41 +108,6 @@ def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
     boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
     assert ring._box_cells_loop(labels, count) == ring._box_cells(labels, count) == boxes
     assert (boxes > 0) == (density > 0)
-
-
-def fill_case(rng, shape):
-    """Render cells with raised blocks, unseen cells and holes, a ring around a cavity."""
-    heights = rng.uniform(-0.002, 0.002, shape).astype(np.float32)
-    for _ in range(4):
-        r, c = rng.integers(0, shape[0]), rng.integers(0, shape[1])
-        heights[r:r + rng.integers(3, 25), c:c + rng.integers(3, 25)] = rng.uniform(0.01, 0.1)
-    heights[5:15, 5:15] = np.float32(0.04)  # a ring, its inside unseen: a cavity
-    unseen = rng.random(shape) < rng.uniform(0.05, 0.4)
-    unseen[7:13, 7:13] = True
-    unseen[16:19, 4:10] = True  # a dropout on the support, within reach
-    heights[unseen] = render.UNSEEN_M
-    area = np.ones(shape, bool)
-    area[:, :3] = False  # beyond the support's hull: left unknown
-    reach = rng.random(shape) < 0.8
-    reach[16:19, 4:10] = True
-    return heights, area, reach
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_view_fill_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    heights, area, reach = fill_case(rng, (int(rng.integers(20, 80)), int(rng.integers(20, 80))))
-
-    def shadow_top(rows, cols, top):
-        return np.where((rows + cols) % 3 == 0, top * 0.5 + 0.01, 0.0)
-
-    for shadows in (None, shadow_top):
-        fast, slow = both(fill.fill, heights.copy(), area, shadows, object_height_m=0.005,
-                          reach=reach)
-        assert_same(fast, slow)
-        assert fast[1].any() and not fast[1].all()
-    # Shadows were asked about, but the cavity is left to its rim's lowest height.
-    assert fast[2].any() and not fast[2][7:13, 7:13].any() and fast[1][8:12, 8:12].all()
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -312,17 +275,6 @@ def test_in_hull_compiled_is_numpy(seed):
                       float(rng.choice([0.0, 0.5])), 0.25)
     assert_same(fast, slow)
     assert fast.any() and not fast.all()
-
-
-def test_view_gaps_compiled_are_numpy():
-    rng = np.random.default_rng(0)
-    heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)
-    heights[rng.random(heights.shape) < 0.35] = render.UNSEEN_M  # unseen render cells
-    area = rng.random(heights.shape) < 0.8
-    for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
-        fast = fill._gaps_loop(heights[:rows, :cols], area[:rows, :cols])
-        assert_same(fast, fill._gaps(heights[:rows, :cols], area[:rows, :cols]))
-    assert fill._gaps_loop(heights, area)[2].any()  # some gaps were filled
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

@@ -18,6 +18,7 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import boundary as reference_boundary  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
+from reference import fill as reference_fill  # noqa: E402
 from reference import intruders as reference_intruders  # noqa: E402
 from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
@@ -48,10 +49,12 @@ from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
     ViewParams,
+    _fill,
     _intruders,
     _sampling,
     _support,
     _support_frame,
+    fill,
     intruders,
     render,
     sampling,
@@ -848,6 +851,62 @@ def test_view_shadow_tops_are_numpys(scene):
     fast = sightlines.top(rows, cols, top_m)
     assert_same(fast, reference_shadows.top(sightlines, rows, cols, top_m))
     assert (fast > 0).any() and (fast == 0).any()
+
+
+def fill_case(rng, shape):
+    """Render cells with raised blocks, unseen cells and holes, a ring around a cavity."""
+    heights = rng.uniform(-0.002, 0.002, shape).astype(np.float32)
+    for _ in range(4):
+        r, c = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        heights[r:r + rng.integers(3, 25), c:c + rng.integers(3, 25)] = rng.uniform(0.01, 0.1)
+    heights[5:15, 5:15] = np.float32(0.04)  # a ring, its inside unseen: a cavity
+    unseen = rng.random(shape) < rng.uniform(0.05, 0.4)
+    unseen[7:13, 7:13] = True
+    unseen[16:19, 4:10] = True  # a dropout on the support, within reach
+    heights[unseen] = render.UNSEEN_M
+    area = np.ones(shape, bool)
+    area[:, :3] = False  # beyond the support's hull: left unknown
+    reach = rng.random(shape) < 0.8
+    reach[16:19, 4:10] = True
+    return heights, area, reach
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_view_fill_is_numpys(seed):
+    rng = np.random.default_rng(seed)
+    heights, area, reach = fill_case(rng, (int(rng.integers(20, 80)), int(rng.integers(20, 80))))
+
+    def shadow_top(rows, cols, top):
+        return np.where((rows + cols) % 3 == 0, top * 0.5 + 0.01, 0.0)
+
+    for shadows in (None, shadow_top):
+        fast = fill.fill(heights.copy(), area, shadows, object_height_m=0.005, reach=reach)
+        assert_same(fast, reference_fill.fill(heights.copy(), area, shadows,
+                                              object_height_m=0.005, reach=reach))
+        assert fast[1].any() and not fast[1].all()
+    # Shadows were asked about, but the cavity is left to its rim's lowest height.
+    assert fast[2].any() and not fast[2][7:13, 7:13].any() and fast[1][8:12, 8:12].all()
+    # The holes' distinct parts marked in a table, and counted over the sorted pairs.
+    out, seen, _, hole = _fill.gaps(heights, area.view(np.uint8), render.UNSEEN_M / 2)
+    holes = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)[::-1]
+    parts = cv2.connectedComponents((seen & (out > 0.005)).view(np.uint8), connectivity=8)[::-1]
+    for cells in (0, fill.PAIR_TABLE_CELLS):
+        assert_same(_fill.holes(seen.view(np.uint8), holes, out, parts, np.float32(0.005),
+                                reach.view(np.uint8), cells),
+                    reference_fill.holes(seen, holes, out, parts, np.float32(0.005), reach,
+                                         cells))
+
+
+def test_view_gaps_are_numpys_and_opencvs():
+    rng = np.random.default_rng(0)
+    heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)
+    heights[rng.random(heights.shape) < 0.35] = render.UNSEEN_M  # unseen render cells
+    area = rng.random(heights.shape) < 0.8
+    for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
+        fast = _fill.gaps(heights[:rows, :cols], area[:rows, :cols].view(np.uint8),
+                          render.UNSEEN_M / 2)
+        assert_same(fast, reference_fill.gaps(heights[:rows, :cols], area[:rows, :cols]))
+    assert _fill.gaps(heights, area.view(np.uint8), render.UNSEEN_M / 2)[2].any()
 
 
 def test_kernels_run_side_by_side_in_threads():

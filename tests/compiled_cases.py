@@ -30,7 +30,6 @@ from skelgrasp.view import (  # noqa: E402
     extent,
     ring,
     sampling,
-    workspace,
 )
 
 
@@ -108,23 +107,6 @@ def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
     boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
     assert ring._box_cells_loop(labels, count) == ring._box_cells(labels, count) == boxes
     assert (boxes > 0) == (density > 0)
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
-    rng = np.random.default_rng(seed)
-    grid = (rng.integers(-20, 20, (2, 40, 50)) * 0.01).astype(np.float32)  # ties
-    cloud = (rng.standard_normal((2, 60, 50)) * 0.3).astype(np.float32)
-    line = np.repeat(np.linspace(0, 1, 50, dtype=np.float32)[None, None], 2, axis=0)
-    for x, y in (grid, cloud, line, np.full((2, 1, 5), 0.25, dtype=np.float32)):
-        for flags in (rng.random(x.shape) < 0.7, np.ones(x.shape, bool)):
-            assert_same(*both(workspace.convex_hull, x, y, flags))
-    flags = np.zeros(cloud[0].shape, bool)
-    flags[0, :2] = True
-    assert both(workspace.convex_hull, *cloud, flags) == (None, None)  # fewer than 3 points
-    with compiled.using():
-        xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
-        assert workspace._outside_octagon_loop(xy).mean() < 0.2  # the filter filters
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -259,22 +241,6 @@ def test_detector_fit_spread_and_jaws_compiled_are_numpy(tips_dtype):
     fast_v, slow_v = both(detector._jaws_on_object, verdict, centres, mask)
     assert_same(fast_v, slow_v)
     assert (fast_v != verdict).any() and (fast_v == verdict).any()
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_in_hull_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    # A hull from (0, 0) and cells of a quarter: points on exact half cells (rounded half
-    # to even by both), beyond the raster, and NaN.
-    hull = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 2.0], [0.5, 2.5]])
-    half = (rng.integers(-4, 16, (40, 30)) + 0.5) / 4
-    x = np.where(rng.random((40, 30)) < 0.5, half, rng.uniform(-1, 4, (40, 30)))
-    y = rng.uniform(-1, 3.5, (40, 30))
-    x[rng.random((40, 30)) < 0.05] = np.nan
-    fast, slow = both(workspace.in_hull, x.astype(np.float32), y.astype(np.float32), hull,
-                      float(rng.choice([0.0, 0.5])), 0.25)
-    assert_same(fast, slow)
-    assert fast.any() and not fast.all()
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

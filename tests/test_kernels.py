@@ -29,6 +29,7 @@ from reference import sampling as reference_sampling  # noqa: E402
 from reference import shadows as reference_shadows  # noqa: E402
 from reference import support as reference_support  # noqa: E402
 from reference import support_frame as reference_support_frame  # noqa: E402
+from reference import workspace as reference_workspace  # noqa: E402
 from test_real import read  # noqa: E402
 
 from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
@@ -54,17 +55,22 @@ from skelgrasp.view import (  # noqa: E402
     _sampling,
     _support,
     _support_frame,
+    _workspace,
     fill,
     intruders,
     render,
     sampling,
     support,
     view_builder,
+    workspace,
 )
 
 
 def assert_same(fast, slow):
-    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples."""
+    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples (None: both)."""
+    if fast is None or slow is None:
+        assert fast is slow
+        return
     if isinstance(fast, tuple):
         assert isinstance(slow, tuple) and len(fast) == len(slow)
         for a, b in zip(fast, slow, strict=True):
@@ -907,6 +913,57 @@ def test_view_gaps_are_numpys_and_opencvs():
                           render.UNSEEN_M / 2)
         assert_same(fast, reference_fill.gaps(heights[:rows, :cols], area[:rows, :cols]))
     assert _fill.gaps(heights, area.view(np.uint8), render.UNSEEN_M / 2)[2].any()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
+    rng = np.random.default_rng(seed)
+    grid = (rng.integers(-20, 20, (2, 40, 50)) * 0.01).astype(np.float32)  # ties
+    cloud = (rng.standard_normal((2, 60, 50)) * 0.3).astype(np.float32)
+    line = np.repeat(np.linspace(0, 1, 50, dtype=np.float32)[None, None], 2, axis=0)
+    for x, y in (grid, cloud, line, np.full((2, 1, 5), 0.25, dtype=np.float32)):
+        for flags in (rng.random(x.shape) < 0.7, np.ones(x.shape, bool)):
+            assert_same(workspace.convex_hull(x, y, flags),
+                        reference_workspace.convex_hull(x, y, flags))
+            assert_same(workspace.convex_hull(x[:, ::2], y[:, ::2], flags[:, ::2]),  # views
+                        reference_workspace.convex_hull(x[:, ::2], y[:, ::2], flags[:, ::2]))
+    flags = np.zeros(cloud[0].shape, bool)
+    flags[0, :2] = True
+    assert workspace.convex_hull(*cloud, flags) is None  # fewer than 3 points
+    xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
+    assert _workspace.outside_octagon(xy).mean() < 0.2  # the filter filters
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, st.tuples(st.integers(1, 8), st.integers(1, 8), st.just(2)),
+                  elements=st.integers(-4, 4).map(lambda v: v * 0.25)),
+       st.integers(0, 2**32 - 1))
+def test_convex_hull_of_the_octagon_filter_is_opencvs_on_any_points(xy, seed):
+    # Points on a coarse grid: repeated points, collinear ones and ties of the extremes.
+    flags = np.random.default_rng(seed).random(xy.shape[:2]) < 0.8
+    x, y = np.ascontiguousarray(xy[..., 0]), np.ascontiguousarray(xy[..., 1])
+    assert_same(workspace.convex_hull(x, y, flags), reference_workspace.convex_hull(x, y, flags))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_in_hull_lookup_is_opencvs_remap(seed):
+    rng = np.random.default_rng(seed)
+    # Cells of a quarter from (0, 0): points on exact half cells (rounded half to even by
+    # both), beyond the raster, and NaN.
+    raster = (rng.random((13, 17)) < 0.5).astype(np.uint8)
+    half = ((rng.integers(-4, 20, (40, 30)) + 0.5) / 4).astype(np.float32)
+    x = np.where(rng.random((40, 30)) < 0.5, half, rng.uniform(-1, 5, (40, 30))).astype(
+        np.float32)
+    y = rng.uniform(-1, 4, (40, 30)).astype(np.float32)
+    x[rng.random((40, 30)) < 0.05] = np.nan
+    options = (np.float32(0.0), np.float32(0.0), np.float32(4.0))
+    fast = _workspace.in_raster(raster, x, y, *options)
+    assert_same(fast, reference_workspace.in_raster(raster, x, y, *options))
+    assert fast.any() and not fast.all()
+    hull = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 2.0], [0.5, 2.5]])
+    for margin in (0.0, 0.5):
+        inside = workspace.in_hull(x, y, hull, margin, 0.25)
+        assert inside.any() and not inside.all()
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -26,10 +26,11 @@ from typing import Any
 import cv2
 import numpy as np
 
-from skelgrasp import compiled
 from skelgrasp.errors import InputError
+from skelgrasp.masks import as_cells
 from skelgrasp.morphology import ellipse
 from skelgrasp.types import CameraIntrinsics
+from skelgrasp.view import _workspace
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,9 +205,9 @@ def parse_workspace(spec: str) -> Workspace:
 def convex_hull(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray | None:
     """OpenCV's convex hull of the flagged points.
 
-    With the compiled loops, it is taken of the points not strictly inside the octagon of their
-    extremes along x, y and the diagonals (Akl and Toussaint's filter): the same hull, of a
-    few per cent of the points.
+    It is taken of the points not strictly inside the octagon of their extremes along x, y and
+    the diagonals (Akl and Toussaint's filter): the same hull, of a few per cent of the
+    points.
 
     Parameters
     ----------
@@ -219,66 +220,11 @@ def convex_hull(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray |
     -------
     ``(k, 2)`` float64 hull corners, metres; None for fewer than 3 points.
     """
-    if compiled.enabled():
-        xy = _gathered_loop(x, y, flags)
-        if len(xy) >= 3:
-            xy = np.ascontiguousarray(xy[_outside_octagon_loop(xy)])
-    else:
-        xy = np.stack([x[flags], y[flags]], axis=1)
+    xy = _workspace.gathered(x, y, as_cells(flags))
     if len(xy) < 3:
         return None
+    xy = np.ascontiguousarray(xy[_workspace.outside_octagon(xy)])
     return cv2.convexHull(xy).reshape(-1, 2).astype(np.float64)
-
-
-@compiled.kernel
-def _gathered_loop(x: np.ndarray, y: np.ndarray, flags: np.ndarray) -> np.ndarray:
-    """The flagged ``(x, y)`` as ``(n, 2)`` rows, in row order (:mod:`skelgrasp.compiled`)."""
-    out = np.empty((flags.size, 2), dtype=x.dtype)
-    n = 0
-    for r in range(flags.shape[0]):
-        for c in range(flags.shape[1]):
-            if flags[r, c]:
-                out[n, 0], out[n, 1] = x[r, c], y[r, c]
-                n += 1
-    return out[:n]
-
-
-@compiled.kernel
-def _outside_octagon_loop(xy: np.ndarray) -> np.ndarray:
-    """Which points lie on or outside the octagon through the extreme points along x, y
-    and the diagonals (all of them where that has fewer than 3 corners). The signs of the
-    cross products are exact: float32 coordinates, their differences and products in
-    float64."""
-    n = xy.shape[0]
-    corners = np.zeros(8, dtype=np.int64)
-    best = np.full(8, -np.inf)
-    for i in range(n):
-        x, y = np.float64(xy[i, 0]), np.float64(xy[i, 1])
-        # Counterclockwise: the inside lies left of each edge.
-        for k, v in enumerate((x, x + y, y, y - x, -x, -x - y, -y, x - y)):
-            if v > best[k]:
-                best[k], corners[k] = v, i
-    edges = np.empty((8, 4))
-    n_edges = 0
-    for k in range(8):
-        a, b = corners[k], corners[(k + 1) % 8]
-        ax, ay = np.float64(xy[a, 0]), np.float64(xy[a, 1])
-        bx, by = np.float64(xy[b, 0]), np.float64(xy[b, 1])
-        if ax != bx or ay != by:
-            edges[n_edges] = (ax, ay, bx - ax, by - ay)
-            n_edges += 1
-    keep = np.ones(n, dtype=np.bool_)
-    if n_edges < 3:
-        return keep
-    for i in range(n):
-        x, y = np.float64(xy[i, 0]), np.float64(xy[i, 1])
-        inside = True
-        for k in range(n_edges):
-            if not edges[k, 2] * (y - edges[k, 1]) - edges[k, 3] * (x - edges[k, 0]) > 0:
-                inside = False
-                break
-        keep[i] = not inside
-    return keep
 
 
 def in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cell_m: float
@@ -309,37 +255,9 @@ def in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cel
     radius = int(round(margin_m / cell_m))
     if radius > 0:
         raster = cv2.erode(raster, ellipse(2 * radius + 1), borderValue=0)
-    # One lookup per point in C; beyond the raster (and NaN) is outside.
+    # One lookup per point; beyond the raster (and NaN) is outside.
     scale = np.float32(1.0 / cell_m)
-    if compiled.enabled():
-        return _in_raster_loop(raster, x, y, np.float32(low[0]), np.float32(low[1]), scale)
-    i = (x - np.float32(low[0])) * scale + np.float32(1.0)
-    j = (y - np.float32(low[1])) * scale + np.float32(1.0)
-    return cv2.remap(raster, i, j, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
-                     borderValue=0).astype(bool)
-
-
-@compiled.kernel
-def _in_raster_loop(raster: np.ndarray, x: np.ndarray, y: np.ndarray, low_x: np.float32,
-                    low_y: np.float32, scale: np.float32) -> np.ndarray:
-    """:func:`in_hull`'s lookup one point at a time (:mod:`skelgrasp.compiled`): the
-    raster cell nearest each point, rounded half to even as OpenCV's ``remap`` rounds."""
-    rows, cols = raster.shape
-    out = np.zeros(x.shape, dtype=np.bool_)
-    one = np.float32(1.0)
-    # A row's raster coordinates first (a loop the compiler vectorises), then its lookups.
-    across, down = np.empty(x.shape[1], np.float32), np.empty(x.shape[1], np.float32)
-    for r in range(x.shape[0]):
-        x_row, y_row = x[r], y[r]
-        for c in range(x.shape[1]):
-            across[c] = np.rint((x_row[c] - low_x) * scale + one)
-            down[c] = np.rint((y_row[c] - low_y) * scale + one)
-        out_row = out[r]
-        for c in range(x.shape[1]):
-            i, j = across[c], down[c]
-            if 0 <= i < cols and 0 <= j < rows:
-                out_row[c] = raster[int(j), int(i)] != 0
-    return out
+    return _workspace.in_raster(raster, x, y, np.float32(low[0]), np.float32(low[1]), scale)
 
 
 def hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float,

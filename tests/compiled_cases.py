@@ -28,7 +28,6 @@ from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
     extent,
-    ring,
     sampling,
 )
 
@@ -96,17 +95,6 @@ def test_box_max_compiled_is_numpy(seed):
                               hidden=masked))
     assert_same(*both(box_max, top, centres[:0], angles[:0], along_px=(0, 1), across_px=1,
                       step_px=1))
-
-
-@pytest.mark.parametrize("density", [0.0, 0.002, 0.05, 0.6])
-def test_view_box_cells_compiled_are_numpy_and_opencvs(density):
-    rng = np.random.default_rng(5)
-    mask = cv2.dilate((rng.random((70, 90)) < density).astype(np.uint8), np.ones((3, 3)))
-    count, labels = cv2.connectedComponents(mask, connectivity=8)
-    stats = cv2.connectedComponentsWithStats(mask, connectivity=8)[2]
-    boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
-    assert ring._box_cells_loop(labels, count) == ring._box_cells(labels, count) == boxes
-    assert (boxes > 0) == (density > 0)
 
 
 @pytest.mark.parametrize("seed", range(3))

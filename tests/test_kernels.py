@@ -25,6 +25,7 @@ from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
 from reference import region as reference_region  # noqa: E402
 from reference import render as reference_render  # noqa: E402
+from reference import ring as reference_ring  # noqa: E402
 from reference import sampling as reference_sampling  # noqa: E402
 from reference import shadows as reference_shadows  # noqa: E402
 from reference import support as reference_support  # noqa: E402
@@ -52,6 +53,7 @@ from skelgrasp.view import (  # noqa: E402
     ViewParams,
     _fill,
     _intruders,
+    _ring,
     _sampling,
     _support,
     _support_frame,
@@ -964,6 +966,17 @@ def test_in_hull_lookup_is_opencvs_remap(seed):
     for margin in (0.0, 0.5):
         inside = workspace.in_hull(x, y, hull, margin, 0.25)
         assert inside.any() and not inside.all()
+
+
+@pytest.mark.parametrize("density", [0.0, 0.002, 0.05, 0.6])
+def test_view_box_cells_are_scipys_and_opencvs(density):
+    rng = np.random.default_rng(5)
+    mask = cv2.dilate((rng.random((70, 90)) < density).astype(np.uint8), np.ones((3, 3)))
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    stats = cv2.connectedComponentsWithStats(mask, connectivity=8)[2]
+    boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
+    assert _ring.box_cells(labels, count) == reference_ring.box_cells(labels, count) == boxes
+    assert (boxes > 0) == (density > 0)
 
 
 def test_kernels_run_side_by_side_in_threads():

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
-from skelgrasp import compiled
 from skelgrasp.masks import box_of, filled_from, padded, part_areas
 from skelgrasp.morphology import close_ellipse
+from skelgrasp.view import _ring
 
 CLOSE_RADIUS = 3
 """Radius (cells) of the closing that seals pinholes in a tote's walls before its ring is
@@ -59,7 +58,7 @@ def container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     # inside it is ringed by empty cells too, or it would be part of the ring): where those
     # boxes hold fewer cells together, no ring encloses enough (the gaps in a pile).
     count, labels = cv2.connectedComponents(enclosed_empty.view(np.uint8), connectivity=8)
-    if (_box_cells_loop if compiled.enabled() else _box_cells)(labels, count) < min_cells:
+    if _ring.box_cells(labels, count) < min_cells:
         return None
     count, pieces = cv2.connectedComponents((~outside[1:-1, 1:-1]).view(np.uint8),
                                             connectivity=8)
@@ -81,33 +80,3 @@ def container_inside(objects: np.ndarray, min_cells: int) -> np.ndarray | None:
     out = np.zeros(objects.shape, dtype=bool)
     out[rows, cols] = np.take(rings, pieces)
     return out
-
-
-def _box_cells(labels: np.ndarray, count: int) -> int:
-    """The cells of the bounding boxes of the parts of a labelling (``count`` labels with
-    the background), together. (OpenCV's ``connectedComponentsWithStats`` gives the boxes
-    at several times the labelling's cost.)"""
-    return sum((rows.stop - rows.start) * (cols.stop - cols.start)
-               for rows, cols in ndimage.find_objects(labels, max_label=count - 1))
-
-
-@compiled.kernel
-def _box_cells_loop(labels: np.ndarray, count: int) -> int:
-    """:func:`_box_cells` one cell at a time (:mod:`skelgrasp.compiled`)."""
-    rows, cols = labels.shape
-    top = np.full(count, rows, dtype=np.int64)
-    bottom = np.full(count, -1, dtype=np.int64)
-    left = np.full(count, cols, dtype=np.int64)
-    right = np.full(count, -1, dtype=np.int64)
-    for r in range(rows):
-        for c in range(cols):
-            label = labels[r, c]
-            if label > 0:
-                top[label] = min(top[label], r)
-                bottom[label] = max(bottom[label], r)
-                left[label] = min(left[label], c)
-                right[label] = max(right[label], c)
-    total = 0
-    for label in range(1, count):
-        total += (bottom[label] - top[label] + 1) * (right[label] - left[label] + 1)
-    return total

@@ -27,7 +27,6 @@ from skelgrasp.steps.clearance import box_max  # noqa: E402
 from skelgrasp.steps.selection import judge_rectangles, object_zone, sample_code  # noqa: E402
 from skelgrasp.types import CameraIntrinsics, GripperSpec  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
-    extent,
     sampling,
 )
 
@@ -95,26 +94,6 @@ def test_box_max_compiled_is_numpy(seed):
                               hidden=masked))
     assert_same(*both(box_max, top, centres[:0], angles[:0], along_px=(0, 1), across_px=1,
                       step_px=1))
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_view_extent_compiled_is_numpy(seed):
-    rng = np.random.default_rng(seed)
-    lx = (rng.standard_normal((50, 60)) * 0.4).astype(np.float32)
-    ly = (rng.standard_normal((50, 60)) * 0.3).astype(np.float32)
-    for flags, size_m in ((rng.random(lx.shape) < 0.05, 1.2), (rng.random(lx.shape) < 0.5, 0.6)):
-        # The objects' box, and the densest square where that exceeds the view's size.
-        assert_same(*both(extent.extent, lx, ly, flags, size_m, 0.12))
-    # Samples on the grid's lines, squares often tied: the first in row order wins in both.
-    grid = np.round(lx / 0.06) * np.float32(0.06), np.round(ly / 0.06) * np.float32(0.06)
-    flags = rng.random(lx.shape) < 0.3
-    for side in (1, 4, 15):
-        least = float(grid[0][flags].min()), float(grid[1][flags].min())
-        most = float(grid[0][flags].max()), float(grid[1][flags].max())
-        cells = (int(np.floor((most[1] - least[1]) / 0.06)) + 1,
-                 int(np.floor((most[0] - least[0]) / 0.06)) + 1)
-        fast = extent._densest_loop(*grid, flags, *least, 0.06, cells, side)
-        assert fast == extent._densest(*grid, flags, *least, 0.06, cells, side)
 
 
 @pytest.mark.parametrize("seed", range(6))

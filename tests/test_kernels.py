@@ -18,6 +18,7 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import boundary as reference_boundary  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
+from reference import extent as reference_extent  # noqa: E402
 from reference import fill as reference_fill  # noqa: E402
 from reference import intruders as reference_intruders  # noqa: E402
 from reference import masks as reference_masks  # noqa: E402
@@ -51,6 +52,7 @@ from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
 from skelgrasp.view import (  # noqa: E402
     ViewParams,
+    _extent,
     _fill,
     _intruders,
     _ring,
@@ -58,6 +60,7 @@ from skelgrasp.view import (  # noqa: E402
     _support,
     _support_frame,
     _workspace,
+    extent,
     fill,
     intruders,
     render,
@@ -977,6 +980,29 @@ def test_view_box_cells_are_scipys_and_opencvs(density):
     boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
     assert _ring.box_cells(labels, count) == reference_ring.box_cells(labels, count) == boxes
     assert (boxes > 0) == (density > 0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_view_extent_is_numpys(seed):
+    rng = np.random.default_rng(seed)
+    lx = (rng.standard_normal((50, 60)) * 0.4).astype(np.float32)
+    ly = (rng.standard_normal((50, 60)) * 0.3).astype(np.float32)
+    for flags, size_m in ((rng.random(lx.shape) < 0.05, 1.2), (rng.random(lx.shape) < 0.5, 0.6)):
+        # The objects' box, and the densest square where that exceeds the view's size.
+        assert_same(extent.extent(lx, ly, flags, size_m, 0.12),
+                    reference_extent.extent(lx, ly, flags, size_m, 0.12))
+        assert (_extent.bounds(lx, ly, flags.view(np.uint8))
+                == reference_extent.bounds(lx, ly, flags))
+    # Samples on the grid's lines, squares often tied: the first in row order wins in both.
+    grid = np.round(lx / 0.06) * np.float32(0.06), np.round(ly / 0.06) * np.float32(0.06)
+    flags = rng.random(lx.shape) < 0.3
+    for side in (1, 4, 15):
+        least = float(grid[0][flags].min()), float(grid[1][flags].min())
+        most = float(grid[0][flags].max()), float(grid[1][flags].max())
+        cells = (int(np.floor((most[1] - least[1]) / 0.06)) + 1,
+                 int(np.floor((most[0] - least[0]) / 0.06)) + 1)
+        fast = _extent.densest(*grid, flags.view(np.uint8), *least, 0.06, cells, side)
+        assert fast == reference_extent.densest(*grid, flags, *least, 0.06, cells, side)
 
 
 def test_kernels_run_side_by_side_in_threads():

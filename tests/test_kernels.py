@@ -908,6 +908,15 @@ def test_view_fill_is_numpys(seed):
                                          cells))
 
 
+def test_distinct_pairs_by_table_and_by_sorting():
+    # The reference's two counts, which the kernel's are checked against above.
+    holes = np.array([1, 1, 1, 2, 2, 0, 3, 3])
+    parts = np.array([1, 1, 2, 0, 0, 4, 4, 2])
+    # Hole 1 touches parts 1 and 2, hole 2 only the background (0), hole 3 parts 2 and 4.
+    for cells in (0, fill.PAIR_TABLE_CELLS):
+        assert reference_fill.distinct_pairs(holes, parts, 4, 5, cells).tolist() == [1, 2, 0, 2]
+
+
 def test_view_gaps_are_numpys_and_opencvs():
     rng = np.random.default_rng(0)
     heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)

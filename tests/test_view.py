@@ -489,18 +489,6 @@ def test_a_thin_walled_tube_is_grasped_by_its_wall(seed):
         math.radians(25))
 
 
-def test_distinct_pairs_by_table_and_by_sorting(monkeypatch):
-    from skelgrasp.view import fill as view
-
-    holes = np.array([1, 1, 1, 2, 2, 0, 3, 3])
-    parts = np.array([1, 1, 2, 0, 0, 4, 4, 2])
-    # Hole 1 touches parts 1 and 2, hole 2 only the background (0), hole 3 parts 2 and 4.
-    expected = [1, 2, 0, 2]
-    assert view._distinct_pairs(holes, parts, 4, 5).tolist() == expected
-    monkeypatch.setattr(view, "PAIR_TABLE_CELLS", 0)
-    assert view._distinct_pairs(holes, parts, 4, 5).tolist() == expected
-
-
 @pytest.mark.parametrize("noise_seed", [None, 0])
 def test_a_thin_upright_plate_is_an_object_though_small_in_area(noise_seed):
     # 4.5 cm x 5 mm seen from above: 2.3 cm^2, under min_object_area_m2, but long; the

@@ -1027,3 +1027,16 @@ def test_kernels_run_side_by_side_in_threads():
     with ThreadPoolExecutor(4) as pool:
         for i, result in enumerate(pool.map(score, range(16))):
             assert_same(result, alone[i % 2])
+
+    # And the view's kernels, whole views built at once.
+    params = ViewParams.from_config(DetectorConfig(), margin_m=0.05, reach_m=0.05)
+
+    def build(index):
+        frame = frames[index % 2]
+        view = view_builder(frame.depth, frame.intrinsics, params).filled(True)
+        return view.height_m, view.objects, view.filled, view.shadowed
+
+    alone = [build(i) for i in range(2)]
+    with ThreadPoolExecutor(4) as pool:
+        for i, result in enumerate(pool.map(build, range(8))):
+            assert_same(result, alone[i % 2])

@@ -12,7 +12,11 @@ from setuptools import Extension, setup
 # changes). Contraction of a multiply and an add into one fused instruction is off: it
 # rounds once where NumPy rounds twice, and the kernels give NumPy's bits (GCC contracts
 # by default wherever the target has FMA).
-FLAGS = [] if sys.platform == "win32" else ["-O3", "-fno-math-errno", "-ffp-contract=off"]
+# -fno-trapping-math lets a loop compute both sides of a choice between floats and then
+# pick one (a select: the loop vectorises, as numba's did); no value changes, only the
+# floating-point exception flags, which nothing reads.
+FLAGS = [] if sys.platform == "win32" else ["-O3", "-fno-math-errno", "-fno-trapping-math",
+                                            "-ffp-contract=off"]
 
 DIRECTIVES = {
     "language_level": 3,

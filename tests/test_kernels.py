@@ -554,7 +554,8 @@ def test_region_surface_is_numpys():
         assert_same(fast, reference_region.surface(z, near, np.float32(step)))
         assert fast.any() and not fast.all()
     for rows, cols in ((1, 9), (9, 1), (1, 1), (0, 3)):  # the shifted rows' ends
-        part, flags = z[:rows, :cols], near[:rows, :cols]
+        # (The kernel takes contiguous rows.)
+        part, flags = (np.ascontiguousarray(a[:rows, :cols]) for a in (z, near))
         assert_same(_region.surface(part, flags.view(np.uint8), np.float32(0.75)),
                     reference_region.surface(part, flags, np.float32(0.75)))
 
@@ -732,7 +733,7 @@ def test_view_depth_jumps_are_numpys():
     assert_same(fast, reference_intruders.jumps(z, share))
     assert fast.any() and not fast.all()
     for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1), (0, 4)):  # the shifted rows' ends
-        part = z[20:20 + rows, 29:29 + cols]
+        part = np.ascontiguousarray(z[20:20 + rows, 29:29 + cols])
         assert_same(_intruders.jumps(part, np.float32(0.05)),
                     reference_intruders.jumps(part, np.float32(0.05)))
 
@@ -923,7 +924,8 @@ def test_view_gaps_are_numpys_and_opencvs():
     heights[rng.random(heights.shape) < 0.35] = render.UNSEEN_M  # unseen render cells
     area = rng.random(heights.shape) < 0.8
     for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
-        fast = _fill.gaps(heights[:rows, :cols], area[:rows, :cols].view(np.uint8),
+        fast = _fill.gaps(np.ascontiguousarray(heights[:rows, :cols]),
+                          np.ascontiguousarray(area[:rows, :cols]).view(np.uint8),
                           render.UNSEEN_M / 2)
         assert_same(fast, reference_fill.gaps(heights[:rows, :cols], area[:rows, :cols]))
     assert _fill.gaps(heights, area.view(np.uint8), render.UNSEEN_M / 2)[2].any()

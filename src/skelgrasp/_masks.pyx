@@ -6,7 +6,7 @@ import numpy as np
 from libc.stdint cimport int64_t
 
 
-def part_areas(const int[:, :] labels, Py_ssize_t count):
+def part_areas(const int[:, ::1] labels, Py_ssize_t count):
     """Cells per label (int64, ``max(count, largest label + 1)`` of them; NumPy's
     bincount first copies the labels to 64 bits). The background, most of an image, is
     counted in a register: one count in memory for a run of a label waits for the one
@@ -32,8 +32,9 @@ def part_areas(const int[:, :] labels, Py_ssize_t count):
     return areas_array
 
 
-def part_summary(const int[:, :] labels, Py_ssize_t count, const unsigned char[:, :] covered,
-                 const unsigned char[:, :] objects, const float[:, :] heights):
+def part_summary(const int[:, ::1] labels, Py_ssize_t count,
+                 const unsigned char[:, ::1] covered, const unsigned char[:, ::1] objects,
+                 const float[:, ::1] heights):
     """Per label (all below ``count``): its cells, its ``covered`` cells (int64) and the
     highest of the ``heights`` on its ``objects`` cells (float32, -inf for none)."""
     areas_array = np.zeros(count, dtype=np.int64)

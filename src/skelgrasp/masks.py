@@ -180,7 +180,8 @@ def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
     -------
     ``(count,)`` int64 cells per label (more where ``labels`` holds larger ones).
     """
-    return _masks.part_areas(labels, count)
+    # (Contiguous rows: the kernels' loops run along them in SIMD lanes.)
+    return _masks.part_areas(np.ascontiguousarray(labels), count)
 
 
 def part_summary(labels: np.ndarray, count: int, covered: np.ndarray, objects: np.ndarray,
@@ -204,7 +205,9 @@ def part_summary(labels: np.ndarray, count: int, covered: np.ndarray, objects: n
     ``(count,)`` int64 cells, ``(count,)`` int64 cells ``covered``, and ``(count,)`` float32
     the highest of ``heights_m`` over the label's ``objects`` cells (metres; -inf for none).
     """
-    return _masks.part_summary(labels, count, as_cells(covered), as_cells(objects), heights_m)
+    labels, covered, objects, heights_m = (np.ascontiguousarray(a) for a in (
+        labels, as_cells(covered), as_cells(objects), heights_m))
+    return _masks.part_summary(labels, count, covered, objects, heights_m)
 
 
 def part_extents(labels: np.ndarray, count: int, wanted: np.ndarray

@@ -28,7 +28,7 @@ def any_deep(const unsigned char[:, :] inside, const real[:, :] depth, real floo
     return found
 
 
-def near_surface(const real[:, :] depth, real deepest):
+def near_surface(const real[:, ::1] depth, real deepest):
     """The pixels with depth (finite, above 0), and those of them no deeper than
     ``deepest`` (``h x w`` bool each)."""
     cdef Py_ssize_t rows = depth.shape[0], cols = depth.shape[1], r, c
@@ -47,7 +47,7 @@ def near_surface(const real[:, :] depth, real deepest):
     return ok_array, near_array
 
 
-def surface(const float[:, :] smooth_z, const unsigned char[:, :] near, float step):
+def surface(const float[:, ::1] smooth_z, const unsigned char[:, ::1] near, float step):
     """The pixels ``near``, with a smoothed depth ``smooth_z`` (float32, 0 for none) less
     than ``step`` from each 4-neighbour's (``h x w`` bool), in three passes: the steps along
     and down the rows a row of flags at a time, taken off both cells (loops the compiler

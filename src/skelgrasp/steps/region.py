@@ -151,7 +151,7 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     the surface). Of these sets, the one that overlaps the mask most is the object.
     """
     # Nothing else can be surface. (The bound in the depth's precision, as NumPy compares.)
-    ok, near = _region.near_surface(depth, depth.dtype.type(deepest_m))
+    ok, near = _region.near_surface(np.ascontiguousarray(depth), depth.dtype.type(deepest_m))
     # The surface lies in the box of those pixels; their steps need the median one pixel
     # beyond it, and the median there the depth two beyond that (the 5 x 5 window; at the
     # image's edge, replicated as on the whole image). On an even box the parts are
@@ -162,7 +162,8 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     ok, near, inside = ok[box], near[box], mask[box]
     z = np.where(ok, depth[box], 0.0).astype(np.float32, copy=False)
     # (The step in the depth's precision, as NumPy compares a float32 array with it.)
-    surface = _region.surface(cv2.medianBlur(z, 5), as_cells(near), np.float32(step_m))
+    surface = _region.surface(cv2.medianBlur(z, 5), np.ascontiguousarray(near).view(np.uint8),
+                              np.float32(step_m))
     seeds = inside & surface
     first = int(np.argmax(seeds))
     if not seeds.flat[first]:

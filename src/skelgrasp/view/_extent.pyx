@@ -7,7 +7,7 @@ from libc.math cimport INFINITY, floor
 from libc.stdint cimport int64_t
 
 
-def bounds(const float[:, :] x, const float[:, :] y, const unsigned char[:, :] flags):
+def bounds(const float[:, ::1] x, const float[:, ::1] y, const unsigned char[:, ::1] flags):
     """The least and most flagged ``x`` and ``y`` (float32, no NaN where flagged), in
     float64 (inf and -inf for none)."""
     cdef double least_x = INFINITY, least_y = INFINITY, most_x = -INFINITY

@@ -7,7 +7,7 @@ from libc.math cimport INFINITY, isfinite
 from libc.stdint cimport int64_t
 
 
-def gaps(const float[:, :] heights, const unsigned char[:, :] area, float unseen):
+def gaps(const float[:, ::1] heights, const unsigned char[:, ::1] area, float unseen):
     """The sampling gaps (cells not above ``unseen``, with at least 3 seen of their 3 x 3,
     none beyond the edge) filled with the highest height of their 3 x 3: the heights
     (float32), the cells seen or filled so, the gap cells, and the holes left inside
@@ -59,7 +59,7 @@ def gaps(const float[:, :] heights, const unsigned char[:, :] area, float unseen
     return out_array, seen_array, gap_array, hole_array
 
 
-cdef void _largest_around(const int[:, :] labels, int[:, ::1] across,
+cdef void _largest_around(const int[:, ::1] labels, int[:, ::1] across,
                           int[:, ::1] near) noexcept nogil:
     """The largest label in each cell's 3 x 3 window (``near``), in a row pass (into
     ``across``) and a column pass. (At the top and the bottom the row itself stands in for
@@ -78,8 +78,8 @@ cdef void _largest_around(const int[:, :] labels, int[:, ::1] across,
             near[r, c] = max(max(across[up, c], across[r, c]), across[down, c])
 
 
-def holes(const unsigned char[:, :] seen, tuple hole_labels, const float[:, :] out,
-          tuple part_labels, float object_height, const unsigned char[:, :] reach,
+def holes(const unsigned char[:, ::1] seen, tuple hole_labels, const float[:, ::1] out,
+          tuple part_labels, float object_height, const unsigned char[:, ::1] reach,
           Py_ssize_t table_cells):
     """The holes (``hole_labels``: 4-connected labels and their count) as index lists in
     row order: their cells' rows and columns, the lowest height of ``out`` on each cell's
@@ -91,8 +91,8 @@ def holes(const unsigned char[:, :] seen, tuple hole_labels, const float[:, :] o
     part alone and no support (no rim cell at or below ``object_height``) is its cavity.
     The distinct parts around each hole are marked in a table, where it has at most
     ``table_cells`` (hole, part) pairs, or counted over the sorted pairs."""
-    cdef const int[:, :] labels = hole_labels[0]
-    cdef const int[:, :] parts = part_labels[0]
+    cdef const int[:, ::1] labels = hole_labels[0]
+    cdef const int[:, ::1] parts = part_labels[0]
     cdef Py_ssize_t count = hole_labels[1], n_parts = part_labels[1]
     cdef Py_ssize_t rows = labels.shape[0], cols = labels.shape[1], r, c, k, i
     cdef Py_ssize_t n_hole = 0, n_rim = 0, n_asked = 0

@@ -56,7 +56,7 @@ def parts_touching(const unsigned char[:, :] mask, const unsigned char[:, :] see
     return out_array
 
 
-def jumps(const float[:, :] z, float share):
+def jumps(const float[:, ::1] z, float share):
     """``h x w`` bool: the samples that step more than ``share`` of the depth ``z``
     (float32) to a 4-neighbour, a row of neighbours at a time: each pair's test into a row
     of flags, then onto both cells (loops the compiler vectorises)."""

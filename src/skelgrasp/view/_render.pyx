@@ -3,8 +3,10 @@ cells (:mod:`skelgrasp.view.render`)."""
 
 import numpy as np
 
-from libc.math cimport NAN, rint
+from libc.math cimport NAN
 from libc.string cimport memcpy
+
+from skelgrasp._rounding cimport nearest
 
 
 def render(tuple points, tuple flags, grid, float over, float top, float unseen):
@@ -16,9 +18,9 @@ def render(tuple points, tuple flags, grid, float over, float top, float unseen)
     whether an object sample falls there. The projection in float32, its offset in float64,
     rounded half to even; a row's projections first, for every sample (a loop the compiler
     vectorises), then its samples with depth into their cells."""
-    cdef const float[:, :] lx = points[0], ly = points[1], h = points[2]
-    cdef const unsigned char[:, :] ok = flags[0], on_object = flags[1]
-    cdef const unsigned char[:, :] blocking = flags[2], in_space = flags[3]
+    cdef const float[:, ::1] lx = points[0], ly = points[1], h = points[2]
+    cdef const unsigned char[:, ::1] ok = flags[0], on_object = flags[1]
+    cdef const unsigned char[:, ::1] blocking = flags[2], in_space = flags[3]
     cdef double cx = grid[0], cy = grid[1]
     cdef float focal = grid[2]
     cdef Py_ssize_t block = grid[3], coarse_h = grid[4], coarse_w = grid[5]
@@ -40,8 +42,8 @@ def render(tuple points, tuple flags, grid, float over, float top, float unseen)
         for r in range(rows):
             for c in range(cols):
                 distance = top - h[r, c]
-                across[c] = rint(cx + <double>(focal * lx[r, c] / distance))
-                down[c] = rint(cy - <double>(focal * ly[r, c] / distance))
+                across[c] = nearest(cx + <double>(focal * lx[r, c] / distance))
+                down[c] = nearest(cy - <double>(focal * ly[r, c] / distance))
             for c in range(cols):
                 # (NaN and the infinite fail the comparisons: off the view.)
                 if not (ok[r, c] and across[c] >= 0 and across[c] < view_w and down[c] >= 0
@@ -68,8 +70,8 @@ def render(tuple points, tuple flags, grid, float over, float top, float unseen)
     return heights_array, objects_array, cells_array, fine_array
 
 
-def layers(const float[:, :] heights, const unsigned char[:, :] filled,
-           const unsigned char[:, :] shadowed, Py_ssize_t block, float over, float top,
+def layers(const float[:, ::1] heights, const unsigned char[:, ::1] filled,
+           const unsigned char[:, ::1] shadowed, Py_ssize_t block, float over, float top,
            float unseen):
     """The view's cells from its render cells (``heights``, float32, below ``unseen``
     where unseen, and the ``filled`` and ``shadowed`` flags, repeated onto their ``block x

@@ -5,7 +5,7 @@ import numpy as np
 from libc.stdint cimport int64_t
 
 
-def box_cells(const int[:, :] labels, Py_ssize_t count):
+def box_cells(const int[:, ::1] labels, Py_ssize_t count):
     """The cells of the bounding boxes of the parts of a labelling (``count`` labels with
     the background, all below it), together, in one pass over the labels (OpenCV's
     ``connectedComponentsWithStats`` gives the boxes at several times the labelling's

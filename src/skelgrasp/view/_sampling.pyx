@@ -53,7 +53,7 @@ def camera_points(const float[:, :] z, const unsigned char[:, :] ok, const float
     return out_array
 
 
-def support_coordinates(const float[:, :] z, const float[:] ray_x, const float[:] ray_y,
+def support_coordinates(const float[:, ::1] z, const float[::1] ray_x, const float[::1] ray_y,
                         const float[:, :] rotation, const float[:] shift):
     """The samples in the support's frame, ``x``, ``y`` and height (``h x w`` float32
     each): ``z`` times a combination of the ray, less the camera's position there

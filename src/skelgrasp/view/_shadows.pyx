@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from libc.math cimport rint
 from libc.stdint cimport int64_t
+
+from skelgrasp._rounding cimport nearest
 
 
 def shadow_top(tuple cells, const double[::1] reached, const double[:, ::1] levels, view,
@@ -53,9 +54,9 @@ def shadow_top(tuple cells, const double[::1] reached, const double[:, ::1] leve
                 depth = lift * q[2] + offsets[index, 2]
                 u, v = fx * x / depth + cx, fy * y / depth + cy
                 if halving:
-                    col, row = rint(u * inverse), rint(v * inverse)
+                    col, row = nearest(u * inverse), nearest(v * inverse)
                 else:
-                    col, row = rint(u / stride), rint(v / stride)
+                    col, row = nearest(u / stride), nearest(v / stride)
                 if (depth > 0 and 0 <= col < z_cols and 0 <= row < z_rows
                         and z[<Py_ssize_t>row, <Py_ssize_t>col] < depth - tolerance):
                     highest[i] = levels[2, index]

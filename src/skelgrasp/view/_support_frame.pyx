@@ -5,8 +5,8 @@ import numpy as np
 from libc.stdint cimport int64_t
 
 
-def raised(const unsigned char[:, :] above, const unsigned char[:, :] rim,
-           const unsigned char[:, :] opened, Py_ssize_t least):
+def raised(const unsigned char[:, ::1] above, const unsigned char[:, ::1] rim,
+           const unsigned char[:, ::1] opened, Py_ssize_t least):
     """The raised samples (``above``) that the opening left (``opened``, 0 or 1), or that
     lie beyond its ``rim`` in a piece (8-connected) of at least ``least`` of them
     (``h x w`` bool): a pass over the samples and a search through the few beyond the rim

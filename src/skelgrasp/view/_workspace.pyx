@@ -3,8 +3,10 @@ in the hull's raster (:mod:`skelgrasp.view.workspace`)."""
 
 import numpy as np
 
-from libc.math cimport INFINITY, rintf
+from libc.math cimport INFINITY
 from libc.stdint cimport int64_t
+
+from skelgrasp._rounding cimport nearestf
 
 
 def gathered(const float[:, :] x, const float[:, :] y, const unsigned char[:, :] flags):
@@ -71,7 +73,7 @@ def outside_octagon(const float[:, :] xy):
     return keep_array
 
 
-def in_raster(const unsigned char[:, :] raster, const float[:, :] x, const float[:, :] y,
+def in_raster(const unsigned char[:, ::1] raster, const float[:, ::1] x, const float[:, ::1] y,
               float low_x, float low_y, float scale):
     """Which points ``(x, y)`` (float32) fall on a set cell of the ``raster`` whose cell
     ``(1, 1)`` is at ``(low_x, low_y)``, ``1 / scale`` across: the cell nearest each point,
@@ -88,8 +90,8 @@ def in_raster(const unsigned char[:, :] raster, const float[:, :] x, const float
     with nogil:
         for r in range(height):
             for c in range(width):
-                across[c] = rintf((x[r, c] - low_x) * scale + <float>1)
-                down[c] = rintf((y[r, c] - low_y) * scale + <float>1)
+                across[c] = nearestf((x[r, c] - low_x) * scale + <float>1)
+                down[c] = nearestf((y[r, c] - low_y) * scale + <float>1)
             for c in range(width):
                 i, j = across[c], down[c]
                 if 0 <= i < cols and 0 <= j < rows:

@@ -36,7 +36,8 @@ def extent(lx: np.ndarray, ly: np.ndarray, flags: np.ndarray, max_size_m: float,
     -------
     ``(2,)`` float64 least and ``(2,)`` float64 most support ``(x, y)``, metres.
     """
-    cells = as_cells(flags)
+    # (Contiguous rows: the bounds' loop runs along them in SIMD lanes.)
+    lx, ly, cells = (np.ascontiguousarray(a) for a in (lx, ly, as_cells(flags)))
     least_x, least_y, most_x, most_y = _extent.bounds(lx, ly, cells)
     least = np.array([least_x, least_y])
     low, high = least - margin_m, np.array([most_x, most_y]) + margin_m

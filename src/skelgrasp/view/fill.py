@@ -55,7 +55,9 @@ def fill(heights: np.ndarray, area: np.ndarray,
     The ``rows x cols`` float32 heights (metres), the cells filled either way, and those filled
     as shadows (bool).
     """
-    out, seen, gap, hole = _fill.gaps(heights, as_cells(area), UNSEEN_M / 2)
+    # (Contiguous rows: the kernels' loops run along them in SIMD lanes.)
+    out, seen, gap, hole = _fill.gaps(np.ascontiguousarray(heights),
+                                      np.ascontiguousarray(as_cells(area)), UNSEEN_M / 2)
     filled = gap.copy()
     shadowed = np.zeros_like(filled)
     if not hole.any():
@@ -67,7 +69,7 @@ def fill(heights: np.ndarray, area: np.ndarray,
     # past its near rim): left to the finger as a hollow the object holds open.
     hole_rows, hole_cols, value, asked, rim_top = _fill.holes(
         seen.view(np.uint8), (labels, count), out, (parts, n_parts), np.float32(object_height_m),
-        as_cells(reach), PAIR_TABLE_CELLS)
+        np.ascontiguousarray(as_cells(reach)), PAIR_TABLE_CELLS)
     if shadow_top is not None and asked.size:
         # Every height from the support up to the hole's highest rim, in steps: a cell may
         # be hidden by a near object low down and by a taller one behind it higher up.

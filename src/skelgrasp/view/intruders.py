@@ -82,7 +82,7 @@ def intruders(mask: np.ndarray, z: np.ndarray, edge: np.ndarray) -> np.ndarray:
         return mask
     if not (mask & edge).any():
         return np.zeros_like(mask)  # nothing raised reaches the view's edge
-    jump = _intruders.jumps(z, np.float32(DEPTH_JUMP))
+    jump = _intruders.jumps(np.ascontiguousarray(z), np.float32(DEPTH_JUMP))
     body = mask & ~jump
     if not (body & edge).any():
         return np.zeros_like(mask)

@@ -85,7 +85,8 @@ def layers(heights: np.ndarray, filled: np.ndarray, shadowed: np.ndarray, block:
     metres, 0 where unseen), height (float32 metres, NaN where unseen), whether raised
     above ``over``, whether filled, whether shadowed (bool).
     """
-    return _render.layers(heights, as_cells(filled), as_cells(shadowed), block, over,
+    return _render.layers(*(np.ascontiguousarray(a) for a in (
+        heights, as_cells(filled), as_cells(shadowed))), block, over,
                           VIRTUAL_HEIGHT_M, UNSEEN_M / 2)
 
 
@@ -192,7 +193,9 @@ def render(points: Points, flags: Flags, grid: RenderGrid, over: np.float32
         ``(rows * block) x (cols * block)`` bool, per view cell: an ``on_object`` sample
         falls in it.
     """
-    return _render.render(points, tuple(as_cells(f) for f in flags), grid, over,
+    # (Rows in a row: the kernel's loops run along them in SIMD lanes.)
+    return _render.render(tuple(np.ascontiguousarray(p) for p in points),
+                          tuple(np.ascontiguousarray(as_cells(f)) for f in flags), grid, over,
                           VIRTUAL_HEIGHT_M, UNSEEN_M)
 
 

@@ -107,7 +107,8 @@ def support_coordinates(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     ``x``, ``y`` and height above the support, each ``h x w`` float32 metres (NaN where
     ``z`` is).
     """
-    return _sampling.support_coordinates(z, ray_x, ray_y, rotation, shift)
+    return _sampling.support_coordinates(*(np.ascontiguousarray(a) for a in (
+        z, ray_x, ray_y, rotation, shift)))
 
 
 SAMPLE_BUDGET = 80_000

@@ -257,7 +257,8 @@ def in_hull(x: np.ndarray, y: np.ndarray, hull: np.ndarray, margin_m: float, cel
         raster = cv2.erode(raster, ellipse(2 * radius + 1), borderValue=0)
     # One lookup per point; beyond the raster (and NaN) is outside.
     scale = np.float32(1.0 / cell_m)
-    return _workspace.in_raster(raster, x, y, np.float32(low[0]), np.float32(low[1]), scale)
+    return _workspace.in_raster(raster, np.ascontiguousarray(x), np.ascontiguousarray(y),
+                                np.float32(low[0]), np.float32(low[1]), scale)
 
 
 def hull_cells(hull: np.ndarray | None, camera: CameraIntrinsics, cell_m: float,

@@ -12,7 +12,11 @@ from setuptools import Extension, setup
 # changes). Contraction of a multiply and an add into one fused instruction is off: it
 # rounds once where NumPy rounds twice, and the kernels give NumPy's bits (GCC contracts
 # by default wherever the target has FMA).
-FLAGS = [] if sys.platform == "win32" else ["-O3", "-fno-math-errno", "-ffp-contract=off"]
+# -fno-trapping-math lets a loop compute both sides of a choice between floats and then
+# pick one (a select: the loop vectorises, as numba's did); no value changes, only the
+# floating-point exception flags, which nothing reads.
+FLAGS = [] if sys.platform == "win32" else ["-O3", "-fno-math-errno", "-fno-trapping-math",
+                                            "-ffp-contract=off"]
 
 DIRECTIVES = {
     "language_level": 3,
@@ -25,8 +29,11 @@ DIRECTIVES = {
 }
 
 SOURCES = sorted(Path("src").glob("skelgrasp/**/_*.pyx"))
+# Declarations the kernels share (cimported, ``_*.pxd``): a kernel is rebuilt when one
+# changes.
+SHARED = [str(path) for path in sorted(Path("src").glob("skelgrasp/**/_*.pxd"))]
 
 setup(ext_modules=cythonize(
     [Extension(".".join(path.relative_to("src").with_suffix("").parts), [str(path)],
-               extra_compile_args=FLAGS) for path in SOURCES],
+               depends=SHARED, extra_compile_args=FLAGS) for path in SOURCES],
     compiler_directives=DIRECTIVES))

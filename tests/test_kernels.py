@@ -18,20 +18,64 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from reference import boundary as reference_boundary  # noqa: E402
 from reference import cloud as reference_cloud  # noqa: E402
 from reference import contour as reference_contour  # noqa: E402
+from reference import extent as reference_extent  # noqa: E402
+from reference import fill as reference_fill  # noqa: E402
+from reference import intruders as reference_intruders  # noqa: E402
+from reference import masks as reference_masks  # noqa: E402
 from reference import medians as reference_medians  # noqa: E402
 from reference import rectangles as reference_rectangles  # noqa: E402
+from reference import region as reference_region  # noqa: E402
+from reference import render as reference_render  # noqa: E402
+from reference import ring as reference_ring  # noqa: E402
+from reference import sampling as reference_sampling  # noqa: E402
+from reference import shadows as reference_shadows  # noqa: E402
+from reference import support as reference_support  # noqa: E402
+from reference import support_frame as reference_support_frame  # noqa: E402
+from reference import workspace as reference_workspace  # noqa: E402
+from test_real import read  # noqa: E402
 
-from skelgrasp import _cloud, medians, morphology  # noqa: E402
+from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
-from skelgrasp.steps import _boundary, _contour, _rectangles, boundary, rectangles  # noqa: E402
+from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
+from skelgrasp.steps import (  # noqa: E402
+    _boundary,
+    _contour,
+    _rectangles,
+    _region,
+    boundary,
+    rectangles,
+    region,
+)
 from skelgrasp.steps.contour import closed_contour, link_neighbours  # noqa: E402
 from skelgrasp.steps.skeleton import centroid  # noqa: E402
 from skelgrasp.synthetic import add_noise, clutter_scene  # noqa: E402
 from skelgrasp.types import CameraIntrinsics  # noqa: E402
+from skelgrasp.view import (  # noqa: E402
+    ViewParams,
+    _extent,
+    _fill,
+    _intruders,
+    _ring,
+    _sampling,
+    _support,
+    _support_frame,
+    _workspace,
+    extent,
+    fill,
+    intruders,
+    render,
+    sampling,
+    support,
+    view_builder,
+    workspace,
+)
 
 
 def assert_same(fast, slow):
-    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples."""
+    """Equal arrays of equal dtype and shape, NaN where NaN, through tuples (None: both)."""
+    if fast is None or slow is None:
+        assert fast is slow
+        return
     if isinstance(fast, tuple):
         assert isinstance(slow, tuple) and len(fast) == len(slow)
         for a, b in zip(fast, slow, strict=True):
@@ -411,6 +455,567 @@ def test_boundary_windows_and_judged_points_are_numpys(seed):
     assert inside.any() and not inside.all()
 
 
+def test_part_areas_are_numpys():
+    rng = np.random.default_rng(0)
+    labels = rng.integers(0, 7, (40, 50)).astype(np.int32)
+    for count in (7, 9):
+        assert_same(part_areas(labels, count), reference_masks.part_areas(labels, count))
+    assert_same(part_areas(labels[::2, 1::3], 7),  # a view, not contiguous
+                reference_masks.part_areas(labels[::2, 1::3], 7))
+    assert_same(part_areas(labels, 3), reference_masks.part_areas(labels, 3))  # larger labels
+    empty = np.zeros((0, 4), dtype=np.int32)
+    assert_same(part_areas(empty, 1), reference_masks.part_areas(empty, 1))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.int32, hnp.array_shapes(min_dims=2, max_dims=2, min_side=0, max_side=30),
+                  elements=st.integers(0, 9)),
+       st.integers(0, 12))
+def test_part_areas_are_numpys_on_any_labels(labels, count):
+    assert_same(part_areas(labels, count), reference_masks.part_areas(labels, count))
+
+
+def test_part_summary_is_numpys():
+    rng = np.random.default_rng(1)
+    labels = rng.integers(0, 6, (40, 50)).astype(np.int32)
+    covered, objects = rng.random((40, 50)) < 0.3, rng.random((40, 50)) < 0.8
+    heights = rng.uniform(0.0, 0.2, (60, 70)).astype(np.float32)[5:45, 10:60]  # a view
+    objects[labels == 5] = False  # a part with no object cell: its top stays -inf
+    fast = part_summary(labels, 7, covered, objects, heights)
+    assert_same(fast, reference_masks.part_summary(labels, 7, covered, objects, heights))
+    assert fast[2][5] == fast[2][6] == -np.inf and np.isfinite(fast[2][:5]).all()
+    assert fast[0].sum() == labels.size and fast[1].sum() == covered.sum()
+
+
+def test_part_extents_are_numpys():
+    rng = np.random.default_rng(2)
+    labels = np.zeros((40, 50), dtype=np.int32)
+    for label in range(1, 7):  # scattered boxes, overlapping, the later on top
+        r, c = rng.integers(0, 35), rng.integers(0, 45)
+        labels[r:r + rng.integers(1, 6), c:c + rng.integers(1, 6)] = label
+    labels[39, 49] = 7  # one cell in the last row and column
+    wanted = np.array([False, True, True, False, True, True, True, True, False])
+    fast = part_extents(labels, 9, wanted)  # label 8 has no cell
+    assert_same(fast, reference_masks.part_extents(labels, 9, wanted))
+    assert fast[0][7] == fast[1][7] == 1 and fast[0][3] == fast[0][8] == fast[0][0] == 0
+    assert (fast[0][[1, 2, 4, 5, 6]] > 0).all()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_region_holes_scan_for_deep_pixels_as_numpy(dtype):
+    rng = np.random.default_rng(7)
+    depth = rng.uniform(0.70, 0.74, (40, 50)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.05] = np.nan
+    mask = np.zeros(depth.shape, dtype=bool)
+    mask[5:35, 5:45] = True
+    floor = 0.75
+    for deep_value in (None, floor, np.inf, 0.8):  # none, at the floor, infinite, deeper
+        z = depth.copy()
+        if deep_value is not None:
+            z[15:20, 15:25] = deep_value
+        bound = z.dtype.type(floor)
+        assert (_region.any_deep(mask.view(np.uint8), z, bound)
+                == reference_region.any_deep(mask, z, bound) == (deep_value == 0.8))
+        assert region.holes(mask, z, floor_m=floor).any() == (deep_value == 0.8)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from([np.float32, np.float64]).flatmap(
+    lambda dtype: hnp.arrays(dtype, hnp.array_shapes(min_dims=2, max_dims=2, max_side=20))),
+       st.integers(0, 2**32 - 1), st.floats(-1, 2))
+def test_region_deep_and_near_pixels_are_numpys_on_any_depth(depth, seed, bound):
+    inside = np.random.default_rng(seed).random(depth.shape) < 0.7
+    bound = depth.dtype.type(bound)
+    assert (_region.any_deep(inside.view(np.uint8), depth, bound)
+            == reference_region.any_deep(inside, depth, bound))
+    assert_same(_region.near_surface(depth, bound), reference_region.near_surface(depth, bound))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_region_near_surface_is_numpys(dtype):
+    rng = np.random.default_rng(8)
+    depth = rng.choice(np.array([0.0, 0.1, 0.1 + 1e-9, 0.7, np.nan, -1.0], dtype=dtype),
+                       (30, 40))
+    bound = depth.dtype.type(0.1)  # 0.1 as the depth's precision rounds it
+    fast = _region.near_surface(depth, bound)
+    assert_same(fast, reference_region.near_surface(depth, bound))
+    assert fast[1].any() and not fast[1][depth == dtype(0.7)].any()
+    assert not fast[0][~(depth > 0)].any()
+
+
+def test_region_surface_is_numpys():
+    # Depths half a step apart: many differences fall exactly on the step.
+    rng = np.random.default_rng(2)
+    z = (1.0 + rng.integers(0, 3, (40, 50)) * 0.375).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = 0  # no depth
+    near = rng.random(z.shape) < 0.9
+    for step in (0.75, 1.0, 6.0):
+        fast = _region.surface(z, near.view(np.uint8), np.float32(step))
+        assert_same(fast, reference_region.surface(z, near, np.float32(step)))
+        assert fast.any() and not fast.all()
+    for rows, cols in ((1, 9), (9, 1), (1, 1), (0, 3)):  # the shifted rows' ends
+        # (The kernel takes contiguous rows.)
+        part, flags = (np.ascontiguousarray(a[:rows, :cols]) for a in (z, near))
+        assert_same(_region.surface(part, flags.view(np.uint8), np.float32(0.75)),
+                    reference_region.surface(part, flags, np.float32(0.75)))
+
+
+def test_support_hypotheses_are_numpys():
+    rng = np.random.default_rng(2)
+    sample = rng.standard_normal((400, 3)) * 0.5 + (0.0, 0.0, 1.0)
+    sample[:100] = sample[0]  # repeated points: degenerate triples, NaN normals
+    triples = support._triples(len(sample), 200)
+    with np.errstate(all="ignore"):
+        fast = _support.hypotheses(sample, triples)
+        assert_same(fast, reference_support.hypotheses(sample, triples))
+        assert_same(_support.hypotheses(sample[::2], triples // 2),  # a view
+                    reference_support.hypotheses(sample[::2], triples // 2))
+    assert not fast[2].all() and fast[2].any() and (fast[1][fast[2]] >= 0).all()
+
+
+def test_support_counts_are_numpys():
+    rng = np.random.default_rng(1)
+    points = rng.standard_normal((500, 3)).astype(np.float32)
+    points[:300, 2] = 0.8 + rng.normal(0, 0.003, 300)  # a plane, most of them
+    normals = rng.standard_normal((25, 3)).astype(np.float32)
+    offsets = rng.standard_normal(25).astype(np.float32)
+    normals[0], offsets[0] = (0, 0, 1), -0.8
+    planes = np.ascontiguousarray(points.T)
+    behind = np.float32(0.35)
+    fast = _support.counts(planes, normals, offsets, np.float32(0.005), behind)
+    assert_same(fast, reference_support.counts(planes, normals, offsets, np.float32(0.005),
+                                               behind))
+    assert fast[0][0] >= 250 and fast[0].min() < 250 and fast[1].max() > 0
+    # Points exactly at the tolerance count, in both; a point behind the band counts
+    # against the plane down to behind_m beyond it, and not at all deeper.
+    at = np.array([[0.0], [0.0], [0.805]], dtype=np.float32)
+    edge = np.float32(abs(np.float32(0.805) - np.float32(0.8)))
+    deep = np.array([[0.0, 0.0], [0.0, 0.0], [0.6, 0.2]], dtype=np.float32)  # 0.2, 0.6 behind
+    for count in (_support.counts, reference_support.counts):
+        assert count(at, normals[:1], offsets[:1], edge, behind)[0][0] == 1
+        assert count(at, normals[:1], offsets[:1], np.nextafter(edge, np.float32(0)),
+                     behind)[0][0] == 0
+        assert [c[0] for c in count(deep, normals[:1], offsets[:1], edge, behind)] == [0, 1]
+    empty = np.zeros((3, 0), dtype=np.float32)
+    assert_same(_support.counts(empty, normals, offsets, edge, behind),
+                reference_support.counts(empty, normals, offsets, edge, behind))
+
+
+def test_support_refinement_is_numpys():
+    rng = np.random.default_rng(3)
+    points = rng.standard_normal((3000, 3)) * 0.3 + (0.0, 0.0, 1.0)
+    points[:2000, 2] = 0.8 + 0.1 * points[:2000, 0] + rng.normal(0, 0.002, 2000)  # a plane
+    products = points @ np.array([-0.1, 0.0, 1.0]) / np.hypot(0.1, 1.0)
+    near = _support.within(points[::3], products[::3].copy(), -0.79, 0.004)
+    assert_same(near, reference_support.within(points[::3], products[::3], -0.79, 0.004))
+    assert 0 < len(near) < 1000
+    assert len(_support.within(points, products, 5.0, 0.004)) == 0  # none near
+    assert_same(_support.centred(near, near.mean(axis=0)),
+                reference_support.centred(near, near.mean(axis=0)))
+    plane, inliers = support.fit_support(points, tolerance_m=0.005, iterations=200,
+                                         behind_m=0.35)
+    assert abs(plane.normal[2]) > 0.99 and 1900 < inliers.sum() < 2100
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_view_samples_of_the_depth_are_numpys(dtype):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.3, 2.0, (47, 61)).astype(dtype)
+    depth[rng.random(depth.shape) < 0.1] = 0.0
+    depth[rng.random(depth.shape) < 0.1] = np.nan
+    depth[0, :3] = (np.inf, -1.0, 1e-50)  # 1e-50 is 0 in float32: missing
+    for stride in (1, 2, 3):
+        assert_same(sampling.samples(depth, stride), reference_sampling.samples(depth, stride))
+    assert_same(sampling.samples(depth[:0], 2), reference_sampling.samples(depth[:0], 2))
+
+
+def test_view_camera_points_are_numpys():
+    rng = np.random.default_rng(4)
+    z = rng.uniform(0.5, 1.5, (30, 40)).astype(np.float32)
+    ok = rng.random(z.shape) > 0.2
+    z[~ok] = np.nan
+    rays = (rng.uniform(-0.6, 0.6, 40).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 30).astype(np.float32))
+    fast = sampling.camera_points(z[::2, ::3], ok[::2, ::3], rays[0][::3], rays[1][::2])
+    assert_same(fast, reference_sampling.camera_points(z[::2, ::3], ok[::2, ::3],
+                                                       rays[0][::3], rays[1][::2]))
+    assert fast.shape == (int(ok[::2, ::3].sum()), 3) and np.isfinite(fast).all()
+
+
+def test_view_support_coordinates_are_numpys():
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = np.nan
+    rays = (rng.uniform(-0.6, 0.6, 80).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 60).astype(np.float32))
+    rotation = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)
+    shift = rng.standard_normal(3).astype(np.float32)
+    assert_same(sampling.support_coordinates(z, *rays, rotation, shift),
+                reference_sampling.support_coordinates(z, *rays, rotation, shift))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sparse_spacing_is_numpys_percentile(seed):
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.3, 2.5, (48, 64)).astype(np.float32)
+    rays = (rng.uniform(-0.6, 0.6, 64).astype(np.float32),
+            rng.uniform(-0.5, 0.5, 48).astype(np.float32))
+    normal = np.linalg.qr(rng.standard_normal((3, 3)))[0].astype(np.float32)[:, 2]
+    grazing = np.array([0.0, 0.999, 0.04], dtype=np.float32)  # steps bounded at 3 degrees
+    options = (np.float32(3), np.float32(525.0))
+    for count in (1, 2, 3, 11, 1000):  # the percentile on a sample, between two, above all
+        flags = np.zeros(z.shape, bool)
+        flags.ravel()[rng.choice(z.size, count, replace=False)] = True
+        for n in (normal, grazing):
+            fast = _sampling.sparse_spacing(z, *rays, flags.view(np.uint8), n, *options,
+                                            np.true_divide(sampling.SPARSE_PERCENTILE, 100))
+            slow = reference_sampling.sparse_spacing(z, *rays, flags, n, *options,
+                                                     sampling.SPARSE_PERCENTILE)
+            assert fast == slow
+    z[5, 5] = np.nan  # a step of NaN: NaN, as NumPy's
+    flags[5, 5] = True
+    assert math.isnan(_sampling.sparse_spacing(z, *rays, flags.view(np.uint8), normal,
+                                               *options, 0.9))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, st.integers(1, 300), elements=st.floats(0.125, 4, width=32)),
+       st.integers(0, 100))
+def test_sparse_spacing_percentile_is_numpys_on_any_steps(steps, percentile):
+    # One row of samples on the optical axis, facing the camera: the steps are z.
+    ones = np.ones(len(steps), dtype=np.float32)
+    args = (steps[None], ones * 0, np.zeros(1, np.float32), ones[None].astype(np.uint8),
+            np.array([0, 0, 1], np.float32), np.float32(1), np.float32(1))
+    assert (_sampling.sparse_spacing(*args, np.true_divide(percentile, 100))
+            == reference_sampling.sparse_spacing(*args[:3], args[3].view(bool), *args[4:],
+                                                 percentile))
+
+
+def raised_cases(above):
+    """The opening of the raised samples ``above`` and its rim."""
+    opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    return opened, cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_view_raised_samples_are_opencvs_labelling(seed):
+    rng = np.random.default_rng(seed)
+    # Raised samples, the opening's and its rim, and specks beyond it: alone, in pairs, in
+    # threes and more, at the grid's edges too.
+    for share in (0.0, 0.02, 0.1, 0.3):
+        above = rng.random((50, 60)) < share
+        above[0, :3] = above[-1, -2:] = above[:2, -1] = True
+        opened, rim = raised_cases(above)
+        for least in (1, 3, 4):
+            fast = _support_frame.raised(above.view(np.uint8), rim.view(np.uint8), opened,
+                                         least)
+            assert_same(fast, reference_support_frame.raised(above, rim, opened, least))
+            if least == 1:  # every speck beyond the rim is a piece of one at least
+                assert_same(fast, opened.view(bool) | (above & ~rim))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.bool_, hnp.array_shapes(min_dims=2, max_dims=2, max_side=30)),
+       st.integers(1, 6))
+def test_view_raised_samples_are_opencvs_labelling_on_any_mask(above, least):
+    opened, rim = raised_cases(above)
+    assert_same(_support_frame.raised(above.view(np.uint8), rim.view(np.uint8), opened, least),
+                reference_support_frame.raised(above, rim, opened, least))
+
+
+def test_view_depth_jumps_are_numpys():
+    rng = np.random.default_rng(0)
+    z = rng.uniform(0.5, 1.5, (60, 80)).astype(np.float32)
+    z[rng.random(z.shape) < 0.1] = np.nan
+    z[20:30, 30:50] *= np.float32(0.9)  # depth steps
+    share = np.float32(intruders.DEPTH_JUMP)
+    fast = _intruders.jumps(z, share)
+    assert_same(fast, reference_intruders.jumps(z, share))
+    assert fast.any() and not fast.all()
+    for rows, cols in ((1, 7), (7, 1), (2, 2), (1, 1), (0, 4)):  # the shifted rows' ends
+        part = np.ascontiguousarray(z[20:20 + rows, 29:29 + cols])
+        assert_same(_intruders.jumps(part, np.float32(0.05)),
+                    reference_intruders.jumps(part, np.float32(0.05)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, hnp.array_shapes(min_dims=2, max_dims=2, max_side=20)),
+       st.floats(0, 1, width=32))
+def test_view_depth_jumps_are_numpys_on_any_depth(z, share):
+    with np.errstate(all="ignore"):
+        assert_same(_intruders.jumps(z, np.float32(share)),
+                    reference_intruders.jumps(z, np.float32(share)))
+
+
+@pytest.mark.parametrize("density", [0.2, 0.45, 0.7])
+def test_view_parts_touching_are_opencvs_labelling(density):
+    # Parts that touch only diagonally, seeds on the background, none at all.
+    rng = np.random.default_rng(6)
+    mask = rng.random((60, 80)) < density
+    seeds = np.zeros_like(mask)
+    seeds[0], seeds[:, -1] = True, True  # the view's edge
+    seeds[rng.random(mask.shape) < 0.002] = True
+    fast = _intruders.parts_touching(mask.view(np.uint8), seeds.view(np.uint8))
+    assert_same(fast, reference_intruders.parts_touching(mask, seeds))
+    assert fast.any() and not (fast & ~mask).any()
+    assert fast[mask].all() == (density > 0.6)  # beyond percolation: one part
+    assert not _intruders.parts_touching(mask.view(np.uint8),
+                                         np.zeros_like(mask).view(np.uint8)).any()
+
+
+def test_view_parts_touching_flood_runs_round_every_shape():
+    # The flood fills runs: combs, spirals and U-turns make runs that meet again above and
+    # below, and random masks of any density with seeds anywhere.
+    rng = np.random.default_rng(9)
+    comb = np.zeros((30, 40), dtype=bool)
+    comb[0] = True
+    comb[:, ::3] = True  # teeth joined only along the top row
+    comb[-1, 1:] = True  # and a bar along the bottom that meets every tooth
+    spiral = np.zeros((31, 31), dtype=bool)
+    for k in range(0, 15, 2):  # nested square rings, each broken at a corner
+        spiral[k, k:31 - k] = spiral[30 - k, k:31 - k] = True
+        spiral[k:31 - k, k] = spiral[k:31 - k, 30 - k] = True
+        spiral[k + 1, k] = False
+    cases = [(comb, np.eye(30, 40, dtype=bool)), (spiral, np.eye(31, dtype=bool))]
+    for _ in range(300):
+        shape = tuple(int(v) for v in rng.integers(1, 40, 2))
+        cases.append((rng.random(shape) < rng.uniform(0.2, 0.9),
+                      rng.random(shape) < rng.uniform(0.0, 0.1)))
+    for mask, seeds in cases:
+        assert_same(_intruders.parts_touching(mask.view(np.uint8), seeds.view(np.uint8)),
+                    reference_intruders.parts_touching(mask, seeds))
+
+
+@pytest.mark.parametrize("block", [1, 2, 3])
+def test_view_layers_are_numpys(block):
+    rng = np.random.default_rng(block)
+    heights = rng.uniform(-0.01, 0.2, (17, 23)).astype(np.float32)
+    heights[rng.random(heights.shape) < 0.2] = render.UNSEEN_M  # unseen render cells
+    heights[0, :4] = np.float32(0.05)  # exactly at the height asked about
+    flags = rng.random(heights.shape) < 0.3, rng.random(heights.shape) < 0.3
+    fast = render.layers(heights, *flags, block, np.float32(0.05))
+    assert_same(fast, reference_render.layers(heights, *flags, block, np.float32(0.05)))
+    assert fast[2].any() and not fast[2].all()
+
+
+@pytest.mark.parametrize("block", [1, 2, 3, 4])
+def test_view_repeat_is_numpys(block):
+    rng = np.random.default_rng(block)
+    mask = rng.random((19, 27)) < 0.4  # odd sides: the pairs' writes end mid-row
+    assert_same(render.repeat(mask, block), reference_render.repeat(mask, block))
+    assert_same(render.repeat(mask[:, :0], block), reference_render.repeat(mask[:, :0], block))
+    heights = rng.uniform(0, 1, (19, 27)).astype(np.float32)  # OpenCV's resize
+    assert_same(render.repeat(heights, block), reference_render.repeat(heights, block))
+
+
+def render_case(rng, shape=(40, 50)):
+    """Samples over the view (a focal length of 100 cells, 100 m up) and beyond it, some
+    without depth, objects and blockers among them, and some on whole metres, which the
+    projection puts on cells' halves (ties, rounded half to even)."""
+    lx = rng.uniform(-35, 40, shape).astype(np.float32)
+    ly = rng.uniform(-30, 30, shape).astype(np.float32)
+    h = rng.uniform(-0.01, 0.2, shape).astype(np.float32)
+    ties = rng.random(shape) < 0.2
+    lx[ties] = rng.integers(-30, 30, ties.sum())
+    ly[ties] = rng.integers(-20, 20, ties.sum())
+    h[ties] = 0
+    ok = rng.random(shape) < 0.9
+    h[~ok] = np.nan
+    on_object = rng.random(shape) < 0.4
+    blocking = ~on_object & (rng.random(shape) < 0.3)
+    return (lx, ly, h), (ok, on_object, blocking, rng.random(shape) < 0.7)
+
+
+@pytest.mark.parametrize("block", [1, 2, 3])
+def test_view_render_is_numpys(block):
+    rng = np.random.default_rng(block)
+    points, flags = render_case(rng)
+    for cx, cy in ((30.5, 20.5), (30.0, 21.5)):
+        grid = render.RenderGrid(np.float64(cx), np.float64(cy), np.float32(100), block,
+                                 48 // block, 66 // block)
+        for over in (np.float32(0.0), np.float32(0.05)):
+            fast = render.render(points, flags, grid, over)
+            assert_same(fast, reference_render.render(points, flags, grid, over))
+            assert fast[1].any() and not fast[1].all() and (fast[0] == render.UNSEEN_M).any()
+
+
+@pytest.mark.parametrize("scene", ["rendered", "real", "real at 1.5"])
+def test_view_shadow_tops_are_numpys(scene):
+    # Samples every second pixel (a power of two: its reciprocal multiplies) and every third.
+    if scene == "rendered":
+        frame = add_noise(clutter_scene(1), seed=1)
+        depth, camera = frame.depth, frame.intrinsics
+    else:
+        frame = read("arc-bin/input-0")
+        depth, camera = frame.depth_m, frame.intrinsics
+        if scene == "real at 1.5":
+            depth = cv2.resize(depth, None, fx=1.5, fy=1.5, interpolation=cv2.INTER_NEAREST)
+            camera = CameraIntrinsics(width=depth.shape[1], height=depth.shape[0],
+                                      fx=camera.fx * 1.5, fy=camera.fy * 1.5,
+                                      cx=camera.cx * 1.5, cy=camera.cy * 1.5)
+    params = ViewParams.from_config(DetectorConfig(), margin_m=0.05, reach_m=0.05)
+    sightlines = view_builder(depth, camera, params).sightlines
+    rng = np.random.default_rng(0)
+    rows = rng.integers(-5, sightlines.view_camera.height // sightlines.block + 5, 3000)
+    cols = rng.integers(-5, sightlines.view_camera.width // sightlines.block + 5, 3000)
+    top_m = rng.uniform(0, 0.3, 3000)
+    top_m[:100] = 0.0  # the support's level only
+    fast = sightlines.top(rows, cols, top_m)
+    assert_same(fast, reference_shadows.top(sightlines, rows, cols, top_m))
+    assert (fast > 0).any() and (fast == 0).any()
+
+
+def fill_case(rng, shape):
+    """Render cells with raised blocks, unseen cells and holes, a ring around a cavity."""
+    heights = rng.uniform(-0.002, 0.002, shape).astype(np.float32)
+    for _ in range(4):
+        r, c = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        heights[r:r + rng.integers(3, 25), c:c + rng.integers(3, 25)] = rng.uniform(0.01, 0.1)
+    heights[5:15, 5:15] = np.float32(0.04)  # a ring, its inside unseen: a cavity
+    unseen = rng.random(shape) < rng.uniform(0.05, 0.4)
+    unseen[7:13, 7:13] = True
+    unseen[16:19, 4:10] = True  # a dropout on the support, within reach
+    heights[unseen] = render.UNSEEN_M
+    area = np.ones(shape, bool)
+    area[:, :3] = False  # beyond the support's hull: left unknown
+    reach = rng.random(shape) < 0.8
+    reach[16:19, 4:10] = True
+    return heights, area, reach
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_view_fill_is_numpys(seed):
+    rng = np.random.default_rng(seed)
+    heights, area, reach = fill_case(rng, (int(rng.integers(20, 80)), int(rng.integers(20, 80))))
+
+    def shadow_top(rows, cols, top):
+        return np.where((rows + cols) % 3 == 0, top * 0.5 + 0.01, 0.0)
+
+    for shadows in (None, shadow_top):
+        fast = fill.fill(heights.copy(), area, shadows, object_height_m=0.005, reach=reach)
+        assert_same(fast, reference_fill.fill(heights.copy(), area, shadows,
+                                              object_height_m=0.005, reach=reach))
+        assert fast[1].any() and not fast[1].all()
+    # Shadows were asked about, but the cavity is left to its rim's lowest height.
+    assert fast[2].any() and not fast[2][7:13, 7:13].any() and fast[1][8:12, 8:12].all()
+    # The holes' distinct parts marked in a table, and counted over the sorted pairs.
+    out, seen, _, hole = _fill.gaps(heights, area.view(np.uint8), render.UNSEEN_M / 2)
+    holes = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)[::-1]
+    parts = cv2.connectedComponents((seen & (out > 0.005)).view(np.uint8), connectivity=8)[::-1]
+    for cells in (0, fill.PAIR_TABLE_CELLS):
+        assert_same(_fill.holes(seen.view(np.uint8), holes, out, parts, np.float32(0.005),
+                                reach.view(np.uint8), cells),
+                    reference_fill.holes(seen, holes, out, parts, np.float32(0.005), reach,
+                                         cells))
+
+
+def test_distinct_pairs_by_table_and_by_sorting():
+    # The reference's two counts, which the kernel's are checked against above.
+    holes = np.array([1, 1, 1, 2, 2, 0, 3, 3])
+    parts = np.array([1, 1, 2, 0, 0, 4, 4, 2])
+    # Hole 1 touches parts 1 and 2, hole 2 only the background (0), hole 3 parts 2 and 4.
+    for cells in (0, fill.PAIR_TABLE_CELLS):
+        assert reference_fill.distinct_pairs(holes, parts, 4, 5, cells).tolist() == [1, 2, 0, 2]
+
+
+def test_view_gaps_are_numpys_and_opencvs():
+    rng = np.random.default_rng(0)
+    heights = rng.uniform(-0.01, 0.3, (31, 37)).astype(np.float32)
+    heights[rng.random(heights.shape) < 0.35] = render.UNSEEN_M  # unseen render cells
+    area = rng.random(heights.shape) < 0.8
+    for rows, cols in ((31, 37), (1, 9), (9, 1), (2, 2), (1, 1)):  # and the edges' rows
+        fast = _fill.gaps(np.ascontiguousarray(heights[:rows, :cols]),
+                          np.ascontiguousarray(area[:rows, :cols]).view(np.uint8),
+                          render.UNSEEN_M / 2)
+        assert_same(fast, reference_fill.gaps(heights[:rows, :cols], area[:rows, :cols]))
+    assert _fill.gaps(heights, area.view(np.uint8), render.UNSEEN_M / 2)[2].any()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_convex_hull_of_the_octagon_filter_is_opencvs(seed):
+    rng = np.random.default_rng(seed)
+    grid = (rng.integers(-20, 20, (2, 40, 50)) * 0.01).astype(np.float32)  # ties
+    cloud = (rng.standard_normal((2, 60, 50)) * 0.3).astype(np.float32)
+    line = np.repeat(np.linspace(0, 1, 50, dtype=np.float32)[None, None], 2, axis=0)
+    for x, y in (grid, cloud, line, np.full((2, 1, 5), 0.25, dtype=np.float32)):
+        for flags in (rng.random(x.shape) < 0.7, np.ones(x.shape, bool)):
+            assert_same(workspace.convex_hull(x, y, flags),
+                        reference_workspace.convex_hull(x, y, flags))
+            assert_same(workspace.convex_hull(x[:, ::2], y[:, ::2], flags[:, ::2]),  # views
+                        reference_workspace.convex_hull(x[:, ::2], y[:, ::2], flags[:, ::2]))
+    flags = np.zeros(cloud[0].shape, bool)
+    flags[0, :2] = True
+    assert workspace.convex_hull(*cloud, flags) is None  # fewer than 3 points
+    xy = np.stack([cloud[0].ravel(), cloud[1].ravel()], axis=1)
+    assert _workspace.outside_octagon(xy).mean() < 0.2  # the filter filters
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, st.tuples(st.integers(1, 8), st.integers(1, 8), st.just(2)),
+                  elements=st.integers(-4, 4).map(lambda v: v * 0.25)),
+       st.integers(0, 2**32 - 1))
+def test_convex_hull_of_the_octagon_filter_is_opencvs_on_any_points(xy, seed):
+    # Points on a coarse grid: repeated points, collinear ones and ties of the extremes.
+    flags = np.random.default_rng(seed).random(xy.shape[:2]) < 0.8
+    x, y = np.ascontiguousarray(xy[..., 0]), np.ascontiguousarray(xy[..., 1])
+    assert_same(workspace.convex_hull(x, y, flags), reference_workspace.convex_hull(x, y, flags))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_in_hull_lookup_is_opencvs_remap(seed):
+    rng = np.random.default_rng(seed)
+    # Cells of a quarter from (0, 0): points on exact half cells (rounded half to even by
+    # both), beyond the raster, and NaN.
+    raster = (rng.random((13, 17)) < 0.5).astype(np.uint8)
+    half = ((rng.integers(-4, 20, (40, 30)) + 0.5) / 4).astype(np.float32)
+    x = np.where(rng.random((40, 30)) < 0.5, half, rng.uniform(-1, 5, (40, 30))).astype(
+        np.float32)
+    y = rng.uniform(-1, 4, (40, 30)).astype(np.float32)
+    x[rng.random((40, 30)) < 0.05] = np.nan
+    options = (np.float32(0.0), np.float32(0.0), np.float32(4.0))
+    fast = _workspace.in_raster(raster, x, y, *options)
+    assert_same(fast, reference_workspace.in_raster(raster, x, y, *options))
+    assert fast.any() and not fast.all()
+    hull = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 2.0], [0.5, 2.5]])
+    for margin in (0.0, 0.5):
+        inside = workspace.in_hull(x, y, hull, margin, 0.25)
+        assert inside.any() and not inside.all()
+
+
+@pytest.mark.parametrize("density", [0.0, 0.002, 0.05, 0.6])
+def test_view_box_cells_are_scipys_and_opencvs(density):
+    rng = np.random.default_rng(5)
+    mask = cv2.dilate((rng.random((70, 90)) < density).astype(np.uint8), np.ones((3, 3)))
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    stats = cv2.connectedComponentsWithStats(mask, connectivity=8)[2]
+    boxes = int((stats[1:, cv2.CC_STAT_WIDTH] * stats[1:, cv2.CC_STAT_HEIGHT]).sum())
+    assert _ring.box_cells(labels, count) == reference_ring.box_cells(labels, count) == boxes
+    assert (boxes > 0) == (density > 0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_view_extent_is_numpys(seed):
+    rng = np.random.default_rng(seed)
+    lx = (rng.standard_normal((50, 60)) * 0.4).astype(np.float32)
+    ly = (rng.standard_normal((50, 60)) * 0.3).astype(np.float32)
+    for flags, size_m in ((rng.random(lx.shape) < 0.05, 1.2), (rng.random(lx.shape) < 0.5, 0.6)):
+        # The objects' box, and the densest square where that exceeds the view's size.
+        assert_same(extent.extent(lx, ly, flags, size_m, 0.12),
+                    reference_extent.extent(lx, ly, flags, size_m, 0.12))
+        assert (_extent.bounds(lx, ly, flags.view(np.uint8))
+                == reference_extent.bounds(lx, ly, flags))
+    # Samples on the grid's lines, squares often tied: the first in row order wins in both.
+    grid = np.round(lx / 0.06) * np.float32(0.06), np.round(ly / 0.06) * np.float32(0.06)
+    flags = rng.random(lx.shape) < 0.3
+    for side in (1, 4, 15):
+        least = float(grid[0][flags].min()), float(grid[1][flags].min())
+        most = float(grid[0][flags].max()), float(grid[1][flags].max())
+        cells = (int(np.floor((most[1] - least[1]) / 0.06)) + 1,
+                 int(np.floor((most[0] - least[0]) / 0.06)) + 1)
+        fast = _extent.densest(*grid, flags.view(np.uint8), *least, 0.06, cells, side)
+        assert fast == reference_extent.densest(*grid, flags, *least, 0.06, cells, side)
+
+
 def test_kernels_run_side_by_side_in_threads():
     # The kernels release the GIL and keep nothing between calls: threads scoring frames
     # at once get what one thread gets.
@@ -423,4 +1028,17 @@ def test_kernels_run_side_by_side_in_threads():
     alone = [score(i) for i in range(2)]
     with ThreadPoolExecutor(4) as pool:
         for i, result in enumerate(pool.map(score, range(16))):
+            assert_same(result, alone[i % 2])
+
+    # And the view's kernels, whole views built at once.
+    params = ViewParams.from_config(DetectorConfig(), margin_m=0.05, reach_m=0.05)
+
+    def build(index):
+        frame = frames[index % 2]
+        view = view_builder(frame.depth, frame.intrinsics, params).filled(True)
+        return view.height_m, view.objects, view.filled, view.shadowed
+
+    alone = [build(i) for i in range(2)]
+    with ThreadPoolExecutor(4) as pool:
+        for i, result in enumerate(pool.map(build, range(8))):
             assert_same(result, alone[i % 2])

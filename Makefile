@@ -20,7 +20,8 @@ $(BIN)/python:
 
 # Reinstall when the project's dependencies or its compiled kernels change: the install
 # compiles the kernels (the .pyx beside their modules) with the system's C compiler.
-KERNELS := $(wildcard src/skelgrasp/_*.pyx src/skelgrasp/*/_*.pyx)
+KERNELS := $(wildcard src/skelgrasp/_*.pyx src/skelgrasp/*/_*.pyx src/skelgrasp/_*.pxd \
+	src/skelgrasp/*/_*.pxd)
 BUILD := pyproject.toml setup.py $(KERNELS)
 
 # A C compiler for the kernels: Debian's gcc, installed when missing and root (CI).
@@ -38,7 +39,7 @@ $(VENV)/.core: $(BUILD) | $(BIN)/python $(VENV)/.cc
 	touch $@
 
 $(VENV)/.full: $(BUILD) | $(BIN)/python $(VENV)/.cc
-	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros,view,realsense,fast]"
+	$(BIN)/pip install --quiet -e ".[sim,dev,ray,ros,view,realsense]"
 	touch $(VENV)/.core $@
 
 # As root (CI), installs what is missing, quietly; elsewhere the ROS tests skip with the reason.

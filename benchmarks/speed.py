@@ -2,7 +2,8 @@
 
 Runs every strategy single-threaded (OpenMP, BLAS and OpenCV limited to one thread) and
 reports, per frame, the median over repeated runs of every step, the p90 of the total, and
-the peak memory. The target is a median total of at most 10 ms per frame on one core; a
+the peak memory. The target is a median total of at most 5 ms per frame on one core (8 ms
+for a 1280 x 720 frame); a
 summary gives the median of the per-frame median totals over all frames, over the real
 frames and over the 1280 x 720 frames, and the largest per-frame median. Writes
 ``benchmarks/results/speed.json`` and prints a Markdown table. The timed runs go round by
@@ -36,12 +37,8 @@ most 640 x 480 named on the command line), never with ``--reference-runs 0``.
     OMP_NUM_THREADS=1 python benchmarks/speed.py [FRAME ...] [--runs 30] [--reference-runs 1]
                                                  [--out FILE.json] [--list]
 
-Where numba is installed (the ``fast`` extra, part of ``make test``'s environment), the
-steps' hottest loops run compiled (:mod:`skelgrasp.compiled`; the
-machine record says ``compiled_loops``), and each timed run of ``skeleton`` is followed by
-one of the NumPy code, so that both see the machine as it is at the time (``numpy_only``
-in the JSON, the "NumPy only" column); ``SKELGRASP_COMPILED=0`` in the environment times
-the NumPy code alone.
+The machine record names the compiler flags the kernels were built with
+(``kernels_cflags``), as ``sysconfig`` reports them.
 
 A FRAME is a frame folder (``depth.png`` + ``intrinsics.json``, as for ``skelgrasp detect``)
 or the name of a default frame; without any, all default frames run.
@@ -63,6 +60,7 @@ import math  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
 import statistics  # noqa: E402
+import sysconfig  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
@@ -72,7 +70,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from skelgrasp import DetectorConfig, GraspDetector, compiled  # noqa: E402
+from skelgrasp import DetectorConfig, GraspDetector  # noqa: E402
 from skelgrasp.clock import STEPS  # noqa: E402
 from skelgrasp.io import Frame, read_frame, read_frame_files  # noqa: E402
 from skelgrasp.samples import sample_frames  # noqa: E402
@@ -84,8 +82,10 @@ cv2.setNumThreads(1)
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).parent / "results" / "speed.json"
 REAL = ROOT / "tests" / "data" / "real"
-TARGET_MS = 10.0
+TARGET_MS = 5.0
 """The target: a median total of at most this per frame, on one core."""
+TARGET_HD_MS = 8.0
+"""The target for a 1280 x 720 frame."""
 REFERENCE_MAX_PIXELS = 640 * 480
 """Largest frame the full-resolution k-d tree reference runs on (about 30 s at this size)."""
 HD = CameraIntrinsics(width=1280, height=720, fx=920.0, fy=920.0, cx=639.5, cy=359.5)
@@ -218,8 +218,7 @@ def machine() -> dict[str, object]:
     """What the figures were measured on."""
     return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "opencv": cv2.__version__,
-            "numba": _installed("numba"),
-            "compiled_loops": compiled.enabled(),
+            "kernels_cflags": sysconfig.get_config_var("CFLAGS"),
             "threads": os.environ.get("OMP_NUM_THREADS"), "opencv_threads": cv2.getNumThreads(),
             "platform": platform.platform(), "load_avg_1min_start": _load()}
 
@@ -269,18 +268,14 @@ def timed(detector: GraspDetector, frame: Frame, runs: int, warmup: int = 3
 
 
 def interleaved(detectors: list[tuple[GraspDetector, Frame]], runs: int, warmup: int = 3, *,
-                numpy_too: list[bool], bar: tqdm) -> list[dict[str, object]]:
+                bar: tqdm) -> list[dict[str, object]]:
     """Each detector's last grasp and reason and its timings over ``runs`` rounds, every round
     running every detector once: a machine that slows for a minute slows every frame's
-    runs alike, not the frames that happened to run then. With ``numpy_too[i]``, each run
-    of detector ``i`` is followed by one of the NumPy code
-    (:func:`skelgrasp.compiled.numpy_only`), so that both see the machine as it is at the
-    time."""
+    runs alike, not the frames that happened to run then."""
     for detector, frame in detectors:
         for _ in range(warmup):
             detector.detect(frame.depth_m)
     timings: list[list[dict[str, float]]] = [[] for _ in detectors]
-    numpy_timings: list[list[dict[str, float]]] = [[] for _ in detectors]
     # Only the grasp and the reason are kept: the detections' views would count in the
     # peak memory, which is the detector's.
     last: list[tuple[Grasp | None, str]] = [(None, "")] * len(detectors)
@@ -289,19 +284,12 @@ def interleaved(detectors: list[tuple[GraspDetector, Frame]], runs: int, warmup:
             detection = detector.detect(frame.depth_m)
             last[i] = (detection.grasp, detection.reason)
             timings[i].append(detection.timings_ms)
-            if numpy_too[i]:
-                with compiled.numpy_only():
-                    numpy_timings[i].append(detector.detect(frame.depth_m).timings_ms)
         bar.update()
     out = []
     for i in range(len(detectors)):
         medians, p90 = _statistics(timings[i])
-        entry: dict[str, object] = {"grasp": last[i][0], "reason": last[i][1],
-                                    "median_ms": medians, "p90_total_ms": p90}
-        if numpy_too[i]:
-            medians, p90 = _statistics(numpy_timings[i])
-            entry["numpy_only"] = {"median_ms": medians, "p90_total_ms": p90}
-        out.append(entry)
+        out.append({"grasp": last[i][0], "reason": last[i][1], "median_ms": medians,
+                    "p90_total_ms": p90})
     return out
 
 
@@ -357,8 +345,7 @@ def run(frames: list[BenchFrame], runs: int, reference_runs: int,
             for name in STRATEGIES]
     measured = interleaved(
         [(GraspDetector(frame.intrinsics, strategy=name), frame) for _, frame, name in jobs],
-        runs, numpy_too=[name == "skeleton" and compiled.enabled() for *_, name in jobs],
-        bar=bar)
+        runs, bar=bar)
     fast: dict[str, Grasp | None] = {}
     for (bench, frame, name), m in zip(jobs, measured, strict=True):
         entry = results["frames"].setdefault(bench.name, {
@@ -367,8 +354,6 @@ def run(frames: list[BenchFrame], runs: int, reference_runs: int,
             "valid_depth_fraction": float(np.mean(frame.depth_m > 0))})
         entry[name] = {"median_ms": m["median_ms"], "p90_total_ms": m["p90_total_ms"],
                        "grasp": grasp_summary(m["grasp"]), "reason": m["reason"]}
-        if "numpy_only" in m:
-            entry[name]["numpy_only"] = m["numpy_only"]
         if name == "skeleton":
             fast[bench.name] = m["grasp"]
     for bench, frame in zip(frames, loaded, strict=True):
@@ -405,31 +390,26 @@ def summary(results: dict[str, object]) -> dict[str, object]:
     """Medians of the per-frame median totals (skeleton strategy) over groups of frames."""
     frames = results["frames"]
     totals = {name: e["skeleton"]["median_ms"]["total"] for name, e in frames.items()}
-    numpy_totals = {name: e["skeleton"]["numpy_only"]["median_ms"]["total"]
-                    for name, e in frames.items() if "numpy_only" in e["skeleton"]}
     groups = {
         "all": list(totals),
         "real": [n for n, e in frames.items() if e["group"] == "real"],
         "hd_1280x720": [n for n, e in frames.items() if e["size"] == [1280, 720]],
     }
     worst = max(totals, key=totals.get) if totals else None
-    out = {
+    target = {n: TARGET_HD_MS if frames[n]["size"] == [1280, 720] else TARGET_MS
+              for n in totals}
+    return {
         "target_ms": TARGET_MS,
+        "target_hd_ms": TARGET_HD_MS,
         "median_of_median_totals_ms": {
             g: statistics.median(totals[n] for n in names) if names else None
             for g, names in groups.items()},
         "frames": {g: len(names) for g, names in groups.items()},
         "max_median_total_ms": totals[worst] if worst else None,
         "max_median_total_frame": worst,
-        "frames_within_target": sum(t <= TARGET_MS for t in totals.values()),
-        "all_within_target": bool(totals) and all(t <= TARGET_MS for t in totals.values()),
+        "frames_within_target": sum(t <= target[n] for n, t in totals.items()),
+        "all_within_target": bool(totals) and all(t <= target[n] for n, t in totals.items()),
     }
-    if numpy_totals:
-        # The NumPy code, run in turn with the compiled loops (:func:`timed`).
-        out["numpy_only_median_of_median_totals_ms"] = {
-            g: statistics.median(numpy_totals[n] for n in names) if names else None
-            for g, names in groups.items()}
-    return out
 
 
 # --------------------------------------------------------------------------- report
@@ -437,7 +417,7 @@ def summary(results: dict[str, object]) -> dict[str, object]:
 
 def table(results: dict[str, object]) -> str:
     """A Markdown table of the per-step medians of the skeleton strategy, and the rest."""
-    header = ["frame", "size", *STEPS, "total", "p90", "NumPy only", "centroid", "major_axis",
+    header = ["frame", "size", *STEPS, "total", "p90", "centroid", "major_axis",
               "k-d tree same grid", "k-d tree (full res)", "speed-up", "grasp vs reference"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, entry in results["frames"].items():
@@ -452,8 +432,6 @@ def table(results: dict[str, object]) -> str:
         row = [name, "x".join(map(str, entry["size"])),
                *(f"{fast.get(s, 0.0):.2f}" for s in STEPS), f"**{fast['total']:.2f}**",
                f"{entry['skeleton']['p90_total_ms']:.2f}",
-               f"{entry['skeleton']['numpy_only']['median_ms']['total']:.2f}"
-               if "numpy_only" in entry["skeleton"] else "-",
                f"{entry['centroid']['median_ms']['total']:.2f}",
                f"{entry['major_axis']['median_ms']['total']:.2f}",
                f"{same['median_ms']['total']:.1f} ({'same' if same['same'] else 'DIFFERS'})",
@@ -466,21 +444,18 @@ def table(results: dict[str, object]) -> str:
 def summary_lines(results: dict[str, object]) -> list[str]:
     s = results["summary"]
 
-    def fig(group: str, key: str = "median_of_median_totals_ms") -> str:
-        value = s[key][group]
+    def fig(group: str) -> str:
+        value = s["median_of_median_totals_ms"][group]
         n = s["frames"][group]
         return f"{value:.2f} ms ({n} frames)" if value is not None else "n/a (0 frames)"
 
-    numpy_key = "numpy_only_median_of_median_totals_ms"
     lines = [
         f"median of the per-frame median totals: all {fig('all')}, real {fig('real')}, "
         f"1280x720 {fig('hd_1280x720')}",
-        *([f"the NumPy code, run in turn: all {fig('all', numpy_key)}, real "
-           f"{fig('real', numpy_key)}, 1280x720 {fig('hd_1280x720', numpy_key)}"]
-          if numpy_key in s else []),
         f"max per-frame median total: {s['max_median_total_ms']:.2f} ms "
-        f"({s['max_median_total_frame']}); target <= {TARGET_MS:.0f} ms per frame on one "
-        f"core: met on {s['frames_within_target']} of {s['frames']['all']} frames",
+        f"({s['max_median_total_frame']}); target <= {TARGET_MS:.0f} ms per frame "
+        f"({TARGET_HD_MS:.0f} ms at 1280x720) on one core: met on "
+        f"{s['frames_within_target']} of {s['frames']['all']} frames",
     ]
     for name, why in results.get("skipped", {}).items():
         lines.append(f"left out: {name}: {why}")
@@ -520,9 +495,7 @@ def main() -> None:
     rss = "excluding" if results["peak_rss_excludes_loading"] else "including"
     print(f"peak RSS (fast detector, {rss} loading the frames): "
           f"{results['peak_rss_mb_fast']:.0f} MB; machine: {results['machine']['cpu']}, "
-          f"{results['machine']['threads']} thread(s), {results['machine']['cores']} cores; "
-          + (f"compiled loops (numba {results['machine']['numba']})"
-             if results["machine"]["compiled_loops"] else "NumPy only"))
+          f"{results['machine']['threads']} thread(s), {results['machine']['cores']} cores")
     m = results["machine"]
     if m["load_avg_1min_start"] is not None:
         busy = max(m["load_avg_1min_start"], m["load_avg_1min_end"] or 0) > (m["cores"] or 1)

@@ -11,13 +11,12 @@ whether each frame's grasp is the same (an exact comparison of its rectangle and
 and writes ``benchmarks/results/speed_compare.json``. Two copies of one commit agree to
 within about 2 % per frame and 1.5 % on the median here.
 
-    OMP_NUM_THREADS=1 python benchmarks/speed_compare.py REV [--runs 30] [--numpy]
-                                                         [--out FILE.json]
+    OMP_NUM_THREADS=1 python benchmarks/speed_compare.py REV [--runs 30] [--out FILE.json]
 
-``--numpy`` times the NumPy code of both (``SKELGRASP_COMPILED=0``). The other commit must
-have ``speed.py``'s frame readers (any commit since the real frames were added); its
-Cython kernels are built (Cython from the ``dev`` extra) and its numba loops compiled once,
-into the temporary copy, before the timing starts.
+The other commit must have ``speed.py``'s frame readers (any commit since the real frames
+were added); its Cython kernels are built (Cython from the ``dev`` extra) into the temporary
+copy before the timing starts (an older commit's numba loops, where numba is installed,
+compile in the untimed detections).
 """
 
 from __future__ import annotations
@@ -81,10 +80,8 @@ def worker() -> None:
 class Worker:
     """A worker process for the tree whose package is in ``src``."""
 
-    def __init__(self, src: Path, numpy_only: bool) -> None:
+    def __init__(self, src: Path) -> None:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(src), str(Path(__file__).parent)]))
-        if numpy_only:
-            env["SKELGRASP_COMPILED"] = "0"
         if hasattr(os, "sched_getaffinity"):
             env[PIN_ENV] = str(max(os.sched_getaffinity(0)))
         self.process = subprocess.Popen(
@@ -126,12 +123,11 @@ def archived_src(rev: str, into: Path) -> Path:
     return into / "src"
 
 
-def compare(rev: str, runs: int, numpy_only: bool) -> dict[str, object]:
+def compare(rev: str, runs: int) -> dict[str, object]:
     from tqdm import tqdm
 
     with tempfile.TemporaryDirectory() as tmp:
-        workers = {rev: Worker(archived_src(rev, Path(tmp)), numpy_only),
-                   "this tree": Worker(ROOT / "src", numpy_only)}
+        workers = {rev: Worker(archived_src(rev, Path(tmp))), "this tree": Worker(ROOT / "src")}
         frames = workers["this tree"].frames
         if workers[rev].frames != frames:
             raise SystemExit(f"speed_compare.py: {rev} reads other default frames")
@@ -150,7 +146,7 @@ def compare(rev: str, runs: int, numpy_only: bool) -> dict[str, object]:
     return {
         "machine": {"cpu": cpu_name(), "cores": os.cpu_count(),
                     "python": platform.python_version()},
-        "rev": rev, "runs": runs, "numpy_only": numpy_only,
+        "rev": rev, "runs": runs,
         "frames": {frame: {name: medians[name][i] for name in workers}
                    | {"same_grasp": grasps[rev][i] == grasps["this tree"][i]}
                    for i, frame in enumerate(frames)},
@@ -172,8 +168,7 @@ def table(results: dict[str, object]) -> str:
                      f"{'yes' if entry['same_grasp'] else 'no'} |")
     summary = results["median_of_median_totals_ms"]
     lines.append(f"\nmedian of the per-frame medians: {rev} {summary[rev]:.2f} ms, this tree "
-                 f"{summary['this tree']:.2f} ms ({results['runs']} rounds"
-                 f"{', NumPy code' if results['numpy_only'] else ''}); this tree's time over "
+                 f"{summary['this tree']:.2f} ms ({results['runs']} rounds); this tree's time over "
                  f"{rev}'s, geometric mean over the frames: {results['geometric_mean_ratio']:.3f}")
     return "\n".join(lines)
 
@@ -185,12 +180,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("rev", help="the commit to compare with (e.g. HEAD~3, a hash)")
     parser.add_argument("--runs", type=int, default=30, help="rounds (default 30)")
-    parser.add_argument("--numpy", action="store_true", help="time the NumPy code of both")
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     if args.runs < 1:
         parser.error("--runs must be at least 1")
-    results = compare(args.rev, args.runs, args.numpy)
+    results = compare(args.rev, args.runs)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=1) + "\n")
     print(table(results))

@@ -576,15 +576,10 @@ def test_ros_demo_plays_the_samples_through_the_node(tmp_path):
     import subprocess
     import sys
 
-    from skelgrasp import compiled
-
     require_ros()
     reference = folder_lines(tmp_path)
-    # As make ros-demo runs: compiled where numba is installed, so the node warms up. Generous:
-    # without numba's cache the warm-up compiles for a minute or more.
-    env = dict(os.environ, SKELGRASP_COMPILED="1" if compiled.available() else "0")
     done = subprocess.run([sys.executable, "-m", "skelgrasp.ros.demo"], capture_output=True,
-                          text=True, timeout=600, cwd=tmp_path, env=env)
+                          text=True, timeout=120, cwd=tmp_path)
     assert done.returncode == 0, done.stdout + done.stderr
     lines = done.stdout.splitlines()
     assert lines[0].startswith("rosmaster at http://127.0.0.1:")
@@ -594,11 +589,9 @@ def test_ros_demo_plays_the_samples_through_the_node(tmp_path):
         assert f"grasp at ({x:+.3f}, {y:+.3f}, {z:+.3f}) m" in line
     assert lines[-2] == "the node's log: ros_demo_out/node.log"
     assert lines[-1].startswith("done in")
-    # The log stays; the node warmed up, then said it was ready (the bag played after that).
+    # The log stays, and says the node was ready (the bag played after that).
     log = (tmp_path / "ros_demo_out" / "node.log").read_text()
-    ready = log.index("skelgrasp: ready, waiting for /camera/depth/image_raw")
-    if compiled.available():
-        assert log.index("skelgrasp: warming up") < log.index("skelgrasp: warmed up in") < ready
+    assert "skelgrasp: ready, waiting for /camera/depth/image_raw" in log
     assert "Traceback" not in log
 
 

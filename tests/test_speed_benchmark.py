@@ -9,7 +9,6 @@ from pathlib import Path
 
 from helpers.optional import require
 
-from skelgrasp import compiled
 from skelgrasp.clock import STEPS
 from skelgrasp.samples import sample_frames
 
@@ -36,8 +35,7 @@ def real_frames() -> set[str]:
 
 def bench(tmp_path: Path, *args: str) -> tuple[dict, str]:
     out = tmp_path / "speed.json"
-    # As a user runs it: the compiled loops where numba is installed.
-    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", compiled.ENV)}
+    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}
     result = subprocess.run(
         [sys.executable, str(SCRIPT), *args, "--runs", "2", "--reference-runs", "0",
          "--out", str(out)], capture_output=True, text=True, check=False, env=env)
@@ -73,7 +71,7 @@ def test_speed_benchmark_writes_per_step_medians_on_every_default_frame(tmp_path
         assert figures["frames"][name]["kdtree_same_grid"]["same"] is True, name
 
     summary = figures["summary"]
-    assert summary["target_ms"] == 10
+    assert summary["target_ms"] == 5 and summary["target_hd_ms"] == 8
     assert summary["frames"] == {"all": len(samples | real | HD), "real": len(real),
                                  "hd_1280x720": 2}
     totals = {n: e["skeleton"]["median_ms"]["total"] for n, e in figures["frames"].items()}
@@ -88,17 +86,9 @@ def test_speed_benchmark_writes_per_step_medians_on_every_default_frame(tmp_path
     assert "max per-frame median total" in stdout
     assert figures["machine"]["threads"] == "1"
     assert figures["machine"]["cpu"]
-    # With the compiled loops, the NumPy code is timed in turn with them.
-    on = compiled.available()
-    assert figures["machine"]["compiled_loops"] is on
-    for name, entry in figures["frames"].items():
-        numpy_only = entry["skeleton"].get("numpy_only")
-        assert (numpy_only is not None) is on, name
-        if numpy_only is not None:
-            assert set(STEPS) | {"total"} <= set(numpy_only["median_ms"]), name
-    if on:
-        assert set(summary["numpy_only_median_of_median_totals_ms"]) == set(medians)
-        assert "the NumPy code, run in turn" in stdout
+    # Each frame is held to its own target: 8 ms at 1280 x 720, 5 ms otherwise.
+    within = sum(t <= (8.0 if n in HD else 5.0) for n, t in totals.items())
+    assert summary["frames_within_target"] == within
 
 
 def test_speed_benchmark_takes_frame_folders_and_frame_names(tmp_path):
@@ -140,10 +130,9 @@ def test_the_same_detections_compare_equal_and_a_changed_one_is_named(tmp_path):
 
 def test_two_trees_are_timed_side_by_side_and_a_commit_matches_itself(tmp_path):
     out = tmp_path / "compare.json"
-    env = {k: v for k, v in os.environ.items() if k != compiled.ENV}
     result = subprocess.run(
-        [sys.executable, str(COMPARE), "HEAD", "--runs", "1", "--numpy", "--out", str(out)],
-        capture_output=True, text=True, check=False, env=env)
+        [sys.executable, str(COMPARE), "HEAD", "--runs", "1", "--out", str(out)],
+        capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
     figures = json.loads(out.read_text())
     assert set(figures["frames"]) == {p.name for p in sample_frames()} | real_frames() | HD
@@ -152,12 +141,12 @@ def test_two_trees_are_timed_side_by_side_and_a_commit_matches_itself(tmp_path):
         assert entry["same_grasp"] is True, name
         assert entry["HEAD"] > 0 and entry["this tree"] > 0, name
         assert f"| {name} |" in result.stdout
-    assert figures["numpy_only"] is True and figures["runs"] == 1
+    assert figures["runs"] == 1
     assert figures["geometric_mean_ratio"] > 0
     assert "median of the per-frame medians" in result.stdout
     unknown = subprocess.run([sys.executable, str(COMPARE), "no-such-rev", "--out",
                               str(tmp_path / "x.json")], capture_output=True, text=True,
-                             check=False, env=env)
+                             check=False)
     assert unknown.returncode == 1
     assert unknown.stderr.strip().startswith("speed_compare.py: no-such-rev:")
     assert "Traceback" not in unknown.stderr and not (tmp_path / "x.json").exists()

@@ -11,7 +11,6 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from skelgrasp import compiled
 from skelgrasp.config import DetectorConfig, load_cell, load_settings, parse_overrides, parse_plane
 from skelgrasp.errors import InputError
 from skelgrasp.io import Frame, require_cloud_support
@@ -326,7 +325,5 @@ def demo(args: argparse.Namespace) -> int:
                  if grasp else record["reason"])
         print(f"{Path(record['frame']).name:>10}: {where}  "
               f"({record['timings_ms']['total']:.1f} ms)")
-    if compiled.enabled():
-        print("(the first frame's time includes loading the compiled loops, once a process)")
     print(f"overlays and detections.jsonl written to {out}/")
     return EXIT_OK

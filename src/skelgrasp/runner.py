@@ -219,9 +219,9 @@ INTERRUPTED = threading.Event()
 
 def on_ctrl_c(signum: int, frame: object) -> None:
     """SIGINT: remembered, then raised as Python does. A KeyboardInterrupt can be lost
-    where it lands in a library's own callback that clears it (numba's runtime, as a
-    compiled loop returns), so the loops over frames also check the flag between frames
-    (:func:`check_interrupt`): Ctrl-C ends the run there at the latest."""
+    where it lands in a library's own callback that clears it, so the loops over frames
+    also check the flag between frames (:func:`check_interrupt`): Ctrl-C ends the run
+    there at the latest."""
     INTERRUPTED.set()
     raise KeyboardInterrupt
 

@@ -2,11 +2,6 @@
 
 import signal
 
-COMPILED = {"SKELGRASP_COMPILED": "1"}
-"""Environment for a child that runs as users run it: the compiled loops where numba is
-installed (the test process runs the NumPy code). A Ctrl-C that lands while a compiled loop
-returns is where one was lost before (:func:`skelgrasp.compiled.interruptible`)."""
-
 
 def as_in_a_terminal() -> None:
     """``preexec_fn`` for a child sent SIGINT: Python's default disposition and an unblocked

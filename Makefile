@@ -76,7 +76,7 @@ test: $(VENV)/.full ros-deps $(VENV)/.realsense-debs
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 # A master on a free loopback port, the sample frames as a bag played into the node once it is
-# warmed up, its grasps; the node's log in ros_demo_out/.
+# ready, its grasps; the node's log in ros_demo_out/.
 ros-demo: $(VENV)/.full ros-deps
 	$(BIN)/python -m skelgrasp.ros.demo
 

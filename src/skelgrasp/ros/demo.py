@@ -2,9 +2,9 @@
 
 Starts ``rosmaster`` on a free loopback port, writes the sample frames as a ROS 1 bag,
 starts ``skelgrasp ros`` with its inputs remapped to the bag's topics, waits until it is
-ready (warmed up: on a fresh install that compiles the detector's loops, a minute or more,
-shown as it goes), plays the bag with Debian's ``rosbag play``, prints each GraspArray
-received and stops everything. The node's and the master's logs stay in ``ros_demo_out/``.
+ready (a few seconds, shown as it goes), plays the bag with Debian's ``rosbag play``, prints
+each GraspArray received and stops everything. The node's and the master's logs stay in
+``ros_demo_out/``.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ REMAPS = ["depth/image_raw:=/camera/depth/image_raw",
           "depth/camera_info:=/camera/depth/camera_info",
           "rgb/image_raw:=/camera/rgb/image_raw"]
 WAIT_S = 120.0
-"""How long a warmed-up node may take to answer the bag's frames (it takes well under 1 s)."""
+"""How long a started node may take to answer the bag's frames (it takes well under 1 s)."""
 
 
 def _say(text: str) -> None:
@@ -33,8 +33,7 @@ def _say(text: str) -> None:
 
 def _waiting_for_the_node(log: Path) -> Callable[[float], None]:
     def progress(seconds: float) -> None:
-        _say(f"  still warming up after {seconds:.0f} s (a fresh install compiles the "
-             f"detector's loops once; see {log})")
+        _say(f"  the node is still starting after {seconds:.0f} s (see {log})")
     return progress
 
 

@@ -17,10 +17,9 @@ from pathlib import Path
 
 STARTUP_TIMEOUT_S = 20.0
 """How long the master may take to answer."""
-NODE_STARTUP_TIMEOUT_S = 600.0
-"""How long the node may take to serve ``~detect``: it warms up first, and on a fresh
-install that compiles the detector's loops: 37 s on 2 idle cores, 191 s on 2 cores busy with
-other work (a load of 5.6)."""
+NODE_STARTUP_TIMEOUT_S = 120.0
+"""How long the node may take to serve ``~detect``: a few seconds to import rospy and the
+detector, far longer on a machine busy with other work."""
 PROGRESS_EVERY_S = 10.0
 
 
@@ -95,7 +94,7 @@ def node(master_uri: str, args: list[str] = (), log: Path | None = None,  # type
          name: str = "/skelgrasp", timeout_s: float = NODE_STARTUP_TIMEOUT_S,
          progress: Callable[[float], None] | None = None) -> Iterator[subprocess.Popen]:
     """``skelgrasp ros ARGS`` against ``master_uri``, once its ``~detect`` service is up (the
-    node serves it once warmed up); ``progress(seconds)`` is called every
+    node serves it once it is ready); ``progress(seconds)`` is called every
     :data:`PROGRESS_EVERY_S` while it is not."""
     import rosgraph
 

@@ -37,6 +37,7 @@ from reference import selection as reference_selection  # noqa: E402
 from reference import shadows as reference_shadows  # noqa: E402
 from reference import support as reference_support  # noqa: E402
 from reference import support_frame as reference_support_frame  # noqa: E402
+from reference import surfaces as reference_surfaces  # noqa: E402
 from reference import workspace as reference_workspace  # noqa: E402
 from test_real import read  # noqa: E402
 
@@ -50,6 +51,7 @@ from skelgrasp.steps import (  # noqa: E402
     _contour,
     _rectangles,
     _region,
+    _surfaces,
     boundary,
     rectangles,
     region,
@@ -1281,3 +1283,36 @@ def test_kernels_run_side_by_side_in_threads():
     with ThreadPoolExecutor(4) as pool:
         for i, result in enumerate(pool.map(build, range(8))):
             assert_same(result, alone[i % 2])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_surfaces_grow_back_as_numpy(seed):
+    # Heights on a coarse grid tie often (the first neighbour in row order wins), unknown
+    # heights never join, and steps of exactly the limit do.
+    rng = np.random.default_rng(seed)
+    shape = (30, 40)
+    pieces = np.where(rng.random(shape) < 0.3, rng.integers(1, 5, shape), 0).astype(np.int32)
+    seen_h = (rng.integers(0, 4, shape) * 0.25).astype(np.float32)
+    seen_h[rng.random(shape) < 0.1] = np.inf
+    inside = rng.random(shape) < 0.9
+    for rounds in (0, 1, 3, 40):
+        for step in (0.0, 0.25, 1.0):
+            fast = _surfaces.grown_back(pieces, seen_h, inside.view(np.uint8), rounds,
+                                        np.float32(step))
+            assert_same(fast, reference_surfaces.grown_back(pieces, seen_h, inside, rounds,
+                                                            np.float32(step)))
+    grown = _surfaces.grown_back(pieces, seen_h, inside.view(np.uint8), 40, np.float32(1.0))
+    assert not grown[~inside & (pieces == 0)].any()  # only the region's cells grow
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.int32, hnp.array_shapes(min_dims=2, max_dims=2, max_side=12),
+                  elements=st.integers(0, 3)),
+       st.integers(0, 2**32 - 1), st.integers(0, 6), st.floats(0, 0.5, width=32))
+def test_surfaces_grow_back_is_numpys_on_any_pieces(pieces, seed, rounds, step):
+    rng = np.random.default_rng(seed)
+    seen_h = rng.choice(np.array([0.0, 0.1, 0.2, np.inf], dtype=np.float32), pieces.shape)
+    inside = rng.random(pieces.shape) < 0.8
+    assert_same(_surfaces.grown_back(pieces, seen_h, inside.view(np.uint8), rounds,
+                                     np.float32(step)),
+                reference_surfaces.grown_back(pieces, seen_h, inside, rounds, np.float32(step)))

@@ -6,8 +6,8 @@ the surface folds (two packages meet at an angle, a box's edge) and where the re
 to a neck (two items touch at a corner). The region is cut at the first two, and each piece
 is then cut at its necks by its cores: what an erosion leaves of it. Every piece grows back
 over the cut cells beside it where the surface runs on (a flank joins the top it falls from,
-a step's foot the surface it lies on), so that each object keeps its outline. Pure NumPy,
-SciPy and OpenCV on the view's cells.
+a step's foot the surface it lies on), so that each object keeps its outline. NumPy,
+SciPy and OpenCV on the view's cells, and one compiled pass for the growth.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from skelgrasp.masks import Box, box_of
+from skelgrasp.steps import _surfaces
 
 NORMAL_SIGMA_M = 0.00225
 """The heights are smoothed by a Gaussian this wide before their normals are taken (a
@@ -215,36 +216,12 @@ def _grown_back(pieces: np.ndarray, h: np.ndarray, inside: np.ndarray, *,
     """``pieces`` grown over the region's cut cells (``inside`` and in no piece), a cell a
     round for ``reach_cells`` rounds: each free cell beside pieces joins the one whose
     neighbouring cell's height is nearest its own, if within ``step_m`` of it (the surface
-    runs on: a flank joins the top it falls from, a step's foot the surface it lies on)."""
-    out = pieces.copy()
-    rows, cols = h.shape
+    runs on: a flank joins the top it falls from, a step's foot the surface it lies on).
+    One compiled pass a round (:func:`skelgrasp.steps._surfaces.grown_back`)."""
     seen_h = np.where(np.isfinite(h), h, np.inf).astype(np.float32)
-    for _ in range(math.ceil(reach_cells)):
-        free = inside & (out == 0)
-        if not free.any():
-            break
-        nearest = np.full(h.shape, np.inf, dtype=np.float32)
-        best = np.zeros_like(out)
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                if dy == dx == 0:
-                    continue
-                # The neighbour at (r + dy, c + dx) of each cell (r, c).
-                there = (slice(max(dy, 0), rows + min(dy, 0)),
-                         slice(max(dx, 0), cols + min(dx, 0)))
-                here = (slice(max(-dy, 0), rows + min(-dy, 0)),
-                        slice(max(-dx, 0), cols + min(-dx, 0)))
-                label = out[there]
-                with np.errstate(invalid="ignore"):
-                    apart = np.where(label > 0, np.abs(seen_h[there] - seen_h[here]), np.inf)
-                closer = apart < nearest[here]
-                nearest[here] = np.where(closer, apart, nearest[here])
-                best[here] = np.where(closer, label, best[here])
-        take = free & (nearest <= np.float32(step_m))
-        if not take.any():
-            break
-        out[take] = best[take]
-    return out
+    return _surfaces.grown_back(np.ascontiguousarray(pieces, dtype=np.int32), seen_h,
+                                np.ascontiguousarray(inside).view(np.uint8),
+                                math.ceil(reach_cells), np.float32(step_m))
 
 
 def _renumbered(labels: np.ndarray) -> np.ndarray:

@@ -1316,3 +1316,29 @@ def test_surfaces_grow_back_is_numpys_on_any_pieces(pieces, seed, rounds, step):
     assert_same(_surfaces.grown_back(pieces, seen_h, inside.view(np.uint8), rounds,
                                      np.float32(step)),
                 reference_surfaces.grown_back(pieces, seen_h, inside, rounds, np.float32(step)))
+
+
+@pytest.mark.parametrize("half", [1, 2, 3])
+def test_surfaces_folds_as_numpy(half):
+    # Slopes of every size, so that cosines fall on both sides of the fold's.
+    rng = np.random.default_rng(half)
+    shape = (25, 35)
+    gx, gy = (rng.normal(0, 1.5, shape).astype(np.float32) for _ in range(2))
+    gx[rng.random(shape) < 0.3] = 0  # flat cells: normals straight up
+    known, inside = (rng.random(shape) < 0.8 for _ in range(2))
+    # Thresholds that are cosines of the reference's own (along the rows): a cosine off by
+    # its last bit falls on the other side of one.
+    normal = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    cosines = np.einsum("ijk,ijk->ij", normal[:, :-2 * half], normal[:, 2 * half:]).ravel()
+    for cos_fold in (*np.float32(np.cos([0.1, 0.5, 1.2])), *rng.choice(cosines, 200)):
+        fast = _surfaces.folds(gx, gy, known.view(np.uint8), inside.view(np.uint8), half,
+                               cos_fold)
+        assert_same(fast, reference_surfaces.folds(gx, gy, known, inside, half, cos_fold))
+    assert not _surfaces.folds(np.zeros(shape, np.float32), np.zeros(shape, np.float32),
+                               known.view(np.uint8), inside.view(np.uint8), 1,
+                               np.float32(0.99)).any()  # a plane has no fold
+    # A region narrower than the span has no cell with both neighbours: no fold, where
+    # NumPy's slices would reach round the ends.
+    assert not _surfaces.folds(gx, gy, known.view(np.uint8), inside.view(np.uint8), 30,
+                               np.float32(1.0)).any()

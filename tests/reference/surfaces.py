@@ -1,4 +1,5 @@
-""":mod:`skelgrasp.steps.surfaces`' kernel in NumPy."""
+""":mod:`skelgrasp.steps.surfaces`' kernels in NumPy."""
+
 
 import numpy as np
 
@@ -35,3 +36,20 @@ def grown_back(pieces: np.ndarray, seen_h: np.ndarray, inside: np.ndarray, round
             break
         out[take] = best[take]
     return out
+
+
+def folds(gx: np.ndarray, gy: np.ndarray, known: np.ndarray, inside: np.ndarray, half: int,
+          cos_fold: np.float32) -> np.ndarray:
+    normal = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    fold = np.zeros(gx.shape, dtype=bool)
+    rows, cols = gx.shape
+    for dy, dx in ((0, half), (half, 0), (half, half), (half, -half)):
+        # Cell (r, c) between (r - dy, c - dx) and (r + dy, c + dx), both known.
+        centre = (slice(dy, rows - dy), slice(abs(dx), cols - abs(dx)))
+        before = (slice(0, rows - 2 * dy), slice(abs(dx) - dx, cols - abs(dx) - dx))
+        after = (slice(2 * dy, rows), slice(abs(dx) + dx, cols - abs(dx) + dx))
+        both = known[before] & known[after]
+        cosine = np.einsum("ijk,ijk->ij", normal[before], normal[after])
+        fold[centre] |= both & (cosine < cos_fold)
+    return fold & inside

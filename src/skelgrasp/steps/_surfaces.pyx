@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from libc.math cimport INFINITY, fabsf
+from libc.math cimport INFINITY, fabsf, sqrtf
 
 
 def grown_back(const int[:, ::1] pieces, const float[:, ::1] seen_h,
@@ -53,4 +53,49 @@ def grown_back(const int[:, ::1] pieces, const float[:, ::1] seen_h,
                         taken = True
             if not free or not taken:
                 break
+    return out_array
+
+
+def folds(const float[:, ::1] gx, const float[:, ::1] gy, const unsigned char[:, ::1] known,
+          const unsigned char[:, ::1] inside, Py_ssize_t half, float cos_fold):
+    """The cells ``inside`` where the surface's unit normals ``(-gx, -gy, 1) / norm`` at two
+    ``known`` cells ``half`` cells before and after (along a row, a column or a diagonal)
+    have a cosine below ``cos_fold`` (``h x w`` bool). The norm and the cosine add their
+    terms in order, in float32, as NumPy's norm and einsum do."""
+    cdef Py_ssize_t rows = gx.shape[0], cols = gx.shape[1], r, c, k, dy, dx
+    normal_array = np.empty((rows, cols, 3), dtype=np.float32)
+    out_array = np.zeros((rows, cols), dtype=np.bool_)
+    cdef float[:, :, ::1] normal = normal_array
+    cdef unsigned char[:, ::1] out = out_array.view(np.uint8)
+    cdef float x, y, norm, cosine
+    cdef Py_ssize_t[4] steps_y, steps_x
+    steps_y[:] = [0, half, half, half]
+    steps_x[:] = [half, 0, half, -half]
+    with nogil:
+        for r in range(rows):
+            for c in range(cols):
+                x = -gx[r, c]
+                y = -gy[r, c]
+                norm = sqrtf((x * x + y * y) + <float>1)
+                normal[r, c, 0] = x / norm
+                normal[r, c, 1] = y / norm
+                normal[r, c, 2] = <float>1 / norm
+        for r in range(rows):
+            for c in range(cols):
+                if not inside[r, c]:
+                    continue
+                for k in range(4):
+                    dy = steps_y[k]
+                    dx = steps_x[k]
+                    if (r - dy < 0 or r + dy >= rows or c - dx < 0 or c + dx >= cols
+                            or c + dx < 0 or c - dx >= cols):
+                        continue
+                    if not (known[r - dy, c - dx] and known[r + dy, c + dx]):
+                        continue
+                    cosine = (normal[r - dy, c - dx, 0] * normal[r + dy, c + dx, 0]
+                              + normal[r - dy, c - dx, 1] * normal[r + dy, c + dx, 1])
+                    cosine = cosine + normal[r - dy, c - dx, 2] * normal[r + dy, c + dx, 2]
+                    if cosine < cos_fold:
+                        out[r, c] = 1
+                        break
     return out_array

@@ -144,21 +144,9 @@ def _folds(h: np.ndarray, inside: np.ndarray, *, resolution_m: float, fold_rad: 
     # Cells beside the region's rim (or the box's edge) see the zeros outside it through
     # the gradient's kernel: their normals are not taken.
     known = cv2.erode(inside.view(np.uint8), np.ones((5, 5), np.uint8),
-                      borderType=cv2.BORDER_CONSTANT, borderValue=0).view(bool)
-    normal = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
-    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
-    fold = np.zeros(h.shape, dtype=bool)
-    half = _span_cells(resolution_m) // 2
-    rows, cols = h.shape
-    for dy, dx in ((0, half), (half, 0), (half, half), (half, -half)):
-        # Cell (r, c) between (r - dy, c - dx) and (r + dy, c + dx), both known.
-        centre = (slice(dy, rows - dy), slice(abs(dx), cols - abs(dx)))
-        before = (slice(0, rows - 2 * dy), slice(abs(dx) - dx, cols - abs(dx) - dx))
-        after = (slice(2 * dy, rows), slice(abs(dx) + dx, cols - abs(dx) + dx))
-        both = known[before] & known[after]
-        cosine = np.einsum("ijk,ijk->ij", normal[before], normal[after])
-        fold[centre] |= both & (cosine < math.cos(fold_rad))
-    return fold & inside
+                      borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return _surfaces.folds(gx, gy, known, np.ascontiguousarray(inside).view(np.uint8),
+                           _span_cells(resolution_m) // 2, np.float32(math.cos(fold_rad)))
 
 
 def _labels(cells: np.ndarray) -> np.ndarray:

@@ -45,7 +45,7 @@ from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
 from skelgrasp.fit import _contacts, clearance, contacts, fingers, jaws  # noqa: E402
 from skelgrasp.fit.clearance import Footing  # noqa: E402
-from skelgrasp.masks import part_areas, part_extents, part_summary  # noqa: E402
+from skelgrasp.masks import part_areas, part_extents, part_maxima, part_summary  # noqa: E402
 from skelgrasp.steps import (  # noqa: E402
     _boundary,
     _contour,
@@ -1342,3 +1342,16 @@ def test_surfaces_folds_as_numpy(half):
     # NumPy's slices would reach round the ends.
     assert not _surfaces.folds(gx, gy, known.view(np.uint8), inside.view(np.uint8), 30,
                                np.float32(1.0)).any()
+
+
+@pytest.mark.parametrize("dtype", [np.int32, np.float32])
+def test_part_maxima_are_scipys(dtype):
+    rng = np.random.default_rng(3)
+    labels = rng.integers(0, 9, (40, 50)).astype(np.int32)
+    values = rng.integers(-1000, 1000, labels.shape).astype(dtype)
+    assert_same(part_maxima(labels, values, 9), reference_masks.part_maxima(labels, values, 9))
+    # Labels at or beyond the count are not tallied; a label with no cells is the lowest.
+    lowest = np.iinfo(np.int32).min if dtype == np.int32 else -np.inf
+    assert_same(part_maxima(labels, values, 12)[8:], np.full(3, lowest, dtype=dtype))
+    assert_same(part_maxima(labels[::2, ::3], values[::2, ::3], 5),
+                reference_masks.part_maxima(labels[::2, ::3], values[::2, ::3], 5))

@@ -81,3 +81,27 @@ def part_extents(const int[:, :] labels, Py_ssize_t count, const unsigned char[:
             tall[k] = max(bottom[k] - top[k] + 1, 0)
             wide[k] = max(right[k] - left[k] + 1, 0)
     return tall_array, wide_array
+
+
+ctypedef fused value:
+    int
+    float
+
+
+def part_maxima(const int[:, ::1] labels, const value[:, ::1] values, Py_ssize_t count):
+    """Per label from 1 below ``count``, the largest of its cells' ``values`` (the values'
+    dtype; the dtype's lowest, -inf for floats, for a label with no cells). A NaN value is
+    never the largest."""
+    dtype = np.int32 if value is int else np.float32
+    lowest = np.iinfo(np.int32).min if value is int else -np.inf
+    out_array = np.full(max(count - 1, 0), lowest, dtype=dtype)
+    cdef value[::1] out = out_array
+    cdef Py_ssize_t r, c
+    cdef int label
+    with nogil:
+        for r in range(labels.shape[0]):
+            for c in range(labels.shape[1]):
+                label = labels[r, c]
+                if 0 < label < count and values[r, c] > out[label - 1]:
+                    out[label - 1] = values[r, c]
+    return out_array

@@ -184,6 +184,28 @@ def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
     return _masks.part_areas(np.ascontiguousarray(labels), count)
 
 
+def part_maxima(labels: np.ndarray, values: np.ndarray, count: int) -> np.ndarray:
+    """The largest value on each part of a labelling (SciPy's ``ndimage.maximum`` sorts all
+    the cells first).
+
+    Parameters
+    ----------
+    labels
+        ``H x W`` int32 labels, 0 for the background.
+    values
+        ``H x W`` int32 or float32 values (a NaN is never the largest).
+    count
+        The labels' count, with the background.
+
+    Returns
+    -------
+    ``(count - 1,)`` of the values' dtype: the largest value of labels 1 to ``count - 1``
+    (the dtype's lowest for a label with no cells).
+    """
+    return _masks.part_maxima(np.ascontiguousarray(labels, dtype=np.int32),
+                              np.ascontiguousarray(values), count)
+
+
 def part_summary(labels: np.ndarray, count: int, covered: np.ndarray, objects: np.ndarray,
                  heights_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per label of a labelling, its cells, those of them covered, and its highest object

@@ -28,3 +28,9 @@ def part_extents(labels: np.ndarray, count: int, wanted: np.ndarray
         np.maximum.at(high, which, coords)
         extent.append(np.maximum(high - low + 1, 0))
     return extent[0], extent[1]
+
+
+def part_maxima(labels: np.ndarray, values: np.ndarray, count: int) -> np.ndarray:
+    from scipy import ndimage
+
+    return ndimage.maximum(values, labels, index=np.arange(1, count)).astype(values.dtype)

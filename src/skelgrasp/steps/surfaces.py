@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from skelgrasp.masks import Box, box_of
+from skelgrasp.masks import Box, box_of, part_maxima
 from skelgrasp.steps import _surfaces
 
 NORMAL_SIGMA_M = 0.00225
@@ -163,7 +163,7 @@ def _without_slivers(pieces: np.ndarray, *, min_width_cells: float) -> np.ndarra
         return pieces
     apart = cv2.distanceTransform((pieces > 0).view(np.uint8), cv2.DIST_L2, 3)
     widest = np.zeros(count + 1, dtype=np.float32)
-    widest[1:] = ndimage.maximum(apart, pieces, index=np.arange(1, count + 1))
+    widest[1:] = part_maxima(pieces, apart, count + 1)
     kept = widest > min_width_cells
     kept[0] = False
     return np.where(kept[pieces], pieces, 0).astype(pieces.dtype)
@@ -180,9 +180,8 @@ def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
     count, core_labels = cv2.connectedComponents(cores, connectivity=8)
     if count <= 1:
         return pieces
-    piece_of_core = ndimage.maximum(pieces, core_labels, index=np.arange(1, count))
-    cores_per_piece = np.bincount(np.asarray(piece_of_core, dtype=np.int64),
-                                  minlength=int(pieces.max()) + 1)
+    piece_of_core = part_maxima(core_labels, pieces.astype(np.int32), count)
+    cores_per_piece = np.bincount(piece_of_core, minlength=int(pieces.max()) + 1)
     split = cores_per_piece[pieces] >= 2
     if not split.any():
         return pieces
@@ -194,7 +193,7 @@ def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
     out = pieces.astype(np.int64)
     out[split] = int(pieces.max()) + core_at[split]
     # The nearest core may lie across a gap, in another piece: such cells stay as they were.
-    wrong = split & (np.asarray(piece_of_core)[np.maximum(core_at, 1) - 1] != pieces)
+    wrong = split & (piece_of_core[np.maximum(core_at, 1) - 1] != pieces)
     out[wrong] = pieces[wrong]
     return _renumbered(out)
 
@@ -213,7 +212,8 @@ def _grown_back(pieces: np.ndarray, h: np.ndarray, inside: np.ndarray, *,
 
 
 def _renumbered(labels: np.ndarray) -> np.ndarray:
-    """``labels`` with their numbers made 1, 2, ... (0 stays 0)."""
-    values, inverse = np.unique(labels, return_inverse=True)
-    new = np.arange(len(values)) + int(values[0] != 0)
-    return new[inverse].reshape(labels.shape).astype(np.int32)
+    """``labels`` (non-negative) with their numbers made 1, 2, ... in their order (0 stays
+    0): a count of each number in place of a sort of all the cells."""
+    present = np.bincount(labels.ravel()) > 0
+    present[0] = True
+    return (np.cumsum(present) - 1)[labels].astype(np.int32)

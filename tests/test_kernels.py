@@ -38,6 +38,7 @@ from reference import shadows as reference_shadows  # noqa: E402
 from reference import support as reference_support  # noqa: E402
 from reference import support_frame as reference_support_frame  # noqa: E402
 from reference import surfaces as reference_surfaces  # noqa: E402
+from reference import walls as reference_walls  # noqa: E402
 from reference import workspace as reference_workspace  # noqa: E402
 from test_real import read  # noqa: E402
 
@@ -70,6 +71,7 @@ from skelgrasp.view import (  # noqa: E402
     _sampling,
     _support,
     _support_frame,
+    _walls,
     _workspace,
     extent,
     fill,
@@ -1355,3 +1357,27 @@ def test_part_maxima_are_scipys(dtype):
     assert_same(part_maxima(labels, values, 12)[8:], np.full(3, lowest, dtype=dtype))
     assert_same(part_maxima(labels[::2, ::3], values[::2, ::3], 5),
                 reference_masks.part_maxima(labels[::2, ::3], values[::2, ::3], 5))
+
+
+@pytest.mark.parametrize("shape", [(2, 2), (2, 7), (30, 40)])
+def test_walls_flat_surfaces_as_numpy(shape):
+    # A grid of points on bumps and slopes of every steepness, unknown cells among them.
+    rng = np.random.default_rng(shape[1])
+    sy, sx = (g.astype(np.float32) * 0.004 for g in np.mgrid[:shape[0], :shape[1]])
+    sh = (rng.normal(0, 0.004, shape) + 0.1 * np.sin(sx * 40)).astype(np.float32)
+    sh[rng.random(shape) < 0.1] = np.nan
+    seen = rng.random(shape) < 0.9
+    # Thresholds that are the reference's own cosines: one off by its last bit fails.
+    tr = np.stack([np.gradient(v, axis=0) for v in (sx, sy, sh)], axis=-1)
+    tc = np.stack([np.gradient(v, axis=1) for v in (sx, sy, sh)], axis=-1)
+    normal = np.cross(tr, tc)
+    up = np.abs(normal[..., 2]) / np.linalg.norm(normal, axis=-1)
+    known = up[np.isfinite(up)]
+    for cos_limit in (float(np.cos(np.radians(45.0))), 0.2, 0.99,
+                      *map(float, rng.choice(known, min(known.size, 100)))):
+        assert_same(_walls.flat(sx, sy, sh, seen.view(np.uint8), cos_limit),
+                    reference_walls.flat(sx, sy, sh, seen, cos_limit))
+    level = np.zeros(shape, np.float32)
+    assert _walls.flat(sx, sy, level, np.ones(shape, np.uint8), 0.99).all()  # a floor
+    wall = sx * np.float32(100)  # 89.4 degrees steep
+    assert not _walls.flat(sx, sy, wall, np.ones(shape, np.uint8), 0.1).any()

@@ -16,6 +16,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from skelgrasp.view import _walls
 from skelgrasp.view.support_frame import SupportFrame
 
 SEED = 1
@@ -255,7 +256,8 @@ def find_walls(x: np.ndarray, y: np.ndarray, h: np.ndarray, raised: np.ndarray, 
 def _flat(x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Bool, the samples' shape (a grid): where the surface is known and slopes less than
     :data:`MAX_FLAT_SLOPE_RAD`, from the heights' gradient over the neighbouring samples
-    (NaN-aware, over a :data:`FLAT_WINDOW` square)."""
+    (NaN-aware, over a :data:`FLAT_WINDOW` square): the surface's normal from the grid's
+    two tangents, in one compiled pass (:func:`skelgrasp.view._walls.flat`)."""
     seen = np.isfinite(h)
     if x.ndim != 2 or not seen.any():
         return np.zeros(x.shape, dtype=bool)
@@ -266,14 +268,8 @@ def _flat(x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
                               (FLAT_WINDOW, FLAT_WINDOW), normalize=False)
         with np.errstate(invalid="ignore", divide="ignore"):
             return total / weight
-    sx, sy, sh = mean(x), mean(y), mean(h)
-    # The surface's normal from the grid's two tangents (central differences).
-    tr = np.stack([np.gradient(v, axis=0) for v in (sx, sy, sh)], axis=-1)
-    tc = np.stack([np.gradient(v, axis=1) for v in (sx, sy, sh)], axis=-1)
-    normal = np.cross(tr, tc)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        up = np.abs(normal[..., 2]) / np.linalg.norm(normal, axis=-1)
-    return seen & (up > np.cos(MAX_FLAT_SLOPE_RAD))
+    return _walls.flat(mean(x), mean(y), mean(h), seen.view(np.uint8),
+                       float(np.cos(MAX_FLAT_SLOPE_RAD)))
 
 
 def _pile_tops(flat: np.ndarray, away: np.ndarray, x: np.ndarray, y: np.ndarray

@@ -1,0 +1,54 @@
+"""The walls' test for flat surfaces (:mod:`skelgrasp.view.walls`)."""
+
+import numpy as np
+
+from libc.math cimport fabsf, sqrtf
+
+
+cdef inline float _slope(const float[:, ::1] v, Py_ssize_t r, Py_ssize_t c, bint down) noexcept nogil:
+    """NumPy's gradient of ``v`` at (r, c), down the rows or along them (unit spacing):
+    central differences inside, one-sided at the ends."""
+    cdef Py_ssize_t n = v.shape[0] if down else v.shape[1]
+    cdef Py_ssize_t i = r if down else c
+    cdef float before, after
+    if i == 0:
+        return (v[r + 1, c] - v[r, c]) if down else (v[r, c + 1] - v[r, c])
+    if i == n - 1:
+        return (v[r, c] - v[r - 1, c]) if down else (v[r, c] - v[r, c - 1])
+    if down:
+        before, after = v[r - 1, c], v[r + 1, c]
+    else:
+        before, after = v[r, c - 1], v[r, c + 1]
+    return (after - before) / <float>2
+
+
+def flat(const float[:, ::1] sx, const float[:, ::1] sy, const float[:, ::1] sh,
+         const unsigned char[:, ::1] seen, double cos_limit):
+    """The cells ``seen`` where the surface through the grid of points ``(sx, sy, sh)``
+    (float32) faces up by more than ``cos_limit`` (the cosine of its normal to the
+    vertical, compared in double): the normal is the cross product of the grid's tangents
+    down and along its rows, as NumPy's gradient, cross and norm take them in float32.
+    ``h x w`` bool; none on a grid under 2 x 2."""
+    cdef Py_ssize_t rows = sx.shape[0], cols = sx.shape[1], r, c
+    out_array = np.zeros((rows, cols), dtype=np.bool_)
+    cdef unsigned char[:, ::1] out = out_array.view(np.uint8)
+    cdef float r0, r1, r2, c0, c1, c2, n0, n1, n2, up
+    if rows < 2 or cols < 2:
+        return out_array
+    with nogil:
+        for r in range(rows):
+            for c in range(cols):
+                if not seen[r, c]:
+                    continue
+                r0 = _slope(sx, r, c, True)
+                r1 = _slope(sy, r, c, True)
+                r2 = _slope(sh, r, c, True)
+                c0 = _slope(sx, r, c, False)
+                c1 = _slope(sy, r, c, False)
+                c2 = _slope(sh, r, c, False)
+                n0 = r1 * c2 - r2 * c1
+                n1 = r2 * c0 - r0 * c2
+                n2 = r0 * c1 - r1 * c0
+                up = fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)
+                out[r, c] = <double>up > cos_limit
+    return out_array

@@ -13,7 +13,7 @@ from setuptools import Extension, setup
 # rounds once where NumPy rounds twice, and the kernels give NumPy's bits (GCC contracts
 # by default wherever the target has FMA).
 # -fno-trapping-math lets a loop compute both sides of a choice between floats and then
-# pick one (a select: the loop vectorises, as numba's did); no value changes, only the
+# pick one (a select: the loop vectorises); no value changes, only the
 # floating-point exception flags, which nothing reads.
 FLAGS = [] if sys.platform == "win32" else ["-O3", "-fno-math-errno", "-fno-trapping-math",
                                             "-ffp-contract=off"]

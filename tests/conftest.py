@@ -11,20 +11,9 @@ if _TESTS not in sys.path:
 
 # Tests that share one pytest-xdist worker (``make test`` runs ``--dist loadgroup``), by file
 # or by file::test: the ROS node's, which share their module's rosmaster and this process's
-# rospy node; those whose children run the compiled loops, so that a fresh clone compiles
-# them once, not in two workers at the same time (the loops are cached beside their
-# modules). ``test_sim_sweep.py`` marks its own group, ``sweep``.
+# rospy node. ``test_sim_sweep.py`` marks its own group, ``sweep``.
 WORKER_GROUPS = {
     "test_ros_node.py": "ros_node",
-    "test_compiled.py": "compiled",
-    "test_cli.py::test_the_demo_says_when_its_first_frame_loaded_the_compiled_loops":
-        "compiled",
-    "test_speed_benchmark.py::test_speed_benchmark_writes_per_step_medians_on_every_default_frame":
-        "compiled",
-    "test_speed_benchmark.py::test_speed_benchmark_takes_frame_folders_and_frame_names":
-        "compiled",
-    "test_liveview.py::test_detect_view_serves_until_ctrl_c": "compiled",
-    "test_realsense.py::test_ctrl_c_ends_the_run_cleanly": "compiled",
 }
 
 

@@ -82,7 +82,7 @@ def object_window(full_mask: np.ndarray, depth: np.ndarray, camera: CameraIntrin
     window = _window(full_mask, depth, focal_px, box, cfg=cfg, gripper=gripper)
     if window is None:
         return None
-    # (Copies: the compiled loops run several times faster on contiguous rows.)
+    # (Copies: the kernels' loops vectorise on contiguous rows.)
     mask = np.ascontiguousarray(full_mask[window])
     z = np.ascontiguousarray(depth[window])
     offset = np.array([window[1].start, window[0].start], dtype=float)

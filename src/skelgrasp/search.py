@@ -49,6 +49,7 @@ from skelgrasp.fit.fingers import FingerFit, FitParams
 from skelgrasp.fit.jaws import JawSite, fit_jaws
 from skelgrasp.grasps import best_first, object_grasps
 from skelgrasp.masks import Box, bounding_rect, box_of, dilated, largest_part
+from skelgrasp.retries import nearest, oblique_as_valid, with_verdict
 from skelgrasp.steps.boundary import BoundaryParams, boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.objects import cut_off, holdable_cells, uncovered_parts
@@ -133,27 +134,6 @@ class Searched:
     objects: tuple[ObjectRegion, ...]
     boundary_px: np.ndarray
     reason: str
-
-
-def oblique_as_valid(tries: list[Tried]) -> list[Tried]:
-    """The last rule of the search, where no candidate of any try holds: contacts turned
-    from the closing axis in plan (a corner clipped, ``contact_oblique``) count as valid,
-    rather than no grasp on the object at all; they rank below square ones by their
-    score."""
-    valid, oblique = VERDICTS.index("valid"), VERDICTS.index("contact_oblique")
-    if any((t.proposed.verdict == valid).any() for t in tries):
-        return tries
-    return [dataclasses.replace(t, proposed=dataclasses.replace(
-        t.proposed, verdict=np.where(t.proposed.verdict == oblique, valid, t.proposed.verdict)))
-        for t in tries]
-
-
-def nearest(centres_px: np.ndarray, centre_px: tuple[float, float], count: int
-            ) -> np.ndarray:
-    """Indices of the (at most) ``count`` of the ``(n, 2)`` centres nearest ``centre_px``,
-    nearest first (ties in their order)."""
-    return np.argsort(np.hypot(centres_px[:, 0] - centre_px[0],
-                               centres_px[:, 1] - centre_px[1]), kind="stable")[:count]
 
 
 class Search:
@@ -373,17 +353,6 @@ class Search:
         """After the walks."""
 
 
-def _with_verdict(parts: list[Tried], name: str) -> tuple[np.ndarray, np.ndarray]:
-    """The ``(n, 2)`` centres and ``(n,)`` angles of the rectangles of ``parts`` whose
-    verdict is ``name``."""
-    code = VERDICTS.index(name)
-    hit = [p.proposed.verdict == code for p in parts]
-    return (np.concatenate([p.proposed.centres[h] for p, h in zip(parts, hit, strict=True)]
-                           + [np.zeros((0, 2))]),
-            np.concatenate([p.proposed.angles[h] for p, h in zip(parts, hit, strict=True)]
-                           + [np.zeros(0)]))
-
-
 def _turned(centres_px: np.ndarray, centroid_px: tuple[float, float], major_rad: float
             ) -> list[Proposals]:
     """The centres nearest the centroid (:data:`MAX_TURNED_CENTRES`; the ranking prefers
@@ -499,7 +468,7 @@ class ViewSearch(Search):
               code: np.ndarray) -> list[Tried]:
         """The rectangles nearest the centroid whose palm met something, slid
         :data:`SLIDES_M` across their closing axis."""
-        centres, angles = _with_verdict(parts, "palm_collision")
+        centres, angles = with_verdict(parts, "palm_collision")
         if not len(centres):
             return []
         with self.clock.step("rectangles"):
@@ -518,7 +487,7 @@ class ViewSearch(Search):
         something go on to the next)."""
         tried: list[Tried] = []
         for share in NARROWER_PRESHAPES:
-            centres, angles = _with_verdict(tried[-1:] or parts, "finger_collision")
+            centres, angles = with_verdict(tried[-1:] or parts, "finger_collision")
             if not len(centres):
                 break
             tried.append(self._judged(window, centres, angles, th=th, code=code,

@@ -377,7 +377,13 @@ def load_settings(path: str | Path | None = None, *, preset: str | None = None
 
 def read_toml(path: Path, what: str = "config file") -> dict[str, Any]:
     """A TOML file's tables; a missing, unreadable or malformed file is an
-    :class:`InputError` naming it as ``what`` (a config file, a sweep file)."""
+    :class:`InputError` naming it as ``what`` (a config file, a sweep file).
+
+    Returns
+    -------
+    dict
+        The file's top-level keys and tables, as :mod:`tomllib` reads them.
+    """
     try:
         return tomllib.loads(path.read_text())
     except FileNotFoundError:
@@ -480,6 +486,23 @@ def apply_overrides(config: DetectorConfig, gripper: GripperSpec,
     applied (a bare ``NAME`` is a detector parameter, as in ``--set radius_m=0.03``).
 
     Unknown tables and names and values that do not fit are an :class:`InputError`.
+
+    Parameters
+    ----------
+    config : DetectorConfig
+        The detector parameters the overrides start from.
+    gripper : GripperSpec
+        The gripper they start from.
+    overrides : dict of str to value
+        ``"detector.NAME"``, ``"gripper.NAME"`` or a bare ``"NAME"`` to its value; a gripper
+        value must be a number (metres, newtons: its field's units).
+
+    Returns
+    -------
+    config : DetectorConfig
+        ``config`` with the detector values replaced (and checked by it).
+    gripper : GripperSpec
+        ``gripper`` with the gripper values replaced.
     """
     detector: dict[str, Any] = {}
     grip: dict[str, Any] = {}
@@ -511,7 +534,23 @@ def apply_overrides(config: DetectorConfig, gripper: GripperSpec,
 
 def settings_toml(config: DetectorConfig, gripper: GripperSpec, preset: str = "default") -> str:
     """A TOML file that :func:`load_settings` reads back as ``(config, gripper)``: the preset
-    and the detector parameters that differ from it, and the whole gripper."""
+    and the detector parameters that differ from it, and the whole gripper.
+
+    Parameters
+    ----------
+    config : DetectorConfig
+        The detector parameters to write.
+    gripper : GripperSpec
+        The gripper, written whole.
+    preset : str
+        The preset (:data:`PRESETS`) that ``config`` is written as a difference from.
+
+    Returns
+    -------
+    str
+        The TOML text: a ``[detector]`` table (``preset`` and what differs from it) and a
+        ``[gripper]`` table.
+    """
     base = preset_config(preset)
     detector: dict[str, Any] = {"preset": preset}
     detector.update({f.name: getattr(config, f.name) for f in dataclasses.fields(config)

@@ -178,7 +178,23 @@ class SupportPlane:
     @classmethod
     def from_coefficients(cls, a: float, b: float, c: float, d: float,
                           source: SupportSource = "stated") -> SupportPlane:
-        """The plane ``a x + b y + c z + d = 0`` (camera frame, metres), scaled and oriented."""
+        """The plane ``a x + b y + c z + d = 0`` (camera frame, metres), scaled and oriented.
+
+        Parameters
+        ----------
+        a, b, c : float
+            The plane's normal, camera frame, any scale (not all zero).
+        d : float
+            Its constant term, metres times the normal's scale.
+        source : {"fitted", "stated", "calibration"}
+            Where the plane came from (:data:`SUPPORT_SOURCES`).
+
+        Returns
+        -------
+        SupportPlane
+            The same plane with a unit normal, turned so that ``offset_m`` > 0 (the normal toward
+            the camera); a plane through the camera is a :class:`ValueError`.
+        """
         n = np.array([a, b, c], dtype=float)
         norm = float(np.linalg.norm(n))
         if not norm > 0 or not math.isfinite(norm):

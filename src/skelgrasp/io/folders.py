@@ -76,6 +76,13 @@ def read_frame(directory: PathLike, depth_scale: float | None = None) -> Frame:
 
     A PNG's depth scale is ``depth_scale`` if given, else the intrinsics' ``depth_scale``
     key, else 1000 (millimetres).
+
+    Returns
+    -------
+    Frame
+        Depth in metres (``(H, W)`` float32, 0 where unknown), the intrinsics, the RGB image
+        (``(H, W, 3)`` uint8, scaled to the depth's size) or None, and the folder as its
+        source; a missing or ambiguous file is an :class:`InputError`.
     """
     directory = Path(directory)
     if not directory.is_dir():

@@ -111,7 +111,23 @@ def read_rgb(path: PathLike, intrinsics: CameraIntrinsics | None = None) -> np.n
 
 def fit_rgb(rgb: np.ndarray, shape: tuple[int, int], source: str = "rgb") -> np.ndarray:
     """``rgb`` scaled to ``shape`` (``(height, width)``, the depth's) when it has the same
-    aspect ratio (within 0.5 %); raises :class:`InputError` naming both sizes otherwise."""
+    aspect ratio (within 0.5 %); raises :class:`InputError` naming both sizes otherwise.
+
+    Parameters
+    ----------
+    rgb : (h, w, 3) uint8 array
+        The colour image.
+    shape : (H, W) ints, pixels
+        The depth image's size.
+    source : str
+        The image's name in the error message.
+
+    Returns
+    -------
+    (H, W, 3) uint8 array
+        ``rgb`` itself when it has the depth's size, else resized (area averaging when it
+        shrinks, bilinear when it grows).
+    """
     height, width = shape
     h, w = rgb.shape[:2]
     if (h, w) == (height, width):
@@ -197,7 +213,19 @@ def _load_npy(path: PathLike) -> np.ndarray:
 def check_size(
     path: PathLike, what: str, shape: tuple[int, ...], intrinsics: CameraIntrinsics | None
 ) -> None:
-    """Refuse an image that is not ``H x W`` or not the camera's size (``intrinsics``)."""
+    """Refuse an image that is not ``H x W`` or not the camera's size (``intrinsics``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The image's file, for the message.
+    what : str
+        What the image is (``"depth"``, ``"rgb"``), for the message.
+    shape : tuple of ints, pixels
+        The image's array shape.
+    intrinsics : CameraIntrinsics or None
+        The camera whose ``(H, W)`` the image must have; None: any size.
+    """
     if len(shape) != 2:
         raise InputError(f"{what} {path} must be an H x W image, got shape {tuple(shape)}")
     if intrinsics is not None and tuple(shape) != intrinsics.shape:

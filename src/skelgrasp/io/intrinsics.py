@@ -19,6 +19,12 @@ def read_intrinsics(path: PathLike, image_shape: tuple[int, int] | None = None
 
     A matrix file has no image size: ``image_shape`` (``(height, width)``, the depth's) gives
     it. A JSON file's own size wins over ``image_shape``.
+
+    Returns
+    -------
+    CameraIntrinsics
+        ``fx``, ``fy``, ``cx``, ``cy`` in pixels and the image's width and height; a file that
+        is none of the accepted forms is an :class:`InputError`.
     """
     data = intrinsics_json(path)
     if data is not None and AUTOLAB_KEYS[0] in data:
@@ -84,7 +90,14 @@ def _from_autolab(path: PathLike, data: dict[str, Any]) -> dict[str, Any]:
 
 def read_depth_scale(path: PathLike) -> float | None:
     """The ``depth_scale`` (units per metre) an intrinsics JSON file carries, or ``None``
-    (none given, or a matrix text file)."""
+    (none given, or a matrix text file).
+
+    Returns
+    -------
+    float or None
+        Raw depth units per metre (1000: millimetres), checked within
+        :data:`DEPTH_SCALE_RANGE`.
+    """
     data = intrinsics_json(path)
     if data is None or "depth_scale" not in data:
         return None
@@ -94,7 +107,13 @@ def read_depth_scale(path: PathLike) -> float | None:
 
 def intrinsics_json(path: PathLike) -> dict[str, Any] | None:
     """The JSON object of an intrinsics file, or ``None`` when it is not JSON at all but
-    numbers (a matrix text file)."""
+    numbers (a matrix text file).
+
+    Returns
+    -------
+    dict or None
+        The file's JSON object; None for a matrix text file (``.txt`` or bare numbers).
+    """
     text = read_bytes(path, "intrinsics").decode("utf-8", errors="replace")
     if Path(path).suffix.lower() == ".txt" or _looks_numeric(text):
         return None

@@ -42,7 +42,14 @@ class OutputPaths:
     def claim(self, path: str | Path, what: str) -> Path:
         """A path to write ``what`` (``--out``, ``--overlay``...) to: ``path`` itself if
         nothing stands there and this run has not claimed it, else the first free
-        ``stem_K.ext``. Raises :class:`InputError` if ``path`` is a file the run reads."""
+        ``stem_K.ext``. Raises :class:`InputError` if ``path`` is a file the run reads.
+
+        Returns
+        -------
+        Path
+            Where to write: ``path`` or ``path``'s ``stem_K.ext`` (K from 2), claimed for this run
+            so that no later output takes it.
+        """
         path = Path(path)
         self.refuse_input(path, what)
         taken = self._claimed | self._inputs

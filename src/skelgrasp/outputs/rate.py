@@ -14,6 +14,17 @@ class RateLine:
 
     ``name: N frames, R frames/s, detection M ms`` where the rate and the median detection
     time are over the frames since the last line; :meth:`finish` prints the whole run's.
+
+    Parameters
+    ----------
+    name : str
+        What the line counts (its first word).
+    stream : text stream, optional
+        Where the lines go; standard error by default.
+    period_s : float, seconds
+        The least time between two lines.
+    clock : callable returning seconds
+        The time source (monotonic; a test's own clock).
     """
 
     def __init__(self, name: str, *, stream: TextIO | None = None, period_s: float = 1.0,

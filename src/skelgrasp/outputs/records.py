@@ -22,7 +22,27 @@ def _rounded(values: Iterable[float], digits: int) -> list[float]:
 def detection_record(label: str, detection: Detection, timings_ms: dict[str, float], *,
                      camera_pose: CameraPose | None = None) -> dict[str, Any]:
     """The JSON object of one frame (the command line's output contract); with a camera
-    pose each grasp has its pose in the robot's base frame too."""
+    pose each grasp has its pose in the robot's base frame too.
+
+    Parameters
+    ----------
+    label : str
+        The frame's name (its file, or a bag's ``BAG@stamp``).
+    detection : Detection
+        The detector's result on it.
+    timings_ms : dict of str to float, milliseconds
+        The per-step timings (:data:`~skelgrasp.clock.STEPS`).
+    camera_pose : CameraPose, optional
+        ``T_base_camera``: each grasp's pose in the robot's base frame too.
+
+    Returns
+    -------
+    dict
+        ``frame``, ``strategy``, ``grasp`` (the best, or None), ``grasps``, ``reason``,
+        counts of ``candidates``, ``valid`` and ``objects``, the ``support`` plane (or None)
+        and ``timings_ms``; lengths in metres, angles in radians or degrees as their keys say,
+        rounded to the digits the output keeps.
+    """
     grasps = [grasp_record(grasp, camera_pose=camera_pose) for grasp in detection.grasps]
     view = detection.view
     return {
@@ -47,7 +67,17 @@ def detection_record(label: str, detection: Detection, timings_ms: dict[str, flo
 
 def grasp_record(grasp: Grasp, *, camera_pose: CameraPose | None = None) -> dict[str, Any]:
     """The JSON object of one grasp (camera pixels and frame; and the robot's base frame
-    with a camera pose)."""
+    with a camera pose).
+
+    Returns
+    -------
+    dict
+        The rectangle (``center_px``, ``angle_rad``, ``length_px``, ``width_px``), the pose
+        (``position_m``, ``orientation_xyzw``, ``opening_m``, ``object_width_m``,
+        ``finger_depth_m``), ``object_index`` and ``score``; ``view_center_px`` from the view,
+        and with a camera pose ``position_base_m``, ``orientation_base_xyzw`` and
+        ``base_frame``.
+    """
     rect, pose = grasp.rect, grasp.pose
     record = {
         "center_px": _rounded(rect.center_px, PX_DIGITS),

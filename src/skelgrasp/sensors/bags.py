@@ -72,6 +72,15 @@ class BagFrame:
     """Why this message cannot be a frame (it could not be deserialised, no CameraInfo)."""
 
     def read(self) -> Frame:
+        """The message decoded (:func:`~skelgrasp.sensors.messages.frame_from_messages`).
+
+        Returns
+        -------
+        Frame
+            Depth in metres (``(H, W)`` float32, 0 where unknown), the CameraInfo's
+            intrinsics, the colour image or None; labelled :attr:`label`. A message that
+            cannot be a frame (:attr:`problem`) is an :class:`InputError`.
+        """
         if self.problem is not None:
             raise InputError(self.problem)
         return frame_from_messages(self.depth, self.info, self.rgb, source=self.label)
@@ -86,7 +95,13 @@ class Topics:
 
 def open_bag(path: str | Path) -> Any:
     """An open rosbags ``AnyReader`` of a ``.bag`` file, an ``.mcap`` file or a ROS 2 bag
-    folder; an :class:`InputError` naming the path otherwise."""
+    folder; an :class:`InputError` naming the path otherwise.
+
+    Returns
+    -------
+    rosbags.highlevel.AnyReader
+        The reader, opened (the caller closes it).
+    """
     rosbags = _rosbags()
     path = Path(path)
     if not path.exists():
@@ -110,7 +125,25 @@ def _brief(err: BaseException) -> str:
 
 def choose_topics(reader: Any, path: str | Path, depth: str | None = None,
                   info: str | None = None, rgb: str | None = None) -> Topics:
-    """The depth, CameraInfo and colour topics: the ones given, else found by type."""
+    """The depth, CameraInfo and colour topics: the ones given, else found by type.
+
+    Parameters
+    ----------
+    reader : rosbags.highlevel.AnyReader
+        The open bag.
+    path : str or Path
+        The bag, for messages.
+    depth, info, rgb : str, optional
+        The topics named (``--depth-topic``, ``--info-topic``, ``--rgb-topic``); each must be
+        of its type. Not named: the only depth image topic (16UC1 or 32FC1), the CameraInfo
+        beside it (or the only one), a colour image topic if there is one.
+
+    Returns
+    -------
+    Topics
+        The three topics (``rgb`` None without colour); an ambiguous or missing topic is an
+        :class:`InputError` listing the bag's topics.
+    """
     types = {c.topic: c.msgtype for c in reader.connections}
     images = sorted(t for t, m in types.items() if m == IMAGE)
     infos = sorted(t for t, m in types.items() if m == INFO)
@@ -170,7 +203,22 @@ def bag_frames(path: str | Path, *, depth_topic: str | None = None,
 
     Opening the bag and choosing its topics raise :class:`InputError` at once; a message
     that cannot be a frame becomes a :class:`BagFrame` whose :meth:`~BagFrame.read`
-    raises. ``topics_out`` receives the topics chosen."""
+    raises. ``topics_out`` receives the topics chosen.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.bag``, an ``.mcap`` or a ROS 2 bag folder.
+    depth_topic, info_topic, rgb_topic : str, optional
+        The topics, else found by type (:func:`choose_topics`).
+    topics_out : list, optional
+        Receives the :class:`Topics` chosen.
+
+    Returns
+    -------
+    iterator of BagFrame
+        One per depth message, in the bag's order; the reader closes when it is exhausted.
+    """
     reader = open_bag(path)
     try:
         topics = choose_topics(reader, path, depth_topic, info_topic, rgb_topic)
@@ -299,7 +347,19 @@ class ResultBag:
         self.connections: dict[str, Any] = {}
 
     def write(self, topic: str, typename: str, log_time_ns: int, msg: Any) -> None:
-        """One message (``typename`` ROS 1 style) on ``topic`` at ``log_time_ns``."""
+        """One message (``typename`` ROS 1 style) on ``topic`` at ``log_time_ns``.
+
+        Parameters
+        ----------
+        topic : str
+            The topic, its connection added on its first message.
+        typename : str
+            The message type, ROS 1 style (``sensor_msgs/Image``).
+        log_time_ns : int, nanoseconds
+            The bag's log time of the message.
+        msg : message
+            Of this bag's typestore (:meth:`convert`).
+        """
         full = self.backend.full_name(typename)
         if topic not in self.connections:
             self.connections[topic] = self.writer.add_connection(topic, full,
@@ -310,7 +370,13 @@ class ResultBag:
 
     def convert(self, msg: Any, typename: str) -> Any:
         """A message read from any bag as this bag's type (fields matched by name, ``K``
-        and ``k`` alike)."""
+        and ``k`` alike).
+
+        Returns
+        -------
+        message
+            A new message of ``typename`` in this bag's typestore (ROS 1 or ROS 2).
+        """
         return self._convert(msg, self.backend.full_name(typename))
 
     def _convert(self, msg: Any, full: str) -> Any:
@@ -396,7 +462,26 @@ def write_frames_bag(path: str | Path, frames: list[Frame], *,
                      frame_id: str = "camera_depth_optical_frame") -> list[int]:
     """Write frames as a bag (``.bag`` ROS 1 or ``.mcap`` ROS 2): each a ``16UC1`` depth
     image, its ``CameraInfo`` and its colour image if it has one, stamped ``start_ns`` and
-    every ``period_ns`` after; returns the stamps."""
+    every ``period_ns`` after; returns the stamps.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag: ``.bag`` for ROS 1, ``.mcap`` for ROS 2.
+    frames : list of Frame
+        The frames, depth in metres (``(H, W)``, 0 where unknown; written as millimetres).
+    start_ns, period_ns : int, nanoseconds
+        The first stamp and the step between stamps.
+    depth_topic, info_topic, rgb_topic : str
+        The topics of the depth image, its CameraInfo and the colour image.
+    frame_id : str
+        The messages' ``header.frame_id``.
+
+    Returns
+    -------
+    list of int, nanoseconds
+        The frames' stamps, in order.
+    """
     from skelgrasp.ros import outputs
 
     bag = ResultBag(path)

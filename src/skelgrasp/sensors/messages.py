@@ -48,7 +48,13 @@ COLOUR_ENCODINGS: dict[str, tuple[int, list[int]]] = {
 
 def stamp_ns(msg: Any) -> int:
     """The message's ``header.stamp`` in nanoseconds (ROS 1 ``secs``/``nsecs`` or ROS 2
-    ``sec``/``nanosec``)."""
+    ``sec``/``nanosec``).
+
+    Returns
+    -------
+    int, nanoseconds
+        ``sec * 10**9 + nanosec``.
+    """
     stamp = msg.header.stamp
     sec = getattr(stamp, "sec", None)
     if sec is None:
@@ -150,7 +156,26 @@ def _rgb(image: Any, camera: CameraIntrinsics | None, where: str) -> np.ndarray:
 def frame_from_messages(depth: Any, info: Any, rgb: Any | None = None, *,
                         source: str) -> Frame:
     """A :class:`~skelgrasp.io.Frame` from a depth ``Image``, its ``CameraInfo`` and an
-    optional colour ``Image``; ``source`` names it (and its stamp) in messages and results."""
+    optional colour ``Image``; ``source`` names it (and its stamp) in messages and results.
+
+    Parameters
+    ----------
+    depth : sensor_msgs/Image
+        ``16UC1`` (millimetres) or ``32FC1`` (metres), the CameraInfo's size.
+    info : sensor_msgs/CameraInfo
+        Its camera.
+    rgb : sensor_msgs/Image, optional
+        A colour image (``rgb8``, ``bgr8``...), scaled to the depth's size where it has its
+        aspect ratio (:func:`~skelgrasp.io.images.fit_rgb`).
+    source : str
+        The frame's name in messages and results.
+
+    Returns
+    -------
+    Frame
+        Depth in metres (``(H, W)`` float32, 0 where unknown), the intrinsics (pixels), the
+        colour image (``(H, W, 3)`` uint8, RGB order) or None, and ``source``.
+    """
     camera = _intrinsics(info, f"{source}: camera_info")
     depth_m = _depth(depth, camera, f"{source}: depth")
     colour = _rgb(rgb, camera, f"{source}: rgb") if rgb is not None else None

@@ -287,6 +287,17 @@ def write_recording(path: PathLike, frames: Iterable[Frame], *, fps: int = 30,
     changes nothing where there is depth) sends each frame in turn, ``1/fps`` apart, to
     ``rs.recorder``. Every frame must have the first one's intrinsics. Depth is rounded to
     whole units (0 = missing; NaN becomes 0). Returns the number of frames written.
+
+    Parameters
+    ----------
+    path : str or Path
+        The recording to write (``.db3``).
+    frames : iterable of Frame
+        Depth in metres (``(H, W)``, 0 or NaN where unknown), all with the first's intrinsics.
+    fps : int, frames per second
+        The recording's frame rate.
+    depth_unit_m : float, metres
+        The ``z16`` depth unit.
     """
     rs = _rs()
     frames = iter(frames)

@@ -26,6 +26,17 @@ def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride
     of p (|d(xy/z)| = |dxy - (xy_p/z_p) dz| / z_n, Cauchy-Schwarz, z_n >= z_p - r):
     searching that window on the organised grid finds the same neighbourhoods as a k-d
     tree radius search. ``h x w`` int, 0 where the point is missing.
+
+    Parameters
+    ----------
+    points : (h, w, 3) float array, metres
+        The organised cloud, camera frame (NaN where unknown).
+    radius_m : float, metres
+        The neighbourhood sphere's radius r.
+    focal_px : float, pixels
+        The camera's mean focal length f.
+    stride : int, pixels
+        The grid's step in the image (image pixels per grid cell).
     """
     return _boundary.window_cells(points, radius_m * focal_px, radius_m, stride)
 
@@ -36,6 +47,19 @@ def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, in
 
     A sphere cut by the image border looks one-sided like a real edge; such points cannot
     be judged and are never boundary points (the same rule in every implementation).
+
+    Parameters
+    ----------
+    points : (h, w, 3) float array, metres
+        The organised cloud, camera frame (NaN where unknown).
+    pixels : (h, w, 2) int array, pixels
+        Each grid cell's image pixel ``(x, y)``.
+    image_shape : (H, W) ints, pixels
+        The image's size.
+    radius_m : float, metres
+        The neighbourhood sphere's radius.
+    focal_px : float, pixels
+        The camera's mean focal length.
     """
     height, width = image_shape
     return _boundary.judged(points, pixels, radius_m * focal_px, radius_m, height, width)
@@ -52,6 +76,19 @@ def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,
     near 2/pi. Points with fewer than ``min_neighbors`` neighbours score 0. When
     ``candidates`` (``h x w`` bool) is given, only those points are scored, the others 0.
     Returns ``h x w`` float64.
+
+    Parameters
+    ----------
+    points : (h, w, 3) float array, metres
+        The organised cloud, camera frame (NaN where unknown).
+    cells : int, grid cells
+        The search window's half-size (:func:`window_cells`).
+    radius_m : float, metres
+        The sphere's radius r_s.
+    min_neighbors : int
+        The fewest neighbours a scored point needs.
+    candidates : (h, w) bool array, optional
+        The points to score; None: every point with depth.
     """
     h, w, _ = points.shape
     score = np.zeros((h, w))
@@ -110,6 +147,15 @@ def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.nd
     so that sensor noise alone (a few mm at 1 m) does not count. Missing depth anywhere in
     the window counts: a curved rim's missing side can fill less of the window than a
     straight edge's, and a share threshold misses points that pass t_h beside it.
+
+    Parameters
+    ----------
+    points : (h, w, 3) float array, metres
+        The organised cloud, camera frame (NaN where unknown).
+    cells : int, grid cells
+        The window's half-size (a share of the sphere's radius in cells).
+    radius_m : float, metres
+        The sphere's radius r_s (the step is a quarter of it).
     """
     valid, filled, weight_in = _boundary.depth_planes(points)
     kernel = ellipse(2 * cells + 1)
@@ -134,7 +180,13 @@ def straight_edge_score(distance: float) -> float:
     """The score (eq. 4) of a point whose neighbourhood is a uniform disc cut by a straight
     edge at ``distance`` (a share of the radius, in [0, 1]) from the point: 2/pi on the
     edge, 0 a radius away. The resultant is what the missing cap takes off, ``sin(phi) -
-    d^2 ln((1 + sin(phi)) / d)`` with ``phi = acos(d)``, over the disc's remaining area."""
+    d^2 ln((1 + sin(phi)) / d)`` with ``phi = acos(d)``, over the disc's remaining area.
+
+    Returns
+    -------
+    float
+        s in [0, 2/pi], falling monotonically with ``distance``.
+    """
     if distance <= 0:
         return 2 / math.pi
     if distance >= 1:
@@ -148,7 +200,13 @@ def straight_edge_score(distance: float) -> float:
 def edge_reach(threshold: float) -> float:
     """The distance from a straight edge (a share of the sphere's radius) at which the
     score falls to the threshold t_h (it falls monotonically): 0.32 for the paper's 0.35,
-    0 above 2/pi. Found by bisection once per threshold (every frame asks)."""
+    0 above 2/pi. Found by bisection once per threshold (every frame asks).
+
+    Returns
+    -------
+    float
+        The distance as a share of the radius, in [0, 1] (to 2**-50 of it).
+    """
     if threshold >= 2 / math.pi:
         return 0.0
     low, high = 0.0, 1.0
@@ -163,7 +221,13 @@ def edge_reach(threshold: float) -> float:
 
 def edge_window_fraction(threshold: float) -> float:
     """The prefilter's window (a share of the sphere's radius) for t_h: the edge's reach
-    (:func:`edge_reach`) plus :data:`EDGE_MARGIN`; 0.42 for the paper's 0.35."""
+    (:func:`edge_reach`) plus :data:`EDGE_MARGIN`; 0.42 for the paper's 0.35.
+
+    Returns
+    -------
+    float
+        The window's half-size as a share of the sphere's radius, at most 1.
+    """
     return min(1.0, edge_reach(threshold) + EDGE_MARGIN)
 
 
@@ -173,6 +237,17 @@ def boundary_score_kdtree(points: np.ndarray, *, radius_m: float = 0.02,
 
     Straightforward and slow (every point, every neighbour); kept as the reference the
     grid search is checked and benchmarked against. Returns ``h x w`` float64.
+
+    Parameters
+    ----------
+    points : (h, w, 3) float array, metres
+        The organised cloud, camera frame (NaN where unknown).
+    radius_m : float, metres
+        The sphere's radius r_s.
+    min_neighbors : int
+        The fewest neighbours a scored point needs.
+    chunk : int
+        Points queried at once (memory, not results).
     """
     h, w, _ = points.shape
     score = np.zeros(h * w)

@@ -16,6 +16,15 @@ def link_neighbours(points: np.ndarray, *, link_radius_m: float, k: int = 24) ->
     that the walk can look up its nearest remaining neighbour without a tree per step. A
     point is within the radius when its squared distance is below the radius squared; where
     more than ``k`` are, the ``k`` first in that order (``_contour.pyx``: a sweep along x).
+
+    Parameters
+    ----------
+    points : (n, 3) float array, metres
+        The boundary points, camera frame.
+    link_radius_m : float, metres
+        The walk's link radius.
+    k : int
+        The most neighbours kept per point.
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
     return _contour.neighbour_lists(points, link_radius_m * link_radius_m, k)
@@ -46,6 +55,32 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
     ``2 n`` steps. Returns the loop's point indices in walk order (or ``None`` when the
     walk ran out of points) and the ``(n,)`` bool mask of the points it visited (all the
     available points when none can start a walk).
+
+    Parameters
+    ----------
+    points : (n, 3) float array, metres
+        The boundary points, camera frame.
+    neighbours : (n, k) int array
+        Their neighbour lists (:func:`link_neighbours`), ``-1`` padded.
+    available : (n,) bool array
+        The points no earlier walk visited.
+    link_radius_m : float, metres
+        The walk's step and closing radius.
+    min_points : int
+        The fewest points a loop holds.
+    min_extent_m : float, metres
+        How far from the start the path must have been.
+    min_width_m : float, metres
+        The least mean width (:func:`mean_width`) of a loop.
+    min_start_links : int
+        The fewest neighbours a walk's start has.
+
+    Returns
+    -------
+    loop : (m,) int array or None
+        The loop's point indices in walk order; None where the walk ran out of points.
+    visited : (n,) bool array
+        The points this walk visited.
     """
     # At least m neighbours: the m-th column is not padding (it comes last in each row).
     if min_start_links > neighbours.shape[1]:
@@ -77,7 +112,14 @@ def closed_contour(points: np.ndarray, neighbours: np.ndarray, available: np.nda
 
 def mean_width(path: np.ndarray, origin: np.ndarray) -> float:
     """Area of the closed polygon ``path`` (``(n, 3)``, its x-y plane) over its farthest
-    distance from ``origin``: near 0 for a path that went out and came back."""
+    distance from ``origin``: near 0 for a path that went out and came back.
+
+    Returns
+    -------
+    float, metres
+        The area (square metres, the camera's x-y plane) over the extent (metres); 0 for a
+        path that never left ``origin``.
+    """
     x, y = path[:, 0], path[:, 1]
     # (The shifted copies as np.roll makes them, at a fraction of its cost.)
     area = 0.5 * abs(float(np.dot(x, np.concatenate([y[1:], y[:1]]))

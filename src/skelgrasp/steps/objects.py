@@ -22,7 +22,13 @@ outlined part."""
 
 def cut_off(view: TopDownView, mask: np.ndarray) -> bool:
     """Whether the view's cells ``mask`` reach where a tote's pile runs on past the image's
-    border (:attr:`TopDownView.cut_off`): an object there cannot be judged whole."""
+    border (:attr:`TopDownView.cut_off`): an object there cannot be judged whole.
+
+    Returns
+    -------
+    bool
+        True where any of ``mask`` (the view's ``(H, W)`` cells) lies in the cut-off band.
+    """
     return view.cut_off is not None and bool((mask & view.cut_off).any())
 
 
@@ -32,14 +38,46 @@ def holdable(area_m2: float | np.ndarray, length_m: float | np.ndarray,
     ``min_object_area_m2`` on the support, or its box's diagonal at least
     ``min_object_length_m`` (a thin wall is long, a fragment short as well as small).
     ``area_m2`` (square metres) and ``length_m`` (metres) are scalars or arrays of one
-    shape, the result alike."""
+    shape, the result alike.
+
+    Parameters
+    ----------
+    area_m2 : float or array, square metres
+        The region's area on the support.
+    length_m : float or array, metres
+        Its bounding box's diagonal.
+    cfg : DetectorConfig
+        ``min_object_area_m2`` and ``min_object_length_m``.
+
+    Returns
+    -------
+    bool or bool array
+        Of ``area_m2``'s shape.
+    """
     return (area_m2 >= cfg.min_object_area_m2) | (length_m >= cfg.min_object_length_m)
 
 
 def holdable_cells(mask: np.ndarray, resolution_m: float, cfg: DetectorConfig, *,
                    box: tuple[int, int, int, int] | None = None) -> bool:
     """Whether the view's cells ``mask`` (cells of ``resolution_m``) are an object rather
-    than a fragment (:func:`holdable`); ``box``: the mask's bounding box, where known."""
+    than a fragment (:func:`holdable`); ``box``: the mask's bounding box, where known.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The cells, of the view's grid.
+    resolution_m : float, metres
+        The view's cell size.
+    cfg : DetectorConfig
+        ``min_object_area_m2`` and ``min_object_length_m``.
+    box : (x, y, w, h) ints, cells, optional
+        ``mask``'s bounding box (OpenCV's), where the caller has it.
+
+    Returns
+    -------
+    bool
+        Whether the cells are holdable (:func:`holdable`).
+    """
     _, _, w, h = bounding_rect(mask) if box is None else box
     return bool(holdable(float(np.count_nonzero(mask)) * resolution_m ** 2,
                          math.hypot(w, h) * resolution_m, cfg))

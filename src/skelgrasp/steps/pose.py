@@ -19,6 +19,25 @@ def grasp_pose(rect: GraspRect, surface_depth_m: float, camera: CameraIntrinsics
     grasps vertically) and alpha is the rotation about that axis, so the orientation is a
     rotation by ``rect.angle_rad`` about the camera's z: quaternion (0, 0, sin a/2, cos a/2),
     with w > 0 because the angle lies in (-pi/2, pi/2].
+
+    Parameters
+    ----------
+    rect : GraspRect
+        The grasp's rectangle, image pixels and radians.
+    surface_depth_m : float, metres
+        The depth under the rectangle's centre.
+    camera : CameraIntrinsics
+        The image's camera.
+    opening_m : float, metres
+        The jaws' opening.
+    object_width_px : float, pixels
+        The object's width along the closing axis, in the image.
+
+    Returns
+    -------
+    GraspPose
+        Position (metres) and orientation (``xyzw``) in the camera frame, the opening and the
+        object's width in metres (no finger depth: the paper's grasp states none).
     """
     x, y = rect.center_px
     position = pixel_to_point(x, y, surface_depth_m, camera)
@@ -41,6 +60,21 @@ def finger_boxes(pose: GraspPose, gripper: GripperSpec, default_depth_m: float
     thickness) and z (approach: its length); the boxes share the pose's orientation. Their
     inner faces are ``opening_m`` apart and their tips ``finger_depth_m`` below the grasp
     point along the approach (``default_depth_m`` for a pose that states no depth).
+
+    Parameters
+    ----------
+    pose : GraspPose
+        The grasp, camera frame.
+    gripper : GripperSpec
+        The fingers' sizes (metres).
+    default_depth_m : float, metres
+        The fingertips' depth below the grasp point where the pose states none.
+
+    Returns
+    -------
+    list of (centre_m, size_m)
+        Two boxes: ``(3,)`` float centres (metres, camera frame) and ``(x, y, z)`` sizes
+        (metres, gripper frame).
     """
     depth_m = default_depth_m if pose.finger_depth_m is None else pose.finger_depth_m
     along = 0.5 * pose.opening_m + 0.5 * gripper.pad_thickness_m

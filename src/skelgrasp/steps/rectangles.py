@@ -15,7 +15,13 @@ quicker than the disc's rows below about 250 skeleton pixels)."""
 
 def fold_angle(angle: np.ndarray | float) -> np.ndarray | float:
     """Fold angles (radians) into ``(-pi/2, pi/2]``: a two-finger grasp is symmetric. A
-    float gives a float."""
+    float gives a float.
+
+    Returns
+    -------
+    float or float array, radians
+        Of ``angle``'s shape, in ``(-pi/2, pi/2]``.
+    """
     if isinstance(angle, float):
         # Python's float remainder is NumPy's, bit for bit, at a tenth of a 0-d array's
         # cost (a detection folds a dozen single angles).
@@ -35,6 +41,15 @@ def line_angles(points_px: np.ndarray, centres_px: np.ndarray, *, radius_px: flo
     This is the stable form of the paper's eq. 10, whose slope b divides by s_xy and fails
     for axis-aligned skeletons. An isotropic neighbourhood (a single point, a blob) gives
     theta = 0. Returns ``(m,)`` angles in ``(-pi/2, pi/2]``.
+
+    Parameters
+    ----------
+    points_px : (n, 2) float array, pixels
+        The skeleton's pixels ``(x, y)``.
+    centres_px : (m, 2) float array, pixels
+        The centres whose local lines are wanted.
+    radius_px : float, pixels
+        The neighbourhood's radius (``inf``: all the points, the major axis).
     """
     points = np.asarray(points_px, dtype=float)
     centres = np.asarray(centres_px, dtype=float)
@@ -97,6 +112,21 @@ def rectangle_size_px(depth_m: np.ndarray, *, max_opening_m: float, finger_thick
 
     The paper (Parameters v) projects the 10 cm x 2.5 cm WSG-50 rectangle from 0.8 m to
     about 80 x 20 px; here the projection is exact for each depth: size f / z.
+
+    Parameters
+    ----------
+    depth_m : float or (n,) float array, metres
+        The depth of each rectangle's object.
+    max_opening_m : float, metres
+        The gripper's widest opening (the rectangle's length).
+    finger_thickness_m : float, metres
+        The finger's thickness (its breadth).
+    focal_px : float, pixels
+        The camera's mean focal length.
+
+    Returns
+    -------
+    length_px, breadth_px : float arrays of ``depth_m``'s shape, pixels
     """
     depth = np.asarray(depth_m, dtype=float)
     return max_opening_m * focal_px / depth, finger_thickness_m * focal_px / depth

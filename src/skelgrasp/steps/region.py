@@ -66,6 +66,17 @@ def object_region(loop_px: np.ndarray, depth: np.ndarray, *, loop_depth_m: float
     within ``params.region_reach_px`` of the loop's bounding box (a gripper's length and
     more): the region stays inside that window, where all the work is done, so the cost
     does not grow with the image (the half-image rule counts the image beyond the window).
+
+    Parameters
+    ----------
+    loop_px : (n, 2) int array, pixels
+        The contour's ``(x, y)`` in walk order.
+    depth : (H, W) float array, metres
+        The image's depth (0 or NaN where unknown).
+    loop_depth_m : float, metres
+        The contour's deepest point.
+    params : RegionParams
+        The config's fill, hole depth, smoothing, growth and reach.
     """
     p = params
     reach_px = p.region_reach_px
@@ -116,6 +127,22 @@ def smooth(mask: np.ndarray, *, radius_px: int, keep_thin: bool = False,
     (the mask is thinner than the disc nearly all along: a tube's wall, a ring, a bracket
     seen edge-on, not something wider with spurs on its rim), smaller discs are tried, and
     at the last the mask stays as it is. ``within``: as in :func:`skelgrasp.masks.bounding_rect`.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The region.
+    radius_px : int, pixels
+        The disc's radius.
+    keep_thin : bool
+        Try smaller discs where the opening would break a thin mask.
+    within : Box, optional
+        A box that holds the mask.
+
+    Returns
+    -------
+    (H, W) bool array
+        The opened mask (``mask`` itself for radius 0 or an empty mask).
     """
     if radius_px <= 0:
         return mask
@@ -145,7 +172,22 @@ def _largest_area(mask: np.ndarray) -> int:
 def holes(mask: np.ndarray, depth: np.ndarray, *, floor_m: float) -> np.ndarray:
     """Pixels of ``mask`` that see through the object: deeper than ``floor_m`` (metres),
     together with the missing depth that touches them (sensors drop the pixels along a
-    hole's rim, which would otherwise line the hole with "object")."""
+    hole's rim, which would otherwise line the hole with "object").
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The region.
+    depth : (H, W) float array, metres
+        The image's depth (0 or NaN where unknown).
+    floor_m : float, metres
+        The depth beyond which a pixel sees through the object.
+
+    Returns
+    -------
+    (H, W) bool array
+        The holes' pixels, within ``mask``.
+    """
     out = np.zeros(mask.shape, dtype=bool)
     # All of it lies in the mask's box: the parts there are the parts.
     box = box_of(mask, 0)
@@ -179,6 +221,22 @@ def grow_to_surface(mask: np.ndarray, depth: np.ndarray, *, deepest_m: float,
     (metres, the loop's deepest point plus a tolerance) and less than ``step_m`` from
     each 4-neighbour on the 5 x 5 median of the depth (sensor noise alone must not break
     the surface). Of these sets, the one that overlaps the mask most is the object.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The contour's region.
+    depth : (H, W) float array, metres
+        The image's depth (0 or NaN where unknown).
+    deepest_m : float, metres
+        The deepest a surface pixel may be.
+    step_m : float, metres
+        The least depth step between 4-neighbours that parts two surfaces.
+
+    Returns
+    -------
+    (H, W) bool array
+        The surface that overlaps ``mask`` most, or ``mask`` itself where none does.
     """
     # Nothing else can be surface. (The bound in the depth's precision, as NumPy compares.)
     ok, near = _region.near_surface(np.ascontiguousarray(depth), depth.dtype.type(deepest_m))
@@ -219,6 +277,22 @@ def split_at_steps(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float,
     radius (a pile): the region then covers them all. Cut as :func:`step_parts` cuts it,
     the part holding its highest cell is the object (0: no cut; a region the steps do not
     cut is returned whole). ``within``: as in :func:`skelgrasp.masks.bounding_rect`.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The region, view cells.
+    heights_m : (H, W) float array, metres
+        Heights above the support (NaN where nothing was seen).
+    step_m : float, metres
+        The least step that cuts.
+    within : Box, optional
+        A box that holds the region.
+
+    Returns
+    -------
+    (H, W) bool array
+        The highest part, or ``mask`` where nothing cuts it.
     """
     parts = step_parts(mask, heights_m, step_m=step_m, within=within)
     return parts[0] if len(parts) > 1 else mask
@@ -234,6 +308,22 @@ def step_parts(mask: np.ndarray, heights_m: np.ndarray, *, step_m: float,
     falls steeply, loses at most its outermost cells. Parts are ordered by their highest
     cell (ties: the first in row order). ``[mask]`` where nothing cuts it (or ``step_m``
     is 0), ``[]`` for an empty one. ``within``: as in :func:`skelgrasp.masks.bounding_rect`.
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The region, view cells.
+    heights_m : (H, W) float array, metres
+        Heights above the support (NaN where nothing was seen).
+    step_m : float, metres
+        The least step that cuts (0: none).
+    within : Box, optional
+        A box that holds the region.
+
+    Returns
+    -------
+    list of (H, W) bool arrays
+        The parts, highest first.
     """
     box = box_of(mask, 1, within=within)
     if box is None:

@@ -61,7 +61,13 @@ class JudgementParams:
     @classmethod
     def from_config(cls, config: DetectorConfig, **fields: float) -> JudgementParams:
         """The config's fields of these names, ``fields`` in place of some (the finger
-        depth a search works out for an object)."""
+        depth a search works out for an object).
+
+        Returns
+        -------
+        JudgementParams
+            Step 4's thresholds, metres and pixels as the config's names say.
+        """
         values = {f.name: getattr(config, f.name) for f in dataclasses.fields(cls)}
         return cls(**{**values, **fields})
 
@@ -69,7 +75,22 @@ class JudgementParams:
 def sample_code(mask: np.ndarray, zone: np.ndarray, depth: np.ndarray) -> np.ndarray:
     """The flags :func:`judge_rectangles` reads at each sample, packed into one ``uint8``
     image so that a sample is one lookup: 1 on the ``H x W`` bool ``mask``, 2 in the
-    ``zone``, 4 where ``depth`` (metres) holds a measurement (finite and positive)."""
+    ``zone``, 4 where ``depth`` (metres) holds a measurement (finite and positive).
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The object's region (window pixels).
+    zone : (H, W) bool array
+        The object's zone (the region and its margin).
+    depth : (H, W) float array, metres
+        The window's depth (0 or NaN where unknown).
+
+    Returns
+    -------
+    (H, W) uint8 array
+        The flags, or-ed.
+    """
     return _selection.sample_code(mask.view(np.uint8), zone.view(np.uint8), _floats(depth))
 
 
@@ -151,6 +172,20 @@ def rank_by_distance(centres_px: np.ndarray, angles_rad: np.ndarray,
 
     Ties break by row, then column, then angle, so the same input always gives the same
     order (the paper's stability claim).
+
+    Parameters
+    ----------
+    centres_px : (n, 2) float array, pixels
+        The rectangles' centres ``(x, y)``.
+    angles_rad : (n,) float array, radians
+        Their closing axes' angles.
+    centroid_px : (x, y) floats, pixels
+        The object's centroid.
+
+    Returns
+    -------
+    (n,) int array
+        Indices into the rectangles, nearest first.
     """
     d = np.hypot(centres_px[:, 0] - centroid_px[0], centres_px[:, 1] - centroid_px[1])
     return np.lexsort((angles_rad, centres_px[:, 0], centres_px[:, 1], d))

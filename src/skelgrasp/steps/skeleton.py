@@ -48,7 +48,13 @@ def core(skel: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """The skeleton ``skel`` of ``mask`` without its branches into corners and noise bumps:
     the pixels at least half as far from the rim as its median pixel. A grasp centred where
     the object is thin beside its rim holds nothing; all of ``skel`` is kept if pruning would
-    leave none."""
+    leave none.
+
+    Returns
+    -------
+    (H, W) bool array
+        The kept skeleton pixels, a subset of ``skel``.
+    """
     if not skel.any():
         return skel
     depth = cv2.distanceTransform(as_cells(mask), cv2.DIST_L2, 3)

@@ -37,6 +37,28 @@ def surface_parts(mask: np.ndarray, heights_m: np.ndarray, *, resolution_m: floa
                   within: Box | None = None) -> list[np.ndarray]:
     """The surfaces of the objects in a region of the view, each a mask, highest first:
     :func:`parts_of` the region by its :func:`surface_labels` (the parameters are theirs).
+
+    Parameters
+    ----------
+    mask : (H, W) bool array
+        The region's cells.
+    heights_m : (H, W) float array, metres
+        Heights above the support (NaN where nothing was seen).
+    resolution_m : float, metres
+        The cells' size.
+    step_m : float, metres
+        The least step that cuts (0: none).
+    fold_rad : float, radians
+        The least turn of the surface's normal that cuts (0: none).
+    neck_m : float, metres
+        The erosion's radius that finds necks (0: none).
+    within : Box, optional
+        A box that holds the region.
+
+    Returns
+    -------
+    list of (H, W) bool arrays
+        The surfaces, highest first (:func:`parts_of`).
     """
     labels = surface_labels(mask, heights_m, resolution_m=resolution_m, step_m=step_m,
                             fold_rad=fold_rad, neck_m=neck_m, within=within)
@@ -101,7 +123,22 @@ def parts_of(labels: np.ndarray, mask: np.ndarray, heights_m: np.ndarray
              ) -> list[np.ndarray]:
     """A region's parts by ``labels`` (:func:`surface_labels`, made for it or for cells that
     hold it), each an ``H x W`` bool mask, ordered by their highest cell (ties: the first in
-    row order); ``[mask]`` where it holds one surface or none, ``[]`` for an empty one."""
+    row order); ``[mask]`` where it holds one surface or none, ``[]`` for an empty one.
+
+    Parameters
+    ----------
+    labels : (H, W) int array
+        Cells numbered by surface (0: none).
+    mask : (H, W) bool array
+        The region.
+    heights_m : (H, W) float array, metres
+        Heights above the support (NaN where nothing was seen).
+
+    Returns
+    -------
+    list of (H, W) bool arrays
+        The parts, highest first.
+    """
     box = box_of(mask, 0)
     if box is None:
         return []

@@ -130,7 +130,23 @@ def rectangle_sizes(centres_px: np.ndarray, window: ObjectWindow, *, cfg: Detect
                     gripper: GripperSpec) -> tuple[np.ndarray, np.ndarray]:
     """Step 3: the rectangle's length and breadth (``(n,)`` pixels each) at each of the
     ``(n, 2)`` centres (window pixels), from the depth there (the object's median where
-    the centre has none) or fixed (``rect_size``)."""
+    the centre has none) or fixed (``rect_size``).
+
+    Parameters
+    ----------
+    centres_px : (n, 2) float array, pixels
+        The rectangles' centres ``(x, y)``, window pixels.
+    window : ObjectWindow
+        The object's window (its depth, median depth and focal length).
+    cfg : DetectorConfig
+        ``rect_size`` and the fixed sizes (pixels).
+    gripper : GripperSpec
+        The stroke and finger thickness (metres) that project to the sizes.
+
+    Returns
+    -------
+    length_px, breadth_px : (n,) float arrays, pixels
+    """
     if cfg.rect_size == "fixed":
         n = len(centres_px)
         return np.full(n, cfg.fixed_length_px), np.full(n, cfg.fixed_width_px)
@@ -237,7 +253,26 @@ def rank(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[floa
     """The selection's order of one object's ``n`` candidates: the valid ones by score,
     highest first, then the others; ties (and the others) in the paper's order
     (:func:`~skelgrasp.steps.selection.rank_by_distance`). ``centres_px`` is ``(n, 2)``
-    pixels, the rest ``(n,)``; returns ``(n,)`` indices."""
+    pixels, the rest ``(n,)``; returns ``(n,)`` indices.
+
+    Parameters
+    ----------
+    centres_px : (n, 2) float array, pixels
+        The candidates' centres ``(x, y)``.
+    angles_rad : (n,) float array, radians
+        Their closing axes' angles.
+    centroid_px : (x, y) floats, pixels
+        The object's centroid.
+    verdict : (n,) int array
+        Indices into :data:`VERDICTS`.
+    scores : (n,) float array
+        The grasp scores (:func:`~skelgrasp.fit.score.grasp_scores`), read for the valid ones.
+
+    Returns
+    -------
+    (n,) int array
+        Indices into the candidates, in the selection's order.
+    """
     paper = rank_by_distance(centres_px, angles_rad, centroid_px)
     position = np.empty(len(paper), dtype=np.int64)
     position[paper] = np.arange(len(paper))
@@ -280,7 +315,13 @@ def candidate_list(order: np.ndarray, rects: np.ndarray, verdict: np.ndarray,
 def failures(objects: list[ObjectRegion] | tuple[ObjectRegion, ...]) -> str:
     """What failed on each object, counted: each object's most frequent verdict among its
     candidates (``"finger_collision on 3, object_too_wide on 1"``; ``"no candidates"``
-    for an object that had none), the commonest first (ties in :data:`VERDICTS`' order)."""
+    for an object that had none), the commonest first (ties in :data:`VERDICTS`' order).
+
+    Returns
+    -------
+    str
+        ``"VERDICT on N"`` items joined by commas; empty for no objects.
+    """
     counts = np.zeros(len(VERDICTS) + 1, dtype=np.int64)  # the last: no candidates
     for region in objects:
         verdicts = region.candidates.verdicts

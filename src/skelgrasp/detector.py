@@ -45,6 +45,21 @@ class GraspDetector:
     gives the chosen grasp and ends the search. In the view, a region without one is then
     cut at its steps, and its parts are tried too (``config.split_failed_step_m``;
     :mod:`skelgrasp.search`).
+
+    Parameters
+    ----------
+    camera : CameraIntrinsics
+        The depth image's intrinsics (pixels; the image's size).
+    gripper : GripperSpec
+        The gripper's sizes (metres) and force.
+    config : DetectorConfig, optional
+        The detector's parameters; None: the defaults.
+    strategy : {"skeleton", "centroid", "major_axis"}
+        Where the rectangles go (:mod:`skelgrasp.strategies`).
+    workspace : Workspace, optional
+        Where objects may be (:mod:`skelgrasp.view.workspace`); None: the support's area.
+    support : SupportPlane, optional
+        The calibrated support plane, camera frame (metres); None: fitted to every frame.
     """
 
     def __init__(self, camera: CameraIntrinsics, gripper: GripperSpec = WSG50,
@@ -70,6 +85,21 @@ class GraspDetector:
         ``object_mask`` (``H x W`` bool, camera pixels), where the objects are known (a
         simulator's segmentation), replaces the view's estimated object cells
         (:func:`skelgrasp.view.with_objects`); the camera's own view has no such cells.
+
+        Parameters
+        ----------
+        depth : (H, W) float array, metres
+            The depth image, the camera's size; 0 or NaN where unknown.
+        rgb : (H, W, 3) uint8 array, optional
+            Accepted and checked for size, not used.
+        object_mask : (H, W) bool array, optional
+            The objects' camera pixels, where known.
+
+        Returns
+        -------
+        Detection
+            The best grasp (or None) and the ``top_k`` best, the reason, the objects tried, the
+            boundary points (pixels), the step timings (milliseconds) and the view.
         """
         if rgb is not None and np.asarray(rgb).shape[:2] != self.camera.shape:
             raise InputError(f"rgb is {np.asarray(rgb).shape[:2]} but depth is "

@@ -48,6 +48,11 @@ def object_grasps(region: ObjectRegion, index: int, depth: np.ndarray,
         How many grasps at most.
     max_opening_m
         The gripper's stroke (metres): the opening of a grasp without fitted jaws.
+
+    Returns
+    -------
+    list of Grasp
+        At most ``top_k``, best first, in the camera frame (metres) and image (pixels).
     """
     chosen: list[Candidate] = []
     # The valid candidates rank first.
@@ -91,7 +96,13 @@ def best_first(grasps: list[Grasp], count: int) -> list[Grasp]:
     """The ``count`` best of ``grasps`` by score, best first (ties in their order): the best
     of each object before a second one on any object, so that the list spreads over as many
     objects as it can, and is still in non-increasing score. Returns a new list of at most
-    ``count`` of the grasps."""
+    ``count`` of the grasps.
+
+    Returns
+    -------
+    list of Grasp
+        At most ``count``, by score, best first.
+    """
     ordered = sorted(grasps, key=lambda g: -g.score)
     seen: set[int] = set()
     firsts: list[Grasp] = []

@@ -96,7 +96,13 @@ first, since wide jaws hold best where there is room)."""
 def shadow_passes(shadows: str) -> tuple[bool, ...]:
     """How the view's shadows are filled, pass by pass, until a pass finds a grasp or no
     object: ``True`` as what could hide in them, ``False`` as the support around them
-    (``config.shadows``: ``"auto"`` both in turn, else ``"hidden"`` or ``"support"``)."""
+    (``config.shadows``: ``"auto"`` both in turn, else ``"hidden"`` or ``"support"``).
+
+    Returns
+    -------
+    tuple of bool
+        One or two passes, in order.
+    """
     return (True, False) if shadows == "auto" else (shadows == "hidden",)
 
 

@@ -46,7 +46,26 @@ class Strategy:
 def skeleton_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple[float, float],
                       config: DetectorConfig) -> Proposals:
     """The paper's method: a rectangle at every skeleton pixel, closing across the local
-    skeleton line (Section III-C), so that the fingers straddle the object's central axis."""
+    skeleton line (Section III-C), so that the fingers straddle the object's central axis.
+
+    Parameters
+    ----------
+    mask : (h, w) bool array
+        The object's region (window pixels); not read.
+    skeleton : (h, w) bool array
+        Its skeleton.
+    centroid_px : (x, y) floats, pixels
+        Its centroid; not read.
+    config : DetectorConfig
+        ``skeleton_radius_px``, the local line's reach.
+
+    Returns
+    -------
+    centres_px : (n, 2) float array, pixels
+        One centre per skeleton pixel ``(x, y)``.
+    angles_rad : (n,) float array, radians
+        The closing axes, in ``(-pi/2, pi/2]``.
+    """
     centres = pixels_of(skeleton).astype(float)
     along = line_angles(centres, centres, radius_px=config.skeleton_radius_px)
     return centres, fold_angle(along + math.pi / 2)
@@ -55,7 +74,24 @@ def skeleton_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple
 def centroid_strategy(mask: np.ndarray, skeleton: np.ndarray, centroid_px: tuple[float, float],
                       config: DetectorConfig) -> Proposals:
     """Baseline 1 (Section IV-D-2): rectangles at the mask's centroid, at
-    ``config.centroid_angles`` orientations evenly over a half turn."""
+    ``config.centroid_angles`` orientations evenly over a half turn.
+
+    Parameters
+    ----------
+    mask, skeleton : (h, w) bool arrays
+        The object's region and skeleton (window pixels); not read.
+    centroid_px : (x, y) floats, pixels
+        The region's centroid.
+    config : DetectorConfig
+        ``centroid_angles``.
+
+    Returns
+    -------
+    centres_px : (centroid_angles, 2) float array, pixels
+        The centroid, repeated.
+    angles_rad : (centroid_angles,) float array, radians
+        The closing axes, in ``(-pi/2, pi/2]``.
+    """
     angles = fold_angle(np.arange(config.centroid_angles) * math.pi / config.centroid_angles)
     centres = np.repeat(np.asarray(centroid_px, dtype=float)[None, :], len(angles), axis=0)
     return centres, angles
@@ -65,7 +101,26 @@ def major_axis_strategy(mask: np.ndarray, skeleton: np.ndarray,
                         centroid_px: tuple[float, float], config: DetectorConfig) -> Proposals:
     """Baseline 2 (Section IV-D-2): PCA of the mask's pixels; rectangles every
     ``config.major_axis_step_px`` along the major axis through the centroid, all closing
-    perpendicular to it."""
+    perpendicular to it.
+
+    Parameters
+    ----------
+    mask : (h, w) bool array
+        The object's region (window pixels).
+    skeleton : (h, w) bool array
+        Its skeleton; not read.
+    centroid_px : (x, y) floats, pixels
+        The region's centroid.
+    config : DetectorConfig
+        ``major_axis_step_px``, the centres' spacing (pixels).
+
+    Returns
+    -------
+    centres_px : (n, 2) float array, pixels
+        Centres along the major axis ``(x, y)``, within the region's extent.
+    angles_rad : (n,) float array, radians
+        The closing axis, perpendicular to the major axis, the same for all.
+    """
     pixels = pixels_of(mask).astype(float)
     major = line_angles(pixels, np.asarray([centroid_px]), radius_px=math.inf)[0]
     direction = np.array([math.cos(major), math.sin(major)])

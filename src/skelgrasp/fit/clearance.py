@@ -36,6 +36,30 @@ def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarra
     apart, both ends included; ``mirrored`` adds its mirror image through the centre (the
     two pads). Outside the image, unknown and ``hidden`` (``H x W`` bool) cells count as
     nothing there (-inf); a box with no height seen is -inf.
+
+    Parameters
+    ----------
+    heights_m : (H, W) float array, metres
+        Heights above the support (NaN unknown, -inf nothing there).
+    centres_px : (n, 2) float array, pixels
+        The candidates' centres ``(x, y)``.
+    angles_rad : (n,) float array, radians
+        Their closing axes' angles.
+    along_px : (from, to), pixels
+        Where the box spans along the closing axis: floats, or ``(n,)`` float arrays.
+    across_px : float, pixels
+        The box's half-width across the closing axis.
+    step_px : float, pixels
+        The largest gap between samples.
+    mirrored : bool
+        Add the box's mirror image through the centre.
+    hidden : (H, W) bool array, optional
+        Cells that count as nothing there.
+
+    Returns
+    -------
+    (n,) float array, metres
+        Each box's highest height; -inf where it saw none.
     """
     n = len(centres_px)
     lo, hi = (_per_candidate(value, n) for value in along_px)
@@ -55,7 +79,30 @@ def boxes_max(heights_m: np.ndarray, axes: Axes, span_px: tuple[np.ndarray, np.n
               hidden: np.ndarray | None = None) -> np.ndarray:
     """:func:`box_max` of ``n`` candidates given as arrays: centres and closing ``axes``
     (:data:`Axes`) and boxes from ``lo`` to ``hi`` along them (``span_px``, each ``(n,)``
-    float64 pixels), for callers that have them at hand."""
+    float64 pixels), for callers that have them at hand.
+
+    Parameters
+    ----------
+    heights_m : (H, W) float array, metres
+        Heights above the support (NaN unknown, -inf nothing there).
+    axes : Axes
+        The centres (pixels) and their closing axes' cosines and sines, each ``(n,)``.
+    span_px : ((n,), (n,)) float64 arrays, pixels
+        Each box's ``lo`` and ``hi`` along its axis.
+    across_px : float, pixels
+        The box's half-width across the closing axis.
+    step_px : float, pixels
+        The largest gap between samples.
+    mirrored : bool
+        Add the box's mirror image through the centre.
+    hidden : (H, W) bool array, optional
+        Cells that count as nothing there.
+
+    Returns
+    -------
+    (n,) float array, metres
+        Each box's highest height; -inf where it saw none.
+    """
     x0, y0, c, s = axes
     lo, hi = span_px
     if len(x0) == 0:

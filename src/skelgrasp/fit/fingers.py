@@ -87,7 +87,13 @@ class FitParams:
     @classmethod
     def from_config(cls, config: DetectorConfig, **fields: float) -> FitParams:
         """The config's fields of these names, ``fields`` in place of some (the view's
-        own object height and finger clearance, a narrower pre-shape)."""
+        own object height and finger clearance, a narrower pre-shape).
+
+        Returns
+        -------
+        FitParams
+            The jaw fit's parameters, metres and radians as the config's names say.
+        """
         values = {f.name: getattr(config, f.name) for f in dataclasses.fields(cls)}
         return cls(**{**values, **fields})
 

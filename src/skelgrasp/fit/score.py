@@ -41,5 +41,11 @@ def grasp_scores(fit: FingerFit, distance_m: np.ndarray, *, friction_coefficient
 def centre_score(distance_m: np.ndarray, *, max_opening_m: float) -> np.ndarray:
     """1 on the centroid, falling linearly to 0 a quarter stroke away (the paper's
     preference: in its order, nearer is always first); ``distance_m`` and
-    ``max_opening_m`` in metres, the result the shape of ``distance_m``."""
+    ``max_opening_m`` in metres, the result the shape of ``distance_m``.
+
+    Returns
+    -------
+    float array
+        In [0, 1].
+    """
     return np.clip(1 - np.asarray(distance_m) / (0.25 * max_opening_m), 0.0, 1.0)

@@ -43,6 +43,7 @@ def _add_camera_pose_option(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``skelgrasp`` command line's parser, one subcommand per task."""
     parser = argparse.ArgumentParser(
         prog="skelgrasp",
         description="Top-down two-finger grasps for novel objects from one RGB-D frame.")

@@ -25,6 +25,15 @@ def organised_cloud(depth: np.ndarray, camera: CameraIntrinsics, *, stride: int 
 
     Returns ``points`` (``h x w x 3`` float64, metres, NaN where missing) and ``pixels``
     (``h x w x 2`` int, the ``(x, y)`` pixel of each point), with ``h = ceil(H / stride)``.
+
+    Parameters
+    ----------
+    depth : (H, W) float array, metres
+        The depth image; 0 or NaN where unknown.
+    camera : CameraIntrinsics
+        Its intrinsics (pixels).
+    stride : int, pixels
+        The sampling step in both directions.
     """
     return _cloud.organised_cloud(_depth_floats(depth), camera.fx, camera.fy, camera.cx,
                                   camera.cy, stride)
@@ -36,12 +45,41 @@ def _depth_floats(depth: np.ndarray) -> np.ndarray:
 
 
 def pixel_to_point(x: float, y: float, z: float, camera: CameraIntrinsics) -> np.ndarray:
-    """The camera-frame point (metres) seen at pixel ``(x, y)`` with depth ``z`` (metres)."""
+    """The camera-frame point (metres) seen at pixel ``(x, y)`` with depth ``z`` (metres).
+
+    Parameters
+    ----------
+    x, y : float, pixels
+        The pixel (column, row).
+    z : float, metres
+        Its depth along the optical axis.
+    camera : CameraIntrinsics
+        The image's camera.
+
+    Returns
+    -------
+    (3,) float array, metres
+        ``(x, y, z)`` in the camera frame.
+    """
     return np.array([(x - camera.cx) * z / camera.fx, (y - camera.cy) * z / camera.fy, z])
 
 
 def metres_to_pixels(length_m: float, z: float, camera: CameraIntrinsics) -> float:
-    """How many pixels a length (metres) parallel to the image plane spans at depth ``z``."""
+    """How many pixels a length (metres) parallel to the image plane spans at depth ``z``.
+
+    Parameters
+    ----------
+    length_m : float, metres
+        The length.
+    z : float, metres
+        The depth it lies at.
+    camera : CameraIntrinsics
+        The image's camera (its mean focal length).
+
+    Returns
+    -------
+    float, pixels
+    """
     return length_m * 0.5 * (camera.fx + camera.fy) / z
 
 
@@ -56,6 +94,21 @@ def check_depth(depth: np.ndarray, camera: CameraIntrinsics | None, source: str 
     :data:`MAX_PLAUSIBLE_DEPTH_M`; the message names the likely scale), or no valid depth at
     all. Any depth a camera can measure passes, a virtual one's too; the stricter tabletop
     test of frames read from files is :func:`check_tabletop_depth`.
+
+    Parameters
+    ----------
+    depth : (H, W) or (H, W, 1) numeric array, metres
+        The depth image; 0 or NaN where unknown.
+    camera : CameraIntrinsics or None
+        The camera whose size the image must have; None: any size.
+    source : str
+        The image's name in the error messages.
+
+    Returns
+    -------
+    (H, W) float32 or float64 array, metres
+        ``depth`` (float64 stays float64, anything else becomes float32); no copy where none
+        is needed.
     """
     array = np.asarray(depth)
     if array.ndim == 3 and array.shape[2] == 1:
@@ -122,7 +175,13 @@ def likely_depth_scale(median_raw: float, scales: tuple[float, ...] = COMMON_DEP
                        ) -> float | None:
     """The depth scale (units per metre) that most plausibly turns a raw median depth into a
     tabletop distance: among ``scales``, those that bring it into
-    :data:`LIKELY_DEPTH_RANGE_M`, the one nearest 0.8 m (in ratio); ``None`` if none does."""
+    :data:`LIKELY_DEPTH_RANGE_M`, the one nearest 0.8 m (in ratio); ``None`` if none does.
+
+    Returns
+    -------
+    float or None
+        The scale (raw units per metre), one of ``scales``.
+    """
     fits = [s for s in scales
             if LIKELY_DEPTH_RANGE_M[0] <= median_raw / s <= LIKELY_DEPTH_RANGE_M[1]]
     if not fits:
@@ -132,7 +191,12 @@ def likely_depth_scale(median_raw: float, scales: tuple[float, ...] = COMMON_DEP
 
 def median_depth(depth_m: np.ndarray) -> float:
     """The median of the valid depth (metres), from every 4th pixel when that has any;
-    NaN when there is no valid depth."""
+    NaN when there is no valid depth.
+
+    Returns
+    -------
+    float, metres
+    """
     sample = depth_m[::4, ::4]
     ok = valid_depth(sample)
     if not ok.any():
@@ -152,6 +216,17 @@ def check_tabletop_depth(depth_m: np.ndarray, source: str, scale: float | None =
     the scale the depth was read with (units per metre; ``None`` for a file in metres), and
     the message names the scale that would make the median plausible, followed by ``fix``
     (formatted with ``scale``, the suggested one).
+
+    Parameters
+    ----------
+    depth_m : (H, W) float array, metres
+        The depth as read; 0 or NaN where unknown.
+    source : str
+        The frame's name in the message.
+    scale : float, optional
+        The depth scale it was read with, raw units per metre.
+    fix : str
+        What the message suggests, ``{scale}`` formatted with the likely scale.
     """
     median = median_depth(depth_m)
     low, high = TABLETOP_DEPTH_RANGE_M
@@ -199,7 +274,21 @@ def depth_at(depth: np.ndarray, centres_px: np.ndarray) -> np.ndarray:
 def median_depth_within(depth: np.ndarray, mask: np.ndarray, *, fallback_m: float) -> float:
     """The median valid depth (metres) of the ``H x W`` ``depth`` inside the ``H x W`` bool
     ``mask``, or ``fallback_m`` where it has none (:func:`median_depth` is the whole
-    frame's)."""
+    frame's).
+
+    Parameters
+    ----------
+    depth : (H, W) float array, metres
+        The depth image; 0 or NaN where unknown.
+    mask : (H, W) bool array
+        The region (not empty).
+    fallback_m : float, metres
+        The depth where the region has none.
+
+    Returns
+    -------
+    float, metres
+    """
     x, y, w, h = bounding_rect(mask)
     values = depth[y:y + h, x:x + w]
     median = flagged_median(values, mask[y:y + h, x:x + w] & valid_depth(values))

@@ -84,7 +84,13 @@ def _settings(args: argparse.Namespace) -> tuple[DetectorConfig, GripperSpec]:
 
 def detect(args: argparse.Namespace) -> int:
     """``skelgrasp detect``: every frame given, one JSON line each; exit status 2 when one
-    was unusable."""
+    was unusable.
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 when a frame was unusable.
+    """
     if args.repeat < 1:
         raise InputError(f"--repeat must be at least 1, got {args.repeat}")
     if args.depth_scale is not None and not (math.isfinite(args.depth_scale)

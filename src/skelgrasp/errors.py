@@ -15,7 +15,22 @@ class InputError(ValueError):
 
 def optional_module(module: str, *, needs: str, hint: str) -> Any:
     """An optional extra's module, or an :class:`InputError` saying what needs it (``needs``,
-    e.g. "the live view needs the optional view extra") and how to install it (``hint``)."""
+    e.g. "the live view needs the optional view extra") and how to install it (``hint``).
+
+    Parameters
+    ----------
+    module : str
+        The module's dotted name.
+    needs : str
+        What needs it, the message's head.
+    hint : str
+        How to install it, the message's tail.
+
+    Returns
+    -------
+    module
+        The imported module.
+    """
     try:
         return importlib.import_module(module)
     except ImportError as exc:

@@ -29,7 +29,13 @@ than packing the mask)."""
 @lru_cache(maxsize=32)
 def ellipse(size: int) -> np.ndarray:
     """OpenCV's elliptic structuring element ``size`` cells across (made once per size,
-    read-only)."""
+    read-only).
+
+    Returns
+    -------
+    (size, size) uint8 array
+        0/1, read-only: shared by every caller.
+    """
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     kernel.flags.writeable = False
     return kernel
@@ -58,7 +64,13 @@ def close_ellipse(mask: np.ndarray, size: int) -> np.ndarray:
     """``mask`` (2-D bool or 0/1 uint8) closed by :func:`ellipse` ``size``, as
     ``cv2.morphologyEx(mask, cv2.MORPH_CLOSE, ellipse(size))`` gives it with its default
     border (nothing dilates in from beyond the edge, nothing erodes from there): uint8
-    0/1."""
+    0/1.
+
+    Returns
+    -------
+    (H, W) uint8 array
+        0/1, the closed mask.
+    """
     cells = mask.view(np.uint8)
     half = _runs(size)
     # (The packed words are the mask's bytes read as little-endian 64-bit integers.)

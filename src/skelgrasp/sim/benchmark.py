@@ -179,7 +179,22 @@ def _objects(config: BenchmarkConfig, names: tuple[str, ...]) -> tuple[list[Obje
 def run_round(
     job: RoundJob, config: BenchmarkConfig, planner: Planner | None = None
 ) -> RoundResult:
-    """Build the round's world, lay out the scene and run attempts until the round ends."""
+    """Build the round's world, lay out the scene and run attempts until the round ends.
+
+    Parameters
+    ----------
+    job : RoundJob
+        The round: scenario, strategy, objects and seed.
+    config : BenchmarkConfig
+        What fixes the benchmark's numbers.
+    planner : Planner, optional
+        The grasp planner; None: the strategy's own (:func:`~skelgrasp.sim.planner.make_planner`).
+
+    Returns
+    -------
+    RoundResult
+        The round's attempts and how it ended (``valid`` False after a physics blow-up).
+    """
     from skelgrasp.sim.camera import Camera
     from skelgrasp.sim.gripper import GripperDriver, PhysicsBlowup
     from skelgrasp.sim.scenes import place

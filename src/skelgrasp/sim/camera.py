@@ -54,6 +54,15 @@ class Camera:
     ``noise`` turns on the depth noise of ``sensor``
     (:func:`skelgrasp.sim.sensors.sensor_depth`; by default the Kinect-like noise of
     :func:`skelgrasp.noise.kinect_noise` alone). The image is the world's camera's.
+
+    Parameters
+    ----------
+    world : World
+        The cell, with its camera's intrinsics and pose.
+    noise : bool
+        Whether the depth is the sensor's (noise, shadows, losses) or exact.
+    sensor : SensorModel
+        The sensor simulated (:mod:`skelgrasp.sim.sensors`).
     """
 
     def __init__(self, world: World, noise: bool = True,

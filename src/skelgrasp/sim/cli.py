@@ -139,7 +139,24 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
 def strategy_settings(strategies: tuple[str, ...], config_file: str | None,
                       overrides: list[str]) -> tuple[dict[str, DetectorConfig], GripperSpec]:
     """Each strategy's detector configuration and the gripper: the file (or the defaults),
-    from the strategy's own preset where it names one, with the overrides on top."""
+    from the strategy's own preset where it names one, with the overrides on top.
+
+    Parameters
+    ----------
+    strategies : tuple of str
+        Strategy names, each with an optional ``@preset``.
+    config_file : str, optional
+        The TOML settings file; None: the defaults.
+    overrides : list of str
+        ``--set NAME=VALUE`` items (:func:`~skelgrasp.config.apply_overrides`).
+
+    Returns
+    -------
+    detectors : dict of str to DetectorConfig
+        Each strategy's configuration.
+    gripper : GripperSpec
+        The gripper (the file's, with the overrides).
+    """
     changes = parse_overrides(overrides)
     detectors = {}
     gripper = WSG50

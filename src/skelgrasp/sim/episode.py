@@ -141,6 +141,24 @@ def world_grasp_pose(
     The approach (the pose's z) is world -z and the closing axis (its x) is horizontal at
     ``yaw_rad``, whatever the camera's pose: the inverse of :func:`pose_to_world`. Scripted
     planners (and the tests) use it to grasp from ground truth.
+
+    Parameters
+    ----------
+    point_m : (3,) float array, metres
+        The grasp point, world frame.
+    yaw_rad : float, radians
+        The closing axis' angle about world z.
+    opening_m : float, metres
+        The jaws' opening.
+    T_world_camera : (4, 4) float array
+        The camera's pose in the world (metres).
+    object_width_m : float, metres
+        The object's width along the closing axis, for the record.
+
+    Returns
+    -------
+    GraspPose
+        In the camera frame (metres, ``xyzw``).
     """
     T_camera_world = np.linalg.inv(T_world_camera)
     p = T_camera_world @ np.array([*point_m, 1.0])
@@ -156,13 +174,41 @@ def world_grasp_pose(
 
 def project_px(point_m: np.ndarray, T_world_camera: np.ndarray,
                camera: CameraIntrinsics) -> np.ndarray:
-    """Pixel ``(x, y)`` (float) of a world point in front of the camera."""
+    """Pixel ``(x, y)`` (float) of a world point in front of the camera.
+
+    Parameters
+    ----------
+    point_m : (3,) float array, metres
+        The point, world frame.
+    T_world_camera : (4, 4) float array
+        The camera's pose in the world (metres).
+    camera : CameraIntrinsics
+        Its intrinsics (pixels).
+
+    Returns
+    -------
+    (2,) float array, pixels
+    """
     p = np.linalg.inv(T_world_camera) @ np.array([*point_m, 1.0])
     return np.array([camera.fx * p[0] / p[2] + camera.cx, camera.fy * p[1] / p[2] + camera.cy])
 
 
 class Episode:
-    """Runs attempts in one world with one planner; ``on_frame`` sees every planned frame."""
+    """Runs attempts in one world with one planner; ``on_frame`` sees every planned frame.
+
+    Parameters
+    ----------
+    world : World
+        The cell, its objects placed.
+    planner : Planner
+        What turns a frame into a grasp pose.
+    camera : Camera
+        The cell's camera.
+    motion : MotionParams, optional
+        The motion sequence's fixed parts (metres, seconds); None: the defaults.
+    on_frame : callable, optional
+        Called with each attempt's :class:`FrameRecord` (``--save-frames``).
+    """
 
     def __init__(
         self,
@@ -249,7 +295,14 @@ class Episode:
     # ---------------------------------------------------------------------------- attempt
     def attempt(self, index: int, rng: np.random.Generator) -> Attempt:
         """One attempt from the view pose back to the view pose: a frame, the planner's
-        grasp, and the pick and place it asks for."""
+        grasp, and the pick and place it asks for.
+
+        Returns
+        -------
+        Attempt
+            Its outcome, the grasp (world frame, metres and radians) and its times (seconds,
+            the planner's latency in milliseconds).
+        """
         world, m = self.world, self.motion
         wall0, sim0 = time.perf_counter(), world.data.time
         self._waited_s = 0.0
@@ -364,6 +417,22 @@ class Episode:
         frame without a grasp is one more failed attempt, and the next frame is another
         draw of the noise. Returns the attempts and how the round ended; a physics blow-up
         ends it as ``"invalid: ..."`` (the attempts before it are kept for the record).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The round's randomness (the noise's draws).
+        max_attempts : int
+            The most attempts.
+        no_grasp_ends : bool
+            Whether a frame without a grasp ends the round.
+
+        Returns
+        -------
+        attempts : list of Attempt
+            In order.
+        end : str
+            How the round ended.
         """
         attempts: list[Attempt] = []
         failures = 0

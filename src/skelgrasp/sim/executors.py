@@ -30,7 +30,17 @@ class Executor(Protocol):
     releases what the executor holds."""
 
     def run(self, work: Callable[..., Result], tasks: Sequence[Task]
-            ) -> Iterator[tuple[int, Result | str]]: ...
+            ) -> Iterator[tuple[int, Result | str]]:
+        """``work(*task)`` for every task, yielding ``(index into tasks, outcome)`` as each
+        finishes; the outcome is the result, or the reason (a string) the call raised.
+
+        Yields
+        ------
+        index : int
+            The task's index in ``tasks``, in the order the tasks finish.
+        outcome : result or str
+            What ``work`` returned, or why it raised.
+        """
 
     def close(self) -> None: ...
 
@@ -54,6 +64,7 @@ class LocalExecutor:
 
     def run(self, work: Callable[..., Result], tasks: Sequence[Task]
             ) -> Iterator[tuple[int, Result | str]]:
+        """In this process for one worker or one task, else in spawned processes."""
         if self.workers == 1 or len(tasks) == 1:
             for index, task in enumerate(tasks):
                 yield index, self._outcome(lambda task=task: work(*task))
@@ -113,6 +124,7 @@ class RayExecutor:
 
     def run(self, work: Callable[..., Result], tasks: Sequence[Task]
             ) -> Iterator[tuple[int, Result | str]]:
+        """As Ray tasks of one CPU each, started on the first call (no retries in Ray)."""
         ray = self._ray
         if not self._started:
             self._start()
@@ -140,7 +152,21 @@ class RayExecutor:
 
 def make_executor(name: str, workers: int | None = None, address: str | None = None
                   ) -> Executor:
-    """The executor called ``name`` (one of :data:`EXECUTORS`)."""
+    """The executor called ``name`` (one of :data:`EXECUTORS`).
+
+    Parameters
+    ----------
+    name : {"local", "ray"}
+        The executor.
+    workers : int, optional
+        How many rounds at once; None: the executor's default.
+    address : str, optional
+        A Ray cluster's address (``ray`` only).
+
+    Returns
+    -------
+    Executor
+    """
     if name == "local":
         if address is not None:
             raise InputError("--address goes with --executor ray")

@@ -18,7 +18,24 @@ from skelgrasp.types import CameraIntrinsics, GripperSpec
 
 def grasp_drawing(record: FrameRecord, layout: CellLayout, camera: CameraIntrinsics,
                   gripper: GripperSpec) -> np.ndarray:
-    """The frame's RGB with the planned pads drawn (red) where they will close."""
+    """The frame's RGB with the planned pads drawn (red) where they will close.
+
+    Parameters
+    ----------
+    record : FrameRecord
+        The frame and the planner's pose.
+    layout : CellLayout
+        The cell (the camera's pose, metres).
+    camera : CameraIntrinsics
+        The frame's camera.
+    gripper : GripperSpec
+        The pads' sizes (metres).
+
+    Returns
+    -------
+    (H, W, 3) uint8 array
+        A copy of the frame's RGB, drawn on where there is a pose.
+    """
     picture = record.frame.rgb.copy()
     if record.pose is None:
         return picture
@@ -40,7 +57,23 @@ def save_frame(stem: Path, record: FrameRecord, layout: CellLayout, camera: Came
     """``stem_rgb.png``, ``stem_depth.png`` (16-bit millimetres), ``stem_intrinsics.json``
     (so that ``skelgrasp detect --depth --intrinsics`` runs on it), ``stem_grasp.png`` (the
     planned pads) and, for a planner that keeps its ``last_detection`` (the built-in
-    strategies), the detector's overlay of every step, ``stem_overlay.png``."""
+    strategies), the detector's overlay of every step, ``stem_overlay.png``.
+
+    Parameters
+    ----------
+    stem : Path
+        The files' common prefix.
+    record : FrameRecord
+        The frame and the planner's pose.
+    layout : CellLayout
+        The cell (the camera's pose, metres).
+    camera : CameraIntrinsics
+        The frame's camera.
+    gripper : GripperSpec
+        The pads' sizes (metres).
+    planner : Planner
+        The planner, for its ``last_detection``.
+    """
     stem.parent.mkdir(parents=True, exist_ok=True)
     frame = record.frame
     write_rgb_png(f"{stem}_rgb.png", frame.rgb)

@@ -73,6 +73,24 @@ class GripperDriver:
 
         With ``watch`` (body ids), stop as soon as the gripper presses on one of those bodies
         with more than ``collision_force_n``, holding where it is.
+
+        Parameters
+        ----------
+        xyz : (3,) floats, metres
+            The tool centre point's target, world frame.
+        yaw : float, radians, optional
+            Its target yaw; None: unchanged.
+        speed : float, metres per second
+            The highest speed.
+        watch : set of int, optional
+            Body ids that stop the move on contact.
+        settle_s : float, seconds
+            How long to hold at the target.
+
+        Returns
+        -------
+        MoveResult
+            Where the move ended and what it hit.
         """
         d = self.world.data
         start = d.ctrl[:4].copy()

@@ -325,6 +325,22 @@ def make_object(
 
     With ``mass_kg`` None the mass is :data:`DEFAULT_DENSITY_KG_M3` times the volume of the
     collision parts, clipped into :data:`MASS_RANGE_KG`.
+
+    Parameters
+    ----------
+    name : str
+        The object's name.
+    parts : list of MeshPart
+        Its visual meshes (metres).
+    mass_kg : float, kilograms, optional
+        Its mass; None: from the collision volume.
+    index : int
+        Its index, which picks its colour.
+
+    Returns
+    -------
+    ObjectModel
+        Centred on its bounding box's centre.
     """
     points = np.concatenate([p.vertices for p in parts])
     centre = (points.max(axis=0) + points.min(axis=0)) / 2
@@ -379,7 +395,13 @@ def _set_files(spec: str, mesh_scale: float) -> list[tuple[str, Path, float]]:
 
 def package_object(name: str) -> ObjectModel:
     """The :class:`ObjectModel` of the package called ``name`` (a key of
-    :data:`~skelgrasp.sim.packages.PACKAGES`): a box of its size, mass, colour and surface."""
+    :data:`~skelgrasp.sim.packages.PACKAGES`): a box of its size, mass, colour and surface.
+
+    Returns
+    -------
+    ObjectModel
+        One box part, metres and kilograms.
+    """
     import trimesh
 
     package = PACKAGES[name]
@@ -397,6 +419,22 @@ def list_objects(
     Reads every mesh (without decomposing it): unreadable ones are skipped, and so are
     objects whose smallest extent is wider than ``max_width_m`` (except in ``ycb15``, chosen
     to fit).
+
+    Parameters
+    ----------
+    spec : str
+        ``ycb15``, ``ycb``, ``pybullet`` or a directory of meshes.
+    mesh_scale : float
+        The factor that turns a directory's mesh units into metres.
+    max_width_m : float, metres
+        The widest smallest extent an object may have.
+
+    Returns
+    -------
+    names : list of str
+        The usable objects.
+    skipped : list of Skipped
+        The meshes left out, with the reason.
     """
     names: list[str] = []
     skipped: list[Skipped] = []
@@ -422,6 +460,20 @@ def load_object_set(spec: str, mesh_scale: float = 1.0,
 
     A directory's meshes are in metres unless ``mesh_scale`` says otherwise. Raises
     :class:`MeshError` for an unknown set or an unreadable directory (bad input).
+
+    Parameters
+    ----------
+    spec : str
+        ``ycb15``, ``ycb``, ``pybullet`` or a directory of meshes.
+    mesh_scale : float
+        The factor that turns a directory's mesh units into metres.
+    names : iterable of str, optional
+        The objects wanted; None: all.
+
+    Returns
+    -------
+    ObjectSet
+        The objects (metres, kilograms) and the meshes left out.
     """
     files = _set_files(spec, mesh_scale)
     if names is not None:

@@ -37,7 +37,8 @@ STRATEGIES = (*DETECTOR_STRATEGIES, ORACLE)
 class TruthPlanner(Protocol):
     """A planner that sees the simulator's frame with its ground truth."""
 
-    def from_truth(self, frame: Frame, camera: CameraIntrinsics) -> GraspPose | None: ...
+    def from_truth(self, frame: Frame, camera: CameraIntrinsics) -> GraspPose | None:
+        """The grasp on ``frame``, camera frame (metres), seen with its truth; or None."""
 
 
 class DetectorPlanner:
@@ -46,6 +47,17 @@ class DetectorPlanner:
     ``config`` is the detector's configuration (default: the ``preset``'s). The detector is
     built on the first call (for the intrinsics it is given) and kept; :attr:`last_detection`
     holds the last result, for overlays and failure analysis.
+
+    Parameters
+    ----------
+    strategy : str
+        The detector's strategy (``skeleton``, ``centroid``, ``major_axis``).
+    gripper : GripperSpec
+        The gripper (metres, newtons).
+    preset : str
+        The detector preset (:data:`skelgrasp.config.PRESETS`).
+    config : DetectorConfig, optional
+        The detector's configuration; None: the preset's.
     """
 
     def __init__(self, strategy: str, gripper: GripperSpec = WSG50,
@@ -96,6 +108,15 @@ class OraclePlanner(DetectorPlanner):
     meet are left out of the mask, so the view's cells of each are separate parts. An object
     the image border cuts is left out, as the detector leaves out what enters from the
     border (:mod:`skelgrasp.view`): its unseen part beyond the border is not known.
+
+    Parameters
+    ----------
+    gripper : GripperSpec
+        The gripper (metres, newtons).
+    preset : str
+        The detector preset (:data:`skelgrasp.config.PRESETS`).
+    config : DetectorConfig, optional
+        The detector's configuration; None: the preset's.
     """
 
     def __init__(self, gripper: GripperSpec = WSG50, preset: str = "default",
@@ -103,6 +124,7 @@ class OraclePlanner(DetectorPlanner):
         super().__init__("skeleton", gripper, preset, config)
 
     def from_truth(self, frame: Frame, camera: CameraIntrinsics) -> GraspPose | None:
+        """The detector's grasp on the noise-free depth and the separated true objects."""
         return self._detect(frame.clean_depth_m, frame.rgb, camera,
                             object_mask=separated_objects(frame.segmentation))
 
@@ -112,7 +134,12 @@ class OraclePlanner(DetectorPlanner):
 
 def separated_objects(segmentation: np.ndarray) -> np.ndarray:
     """``H x W`` bool: pixels of an object (label >= 0) that the image border does not cut,
-    none of whose 8 neighbours belongs to another object."""
+    none of whose 8 neighbours belongs to another object.
+
+    Returns
+    -------
+    (H, W) bool array
+    """
     seg = np.asarray(segmentation)
     border = np.concatenate([seg[0], seg[-1], seg[:, 0], seg[:, -1]])
     objects = (seg >= 0) & ~np.isin(seg, border[border >= 0])
@@ -129,6 +156,21 @@ def make_planner(strategy: str, gripper: GripperSpec = WSG50,
 
     ``config`` is the detector's configuration (default: the preset's); the caller makes it
     from the preset.
+
+    Parameters
+    ----------
+    strategy : str
+        ``NAME`` or ``NAME@PRESET``.
+    gripper : GripperSpec
+        The gripper (metres, newtons).
+    config : DetectorConfig, optional
+        The detector's configuration; None: the preset's.
+
+    Returns
+    -------
+    Planner
+        A :class:`DetectorPlanner`, or the :class:`OraclePlanner` for :data:`ORACLE`; an
+        unknown name or preset is a :class:`ValueError`.
     """
     from skelgrasp.config import PRESETS
 

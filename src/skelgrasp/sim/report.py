@@ -93,7 +93,24 @@ def summarise(results: list[RoundResult]) -> dict[str, Any]:
 
 def config_record(config: BenchmarkConfig, workers: int, skipped: tuple[Skipped, ...],
                   wall_s: float) -> dict[str, Any]:
-    """The ``config`` part of ``results.json``: what fixes the numbers, and the run's cost."""
+    """The ``config`` part of ``results.json``: what fixes the numbers, and the run's cost.
+
+    Parameters
+    ----------
+    config : BenchmarkConfig
+        What fixes the numbers.
+    workers : int
+        The processes the run used.
+    skipped : tuple of Skipped
+        The meshes left out.
+    wall_s : float, seconds
+        The run's wall time.
+
+    Returns
+    -------
+    dict
+        JSON-ready: the config's fields, ``workers``, ``wall_time_s`` and ``skipped_meshes``.
+    """
     record = asdict(config)
     record["plans"] = [asdict(p) for p in config.plans]
     record["frames_dir"] = str(config.frames_dir) if config.frames_dir else None
@@ -249,7 +266,22 @@ def plot(scenarios: dict[str, Any], out: Path) -> None:
 
 
 def write_report(out: Path, config: dict[str, Any], results: list[RoundResult]) -> dict[str, Any]:
-    """Write every output into ``out`` and return the ``results.json`` content."""
+    """Write every output into ``out`` and return the ``results.json`` content.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder, made if missing.
+    config : dict
+        The ``config`` record (:func:`config_record`).
+    results : list of RoundResult
+        Every round.
+
+    Returns
+    -------
+    dict
+        ``{"config": ..., "scenarios": ...}``, as written.
+    """
     out.mkdir(parents=True, exist_ok=True)
     scenarios = summarise(results)
     document = {"config": config, "scenarios": scenarios}

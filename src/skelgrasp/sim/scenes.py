@@ -24,7 +24,17 @@ CLUTTER_HALF_M = 0.10
 
 
 def settle(driver: GripperDriver, indices: list[int], max_s: float = 2.0) -> None:
-    """Step until the objects ``indices`` rest (every speed under 5 mm/s) or ``max_s`` passes."""
+    """Step until the objects ``indices`` rest (every speed under 5 mm/s) or ``max_s`` passes.
+
+    Parameters
+    ----------
+    driver : GripperDriver
+        Steps the world.
+    indices : list of int
+        The objects waited for.
+    max_s : float, seconds
+        The longest wait, simulated time.
+    """
     world = driver.world
     elapsed = 0.0
     while elapsed < max_s:
@@ -66,6 +76,20 @@ def place_isolated(driver: GripperDriver, rng: np.random.Generator, gap_m: float
     the image border cuts (it cannot be judged whole), so an object placed half out of view
     would be a miss of the scene, not of a strategy. What settles out of view all the same
     is left out (:func:`_kept`).
+
+    Parameters
+    ----------
+    driver : GripperDriver
+        Steps the world.
+    rng : numpy.random.Generator
+        Where and how each object falls.
+    gap_m : float, metres
+        The least gap between two objects' spheres.
+
+    Returns
+    -------
+    list of int
+        The placed objects' indices.
     """
     world = driver.world
     hx, hy = world.layout.workspace_half_m
@@ -130,6 +154,11 @@ def place_pile(driver: GripperDriver, rng: np.random.Generator) -> list[int]:
 
     A heap of twenty rises above the walls, so what rests over the bin's floor is in the
     pile however high it lies; what fell outside the walls is parked and left out.
+
+    Returns
+    -------
+    list of int
+        The indices of the objects in the pile.
     """
     world = driver.world
     indices = _drop_into_bin(driver, rng)
@@ -177,12 +206,37 @@ def _kept(world, indices: list[int], inside: Callable[[int], bool]) -> list[int]
 
 
 def seen_whole(world, i: int, margin_px: float = 2.0) -> bool:
-    """Whether every vertex of object ``i`` projects ``margin_px`` inside the image."""
+    """Whether every vertex of object ``i`` projects ``margin_px`` inside the image.
+
+    Parameters
+    ----------
+    world : World
+        The cell.
+    i : int
+        The object's index.
+    margin_px : float, pixels
+        How far inside the image's border every vertex must project.
+    """
     return _in_image(world, world.object_points(i), margin_px)
 
 
 def place(driver: GripperDriver, scenario: str, rng: np.random.Generator) -> list[int]:
-    """Lay out the world's objects for ``scenario``; returns the indices of placed objects."""
+    """Lay out the world's objects for ``scenario``; returns the indices of placed objects.
+
+    Parameters
+    ----------
+    driver : GripperDriver
+        Steps the world.
+    scenario : {"isolated", "clutter", "bin", "pile"}
+        The layout.
+    rng : numpy.random.Generator
+        The layout's randomness.
+
+    Returns
+    -------
+    list of int
+        The placed objects' indices.
+    """
     if scenario == "isolated":
         gripper = driver.world.gripper
         return place_isolated(driver, rng, gripper.max_opening_m / 2 + gripper.finger_thickness_m)

@@ -123,7 +123,12 @@ SENSORS: dict[SensorName, SensorModel] = {
 
 def sensor_model(name: str | None) -> SensorModel:
     """The sensor called ``name`` (one of :data:`SENSOR_NAMES`), :data:`DEFAULT_SENSOR` for
-    None; :class:`ValueError` for another name."""
+    None; :class:`ValueError` for another name.
+
+    Returns
+    -------
+    SensorModel
+    """
     if name is None:
         return DEFAULT_SENSOR
     if name not in SENSORS:
@@ -147,6 +152,20 @@ def projector_shadow(depth_m: np.ndarray, *, baseline_m: float, focal_px: float
     right of it lands is hidden behind that one (half a pixel of slack for the rendering's
     sampling). The shadow falls left of near objects, about ``f b (1/z_near - 1/z_far)``
     pixels wide (8 px for a 10 cm box at 0.8 m under a Kinect).
+
+    Parameters
+    ----------
+    depth_m : (H, W) float array, metres
+        Exact z-depth; 0 where nothing was hit.
+    baseline_m : float, metres
+        The projector's offset along the camera's +x.
+    focal_px : float, pixels
+        The camera's focal length.
+
+    Returns
+    -------
+    (H, W) bool array
+        The shadowed pixels.
     """
     valid = depth_m > 0
     columns = np.arange(depth_m.shape[1], dtype=np.float64)
@@ -167,6 +186,24 @@ def sensor_depth(depth_m: np.ndarray, dark: np.ndarray | None, shiny: np.ndarray
 
     The noise's draws come first and in the same order as ``kinect_noise``'s own, so
     :data:`DEFAULT_SENSOR` gives exactly what ``kinect_noise(depth_m, rng)`` gives.
+
+    Parameters
+    ----------
+    depth_m : (H, W) float array, metres
+        Exact z-depth; 0 where nothing was hit.
+    dark, shiny : (H, W) bool arrays, optional
+        The pixels of dark and of shiny surfaces.
+    rng : numpy.random.Generator
+        The noise's draws.
+    sensor : SensorModel
+        The sensor's noise, shadows and losses.
+    focal_px : float, pixels
+        The rendered camera's focal length.
+
+    Returns
+    -------
+    (H, W) float array, metres
+        The measured depth; 0 where unknown.
     """
     noisy = kinect_noise(depth_m, rng, model=sensor.noise)
     lost = np.zeros(depth_m.shape, dtype=bool)

@@ -25,7 +25,13 @@ MAX_TRIES = 2
 
 def round_key(config: BenchmarkConfig, job: RoundJob) -> str:
     """A name for a round that changes with anything that fixes its numbers (not with the
-    number of rounds planned, the output folder or the worker count)."""
+    number of rounds planned, the output folder or the worker count).
+
+    Returns
+    -------
+    str
+        20 hex digits of a SHA-256 of the round's settings.
+    """
     record = asdict(config)
     for name in ("plans", "frames_dir", "strategies"):
         record.pop(name)
@@ -89,6 +95,7 @@ class RoundStore:
                 self._take(record)
 
     def state(self, key: str) -> RoundState:
+        """What the store holds of round ``key`` (an empty state for one never tried)."""
         return self.states.get(key, RoundState())
 
     def _take(self, record: dict[str, Any]) -> RoundState:
@@ -103,7 +110,22 @@ class RoundStore:
         return state
 
     def add(self, key: str, point: int, outcome: RoundResult | str) -> RoundState:
-        """Record one finished try (a result, or the reason it failed) and sync it to disk."""
+        """Record one finished try (a result, or the reason it failed) and sync it to disk.
+
+        Parameters
+        ----------
+        key : str
+            The round (:func:`round_key`).
+        point : int
+            The sweep configuration it belongs to.
+        outcome : RoundResult or str
+            Its result, or why it failed.
+
+        Returns
+        -------
+        RoundState
+            The round's state after this try.
+        """
         record: dict[str, Any] = {"key": key, "point": point,
                                   "try": self.state(key).tries + 1}
         if isinstance(outcome, RoundResult):

@@ -80,6 +80,7 @@ class Point:
     gripper: GripperSpec
 
     def label(self) -> str:
+        """``key=value, ...`` of the swept values, short, in the file's order."""
         return ", ".join(f"{k}={_short(v)}" for k, v in self.values)
 
 
@@ -129,7 +130,13 @@ def _typed(table: dict[str, Any], key: str, kind: type, source: str) -> Any:
 
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; every configuration is built (and checked) here, before
-    any round runs. Bad input is an :class:`InputError` naming the file."""
+    any round runs. Bad input is an :class:`InputError` naming the file.
+
+    Returns
+    -------
+    Sweep
+        Its points (each configuration built), scenarios, seeds and rounds.
+    """
     path = Path(path)
     source = f"sweep file {path}"
     data = read_toml(path, "sweep file")
@@ -282,7 +289,22 @@ def plan_tasks(sweep: Sweep) -> list[SweepTask]:
 
 
 def wilson(successes: int, trials: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval (95 % by default) of a success rate; ``(0, 1)`` for no trials."""
+    """Wilson score interval (95 % by default) of a success rate; ``(0, 1)`` for no trials.
+
+    Parameters
+    ----------
+    successes : int
+        The successes.
+    trials : int
+        The trials.
+    z : float
+        The normal quantile of the interval (1.96: 95 %).
+
+    Returns
+    -------
+    low, high : float
+        The interval's bounds, in [0, 1].
+    """
     if trials == 0:
         return 0.0, 1.0
     p = successes / trials
@@ -304,7 +326,15 @@ class FailedRound:
 def collect(tasks: list[SweepTask], store: RoundStore
             ) -> tuple[dict[int, list[RoundResult]], list[FailedRound]]:
     """Each configuration's finished rounds (invalid ones included: the report counts them),
-    and the rounds that only failed."""
+    and the rounds that only failed.
+
+    Returns
+    -------
+    results : dict of int to list of RoundResult
+        Per configuration index, its finished rounds.
+    failed : list of FailedRound
+        The rounds that failed on every try.
+    """
     results: dict[int, list[RoundResult]] = {}
     failed = []
     for task in tasks:
@@ -323,6 +353,21 @@ def run_sweep(sweep: Sweep, tasks: list[SweepTask], store: RoundStore, executor:
 
     A try that fails (an exception, or a physics blow-up) is run once more, in a second
     pass. ``on_point`` makes the line printed when a configuration's last round finishes.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    tasks : list of SweepTask
+        Its rounds.
+    store : RoundStore
+        Where each try is recorded (the tries it has are not run again).
+    executor : Executor
+        Runs the rounds.
+    progress : bool
+        Show a progress bar.
+    on_point : callable, optional
+        ``on_point(point, results) -> line``.
     """
     from tqdm import tqdm
 

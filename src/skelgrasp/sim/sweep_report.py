@@ -32,7 +32,25 @@ COLUMNS = ("scenario", "attempts", "successes", "success_rate", "ci_low", "ci_hi
 
 def point_rows(sweep: Sweep, point: Point, results: list[RoundResult],
                failed: list[FailedRound]) -> list[dict[str, Any]]:
-    """One row per scenario of one configuration."""
+    """One row per scenario of one configuration.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    point : Point
+        The configuration.
+    results : list of RoundResult
+        Its finished rounds.
+    failed : list of FailedRound
+        The rounds that failed (any configuration's; its own are counted).
+
+    Returns
+    -------
+    list of dict
+        Per scenario: attempts, successes, success rate and its Wilson interval, cleared rate,
+        failures, latency (milliseconds).
+    """
     stats = summarise(results)
     rows = []
     for scenario in sweep.scenarios:
@@ -58,7 +76,21 @@ def point_rows(sweep: Sweep, point: Point, results: list[RoundResult],
 
 
 def point_line(sweep: Sweep, point: Point, results: list[RoundResult]) -> str:
-    """The line printed when a configuration is complete."""
+    """The line printed when a configuration is complete.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    point : Point
+        The configuration.
+    results : list of RoundResult
+        Its finished rounds.
+
+    Returns
+    -------
+    str
+    """
     cells = []
     for row in point_rows(sweep, point, results, []):
         cells.append(f"{row['scenario']} {100 * row['success_rate']:.1f} % "
@@ -86,6 +118,17 @@ def _value(value: Any) -> str:
 
 
 def write_csv(path: Path, sweep: Sweep, rows: list[dict[str, Any]]) -> None:
+    """``sweep.csv``: one line per configuration and scenario.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write.
+    sweep : Sweep
+        The sweep (its swept parameters are the first columns).
+    rows : list of dict
+        Every configuration's rows (:func:`point_rows`); rates as shares, not percent.
+    """
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow([*sweep.parameters, *COLUMNS])
@@ -107,6 +150,28 @@ def _pct(value: float) -> str:
 
 def markdown(sweep: Sweep, rows: list[dict[str, Any]], failed: list[FailedRound],
              best: Point, wall_s: float, rounds_s: float) -> str:
+    """``sweep.md``: the sweep's table, its best configuration and the failed rounds.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    rows : list of dict
+        Every configuration's rows (:func:`point_rows`).
+    failed : list of FailedRound
+        The rounds that failed on every try.
+    best : Point
+        The best configuration (:func:`best_point`).
+    wall_s : float, seconds
+        This run's wall time.
+    rounds_s : float, seconds
+        The rounds' wall time, summed (theirs, whichever run ran them).
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     lines = [f"# Sweep `{sweep.path.name}`", "",
              f"{sweep.search} search, {len(sweep.points)} configurations of `{sweep.strategy}` "
              f"x {', '.join(sweep.scenarios)} x seeds {', '.join(map(str, sweep.seeds))}, "
@@ -136,7 +201,22 @@ def markdown(sweep: Sweep, rows: list[dict[str, Any]], failed: list[FailedRound]
 
 def plot(out: Path, sweep: Sweep, rows: list[dict[str, Any]]) -> list[Path]:
     """``success_<KEY>.png`` per swept parameter: success rate and its interval against the
-    parameter's values, one series per scenario (each value's other parameters pooled)."""
+    parameter's values, one series per scenario (each value's other parameters pooled).
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    sweep : Sweep
+        The sweep.
+    rows : list of dict
+        Every configuration's rows (:func:`point_rows`).
+
+    Returns
+    -------
+    list of Path
+        The pictures written.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -184,7 +264,21 @@ def plot(out: Path, sweep: Sweep, rows: list[dict[str, Any]]) -> list[Path]:
 
 def write_sweep_report(out: Path, sweep: Sweep, results: dict[int, list[RoundResult]],
                        failed: list[FailedRound], wall_s: float) -> dict[str, Any]:
-    """Write every output into ``out``; returns the ``sweep.json`` content."""
+    """Write every output into ``out``; returns the ``sweep.json`` content.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder, made if missing.
+    sweep : Sweep
+        The sweep.
+    results : dict of int to list of RoundResult
+        Per configuration index, its finished rounds.
+    failed : list of FailedRound
+        The rounds that failed on every try.
+    wall_s : float, seconds
+        This run's wall time.
+    """
     out.mkdir(parents=True, exist_ok=True)
     rows = [row for point in sweep.points
             for row in point_rows(sweep, point, results.get(point.index, []), failed)]

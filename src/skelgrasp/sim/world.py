@@ -250,7 +250,17 @@ class World:
 
     def set_object_pose(self, i: int, pos: np.ndarray, quat: Sequence[float]) -> None:
         """Teleport object ``i`` at rest (velocities zeroed) to ``pos`` (``(3,)``, metres) and
-        orientation ``quat`` (``(x, y, z, w)``)."""
+        orientation ``quat`` (``(x, y, z, w)``).
+
+        Parameters
+        ----------
+        i : int
+            The object's index.
+        pos : (3,) float array, metres
+            Its position, world frame.
+        quat : (4,) floats
+            Its orientation ``(x, y, z, w)``.
+        """
         adr, dof = self._qpos_adr[i], self._dof_adr[i]
         self.data.qpos[adr:adr + 3] = pos
         self.data.qpos[adr + 3:adr + 7] = to_mujoco(quat)
@@ -269,7 +279,12 @@ class World:
 
     def object_points(self, i: int) -> np.ndarray:
         """``(n, 3)`` world positions (m) of the vertices of object ``i``'s visual mesh (what the
-        camera can see of it), as of the last physics step."""
+        camera can see of it), as of the last physics step.
+
+        Returns
+        -------
+        (n, 3) float array, metres
+        """
         m, d = self.model, self.data
         out = []
         for k in range(len(self.objects[i].visual)):
@@ -328,7 +343,13 @@ class World:
 
     def contacts_with(self, bodies: set[int]) -> list[tuple[int, int, np.ndarray]]:
         """Active contacts touching ``bodies``: ``(body in bodies, other body, force)``, the
-        contact force as a world-frame vector in newtons (its sign is not resolved)."""
+        contact force as a world-frame vector in newtons (its sign is not resolved).
+
+        Returns
+        -------
+        list of (int, int, (3,) float array)
+            Body ids and the force, newtons.
+        """
         m, d = self.model, self.data
         found = []
         local = np.zeros(6)
@@ -395,6 +416,23 @@ def build_world(
     The gripper's fingers are ``gripper.finger_thickness_m`` wide across the closing axis and
     ``gripper.finger_length_m`` long, open up to ``gripper.max_opening_m`` and close with at
     most ``gripper.grip_force_n`` per finger.
+
+    Parameters
+    ----------
+    objects : sequence of ObjectModel
+        The objects (metres, kilograms).
+    gripper : GripperSpec
+        The gripper's sizes (metres) and force (newtons).
+    camera : CameraIntrinsics
+        The cell's camera.
+    layout : CellLayout, optional
+        Where things are in the cell; None: the default cell.
+    pick_bin : bool
+        Add the ``bin`` scenario's pick bin.
+
+    Returns
+    -------
+    World
     """
     layout = layout or CellLayout()
     R = layout.R_world_camera

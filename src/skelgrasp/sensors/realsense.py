@@ -282,11 +282,9 @@ def write_recording(path: PathLike, frames: Iterable[Frame], *, fps: int = 30,
                     depth_unit_m: float = RECORDING_DEPTH_UNIT_M) -> int:
     """Write frames as a RealSense recording (``.db3``) that :class:`RealSense` plays back.
 
-    A software device with a depth sensor (``z16`` in ``depth_unit_m``) and, when the first
-    frame has colour, a colour sensor (``rgb8``, the same camera: aligning it to the depth
-    changes nothing where there is depth) sends each frame in turn, ``1/fps`` apart, to
-    ``rs.recorder``. Every frame must have the first one's intrinsics. Depth is rounded to
-    whole units (0 = missing; NaN becomes 0). Returns the number of frames written.
+    A software device with a depth sensor (``z16``, rounded to whole units) and, if the first
+    frame has colour, a colour sensor (``rgb8``, the same camera: aligned, nothing changes
+    where there is depth) sends each frame to ``rs.recorder``; returns the frames written.
 
     Parameters
     ----------
@@ -295,7 +293,7 @@ def write_recording(path: PathLike, frames: Iterable[Frame], *, fps: int = 30,
     frames : iterable of Frame
         Depth in metres (``(H, W)``, 0 or NaN where unknown), all with the first's intrinsics.
     fps : int, frames per second
-        The recording's frame rate.
+        The recording's frame rate: the frames are sent ``1/fps`` apart.
     depth_unit_m : float, metres
         The ``z16`` depth unit.
     """

@@ -129,14 +129,9 @@ def _typed(table: dict[str, Any], key: str, kind: type, source: str) -> Any:
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file; every configuration is built (and checked) here, before
-    any round runs. Bad input is an :class:`InputError` naming the file.
+    """Read and check a sweep file (bad input: an :class:`InputError` naming the file).
 
-    Returns
-    -------
-    Sweep
-        Its points (each configuration built), scenarios, seeds and rounds.
-    """
+    Every configuration is built (and checked) here, before any round runs."""
     path = Path(path)
     source = f"sweep file {path}"
     data = read_toml(path, "sweep file")

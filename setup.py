@@ -1,6 +1,7 @@
 """The compiled kernels: each ``_*.pyx`` beside the module it serves, built by Cython and
 the system's C compiler when the package is built or installed (docs/compiled.md)."""
 
+import os
 import sys
 from pathlib import Path
 
@@ -33,7 +34,10 @@ SOURCES = sorted(Path("src").glob("skelgrasp/**/_*.pyx"))
 # changes.
 SHARED = [str(path) for path in sorted(Path("src").glob("skelgrasp/**/_*.pxd"))]
 
+# The C files compile one per core (build_ext's own parallel option): an install compiles
+# some thirty kernels.
 setup(ext_modules=cythonize(
     [Extension(".".join(path.relative_to("src").with_suffix("").parts), [str(path)],
                depends=SHARED, extra_compile_args=FLAGS) for path in SOURCES],
-    compiler_directives=DIRECTIVES))
+    compiler_directives=DIRECTIVES, nthreads=os.cpu_count() or 1),
+      options={"build_ext": {"parallel": os.cpu_count() or 1}})

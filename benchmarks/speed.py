@@ -37,8 +37,8 @@ most 640 x 480 named on the command line), never with ``--reference-runs 0``.
     OMP_NUM_THREADS=1 python benchmarks/speed.py [FRAME ...] [--runs 30] [--reference-runs 1]
                                                  [--out FILE.json] [--list]
 
-The machine record names the compiler flags the kernels were built with
-(``kernels_cflags``), as ``sysconfig`` reports them.
+The machine record names the C compiler the kernels were built with (``compiler``, as
+Python's ``sysconfig`` has it; ``setup.py`` adds its own flags).
 
 A FRAME is a frame folder (``depth.png`` + ``intrinsics.json``, as for ``skelgrasp detect``)
 or the name of a default frame; without any, all default frames run.
@@ -218,7 +218,7 @@ def machine() -> dict[str, object]:
     """What the figures were measured on."""
     return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": np.__version__, "opencv": cv2.__version__,
-            "kernels_cflags": sysconfig.get_config_var("CFLAGS"),
+            "compiler": sysconfig.get_config_var("CC"),
             "threads": os.environ.get("OMP_NUM_THREADS"), "opencv_threads": cv2.getNumThreads(),
             "platform": platform.platform(), "load_avg_1min_start": _load()}
 

@@ -100,10 +100,21 @@ KINECT_V1_NOISE = KinectNoise()
 def kinect_noise(
     depth: np.ndarray, rng: np.random.Generator, *, model: KinectNoise = KINECT_V1_NOISE
 ) -> np.ndarray:
-    """A noisy copy of ``depth`` (``H x W``, metres, 0 or NaN = missing) under ``model``.
+    """A noisy copy of ``depth`` under ``model``; the input is not modified.
 
-    Returns a new array of the input's float dtype (float64 for integer input) in metres,
-    with 0 for every missing pixel. The input is not modified.
+    Parameters
+    ----------
+    depth : (H, W) float array, metres; 0 or NaN where unknown
+        The clean depth image (rendered or simulated).
+    rng : numpy.random.Generator
+        The source of every random draw, in a fixed order: a seed fixes the output.
+    model : KinectNoise
+        The noise model's parameters (default: the Kinect v1's).
+
+    Returns
+    -------
+    (H, W) float array, metres; 0 where unknown
+        Of the input's float dtype (float64 for integer input).
     """
     depth = np.asarray(depth)
     if depth.ndim != 2:

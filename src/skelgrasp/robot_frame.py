@@ -46,8 +46,20 @@ class CameraPose:
 
     def grasp_in_base(self, pose: GraspPose) -> tuple[tuple[float, float, float],
                                                     tuple[float, float, float, float]]:
-        """The grasp's position (metres) and orientation (``xyzw``, ``w >= 0``) in the base
-        frame: the gripper frame's pose composed with the camera's."""
+        """The grasp's pose in the base frame: the gripper frame's composed with the camera's.
+
+        Parameters
+        ----------
+        pose : GraspPose
+            The grasp in the camera frame.
+
+        Returns
+        -------
+        position_m : (3,) float tuple, metres
+            The gripper frame's origin in the base frame.
+        orientation_xyzw : (4,) float tuple
+            The gripper frame's orientation in the base frame, ``w >= 0``.
+        """
         rotation = self.matrix[:3, :3]
         position = rotation @ np.asarray(pose.position_m, dtype=float) + self.matrix[:3, 3]
         return (tuple(float(v) for v in position),  # type: ignore[return-value]
@@ -56,8 +68,25 @@ class CameraPose:
 
 def camera_pose_from_xyz_quat(position_m: Any, orientation_xyzw: Any, frame_id: str,
                               source: str) -> CameraPose:
-    """A :class:`CameraPose` from a position and a unit quaternion; ``source`` names where
-    they came from in the error message."""
+    """A :class:`CameraPose` from a position and a unit quaternion.
+
+    Parameters
+    ----------
+    position_m : (3,) float sequence, metres
+        The camera's origin in the base frame.
+    orientation_xyzw : (4,) float sequence
+        The camera frame's orientation in the base frame, unit length to 1 % (normalised).
+    frame_id : str
+        The base frame's name.
+    source : str
+        Where the numbers came from, for the error message.
+
+    Returns
+    -------
+    CameraPose
+        ``T_base_camera`` in metres; an :class:`InputError` where the numbers are not 3 and
+        4 finite ones or the quaternion is not unit length.
+    """
     xyz = _numbers(position_m, 3, f"{source}: position_m")
     quat = _numbers(orientation_xyzw, 4, f"{source}: orientation_xyzw")
     norm = float(np.linalg.norm(quat))
@@ -71,7 +100,17 @@ def camera_pose_from_xyz_quat(position_m: Any, orientation_xyzw: Any, frame_id: 
 
 
 def camera_pose_from_matrix(values: Any, frame_id: str, source: str) -> CameraPose:
-    """A :class:`CameraPose` from a 4 x 4 rigid transform (nested rows or 16 numbers)."""
+    """A :class:`CameraPose` from a 4 x 4 rigid transform (nested rows or 16 numbers).
+
+    Parameters
+    ----------
+    values : (4, 4) or (16,) float sequence, metres
+        ``T_base_camera`` row by row; a rigid transform to 1e-6, or an :class:`InputError`.
+    frame_id : str
+        The base frame's name.
+    source : str
+        Where the numbers came from, for the error message.
+    """
     matrix = _numbers(values, 16, f"{source}: matrix").reshape(4, 4)
     rotation = matrix[:3, :3]
     if not np.allclose(matrix[3], [0.0, 0.0, 0.0, 1.0], atol=RIGID_TOLERANCE, rtol=0):
@@ -85,8 +124,18 @@ def camera_pose_from_matrix(values: Any, frame_id: str, source: str) -> CameraPo
 
 
 def read_camera_pose(path: str | Path) -> CameraPose:
-    """Read a camera pose file (see the module docstring); every problem is an
-    :class:`InputError` naming the file."""
+    """Read a camera pose file (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        A JSON file, or a text file of 16 or 7 numbers.
+
+    Returns
+    -------
+    CameraPose
+        ``T_base_camera`` in metres; every problem is an :class:`InputError` naming the file.
+    """
     path = Path(path)
     source = f"camera pose {path}"
     try:

@@ -65,18 +65,44 @@ def yaw_quaternion(yaw_rad: float) -> Quaternion:
 
 
 def compose(rotation: np.ndarray, quat: Sequence[float]) -> Quaternion:
-    """The quaternion of ``rotation`` (``(3, 3)``) applied after ``quat`` (``(x, y, z, w)``):
-    a frame's orientation ``quat`` in frame A, seen from frame B where A's rotation is
-    ``rotation``. Returns ``(x, y, z, w)``, ``w >= 0``."""
+    """The quaternion of ``rotation`` applied after ``quat``.
+
+    A frame's orientation ``quat`` in frame A, seen from frame B where A's rotation is
+    ``rotation``.
+
+    Parameters
+    ----------
+    rotation : (3, 3) float array
+        A's rotation in B (orthonormal, determinant +1).
+    quat : (4,) float sequence
+        The frame's orientation in A, ``(x, y, z, w)``, unit length.
+
+    Returns
+    -------
+    Quaternion
+        The frame's orientation in B, ``(x, y, z, w)`` with ``w >= 0``.
+    """
     combined = (Rotation.from_matrix(rotation) * Rotation.from_quat(quat)).as_quat(
         canonical=True)
     return (float(combined[0]), float(combined[1]), float(combined[2]), float(combined[3]))
 
 
 def random_quaternion(rng: np.random.Generator) -> Quaternion:
-    """A uniformly random orientation ``(x, y, z, w)``, ``w >= 0``, from three draws of
-    ``rng`` (Shoemake's method, as the simulator's scenes have always drawn it: their seeds
-    repeat only with these draws)."""
+    """A uniformly random orientation, from three draws of ``rng``.
+
+    Shoemake's method, as the simulator's scenes have always drawn it: their seeds repeat
+    only with these draws.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The source of the three uniform draws.
+
+    Returns
+    -------
+    Quaternion
+        ``(x, y, z, w)``, unit length, ``w >= 0``.
+    """
     u1, u2, u3 = rng.random(3)
     a, b = np.sqrt(1 - u1), np.sqrt(u1)
     x, y = a * np.sin(2 * np.pi * u2), a * np.cos(2 * np.pi * u2)

@@ -41,9 +41,20 @@ def depth_image(depth: np.ndarray) -> np.ndarray:
 
 
 def height_image(view: TopDownView) -> np.ndarray:
-    """The view's heights as an ``H x W x 3`` uint8 picture: the support dark grey, higher is
-    brighter (up to the tallest object), unseen black, filled shadows bluish, and what lies
-    outside the workspace (walls, rims, intruders) in brown."""
+    """The view's heights as a picture, so that the top-down steps can be drawn on it.
+
+    Parameters
+    ----------
+    view : TopDownView
+        The heights above the support (metres, NaN where unseen) and the view's masks.
+
+    Returns
+    -------
+    (H, W, 3) uint8 array, RGB, a pixel per view cell
+        The support dark grey, higher brighter (up to the tallest object), unseen black,
+        filled shadows bluish, and what lies outside the workspace (walls, rims, intruders)
+        brown.
+    """
     seen = np.isfinite(view.height_m)
     out = np.zeros(view.height_m.shape + (3,), dtype=np.uint8)
     if not seen.any():
@@ -75,7 +86,19 @@ def _fit(image: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 def draw_rect(image: np.ndarray, rect: GraspRect, colour: tuple[int, int, int],
               thickness: int = 1) -> None:
-    """Draw the grasp rectangle in place; the two finger ends thicker than the sides."""
+    """Draw the grasp rectangle in place; the two finger ends thicker than the sides.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 array, RGB
+        Drawn into.
+    rect : GraspRect
+        The rectangle, in ``image``'s pixels.
+    colour : (3,) int tuple, RGB
+        The line's colour.
+    thickness : int, pixels
+        The sides' width; the finger ends are one pixel wider.
+    """
     corners = np.rint(rect.corners()).astype(np.int32)
     cv2.polylines(image, [corners.reshape(-1, 1, 2)], True, colour, thickness, cv2.LINE_AA)
     # Corners 0-3 and 1-2 are the breadth edges, where the fingers sit.
@@ -91,10 +114,28 @@ OUTLINE_PX = 1
 
 def text_mask(text: str, shape: tuple[int, int], origin_px: tuple[int, int],
               scale: float = FONT_SCALE) -> np.ndarray:
-    """``text`` drawn once, as an ``H x W`` uint8 coverage (0 to 255), its baseline's start at
-    ``origin_px``. The outline is grown from this very mask, not drawn again with a thicker
-    pen: from OpenCV 5 on, a thicker pen also spaces the letters wider, and the two drawings
-    would not line up."""
+    """``text`` drawn once, as a coverage mask.
+
+    The outline is grown from this very mask, not drawn again with a thicker pen: from
+    OpenCV 5 on, a thicker pen also spaces the letters wider, and the two drawings would not
+    line up.
+
+    Parameters
+    ----------
+    text : str
+        What to draw.
+    shape : (int, int)
+        The mask's ``(H, W)``.
+    origin_px : (int, int), pixels
+        The ``(x, y)`` of the baseline's start.
+    scale : float
+        OpenCV's font scale.
+
+    Returns
+    -------
+    (H, W) uint8 array
+        The text's coverage, 0 (none) to 255 (full).
+    """
     mask = np.zeros(shape, dtype=np.uint8)
     cv2.putText(mask, text, origin_px, FONT, scale, 255, 1, cv2.LINE_AA)
     return mask
@@ -103,8 +144,21 @@ def text_mask(text: str, shape: tuple[int, int], origin_px: tuple[int, int],
 def put_label(image: np.ndarray, text: str, origin_px: tuple[int, int],
               colour: tuple[int, int, int] = (255, 255, 255),
               scale: float = FONT_SCALE) -> None:
-    """Draw ``text`` in ``colour`` with a black outline into ``image`` (``H x W x 3`` uint8)
-    in place, its baseline's start at ``origin_px``."""
+    """Draw ``text`` with a black outline into ``image`` in place, legible on any panel.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 array, RGB
+        Drawn into.
+    text : str
+        What to draw.
+    origin_px : (int, int), pixels
+        The ``(x, y)`` of the baseline's start.
+    colour : (3,) int tuple, RGB
+        The letters' colour.
+    scale : float
+        OpenCV's font scale.
+    """
     ink = text_mask(text, image.shape[:2], origin_px, scale)
     size = 2 * OUTLINE_PX + 1
     outline = cv2.dilate(ink, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
@@ -129,8 +183,19 @@ def draw_legend(image: np.ndarray, entries: list[tuple[str, tuple[int, int, int]
 
 
 def legend_entries(detection: Detection) -> list[tuple[str, tuple[int, int, int]]]:
-    """Panel 3's legend: every verdict colour drawn there, in :data:`VERDICT_COLOURS`'s
-    order, and the chosen grasp's."""
+    """Panel 3's legend: the colours drawn there and no others.
+
+    Parameters
+    ----------
+    detection : Detection
+        Whose candidates and chosen grasp panel 3 draws.
+
+    Returns
+    -------
+    list of (str, (3,) int tuple)
+        Each verdict drawn with its RGB colour, in :data:`VERDICT_COLOURS`'s order, then
+        ``chosen`` where a grasp was drawn in the view.
+    """
     drawn = {c.verdict for c in detection.candidates}
     entries = [(verdict, colour) for verdict, colour in VERDICT_COLOURS.items()
                if verdict in drawn]
@@ -148,9 +213,23 @@ def overlay(detection: Detection, depth: np.ndarray, rgb: np.ndarray | None = No
     3. every candidate rectangle coloured by its verdict (:data:`VERDICT_COLOURS`);
     4. the chosen grasp on the colour image (or the depth image), with the reason.
 
-    ``depth`` and ``rgb`` are the camera's. With a top-down view (:attr:`Detection.view`)
-    panels 1 to 3 show the view's heights (:func:`height_image`), scaled to the camera's
-    size, and panel 4 the camera's image with the grasp mapped back to it.
+    With a top-down view (:attr:`Detection.view`) panels 1 to 3 show the view's heights
+    (:func:`height_image`), scaled to the camera's size, and panel 4 the camera's image with
+    the grasp mapped back to it.
+
+    Parameters
+    ----------
+    detection : Detection
+        What the pipeline found in the frame.
+    depth : (H, W) float array, metres; 0 or NaN where unknown
+        The camera's depth image.
+    rgb : (H, W, 3) uint8 array, RGB, optional
+        The camera's colour image, registered to ``depth``; None: panel 4 shows the depth.
+
+    Returns
+    -------
+    (2H, 2W, 3) uint8 array, RGB
+        The four panels, steps 1 and 2 on top.
     """
     view = detection.view
     photo = rgb.copy() if rgb is not None else depth_image(depth)

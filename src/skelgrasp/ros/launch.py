@@ -93,9 +93,32 @@ def master(log: Path | None = None) -> Iterator[str]:
 def node(master_uri: str, args: list[str] = (), log: Path | None = None,  # type: ignore[assignment]
          name: str = "/skelgrasp", timeout_s: float = NODE_STARTUP_TIMEOUT_S,
          progress: Callable[[float], None] | None = None) -> Iterator[subprocess.Popen]:
-    """``skelgrasp ros ARGS`` against ``master_uri``, once its ``~detect`` service is up (the
-    node serves it once it is ready); ``progress(seconds)`` is called every
-    :data:`PROGRESS_EVERY_S` while it is not."""
+    """``skelgrasp ros ARGS`` against ``master_uri``, once its ``~detect`` service is up.
+
+    The node serves ``~detect`` only once it is ready, so a caller may send frames at once.
+    The node is stopped (:func:`stop`) when the context ends.
+
+    Parameters
+    ----------
+    master_uri : str
+        The ROS master's URI, ``http://127.0.0.1:PORT/``.
+    args : list of str
+        The ``skelgrasp ros`` command line after ``ros``.
+    log : Path, optional
+        Where the node's output goes (its tail is in the error where it fails); None:
+        discarded.
+    name : str
+        The node's resolved name, whose ``/detect`` service is awaited.
+    timeout_s : float, seconds
+        How long the node may take to serve ``~detect``, or a :class:`RuntimeError`.
+    progress : callable, optional
+        Called with the seconds waited every :data:`PROGRESS_EVERY_S` while it is not up.
+
+    Yields
+    ------
+    subprocess.Popen
+        The node's process.
+    """
     import rosgraph
 
     out = log.open("w") if log is not None else subprocess.DEVNULL

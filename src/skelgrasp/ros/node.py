@@ -64,8 +64,18 @@ MAX_CAMERAS = 8
 
 
 def one_line(err: BaseException) -> str:
-    """An error as one log line: an :class:`InputError`'s text, anything else's type and
-    text, newlines folded (a library's message may span lines)."""
+    """An error as one log line, newlines folded (a library's message may span lines).
+
+    Parameters
+    ----------
+    err : BaseException
+        The error to log.
+
+    Returns
+    -------
+    str
+        An :class:`InputError`'s text, anything else's type and text.
+    """
     text = " ".join(str(err).split())
     return text if isinstance(err, InputError) else f"{type(err).__name__}: {text}"
 
@@ -336,8 +346,23 @@ def settings_from_params(rospy: Any, base: NodeSettings) -> NodeSettings:
 
 
 def run_node(base: NodeSettings, ros_args: list[str]) -> int:
-    """Start the node (name ``skelgrasp``, remappings in ``ros_args``) and spin until ROS
-    shuts down; the strategy is checked before the master is contacted."""
+    """Start the node and spin until ROS shuts down.
+
+    The strategy is checked before the master is contacted, so a typo fails at once.
+
+    Parameters
+    ----------
+    base : NodeSettings
+        The command line's settings; the node's private parameters override them.
+    ros_args : list of str
+        ROS remappings and ``_param:=value`` arguments; the node's name is ``skelgrasp``.
+
+    Returns
+    -------
+    int
+        The exit status, 0 after a clean shutdown; an :class:`InputError` where no master
+        answers or a setting is wrong.
+    """
     from skelgrasp.strategies import get_strategy
 
     get_strategy(base.strategy)

@@ -120,17 +120,59 @@ class Primitive(ABC):
 
     @abstractmethod
     def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Whether table points (camera x, y, metres) lie under the solid."""
+        """Whether table points lie under the solid, as a pile's height map marks them.
+
+        Parameters
+        ----------
+        x, y : (...) float array, metres
+            The points' camera-frame x and y.
+
+        Returns
+        -------
+        (...) bool array
+            Of ``x``'s shape.
+        """
 
     @abstractmethod
     def hit(self, rays: _Rays) -> np.ndarray:
-        """Depth of each ray's first hit with the solid (metres), ``inf`` for a miss."""
+        """Depth of each ray's first hit with the solid.
+
+        Parameters
+        ----------
+        rays : _Rays
+            The rays in the solid's frame (:meth:`rays`).
+
+        Returns
+        -------
+        (...) float array, metres
+            The ray parameter of the first hit (the depth for the default rays), of the
+            directions' shape; ``inf`` for a miss.
+        """
 
     def rays(self, dx: np.ndarray, dy: np.ndarray, table_z: float,
              origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
              dz: np.ndarray | float = 1.0) -> _Rays:
-        """Rays ``origin + t (dx, dy, dz)`` (scene frame) in the solid's frame; the default is
-        the top-down camera's ray through a pixel, whose parameter t is its depth."""
+        """Rays ``origin + t (dx, dy, dz)`` (scene frame) in the solid's frame, for :meth:`hit`.
+
+        The default is the top-down camera's ray through a pixel, whose parameter ``t`` is
+        its depth.
+
+        Parameters
+        ----------
+        dx, dy : (...) float array
+            The directions' scene-frame x and y, per metre of ``dz``.
+        table_z : float, metres
+            The table plane's depth, the solid's base ``base`` above it.
+        origin : (3,) float tuple, metres
+            The rays' common origin in the scene frame (the camera's centre).
+        dz : float or (...) float array
+            The directions' scene-frame z, of ``dx``'s shape where an array.
+
+        Returns
+        -------
+        _Rays
+            The origin (metres) and directions in ``(u, v, w)``, ``w`` up from the base.
+        """
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         base_z = table_z - self.base
         ox, oy = origin[0] - self.x, origin[1] - self.y
@@ -161,10 +203,24 @@ class Box(Primitive):
         return float(fold_angle(self.yaw if self.lx <= self.ly else self.yaw + math.pi / 2))
 
     def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether table points lie under the box (:meth:`Primitive.footprint`).
+
+        Returns
+        -------
+        (...) bool array
+            Of ``x``'s shape.
+        """
         u, v = self.local(x, y)
         return (np.abs(u) <= self.lx / 2) & (np.abs(v) <= self.ly / 2)
 
     def hit(self, rays: _Rays) -> np.ndarray:
+        """Each ray's first hit with the box's faces (:meth:`Primitive.hit`).
+
+        Returns
+        -------
+        (...) float array, metres
+            The hit's ray parameter, ``inf`` for a miss.
+        """
         return _box_hit(rays, (-self.lx / 2, self.lx / 2), (-self.ly / 2, self.ly / 2), self.h)
 
 
@@ -192,12 +248,26 @@ class Cylinder(Primitive):
         return self.radius if self.upright else math.hypot(self.h / 2, self.radius)
 
     def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether table points lie under the cylinder: a disc upright, a rectangle lying.
+
+        Returns
+        -------
+        (...) bool array
+            Of ``x``'s shape.
+        """
         u, v = self.local(x, y)
         if self.upright:
             return u * u + v * v <= self.radius**2
         return (np.abs(u) <= self.h / 2) & (np.abs(v) <= self.radius)
 
     def hit(self, rays: _Rays) -> np.ndarray:
+        """Each ray's first hit with the cylinder's mantle or ends (:meth:`Primitive.hit`).
+
+        Returns
+        -------
+        (...) float array, metres
+            The hit's ray parameter, ``inf`` for a miss.
+        """
         (ou, ov, ow), r = rays.o, self.radius
         if self.upright:
             return _first_hit(_disc(ou, ov, rays.du, rays.dv, r),
@@ -225,10 +295,24 @@ class Sphere(Primitive):
         return (self.x, self.y, table_z - self.base - self.radius)
 
     def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether table points lie under the ball, in its widest disc.
+
+        Returns
+        -------
+        (...) bool array
+            Of ``x``'s shape.
+        """
         u, v = self.local(x, y)
         return u * u + v * v <= self.radius**2
 
     def hit(self, rays: _Rays) -> np.ndarray:
+        """Each ray's first hit with the ball's surface (:meth:`Primitive.hit`).
+
+        Returns
+        -------
+        (...) float array, metres
+            The hit's ray parameter, ``inf`` for a miss.
+        """
         (ou, ov, ow), r = rays.o, self.radius
         a = rays.du**2 + rays.dv**2 + rays.dw**2
         b = 2.0 * (ou * rays.du + ov * rays.dv + (ow - r) * rays.dw)
@@ -261,6 +345,13 @@ class LShape(Primitive):
                 ((u0, u0 + self.arm_width), (v0, -v0)))
 
     def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether table points lie under either arm (:meth:`Primitive.footprint`).
+
+        Returns
+        -------
+        (...) bool array
+            Of ``x``'s shape.
+        """
         u, v = self.local(x, y)
         inside = np.zeros(np.shape(u), dtype=bool)
         for (u0, u1), (v0, v1) in self._arms():
@@ -268,6 +359,13 @@ class LShape(Primitive):
         return inside
 
     def hit(self, rays: _Rays) -> np.ndarray:
+        """Each ray's first hit with the nearer of the two arms' boxes.
+
+        Returns
+        -------
+        (...) float array, metres
+            The hit's ray parameter, ``inf`` for a miss.
+        """
         return np.minimum.reduce([_box_hit(rays, us, vs, self.h) for us, vs in self._arms()])
 
 
@@ -290,11 +388,25 @@ class Ring(Primitive):
         return self.outer
 
     def footprint(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether table points lie under the ring's wall, not in its hole.
+
+        Returns
+        -------
+        (...) bool array
+            Of ``x``'s shape.
+        """
         u, v = self.local(x, y)
         rr = u * u + v * v
         return (rr <= self.outer**2) & (rr >= self.inner**2)
 
     def hit(self, rays: _Rays) -> np.ndarray:
+        """Each ray's first hit with the ring's walls or rims (:meth:`Primitive.hit`).
+
+        Returns
+        -------
+        (...) float array, metres
+            The hit's ray parameter, ``inf`` for a miss.
+        """
         ou, ov, ow = rays.o
         w0, w1 = _slab(ow, rays.dw, 0.0, self.h)
         o0, o1 = _disc(ou, ov, rays.du, rays.dv, self.outer)

@@ -81,7 +81,17 @@ def render(
     intrinsics: CameraIntrinsics = KINECT_V1,
     table_z: float = TABLE_Z_M,
 ) -> RenderedScene:
-    """Ray-cast ``objects`` on the table; exact depth, labels, and a shaded RGB image."""
+    """Ray-cast ``objects`` on the table; exact depth, labels, and a shaded RGB image.
+
+    Parameters
+    ----------
+    objects : sequence of Primitive
+        The solids, posed in the scene frame; object ``i`` gets label ``i + 1``.
+    intrinsics : CameraIntrinsics
+        The camera's pinhole model, pixels (default: the Kinect v1's).
+    table_z : float, metres
+        The table plane's depth below the top-down camera.
+    """
     objects = tuple(objects)
     h, w = intrinsics.shape
     dx = ((np.arange(w) - intrinsics.cx) / intrinsics.fx)[None, :].repeat(h, axis=0)
@@ -102,9 +112,25 @@ def render(
 
 def tilted_camera(tilt_rad: float, table_z: float = TABLE_Z_M
                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Pose ``(R, c)`` in the scene frame of a camera tilted by ``tilt_rad`` about the scene's
-    x axis that looks at the table point under the top-down camera, ``(0, 0, table_z)``,
-    from the same distance: a scene point ``p`` is ``R^T (p - c)`` in its frame."""
+    """The pose of a camera tilted about the scene's x axis, for views that are not top-down.
+
+    It looks at the table point under the top-down camera, ``(0, 0, table_z)``, from the
+    same distance.
+
+    Parameters
+    ----------
+    tilt_rad : float, radians
+        The tilt; 0 is the top-down camera.
+    table_z : float, metres
+        The table plane's depth below the top-down camera.
+
+    Returns
+    -------
+    rotation : (3, 3) float array
+        ``R``, the camera's axes in the scene frame as columns.
+    centre : (3,) float array, metres
+        ``c``, the camera's centre: a scene point ``p`` is ``R^T (p - c)`` in its frame.
+    """
     ct, st = math.cos(tilt_rad), math.sin(tilt_rad)
     rotation = np.array([[1.0, 0.0, 0.0], [0.0, ct, -st], [0.0, st, ct]])
     centre = np.array([0.0, 0.0, table_z]) - table_z * rotation[:, 2]
@@ -113,9 +139,27 @@ def tilted_camera(tilt_rad: float, table_z: float = TABLE_Z_M
 
 def seen_from_above(grasp: Grasp, rotation: np.ndarray, centre: np.ndarray,
                     scene: RenderedScene) -> GraspRect:
-    """The grasp of a camera at pose ``(rotation, centre)`` (:func:`tilted_camera`) as the
-    top-down camera of ``scene`` would draw it: centre, closing angle and the paper's
-    rectangle (10 cm by 2.5 cm) at the grasp point's depth."""
+    """A tilted camera's grasp as the top-down camera of ``scene`` would draw it.
+
+    So that the grasp can be judged against the top-down camera's ground truth.
+
+    Parameters
+    ----------
+    grasp : Grasp
+        The grasp in the tilted camera's frame.
+    rotation : (3, 3) float array
+        The camera's axes in the scene frame, as columns (:func:`tilted_camera`).
+    centre : (3,) float array, metres
+        The camera's centre in the scene frame.
+    scene : RenderedScene
+        The top-down rendering, for its intrinsics.
+
+    Returns
+    -------
+    GraspRect
+        The grasp point's pixel and closing angle (radians) in the top-down image, and the
+        paper's rectangle (10 cm by 2.5 cm) in pixels at the grasp point's depth.
+    """
     p = rotation @ np.asarray(grasp.pose.position_m) + centre
     closing = rotation @ grasp.pose.rotation[:, 0]
     c = scene.intrinsics
@@ -127,9 +171,28 @@ def seen_from_above(grasp: Grasp, rotation: np.ndarray, centre: np.ndarray,
 def render_posed(objects: tuple[Primitive, ...] | list[Primitive], rotation: np.ndarray,
                  centre: np.ndarray, intrinsics: CameraIntrinsics = KINECT_V1,
                  table_z: float = TABLE_Z_M) -> RenderedScene:
-    """Ray-cast ``objects`` for a camera at pose ``(rotation, centre)`` in the scene frame
-    (:func:`tilted_camera`); depth is along that camera's optical axis. ``labels`` and
-    ``rgb`` are of this camera; ``objects`` and ``table_z`` stay in the scene frame."""
+    """Ray-cast ``objects`` for a camera at pose ``(rotation, centre)`` in the scene frame.
+
+    Parameters
+    ----------
+    objects : sequence of Primitive
+        The solids, posed in the scene frame; object ``i`` gets label ``i + 1``.
+    rotation : (3, 3) float array
+        The camera's axes in the scene frame, as columns (:func:`tilted_camera`).
+    centre : (3,) float array, metres
+        The camera's centre in the scene frame.
+    intrinsics : CameraIntrinsics
+        The camera's pinhole model, pixels (default: the Kinect v1's).
+    table_z : float, metres
+        The table plane's depth below the top-down camera.
+
+    Returns
+    -------
+    RenderedScene
+        Depth along this camera's optical axis (metres, 0 where nothing is hit within
+        5 m), ``labels`` and ``rgb`` of this camera; ``objects`` and ``table_z`` stay in
+        the scene frame.
+    """
     objects = tuple(objects)
     h, w = intrinsics.shape
     ex = ((np.arange(w) - intrinsics.cx) / intrinsics.fx)[None, :].repeat(h, axis=0)
@@ -183,8 +246,23 @@ def _shade(depth: np.ndarray, labels: np.ndarray, dx: np.ndarray, dy: np.ndarray
 
 def add_noise(scene: RenderedScene, seed: int, model: KinectNoise = KINECT_V1_NOISE
               ) -> RenderedScene:
-    """``scene`` with Kinect-like noise on its depth (see :mod:`skelgrasp.noise`); the labels
-    and objects stay the noise-free ground truth."""
+    """``scene`` with Kinect-like noise on its depth (see :mod:`skelgrasp.noise`).
+
+    Parameters
+    ----------
+    scene : RenderedScene
+        The noise-free rendering.
+    seed : int
+        The noise's seed: a seed fixes the depth.
+    model : KinectNoise
+        The noise model (default: the Kinect v1's).
+
+    Returns
+    -------
+    RenderedScene
+        Its depth noisy, in metres with 0 where unknown; the labels and objects stay the
+        noise-free ground truth.
+    """
     noisy = kinect_noise(scene.depth, np.random.default_rng(seed), model=model)
     return replace(scene, depth=noisy)
 
@@ -210,15 +288,26 @@ def ball_scene() -> RenderedScene:
 
 
 def l_shape_scene() -> RenderedScene:
-    """One L-shaped block, 14 x 14 cm, arms 3 cm wide, 5 cm high: its centroid lies 1.6 cm
-    off it, beyond what sensor noise can move it."""
+    """One L-shaped block, 14 x 14 cm, arms 3 cm wide, 5 cm high, whose centroid is off it.
+
+    Returns
+    -------
+    RenderedScene
+        The block; its centroid lies 1.6 cm off it, beyond what sensor noise can move it.
+    """
     return render([LShape(x=0.0, y=0.0, yaw=math.radians(20), lx=0.14, ly=0.14,
                           arm_width=0.03, h=0.05)])
 
 
 def ring_scene() -> RenderedScene:
-    """One ring, 13 cm across with a 7 cm hole, 5 cm high: its centroid is in the hole. The
-    3 cm wall keeps its two rims' boundary bands apart (each is ~0.3 r_s wide)."""
+    """One ring, 13 cm across with a 7 cm hole, 5 cm high: its centroid is in the hole.
+
+    Returns
+    -------
+    RenderedScene
+        The ring; its 3 cm wall keeps its two rims' boundary bands apart (each is ~0.3 r_s
+        wide).
+    """
     return render([Ring(x=0.005, y=-0.01, outer=0.065, inner=0.035, h=0.05)])
 
 

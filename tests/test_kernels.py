@@ -1381,3 +1381,14 @@ def test_walls_flat_surfaces_as_numpy(shape):
     assert _walls.flat(sx, sy, level, np.ones(shape, np.uint8), 0.99).all()  # a floor
     wall = sx * np.float32(100)  # 89.4 degrees steep
     assert not _walls.flat(sx, sy, wall, np.ones(shape, np.uint8), 0.1).any()
+
+
+@pytest.mark.parametrize("steps", [0, 1, 3, 200])
+def test_walls_reach_through_flat_cells_as_opencvs_dilations(steps):
+    rng = np.random.default_rng(steps)
+    allowed = rng.random((40, 60)) < 0.7
+    seeds = allowed & (rng.random(allowed.shape) < 0.02)
+    seeds[0, 0] = seeds[39, 59] = True  # corners, inside allowed or not
+    fast = _walls.reached(seeds.view(np.uint8), allowed.view(np.uint8), steps)
+    assert_same(fast, reference_walls.reached(seeds, allowed, steps))
+    assert not (fast & ~allowed & ~seeds).any()

@@ -1,5 +1,6 @@
-""":mod:`skelgrasp.view.walls`' kernel in NumPy."""
+""":mod:`skelgrasp.view.walls`' kernels in NumPy and OpenCV."""
 
+import cv2
 import numpy as np
 
 
@@ -12,3 +13,11 @@ def flat(sx: np.ndarray, sy: np.ndarray, sh: np.ndarray, seen: np.ndarray,
     with np.errstate(invalid="ignore", divide="ignore"):
         up = np.abs(normal[..., 2]) / np.linalg.norm(normal, axis=-1)
     return seen & (up > np.float64(cos_limit))
+
+
+def reached(seeds: np.ndarray, allowed: np.ndarray, steps: int) -> np.ndarray:
+    out = seeds.view(np.uint8).copy()
+    square = np.ones((3, 3), np.uint8)
+    for _ in range(steps):
+        out = cv2.dilate(out, square) & allowed.view(np.uint8) | out
+    return out.view(bool)

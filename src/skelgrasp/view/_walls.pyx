@@ -52,3 +52,43 @@ def flat(const float[:, ::1] sx, const float[:, ::1] sy, const float[:, ::1] sh,
                 up = fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)
                 out[r, c] = <double>up > cos_limit
     return out_array
+
+
+def reached(const unsigned char[:, ::1] seeds, const unsigned char[:, ::1] allowed,
+            Py_ssize_t steps):
+    """The ``allowed`` cells (``h x w`` bool) within ``steps`` 8-connected steps of the
+    ``seeds`` through ``allowed`` cells: what ``steps`` rounds of a 3 x 3 dilation,
+    each cut to ``allowed``, reach (seeds outside ``allowed`` are kept, and grow). A
+    breadth-first walk, ring by ring, in place of the rounds over the whole grid."""
+    cdef Py_ssize_t rows = seeds.shape[0], cols = seeds.shape[1], r, c, rr, cc
+    cdef Py_ssize_t head = 0, tail = 0, ring_end, ring, i, dy, dx
+    out_array = np.array(seeds, dtype=np.bool_)
+    cdef unsigned char[:, ::1] out = out_array.view(np.uint8)
+    cdef Py_ssize_t[::1] queue = np.empty(max(rows * cols, 1), dtype=np.intp)
+    with nogil:
+        for r in range(rows):
+            for c in range(cols):
+                if out[r, c]:
+                    queue[tail] = r * cols + c
+                    tail += 1
+        for ring in range(steps):
+            ring_end = tail
+            if head == ring_end:
+                break
+            while head < ring_end:
+                i = queue[head]
+                head += 1
+                r = i // cols
+                c = i - r * cols
+                for dy in range(-1, 2):
+                    rr = r + dy
+                    if rr < 0 or rr >= rows:
+                        continue
+                    for dx in range(-1, 2):
+                        cc = c + dx
+                        if cc < 0 or cc >= cols or out[rr, cc] or not allowed[rr, cc]:
+                            continue
+                        out[rr, cc] = 1
+                        queue[tail] = rr * cols + cc
+                        tail += 1
+    return out_array

@@ -283,15 +283,8 @@ def _pile_tops(flat: np.ndarray, away: np.ndarray, x: np.ndarray, y: np.ndarray
     with np.errstate(invalid="ignore"):
         spacing_m = np.nanmedian(np.hypot(np.diff(x, axis=1), np.diff(y, axis=1)))
     steps = int(np.ceil(LEDGE_M / spacing_m)) if spacing_m > 0 else 0
-    reached = seeds.view(np.uint8).copy()
-    allowed = flat.view(np.uint8)
-    square = np.ones((3, 3), np.uint8)
-    for _ in range(steps):
-        grown = cv2.dilate(reached, square) & allowed
-        if np.array_equal(grown, reached):
-            break
-        reached = grown
-    return reached.view(bool)
+    return _walls.reached(np.ascontiguousarray(seeds).view(np.uint8),
+                          np.ascontiguousarray(flat).view(np.uint8), steps)
 
 
 def _best_wall(points: np.ndarray, free: np.ndarray, *, tolerance_m: float,

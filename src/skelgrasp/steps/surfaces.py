@@ -223,15 +223,15 @@ def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
     if not split.any():
         return pieces
     # Each cell of a piece with several cores takes its nearest core's number (new numbers
-    # after the pieces' own).
+    # after the pieces' own); the lookups are made at those cells alone.
     nearest = ndimage.distance_transform_edt(core_labels == 0, return_distances=False,
                                              return_indices=True)
-    core_at = core_labels[nearest[0], nearest[1]]
-    out = pieces.astype(np.int64)
-    out[split] = int(pieces.max()) + core_at[split]
+    rows, cols = np.nonzero(split)
+    core_at = core_labels[nearest[0][rows, cols], nearest[1][rows, cols]]
     # The nearest core may lie across a gap, in another piece: such cells stay as they were.
-    wrong = split & (piece_of_core[np.maximum(core_at, 1) - 1] != pieces)
-    out[wrong] = pieces[wrong]
+    right = piece_of_core[core_at - 1] == pieces[rows, cols]
+    out = pieces.astype(np.int32)
+    out[rows[right], cols[right]] = int(pieces.max()) + core_at[right]
     return _renumbered(out)
 
 

@@ -381,7 +381,11 @@ def test_a_burst_while_the_node_detects_reaches_no_traceback(ros, tmp_path):
                    "the node answered no frame of the burst")
             for _ in range(3):
                 answers.append(rospyx_call("/skelgrasp/detect", Trigger))
-            _until(lambda: burst.sent >= rounds * len(burst.groups), "the burst stalled")
+            # The node keeps the latest messages and drops the rest: on busy cores it may
+            # read none of a round's bad ones, so the burst goes on until it has reported one.
+            _until(lambda: burst.sent >= rounds * len(burst.groups)
+                   and any("skelgrasp: " in line for line in _warnings(log)),
+                   "the burst stalled, or its bad messages were not reported")
             burst.finish()
             assert burst.sent >= rounds * len(burst.groups)
             for answer in answers:

@@ -127,19 +127,7 @@ def resultants(x: np.ndarray, y: np.ndarray, z: np.ndarray, base: np.ndarray,
 
 
 def discontinuities(points: np.ndarray, *, cells: int, radius_m: float) -> np.ndarray:
-    """``h x w`` bool: points near a depth step or a patch of missing depth.
-
-    Elsewhere the neighbourhood is a full patch of one smooth surface, symmetric about the
-    point, and the score of eq. 4 stays far below any useful threshold, so the boundary step
-    scores only these points. A disc cut by a straight edge at 0.32 of its radius from its
-    centre scores 0.35 (:func:`straight_edge_score`), so a window of ``cells`` = 0.42 of
-    the sphere's radius (laterally; :func:`edge_window_fraction` for other thresholds)
-    finds every point that can pass t_h = 0.35. A step is a depth range
-    over the window of more than a quarter of the sphere radius, measured on the 3 x 3 mean
-    so that sensor noise alone (a few mm at 1 m) does not count. Missing depth anywhere in
-    the window counts: a curved rim's missing side can fill less of the window than a
-    straight edge's, and a share threshold misses points that pass t_h beside it.
-    """
+    """The prefilter as whole-array passes (:func:`skelgrasp.steps.boundary.discontinuities`)."""
     valid, filled, weight_in = depth_planes(points)
     kernel = ellipse(2 * cells + 1)
     weight = cv2.blur(weight_in, (3, 3), borderType=cv2.BORDER_REPLICATE)

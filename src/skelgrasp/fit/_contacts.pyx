@@ -6,6 +6,8 @@ import numpy as np
 
 from libc.math cimport INFINITY, M_PI, NAN, ceil, fabs, isfinite, isnan, rint
 
+from skelgrasp._extrema cimport least, most
+
 ctypedef fused real:
     float
     double
@@ -13,16 +15,6 @@ ctypedef fused real:
 ctypedef fused level_real:
     float
     double
-
-
-cdef inline double _most(double a, double b) noexcept nogil:
-    """NumPy's maximum: the first where it is not below the second, or NaN."""
-    return a if a >= b or isnan(a) else b
-
-
-cdef inline double _least(double a, double b) noexcept nogil:
-    """NumPy's minimum: the first where it is not above the second, or NaN."""
-    return a if a <= b or isnan(a) else b
 
 
 cdef inline double _crossing(real* line, Py_ssize_t count, level_real level,
@@ -49,7 +41,7 @@ cdef inline double _crossing(real* line, Py_ssize_t count, level_real level,
                 fraction = fraction / <real>(at - before)
                 if single:
                     fraction = <float>fraction
-            return first - _least(_most(fraction, 0.0), 1.0)
+            return first - least(most(fraction, 0.0), 1.0)
     return NAN
 
 
@@ -159,7 +151,7 @@ def cosines(const double[::1] cos_tilt, const double[::1] cos_turn,
     with nogil:
         for row in range(m):
             value = cos_tilt[row] * (cos_turn[row] if turned[row] else 1.0)
-            out[row] = _least(_most(value, -1.0), 1.0)
+            out[row] = least(most(value, -1.0), 1.0)
     return out_array
 
 
@@ -184,6 +176,6 @@ def worse(const double[::1] angle, const double[::1] tilt,
                 a = unseen_rad
                 b = unseen_rad
             i = row % n
-            worse_angle[i] = _most(worse_angle[i], a)
-            worse_tilt[i] = _most(worse_tilt[i], b)
+            worse_angle[i] = most(worse_angle[i], a)
+            worse_tilt[i] = most(worse_tilt[i], b)
     return angle_array, tilt_array

@@ -3,8 +3,10 @@ verdicts, and whether anything near reaches the palm (:mod:`skelgrasp.fit.finger
 
 import numpy as np
 
-from libc.math cimport ceil, floor, isfinite, isnan
+from libc.math cimport ceil, floor, isfinite
 from libc.stdint cimport int64_t
+
+from skelgrasp._extrema cimport least, most
 
 ctypedef fused real:
     float
@@ -13,16 +15,6 @@ ctypedef fused real:
 ctypedef fused top_real:
     float
     double
-
-
-cdef inline double _most(double a, double b) noexcept nogil:
-    """NumPy's maximum: the first where it is not below the second, or NaN."""
-    return a if a >= b or isnan(a) else b
-
-
-cdef inline double _least(double a, double b) noexcept nogil:
-    """NumPy's minimum: the first where it is not above the second, or NaN."""
-    return a if a <= b or isnan(a) else b
 
 
 def preshape(const double[:, :] centres, const double[:, ::1] axes,
@@ -52,14 +44,14 @@ def preshape(const double[:, :] centres, const double[:, ::1] axes,
             out[0, i] = centres[i, 0] + middle * axes[0, i]
             out[1, i] = centres[i, 1] + middle * axes[1, i]
             width = 2 * half / px_per_m
-            opening = _least(max_opening_m, width + preshape_m)
+            opening = least(max_opening_m, width + preshape_m)
             rim = half + margin_px
             inner = 0.5 * opening * px_per_m
             out[2, i] = width
             out[3, i] = opening
             out[4, i] = rim
             out[5, i] = inner
-            out[6, i] = _most(inner, rim)
+            out[6, i] = most(inner, rim)
             out[7, i] = inner + pad_px
             too_wide[i] = not width <= free_m
     return out_array, too_wide_array
@@ -98,30 +90,30 @@ def depths(const real[:, ::1] under, const top_real[::1] top_m, const double[::1
     with nogil:
         for i in range(n):
             # What is lower than an object is the support, kept clear of by the margin.
-            fingers = <real>_most(under[0, i], under[1, i])
+            fingers = <real>most(under[0, i], under[1, i])
             if not fingers >= floor_low:
                 fingers = 0
             below_fingers = fingers + clearance_low
             below_palm = under[2, i] + clearance_low - length_low
             held[0, i] = below_fingers
             held[1, i] = below_palm
-            tip = _most(_most(clearance_low, _most(below_fingers, below_palm)),
+            tip = most(most(clearance_low, most(below_fingers, below_palm)),
                         <top_real>(top_m[i] - aim_top))
             down = top_m[i] - tip
             if single:
                 down = <float>down
-            needed = <top_real>_most(_least(grip_top, <top_real>(top_m[i] - clearance_top)),
+            needed = <top_real>most(least(grip_top, <top_real>(top_m[i] - clearance_top)),
                                      0.0)
             short[i] = not down >= <top_real>(needed - tiny_top)
-            aimed = <top_real>_least(<top_real>(<top_real>_least(length_top, top_m[i])
+            aimed = <top_real>least(<top_real>(<top_real>least(length_top, top_m[i])
                                                 - clearance_top), aim_top)
-            share = down / _most(aimed, tiny_top)
+            share = down / most(aimed, tiny_top)
             if single:
                 share = <float>share
             levels[0, i] = tip
             levels[1, i] = down
-            levels[2, i] = _least(_most(share, 0.0), 1.0)
-            levels[3, i] = _least(rise_both, 0.5 * down)
+            levels[2, i] = least(most(share, 0.0), 1.0)
+            levels[3, i] = least(rise_both, 0.5 * down)
     return levels_array, short_array, held_array
 
 

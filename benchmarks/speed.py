@@ -54,7 +54,6 @@ single_threaded()  # before NumPy and OpenCV load: the figures are per core
 
 import argparse  # noqa: E402
 import gc  # noqa: E402
-import importlib.metadata  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
@@ -221,14 +220,6 @@ def machine() -> dict[str, object]:
             "compiler": sysconfig.get_config_var("CC"),
             "threads": os.environ.get("OMP_NUM_THREADS"), "opencv_threads": cv2.getNumThreads(),
             "platform": platform.platform(), "load_avg_1min_start": _load()}
-
-
-def _installed(package: str) -> str | None:
-    """The installed version of ``package``, or None."""
-    try:
-        return importlib.metadata.version(package)
-    except importlib.metadata.PackageNotFoundError:
-        return None
 
 
 def _load() -> float | None:

@@ -11,14 +11,7 @@ from skelgrasp.steps.boundary import _window_disc
 
 def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride: int
                  ) -> np.ndarray:
-    """Per point, the half-size in grid cells of the image window that holds its neighbours.
-
-    For p at depth z_p, seen at tan(theta_p) = |(x_p, y_p)| / z_p off the optical axis,
-    any n with |n - p| <= r projects within f r sqrt(1 + tan^2 theta_p) / (z_p - r) pixels
-    of p (|d(xy/z)| = |dxy - (xy_p/z_p) dz| / z_n, Cauchy-Schwarz, z_n >= z_p - r):
-    searching that window on the organised grid finds the same neighbourhoods as a k-d
-    tree radius search. ``h x w`` int, 0 where the point is missing.
-    """
+    """NumPy's version of :func:`skelgrasp.steps.boundary.window_cells`."""
     z = points[..., 2]
     ok = np.isfinite(z)
     safe_z = np.where(ok, z, 1.0)
@@ -31,11 +24,7 @@ def window_cells(points: np.ndarray, *, radius_m: float, focal_px: float, stride
 
 def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, int],
            radius_m: float, focal_px: float) -> np.ndarray:
-    """``h x w`` bool: points whose neighbourhood sphere lies wholly inside the image.
-
-    A sphere cut by the image border looks one-sided like a real edge; such points cannot
-    be judged and are never boundary points (the same rule in every implementation).
-    """
+    """NumPy's version of :func:`skelgrasp.steps.boundary.judged`."""
     height, width = image_shape
     z = points[..., 2]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -48,16 +37,7 @@ def judged(points: np.ndarray, pixels: np.ndarray, *, image_shape: tuple[int, in
 
 def boundary_score(points: np.ndarray, *, cells: int, radius_m: float = 0.02,
                    min_neighbors: int = 5, candidates: np.ndarray | None = None) -> np.ndarray:
-    """The boundary score s(p) of every point of an organised cloud (paper eqs. 1-4).
-
-    ``points`` is ``h x w x 3`` (metres, NaN = missing). For each point p with the
-    neighbours n_j inside the sphere of radius ``radius_m`` (searched in the grid window of
-    half-size ``cells``), d_j = (n_j - p)/|n_j - p|, R = sum_j d_j and
-    s(p) = mean_j (R/|R| . d_j) = |R|/k. Interior points score near 0, points on an edge
-    near 2/pi. Points with fewer than ``min_neighbors`` neighbours score 0. When
-    ``candidates`` (``h x w`` bool) is given, only those points are scored, the others 0.
-    Returns ``h x w`` float64.
-    """
+    """NumPy's version of :func:`skelgrasp.steps.boundary.boundary_score`."""
     h, w, _ = points.shape
     score = np.zeros((h, w))
     rows, cols = np.nonzero(np.isfinite(points[..., 2]) if candidates is None else candidates)

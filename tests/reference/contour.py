@@ -8,13 +8,7 @@ from skelgrasp.steps.contour import mean_width
 
 
 def link_neighbours(points: np.ndarray, *, link_radius_m: float, k: int = 24) -> np.ndarray:
-    """For each of the ``(n, 3)`` points, up to ``k`` others within ``link_radius_m``.
-
-    Returns ``(n, k)`` int indices sorted by distance (ties by index), ``-1`` padded, so
-    that the walk can look up its nearest remaining neighbour without a tree per step. A
-    point is within the radius when its squared distance is below the radius squared; where
-    more than ``k`` are, the ``k`` first in that order.
-    """
+    """NumPy's version of :func:`skelgrasp.steps.contour.link_neighbours`."""
     points = np.ascontiguousarray(points, dtype=np.float64)
     n = len(points)
     radius_sq = link_radius_m * link_radius_m

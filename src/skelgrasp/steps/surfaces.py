@@ -224,15 +224,33 @@ def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
         return pieces
     # Each cell of a piece with several cores takes its nearest core's number (new numbers
     # after the pieces' own); the lookups are made at those cells alone.
-    nearest = ndimage.distance_transform_edt(core_labels == 0, return_distances=False,
-                                             return_indices=True)
     rows, cols = np.nonzero(split)
-    core_at = core_labels[nearest[0][rows, cols], nearest[1][rows, cols]]
+    core_at = core_labels[_nearest_cells(core_labels > 0, rows, cols)]
     # The nearest core may lie across a gap, in another piece: such cells stay as they were.
     right = piece_of_core[core_at - 1] == pieces[rows, cols]
     out = pieces.astype(np.int32)
     out[rows[right], cols[right]] = int(pieces.max()) + core_at[right]
     return _renumbered(out)
+
+
+def _nearest_cells(features: np.ndarray, rows: np.ndarray, cols: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest cell of ``features`` (bool) to each cell at ``rows``, ``cols`` (a
+    feature lies in their box), as the Euclidean distance transform picks it; the
+    transform runs on their box grown by the farthest of them from a feature in it,
+    which holds every feature nearer (the view's box is several times larger)."""
+    top, bottom, left, right = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+
+    def within(r0: int, r1: int, c0: int, c1: int) -> tuple[np.ndarray, np.ndarray]:
+        index = ndimage.distance_transform_edt(~features[r0:r1, c0:c1], return_distances=False,
+                                               return_indices=True)
+        return index[0][rows - r0, cols - c0] + r0, index[1][rows - r0, cols - c0] + c0
+
+    near_rows, near_cols = within(top, bottom, left, right)
+    reach = math.ceil(math.sqrt(float(np.max((near_rows - rows) ** 2 + (near_cols - cols) ** 2))))
+    height, width = features.shape
+    return within(max(top - reach, 0), min(bottom + reach, height), max(left - reach, 0),
+                  min(right + reach, width))
 
 
 def _grown_back(pieces: np.ndarray, h: np.ndarray, inside: np.ndarray, *,

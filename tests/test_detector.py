@@ -161,6 +161,29 @@ def test_next_object_when_the_highest_has_no_valid_grasp():
     assert only_one.reason == "no valid grasp on 1 object(s): object_too_wide on 1"
 
 
+def test_the_search_stops_once_it_has_judged_max_judged_rectangles():
+    # The drum is too wide wherever a rectangle goes: all its tries are judged (the
+    # skeleton's core, then turned, then its branches) before the box is tried.
+    scene = render([Cylinder(x=-0.09, y=0.0, radius=0.08, h=0.12),
+                    Box(x=0.12, y=0.02, yaw=0.3, lx=0.12, ly=0.05, h=0.06)])
+    free = detect(scene, max_judged=0)
+    assert label_at(scene, free.grasp) == 2
+    drum = len(free.objects[0].candidates)
+    first_try = len(detect(scene, max_judged=1).candidates)
+    assert 0 < first_try < drum
+    # Spent by the drum's last try, exactly: no try on the box begins, nor a shadow pass.
+    stopped = detect(scene, max_judged=drum)
+    assert stopped.grasp is None
+    assert len(stopped.objects) == 1 and len(stopped.candidates) == drum
+    assert stopped.reason == ("no valid grasp on 1 object(s): object_too_wide on 1; the "
+                              f"search stopped after {drum} rectangles (max_judged)")
+    # One rectangle more: the box is tried, and its grasp is the unbounded search's.
+    more = detect(scene, max_judged=drum + 1)
+    assert more.reason == "grasp found"
+    assert more.grasp.rect == free.grasp.rect
+    assert len(more.candidates) == len(free.candidates)
+
+
 def test_empty_table_is_a_normal_result():
     scene = render([])
     detection = detect(scene)

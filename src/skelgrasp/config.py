@@ -45,6 +45,8 @@ FoldAngle = Annotated[float, _check(lambda v: 0 <= v < 90, "must lie in [0, 90)"
 """An angle in degrees, 0 (off) up to a right angle."""
 Pixels = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0")]
 """A whole number of pixels, 0 allowed."""
+Bound = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0 (0: no bound)")]
+"""An upper bound on a count, 0 for none."""
 
 _TYPE_PROBLEMS = {
     "int_parsing": "must be an integer",
@@ -270,6 +272,14 @@ class DetectorConfig:
     of 10 objects the top five can all be against the walls, out of the palm's reach:
     with 10 the simulator's bin scenario reached 85.8 % against 84.8 % with 5, and the
     paper protocol's figures were the same (the ``paper`` preset keeps 5)."""
+
+    max_judged: Bound = 0
+    """Rectangles judged in one frame, over all its objects, tries and shadow passes, before
+    the search begins no more (0: no bound). A frame in which nothing holds has every
+    object tried every way (a full bin: 26,000 rectangles, 200 ms); 4000 holds every frame
+    measured under 50 ms on one core, but in the simulator's pile it leaves a grasp unfound
+    on one frame in five (the later objects and parts hold them), so there is no bound by
+    default. The reason says where a bounded search stopped."""
 
     # Baselines.
     centroid_angles: Count = 12

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from skelgrasp.budget import Budget
 from skelgrasp.clock import Clock
 from skelgrasp.cloud import check_depth
 from skelgrasp.config import DetectorConfig
@@ -135,12 +136,13 @@ class GraspDetector:
         except NoView as none:
             return Detection(self.strategy.name, None, none.reason, (),
                              np.zeros((0, 2), dtype=int), clock.finish())
+        budget = Budget(cfg.max_judged)
         for hide in shadow_passes(cfg.shadows):
             with clock.step("view"):
                 view = unfilled.filled(hide)
             found = ViewSearch(view, config=cfg, gripper=self.gripper, strategy=self.strategy,
-                               clock=clock).run()
-            if found.grasps or not found.objects:
+                               clock=clock, budget=budget).run()
+            if found.grasps or not found.objects or budget.spent:
                 break
         reason = found.reason
         if found.grasps and not hide:

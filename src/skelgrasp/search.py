@@ -20,6 +20,8 @@ Beyond the paper, on the support's top-down view (:class:`ViewSearch`, the defau
   too, by their outlines (:meth:`ViewSearch._outlined`);
 - the view's shadows are filled as what could hide in them, and where that leaves no grasp,
   as the support around them (:func:`shadow_passes`).
+
+A frame's searches, shadow passes included, share one :class:`~skelgrasp.budget.Budget`.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from skelgrasp.budget import Budget
 from skelgrasp.candidates import (
     ObjectWindow,
     Proposed,
@@ -153,6 +156,8 @@ class Search:
         The detector's.
     clock
         The detector's timings.
+    budget
+        The frame's :class:`Budget` (None: one of ``config.max_judged`` for this search).
     """
 
     without_boundary: str | None = "no boundary points"
@@ -160,9 +165,10 @@ class Search:
 
     def __init__(self, depth: np.ndarray, camera: CameraIntrinsics, *,
                  config: DetectorConfig, gripper: GripperSpec, strategy: Strategy,
-                 clock: Clock) -> None:
+                 clock: Clock, budget: Budget | None = None) -> None:
         self.depth, self.camera = depth, camera
         self.config, self.gripper, self.strategy, self.clock = config, gripper, strategy, clock
+        self.budget = Budget(config.max_judged) if budget is None else budget
         self.walk_band: np.ndarray | None = None
         """Where boundary points are scored (the cloud's grid, bool), or None: everywhere."""
         self.objects_box: Box | None = None
@@ -192,6 +198,8 @@ class Search:
             reason = "nothing in the workspace"
         else:
             reason = "no closed contour"
+        if not found.grasps:
+            reason = self.budget.stopped(reason)
         return Searched(best_first(found.grasps, cfg.top_k), tuple(found.objects), boundary_px,
                         reason)
 
@@ -223,8 +231,8 @@ class Search:
 
     def _wanted(self, found: Found) -> bool:
         """Whether to look at more objects: the best grasp is on the first object that has
-        one, so only ``top_k`` above 1 needs the others."""
-        return len(found.grasps) == 0 or self.config.top_k > 1
+        one, so only ``top_k`` above 1 needs the others; none once the budget is spent."""
+        return (len(found.grasps) == 0 or self.config.top_k > 1) and not self.budget.spent
 
     def _walked_object(self, loop_xyz: np.ndarray, loop_px: np.ndarray
                        ) -> tuple[ObjectRegion, np.ndarray] | None:
@@ -277,6 +285,8 @@ class Search:
         parts: list[Tried] = []
         proposals: dict[int, Proposals] = {}
         for attempt in self._tries(window):
+            if self.budget.spent:
+                break
             if self.strategy.on_skeleton and not attempt.skeleton.any():
                 continue
             with clock.step("rectangles"):
@@ -313,6 +323,7 @@ class Search:
         try's rectangles; ``th`` the finger depth, ``code`` step 4's samples' code,
         ``preshape_m`` the room the jaws leave a side (None: the config's)."""
         cfg = self.config
+        self.budget.judged += len(centres)
         with self.clock.step("rectangles"):
             lengths, widths = rectangle_sizes(centres, window, cfg=cfg, gripper=self.gripper)
         with self.clock.step("selection"):
@@ -380,6 +391,9 @@ class ViewSearch(Search):
         The detector's.
     clock
         The detector's timings.
+    budget
+        The frame's :class:`Budget`, shared by its shadow passes (None: one of
+        ``config.max_judged`` for this pass).
     """
 
     without_boundary = None
@@ -387,9 +401,9 @@ class ViewSearch(Search):
     outline (:meth:`_outlined`): without boundary points there is no walk, not no search."""
 
     def __init__(self, view: TopDownView, *, config: DetectorConfig, gripper: GripperSpec,
-                 strategy: Strategy, clock: Clock) -> None:
+                 strategy: Strategy, clock: Clock, budget: Budget | None = None) -> None:
         super().__init__(view.depth_m, view.camera, config=config, gripper=gripper,
-                         strategy=strategy, clock=clock)
+                         strategy=strategy, clock=clock, budget=budget)
         cfg = config
         self.view = view
         # Walks start and run only beside objects in the workspace: a wall's rim, an arm or
@@ -465,7 +479,8 @@ class ViewSearch(Search):
         where the fingers met something, the jaws opened less (:data:`NARROWER_PRESHAPES`)."""
         tried = list(parts)
         for more in (self._slid, self._narrower):
-            if any((p.proposed.verdict == VERDICTS.index("valid")).any() for p in tried):
+            if self.budget.spent or any((p.proposed.verdict == VERDICTS.index("valid")).any()
+                                        for p in tried):
                 break
             tried += more(window, tried, th=th, code=code)
         return tried[len(parts):]
@@ -494,7 +509,7 @@ class ViewSearch(Search):
         tried: list[Tried] = []
         for share in NARROWER_PRESHAPES:
             centres, angles = with_verdict(tried[-1:] or parts, "finger_collision")
-            if not len(centres):
+            if not len(centres) or self.budget.spent:
                 break
             tried.append(self._judged(window, centres, angles, th=th, code=code,
                                       preshape_m=share * self.config.preshape_clearance_m))

@@ -113,6 +113,12 @@ def _arc_bin(stem: str) -> Frame:
                             depth_scale=10000, source=f"arc-bin/{stem}")
 
 
+def _arc_tote_dense(stem: str) -> Frame:
+    folder = REAL / "arc-tote-dense"
+    return read_frame_files(folder / f"{stem}.depth.png", folder / "test-camera-intrinsics.txt",
+                            depth_scale=10000, source=f"arc-tote-dense/{stem}")
+
+
 def _pcl_png(stem: str) -> Frame:
     return read_frame_files(REAL / "pcl" / f"{stem}.depth.png",
                             REAL / "pcl" / f"{stem}.intrinsics.json", source=f"pcl/{stem}")
@@ -163,6 +169,12 @@ def default_frames() -> tuple[list[BenchFrame], dict[str, str]]:
         stem = png.name.removesuffix(".depth.png")
         frames.append(BenchFrame(f"arc-bin/{stem}", "real", "RealSense SR300, tote",
                                  lambda s=stem: _arc_bin(s)))
+    for png in sorted((REAL / "arc-tote-dense").glob("*.depth.png")):
+        stem = png.name.removesuffix(".depth.png")
+        frames.append(BenchFrame(f"arc-tote-dense/{stem}", "real",
+                                 "RealSense SR300, dense tote" if stem == "test-image"
+                                 else "RealSense SR300, the same tote empty",
+                                 lambda s=stem: _arc_tote_dense(s)))
     for png in sorted((REAL / "pcl").glob("*.depth.png")):
         stem = png.name.removesuffix(".depth.png")
         frames.append(BenchFrame(f"pcl/{stem}", "real", "PCL test data, depth PNG",

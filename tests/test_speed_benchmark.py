@@ -25,7 +25,8 @@ PCD = {f"pcl/{p.stem}" for p in (REAL / "pcl").glob("*.pcd")}
 def real_frames() -> set[str]:
     """Every real frame of tests/data/real, the PCD ones only where pypcd4 is installed."""
     names = {f"{folder}/{p.name.removesuffix('.depth.png')}"
-             for folder in ("arc-bin", "pcl") for p in (REAL / folder).glob("*.depth.png")}
+             for folder in ("arc-bin", "arc-tote-dense", "pcl")
+             for p in (REAL / folder).glob("*.depth.png")}
     try:
         import pypcd4  # noqa: F401
     except ImportError:

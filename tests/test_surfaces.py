@@ -4,8 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
-from skelgrasp.steps.surfaces import surface_parts
+from skelgrasp.steps.surfaces import _nearest_cells, surface_parts
 
 RES_M = 0.0015
 PARTS = {"resolution_m": RES_M, "step_m": 0.005, "fold_rad": math.radians(30),
@@ -73,3 +74,23 @@ def test_nothing_to_cut(mask_kind):
         mask[20:80, 30:100] = True
         (whole,) = surface_parts(mask, heights, **PARTS)
         assert np.array_equal(whole, mask)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_nearest_cells_on_a_grown_box_are_the_whole_transforms(seed):
+    # Sparse features on an integer grid tie often; the cells asked about lie in a box
+    # that holds at least one feature, with nearer ones outside it.
+    rng = np.random.default_rng(seed)
+    height, width = (int(v) for v in rng.integers(30, 120, 2))
+    features = rng.random((height, width)) < rng.uniform(0.002, 0.03)
+    top, left = int(rng.integers(0, height // 2)), int(rng.integers(0, width // 2))
+    asked = np.zeros((height, width), dtype=bool)
+    rows_in, cols_in = int(rng.integers(3, height // 2)), int(rng.integers(3, width // 2))
+    asked[top:top + rows_in, left:left + cols_in] = True
+    features[top + 1, left + 1] = True
+    rows, cols = np.nonzero(asked)
+    whole = ndimage.distance_transform_edt(~features, return_distances=False,
+                                           return_indices=True)
+    near_rows, near_cols = _nearest_cells(features, rows, cols)
+    np.testing.assert_array_equal(near_rows, whole[0][rows, cols])
+    np.testing.assert_array_equal(near_cols, whole[1][rows, cols])

@@ -43,6 +43,7 @@ def test_overrides_from_the_command_line():
     ("preshape_clearance_m = -0.01\n", "preshape_clearance_m must be >= 0"),
     ("split_step_m = -1\n", "split_step_m must be >= 0"),
     ("top_k = 0\n", "top_k must be an integer >= 1"),
+    ("dropout_obstacle_m = -0.01\n", "dropout_obstacle_m must be >= 0, got -0.01"),
     ("max_judged = -1\n", r"max_judged must be an integer >= 0 \(0: no bound\), got -1"),
 ])
 def test_bad_files(tmp_path, text, message):

@@ -149,6 +149,13 @@ class DetectorConfig:
     """In the view, the fingers stop this far above the support and above anything under
     them, and the palm this far above anything under it: an object lower than th is judged
     to its height less this."""
+    dropout_obstacle_m: NonNegative = 0.0
+    """0: a dropout (a hole in the view that no shadow explains) is filled with the lowest
+    height around it, for the fingers as for everything else. Above 0: for the fingers, a
+    dropout reaching farther than this from its rim is an obstacle as high as the highest
+    seen cell of its rim (an object that returned no depth: black plastic, glass), while
+    narrower bands (a depth edge's) stay open. Safer, but fewer grasps: in the simulator's
+    pile, 0.008 took collisions from 9 to 1 and success from 63 to 61 % (docs/grip_fit.md)."""
     finger_noise_sigmas: NonNegative = 2.0
     """A finger clears its neighbours by at least this many of the support's own height
     spreads (the sensor's noise in this frame) when that is more than

@@ -47,7 +47,7 @@ from skelgrasp.candidates import (
 from skelgrasp.clock import Clock
 from skelgrasp.cloud import organised_cloud
 from skelgrasp.config import DetectorConfig
-from skelgrasp.fit.clearance import Footing
+from skelgrasp.fit.clearance import footing_of
 from skelgrasp.fit.fingers import FingerFit, FitParams
 from skelgrasp.fit.jaws import JawSite, fit_jaws
 from skelgrasp.grasps import best_first, object_grasps
@@ -414,7 +414,7 @@ class ViewSearch(Search):
         reach = 2 * math.ceil(cfg.radius_m / view.resolution_m) + 1
         self.walk_band = dilated(view.objects, np.ones((reach, reach), np.uint8),
                                  within=self.objects_box)[::cfg.stride_px, ::cfg.stride_px]
-        self.footing = Footing(heights_m=view.height_m, shadowed=view.shadowed)
+        self.footing = footing_of(view, dropout_obstacle_m=cfg.dropout_obstacle_m)
         self.fit_params = FitParams.from_config(
             cfg, min_object_height_m=view.object_height_m,
             finger_clearance_m=max(cfg.finger_clearance_m,

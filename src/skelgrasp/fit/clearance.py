@@ -7,10 +7,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from skelgrasp.fit import _clearance
+from skelgrasp.masks import part_maxima
 from skelgrasp.steps.sampling import evenly
+from skelgrasp.types import TopDownView
 
 
 @dataclass(frozen=True, eq=False)
@@ -22,6 +25,66 @@ class Footing:
     shadowed: np.ndarray
     """``H x W`` bool: the cells filled as occlusion shadows (:mod:`skelgrasp.fit.fingers`):
     nothing there for a pad's sweep, which pushes what it meets."""
+
+
+def footing_of(view: TopDownView, *, dropout_obstacle_m: float) -> Footing:
+    """What the fingers meet in ``view``: its heights, with its dropouts reaching more than
+    ``dropout_obstacle_m`` (metres; 0: none) from their rim as obstacles
+    (:func:`dropouts_guarded`), and its shadows.
+
+    Returns
+    -------
+    Footing
+        The heights (metres) and the shadowed cells.
+    """
+    heights = view.height_m
+    if dropout_obstacle_m > 0:
+        heights = dropouts_guarded(heights, view.filled & ~view.shadowed,
+                                   wide_cells=dropout_obstacle_m / view.resolution_m)
+    return Footing(heights_m=heights, shadowed=view.shadowed)
+
+
+def dropouts_guarded(heights_m: np.ndarray, dropouts: np.ndarray, *, wide_cells: float
+                     ) -> np.ndarray:
+    """``heights_m`` with each dropout reaching more than ``wide_cells`` from its rim raised
+    to the highest seen height of its rim (``dropout_obstacle_m``): an object that returned
+    no depth is an obstacle to the fingers; a narrow band beside a depth edge is not.
+
+    Parameters
+    ----------
+    heights_m : (H, W) float array, metres
+        The view's heights above the support (NaN where unknown).
+    dropouts : (H, W) bool array
+        The view's filled cells that no shadow explains.
+    wide_cells : float, cells
+        How far from its rim a dropout must reach to be an obstacle.
+
+    Returns
+    -------
+    (H, W) float array, metres
+        The heights the fingers meet (``heights_m`` itself where no dropout is that wide).
+    """
+    count, labels = cv2.connectedComponents(dropouts.view(np.uint8), connectivity=4)
+    if count <= 1:
+        return heights_m
+    inside = cv2.distanceTransform(dropouts.view(np.uint8), cv2.DIST_L2, 3)
+    wide = np.zeros(count, dtype=bool)
+    wide[1:] = part_maxima(labels, inside, count) > wide_cells
+    if not wide.any():
+        return heights_m
+    # Each wide dropout's rim: the seen cells 8-beside it (a cell beside two counts for both).
+    seen = ~dropouts & np.isfinite(heights_m)
+    top = np.full(count, -np.inf, dtype=heights_m.dtype)
+    height, width = labels.shape
+    for dy, dx in ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)):
+        rim = (slice(max(dy, 0), height + min(dy, 0)), slice(max(dx, 0), width + min(dx, 0)))
+        hole = (slice(max(-dy, 0), height + min(-dy, 0)), slice(max(-dx, 0), width + min(-dx, 0)))
+        beside = seen[rim] & wide[labels[hole]]
+        np.maximum.at(top, labels[hole][beside], heights_m[rim][beside])
+    raised = wide[labels] & np.isfinite(top[labels])
+    guarded = heights_m.copy()
+    guarded[raised] = np.fmax(heights_m[raised], top[labels[raised]])
+    return guarded
 
 
 def box_max(heights_m: np.ndarray, centres_px: np.ndarray, angles_rad: np.ndarray, *,

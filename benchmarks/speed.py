@@ -106,17 +106,14 @@ class BenchFrame:
 # --------------------------------------------------------------------------- frames
 
 
+def _sr300(folder: str, stem: str, intrinsics: str) -> Frame:
+    """An ARC SR300 frame of ``tests/data/real/folder`` (depth in 0.1 mm)."""
+    return read_frame_files(REAL / folder / f"{stem}.depth.png", REAL / folder / intrinsics,
+                            depth_scale=10000, source=f"{folder}/{stem}")
+
+
 def _arc_bin(stem: str) -> Frame:
-    camera = stem.rsplit("-", 1)[1]
-    return read_frame_files(REAL / "arc-bin" / f"{stem}.depth.png",
-                            REAL / "arc-bin" / f"camera-{camera}.intrinsics.txt",
-                            depth_scale=10000, source=f"arc-bin/{stem}")
-
-
-def _arc_tote_dense(stem: str) -> Frame:
-    folder = REAL / "arc-tote-dense"
-    return read_frame_files(folder / f"{stem}.depth.png", folder / "test-camera-intrinsics.txt",
-                            depth_scale=10000, source=f"arc-tote-dense/{stem}")
+    return _sr300("arc-bin", stem, f"camera-{stem.rsplit('-', 1)[1]}.intrinsics.txt")
 
 
 def _pcl_png(stem: str) -> Frame:
@@ -174,7 +171,8 @@ def default_frames() -> tuple[list[BenchFrame], dict[str, str]]:
         frames.append(BenchFrame(f"arc-tote-dense/{stem}", "real",
                                  "RealSense SR300, dense tote" if stem == "test-image"
                                  else "RealSense SR300, the same tote empty",
-                                 lambda s=stem: _arc_tote_dense(s)))
+                                 lambda s=stem: _sr300("arc-tote-dense", s,
+                                                          "test-camera-intrinsics.txt")))
     for png in sorted((REAL / "pcl").glob("*.depth.png")):
         stem = png.name.removesuffix(".depth.png")
         frames.append(BenchFrame(f"pcl/{stem}", "real", "PCL test data, depth PNG",

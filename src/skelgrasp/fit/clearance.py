@@ -146,25 +146,17 @@ def boxes_max(heights_m: np.ndarray, axes: Axes, span_px: tuple[np.ndarray, np.n
 
     Parameters
     ----------
-    heights_m : (H, W) float array, metres
-        Heights above the support (NaN unknown, -inf nothing there).
+    heights_m, across_px, step_px, mirrored, hidden
+        As :func:`box_max` takes them.
     axes : Axes
         The centres (pixels) and their closing axes' cosines and sines, each ``(n,)``.
     span_px : ((n,), (n,)) float64 arrays, pixels
         Each box's ``lo`` and ``hi`` along its axis.
-    across_px : float, pixels
-        The box's half-width across the closing axis.
-    step_px : float, pixels
-        The largest gap between samples.
-    mirrored : bool
-        Add the box's mirror image through the centre.
-    hidden : (H, W) bool array, optional
-        Cells that count as nothing there.
 
     Returns
     -------
     (n,) float array, metres
-        Each box's highest height; -inf where it saw none.
+        As :func:`box_max`: each box's highest height, -inf where it saw none.
     """
     x0, y0, c, s = axes
     lo, hi = span_px

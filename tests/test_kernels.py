@@ -1383,6 +1383,23 @@ def test_walls_flat_surfaces_as_numpy(shape):
     assert not _walls.flat(sx, sy, wall, np.ones(shape, np.uint8), 0.1).any()
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (1, 2), (3, 2), (31, 40), (40, 41)])
+def test_walls_row_spacing_is_numpys_median_of_the_seen_neighbours(shape):
+    # Odd and even counts of seen pairs (a median of two middle values), unseen samples
+    # among them; a grid with no pair is NaN.
+    rng = np.random.default_rng(shape[0] * 100 + shape[1])
+    x, y = (rng.normal(0, 0.01, shape).astype(np.float32) for _ in range(2))
+    unseen = rng.random(shape) < 0.3
+    x[unseen] = y[unseen] = np.nan
+    for grid in ((x, y), (x[:, ::-1].copy(), y[:, ::-1].copy())):
+        fast, reference = _walls.row_spacing(*grid), reference_walls.row_spacing(*grid)
+        assert fast == reference or (np.isnan(fast) and np.isnan(reference))
+    spaced = np.tile(np.arange(shape[1], dtype=np.float32) * np.float32(0.004), (shape[0], 1))
+    expected = 0.004 if shape[1] > 1 else np.nan
+    assert _walls.row_spacing(spaced, np.zeros_like(spaced)) == pytest.approx(expected,
+                                                                              nan_ok=True)
+
+
 @pytest.mark.parametrize("steps", [0, 1, 3, 200])
 def test_walls_reach_through_flat_cells_as_opencvs_dilations(steps):
     rng = np.random.default_rng(steps)

@@ -4,22 +4,7 @@ import numpy as np
 
 from libc.math cimport NAN, fabs, isfinite
 
-from skelgrasp._selection cimport real, select
-
-
-cdef real _median(real* values, Py_ssize_t n) noexcept nogil:
-    """The median of the ``n`` values (reordered), as NumPy's: the middle one, or the mean
-    of the two middle ones in the values' precision."""
-    cdef real middle = select(values, n, n // 2), lower
-    cdef Py_ssize_t i
-    if n % 2 == 0:
-        # The selection left the lower half before the middle: its largest is the other.
-        lower = values[0]
-        for i in range(1, n // 2):
-            if values[i] > lower:
-                lower = values[i]
-        middle = (lower + middle) / <real>2
-    return middle
+from skelgrasp._selection cimport median, real
 
 
 cdef real _middle(real* chosen, Py_ssize_t n, bint of_deviations) noexcept nogil:
@@ -29,11 +14,11 @@ cdef real _middle(real* chosen, Py_ssize_t n, bint of_deviations) noexcept nogil
     cdef Py_ssize_t i
     if n == 0:
         return NAN
-    middle = _median(chosen, n)
+    middle = median(chosen, n)
     if of_deviations:
         for i in range(n):
             chosen[i] = fabs(chosen[i] - middle)
-        middle = _median(chosen, n)
+        middle = median(chosen, n)
     return middle
 
 

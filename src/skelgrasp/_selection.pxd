@@ -1,5 +1,5 @@
-# The k-th smallest of a buffer of floats, shared by the kernels that take medians
-# (_medians.pyx) and percentiles (view/_sampling.pyx).
+# The k-th smallest of a buffer of floats and its median, shared by the kernels that take
+# medians (_medians.pyx, view/_walls.pyx) and percentiles (view/_sampling.pyx).
 
 ctypedef fused real:
     float
@@ -32,3 +32,18 @@ cdef inline real select(real* values, Py_ssize_t n, Py_ssize_t k) noexcept nogil
         if k < i:
             high = j
     return values[k]
+
+
+cdef inline real median(real* values, Py_ssize_t n) noexcept nogil:
+    """The median of the ``n`` values (reordered; ``n > 0``), as NumPy's: the middle one,
+    or the mean of the two middle ones in the values' precision."""
+    cdef real middle = select(values, n, n // 2), lower
+    cdef Py_ssize_t i
+    if n % 2 == 0:
+        # The selection left the lower half before the middle: its largest is the other.
+        lower = values[0]
+        for i in range(1, n // 2):
+            if values[i] > lower:
+                lower = values[i]
+        middle = (lower + middle) / <real>2
+    return middle

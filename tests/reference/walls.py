@@ -21,3 +21,9 @@ def reached(seeds: np.ndarray, allowed: np.ndarray, steps: int) -> np.ndarray:
     for _ in range(steps):
         out = cv2.dilate(out, square) & allowed.view(np.uint8) | out
     return out.view(bool)
+
+
+def row_spacing(x: np.ndarray, y: np.ndarray) -> float:
+    with np.errstate(invalid="ignore"):
+        steps = np.hypot(np.diff(x, axis=1), np.diff(y, axis=1))
+    return float(np.median(steps[~np.isnan(steps)])) if (~np.isnan(steps)).any() else np.nan

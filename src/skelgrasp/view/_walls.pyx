@@ -1,8 +1,11 @@
-"""The walls' test for flat surfaces (:mod:`skelgrasp.view.walls`)."""
+"""The walls' tests for flat surfaces, and the samples' spacing
+(:mod:`skelgrasp.view.walls`)."""
 
 import numpy as np
 
-from libc.math cimport fabsf, sqrtf
+from libc.math cimport NAN, fabsf, hypotf, isnan, sqrtf
+
+from skelgrasp._selection cimport median
 
 
 cdef inline float _slope(const float[:, ::1] v, Py_ssize_t r, Py_ssize_t c, bint down) noexcept nogil:
@@ -92,3 +95,23 @@ def reached(const unsigned char[:, ::1] seeds, const unsigned char[:, ::1] allow
                         queue[tail] = rr * cols + cc
                         tail += 1
     return out_array
+
+
+def row_spacing(const float[:, :] x, const float[:, :] y):
+    """The median distance between neighbours along the rows of the grid of points
+    ``(x, y)`` (float32), over the pairs both seen (not NaN): NumPy's ``nanmedian`` of
+    ``hypot(diff(x, axis=1), diff(y, axis=1))``, with the same ``hypotf``. NaN for none."""
+    cdef Py_ssize_t rows = x.shape[0], cols = x.shape[1], r, c, n = 0
+    steps_array = np.empty(max(rows * (cols - 1), 1), dtype=np.float32)
+    cdef float[::1] steps = steps_array
+    cdef float step, result = NAN
+    with nogil:
+        for r in range(rows):
+            for c in range(cols - 1):
+                step = hypotf(x[r, c + 1] - x[r, c], y[r, c + 1] - y[r, c])
+                if not isnan(step):
+                    steps[n] = step
+                    n += 1
+        if n:
+            result = median(&steps[0], n)
+    return result

@@ -261,9 +261,10 @@ def _flat(x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
     seen = np.isfinite(h)
     if x.ndim != 2 or not seen.any():
         return np.zeros(x.shape, dtype=bool)
+    weight = cv2.boxFilter(seen.astype(np.float32), -1, (FLAT_WINDOW, FLAT_WINDOW),
+                           normalize=False)
+
     def mean(values: np.ndarray) -> np.ndarray:
-        weight = cv2.boxFilter(seen.astype(np.float32), -1, (FLAT_WINDOW, FLAT_WINDOW),
-                               normalize=False)
         total = cv2.boxFilter(np.where(seen, values, 0).astype(np.float32), -1,
                               (FLAT_WINDOW, FLAT_WINDOW), normalize=False)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -280,8 +281,7 @@ def _pile_tops(flat: np.ndarray, away: np.ndarray, x: np.ndarray, y: np.ndarray
     seeds = flat & away
     if flat.ndim != 2 or not seeds.any():
         return np.zeros(flat.shape, dtype=bool)
-    with np.errstate(invalid="ignore"):
-        spacing_m = np.nanmedian(np.hypot(np.diff(x, axis=1), np.diff(y, axis=1)))
+    spacing_m = _walls.row_spacing(x, y)
     steps = int(np.ceil(LEDGE_M / spacing_m)) if spacing_m > 0 else 0
     return _walls.reached(np.ascontiguousarray(seeds).view(np.uint8),
                           np.ascontiguousarray(flat).view(np.uint8), steps)
@@ -308,12 +308,13 @@ def _best_wall(points: np.ndarray, free: np.ndarray, *, tolerance_m: float,
     if not upright.any():
         return None
     normals, offsets = normals[upright], offsets[upright]
-    heights = (normals.astype(np.float32) @ points[:, free]
+    free_points = points[:, free]
+    heights = (normals.astype(np.float32) @ free_points
                + offsets.astype(np.float32)[:, None])
     counts = np.count_nonzero(np.abs(heights) <= np.float32(tolerance_m), axis=1)
     for k in np.argsort(-counts, kind="stable")[:8]:  # the best few, until one is a wall
         on = np.abs(heights[k]) <= np.float32(tolerance_m)
-        wall = _as_wall(points[:, free][:, on], normals[k], float(offsets[k]),
+        wall = _as_wall(free_points[:, on], normals[k], float(offsets[k]),
                         min_height_m=min_height_m, min_length_m=min_length_m)
         if wall is not None and (not found or (_square(wall, found[0]) and not any(
                 _turn_rad(wall, other) <= MAX_SQUARE_RAD for other in found))):
@@ -337,21 +338,20 @@ def _as_wall(on: np.ndarray, normal: np.ndarray, offset: float, *, min_height_m:
              min_length_m: float) -> Wall | None:
     """The wall of the plane (``normal``, ``offset``) and its samples ``on`` (``(3, n)``),
     or None where it is too low, too short or passes through the origin."""
-    if on.shape[1] < 20:
-        return None
-    along = np.array([-normal[1], normal[0]]) / max(float(np.hypot(*normal[:2])), 1e-9)
-    run = _longest_run(along @ on[:2])
-    if run is None:
-        return None
-    position = along @ on[:2]
-    on = on[:, (position >= run[0]) & (position <= run[1])]
-    low_h, high_h = np.percentile(on[2], [5, 95])
-    if high_h - low_h < min_height_m or run[1] - run[0] < min_length_m:
-        return None
-    if abs(offset) < MIN_ORIGIN_DISTANCE_M:
+    # (The plane's own tests first: they cost nothing beside the samples'.)
+    if on.shape[1] < 20 or abs(offset) < MIN_ORIGIN_DISTANCE_M:
         return None
     sign = 1.0 if offset > 0 else -1.0
     if normal[2] * sign < -np.sin(MAX_INWARD_LEAN_RAD):
+        return None
+    along = np.array([-normal[1], normal[0]]) / max(float(np.hypot(*normal[:2])), 1e-9)
+    position = along @ on[:2]
+    run = _longest_run(position)
+    if run is None or run[1] - run[0] < min_length_m:
+        return None
+    on = on[:, (position >= run[0]) & (position <= run[1])]
+    low_h, high_h = np.percentile(on[2], [5, 95])
+    if high_h - low_h < min_height_m:
         return None
     return Wall(normal=tuple(float(v) * sign for v in normal), offset_m=abs(offset),
                 top_m=float(high_h))

@@ -46,7 +46,13 @@ from skelgrasp import DetectorConfig, _cloud, medians, morphology  # noqa: E402
 from skelgrasp.cloud import MAX_PLAUSIBLE_DEPTH_M, organised_cloud  # noqa: E402
 from skelgrasp.fit import _contacts, clearance, contacts, fingers, jaws  # noqa: E402
 from skelgrasp.fit.clearance import Footing  # noqa: E402
-from skelgrasp.masks import part_areas, part_extents, part_maxima, part_summary  # noqa: E402
+from skelgrasp.masks import (  # noqa: E402
+    part_areas,
+    part_extents,
+    part_maxima,
+    part_summary,
+    relabelled,
+)
 from skelgrasp.steps import (  # noqa: E402
     _boundary,
     _contour,
@@ -716,6 +722,16 @@ def test_part_areas_are_numpys():
        st.integers(0, 12))
 def test_part_areas_are_numpys_on_any_labels(labels, count):
     assert_same(part_areas(labels, count), reference_masks.part_areas(labels, count))
+
+
+@settings(max_examples=100, deadline=None)
+@given(hnp.arrays(np.int32, hnp.array_shapes(min_dims=2, max_dims=2, min_side=0, max_side=30),
+                  elements=st.integers(0, 9)),
+       hnp.arrays(np.int64, 10, elements=st.integers(-2**31, 2**31 - 1)))
+def test_relabelled_is_numpys_lookup(labels, table):
+    expected = table.astype(np.int32)[labels]
+    assert_same(relabelled(labels, table), expected)
+    assert_same(relabelled(labels[::2, ::-1], table), expected[::2, ::-1])  # not contiguous
 
 
 def test_part_summary_is_numpys():

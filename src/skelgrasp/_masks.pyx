@@ -1,4 +1,4 @@
-"""The per-label tallies of a labelling, one pass over its labels each
+"""The per-label tallies of a labelling and its lookups, one pass over its labels each
 (:mod:`skelgrasp.masks`)."""
 
 import numpy as np
@@ -30,6 +30,19 @@ def part_areas(const int[:, ::1] labels, Py_ssize_t count):
         if areas.shape[0]:
             areas[0] += background
     return areas_array
+
+
+def relabelled(const int[:, ::1] labels, const int[::1] table):
+    """Each cell's label looked up in ``table`` (int32; every label must index it): one
+    pass, where NumPy's ``table[labels]`` takes the labels' indices to 64 bits first."""
+    cdef Py_ssize_t rows = labels.shape[0], cols = labels.shape[1], r, c
+    out_array = np.empty((rows, cols), dtype=np.int32)
+    cdef int[:, ::1] out = out_array
+    with nogil:
+        for r in range(rows):
+            for c in range(cols):
+                out[r, c] = table[labels[r, c]]
+    return out_array
 
 
 def part_summary(const int[:, ::1] labels, Py_ssize_t count,

@@ -184,6 +184,24 @@ def part_areas(labels: np.ndarray, count: int) -> np.ndarray:
     return _masks.part_areas(np.ascontiguousarray(labels), count)
 
 
+def relabelled(labels: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """Each cell's label mapped through ``table``: ``table[labels]`` in one compiled pass.
+
+    Parameters
+    ----------
+    labels
+        ``H x W`` int32 labels, each a valid index of ``table`` (not checked).
+    table
+        ``(n,)`` integers, the new label of each label.
+
+    Returns
+    -------
+    ``H x W`` int32.
+    """
+    return _masks.relabelled(np.ascontiguousarray(labels, dtype=np.int32),
+                             np.ascontiguousarray(table, dtype=np.int32))
+
+
 def part_maxima(labels: np.ndarray, values: np.ndarray, count: int) -> np.ndarray:
     """The largest value on each part of a labelling (SciPy's ``ndimage.maximum`` sorts all
     the cells first).

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from skelgrasp.masks import Box, box_of, part_maxima
+from skelgrasp.masks import Box, box_of, part_areas, part_maxima, relabelled
 from skelgrasp.steps import _surfaces
 
 NORMAL_SIGMA_M = 0.00225
@@ -203,7 +203,7 @@ def _without_slivers(pieces: np.ndarray, *, min_width_cells: float) -> np.ndarra
     widest[1:] = part_maxima(pieces, apart, count + 1)
     kept = widest > min_width_cells
     kept[0] = False
-    return np.where(kept[pieces], pieces, 0).astype(pieces.dtype)
+    return relabelled(pieces, np.where(kept, np.arange(count + 1), 0))
 
 
 def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
@@ -219,7 +219,7 @@ def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
         return pieces
     piece_of_core = part_maxima(core_labels, pieces.astype(np.int32), count)
     cores_per_piece = np.bincount(piece_of_core, minlength=int(pieces.max()) + 1)
-    split = cores_per_piece[pieces] >= 2
+    split = relabelled(pieces, cores_per_piece >= 2) > 0
     if not split.any():
         return pieces
     # Each cell of a piece with several cores takes its nearest core's number (new numbers
@@ -230,7 +230,7 @@ def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
     right = piece_of_core[core_at - 1] == pieces[rows, cols]
     out = pieces.astype(np.int32)
     out[rows[right], cols[right]] = int(pieces.max()) + core_at[right]
-    return _renumbered(out)
+    return _renumbered(out, int(pieces.max()) + count)
 
 
 def _nearest_cells(features: np.ndarray, rows: np.ndarray, cols: np.ndarray
@@ -266,9 +266,10 @@ def _grown_back(pieces: np.ndarray, h: np.ndarray, inside: np.ndarray, *,
                                 math.ceil(reach_cells), np.float32(step_m))
 
 
-def _renumbered(labels: np.ndarray) -> np.ndarray:
-    """``labels`` (non-negative) with their numbers made 1, 2, ... in their order (0 stays
-    0): a count of each number in place of a sort of all the cells."""
-    present = np.bincount(labels.ravel()) > 0
+def _renumbered(labels: np.ndarray, count: int) -> np.ndarray:
+    """``labels`` (int32, non-negative, below ``count``) with their numbers made 1, 2, ...
+    in their order (0 stays 0): a count of each number in place of a sort of all the
+    cells."""
+    present = part_areas(labels, count) > 0
     present[0] = True
-    return (np.cumsum(present) - 1)[labels].astype(np.int32)
+    return relabelled(labels, np.cumsum(present) - 1)

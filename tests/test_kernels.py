@@ -180,6 +180,36 @@ def test_closing_is_opencvs_on_any_mask(mask, size):
     assert_same(morphology.close_ellipse(mask, size), opencv_closing(mask, size))
 
 
+def opencv_erosion(mask, size):
+    return cv2.erode(mask.view(np.uint8),
+                     cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_packed_erosion_is_opencvs(seed):
+    rng = np.random.default_rng(10 + seed)
+    for _ in range(120):
+        # As the closing's: one word a row and several, sparse to full, views; and the
+        # edges, where nothing erodes in (a full mask stays full).
+        shape = (int(rng.integers(1, 70)), int(rng.choice([1, 5, 63, 64, 65, 130, 257])))
+        size = int(rng.choice([7, 9, 13, 27, 41]))
+        mask = rng.random((shape[0] + 3, shape[1] + 5)) < 1 - rng.random() ** 3
+        mask = mask[1:1 + shape[0], 2:2 + shape[1]]
+        assert_same(morphology.erode_ellipse(mask, size), opencv_erosion(mask, size))
+    full = np.ones((30, 70), dtype=bool)
+    assert morphology.erode_ellipse(full, 27).all()
+    full[15, 35] = False  # one hole takes the ellipse's cells around it
+    assert_same(morphology.erode_ellipse(full, 27) == 0,
+                np.pad(morphology.ellipse(27), ((2, 1), (22, 21))).astype(bool))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.bool_, hnp.array_shapes(min_dims=2, max_dims=2, max_side=140)),
+       st.sampled_from([3, 5, 7, 9, 11, 13, 21, 41]))
+def test_erosion_is_opencvs_on_any_mask(mask, size):
+    assert_same(morphology.erode_ellipse(mask, size), opencv_erosion(mask, size))
+
+
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_organised_cloud_is_numpys(dtype):
     rng = np.random.default_rng(7)

@@ -1,5 +1,5 @@
-"""Binary closing by a stack of centred row runs on a mask packed 64 cells to a word
-(:mod:`skelgrasp.morphology`)."""
+"""Binary closing and erosion by a stack of centred row runs on a mask packed 64 cells to a
+word (:mod:`skelgrasp.morphology`)."""
 
 import numpy as np
 
@@ -59,18 +59,42 @@ cdef void _pass(const uint64_t[:, ::1] packed, uint64_t[:, ::1] out, uint64_t[:,
                     out[r, k] |= runs[half[j], other, k]
 
 
+def _scratch(Py_ssize_t rows, Py_ssize_t words, const int64_t[::1] half):
+    """The passes' scratch for a ``rows x words`` mask and the ellipse ``half``: the rows'
+    runs and one row."""
+    cdef Py_ssize_t widest = 0, j
+    for j in range(half.shape[0]):
+        widest = max(widest, half[j])
+    return (np.empty((widest + 1, rows, words), dtype=np.uint64),
+            np.empty(words, dtype=np.uint64))
+
+
+def erode_packed(const uint64_t[:, ::1] packed, Py_ssize_t cols, const int64_t[::1] half):
+    """The ``rows x words`` packed mask (``cols`` cells a row) eroded by the ellipse of row
+    runs ``half`` (as :func:`close_packed` takes it), as OpenCV's ``erode`` with its
+    default border (nothing erodes in from beyond the edge)."""
+    cdef Py_ssize_t rows = packed.shape[0], words = packed.shape[1]
+    eroded_array = np.empty((rows, words), dtype=np.uint64)
+    cdef uint64_t[:, ::1] eroded = eroded_array
+    cdef uint64_t[:, :, ::1] runs
+    cdef uint64_t[::1] row
+    runs, row = _scratch(rows, words, half)
+    with nogil:
+        _pass(packed, eroded, runs, row, cols, half, True)
+    return eroded_array
+
+
 def close_packed(const uint64_t[:, ::1] packed, Py_ssize_t cols, const int64_t[::1] half):
     """The ``rows x words`` packed mask (``cols`` cells a row) closed by the ellipse of
     row runs ``half`` (each row's half-width, -1 for none, all below 64): a dilation, then
     an erosion, as OpenCV's ``morphologyEx`` closes."""
-    cdef Py_ssize_t rows = packed.shape[0], words = packed.shape[1], widest = 0, j
-    for j in range(half.shape[0]):
-        widest = max(widest, half[j])
+    cdef Py_ssize_t rows = packed.shape[0], words = packed.shape[1]
     dilated_array = np.empty((rows, words), dtype=np.uint64)
     closed_array = np.empty((rows, words), dtype=np.uint64)
     cdef uint64_t[:, ::1] dilated = dilated_array, closed = closed_array
-    cdef uint64_t[:, :, ::1] runs = np.empty((widest + 1, rows, words), dtype=np.uint64)
-    cdef uint64_t[::1] row = np.empty(words, dtype=np.uint64)
+    cdef uint64_t[:, :, ::1] runs
+    cdef uint64_t[::1] row
+    runs, row = _scratch(rows, words, half)
     with nogil:
         _pass(packed, dilated, runs, row, cols, half, False)
         _pass(dilated, closed, runs, row, cols, half, True)

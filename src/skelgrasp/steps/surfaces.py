@@ -19,6 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from skelgrasp.masks import Box, box_of, part_areas, part_maxima, relabelled
+from skelgrasp.morphology import erode_ellipse
 from skelgrasp.steps import _surfaces
 
 NORMAL_SIGMA_M = 0.00225
@@ -210,9 +211,7 @@ def _necks_cut(pieces: np.ndarray, *, radius_cells: float) -> np.ndarray:
     """``pieces`` with each cut between its cores (what an erosion by a disc of
     ``radius_cells`` leaves of it, 8-connected), where it has two or more: every cell of
     it goes to its nearest core; a piece with one core or none stays whole."""
-    size = 2 * max(1, round(radius_cells)) + 1
-    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-    cores = cv2.erode((pieces > 0).astype(np.uint8), disc)
+    cores = erode_ellipse(pieces > 0, 2 * max(1, round(radius_cells)) + 1)
     # A core lies within one piece (an erosion never joins pieces): number them apart.
     count, core_labels = cv2.connectedComponents(cores, connectivity=8)
     if count <= 1:

@@ -1429,6 +1429,26 @@ def test_walls_flat_surfaces_as_numpy(shape):
     assert not _walls.flat(sx, sy, wall, np.ones(shape, np.uint8), 0.1).any()
 
 
+@pytest.mark.parametrize("n", [0, 1, 7, 2000])
+def test_walls_plane_counts_are_numpys(n):
+    # Planes through some of the points themselves, and tolerances that are the
+    # reference's own distances: a point exactly at the tolerance counts, one bit off fails.
+    rng = np.random.default_rng(n)
+    points = rng.normal(0.0, 0.2, (3, n)).astype(np.float32)
+    normals = rng.normal(size=(50, 3))
+    normals = (normals / np.linalg.norm(normals, axis=1)[:, None]).astype(np.float32)
+    offsets = rng.normal(0.0, 0.1, 50).astype(np.float32)
+    distances = np.abs(normals[:, 0:1] * points[0] + normals[:, 1:2] * points[1]
+                       + normals[:, 2:3] * points[2] + offsets[:, None])
+    for tolerance in (np.float32(0.01), np.float32(0.0), *distances.ravel()[:5]):
+        fast = _walls.plane_counts(normals, offsets, points, np.float32(tolerance))
+        assert_same(fast, reference_walls.plane_counts(normals, offsets, points,
+                                                       np.float32(tolerance)))
+    if n:
+        exact = _walls.plane_counts(normals[:1], offsets[:1], points, distances[0].max())
+        assert exact[0] == n
+
+
 @pytest.mark.parametrize("shape", [(1, 1), (1, 2), (3, 2), (31, 40), (40, 41)])
 def test_walls_row_spacing_is_numpys_median_of_the_seen_neighbours(shape):
     # Odd and even counts of seen pairs (a median of two middle values), unseen samples

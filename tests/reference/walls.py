@@ -27,3 +27,11 @@ def row_spacing(x: np.ndarray, y: np.ndarray) -> float:
     with np.errstate(invalid="ignore"):
         steps = np.hypot(np.diff(x, axis=1), np.diff(y, axis=1))
     return float(np.median(steps[~np.isnan(steps)])) if (~np.isnan(steps)).any() else np.nan
+
+
+def plane_counts(normals: np.ndarray, offsets: np.ndarray, points: np.ndarray,
+                 tolerance: np.float32) -> np.ndarray:
+    # Element by element, left to right, as the kernel sums (no BLAS product).
+    distances = (normals[:, 0:1] * points[0] + normals[:, 1:2] * points[1]
+                 + normals[:, 2:3] * points[2] + offsets[:, None])
+    return np.count_nonzero(np.abs(distances) <= tolerance, axis=1)

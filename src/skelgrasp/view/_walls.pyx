@@ -1,11 +1,36 @@
-"""The walls' tests for flat surfaces, and the samples' spacing
+"""The walls' hypotheses' scores, their tests for flat surfaces, and the samples' spacing
 (:mod:`skelgrasp.view.walls`)."""
 
 import numpy as np
 
 from libc.math cimport NAN, fabsf, hypotf, isnan, sqrtf
+from libc.stdint cimport int64_t
 
 from skelgrasp._selection cimport median
+
+
+def plane_counts(const float[:, ::1] normals, const float[::1] offsets,
+                 const float[:, ::1] points, float tolerance):
+    """For each plane ``normals[i] . p + offsets[i] = 0`` (float32), how many of the
+    ``(3, n)`` points lie within ``tolerance`` of it: the distance summed as NumPy sums
+    ``a * x + b * y + c * h + d`` element by element, in float32 (no product matrix)."""
+    cdef Py_ssize_t m = normals.shape[0], n = points.shape[1], i, j
+    counts_array = np.zeros(m, dtype=np.int64)
+    cdef int64_t[::1] counts = counts_array
+    cdef const float[::1] x = points[0], y = points[1], h = points[2]
+    cdef float a, b, c, d
+    cdef int64_t within
+    with nogil:
+        for i in range(m):
+            a = normals[i, 0]
+            b = normals[i, 1]
+            c = normals[i, 2]
+            d = offsets[i]
+            within = 0
+            for j in range(n):
+                within += fabsf(((a * x[j] + b * y[j]) + c * h[j]) + d) <= tolerance
+            counts[i] = within
+    return counts_array
 
 
 cdef inline float _slope(const float[:, ::1] v, Py_ssize_t r, Py_ssize_t c, bint down) noexcept nogil:

@@ -308,12 +308,14 @@ def _best_wall(points: np.ndarray, free: np.ndarray, *, tolerance_m: float,
     if not upright.any():
         return None
     normals, offsets = normals[upright], offsets[upright]
-    free_points = points[:, free]
-    heights = (normals.astype(np.float32) @ free_points
-               + offsets.astype(np.float32)[:, None])
-    counts = np.count_nonzero(np.abs(heights) <= np.float32(tolerance_m), axis=1)
+    free_points = np.ascontiguousarray(points[:, free])
+    tolerance = np.float32(tolerance_m)
+    plane_normals, plane_offsets = normals.astype(np.float32), offsets.astype(np.float32)
+    counts = _walls.plane_counts(plane_normals, plane_offsets, free_points, tolerance)
     for k in np.argsort(-counts, kind="stable")[:8]:  # the best few, until one is a wall
-        on = np.abs(heights[k]) <= np.float32(tolerance_m)
+        a, b, c = plane_normals[k]
+        on = np.abs(a * free_points[0] + b * free_points[1] + c * free_points[2]
+                    + plane_offsets[k]) <= tolerance
         wall = _as_wall(free_points[:, on], normals[k], float(offsets[k]),
                         min_height_m=min_height_m, min_length_m=min_length_m)
         if wall is not None and (not found or (_square(wall, found[0]) and not any(

@@ -21,7 +21,7 @@ from skelgrasp.masks import (
     dilated,
     largest_part,
 )
-from skelgrasp.morphology import ellipse
+from skelgrasp.morphology import erode_ellipse
 from skelgrasp.types import (
     VIRTUAL_HEIGHT_M,
     CameraIntrinsics,
@@ -412,7 +412,7 @@ class UnfilledView:
             # them, a wall's thickness (up to the margin) in from their outer face. (What
             # lies against a wall is the pile's: no more margin than that.)
             radius = max(1, int(round(params.workspace_margin_m / params.resolution_m)))
-            space &= cv2.erode(pick_area.view(np.uint8), ellipse(2 * radius + 1)).view(bool)
+            space &= erode_ellipse(pick_area, 2 * radius + 1).view(bool)
             found &= space
         view = TopDownView(
             depth_m=depth_m, height_m=height_m, camera=self.view_camera,

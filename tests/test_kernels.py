@@ -1353,6 +1353,22 @@ def test_surfaces_grow_back_as_numpy(seed):
     assert not grown[~inside & (pieces == 0)].any()  # only the region's cells grow
 
 
+def test_surfaces_grow_back_asks_again_a_cell_whose_neighbour_joined():
+    # A cell beside the seed too far above it (0.9) fails in the first round and in the
+    # second, beside the cell that joined in the first (0.3); it joins in the third,
+    # beside the one that joined in the second (0.6), diagonally.
+    pieces = np.zeros((2, 3), dtype=np.int32)
+    pieces[0, 0] = 1
+    seen_h = np.array([[0.0, 0.3, 0.6], [np.inf, 0.9, np.inf]], dtype=np.float32)
+    inside = np.array([[1, 1, 1], [0, 1, 0]], dtype=np.uint8)
+    for rounds, joined in ((1, [[1, 1, 0], [0, 0, 0]]), (2, [[1, 1, 1], [0, 0, 0]]),
+                           (3, [[1, 1, 1], [0, 1, 0]])):
+        fast = _surfaces.grown_back(pieces, seen_h, inside, rounds, np.float32(0.35))
+        assert_same(fast, np.array(joined, dtype=np.int32))
+        assert_same(fast, reference_surfaces.grown_back(pieces, seen_h, inside.view(bool),
+                                                        rounds, np.float32(0.35)))
+
+
 @settings(max_examples=200, deadline=None)
 @given(hnp.arrays(np.int32, hnp.array_shapes(min_dims=2, max_dims=2, max_side=12),
                   elements=st.integers(0, 3)),

@@ -108,8 +108,11 @@ def folds(const float[:, ::1] gx, const float[:, ::1] gy, const unsigned char[:,
     steps_y[:] = [0, half, half, half]
     steps_x[:] = [half, 0, half, -half]
     with nogil:
+        # (Only a known cell's normal is read: a region fills a fraction of its box.)
         for r in range(rows):
             for c in range(cols):
+                if not known[r, c]:
+                    continue
                 x = -gx[r, c]
                 y = -gy[r, c]
                 norm = sqrtf((x * x + y * y) + <float>1)

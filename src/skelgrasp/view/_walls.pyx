@@ -50,6 +50,27 @@ cdef inline float _slope(const float[:, ::1] v, Py_ssize_t r, Py_ssize_t c, bint
     return (after - before) / <float>2
 
 
+cdef inline unsigned char _faces_up(const float[:, ::1] sx, const float[:, ::1] sy,
+                                    const float[:, ::1] sh, const unsigned char[:, ::1] seen,
+                                    Py_ssize_t r, Py_ssize_t c, double cos_limit
+                                    ) noexcept nogil:
+    """:func:`flat` at one cell on the grid's edge, where a slope may be one-sided."""
+    cdef float r0, r1, r2, c0, c1, c2, n0, n1, n2, up
+    if not seen[r, c]:
+        return 0
+    r0 = _slope(sx, r, c, True)
+    r1 = _slope(sy, r, c, True)
+    r2 = _slope(sh, r, c, True)
+    c0 = _slope(sx, r, c, False)
+    c1 = _slope(sy, r, c, False)
+    c2 = _slope(sh, r, c, False)
+    n0 = r1 * c2 - r2 * c1
+    n1 = r2 * c0 - r0 * c2
+    n2 = r0 * c1 - r1 * c0
+    up = fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)
+    return <double>up > cos_limit
+
+
 def flat(const float[:, ::1] sx, const float[:, ::1] sy, const float[:, ::1] sh,
          const unsigned char[:, ::1] seen, double cos_limit):
     """The cells ``seen`` where the surface through the grid of points ``(sx, sy, sh)``
@@ -65,20 +86,26 @@ def flat(const float[:, ::1] sx, const float[:, ::1] sy, const float[:, ::1] sh,
         return out_array
     with nogil:
         for r in range(rows):
-            for c in range(cols):
-                if not seen[r, c]:
-                    continue
-                r0 = _slope(sx, r, c, True)
-                r1 = _slope(sy, r, c, True)
-                r2 = _slope(sh, r, c, True)
-                c0 = _slope(sx, r, c, False)
-                c1 = _slope(sy, r, c, False)
-                c2 = _slope(sh, r, c, False)
-                n0 = r1 * c2 - r2 * c1
-                n1 = r2 * c0 - r0 * c2
-                n2 = r0 * c1 - r1 * c0
-                up = fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)
-                out[r, c] = <double>up > cos_limit
+            if 0 < r < rows - 1:
+                # Inside rows, inside columns: central differences alone, and every cell
+                # taken and then masked by ``seen``, so that the loop runs in SIMD lanes.
+                for c in range(1, cols - 1):
+                    r0 = (sx[r + 1, c] - sx[r - 1, c]) / <float>2
+                    r1 = (sy[r + 1, c] - sy[r - 1, c]) / <float>2
+                    r2 = (sh[r + 1, c] - sh[r - 1, c]) / <float>2
+                    c0 = (sx[r, c + 1] - sx[r, c - 1]) / <float>2
+                    c1 = (sy[r, c + 1] - sy[r, c - 1]) / <float>2
+                    c2 = (sh[r, c + 1] - sh[r, c - 1]) / <float>2
+                    n0 = r1 * c2 - r2 * c1
+                    n1 = r2 * c0 - r0 * c2
+                    n2 = r0 * c1 - r1 * c0
+                    up = fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)
+                    out[r, c] = (seen[r, c] != 0) & (<double>up > cos_limit)
+                out[r, 0] = _faces_up(sx, sy, sh, seen, r, 0, cos_limit)
+                out[r, cols - 1] = _faces_up(sx, sy, sh, seen, r, cols - 1, cos_limit)
+            else:
+                for c in range(cols):
+                    out[r, c] = _faces_up(sx, sy, sh, seen, r, c, cos_limit)
     return out_array
 
 

@@ -265,7 +265,7 @@ def _flat(x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
                            normalize=False)
 
     def mean(values: np.ndarray) -> np.ndarray:
-        total = cv2.boxFilter(np.where(seen, values, 0).astype(np.float32), -1,
+        total = cv2.boxFilter(np.where(seen, values, np.float32(0)), -1,
                               (FLAT_WINDOW, FLAT_WINDOW), normalize=False)
         with np.errstate(invalid="ignore", divide="ignore"):
             return total / weight

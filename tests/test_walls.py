@@ -83,6 +83,15 @@ def test_the_four_walls_are_found_and_a_box_side_is_not_one():
     assert walls.top_m == pytest.approx(0.145, abs=0.01)
     box = (np.abs(y - 0.05) < 1e-6) & (np.abs(x - 0.1) <= 0.05)
     assert not walls.samples[box & raised].any()
+    # At the samples, what is inside is what the walls' planes say of their coordinates
+    # (a sample without depth is not inside).
+    x[:5] = y[:5] = h[:5] = np.nan
+    walls = find_walls(x, y, h, raised, tolerance_m=0.015, min_height_m=0.06,
+                       min_length_m=0.2, iterations=200)
+    for margin_m in (-0.015, 0.0, 0.03):
+        at_samples = walls.samples_inside(margin_m=margin_m)
+        same = np.array_equal(at_samples, walls.inside(x, y, h, margin_m=margin_m))
+        assert same and 0 < at_samples.sum() < x.size and not at_samples[:5].any()
 
 
 def test_no_walls_where_nothing_stands_tall_and_long():

@@ -269,12 +269,12 @@ def _default_space(frame: SupportFrame, edge: np.ndarray, params: ViewParams) ->
         # Inside the walls and below their top: an arm reaching in from above is not.
         foot_m = max(margin_m, WALL_FOOT_M)
         with np.errstate(invalid="ignore"):
-            enclosed = (walls.inside(lx, ly, h, margin_m=-walls.tolerance_m)
+            enclosed = (walls.samples_inside(margin_m=-walls.tolerance_m)
                         & (h <= walls.top_m + ABOVE_WALLS_M))
         on_floor = on_floor & enclosed
         # The walls and their feet are not objects, nor what joins a pile to them (they
         # still stand over what lies against them: frame.raised blocks in the render).
-        raised = raised & ~walls.near(lx, ly, h, inner_m=foot_m)
+        raised = raised & ~walls.near(h, inner_m=foot_m)
     # A few thousand points outline the support as well as all of them.
     step = max(1, int(math.sqrt(on_floor.sum() / 3000)))
     # Its largest connected piece: other surfaces that happen to lie in the plane (a shelf

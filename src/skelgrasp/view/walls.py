@@ -125,35 +125,35 @@ class Walls:
     """How high the highest wall stands above the support."""
     tolerance_m: float
     """Their samples lie within this of their planes."""
+    inside_m: tuple[np.ndarray, ...]
+    """Each wall's :meth:`Wall.inside_m` at the samples (float32 metres, their shape; NaN
+    where there is no depth)."""
 
-    def near(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, *, inner_m: float
-             ) -> np.ndarray:
-        """Which support-frame points are a wall's: on its samples, or within its
-        tolerance of its plane or on its inner side up to ``inner_m`` from it where the wall
-        curves into the floor (below ``inner_m``) or into its rim (within :data:`RIM_M` of
-        its top), or within :data:`CORNER_M` of two walls (a corner's curve); and not
-        beyond any wall's tolerance. Elsewhere what stands against a wall is the pile
-        leaning on it.
+    def near(self, h: np.ndarray, *, inner_m: float) -> np.ndarray:
+        """Which samples are a wall's: on its samples, or within its tolerance of its plane
+        or on its inner side up to ``inner_m`` from it where the wall curves into the floor
+        (below ``inner_m``) or into its rim (within :data:`RIM_M` of its top), or within
+        :data:`CORNER_M` of two walls (a corner's curve); and not beyond any wall's
+        tolerance. Elsewhere what stands against a wall is the pile leaning on it.
 
         Parameters
         ----------
-        x, y, h
-            The samples' float32 support-frame coordinates, metres, the shape of
+        h
+            The samples' float32 heights above the support, metres, the shape of
             :attr:`samples`.
         inner_m
             How far in from a wall's plane its foot reaches (metres).
 
         Returns
         -------
-        Bool, the shape of ``x``.
+        Bool, the samples' shape.
         """
-        foot = np.zeros(x.shape, dtype=bool)
-        beyond = np.zeros(x.shape, dtype=bool)
-        corner = np.zeros(x.shape, dtype=np.uint8)
+        foot = np.zeros(h.shape, dtype=bool)
+        beyond = np.zeros(h.shape, dtype=bool)
+        corner = np.zeros(h.shape, dtype=np.uint8)
         with np.errstate(invalid="ignore"):
             low = h < np.float32(inner_m)
-            for wall in self.walls:
-                inside_m = wall.inside_m(x, y, h)
+            for wall, inside_m in zip(self.walls, self.inside_m, strict=True):
                 foot |= ((inside_m >= -np.float32(self.tolerance_m))
                          & (inside_m < np.float32(inner_m))
                          & (low | (h > np.float32(wall.top_m - RIM_M))))
@@ -180,6 +180,21 @@ class Walls:
         with np.errstate(invalid="ignore"):
             for wall in self.walls:
                 out &= wall.inside_m(x, y, h) >= np.float32(margin_m)
+        return out
+
+    def samples_inside(self, *, margin_m: float) -> np.ndarray:
+        """Which samples lie at least ``margin_m`` (metres) inside every wall: as
+        :meth:`inside` takes them, from :attr:`inside_m` (NaN there where there is no
+        depth: not inside).
+
+        Returns
+        -------
+        Bool, the samples' shape.
+        """
+        out = np.ones(self.samples.shape, dtype=bool)
+        with np.errstate(invalid="ignore"):
+            for inside_m in self.inside_m:
+                out &= inside_m >= np.float32(margin_m)
         return out
 
 
@@ -239,9 +254,9 @@ def find_walls(x: np.ndarray, y: np.ndarray, h: np.ndarray, raised: np.ndarray, 
     # far in.
     on_wall = np.zeros(x.shape, dtype=bool)
     away = np.ones(x.shape, dtype=bool)
+    distances = tuple(wall.inside_m(x, y, h) for wall in walls)
     with np.errstate(invalid="ignore"):
-        for wall in walls:
-            inside_m = wall.inside_m(x, y, h)
+        for inside_m in distances:
             on_wall |= raised & (np.abs(inside_m) <= np.float32(tolerance_m))
             away &= inside_m > np.float32(LEDGE_M)
     # (The rims are left out: they run around the tote to what stands at the image's
@@ -250,7 +265,8 @@ def find_walls(x: np.ndarray, y: np.ndarray, h: np.ndarray, raised: np.ndarray, 
         below_rim = h <= np.float32(min(wall.top_m for wall in walls) - RIM_M)
     on_wall &= ~_pile_tops(raised & below_rim & _flat(x, y, h), away, x, y)
     return Walls(walls=tuple(walls), samples=on_wall,
-                 top_m=max(wall.top_m for wall in walls), tolerance_m=tolerance_m)
+                 top_m=max(wall.top_m for wall in walls), tolerance_m=tolerance_m,
+                 inside_m=distances)
 
 
 def _flat(x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -16,7 +16,9 @@ within about 2 % per frame and 1.5 % on the median here.
 The other commit must have ``speed.py``'s frame readers (any commit since the real frames
 were added); its Cython kernels are built (Cython from the ``dev`` extra) into the temporary
 copy before the timing starts (an older commit's numba loops, where numba is installed,
-compile in the untimed detections).
+compile in the untimed detections). Where the commit's kernels are this tree's (the same
+``_*.pyx``, ``_*.pxd`` and ``setup.py``) and this tree's build of them is fresh, that build
+is copied in place of a second one of the same files (it says so).
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ single_threaded()  # before NumPy and OpenCV load: the figures are per core
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import shutil  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
+import sysconfig  # noqa: E402
 import tarfile  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -115,12 +119,44 @@ def archived_src(rev: str, into: Path) -> Path:
     with tarfile.open(fileobj=BytesIO(result.stdout)) as tar:
         tar.extractall(into, filter="data")
     if "setup.py" in listed and any((into / "src").rglob("_*.pyx")):
+        if copied_kernels(into):
+            print(f"speed_compare.py: {rev}: the kernels are this tree's, its build copied",
+                  file=sys.stderr)
+            return into / "src"
         built = subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"],
                                cwd=into, capture_output=True, text=True, check=False)
         if built.returncode != 0:
             raise SystemExit(f"speed_compare.py: {rev}: its kernels do not build: "
                              f"{built.stderr.strip().splitlines()[-1:]}")
     return into / "src"
+
+
+def copied_kernels(into: Path, tree: Path = ROOT) -> bool:
+    """Whether the extracted commit at ``into`` has this ``tree``'s kernels (the same
+    ``setup.py``, ``_*.pyx`` and ``_*.pxd`` files) and the tree's build of them is fresh
+    (each module newer than its ``_*.pyx`` and every ``_*.pxd``, as the build's own test
+    has it); if so, the tree's modules are copied beside the commit's sources, in place of
+    a build of the same files."""
+    theirs, ours = into / "src", tree / "src"
+    if (into / "setup.py").read_bytes() != (tree / "setup.py").read_bytes():
+        return False
+    sources = {p.relative_to(ours): p for pattern in ("_*.pyx", "_*.pxd")
+               for p in ours.rglob(pattern)}
+    if {p.relative_to(theirs) for pattern in ("_*.pyx", "_*.pxd")
+            for p in theirs.rglob(pattern)} != set(sources) or any(
+            (theirs / name).read_bytes() != path.read_bytes()
+            for name, path in sources.items()):
+        return False
+    suffix = sysconfig.get_config_var("EXT_SUFFIX")
+    shared = max((p.stat().st_mtime for p in ours.rglob("_*.pxd")), default=0.0)
+    modules = {pyx: pyx.with_name(pyx.stem + suffix) for pyx in ours.rglob("_*.pyx")}
+    if not all(module.is_file()
+               and module.stat().st_mtime > max(pyx.stat().st_mtime, shared)
+               for pyx, module in modules.items()):
+        return False
+    for module in modules.values():
+        shutil.copyfile(module, theirs / module.relative_to(ours))
+    return True
 
 
 def compare(rev: str, runs: int) -> dict[str, object]:

@@ -135,6 +135,8 @@ def test_two_trees_are_timed_side_by_side_and_a_commit_matches_itself(tmp_path):
         [sys.executable, str(COMPARE), "HEAD", "--runs", "1", "--out", str(out)],
         capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
+    # HEAD's kernels are this checkout's, built by its install: that build serves both.
+    assert "HEAD: the kernels are this tree's, its build copied" in result.stderr
     figures = json.loads(out.read_text())
     assert set(figures["frames"]) == {p.name for p in sample_frames()} | real_frames() | HD
     for name, entry in figures["frames"].items():
@@ -151,3 +153,59 @@ def test_two_trees_are_timed_side_by_side_and_a_commit_matches_itself(tmp_path):
     assert unknown.returncode == 1
     assert unknown.stderr.strip().startswith("speed_compare.py: no-such-rev:")
     assert "Traceback" not in unknown.stderr and not (tmp_path / "x.json").exists()
+
+
+COPIED = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from pathlib import Path
+from speed_compare import copied_kernels
+print(json.dumps(copied_kernels(Path(sys.argv[2]), Path(sys.argv[3]))))
+"""
+
+
+def test_a_commit_takes_this_trees_build_only_where_its_kernels_are_the_same(tmp_path):
+    import sysconfig
+
+    suffix = sysconfig.get_config_var("EXT_SUFFIX")
+
+    def tree(root: Path, kernel: str = "a", shared: str = "s", module: bool = True) -> Path:
+        package = root / "src" / "skelgrasp" / "view"
+        package.mkdir(parents=True)
+        (root / "setup.py").write_text("setup()\n")
+        (package / "_k.pyx").write_text(f"def k(): return '{kernel}'\n")
+        (root / "src" / "skelgrasp" / "_s.pxd").write_text(f"# {shared}\n")
+        if module:
+            (package / f"_k{suffix}").write_bytes(b"built")
+        return root
+
+    def copied(commit: Path, ours: Path) -> bool:
+        result = subprocess.run([sys.executable, "-c", COPIED, str(COMPARE.parent),
+                                 str(commit), str(ours)], capture_output=True, text=True,
+                                check=False)
+        assert result.returncode == 0, result.stderr
+        return json.loads(result.stdout)
+
+    ours = tree(tmp_path / "ours")
+    built = ours / "src" / "skelgrasp" / "view" / f"_k{suffix}"
+    same = tree(tmp_path / "same", module=False)
+    assert copied(same, ours)
+    assert (same / "src" / "skelgrasp" / "view" / f"_k{suffix}").read_bytes() == b"built"
+    # Another kernel, another shared declaration, another setup.py, a kernel more: built.
+    assert not copied(tree(tmp_path / "kernel", kernel="b", module=False), ours)
+    assert not copied(tree(tmp_path / "shared", shared="t", module=False), ours)
+    other_setup = tree(tmp_path / "setup", module=False)
+    (other_setup / "setup.py").write_text("setup(ext_modules=[])\n")
+    assert not copied(other_setup, ours)
+    more = tree(tmp_path / "more", module=False)
+    (more / "src" / "skelgrasp" / "_m.pyx").write_text("\n")
+    assert not copied(more, ours)
+    for root in ("kernel", "shared", "setup", "more"):
+        assert not list((tmp_path / root).rglob(f"*{suffix}"))
+    # This tree's build older than a declaration it depends on (edited since): stale.
+    stamp = built.stat().st_mtime
+    os.utime(ours / "src" / "skelgrasp" / "_s.pxd", (stamp + 10, stamp + 10))
+    assert not copied(tree(tmp_path / "stale", module=False), ours)
+    built.unlink()
+    assert not copied(tree(tmp_path / "unbuilt", module=False), ours)
+

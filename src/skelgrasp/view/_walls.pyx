@@ -50,25 +50,24 @@ cdef inline float _slope(const float[:, ::1] v, Py_ssize_t r, Py_ssize_t c, bint
     return (after - before) / <float>2
 
 
+cdef inline unsigned char _up(float r0, float r1, float r2, float c0, float c1, float c2,
+                              double cos_limit) noexcept nogil:
+    """Whether the normal of the tangents down the rows ``(r0, r1, r2)`` and along them
+    ``(c0, c1, c2)``, their cross product, faces up by more than ``cos_limit``."""
+    cdef float n0 = r1 * c2 - r2 * c1, n1 = r2 * c0 - r0 * c2, n2 = r0 * c1 - r1 * c0
+    return <double>(fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)) > cos_limit
+
+
 cdef inline unsigned char _faces_up(const float[:, ::1] sx, const float[:, ::1] sy,
                                     const float[:, ::1] sh, const unsigned char[:, ::1] seen,
                                     Py_ssize_t r, Py_ssize_t c, double cos_limit
                                     ) noexcept nogil:
     """:func:`flat` at one cell on the grid's edge, where a slope may be one-sided."""
-    cdef float r0, r1, r2, c0, c1, c2, n0, n1, n2, up
     if not seen[r, c]:
         return 0
-    r0 = _slope(sx, r, c, True)
-    r1 = _slope(sy, r, c, True)
-    r2 = _slope(sh, r, c, True)
-    c0 = _slope(sx, r, c, False)
-    c1 = _slope(sy, r, c, False)
-    c2 = _slope(sh, r, c, False)
-    n0 = r1 * c2 - r2 * c1
-    n1 = r2 * c0 - r0 * c2
-    n2 = r0 * c1 - r1 * c0
-    up = fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)
-    return <double>up > cos_limit
+    return _up(_slope(sx, r, c, True), _slope(sy, r, c, True), _slope(sh, r, c, True),
+               _slope(sx, r, c, False), _slope(sy, r, c, False), _slope(sh, r, c, False),
+               cos_limit)
 
 
 def flat(const float[:, ::1] sx, const float[:, ::1] sy, const float[:, ::1] sh,
@@ -81,7 +80,6 @@ def flat(const float[:, ::1] sx, const float[:, ::1] sy, const float[:, ::1] sh,
     cdef Py_ssize_t rows = sx.shape[0], cols = sx.shape[1], r, c
     out_array = np.zeros((rows, cols), dtype=np.bool_)
     cdef unsigned char[:, ::1] out = out_array.view(np.uint8)
-    cdef float r0, r1, r2, c0, c1, c2, n0, n1, n2, up
     if rows < 2 or cols < 2:
         return out_array
     with nogil:
@@ -90,17 +88,13 @@ def flat(const float[:, ::1] sx, const float[:, ::1] sy, const float[:, ::1] sh,
                 # Inside rows, inside columns: central differences alone, and every cell
                 # taken and then masked by ``seen``, so that the loop runs in SIMD lanes.
                 for c in range(1, cols - 1):
-                    r0 = (sx[r + 1, c] - sx[r - 1, c]) / <float>2
-                    r1 = (sy[r + 1, c] - sy[r - 1, c]) / <float>2
-                    r2 = (sh[r + 1, c] - sh[r - 1, c]) / <float>2
-                    c0 = (sx[r, c + 1] - sx[r, c - 1]) / <float>2
-                    c1 = (sy[r, c + 1] - sy[r, c - 1]) / <float>2
-                    c2 = (sh[r, c + 1] - sh[r, c - 1]) / <float>2
-                    n0 = r1 * c2 - r2 * c1
-                    n1 = r2 * c0 - r0 * c2
-                    n2 = r0 * c1 - r1 * c0
-                    up = fabsf(n2) / sqrtf((n0 * n0 + n1 * n1) + n2 * n2)
-                    out[r, c] = (seen[r, c] != 0) & (<double>up > cos_limit)
+                    out[r, c] = (seen[r, c] != 0) & _up(
+                        (sx[r + 1, c] - sx[r - 1, c]) / <float>2,
+                        (sy[r + 1, c] - sy[r - 1, c]) / <float>2,
+                        (sh[r + 1, c] - sh[r - 1, c]) / <float>2,
+                        (sx[r, c + 1] - sx[r, c - 1]) / <float>2,
+                        (sy[r, c + 1] - sy[r, c - 1]) / <float>2,
+                        (sh[r, c + 1] - sh[r, c - 1]) / <float>2, cos_limit)
                 out[r, 0] = _faces_up(sx, sy, sh, seen, r, 0, cos_limit)
                 out[r, cols - 1] = _faces_up(sx, sy, sh, seen, r, cols - 1, cos_limit)
             else:

@@ -10,6 +10,7 @@ whether the floor shows or not.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -176,11 +177,8 @@ class Walls:
         -------
         Bool, the shape of ``x``.
         """
-        out = np.isfinite(x)
-        with np.errstate(invalid="ignore"):
-            for wall in self.walls:
-                out &= wall.inside_m(x, y, h) >= np.float32(margin_m)
-        return out
+        return np.isfinite(x) & _all_inside(
+            [wall.inside_m(x, y, h) for wall in self.walls], margin_m=margin_m)
 
     def samples_inside(self, *, margin_m: float) -> np.ndarray:
         """Which samples lie at least ``margin_m`` (metres) inside every wall: as
@@ -191,11 +189,17 @@ class Walls:
         -------
         Bool, the samples' shape.
         """
-        out = np.ones(self.samples.shape, dtype=bool)
-        with np.errstate(invalid="ignore"):
-            for inside_m in self.inside_m:
-                out &= inside_m >= np.float32(margin_m)
-        return out
+        return _all_inside(self.inside_m, margin_m=margin_m)
+
+
+def _all_inside(inside_m: Sequence[np.ndarray], *, margin_m: float) -> np.ndarray:
+    """Where each of the walls' distances ``inside_m`` (one shape, float32 metres) is at
+    least ``margin_m`` (NaN: not inside)."""
+    out = np.ones(inside_m[0].shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        for distance in inside_m:
+            out &= distance >= np.float32(margin_m)
+    return out
 
 
 def find_walls(x: np.ndarray, y: np.ndarray, h: np.ndarray, raised: np.ndarray, *,

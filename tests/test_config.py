@@ -66,12 +66,14 @@ def test_bad_override():
 def test_presets_paper_and_default(tmp_path):
     from skelgrasp.config import preset_config
 
-    assert preset_config("paper") == DetectorConfig(view="camera", max_objects=5)
+    assert preset_config("paper") == DetectorConfig(view="camera", max_objects=5,
+                                                    compared_objects=0)
     assert preset_config("default") == DetectorConfig()
     file = tmp_path / "p.toml"
     file.write_text('[detector]\npreset = "paper"\nradius_m = 0.03\n')
     config, _ = load_settings(file)
-    assert config == DetectorConfig(view="camera", max_objects=5, radius_m=0.03)
+    assert config == DetectorConfig(view="camera", max_objects=5, compared_objects=0,
+                                    radius_m=0.03)
     # A preset named by the caller (the command line's --preset) wins over the file's.
     config, _ = load_settings(file, preset="default")
     assert config == DetectorConfig(radius_m=0.03)

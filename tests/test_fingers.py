@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from reference.contacts import crossing
 
-from skelgrasp import DetectorConfig, GraspDetector, search
+from skelgrasp import DetectorConfig, GraspDetector, retries
 from skelgrasp.fit.clearance import Footing
 from skelgrasp.fit.contacts import contact_angles
 from skelgrasp.fit.fingers import FitParams, fit_fingers
@@ -209,10 +209,13 @@ def test_top_k_ranks_distinct_grasps_best_first_across_objects():
             apart = math.dist(a.pose.position_m[:2], b.pose.position_m[:2])
             turn = abs(a.rect.angle_rad - b.rect.angle_rad) % math.pi
             assert apart > 0.009 or min(turn, math.pi - turn) > math.radians(14)
-    # top_k = 1 is the same best grasp, found without looking at the other object.
+    # top_k = 1 is the same best grasp, the better of the first object with a grasp and
+    # the one after it (compared_objects); with none compared, the first object's.
     single = detect(scene)
     assert single.grasps == (single.grasp,) and single.grasp == grasps[0]
-    assert len(single.objects) == 1 and len(detection.objects) == 2
+    assert len(single.objects) == len(detection.objects) == 2
+    first = detect(scene, compared_objects=0)
+    assert len(first.objects) == 1 and first.grasp.object_index == 0
 
 
 def labels_between_pads(scene, grasp):
@@ -323,7 +326,7 @@ def test_a_box_against_a_tote_wall_is_grasped_with_the_jaws_slid_off_its_middle(
     assert highest_under_pads(scene, grasp, WSG50) < tips
     assert highest_under_palm(scene, grasp, WSG50) < tips + WSG50.finger_length_m
     assert box.y - grasp.pose.position_m[1] > 0.01  # off the box's middle, away from the wall
-    monkeypatch.setattr(search, "SLIDES_M", ())
+    monkeypatch.setattr(retries, "SLIDES_M", ())
     assert detect(scene).grasp is None
 
 

@@ -189,7 +189,7 @@ def join(parts: list[_Arrays]) -> _Arrays:
 
 
 def ranked_region(window: ObjectWindow, tried: Tried, loop_px: np.ndarray, *,
-                  gripper: GripperSpec, cfg: DetectorConfig
+                  height_share: float, gripper: GripperSpec, cfg: DetectorConfig
                   ) -> tuple[ObjectRegion, np.ndarray]:
     """The object's region, its candidates scored and ranked.
 
@@ -201,6 +201,9 @@ def ranked_region(window: ObjectWindow, tried: Tried, loop_px: np.ndarray, *,
         What the tries on it made (window pixels).
     loop_px
         ``(m, 2)`` its contour, image pixels ``(x, y)``.
+    height_share
+        The object's top as a share of the frame's highest object's (the score's height
+        term; :func:`~skelgrasp.fit.score.grasp_scores`).
     gripper, cfg
         The detector's gripper and config (the score's stroke and friction).
 
@@ -226,7 +229,8 @@ def ranked_region(window: ObjectWindow, tried: Tried, loop_px: np.ndarray, *,
     if fit is None:
         scores = centre_score(distance_m, max_opening_m=gripper.max_opening_m)
     else:
-        scores = grasp_scores(fit, distance_m, max_opening_m=gripper.max_opening_m,
+        scores = grasp_scores(fit, distance_m, height_share=height_share,
+                              max_opening_m=gripper.max_opening_m,
                               friction_coefficient=cfg.friction_coefficient)
     # Candidates the jaws were not fitted to have no score of their own.
     scores = np.where(np.isfinite(scores), scores, 0.0)

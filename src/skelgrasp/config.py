@@ -43,7 +43,9 @@ Count = Annotated[int, _check(lambda v: v >= 1, "must be an integer >= 1")]
 """An integer of at least 1 (samples, tries, grasps)."""
 FoldAngle = Annotated[float, _check(lambda v: 0 <= v < 90, "must lie in [0, 90)")]
 """An angle in degrees, 0 (off) up to a right angle."""
-Pixels = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0")]
+Whole = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0")]
+"""A whole number, 0 allowed."""
+Pixels = Whole
 """A whole number of pixels, 0 allowed."""
 Bound = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0 (0: no bound)")]
 """An upper bound on a count, 0 for none."""
@@ -279,6 +281,16 @@ class DetectorConfig:
     of 10 objects the top five can all be against the walls, out of the palm's reach:
     with 10 the simulator's bin scenario reached 85.8 % against 84.8 % with 5, and the
     paper protocol's figures were the same (the ``paper`` preset keeps 5)."""
+    compared_objects: Whole = 1
+    """After the first object with a valid grasp, the search looks at this many more
+    objects (a region's parts included), and the grasp is the best of theirs by its score
+    (:data:`~skelgrasp.fit.score.SCORE_WEIGHTS`, the object's height one of its terms), not
+    simply the first found. Those objects get the ordinary tries only, not the last resorts
+    (slid and narrower jaws, a region cut into parts). On the 80 rendered dense totes of
+    ``benchmarks/bins.py`` 1 took the grasps that hold on the truth from 51 to 63; in the
+    simulator's pile (7 seeds of 6 rounds) success went from 66.5 to 65.8 %, within the
+    rounds' noise (docs/grip_fit.md, item 7). 0: the first object with a grasp, highest
+    first, as the paper's search. ``top_k`` above 1 looks at every object."""
 
     max_judged: Bound = 0
     """Rectangles judged in one frame, over all its objects, tries and shadow passes, before
@@ -332,7 +344,7 @@ class DetectorConfig:
 
 PRESETS: dict[str, dict[str, Any]] = {
     "default": {},
-    "paper": {"view": "camera", "max_objects": 5},
+    "paper": {"view": "camera", "max_objects": 5, "compared_objects": 0},
 }
 """Named starting points for :class:`DetectorConfig`. ``default``: this library's detector
 (the steps on the support's top-down view, the gripper as it is). ``paper``: the paper as

@@ -14,7 +14,7 @@ from skelgrasp.cloud import check_depth
 from skelgrasp.config import DetectorConfig
 from skelgrasp.errors import InputError
 from skelgrasp.grasps import to_camera
-from skelgrasp.search import Search, ViewSearch, shadow_passes
+from skelgrasp.search import Search, ViewSearch
 from skelgrasp.strategies import get_strategy
 from skelgrasp.types import (
     WSG50,
@@ -25,6 +25,19 @@ from skelgrasp.types import (
 )
 from skelgrasp.view.builder import NoView, ViewParams, view_builder
 from skelgrasp.view.workspace import Workspace
+
+
+def shadow_passes(shadows: str) -> tuple[bool, ...]:
+    """How the view's shadows are filled, pass by pass, until a pass finds a grasp or no
+    object: ``True`` as what could hide in them, ``False`` as the support around them
+    (``config.shadows``: ``"auto"`` both in turn, else ``"hidden"`` or ``"support"``).
+
+    Returns
+    -------
+    tuple of bool
+        One or two passes, in order.
+    """
+    return (True, False) if shadows == "auto" else (shadows == "hidden",)
 
 
 class GraspDetector:
@@ -124,7 +137,7 @@ class GraspDetector:
     def _in_view(self, depth: np.ndarray, object_mask: np.ndarray | None, clock: Clock
                  ) -> Detection:
         """:meth:`detect` on the support's top-down view: the view, its shadow passes
-        (:func:`~skelgrasp.search.shadow_passes`) and the grasps in the camera."""
+        (:func:`shadow_passes`) and the grasps in the camera."""
         cfg = self.config
         try:
             with clock.step("view"):

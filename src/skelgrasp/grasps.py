@@ -1,6 +1,7 @@
 """From one object's ranked candidates to grasps, and the frame's grasps best first: the
-``top_k`` distinct valid candidates of an object as grasps (:func:`object_grasps`), the
-best of them over the objects (:func:`best_first`), and a grasp found in the view in the
+``top_k`` distinct valid candidates of an object as grasps (:func:`object_grasps`; none for
+a region that holds an object already grasped, :func:`holds_a_grasped_object`), the best
+of them over the objects (:func:`best_first`), and a grasp found in the view in the
 camera's frame and image (:func:`to_camera`)."""
 
 from __future__ import annotations
@@ -63,6 +64,17 @@ def object_grasps(region: ObjectRegion, index: int, depth: np.ndarray,
         if all(_distinct(candidate, c, camera) for c in chosen):
             chosen.append(candidate)
     return [_grasp(c, index, depth, camera, max_opening_m) for c in chosen]
+
+
+def holds_a_grasped_object(region: ObjectRegion, objects: list[ObjectRegion],
+                           grasps: list[Grasp]) -> bool:
+    """Whether ``region`` holds most of one of the ``objects`` found before it that has
+    one of the ``grasps``: it is that object again, or a pile around it, and its grasps
+    would close on it and its neighbours together (a walk after the first may wrap touching
+    objects the first walk took apart)."""
+    grasped = {g.object_index for g in grasps}
+    return any(np.count_nonzero(region.mask & objects[k].mask)
+               > 0.5 * np.count_nonzero(objects[k].mask) for k in grasped)
 
 
 def _grasp(chosen: Candidate, index: int, depth: np.ndarray, camera: CameraIntrinsics,

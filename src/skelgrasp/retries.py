@@ -1,16 +1,60 @@
 """What the search's later tries take from the earlier ones, where no rectangle of an object
-holds: the centres nearest the centroid (:func:`nearest`), the rectangles of one verdict
-(:func:`with_verdict`: those whose palm or fingers met something, to slide or to pre-shape
-narrower), and the last rule, oblique contacts as valid (:func:`oblique_as_valid`)."""
+holds: the centres nearest the centroid (:func:`nearest`) turned (:func:`turned`), the
+rectangles of one verdict (:func:`with_verdict`: those whose palm or fingers met something,
+to slide, :func:`slid`, or to pre-shape narrower), and the last rule, oblique contacts as
+valid (:func:`oblique_as_valid`)."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from skelgrasp.candidates import Tried
+from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.types import VERDICTS
+
+MAX_TURNED_CENTRES = 64
+"""Centres (nearest the centroid) tried at the other orientations when none fits."""
+
+TURNS = 6
+"""The other orientations: this many from the object's major axis, evenly over a half turn
+(every 30 degrees; starting from the axis, a box's faces are among them)."""
+
+MAX_SLID_CENTRES = 16
+SLIDES_M = (-0.02, -0.01, 0.01, 0.02)
+"""Where no rectangle fits and the palm met something, the rectangles nearest the centroid
+whose palm did are tried again slid this far across their closing axis (either way)."""
+
+NARROWER_PRESHAPES = (0.5, 0.25)
+"""Where no candidate of any try holds and fingers met something, the jaws are fitted to
+those candidates again, opened by these shares of ``preshape_clearance_m`` a side, in turn
+(a gripper in a full bin pre-shapes to the room its neighbours leave; the widest room
+first, since wide jaws hold best where there is room)."""
+
+
+def turned(centres_px: np.ndarray, centroid_px: tuple[float, float], major_rad: float
+           ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The centres nearest the centroid (:data:`MAX_TURNED_CENTRES`; the ranking prefers
+    those anyway) at the :data:`TURNS` orientations from the major axis (radians): a list
+    of ``(centres, angles)``, ``(k, 2)`` pixels and ``(k,)`` radians."""
+    near = nearest(centres_px, centroid_px, MAX_TURNED_CENTRES)
+    return [(centres_px[near], np.full(len(near), fold_angle(major_rad + k * math.pi / TURNS)))
+            for k in range(TURNS)]
+
+
+def slid(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[float, float], *,
+         px_per_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The centres nearest the centroid (:data:`MAX_SLID_CENTRES`) slid :data:`SLIDES_M`
+    across their closing axes (``px_per_m`` pixels a metre): ``(k, 2)`` pixels and ``(k,)``
+    radians, each centre's slides in turn."""
+    near = nearest(centres_px, centroid_px, MAX_SLID_CENTRES)
+    slide_px = np.asarray(SLIDES_M) * px_per_m
+    across = np.stack([-np.sin(angles_rad[near]), np.cos(angles_rad[near])], axis=1)
+    moved = (centres_px[near][:, None, :]
+             + slide_px[None, :, None] * across[:, None, :]).reshape(-1, 2)
+    return moved, np.repeat(angles_rad[near], len(SLIDES_M))
 
 
 def oblique_as_valid(tries: list[Tried]) -> list[Tried]:

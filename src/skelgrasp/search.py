@@ -10,16 +10,16 @@ Beyond the paper, on the support's top-down view (:class:`ViewSearch`, the defau
 
 - the jaws are fitted to every rectangle (:mod:`skelgrasp.fit`), and until one holds the
   object is tried again: the rectangles on the skeleton's core, then the same centres at
-  :data:`TURNS` orientations from the object's major axis, then the pruned branches; where
-  the palm met something, the rectangles slid across their closing axis (:data:`SLIDES_M`);
-  where still none holds and fingers met something, the jaws opened less
-  (:data:`NARROWER_PRESHAPES`); where nothing else holds, contacts turned in plan
-  (:func:`oblique_as_valid`);
+  :data:`~skelgrasp.retries.TURNS` orientations from the object's major axis, then the
+  pruned branches; where the palm met something, the rectangles slid across their closing
+  axis (:data:`~skelgrasp.retries.SLIDES_M`); where still none holds and fingers met
+  something, the jaws opened less (:data:`~skelgrasp.retries.NARROWER_PRESHAPES`); where
+  nothing else holds, contacts turned in plan (:func:`oblique_as_valid`);
 - a region without a valid grasp is cut at its steps, folds and necks, and its parts are
   tried (:meth:`ViewSearch._split`); the object cells no walk closed around are objects
   too, by their outlines (:meth:`ViewSearch._outlined`);
 - the view's shadows are filled as what could hide in them, and where that leaves no grasp,
-  as the support around them (:func:`shadow_passes`).
+  as the support around them (:func:`skelgrasp.detector.shadow_passes`).
 
 A frame's searches, shadow passes included, share one :class:`~skelgrasp.budget.Budget`.
 """
@@ -50,13 +50,19 @@ from skelgrasp.config import DetectorConfig
 from skelgrasp.fit.clearance import footing_of
 from skelgrasp.fit.fingers import FingerFit, FitParams
 from skelgrasp.fit.jaws import JawSite, fit_jaws
-from skelgrasp.grasps import best_first, object_grasps
+from skelgrasp.grasps import best_first, holds_a_grasped_object, object_grasps
 from skelgrasp.masks import Box, bounding_rect, box_of, dilated, largest_part
-from skelgrasp.retries import nearest, oblique_as_valid, with_verdict
+from skelgrasp.retries import (
+    NARROWER_PRESHAPES,
+    oblique_as_valid,
+    slid,
+    turned,
+    with_verdict,
+)
 from skelgrasp.steps.boundary import BoundaryParams, boundary_points
 from skelgrasp.steps.contour import closed_contour, link_neighbours
 from skelgrasp.steps.objects import cut_off, holdable_cells, uncovered_parts
-from skelgrasp.steps.rectangles import fold_angle, line_angles
+from skelgrasp.steps.rectangles import line_angles
 from skelgrasp.steps.region import RegionParams, object_region, smooth, split_at_steps
 from skelgrasp.steps.selection import (
     Judgement,
@@ -77,42 +83,12 @@ from skelgrasp.types import (
     TopDownView,
 )
 
-MAX_TURNED_CENTRES = 64
-"""Centres (nearest the centroid) tried at the other orientations when none fits."""
-
-TURNS = 6
-"""The other orientations: this many from the object's major axis, evenly over a half turn
-(every 30 degrees; starting from the axis, a box's faces are among them)."""
-
-MAX_SLID_CENTRES = 16
-SLIDES_M = (-0.02, -0.01, 0.01, 0.02)
-"""Where no rectangle fits and the palm met something, the rectangles nearest the centroid
-whose palm did are tried again slid this far across their closing axis (either way)."""
-
-NARROWER_PRESHAPES = (0.5, 0.25)
-"""Where no candidate of any try holds and fingers met something, the jaws are fitted to
-those candidates again, opened by these shares of ``preshape_clearance_m`` a side, in turn
-(a gripper in a full bin pre-shapes to the room its neighbours leave; the widest room
-first, since wide jaws hold best where there is room)."""
-
-
-def shadow_passes(shadows: str) -> tuple[bool, ...]:
-    """How the view's shadows are filled, pass by pass, until a pass finds a grasp or no
-    object: ``True`` as what could hide in them, ``False`` as the support around them
-    (``config.shadows``: ``"auto"`` both in turn, else ``"hidden"`` or ``"support"``).
-
-    Returns
-    -------
-    tuple of bool
-        One or two passes, in order.
-    """
-    return (True, False) if shadows == "auto" else (shadows == "hidden",)
-
 
 @dataclass(frozen=True, eq=False)
 class Try:
     """One try on an object: the skeleton whose rectangles it takes, at the strategy's own
-    orientations (``own``) and/or at the :data:`TURNS` from the major axis (``turned``)."""
+    orientations (``own``) and/or at the :data:`~skelgrasp.retries.TURNS` from the major
+    axis (``turned``)."""
 
     skeleton: np.ndarray
     own: bool
@@ -127,6 +103,8 @@ class Found:
     objects: list[ObjectRegion] = dataclasses.field(default_factory=list)
     grasps: list[Grasp] = dataclasses.field(default_factory=list)
     parts: int = 0
+    first_grasped: int | None = None
+    """The index in ``objects`` of the first with a grasp (None: none yet)."""
 
     @property
     def tried(self) -> int:
@@ -173,6 +151,9 @@ class Search:
         """Where boundary points are scored (the cloud's grid, bool), or None: everywhere."""
         self.objects_box: Box | None = None
         """A box that holds every region, or None."""
+        self.comparing = False
+        """Whether a grasp is found and the objects after it are only compared with it
+        (``top_k`` 1): they get the ordinary tries, not the last resorts."""
 
     def run(self) -> Searched:
         """Steps 1 to 4 on the image's objects, tried in turn while grasps are wanted."""
@@ -230,9 +211,13 @@ class Search:
             self._after_object(found, region)
 
     def _wanted(self, found: Found) -> bool:
-        """Whether to look at more objects: the best grasp is on the first object that has
-        one, so only ``top_k`` above 1 needs the others; none once the budget is spent."""
-        return (len(found.grasps) == 0 or self.config.top_k > 1) and not self.budget.spent
+        """Whether to look at more objects: until one has a grasp and ``compared_objects``
+        more have been looked at (every object for ``top_k`` above 1); none once the budget
+        is spent."""
+        cfg = self.config
+        return ((found.first_grasped is None or cfg.top_k > 1
+                 or len(found.objects) - 1 - found.first_grasped < cfg.compared_objects)
+                and not self.budget.spent)
 
     def _walked_object(self, loop_xyz: np.ndarray, loop_px: np.ndarray
                        ) -> tuple[ObjectRegion, np.ndarray] | None:
@@ -251,9 +236,15 @@ class Search:
         steps)."""
         found.objects.append(region)
         found.parts += part
-        found.grasps += object_grasps(region, len(found.objects) - 1, self.depth, self.camera,
-                                      top_k=self.config.top_k,
-                                      max_opening_m=self.gripper.max_opening_m)
+        index = len(found.objects) - 1
+        if holds_a_grasped_object(region, found.objects, found.grasps):
+            return
+        grasps = object_grasps(region, index, self.depth, self.camera, top_k=self.config.top_k,
+                               max_opening_m=self.gripper.max_opening_m)
+        if grasps and found.first_grasped is None:
+            found.first_grasped = index
+            self.comparing = self.config.top_k == 1
+        found.grasps += grasps
 
     def _judge(self, full_mask: np.ndarray, loop_px: np.ndarray, loop_depth: float, *,
                within: Box | None = None) -> tuple[ObjectRegion, np.ndarray] | None:
@@ -271,7 +262,8 @@ class Search:
             return None
         tried = self._candidates(window)
         with self.clock.step("selection"):
-            return ranked_region(window, tried, loop_px, gripper=self.gripper, cfg=self.config)
+            return ranked_region(window, tried, loop_px, height_share=self._height_share(window),
+                                 gripper=self.gripper, cfg=self.config)
 
     def _candidates(self, window: ObjectWindow) -> Tried:
         """Steps 3 and 4 for one object (window pixels): its tries (:meth:`_tries`) until
@@ -300,13 +292,15 @@ class Search:
                         major = float(line_angles(pixels_of(window.mask).astype(float),
                                                   np.asarray([window.centroid_px]),
                                                   radius_px=math.inf)[0])
-                    chosen += _turned(centres, window.centroid_px, major)
+                    chosen += turned(centres, window.centroid_px, major)
                 centres = np.concatenate([c for c, _ in chosen])
                 angles = np.concatenate([a for _, a in chosen])
             parts.append(self._judged(window, centres, angles, th=th, code=code))
             if (parts[-1].proposed.verdict == valid).any():
                 break
-        parts = oblique_as_valid(parts + self._last_tries(window, parts, th=th, code=code))
+        if not self.comparing:
+            parts += self._last_tries(window, parts, th=th, code=code)
+        parts = oblique_as_valid(parts)
         if not parts:
             empty, none = np.zeros(0), np.zeros(0, dtype=np.int64)
             return Tried(Proposed(np.zeros((0, 2)), empty, empty, empty, none),
@@ -348,6 +342,11 @@ class Search:
         """How far below the object's top the fingers must be free (th)."""
         return self.config.depth_threshold_m
 
+    def _height_share(self, window: ObjectWindow) -> float:
+        """The object's top as a share of the frame's highest object's: the camera's image
+        knows no support to stand on, so every object scores alike."""
+        return 1.0
+
     def _tries(self, window: ObjectWindow) -> list[Try]:
         """The tries on one object, in order: the paper's one."""
         return [Try(window.skeleton, own=True, turned=False)]
@@ -368,15 +367,6 @@ class Search:
 
     def _after_walks(self, found: Found) -> None:
         """After the walks."""
-
-
-def _turned(centres_px: np.ndarray, centroid_px: tuple[float, float], major_rad: float
-            ) -> list[Proposals]:
-    """The centres nearest the centroid (:data:`MAX_TURNED_CENTRES`; the ranking prefers
-    those anyway) at the :data:`TURNS` orientations from the major axis (radians)."""
-    near = nearest(centres_px, centroid_px, MAX_TURNED_CENTRES)
-    return [(centres_px[near], np.full(len(near), fold_angle(major_rad + k * math.pi / TURNS)))
-            for k in range(TURNS)]
 
 
 class ViewSearch(Search):
@@ -419,6 +409,9 @@ class ViewSearch(Search):
             cfg, min_object_height_m=view.object_height_m,
             finger_clearance_m=max(cfg.finger_clearance_m,
                                    cfg.finger_noise_sigmas * view.support_spread_m))
+        with np.errstate(invalid="ignore"):
+            self.top_m = float(np.nanmax(view.height_m, where=view.objects, initial=0.0))
+        """The highest object cell's height above the support (metres; 0 without objects)."""
         self.surfaces: np.ndarray | None = None
         """The view's object cells numbered by surface (:func:`surface_labels`), made for the
         first region that is cut and shared by the others."""
@@ -440,6 +433,13 @@ class ViewSearch(Search):
         return (holdable_cells(full_mask, self.view.resolution_m, self.config, box=box)
                 and not cut_off(self.view, full_mask))
 
+    def _height_share(self, window: ObjectWindow) -> float:
+        """The object's top as a share of the frame's highest object cell's (the view's
+        heights above the support)."""
+        heights = self.view.height_m[window.window][window.mask]
+        top = float(np.nanmax(heights, initial=0.0))
+        return top / self.top_m if self.top_m > 0 else 1.0
+
     def _finger_depth_m(self, object_depth_m: float) -> float:
         """th, or less: in the view the object's height above the support is known, and a
         finger can go no deeper than that (less ``finger_clearance_m``), so an object lower
@@ -449,10 +449,10 @@ class ViewSearch(Search):
         return max(min(th, height_m - self.config.finger_clearance_m), 0.0)
 
     def _tries(self, window: ObjectWindow) -> list[Try]:
-        """The strategy's rectangles, then the same centres turned (:data:`TURNS`); on the
-        skeleton (:attr:`Strategy.on_skeleton`), its core first and then its pruned branches,
-        at their own orientation and turned (a wall, a shadow, a palm or a touching
-        neighbour beside the object)."""
+        """The strategy's rectangles, then the same centres turned
+        (:data:`~skelgrasp.retries.TURNS`); on the skeleton (:attr:`Strategy.on_skeleton`),
+        its core first and then its pruned branches, at their own orientation and turned (a
+        wall, a shadow, a palm or a touching neighbour beside the object)."""
         skel = window.skeleton
         if not self.strategy.on_skeleton:
             return [Try(skel, own=True, turned=False), Try(skel, own=False, turned=True)]
@@ -476,7 +476,8 @@ class ViewSearch(Search):
         """Where no rectangle holds: where the palm met something beside the object (a
         bin's wall), the same jaws slid across their closing axis, away from it, still hold
         the object off its middle if the contacts stay within the friction cone; then,
-        where the fingers met something, the jaws opened less (:data:`NARROWER_PRESHAPES`)."""
+        where the fingers met something, the jaws opened less
+        (:data:`~skelgrasp.retries.NARROWER_PRESHAPES`)."""
         tried = list(parts)
         for more in (self._slid, self._narrower):
             if self.budget.spent or any((p.proposed.verdict == VERDICTS.index("valid")).any()
@@ -488,23 +489,19 @@ class ViewSearch(Search):
     def _slid(self, window: ObjectWindow, parts: list[Tried], *, th: float,
               code: np.ndarray) -> list[Tried]:
         """The rectangles nearest the centroid whose palm met something, slid
-        :data:`SLIDES_M` across their closing axis."""
+        :data:`~skelgrasp.retries.SLIDES_M` across their closing axis."""
         centres, angles = with_verdict(parts, "palm_collision")
         if not len(centres):
             return []
         with self.clock.step("rectangles"):
-            near = nearest(centres, window.centroid_px, MAX_SLID_CENTRES)
-            slide_px = np.asarray(SLIDES_M) * window.px_per_m
-            across = np.stack([-np.sin(angles[near]), np.cos(angles[near])], axis=1)
-            slid = (centres[near][:, None, :]
-                    + slide_px[None, :, None] * across[:, None, :]).reshape(-1, 2)
-        return [self._judged(window, slid, np.repeat(angles[near], len(SLIDES_M)), th=th,
-                             code=code)]
+            centres, angles = slid(centres, angles, window.centroid_px,
+                                   px_per_m=window.px_per_m)
+        return [self._judged(window, centres, angles, th=th, code=code)]
 
     def _narrower(self, window: ObjectWindow, parts: list[Tried], *, th: float,
                   code: np.ndarray) -> list[Tried]:
         """The rectangles whose fingers met something, the jaws opened by each share of
-        :data:`NARROWER_PRESHAPES` in turn until one holds (those that still meet
+        :data:`~skelgrasp.retries.NARROWER_PRESHAPES` in turn until one holds (those that still meet
         something go on to the next)."""
         tried: list[Tried] = []
         for share in NARROWER_PRESHAPES:
@@ -579,7 +576,7 @@ class ViewSearch(Search):
         ``max_objects``: a pile's parts must not use up the objects that the next walks
         would find."""
         cfg, view = self.config, self.view
-        if cfg.split_failed_step_m <= 0:
+        if cfg.split_failed_step_m <= 0 or self.comparing:
             return
         with self.clock.step("region"):
             # A step the frame's noise could make cuts nothing (the view's object height

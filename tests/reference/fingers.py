@@ -25,8 +25,7 @@ def depths(under: np.ndarray, top_m: np.ndarray, low: np.ndarray, top: np.ndarra
            rise_both: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pads, path, palm = under
     floor_m, clearance_m, finger_length_m = (under.dtype.type(v) for v in low)
-    clearance_top, aim_m, min_grip_depth_m, length_top, tiny = (top_m.dtype.type(v)
-                                                                 for v in top)
+    clearance_top, aim_m, min_grip_depth_m, tiny = (top_m.dtype.type(v) for v in top)
     # What is lower than an object is the support, already kept clear of by the margin.
     fingers = np.maximum(pads, path)
     fingers = np.where(fingers >= floor_m, fingers, under.dtype.type(0.0))
@@ -38,8 +37,7 @@ def depths(under: np.ndarray, top_m: np.ndarray, low: np.ndarray, top: np.ndarra
     needed = np.maximum(np.minimum(min_grip_depth_m, top_m - clearance_top),
                         top_m.dtype.type(0.0))
     short = ~(depth >= needed - tiny)
-    most = np.minimum(np.minimum(length_top, top_m) - clearance_top, aim_m)
-    share = np.minimum(np.maximum(depth / np.maximum(most, tiny), 0.0), 1.0)
+    share = np.minimum(np.maximum(depth / np.maximum(aim_m, tiny), 0.0), 1.0)
     rise = np.minimum(depth.dtype.type(rise_both), 0.5 * depth)
     return (np.stack([tips, depth, share, rise]).astype(np.float64), short,
             np.stack([under_fingers, under_palm]))

@@ -62,12 +62,11 @@ def depths(const real[:, ::1] under, const top_real[::1] top_m, const double[::1
     """The fingers' depths from the highest thing ``under`` the pads, on their path and
     under the palm (rows) and the object's ``top_m``: each operation in the precision
     NumPy gives it, the obstacles' (``low``: their floor, clearance and finger length in
-    it), the top's (``top``: its clearance, aim, least grip, finger length and a tiny
-    tolerance in it) and the wider of the two where they meet (``rise_both``: the
-    contacts' rise in it).
+    it), the top's (``top``: its clearance, aim, least grip and a tiny tolerance in it)
+    and the wider of the two where they meet (``rise_both``: the contacts' rise in it).
 
     Returns ``(4, n)`` float64 holding values of the wider precision: the tips' height,
-    their depth below the top, its share of what the fingers aim for and the rise over
+    their depth below the top, its share of the depth they aim for and the rise over
     which the contacts' slopes are measured; ``(n,)`` bool: whether the depth is short of
     the least grip; and ``(2, n)`` in the obstacles' precision: how high the fingers' and
     the palm's obstacles hold the tips."""
@@ -84,8 +83,7 @@ def depths(const real[:, ::1] under, const top_real[::1] top_m, const double[::1
     cdef real floor_low = <real>low[0], clearance_low = <real>low[1]
     cdef real length_low = <real>low[2], fingers, below_fingers, below_palm
     cdef top_real clearance_top = <top_real>top[0], aim_top = <top_real>top[1]
-    cdef top_real grip_top = <top_real>top[2], length_top = <top_real>top[3]
-    cdef top_real tiny_top = <top_real>top[4], needed, aimed
+    cdef top_real grip_top = <top_real>top[2], tiny_top = <top_real>top[3], needed
     cdef double tip, down, share
     with nogil:
         for i in range(n):
@@ -105,9 +103,9 @@ def depths(const real[:, ::1] under, const top_real[::1] top_m, const double[::1
             needed = <top_real>most(least(grip_top, <top_real>(top_m[i] - clearance_top)),
                                      0.0)
             short[i] = not down >= <top_real>(needed - tiny_top)
-            aimed = <top_real>least(<top_real>(<top_real>least(length_top, top_m[i])
-                                                - clearance_top), aim_top)
-            share = down / most(aimed, tiny_top)
+            # Of the aim, not of what the object's height allows: a low object's whole
+            # height is still a shallow grip, and the score compares objects.
+            share = down / most(aim_top, tiny_top)
             if single:
                 share = <float>share
             levels[0, i] = tip

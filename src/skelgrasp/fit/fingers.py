@@ -113,8 +113,8 @@ class FingerFit:
     tips_m: np.ndarray
     """Height of the fingertips above the support."""
     depth_share: np.ndarray
-    """How deep the fingers go below the top, as a share of the most the object's height and
-    the finger length allow (0 to 1)."""
+    """How deep the fingers go below the top, as a share of the depth they aim for (0 to 1;
+    the larger of ``grip_depth_m`` and th: a low object's whole height is a shallow grip)."""
     contact_angle_rad: np.ndarray
     """The worse contact's angle between its surface normal and the closing axis: in the
     axis's vertical plane where the outline's turn in plan is inside the friction cone (so
@@ -243,8 +243,8 @@ def _depths(under: np.ndarray, top_m: np.ndarray, reach: _Reach
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`fit_fingers`' depths (``_fingers.depths``) from the highest thing ``under``
     the pads, on their path and under the palm (``(3, n)``, the heights' precision) and
-    the object's ``top_m``: the tips' height, the depth below the top, its share of what
-    the fingers aim for and the rise over which the contacts' slopes are measured (rows,
+    the object's ``top_m``: the tips' height, the depth below the top, its share of the
+    depth they aim for and the rise over which the contacts' slopes are measured (rows,
     in the wider precision of the two), whether the depth is short of the least grip, and
     how high the fingers' and the palm's obstacles hold the tips (rows). Each scalar in
     the precision of the array it meets, as NumPy takes a float."""
@@ -256,7 +256,7 @@ def _depths(under: np.ndarray, top_m: np.ndarray, reach: _Reach
         np.array([low(reach.floor_m), low(reach.clearance_m), low(reach.finger_length_m)],
                  dtype=np.float64),
         np.array([top(reach.clearance_m), top(reach.aim_m), top(reach.min_grip_depth_m),
-                  top(reach.finger_length_m), top(1e-9)], dtype=np.float64),
+                  top(1e-9)], dtype=np.float64),
         float(both.type(reach.contact_rise_m)))
     return levels.astype(both, copy=False), short, held
 

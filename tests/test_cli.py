@@ -404,6 +404,25 @@ def test_a_second_run_keeps_the_first_runs_files(box_dir, tmp_path, capsys):
     assert f"writing {tmp_path / 'out_2.jsonl'}" in err
 
 
+@pytest.mark.parametrize("existing", [False, True])
+def test_an_overlay_named_as_an_image_exits_2_and_writes_nothing(existing, box_dir, tmp_path,
+                                                                 capsys):
+    # --overlay takes a folder: a name like grasp.png would become a folder of that name,
+    # and a file already there is neither overwritten nor turned into one.
+    target = tmp_path / ("picture.png" if existing else "grasp.png")
+    if existing:
+        target.write_bytes(b"a user's picture")
+    code, out, err = run(["detect", box_dir, "--overlay", target,
+                          "--out", tmp_path / "out.jsonl"], capsys)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and f"--overlay {target}" in err
+    assert ("is a file" if existing else "names an image") in err
+    written = sorted(p.name for p in tmp_path.iterdir() if p != box_dir)
+    assert written == (["picture.png"] if existing else [])
+    if existing:
+        assert target.read_bytes() == b"a user's picture"
+
+
 def test_frames_with_one_name_get_an_overlay_each(box_dir, tmp_path, capsys):
     other = write_frame(tmp_path / "elsewhere" / "box", *_box_frame())
     code, _, err = run(["detect", box_dir, other, "--overlay", tmp_path / "ov"], capsys)

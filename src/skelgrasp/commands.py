@@ -57,9 +57,30 @@ def _sources(args: argparse.Namespace) -> list[FrameSource]:
     return sources
 
 
-def _outputs(args: argparse.Namespace, sources: list[FrameSource]) -> OutputPaths:
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+"""Names that say an image, not the folder ``--overlay`` takes."""
+
+
+def _overlay_folder(overlay: str | None) -> Path | None:
+    """``--overlay``'s folder (None: no overlays); :class:`InputError` where it names a file
+    that is there, or a new one by an image's name (a folder ``grasp.png`` would be made)."""
+    if not overlay:
+        return None
+    folder = Path(overlay)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--overlay {folder} is a file: it takes a folder, where each "
+                         f"frame's overlay goes as FRAME.png")
+    if not folder.exists() and folder.suffix.lower() in IMAGE_SUFFIXES:
+        raise InputError(f"--overlay {folder} names an image: it takes a folder, where each "
+                         f"frame's overlay goes as FRAME.png (--overlay {folder.parent})")
+    return folder
+
+
+def _outputs(args: argparse.Namespace, sources: list[FrameSource], overlays: Path | None
+             ) -> OutputPaths:
     """The run's output names, knowing every file it reads; ``--out`` and the overlays'
-    first names are checked against them before anything is detected or written."""
+    first names (in the folder ``overlays``) are checked against them before anything is
+    detected or written."""
     inputs: list[str | Path] = [p for source in sources for p in source.input_paths()]
     inputs += [p for p in (args.config, args.camera_pose, args.workspace, args.bag) if p]
     outputs = OutputPaths(inputs)
@@ -67,9 +88,9 @@ def _outputs(args: argparse.Namespace, sources: list[FrameSource]) -> OutputPath
         outputs.refuse_input(args.out, "--out")
     if args.out_bag:
         outputs.refuse_input(args.out_bag, "--out-bag")
-    if args.overlay:
+    if overlays is not None:
         for source in sources:
-            outputs.refuse_input(Path(args.overlay) / overlay_name(source), "--overlay")
+            outputs.refuse_input(overlays / overlay_name(source), "--overlay")
     return outputs
 
 
@@ -113,7 +134,8 @@ def detect(args: argparse.Namespace) -> int:
         support = parse_plane(args.support_plane, "--support-plane")
     out = Path(args.out) if args.out else None
     frame_sources = _sources(args)
-    outputs = _outputs(args, frame_sources)
+    overlays = _overlay_folder(args.overlay)
+    outputs = _outputs(args, frame_sources, overlays)
     sources: Iterable[Any] = frame_sources
     result_bag, on_result = None, None
     if args.bag is not None:
@@ -135,8 +157,7 @@ def detect(args: argparse.Namespace) -> int:
     view = _open_view(args, config, gripper)
     try:
         try:
-            run = DetectRun(args.strategy, config, gripper, out,
-                            Path(args.overlay) if args.overlay else None, args.repeat,
+            run = DetectRun(args.strategy, config, gripper, out, overlays, args.repeat,
                             workspace=workspace, support=support, camera_pose=camera_pose)
             for _ in run_detect(sources, run, on_error=report,
                                 on_result=_chain(on_result, _publisher(view)),
@@ -233,6 +254,7 @@ def live(args: argparse.Namespace) -> int:
     outputs = OutputPaths(p for p in (args.config, args.camera_pose, args.playback) if p)
     if args.out:
         outputs.refuse_input(args.out, "--out")
+    overlays = _overlay_folder(args.overlay)
     camera = RealSense(serial=args.serial, record=args.record, playback=args.playback)
     rate = RateLine("skelgrasp: live")
     stamps: dict[Frame, int] = {}
@@ -262,7 +284,7 @@ def live(args: argparse.Namespace) -> int:
                 publish(source, frame, detection, record)
 
         run = DetectRun(args.strategy, config, gripper, Path(args.out) if args.out else None,
-                        Path(args.overlay) if args.overlay else None,
+                        overlays,
                         workspace=workspace, support=support, camera_pose=camera_pose)
         records = run_detect(sources(), run, on_error=report, on_result=done, outputs=outputs)
         for _ in records:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TypeVar
 
@@ -186,24 +186,56 @@ def pile_frames(scenes: int) -> list[dict]:
     return rows
 
 
-def dense_frames(scenes: int) -> list[dict]:
-    """The ``dense`` set: ``scenes`` dense piles a camera (pile seeds ``0..scenes-1`` for
-    the PhoXi, ``scenes..`` for the Primesense), each clean and noisy, judged at the
-    detector's default and with its five best grasps."""
+@dataclass(frozen=True)
+class DenseTote:
+    """One frame of the ``dense`` set: its pile (and which of it lies under others), the
+    camera's pose and tilt, the frame as seen and the render straight above."""
+
+    camera: str
+    seed: int
+    tilt_deg: float
+    table_z: float
+    pile: list[Primitive]
+    covered: list[bool]
+    rotation: np.ndarray
+    centre: np.ndarray
+    seen: RenderedScene
+    above: RenderedScene
+
+
+def dense_cases(scenes: int) -> list[tuple[str, int, tuple[float, ...]]]:
+    """The ``dense`` set's frames before rendering: ``(camera, pile seed, the tote and
+    camera drawn for it)``, pile seeds ``0..scenes-1`` for the PhoXi, ``scenes..`` for the
+    Primesense, drawn in that order from one generator."""
     rng = np.random.default_rng(1)
+    return [(camera, k + scenes * index, tote_camera(rng))
+            for index, camera in enumerate(CAMERAS) for k in range(scenes)]
+
+
+def dense_tote(camera: str, seed: int, drawn: tuple[float, ...]) -> DenseTote:
+    """One case of :func:`dense_cases`, rendered."""
+    tilt_deg, table_z, yaw, inner_m, wall_h_m = drawn
+    pile, covered = dense_pile(seed, inner_m, wall_h_m)
+    pile = [turned(o, yaw) for o in pile]
+    walls = [turned(b, yaw) for b in tote(inner_m, wall_h_m)]
+    rotation, centre = tilted_camera(math.radians(tilt_deg), table_z)
+    seen = render_posed(pile + walls, rotation, centre, CAMERAS[camera], table_z)
+    above = render(pile + walls, CAMERAS[camera], table_z)
+    return DenseTote(camera=camera, seed=seed, tilt_deg=tilt_deg, table_z=table_z, pile=pile,
+                     covered=covered, rotation=rotation, centre=centre, seen=seen, above=above)
+
+
+def dense_frames(scenes: int) -> list[dict]:
+    """The ``dense`` set (:func:`dense_cases`), each clean and noisy, judged at the
+    detector's default and with its five best grasps."""
     rows = []
-    cases = [(camera, k) for camera in CAMERAS for k in range(scenes)]
     five = DetectorConfig().replace(top_k=TOP_K)
-    for camera, k in tqdm(cases, desc="bins dense", unit="tote"):
-        tilt_deg, table_z, yaw, inner_m, wall_h_m = tote_camera(rng)
-        seed = k + scenes * list(CAMERAS).index(camera)
-        pile, covered = dense_pile(seed, inner_m, wall_h_m)
-        pile = [turned(o, yaw) for o in pile]
-        walls = [turned(b, yaw) for b in tote(inner_m, wall_h_m)]
+    for case in tqdm(dense_cases(scenes), desc="bins dense", unit="tote"):
+        frame = dense_tote(*case)
+        camera, seed, tilt_deg, table_z = frame.camera, frame.seed, frame.tilt_deg, frame.table_z
+        pile, covered, rotation, centre = frame.pile, frame.covered, frame.rotation, frame.centre
+        seen, above = frame.seen, frame.above
         tops = np.array([o.base + o.height for o in pile])
-        rotation, centre = tilted_camera(math.radians(tilt_deg), table_z)
-        seen = render_posed(pile + walls, rotation, centre, CAMERAS[camera], table_z)
-        above = render(pile + walls, CAMERAS[camera], table_z)
         visible = int(np.isin(np.arange(1, len(pile) + 1), above.labels).sum())
         for noise in (False, True):
             observed = add_noise(seen, seed) if noise else seen

@@ -3,7 +3,6 @@ height one of its terms), not the first object that has one. Judged on the noise
 render of ``benchmarks/bins.py``'s dense totes (ground truth), not by the detector's own
 checks."""
 
-import math
 import sys
 from pathlib import Path
 
@@ -15,15 +14,14 @@ from skelgrasp.errors import InputError
 from skelgrasp.fit.clearance import Footing
 from skelgrasp.fit.fingers import FingerFit, FitParams, fit_fingers
 from skelgrasp.fit.score import SCORE_WEIGHTS, grasp_scores
-from skelgrasp.synthetic import render, render_posed, tilted_camera
 from skelgrasp.types import GripperSpec
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
-from bins import CAMERAS, dense_pile, judged, tote, tote_camera, turned  # noqa: E402
+from bins import dense_cases, dense_tote, judged  # noqa: E402
 
 FRAMES_A_CAMERA = 20
-"""``bins.py``'s dense set: this many totes a camera, their cameras drawn in turn."""
+"""``bins.py``'s dense set: this many totes a camera."""
 
 CASES = [("phoxi", 1), ("phoxi", 6), ("primesense", 29), ("primesense", 31),
          ("primesense", 33), ("primesense", 36)]
@@ -31,27 +29,13 @@ CASES = [("phoxi", 1), ("phoxi", 6), ("primesense", 29), ("primesense", 31),
 first, holds a grasp that fails on the truth."""
 
 
-def dense_tote(camera: str, seed: int):
-    """``bins.py``'s dense tote of ``seed`` under ``camera``: the frame as seen, the render
-    straight above it, and what ``judged`` needs."""
-    rng = np.random.default_rng(1)
-    for name in CAMERAS:
-        for k in range(FRAMES_A_CAMERA):
-            drawn = tote_camera(rng)
-            if (name, k + FRAMES_A_CAMERA * list(CAMERAS).index(name)) == (camera, seed):
-                tilt_deg, table_z, yaw, inner_m, wall_h_m = drawn
-                pile = [turned(o, yaw) for o in dense_pile(seed, inner_m, wall_h_m)[0]]
-                walls = [turned(b, yaw) for b in tote(inner_m, wall_h_m)]
-                rotation, centre = tilted_camera(math.radians(tilt_deg), table_z)
-                seen = render_posed(pile + walls, rotation, centre, CAMERAS[camera], table_z)
-                above = render(pile + walls, CAMERAS[camera], table_z)
-                return seen, (rotation, centre, above, len(pile))
-    raise AssertionError(f"no dense tote {camera} {seed}")
-
-
 @pytest.fixture(scope="module")
 def totes():
-    return [dense_tote(camera, seed) for camera, seed in CASES]
+    """The cases as the frames seen, and what ``judged`` needs of the truth."""
+    frames = [dense_tote(*case) for case in dense_cases(FRAMES_A_CAMERA)
+              if case[:2] in CASES]
+    assert len(frames) == len(CASES)
+    return [(f.seen, (f.rotation, f.centre, f.above, len(f.pile))) for f in frames]
 
 
 def best_valid_score(region) -> float:

@@ -103,8 +103,6 @@ class Found:
     objects: list[ObjectRegion] = dataclasses.field(default_factory=list)
     grasps: list[Grasp] = dataclasses.field(default_factory=list)
     parts: int = 0
-    first_grasped: int | None = None
-    """The index in ``objects`` of the first with a grasp (None: none yet)."""
 
     @property
     def tried(self) -> int:
@@ -151,9 +149,8 @@ class Search:
         """Where boundary points are scored (the cloud's grid, bool), or None: everywhere."""
         self.objects_box: Box | None = None
         """A box that holds every region, or None."""
-        self.comparing = False
-        """Whether a grasp is found and the objects after it are only compared with it
-        (``top_k`` 1): they get the ordinary tries, not the last resorts."""
+        self.first_grasped: int | None = None
+        """The index among the objects found of the first with a grasp (None: none yet)."""
 
     def run(self) -> Searched:
         """Steps 1 to 4 on the image's objects, tried in turn while grasps are wanted."""
@@ -215,9 +212,15 @@ class Search:
         more have been looked at (every object for ``top_k`` above 1); none once the budget
         is spent."""
         cfg = self.config
-        return ((found.first_grasped is None or cfg.top_k > 1
-                 or len(found.objects) - 1 - found.first_grasped < cfg.compared_objects)
+        return ((self.first_grasped is None or cfg.top_k > 1
+                 or len(found.objects) - 1 - self.first_grasped < cfg.compared_objects)
                 and not self.budget.spent)
+
+    @property
+    def comparing(self) -> bool:
+        """Whether a grasp is found and the objects after it are only compared with it
+        (``top_k`` 1): they get the ordinary tries, not the last resorts."""
+        return self.first_grasped is not None and self.config.top_k == 1
 
     def _walked_object(self, loop_xyz: np.ndarray, loop_px: np.ndarray
                        ) -> tuple[ObjectRegion, np.ndarray] | None:
@@ -241,9 +244,8 @@ class Search:
             return
         grasps = object_grasps(region, index, self.depth, self.camera, top_k=self.config.top_k,
                                max_opening_m=self.gripper.max_opening_m)
-        if grasps and found.first_grasped is None:
-            found.first_grasped = index
-            self.comparing = self.config.top_k == 1
+        if grasps and self.first_grasped is None:
+            self.first_grasped = index
         found.grasps += grasps
 
     def _judge(self, full_mask: np.ndarray, loop_px: np.ndarray, loop_depth: float, *,

@@ -16,6 +16,7 @@ import pytest  # noqa: E402
 pytest.importorskip("mujoco")
 pytest.importorskip("trimesh")
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import ndimage  # noqa: E402
 
@@ -33,7 +34,12 @@ from skelgrasp.sim.packages import PACKAGES  # noqa: E402
 from skelgrasp.sim.report import config_record, write_report  # noqa: E402
 from skelgrasp.sim.scenes import place  # noqa: E402
 from skelgrasp.sim.sensors import DEFAULT_SENSOR, SENSOR_NAMES, SENSORS  # noqa: E402
-from skelgrasp.sim.world import CellLayout, build_world  # noqa: E402
+from skelgrasp.sim.world import (  # noqa: E402
+    TOTE_TIP_HEIGHT_M,
+    CellLayout,
+    build_world,
+    cell_gripper,
+)
 from skelgrasp.transforms import yaw_quaternion  # noqa: E402
 from skelgrasp.types import WSG50, GripperSpec  # noqa: E402
 
@@ -266,3 +272,43 @@ def test_the_command_line_runs_a_pile_under_a_sensor(tmp_path):
         848, 480)
     stats = document["scenarios"]["pile"]["strategies"]["centroid"]
     assert stats["picks_per_hour"] >= 0 and "no_grasp" in stats["failures"]
+
+
+def _touches_the_walls(gripper: GripperSpec, tcp: np.ndarray, opening_m: float) -> bool:
+    world = build_world([], gripper, pick_bin=True)
+    world.set_gripper(tcp, opening_m)
+    mujoco.mj_forward(world.model, world.data)
+    walls = world.model.body("pick_bin").id
+    return any(other == walls for _, other, _ in world.contacts_with(world.gripper_bodies))
+
+
+@pytest.mark.parametrize("scenario", ["bin", "pile"])
+def test_over_the_tote_the_palm_clears_the_walls_where_the_wsg50s_comes_down_on_one(scenario):
+    # Jaws closing towards a wall on an object 6 cm from it, the tips low enough to hold an
+    # object on the floor: the palm, 15 cm along the closing axis, reaches past the wall.
+    inside = CellLayout().pick_bin_inner_half_m
+    tcp = np.array([inside - 0.06, 0.0, TOTE_TIP_HEIGHT_M + 0.005, 0.0])
+    tote = cell_gripper([scenario])
+    assert tote.palm_length_m / 2 > 0.06 + 0.01  # the palm does reach over the wall
+    assert not _touches_the_walls(tote, tcp, 0.07)
+    assert _touches_the_walls(WSG50, tcp, 0.07)
+    # Only the fingers' length differs from the WSG-50's.
+    assert replace(tote, finger_length_m=WSG50.finger_length_m) == WSG50
+
+
+def test_the_table_cell_keeps_the_wsg50_and_a_run_over_the_tote_takes_its_gripper():
+    from skelgrasp.cli import build_parser
+    from skelgrasp.sim.cli import config_from_args
+
+    assert cell_gripper(["isolated", "clutter"]) == WSG50
+    assert BenchmarkConfig().gripper == WSG50
+    assert CONFIG.gripper == cell_gripper(["pile"])
+
+    def gripper(*argv):
+        return config_from_args(build_parser().parse_args(["sim", *argv])).gripper
+
+    assert gripper("--protocol", "paper") == WSG50
+    # A setting changes the cell's gripper, not the WSG-50's.
+    assert gripper("--scenario", "pile", "--set", "gripper.max_opening_m=0.09") == replace(
+        cell_gripper(["pile"]), max_opening_m=0.09)
+    assert gripper("--scenario", "bin", "--set", "gripper.finger_length_m=0.06") == WSG50

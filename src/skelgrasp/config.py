@@ -363,19 +363,20 @@ TABLES = ("detector", "gripper", "workspace", "support")
 """The tables a config file may have."""
 
 
-def load_settings(path: str | Path | None = None, *, preset: str | None = None
-                  ) -> tuple[DetectorConfig, GripperSpec]:
+def load_settings(path: str | Path | None = None, *, preset: str | None = None,
+                  gripper: GripperSpec = WSG50) -> tuple[DetectorConfig, GripperSpec]:
     """Read detector parameters and the gripper from a TOML file over the paper's defaults.
 
     Detector parameters go under ``[detector]`` (or at top level), the gripper's under
     ``[gripper]`` (``max_opening_m``, ``finger_thickness_m``, ``finger_length_m``,
-    ``grip_force_n``, ...); ``preset = "paper"`` under ``[detector]`` starts from that
-    preset (:data:`PRESETS`), and ``preset`` given here wins over the file's. No file: the
-    defaults and the WSG-50. The cell's ``[workspace]`` and ``[support]`` tables are
+    ``grip_force_n``, ...) over ``gripper`` (the WSG-50 unless the caller's cell has
+    another); ``preset = "paper"`` under ``[detector]`` starts from that preset
+    (:data:`PRESETS`), and ``preset`` given here wins over the file's. No file: the
+    defaults and ``gripper``. The cell's ``[workspace]`` and ``[support]`` tables are
     :func:`load_cell`'s.
     """
     if path is None:
-        return preset_config(preset or "default"), WSG50
+        return preset_config(preset or "default"), gripper
     path = Path(path)
     data = read_toml(path)
     # A misspelt table name would otherwise read as one unknown detector parameter.
@@ -398,7 +399,8 @@ def load_settings(path: str | Path | None = None, *, preset: str | None = None
     except InputError as err:  # the file's name, not "config", says where the problem is
         raise InputError(f"config file {path}: {str(err).removeprefix('config: ')}") from None
     try:
-        gripper = dataclasses.replace(WSG50, **{k: float(v) for k, v in gripper_table.items()})
+        gripper = dataclasses.replace(gripper,
+                                      **{k: float(v) for k, v in gripper_table.items()})
     except (TypeError, ValueError) as err:
         raise InputError(f"config file {path}: bad [gripper] table: {err}") from None
     return config, gripper

@@ -24,8 +24,8 @@ from skelgrasp.sim.objects import ObjectModel, Skipped, list_objects, load_objec
 from skelgrasp.sim.planner import Planner, make_planner
 from skelgrasp.sim.scenes import SCENARIOS
 from skelgrasp.sim.sensors import SensorName, sensor_model
-from skelgrasp.sim.world import CellLayout
-from skelgrasp.types import KINECT_V1, WSG50, CameraIntrinsics, GripperSpec
+from skelgrasp.sim.world import TOTE_SCENARIOS, CellLayout, cell_gripper
+from skelgrasp.types import KINECT_V1, CameraIntrinsics, GripperSpec
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,10 @@ class BenchmarkConfig:
     mesh_scale: float = 1.0
     seed: int = 0
     noise: bool = True
-    gripper: GripperSpec = WSG50
+    gripper: GripperSpec | None = None
+    """The gripper (metres, newtons); None: the cell's, :func:`~skelgrasp.sim.world.cell_gripper`
+    of the plans' scenarios (the WSG-50 on the table, longer fingers over the pick bin). It
+    is always set once the config is made."""
     camera: CameraIntrinsics = KINECT_V1
     motion: MotionParams = field(default_factory=MotionParams)
     camera_tilt_deg: float = 0.0
@@ -70,6 +73,11 @@ class BenchmarkConfig:
     detectors: dict[str, DetectorConfig] = field(default_factory=dict)
     """The detector configuration of each strategy (``--config``, ``--set``); a strategy not
     in it runs its preset's (:func:`strategy_config`)."""
+
+    def __post_init__(self) -> None:
+        if self.gripper is None:
+            object.__setattr__(self, "gripper",
+                               cell_gripper(plan.scenario for plan in self.plans))
 
 
 @dataclass(frozen=True)
@@ -209,7 +217,7 @@ def run_round(
             _PLANNERS[key] = make_planner(job.strategy, config.gripper, settings)
         planner = _PLANNERS[key]
     world = build_world(objects, config.gripper, config.camera, layout_of(config),
-                        pick_bin=job.scenario in ("bin", "pile"))
+                        pick_bin=job.scenario in TOTE_SCENARIOS)
     camera = Camera(world, noise=config.noise, sensor=sensor_model(config.sensor))
     rng = np.random.default_rng(job.seed)
     on_frame: Callable[[FrameRecord], None] | None = None

@@ -31,6 +31,7 @@ from skelgrasp.sim.planner import STRATEGIES
 from skelgrasp.sim.report import config_record, write_report
 from skelgrasp.sim.scenes import SCENARIOS
 from skelgrasp.sim.sensors import SENSOR_NAMES, SENSORS
+from skelgrasp.sim.world import cell_gripper
 from skelgrasp.types import WSG50, GripperSpec
 
 DEFAULT_OBJECTS = {"isolated": 8, "clutter": 10, "bin": 10, "pile": 20}
@@ -127,7 +128,9 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
             raise InputError(f"--objects must be at least 1, got {objects}")
         plans = (ScenarioPlan(args.scenario, args.rounds, objects),)
     out = Path(args.out)
-    detectors, gripper = strategy_settings(strategies, args.config, args.set)
+    detectors, gripper = strategy_settings(
+        strategies, args.config, args.set,
+        gripper=cell_gripper(plan.scenario for plan in plans))
     camera = {} if args.sensor is None else {"camera": SENSORS[args.sensor].camera}
     return BenchmarkConfig(plans=plans, strategies=strategies, object_set=object_set,
                            detectors=detectors, gripper=gripper, sensor=args.sensor, **camera,
@@ -137,7 +140,8 @@ def config_from_args(args: argparse.Namespace) -> BenchmarkConfig:
 
 
 def strategy_settings(strategies: tuple[str, ...], config_file: str | None,
-                      overrides: list[str]) -> tuple[dict[str, DetectorConfig], GripperSpec]:
+                      overrides: list[str], *, gripper: GripperSpec = WSG50
+                      ) -> tuple[dict[str, DetectorConfig], GripperSpec]:
     """Each strategy's detector configuration and the gripper: the file (or the defaults),
     from the strategy's own preset where it names one, with the overrides on top.
 
@@ -149,6 +153,9 @@ def strategy_settings(strategies: tuple[str, ...], config_file: str | None,
         The TOML settings file; None: the defaults.
     overrides : list of str
         ``--set NAME=VALUE`` items (:func:`~skelgrasp.config.apply_overrides`).
+    gripper : GripperSpec
+        The cell's gripper, which the file's ``[gripper]`` table and the overrides change
+        (:func:`~skelgrasp.sim.world.cell_gripper`).
 
     Returns
     -------
@@ -159,12 +166,12 @@ def strategy_settings(strategies: tuple[str, ...], config_file: str | None,
     """
     changes = parse_overrides(overrides)
     detectors = {}
-    gripper = WSG50
+    chosen = gripper
     for strategy in strategies:
         preset = strategy.partition("@")[2] or None
-        config, gripper = load_settings(config_file, preset=preset)
-        detectors[strategy], gripper = apply_overrides(config, gripper, changes)
-    return detectors, gripper
+        config, file_gripper = load_settings(config_file, preset=preset, gripper=gripper)
+        detectors[strategy], chosen = apply_overrides(config, file_gripper, changes)
+    return detectors, chosen
 
 
 def run(args: argparse.Namespace) -> int:

@@ -59,6 +59,7 @@ from skelgrasp.sim.objects import list_objects
 from skelgrasp.sim.planner import STRATEGIES
 from skelgrasp.sim.scenes import SCENARIOS
 from skelgrasp.sim.store import RoundStore, round_key
+from skelgrasp.sim.world import cell_gripper
 from skelgrasp.types import GripperSpec
 
 SWEEP_KEYS = {
@@ -167,10 +168,9 @@ def load_sweep(path: str | Path) -> Sweep:
     if name not in STRATEGIES or (preset or "default") not in PRESETS:
         raise InputError(f"{source}: [sweep] strategy {strategy!r} is not one of "
                          f"{', '.join(STRATEGIES)} (each may take @{' or @'.join(PRESETS)})")
-    config_file = spec.get("config")
-    if config_file is not None:
-        config_file = path.parent / config_file
-    detector, gripper = load_settings(config_file, preset=preset or None)
+    config_file = path.parent / spec["config"] if "config" in spec else None
+    detector, gripper = load_settings(config_file, preset=preset or None,
+                                      gripper=cell_gripper(scenarios))
     if preset:
         named = preset
     elif config_file is not None:

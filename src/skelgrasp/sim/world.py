@@ -26,8 +26,8 @@ standing on the table around the origin, in view of the camera, rendered and phy
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -106,6 +106,45 @@ class CellLayout:
         T[:3, :3] = self.R_world_camera
         T[:3, 3] = self.camera_position_m
         return T
+
+
+TOTE_SCENARIOS = ("bin", "pile")
+"""The scenarios whose cell has the pick bin (:func:`build_world` with ``pick_bin=True``)."""
+
+TOTE_TIP_HEIGHT_M = 0.02
+"""How far above the pick bin's floor the tote cell's fingertips reach with the palm at the
+walls' top (:func:`cell_gripper`)."""
+
+
+def cell_gripper(scenarios: Iterable[str], layout: CellLayout | None = None) -> GripperSpec:
+    """The gripper of the cell that ``scenarios`` run in, before a user's settings.
+
+    On the table it is the WSG-50 (:data:`~skelgrasp.types.WSG50`). Over the pick bin its
+    fingers are as long as the walls are high, less :data:`TOTE_TIP_HEIGHT_M`: the palm
+    then stays above the walls while the tips reach an object on the floor. With the
+    WSG-50's 6 cm fingers the palm (15 cm along the closing axis) comes down inside the
+    walls, so that an object whose centre lies within half the palm of a wall can only be
+    closed on along that wall, and one in a corner not at all: in the ``bin`` scenario
+    (seed 0) most rounds ended on such an object, and the ``oracle`` cleared 67 % of a
+    ``pile`` (docs/sim.md, "The tote cell's gripper").
+
+    Parameters
+    ----------
+    scenarios
+        The scenarios of the run (:data:`~skelgrasp.sim.scenes.SCENARIOS`); any over the
+        pick bin gives the tote cell's gripper.
+    layout
+        The cell (its walls' height); None: the default cell.
+
+    Returns
+    -------
+    GripperSpec
+        The gripper's sizes (metres) and force (newtons).
+    """
+    if not any(s in TOTE_SCENARIOS for s in scenarios):
+        return WSG50
+    walls_m = (layout or CellLayout()).pick_bin_wall_height_m
+    return replace(WSG50, finger_length_m=round(walls_m - TOTE_TIP_HEIGHT_M, 6))
 
 
 _GRIPPER_MASS_KG = 0.6

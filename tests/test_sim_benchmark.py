@@ -223,3 +223,76 @@ def test_no_import_cycle_and_mujoco_gl_set_before_mujoco():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=env, check=True)
     assert done.stdout.split() == ["egl", "False"]
+
+
+def _turned(pose, angle_rad, shift_m=(0.0, 0.0, 0.0)):
+    """``pose`` with its closing axis turned by ``angle_rad`` about its approach, and moved."""
+    from scipy.spatial.transform import Rotation
+
+    from skelgrasp.types import GraspPose
+
+    turn = Rotation.from_quat(pose.orientation_xyzw) * Rotation.from_rotvec([0, 0, angle_rad])
+    return GraspPose(tuple(np.add(pose.position_m, shift_m)), tuple(turn.as_quat()),
+                     pose.opening_m, pose.object_width_m)
+
+
+def test_same_grasp_within_2_cm_and_20_degrees_either_way_round():
+    import math
+
+    from skelgrasp.sim.planner import same_grasp
+    from skelgrasp.types import GraspPose
+
+    pose = GraspPose((0.01, -0.02, 0.7), (0.0, 0.0, 0.0, 1.0), 0.08, 0.05)
+    assert same_grasp(pose, _turned(pose, math.radians(19.5), (0.0199, 0.0, 0.0)))
+    assert not same_grasp(pose, _turned(pose, 0.0, (0.0, 0.0201, 0.0)))
+    assert not same_grasp(pose, _turned(pose, math.radians(20.5)))
+    # The jaws are symmetric: a half turn is the same grasp.
+    assert same_grasp(pose, _turned(pose, math.pi - math.radians(19.5)))
+
+
+def test_a_detector_planner_told_a_grasp_failed_plans_another_object():
+    from skelgrasp.sim.camera import Frame
+    from skelgrasp.sim.planner import DetectorPlanner, same_grasp
+    from skelgrasp.solids import Box
+    from skelgrasp.synthetic import render
+
+    scene = render([Box(x=-0.12, y=0.0, yaw=0.3, lx=0.10, ly=0.05, h=0.06),
+                    Box(x=0.12, y=0.02, yaw=-0.4, lx=0.09, ly=0.05, h=0.05)])
+    frame = Frame(scene.depth.astype(np.float32), scene.rgb, scene.labels - 1,
+                  scene.depth.astype(np.float32))
+    planner = DetectorPlanner("skeleton")
+    first = planner(frame.depth_m, frame.rgb, scene.intrinsics)
+    assert first is not None
+    assert planner.plan(frame, scene.intrinsics, ()) == first  # nothing failed: the same
+    again = planner.plan(frame, scene.intrinsics, (first,))
+    assert again is not None and not same_grasp(again, first)
+    # On the other box: its centre's side of the image.
+    assert np.sign(again.position_m[0]) == -np.sign(first.position_m[0])
+    assert planner(frame.depth_m, frame.rgb, scene.intrinsics) == first  # no memory kept
+
+
+def test_the_round_tells_its_planner_each_grasp_that_closed_on_nothing():
+    from skelgrasp.sim.episode import world_grasp_pose
+    from skelgrasp.sim.world import CellLayout
+
+    # Above every object of the bin: the jaws close on nothing, three times.
+    pose = world_grasp_pose(np.array([0.0, 0.0, 0.30]), 0.0, 0.08, CellLayout().T_world_camera)
+
+    class Remembers:
+        def __init__(self):
+            self.told = []
+
+        def __call__(self, depth, rgb, camera):
+            raise AssertionError("a retrying planner is asked through plan()")
+
+        def plan(self, frame, camera, failed):
+            self.told.append(tuple(failed))
+            return pose
+
+    planner = Remembers()
+    config = BenchmarkConfig(plans=(ScenarioPlan("bin", 1, 3),), strategies=("remembers",))
+    result = run_round(RoundJob("bin", "remembers", 0, 3, ("013_apple", "017_orange",
+                                                            "077_rubiks_cube")),
+                       config, planner=planner)
+    assert [a.outcome for a in result.attempts] == ["empty_close"] * 3
+    assert planner.told == [(), (pose,), (pose, pose)]

@@ -30,7 +30,7 @@ import numpy as np
 
 from skelgrasp.sim.camera import Camera, Frame
 from skelgrasp.sim.gripper import GripperDriver, MoveResult, PhysicsBlowup
-from skelgrasp.sim.planner import Planner, TruthPlanner
+from skelgrasp.sim.planner import Planner, RetryingPlanner, TruthPlanner
 from skelgrasp.sim.scenes import seen_whole, settle
 from skelgrasp.sim.world import World
 from skelgrasp.transforms import quaternion, yaw_quaternion
@@ -40,6 +40,10 @@ SUCCESS = "success"
 FAILURES = ("no_grasp", "empty_close", "slip", "collision", "dropped_transfer")
 """Failure reasons: no grasp found, closed on nothing, slipped during lift or hold, collided
 on the way down, dropped on the way to the tote (or missed it)."""
+NOT_PLANNED_AGAIN = ("empty_close", "slip", "collision")
+"""Failures after which the round's planner is told the grasp failed
+(:class:`~skelgrasp.sim.planner.RetryingPlanner`): the object is about where it was, and the
+same frame would give the same grasp. (After a drop it lies elsewhere.)"""
 
 
 @dataclass(frozen=True)
@@ -226,6 +230,8 @@ class Episode:
         self._waited_s = 0.0
         self.on_frame = on_frame
         self.cleared: list[int] = []
+        self.failed: list[GraspPose] = []
+        """The grasps of the failures in :data:`NOT_PLANNED_AGAIN` so far (camera frame)."""
         self._obstacles = {world.model.body("table").id, world.model.body("tote").id,
                            *world.object_bodies}
         if world.pick_bin:
@@ -327,6 +333,8 @@ class Episode:
                      opening_m=opening, closed_opening_m=None,
                      approach_tilt_deg=approach_tilt_deg(pose, world.layout.T_world_camera))
         outcome, name, detail = self._pick(point, yaw, tip_z, target, grasp)
+        if outcome in NOT_PLANNED_AGAIN:
+            self.failed.append(pose)
         return record(outcome, name, detail, **grasp)
 
     def _plan(self, index: int, rng: np.random.Generator
@@ -335,7 +343,9 @@ class Episode:
         long the planner took (milliseconds)."""
         frame = self.camera.capture(rng)
         t0 = time.perf_counter()
-        if isinstance(self.planner, TruthPlanner):
+        if isinstance(self.planner, RetryingPlanner):
+            pose = self.planner.plan(frame, self.world.camera, tuple(self.failed))
+        elif isinstance(self.planner, TruthPlanner):
             pose = self.planner.from_truth(frame, self.world.camera)
         else:
             pose = self.planner(frame.depth_m, frame.rgb, self.world.camera)

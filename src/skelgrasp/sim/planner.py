@@ -3,13 +3,18 @@
 Any callable with the :data:`Planner` signature plugs into the benchmark: the built-in
 strategies through :class:`DetectorPlanner`, or a peer detector. A planner that also has
 ``from_truth(frame, camera)`` (:class:`TruthPlanner`) is given the simulator's whole frame
-instead, ground truth included: the ``oracle`` (:class:`OraclePlanner`). A planner used with
-several worker processes must be picklable (a module-level function or a class instance).
+instead, ground truth included: the ``oracle`` (:class:`OraclePlanner`). A planner with
+``plan(frame, camera, failed)`` (:class:`RetryingPlanner`, the built-in ones) is also told
+the grasps that failed earlier in the round, so that it does not plan them again: after a
+collision or a close on nothing the scene is mostly as it was, and the same frame gives the
+same grasp. A planner used with several worker processes must be picklable (a module-level
+function or a class instance).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
@@ -20,6 +25,7 @@ from skelgrasp.strategies import STRATEGIES as DETECTOR_STRATEGIES
 from skelgrasp.types import WSG50, CameraIntrinsics, Detection, GraspPose, GripperSpec
 
 if TYPE_CHECKING:
+    from skelgrasp import GraspDetector
     from skelgrasp.sim.camera import Frame
 
 Planner = Callable[[np.ndarray, np.ndarray | None, CameraIntrinsics], GraspPose | None]
@@ -39,6 +45,35 @@ class TruthPlanner(Protocol):
 
     def from_truth(self, frame: Frame, camera: CameraIntrinsics) -> GraspPose | None:
         """The grasp on ``frame``, camera frame (metres), seen with its truth; or None."""
+
+
+@runtime_checkable
+class RetryingPlanner(Protocol):
+    """A planner told the grasps that failed earlier in the round."""
+
+    def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
+             ) -> GraspPose | None:
+        """The grasp on ``frame`` (camera frame, metres), other than those that ``failed``
+        (camera frame) where the frame has another; or None."""
+
+
+RETRY_TOP_K = 5
+"""How many grasps a :class:`DetectorPlanner` ranks once a grasp has failed in the round
+(the detector's ``top_k``: the best on each object first)."""
+
+SAME_GRASP_M = 0.02
+"""Two grasps whose centres lie closer than this (metres)..."""
+SAME_GRASP_RAD = math.radians(20.0)
+"""...and whose closing axes differ by less than this (radians) are the same grasp."""
+
+
+def same_grasp(a: GraspPose, b: GraspPose) -> bool:
+    """Whether ``a`` and ``b`` (one frame) are the same grasp: centres within
+    :data:`SAME_GRASP_M`, closing axes within :data:`SAME_GRASP_RAD` (either way round: the
+    jaws are symmetric)."""
+    apart = math.dist(a.position_m, b.position_m)
+    cos = abs(float(a.rotation[:, 0] @ b.rotation[:, 0]))
+    return apart < SAME_GRASP_M and cos > math.cos(SAME_GRASP_RAD)
 
 
 class DetectorPlanner:
@@ -68,26 +103,45 @@ class DetectorPlanner:
         self.gripper = gripper
         self.preset = preset
         self.config = config if config is not None else preset_config(preset)
-        self._detector = None
+        self._detectors: dict[bool, GraspDetector] = {}
         self._camera: CameraIntrinsics | None = None
         self.last_detection: Detection | None = None
 
     def _detect(self, depth: np.ndarray, rgb: np.ndarray | None, camera: CameraIntrinsics,
-                object_mask: np.ndarray | None = None) -> GraspPose | None:
-        if self._detector is None or camera != self._camera:
+                object_mask: np.ndarray | None = None, failed: Sequence[GraspPose] = ()
+                ) -> GraspPose | None:
+        """The best grasp that is not one of those that ``failed``, among the detector's
+        ``top_k`` (:data:`RETRY_TOP_K` once one has failed); the best if all of them are."""
+        retrying = bool(failed)
+        if camera != self._camera:
+            self._detectors.clear()
+            self._camera = camera
+        if retrying not in self._detectors:
             from skelgrasp import GraspDetector
 
-            self._detector = GraspDetector(camera, gripper=self.gripper, config=self.config,
-                                           strategy=self.strategy)
-            self._camera = camera
-        self.last_detection = self._detector.detect(depth, rgb, object_mask=object_mask)
-        grasp = self.last_detection.grasp
-        return None if grasp is None else grasp.pose
+            config = (self.config.replace(top_k=max(self.config.top_k, RETRY_TOP_K))
+                      if retrying else self.config)
+            self._detectors[retrying] = GraspDetector(camera, gripper=self.gripper,
+                                                      config=config, strategy=self.strategy)
+        self.last_detection = self._detectors[retrying].detect(depth, rgb,
+                                                               object_mask=object_mask)
+        best = self.last_detection.grasp
+        if best is None:
+            return None
+        fresh = (g.pose for g in self.last_detection.grasps
+                 if not any(same_grasp(g.pose, f) for f in failed))
+        return next(fresh, best.pose)
 
     def __call__(
         self, depth: np.ndarray, rgb: np.ndarray | None, camera: CameraIntrinsics
     ) -> GraspPose | None:
         return self._detect(depth, rgb, camera)
+
+    def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
+             ) -> GraspPose | None:
+        """The grasp on the frame's depth, other than those that ``failed`` where the
+        detector finds another (:class:`RetryingPlanner`)."""
+        return self._detect(frame.depth_m, frame.rgb, camera, failed=failed)
 
     def __getstate__(self) -> dict:
         # The detector is rebuilt in each worker; only the recipe travels.
@@ -125,8 +179,13 @@ class OraclePlanner(DetectorPlanner):
 
     def from_truth(self, frame: Frame, camera: CameraIntrinsics) -> GraspPose | None:
         """The detector's grasp on the noise-free depth and the separated true objects."""
+        return self.plan(frame, camera, ())
+
+    def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
+             ) -> GraspPose | None:
+        """:meth:`from_truth`, other than the grasps that ``failed`` where it finds another."""
         return self._detect(frame.clean_depth_m, frame.rgb, camera,
-                            object_mask=separated_objects(frame.segmentation))
+                            object_mask=separated_objects(frame.segmentation), failed=failed)
 
     def __setstate__(self, state: dict) -> None:
         self.__init__(state["gripper"], state["preset"], state["config"])

@@ -53,7 +53,8 @@ def test_the_grasp_is_the_best_of_the_objects_looked_at_and_holds_on_the_truth(t
         assert detection.grasp.score == pytest.approx(
             max(best_valid_score(detection.objects[k]) for k in grasped), abs=1e-9)
         held += judged(detection.grasp, *truth)[1]
-    # The first object's grasp holds on none of them.
+    # The first object's grasp holds on none of them (the cases' rule); the best of the
+    # objects looked at holds on all but one at most.
     assert held >= len(totes) - 1
 
 

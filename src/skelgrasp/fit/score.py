@@ -15,10 +15,9 @@ SCORE_WEIGHTS = {"contact": 0.2, "depth": 0.2, "centre": 0.4, "height": 0.2}
 depth they aim for (free surroundings, more surface held; a low object's whole height is a
 shallow grip), how near the centroid the grasp is (1 on it, 0 a quarter stroke away) and
 how high the object's top stands, as a share of the frame's highest object (what lies on
-top of a pile is free to lift). Nearness weighs most
-within an object, to stay near the paper's order, which the simulator favours
-(docs/grip_fit.md); the height is the same for every grasp of an object, so it orders
-objects, not the grasps on one."""
+top of a pile is free to lift). Nearness weighs most within an object, to stay near the
+paper's order, which the simulator favours (docs/grip_fit.md); the height is the same for
+every grasp of an object, so it orders objects, not the grasps on one."""
 
 
 def grasp_scores(fit: FingerFit, distance_m: np.ndarray, *, height_share: float,

@@ -81,7 +81,7 @@ def main() -> None:
 
     record: dict = {"machine": _machine(), "cpus": args.cpus}
     config = BenchmarkConfig(strategies=("skeleton",), seed=0)
-    names, _ = list_objects(config.object_set, config.mesh_scale, config.gripper.max_opening_m)
+    names, _ = list_objects(config.object_set, config.mesh_scale, config.gripper_spec.max_opening_m)
     jobs = plan_jobs(config, names)
     chosen = []
     for plan in PAPER_PROTOCOL:

@@ -301,11 +301,14 @@ def test_the_table_cell_keeps_the_wsg50_and_a_run_over_the_tote_takes_its_grippe
     from skelgrasp.sim.cli import config_from_args
 
     assert cell_gripper(["isolated", "clutter"]) == WSG50
-    assert BenchmarkConfig().gripper == WSG50
-    assert CONFIG.gripper == cell_gripper(["pile"])
+    assert BenchmarkConfig().gripper_spec == WSG50
+    assert CONFIG.gripper_spec == cell_gripper(["pile"])
+    # A copy with other plans runs their cell's gripper, not the one it was copied from.
+    assert replace(CONFIG, plans=BenchmarkConfig().plans).gripper_spec == WSG50
+    assert replace(BenchmarkConfig(), plans=CONFIG.plans).gripper_spec == cell_gripper(["pile"])
 
     def gripper(*argv):
-        return config_from_args(build_parser().parse_args(["sim", *argv])).gripper
+        return config_from_args(build_parser().parse_args(["sim", *argv])).gripper_spec
 
     assert gripper("--protocol", "paper") == WSG50
     # A setting changes the cell's gripper, not the WSG-50's.

@@ -55,9 +55,7 @@ class BenchmarkConfig:
     seed: int = 0
     noise: bool = True
     gripper: GripperSpec | None = None
-    """The gripper (metres, newtons); None: the cell's, :func:`~skelgrasp.sim.world.cell_gripper`
-    of the plans' scenarios (the WSG-50 on the table, longer fingers over the pick bin). It
-    is always set once the config is made."""
+    """The gripper chosen (metres, newtons); None: the cell's (:attr:`gripper_spec`)."""
     camera: CameraIntrinsics = KINECT_V1
     motion: MotionParams = field(default_factory=MotionParams)
     camera_tilt_deg: float = 0.0
@@ -74,10 +72,15 @@ class BenchmarkConfig:
     """The detector configuration of each strategy (``--config``, ``--set``); a strategy not
     in it runs its preset's (:func:`strategy_config`)."""
 
-    def __post_init__(self) -> None:
-        if self.gripper is None:
-            object.__setattr__(self, "gripper",
-                               cell_gripper(plan.scenario for plan in self.plans))
+    @property
+    def gripper_spec(self) -> GripperSpec:
+        """The gripper the rounds run: :attr:`gripper`, or where none is chosen the cell's,
+        :func:`~skelgrasp.sim.world.cell_gripper` of the plans' scenarios (the WSG-50 on the
+        table, longer fingers over the pick bin). Derived when asked, so that a copy with
+        other plans (``dataclasses.replace``) gets their cell's gripper."""
+        if self.gripper is not None:
+            return self.gripper
+        return cell_gripper(plan.scenario for plan in self.plans)
 
 
 @dataclass(frozen=True)
@@ -212,11 +215,11 @@ def run_round(
     objects, skipped = _objects(config, job.objects)
     if planner is None:
         settings = strategy_config(config, job.strategy)
-        key = (job.strategy, config.gripper, settings)
+        key = (job.strategy, config.gripper_spec, settings)
         if key not in _PLANNERS:
-            _PLANNERS[key] = make_planner(job.strategy, config.gripper, settings)
+            _PLANNERS[key] = make_planner(job.strategy, config.gripper_spec, settings)
         planner = _PLANNERS[key]
-    world = build_world(objects, config.gripper, config.camera, layout_of(config),
+    world = build_world(objects, config.gripper_spec, config.camera, layout_of(config),
                         pick_bin=job.scenario in TOTE_SCENARIOS)
     camera = Camera(world, noise=config.noise, sensor=sensor_model(config.sensor))
     rng = np.random.default_rng(job.seed)
@@ -226,7 +229,7 @@ def run_round(
 
         def on_frame(record: FrameRecord) -> None:
             save_frame(folder / f"r{job.index:03d}_a{record.index:02d}", record,
-                       world.layout, config.camera, config.gripper, planner)
+                       world.layout, config.camera, config.gripper_spec, planner)
 
     try:
         try:
@@ -281,12 +284,12 @@ def run_benchmark(
     """
     check_view(config)
     names, skipped = list_objects(config.object_set, config.mesh_scale,
-                                  config.gripper.max_opening_m)
+                                  config.gripper_spec.max_opening_m)
     planners = planners or {}
     jobs = plan_jobs(config, names)
     for strategy in config.strategies:
         if strategy not in planners:
-            make_planner(strategy, config.gripper)  # fails early on an unknown name
+            make_planner(strategy, config.gripper_spec)  # fails early on an unknown name
     workers = max(1, min(workers or os.cpu_count() or 1, len(jobs)))
     results: dict[RoundJob, RoundResult] = {}
     bar = _progress(len(jobs), progress)

@@ -113,6 +113,7 @@ def config_record(config: BenchmarkConfig, workers: int, skipped: tuple[Skipped,
     """
     record = asdict(config)
     record["plans"] = [asdict(p) for p in config.plans]
+    record["gripper"] = asdict(config.gripper_spec)
     record["frames_dir"] = str(config.frames_dir) if config.frames_dir else None
     record.update(workers=workers, wall_time_s=round(wall_s, 1),
                   skipped_meshes=[asdict(s) for s in skipped])

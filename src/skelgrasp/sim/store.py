@@ -33,6 +33,8 @@ def round_key(config: BenchmarkConfig, job: RoundJob) -> str:
         20 hex digits of a SHA-256 of the round's settings.
     """
     record = asdict(config)
+    # The gripper the round runs, chosen or the cell's (as before it was derived on demand).
+    record["gripper"] = asdict(config.gripper_spec)
     for name in ("plans", "frames_dir", "strategies"):
         record.pop(name)
     text = json.dumps({"config": record, "job": asdict(job)}, sort_keys=True, default=str)

@@ -374,6 +374,20 @@ def load_settings(path: str | Path | None = None, *, preset: str | None = None,
     (:data:`PRESETS`), and ``preset`` given here wins over the file's. No file: the
     defaults and ``gripper``. The cell's ``[workspace]`` and ``[support]`` tables are
     :func:`load_cell`'s.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The TOML file; None: no file.
+    preset : str, optional
+        The preset to start from (:data:`PRESETS`), over the file's.
+    gripper : GripperSpec
+        The gripper the file's ``[gripper]`` table changes.
+
+    Returns
+    -------
+    tuple of (DetectorConfig, GripperSpec)
+        The detector's configuration and the gripper.
     """
     if path is None:
         return preset_config(preset or "default"), gripper

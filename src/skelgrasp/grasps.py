@@ -71,7 +71,22 @@ def holds_a_grasped_object(region: ObjectRegion, objects: list[ObjectRegion],
     """Whether ``region`` holds most of one of the ``objects`` found before it that has
     one of the ``grasps``: it is that object again, or a pile around it, and its grasps
     would close on it and its neighbours together (a walk after the first may wrap touching
-    objects the first walk took apart)."""
+    objects the first walk took apart).
+
+    Parameters
+    ----------
+    region : ObjectRegion
+        The object found now.
+    objects : list of ObjectRegion
+        The objects found before it (``grasps`` index them).
+    grasps : list of Grasp
+        Their grasps.
+
+    Returns
+    -------
+    bool
+        Whether more than half of a grasped object's cells lie in ``region``.
+    """
     grasped = {g.object_index for g in grasps}
     return any(np.count_nonzero(region.mask & objects[k].mask)
                > 0.5 * np.count_nonzero(objects[k].mask) for k in grasped)

@@ -37,8 +37,22 @@ first, since wide jaws hold best where there is room)."""
 def turned(centres_px: np.ndarray, centroid_px: tuple[float, float], major_rad: float
            ) -> list[tuple[np.ndarray, np.ndarray]]:
     """The centres nearest the centroid (:data:`MAX_TURNED_CENTRES`; the ranking prefers
-    those anyway) at the :data:`TURNS` orientations from the major axis (radians): a list
-    of ``(centres, angles)``, ``(k, 2)`` pixels and ``(k,)`` radians."""
+    those anyway) at the :data:`TURNS` orientations from the major axis.
+
+    Parameters
+    ----------
+    centres_px : (n, 2) float array, pixels ``(x, y)``
+        A try's rectangle centres.
+    centroid_px : (x, y) floats, pixels
+        The object's centroid.
+    major_rad : float, radians
+        The object's major axis.
+
+    Returns
+    -------
+    list of ((k, 2) float array, (k,) float array)
+        One ``(centres, angles)`` pair (pixels, radians) per orientation.
+    """
     near = nearest(centres_px, centroid_px, MAX_TURNED_CENTRES)
     return [(centres_px[near], np.full(len(near), fold_angle(major_rad + k * math.pi / TURNS)))
             for k in range(TURNS)]
@@ -47,8 +61,26 @@ def turned(centres_px: np.ndarray, centroid_px: tuple[float, float], major_rad: 
 def slid(centres_px: np.ndarray, angles_rad: np.ndarray, centroid_px: tuple[float, float], *,
          px_per_m: float) -> tuple[np.ndarray, np.ndarray]:
     """The centres nearest the centroid (:data:`MAX_SLID_CENTRES`) slid :data:`SLIDES_M`
-    across their closing axes (``px_per_m`` pixels a metre): ``(k, 2)`` pixels and ``(k,)``
-    radians, each centre's slides in turn."""
+    across their closing axes, each centre's slides in turn.
+
+    Parameters
+    ----------
+    centres_px : (n, 2) float array, pixels ``(x, y)``
+        The rectangles' centres.
+    angles_rad : (n,) float array, radians
+        Their closing axes.
+    centroid_px : (x, y) floats, pixels
+        The object's centroid.
+    px_per_m : float
+        Pixels a metre.
+
+    Returns
+    -------
+    centres_px : (k, 2) float array, pixels
+        The slid centres.
+    angles_rad : (k,) float array, radians
+        Their closing axes (the centres' own).
+    """
     near = nearest(centres_px, centroid_px, MAX_SLID_CENTRES)
     slide_px = np.asarray(SLIDES_M) * px_per_m
     across = np.stack([-np.sin(angles_rad[near]), np.cos(angles_rad[near])], axis=1)

@@ -54,7 +54,22 @@ class RetryingPlanner(Protocol):
     def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
              ) -> GraspPose | None:
         """The grasp on ``frame`` (camera frame, metres), other than those that ``failed``
-        (camera frame) where the frame has another; or None."""
+        (camera frame) where the frame has another; or None.
+
+        Parameters
+        ----------
+        frame : Frame
+            The simulator's frame.
+        camera : CameraIntrinsics
+            Its camera.
+        failed : sequence of GraspPose
+            The grasps that failed earlier in the round, camera frame.
+
+        Returns
+        -------
+        GraspPose or None
+            The grasp, camera frame (metres); None for none.
+        """
 
 
 RETRY_TOP_K = 5
@@ -70,7 +85,13 @@ SAME_GRASP_RAD = math.radians(20.0)
 def same_grasp(a: GraspPose, b: GraspPose) -> bool:
     """Whether ``a`` and ``b`` (one frame) are the same grasp: centres within
     :data:`SAME_GRASP_M`, closing axes within :data:`SAME_GRASP_RAD` (either way round: the
-    jaws are symmetric)."""
+    jaws are symmetric).
+
+    Returns
+    -------
+    bool
+        Whether both hold.
+    """
     apart = math.dist(a.position_m, b.position_m)
     cos = abs(float(a.rotation[:, 0] @ b.rotation[:, 0]))
     return apart < SAME_GRASP_M and cos > math.cos(SAME_GRASP_RAD)
@@ -140,7 +161,22 @@ class DetectorPlanner:
     def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
              ) -> GraspPose | None:
         """The grasp on the frame's depth, other than those that ``failed`` where the
-        detector finds another (:class:`RetryingPlanner`)."""
+        detector finds another (:class:`RetryingPlanner`).
+
+        Parameters
+        ----------
+        frame : Frame
+            The simulator's frame (its noisy depth is read).
+        camera : CameraIntrinsics
+            Its camera.
+        failed : sequence of GraspPose
+            The grasps that failed earlier in the round, camera frame.
+
+        Returns
+        -------
+        GraspPose or None
+            The grasp, camera frame (metres); None where the detector finds none.
+        """
         return self._detect(frame.depth_m, frame.rgb, camera, failed=failed)
 
     def __getstate__(self) -> dict:
@@ -183,7 +219,22 @@ class OraclePlanner(DetectorPlanner):
 
     def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
              ) -> GraspPose | None:
-        """:meth:`from_truth`, other than the grasps that ``failed`` where it finds another."""
+        """:meth:`from_truth`, other than the grasps that ``failed`` where it finds another.
+
+        Parameters
+        ----------
+        frame : Frame
+            The simulator's frame (its noise-free depth and segmentation are read).
+        camera : CameraIntrinsics
+            Its camera.
+        failed : sequence of GraspPose
+            The grasps that failed earlier in the round, camera frame.
+
+        Returns
+        -------
+        GraspPose or None
+            The grasp, camera frame (metres); None where the detector finds none.
+        """
         return self._detect(frame.clean_depth_m, frame.rgb, camera,
                             object_mask=separated_objects(frame.segmentation), failed=failed)
 

@@ -160,23 +160,9 @@ class DetectorPlanner:
 
     def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
              ) -> GraspPose | None:
-        """The grasp on the frame's depth, other than those that ``failed`` where the
-        detector finds another (:class:`RetryingPlanner`).
-
-        Parameters
-        ----------
-        frame : Frame
-            The simulator's frame (its noisy depth is read).
-        camera : CameraIntrinsics
-            Its camera.
-        failed : sequence of GraspPose
-            The grasps that failed earlier in the round, camera frame.
-
-        Returns
-        -------
-        GraspPose or None
-            The grasp, camera frame (metres); None where the detector finds none.
-        """
+        """The grasp on the frame's noisy depth, other than those that ``failed`` where the
+        detector finds another: the parameters and the result of
+        :meth:`RetryingPlanner.plan`."""
         return self._detect(frame.depth_m, frame.rgb, camera, failed=failed)
 
     def __getstate__(self) -> dict:
@@ -219,22 +205,9 @@ class OraclePlanner(DetectorPlanner):
 
     def plan(self, frame: Frame, camera: CameraIntrinsics, failed: Sequence[GraspPose]
              ) -> GraspPose | None:
-        """:meth:`from_truth`, other than the grasps that ``failed`` where it finds another.
-
-        Parameters
-        ----------
-        frame : Frame
-            The simulator's frame (its noise-free depth and segmentation are read).
-        camera : CameraIntrinsics
-            Its camera.
-        failed : sequence of GraspPose
-            The grasps that failed earlier in the round, camera frame.
-
-        Returns
-        -------
-        GraspPose or None
-            The grasp, camera frame (metres); None where the detector finds none.
-        """
+        """:meth:`from_truth` (the noise-free depth and the segmentation), other than the
+        grasps that ``failed`` where it finds another: the parameters and the result of
+        :meth:`RetryingPlanner.plan`."""
         return self._detect(frame.clean_depth_m, frame.rgb, camera,
                             object_mask=separated_objects(frame.segmentation), failed=failed)
 

@@ -213,13 +213,14 @@ def run_round(
 
     wall0 = time.perf_counter()
     objects, skipped = _objects(config, job.objects)
+    gripper = config.gripper_spec
     if planner is None:
         settings = strategy_config(config, job.strategy)
-        key = (job.strategy, config.gripper_spec, settings)
+        key = (job.strategy, gripper, settings)
         if key not in _PLANNERS:
-            _PLANNERS[key] = make_planner(job.strategy, config.gripper_spec, settings)
+            _PLANNERS[key] = make_planner(job.strategy, gripper, settings)
         planner = _PLANNERS[key]
-    world = build_world(objects, config.gripper_spec, config.camera, layout_of(config),
+    world = build_world(objects, gripper, config.camera, layout_of(config),
                         pick_bin=job.scenario in TOTE_SCENARIOS)
     camera = Camera(world, noise=config.noise, sensor=sensor_model(config.sensor))
     rng = np.random.default_rng(job.seed)
@@ -229,7 +230,7 @@ def run_round(
 
         def on_frame(record: FrameRecord) -> None:
             save_frame(folder / f"r{job.index:03d}_a{record.index:02d}", record,
-                       world.layout, config.camera, config.gripper_spec, planner)
+                       world.layout, config.camera, gripper, planner)
 
     try:
         try:

@@ -33,7 +33,8 @@ def round_key(config: BenchmarkConfig, job: RoundJob) -> str:
         20 hex digits of a SHA-256 of the round's settings.
     """
     record = asdict(config)
-    # The gripper the round runs, chosen or the cell's (as before it was derived on demand).
+    # The gripper the round runs, chosen or the cell's: the keys of rounds stored before
+    # it was derived on demand held it the same way.
     record["gripper"] = asdict(config.gripper_spec)
     for name in ("plans", "frames_dir", "strategies"):
         record.pop(name)

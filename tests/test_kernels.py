@@ -1182,6 +1182,8 @@ def test_view_fill_is_numpys(seed):
 
     for shadows in (None, shadow_top):
         fast = fill.fill(heights.copy(), area, shadows, object_height_m=0.005, reach=reach)
+        assert not fast[3].any()
+        fast = fast[:3]
         assert_same(fast, reference_fill.fill(heights.copy(), area, shadows,
                                               object_height_m=0.005, reach=reach))
         assert fast[1].any() and not fast[1].all()

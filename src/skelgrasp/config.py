@@ -47,6 +47,9 @@ Whole = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0")]
 """A whole number, 0 allowed."""
 Pixels = Whole
 """A whole number of pixels, 0 allowed."""
+SparseRadius = Annotated[float, _check(lambda v: 0 <= v <= 0.05, "must lie in [0, 0.05]")]
+"""A sparse surface's sample spacing in metres: 0 (off) up to 5 cm (farther apart, samples are
+not one surface)."""
 Bound = Annotated[int, _check(lambda v: v >= 0, "must be an integer >= 0 (0: no bound)")]
 """An upper bound on a count, 0 for none."""
 
@@ -141,6 +144,12 @@ class DetectorConfig:
     fragment is short as well as small."""
     workspace_margin_m: NonNegative = 0.015
     """The default workspace, the support's convex hull, shrinks by this (a wall's foot)."""
+    sparse_surface_m: SparseRadius = 0.012
+    """How far apart the samples of a sparse surface may lie: a dark or shiny object that
+    returned depth at a few scattered pixels (black plastic, foil). Its samples are kept
+    though no raised sample touches them, and the dropouts between them are the object
+    (:mod:`skelgrasp.view.sparse`). 0: a lone raised sample is a speck of noise and a
+    dropout is the support around it, whatever lies beside it."""
     shadows: Literal["hidden", "support", "auto"] = "auto"
     """What fills an occlusion shadow in the view: ``hidden``, the top of what could hide
     there (a ramp down from the occluder: fingers never go where something unseen could

@@ -280,6 +280,10 @@ class TopDownView:
     """Inside a tote whose pile runs on past the image's border: the view's cells where it
     does (bool). An object there is cut off by the camera's view and cannot be judged
     whole. None outside a tote (there the view's edge already parts what crosses it)."""
+    sparse: np.ndarray | None = None
+    """The filled cells a sparse surface covers (bool; :mod:`skelgrasp.view.sparse`): object
+    between a dark or shiny object's few samples, but not seen, so a finger's contact there
+    is not either. None: none."""
 
     def view_to_camera(self, points_view: np.ndarray) -> np.ndarray:
         """Camera-frame points of ``(..., 3)`` view-frame points (metres)."""

@@ -25,6 +25,14 @@ class Footing:
     shadowed: np.ndarray
     """``H x W`` bool: the cells filled as occlusion shadows (:mod:`skelgrasp.fit.fingers`):
     nothing there for a pad's sweep, which pushes what it meets."""
+    sparse: np.ndarray | None = None
+    """``H x W`` bool: the cells between a sparse surface's samples
+    (:mod:`skelgrasp.view.sparse`), or None for none."""
+
+    @property
+    def unseen(self) -> np.ndarray:
+        """``H x W`` bool: where a contact is not seen, the shadows and :attr:`sparse`."""
+        return self.shadowed if self.sparse is None else self.shadowed | self.sparse
 
 
 def footing_of(view: TopDownView, *, dropout_obstacle_m: float) -> Footing:
@@ -35,13 +43,13 @@ def footing_of(view: TopDownView, *, dropout_obstacle_m: float) -> Footing:
     Returns
     -------
     Footing
-        The heights (metres) and the shadowed cells.
+        The heights (metres), the shadowed cells and those where a contact is unseen.
     """
     heights = view.height_m
     if dropout_obstacle_m > 0:
         heights = dropouts_guarded(heights, view.filled & ~view.shadowed,
                                    wide_cells=dropout_obstacle_m / view.resolution_m)
-    return Footing(heights_m=heights, shadowed=view.shadowed)
+    return Footing(heights_m=heights, shadowed=view.shadowed, sparse=view.sparse)
 
 
 def dropouts_guarded(heights_m: np.ndarray, dropouts: np.ndarray, *, wide_cells: float

@@ -26,13 +26,15 @@ def contact_angles(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndar
     faces do (where one line misses the object, its shift from the axis's contact; where
     both do, or the crossing is in a shadow, unknown: 0). The normal's angle to the
     axis is acos(cos(tilt) cos(turn)). Where the profile never reaches the rise (no
-    surface there) the angle is pi/2. A contact in a ``shadowed`` cell was not seen: its
-    angle is ``unseen_rad`` (the friction cone's edge: allowed, the worst allowed).
+    surface there) the angle is pi/2. A contact in a shadow, or between a sparse surface's
+    samples (the footing's ``unseen`` cells), was not seen: its angle is ``unseen_rad``
+    (the friction cone's edge: allowed, the worst allowed).
 
     Parameters
     ----------
     footing
-        The view's heights (``H x W`` metres above the support, NaN unknown) and shadows.
+        The view's heights (``H x W`` metres above the support, NaN unknown) and the cells
+        where a contact is unseen.
     centres_px, angles_rad
         ``(n, 2)`` the jaws' centres (view pixels, ``(x, y)``) and ``(n,)`` their closing
         axes (radians).
@@ -44,7 +46,7 @@ def contact_angles(footing: Footing, centres_px: np.ndarray, angles_rad: np.ndar
     px_per_m
         View pixels per metre.
     unseen_rad
-        The angle of a contact in a shadow.
+        The angle of a contact that was not seen.
     across_px
         How far beside the closing axis the two more lines run (0: none).
 
@@ -75,7 +77,7 @@ def _contact_angles(footing: Footing, centres_px: np.ndarray,
     # lines, the next n from their end.
     tips, rise = np.concatenate([tips_m, tips_m]), np.concatenate([rise_m, rise_m])
     low, high, beside, in_shadow = _contacts.crossings(
-        _floats(footing.heights_m), footing.shadowed.view(np.uint8),
+        _floats(footing.heights_m), footing.unseen.view(np.uint8),
         np.stack([centres_px[:, 0], centres_px[:, 1], *axes, safe_half], dtype=np.float64),
         evenly(-1.0, 1.0, count), offsets, _floats(np.stack([tips, tips + rise])))
     run_m, slope_px, turned = _contacts.runs(low, high, beside, safe_half, count, px_per_m)

@@ -97,6 +97,9 @@ class ViewParams:
     workspace_margin_m: float
     """The default workspace (the support's convex hull) shrinks by this, so the foot of a
     wall is not an object (metres)."""
+    sparse_surface_m: float
+    """How far apart a sparse surface's samples may lie (metres, :mod:`.sparse`; 0: no
+    sparse surfaces)."""
 
     @classmethod
     def from_config(cls, config: DetectorConfig, *, margin_m: float, reach_m: float
@@ -124,7 +127,8 @@ class ViewParams:
                    min_object_height_m=config.min_object_height_m,
                    support_noise_sigmas=config.support_noise_sigmas,
                    noisy_object_height_m=config.noisy_object_height_m,
-                   workspace_margin_m=config.workspace_margin_m)
+                   workspace_margin_m=config.workspace_margin_m,
+                   sparse_surface_m=config.sparse_surface_m)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -201,7 +205,8 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, params: ViewParams
                              tolerance_m=params.support_tolerance_m,
                              min_object_height_m=params.min_object_height_m,
                              support_noise_sigmas=params.support_noise_sigmas,
-                             noisy_object_height_m=params.noisy_object_height_m)
+                             noisy_object_height_m=params.noisy_object_height_m,
+                             sparse_surface_m=params.sparse_surface_m)
     if workspace is None:
         space = _default_space(frame, edge, params)
     else:
@@ -230,6 +235,7 @@ def view_builder(depth: np.ndarray, camera: CameraIntrinsics, params: ViewParams
         near_objects=dilated(objects, np.ones((reach, reach), np.uint8)),
         objects=_view_objects(found, frame, candidates, (objects, fine), camera,
                               resolution_m),
+        sparse_sources=_sparse_sources(frame, candidates, view_camera, block),
         in_space_cells=repeat(cells, block))
 
 
@@ -340,6 +346,17 @@ def _view_objects(found: _Samples, frame: SupportFrame, candidates: np.ndarray,
     return closed(fine, size, within=objects, block=block)
 
 
+def _sparse_sources(frame: SupportFrame, candidates: np.ndarray, view_camera: CameraIntrinsics,
+                    block: int) -> np.ndarray | None:
+    """The render cells of the object samples of sparse surfaces, or None for none."""
+    flags = frame.sparse & candidates
+    if not flags.any():
+        return None
+    rows, cols = view_camera.height // block, view_camera.width // block
+    cells = view_cells(frame.x, frame.y, frame.h, flags, view_camera, (rows * block, cols * block))
+    return cells.reshape(rows, block, cols, block).any(axis=(1, 3))
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class UnfilledView:
     """A frame's top-down view before its shadows are filled (:func:`view_builder`)."""
@@ -375,6 +392,9 @@ class UnfilledView:
     """``rows x cols`` bool render cells within the gripper's reach of an object."""
     objects: np.ndarray
     """View cells of objects, bool."""
+    sparse_sources: np.ndarray | None
+    """``rows x cols`` bool render cells with an object sample of a sparse surface
+    (:mod:`.sparse`), or None for none."""
     in_space_cells: np.ndarray
     """View cells a workspace sample fell in, bool."""
 
@@ -393,15 +413,23 @@ class UnfilledView:
         """
         params, block = self.params, self.block
         object_h = self.frame.object_height_m
-        filled_heights, filled_coarse, shadowed = fill(
+        filled_heights, filled_coarse, shadowed, sparse_coarse = fill(
             self.heights, self.area, self.sightlines.top if shadows_hide else None,
-            object_height_m=object_h, reach=self.near_objects)
+            object_height_m=object_h, reach=self.near_objects, sparse=None
+            if self.sparse_sources is None else
+            (self.sparse_sources, params.sparse_surface_m / (params.resolution_m * block)))
         depth_m, height_m, raised, filled, shadowed = layers(
             filled_heights, filled_coarse, shadowed, block, np.float32(object_h))
         found = self.objects & raised
         # A gap that was filled inside an object is object too.
         found |= filled & raised & _near(found)
         space = self.in_space_cells | (filled & _near(self.in_space_cells))
+        sparse = None
+        if sparse_coarse.any():
+            # Between a sparse surface's samples lies its object (:mod:`.sparse`).
+            sparse = repeat(sparse_coarse, block)
+            found |= sparse & raised
+            space |= sparse
         # The ring is looked for in everything seen raised, not only objects: where an arm
         # hides part of a wall, the arm closes the ring. (Not in the shadows filled around
         # the walls, which would move the ring's outer face out.)
@@ -420,7 +448,7 @@ class UnfilledView:
             support_to_camera=self.frame.pose, objects=found, workspace=space, filled=filled,
             shadowed=shadowed, origin_m=self.origin_m, support_estimated=self.support_estimated,
             object_height_m=object_h, support_spread_m=self.frame.spread_m,
-            cut_off=self.cut_off)
+            cut_off=self.cut_off, sparse=sparse)
         if self.object_mask is None:
             return view
         return with_objects(view, self.object_mask, self.depth, self.camera,

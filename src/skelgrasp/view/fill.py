@@ -17,12 +17,16 @@ import numpy as np
 from skelgrasp.masks import as_cells
 from skelgrasp.view import _fill
 from skelgrasp.view.render import UNSEEN_M
+from skelgrasp.view.sparse import sparse_fill
 
 
 def fill(heights: np.ndarray, area: np.ndarray,
           shadow_top: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None, *,
-          object_height_m: float, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fill sampling gaps with their highest seen neighbour; then holes inside ``area``.
+          object_height_m: float, reach: np.ndarray,
+          sparse: tuple[np.ndarray, float] | None = None
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Fill sampling gaps with their highest seen neighbour, then the holes a sparse
+    surface covers (:func:`.sparse.sparse_fill`); then holes inside ``area``.
 
     A hole cell in an occlusion shadow may hide anything up to the line of sight: it is filled
     with the highest of its heights (every :data:`.shadows.SHADOW_STEP_M` up to the highest
@@ -49,19 +53,30 @@ def fill(heights: np.ndarray, area: np.ndarray,
     reach
         ``rows x cols`` bool, the render cells within a gripper's reach of an object: shadows
         beyond it (where no finger or palm can come) are filled like dropouts.
+    sparse
+        The render cells of sparse surfaces' object samples (``rows x cols`` bool) and
+        ``sparse_surface_m`` in render cells, or None for none.
 
     Returns
     -------
-    The ``rows x cols`` float32 heights (metres), the cells filled either way, and those filled
-    as shadows (bool).
+    The ``rows x cols`` float32 heights (metres), the cells filled either way, those filled
+    as shadows and those filled as sparse surfaces (bool).
     """
     # (Contiguous rows: the kernels' loops run along them in SIMD lanes.)
     out, seen, gap, hole = _fill.gaps(np.ascontiguousarray(heights),
                                       np.ascontiguousarray(as_cells(area)), UNSEEN_M / 2)
     filled = gap.copy()
     shadowed = np.zeros_like(filled)
+    covered = np.zeros_like(filled)
+    if sparse is not None and hole.any():
+        rows, cols, values = sparse_fill(out, sparse[0], hole, radius_cells=sparse[1])
+        out[rows, cols] = values
+        covered[rows, cols] = True
+        filled |= covered
+        seen |= covered
+        hole &= ~covered
     if not hole.any():
-        return out, filled, shadowed
+        return out, filled, shadowed, covered
     count, labels = cv2.connectedComponents(hole.view(np.uint8), connectivity=4)
     n_parts, parts = cv2.connectedComponents((seen & (out > object_height_m)).view(np.uint8),
                                              connectivity=8)
@@ -79,7 +94,7 @@ def fill(heights: np.ndarray, area: np.ndarray,
         value[asked[shadow]] = highest[shadow]
         shadowed[rows[shadow], cols[shadow]] = True
     _fill.filled_in(out, filled.view(np.uint8), hole_rows, hole_cols, value)
-    return out, filled, shadowed
+    return out, filled, shadowed, covered
 
 
 PAIR_TABLE_CELLS = 4_000_000

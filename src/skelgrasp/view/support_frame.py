@@ -19,6 +19,7 @@ from skelgrasp.medians import flagged_median
 from skelgrasp.types import SupportPlane
 from skelgrasp.view import _support_frame
 from skelgrasp.view.sampling import support_coordinates
+from skelgrasp.view.sparse import sparse_samples
 
 NOISE_SAMPLE_STEP = 4
 """The support's height spread is taken over every this many camera samples along each axis
@@ -83,7 +84,8 @@ class SupportFrame:
     """The camera samples in the support's frame: where each lies (``x``, ``y`` on the
     support, ``h`` above it; metres, NaN without depth), which are on the support, its
     height spread (:func:`support_spread`), this frame's object height
-    (:func:`object_height`) and which samples are raised above it."""
+    (:func:`object_height`), which samples are raised above it and which of those are a
+    sparse surface's."""
 
     pose: np.ndarray
     x: np.ndarray
@@ -93,12 +95,14 @@ class SupportFrame:
     spread_m: float
     object_height_m: float
     raised: np.ndarray
+    sparse: np.ndarray
+    """The raised samples of sparse surfaces (:func:`.sparse.sparse_samples`)."""
 
 
 def to_support_frame(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
                      support: SupportPlane, *, tolerance_m: float, min_object_height_m: float,
-                     support_noise_sigmas: float, noisy_object_height_m: float
-                     ) -> SupportFrame:
+                     support_noise_sigmas: float, noisy_object_height_m: float,
+                     sparse_surface_m: float = 0.0) -> SupportFrame:
     """The samples in ``support``'s frame.
 
     Parameters
@@ -114,6 +118,9 @@ def to_support_frame(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     min_object_height_m, support_noise_sigmas, noisy_object_height_m
         The frame's object height, as :func:`object_height` takes them (metres, a count
         of standard deviations, metres).
+    sparse_surface_m
+        How far apart a sparse surface's samples may lie (metres,
+        :func:`.sparse.sparse_samples`; 0: every speck is dropped).
 
     Returns
     -------
@@ -138,5 +145,9 @@ def to_support_frame(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     opened = cv2.morphologyEx(above.view(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
     raised = _support_frame.raised(as_cells(above), as_cells(rim), opened, THIN_PIECE_SAMPLES)
+    # A dark or shiny object's few samples are specks too, but among missing depth.
+    sparse = sparse_samples(z, h, above, float(ray_x[0, 1] - ray_x[0, 0]),
+                            radius_m=sparse_surface_m)
     return SupportFrame(pose=pose, x=lx, y=ly, h=h, on_support=on_support,
-                         spread_m=spread, object_height_m=object_h, raised=raised)
+                         spread_m=spread, object_height_m=object_h, raised=raised | sparse,
+                         sparse=sparse)

@@ -6,6 +6,7 @@ under an oriented box of it: what a pad, a finger's path or the palm would meet
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -29,7 +30,7 @@ class Footing:
     """``H x W`` bool: the cells between a sparse surface's samples
     (:mod:`skelgrasp.view.sparse`), or None for none."""
 
-    @property
+    @cached_property
     def unseen(self) -> np.ndarray:
         """``H x W`` bool: where a contact is not seen, the shadows and :attr:`sparse`."""
         return self.shadowed if self.sparse is None else self.shadowed | self.sparse

@@ -86,7 +86,7 @@ def test_a_sparse_surface_needs_its_least_count_of_samples(count):
     z, h, above = _window(count, 0.0)
     # At 0.76 m, 4 samples of 0.00395 m/m apart are 12 mm: the window is 9 x 9.
     spacing = 0.012 / (4 * 0.76)
-    kept = sparse_samples(z, h, above, spacing, radius_m=0.012)
+    kept = sparse_samples(z, h, above, above, spacing, radius_m=0.012)
     # Each sample's window holds all of them.
     assert kept[above].any() == (count >= SPARSE_MIN_SAMPLES)
     sources = np.zeros((9, 9), dtype=bool)
@@ -107,18 +107,18 @@ def test_a_sparse_surface_is_one_height(spread_m, holds):
     sources = above.copy()
     rows, cols, _ = sparse_fill(h, sources, ~above, radius_cells=4)
     assert ((rows == 4) & (cols == 4)).any() == holds
-    kept = sparse_samples(z, h, above, 0.012 / (4 * 0.76), radius_m=0.012)
+    kept = sparse_samples(z, h, above, above, 0.012 / (4 * 0.76), radius_m=0.012)
     assert kept.any() == holds
 
 
 def test_off_and_the_missing_share():
     z, h, above = _window(8, 0.0)
     spacing = 0.012 / (4 * 0.76)
-    assert not sparse_samples(z, h, above, spacing, radius_m=0.0).any()
+    assert not sparse_samples(z, h, above, above, spacing, radius_m=0.0).any()
     assert not sparse_fill(h, above, ~above, radius_cells=0)[0].size
     # The same samples among seen depth are specks, not a sparse surface.
     seen = np.where(np.isnan(z), np.float32(0.8), z)
-    assert not sparse_samples(seen, h, above, spacing, radius_m=0.012).any()
+    assert not sparse_samples(seen, h, above, above, spacing, radius_m=0.012).any()
 
 
 def test_a_contact_between_sparse_samples_is_unseen():

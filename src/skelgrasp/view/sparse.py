@@ -41,8 +41,8 @@ SPARSE_MISSING_SHARE = 0.5
 depth."""
 
 
-def sparse_samples(z: np.ndarray, h: np.ndarray, above: np.ndarray, spacing_m: float, *,
-                   radius_m: float) -> np.ndarray:
+def sparse_samples(z: np.ndarray, h: np.ndarray, above: np.ndarray, specks: np.ndarray,
+                   spacing_m: float, *, radius_m: float) -> np.ndarray:
     """The raised samples that are a sparse surface's.
 
     Parameters
@@ -53,6 +53,9 @@ def sparse_samples(z: np.ndarray, h: np.ndarray, above: np.ndarray, spacing_m: f
         Their heights above the support.
     above : (h, w) bool array
         The samples above the frame's object height, specks included.
+    specks : (h, w) bool array
+        Those of them the speck filter drops: a frame without one among missing depth has
+        no sparse surface (and costs no more than that test).
     spacing_m : float, metres per metre of depth
         The samples' spacing on a surface one metre from the camera.
     radius_m : float, metres
@@ -66,16 +69,16 @@ def sparse_samples(z: np.ndarray, h: np.ndarray, above: np.ndarray, spacing_m: f
         missing, at least :data:`SPARSE_MIN_SAMPLES` above, and those's heights spread at
         most :data:`SPARSE_SPREAD_M`.
     """
-    if radius_m <= 0 or not above.any():
+    if radius_m <= 0 or not specks.any():
         return np.zeros_like(above)
     missing = ~np.isfinite(z)
-    if not missing.any():
-        return np.zeros_like(above)
     r = max(1, int(round(radius_m / (float(np.median(z[above])) * spacing_m))))
     size = (2 * r + 1, 2 * r + 1)
+    gaps = _window_sum(missing, size) >= SPARSE_MISSING_SHARE * size[0] * size[1]
+    if not (specks & gaps).any():
+        return np.zeros_like(above)
     count, _, spread = _window_stats(above, h, size)
-    return (above & (_window_sum(missing, size) >= SPARSE_MISSING_SHARE * size[0] * size[1])
-            & (count >= SPARSE_MIN_SAMPLES) & (spread <= SPARSE_SPREAD_M))
+    return above & gaps & (count >= SPARSE_MIN_SAMPLES) & (spread <= SPARSE_SPREAD_M)
 
 
 def sparse_fill(heights: np.ndarray, sources: np.ndarray, hole: np.ndarray, *,

@@ -146,7 +146,7 @@ def to_support_frame(z: np.ndarray, ray_x: np.ndarray, ray_y: np.ndarray,
     rim = cv2.dilate(opened, np.ones((5, 5), np.uint8)).view(bool)
     raised = _support_frame.raised(as_cells(above), as_cells(rim), opened, THIN_PIECE_SAMPLES)
     # A dark or shiny object's few samples are specks too, but among missing depth.
-    sparse = sparse_samples(z, h, above, float(ray_x[0, 1] - ray_x[0, 0]),
+    sparse = sparse_samples(z, h, above, above & ~raised, float(ray_x[0, 1] - ray_x[0, 0]),
                             radius_m=sparse_surface_m)
     return SupportFrame(pose=pose, x=lx, y=ly, h=h, on_support=on_support,
                          spread_m=spread, object_height_m=object_h, raised=raised | sparse,

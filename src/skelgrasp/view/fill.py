@@ -1,7 +1,8 @@
 """Fill: the view's cells that no camera sample fell in.
 
-Gaps of a cell or two between samples take their highest seen neighbour. Holes inside the
-support's area are shadows (filled with the top of what could hide there,
+Gaps of a cell or two between samples take their highest seen neighbour, and the wider gaps
+between a sparse surface's samples their mean height (:mod:`skelgrasp.view.sparse`). Other
+holes inside the support's area are shadows (filled with the top of what could hide there,
 :mod:`skelgrasp.view.shadows`), dropouts (the rim's lowest height: the support beside an
 object) or an object's cavity (its rim's lowest height too). Holes outside the support's area
 stay unknown.

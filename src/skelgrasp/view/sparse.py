@@ -114,11 +114,11 @@ def sparse_fill(heights: np.ndarray, sources: np.ndarray, hole: np.ndarray, *,
     return rows, cols, mean[rows, cols]
 
 
-def _window_sum(mask: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """How many of ``mask``'s cells lie in each cell's window of ``size`` (none beyond the
-    edge), as float32."""
-    return cv2.boxFilter(mask.astype(np.float32), cv2.CV_32F, size, normalize=False,
-                         borderType=cv2.BORDER_CONSTANT)
+def _window_sum(values: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """The sum of ``values`` (a mask counts its cells) over each cell's window of ``size``,
+    none beyond the edge, as float32."""
+    return cv2.boxFilter(values.astype(np.float32, copy=False), cv2.CV_32F, size,
+                         normalize=False, borderType=cv2.BORDER_CONSTANT)
 
 
 def _window_stats(mask: np.ndarray, values: np.ndarray, size: tuple[int, int]
@@ -128,13 +128,6 @@ def _window_stats(mask: np.ndarray, values: np.ndarray, size: tuple[int, int]
     picked = np.where(mask, values, 0).astype(np.float32)
     count = _window_sum(mask, size)
     some = np.maximum(count, 1)
-    mean = _window_sum_values(picked, size) / some
-    spread = np.sqrt(np.maximum(_window_sum_values(picked * picked, size) / some - mean ** 2,
-                                0))
+    mean = _window_sum(picked, size) / some
+    spread = np.sqrt(np.maximum(_window_sum(picked * picked, size) / some - mean ** 2, 0))
     return count, mean, spread
-
-
-def _window_sum_values(values: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """The sum of float32 ``values`` over each cell's window of ``size``."""
-    return cv2.boxFilter(values, cv2.CV_32F, size, normalize=False,
-                         borderType=cv2.BORDER_CONSTANT)

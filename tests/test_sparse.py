@@ -10,6 +10,7 @@ import pytest
 from skelgrasp import DetectorConfig, GraspDetector
 from skelgrasp.errors import InputError
 from skelgrasp.fit.clearance import Footing
+from skelgrasp.fit.contacts import contact_angles
 from skelgrasp.steps.rectangles import fold_angle
 from skelgrasp.synthetic import Box, render
 from skelgrasp.view.sparse import (
@@ -122,14 +123,22 @@ def test_off_and_the_missing_share():
 
 
 def test_a_contact_between_sparse_samples_is_unseen():
-    shadowed = np.zeros((4, 4), dtype=bool)
-    shadowed[0, 0] = True
-    sparse = np.zeros((4, 4), dtype=bool)
-    sparse[3, 3] = True
-    heights = np.zeros((4, 4), dtype=np.float32)
+    # A wall face at x = 20 and x = 40 (vertical: a seen contact's angle is about 0).
+    heights = np.zeros((20, 60), dtype=np.float32)
+    heights[:, 20:40] = 0.05
+    shadowed = np.zeros(heights.shape, dtype=bool)
+
+    def angle(footing):
+        return contact_angles(footing, np.array([[30.0, 10.0]]), np.zeros(1),
+                              np.array([15.0]), (np.array([0.01]), np.array([0.005])),
+                              px_per_m=1000.0, unseen_rad=0.3)[0]
+
+    assert angle(Footing(heights_m=heights, shadowed=shadowed)) < math.radians(2)
+    # The left face filled between a sparse surface's samples: taken at the cone's edge.
+    sparse = np.zeros(heights.shape, dtype=bool)
+    sparse[:, 18:30] = True
+    assert angle(Footing(heights_m=heights, shadowed=shadowed, sparse=sparse)) == 0.3
     assert Footing(heights_m=heights, shadowed=shadowed).unseen is shadowed
-    unseen = Footing(heights_m=heights, shadowed=shadowed, sparse=sparse).unseen
-    np.testing.assert_array_equal(unseen, shadowed | sparse)
 
 
 @pytest.mark.parametrize("value", [-0.001, 0.051])
